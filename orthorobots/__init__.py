@@ -1,0 +1,29 @@
+"""orthorobots: kinematic design of 3R orthogonal positioning manipulators.
+
+The flow: :class:`Design` -> URDF (:mod:`orthorobots.urdf`) -> Pinocchio model (:mod:`orthorobots.model`) ->
+positions and Jacobians (:mod:`orthorobots.kinematics`) -> IK (:mod:`orthorobots.ik`), half-section
+(:mod:`orthorobots.section`) and singular curves (:mod:`orthorobots.singular`) -> squares
+(:mod:`orthorobots.squares`) -> regular workspace and RDW (:mod:`orthorobots.rdw`) -> eta
+(:mod:`orthorobots.analysis`) -> sweeps, figures and the meshcat scene.
+"""
+
+__version__ = "0.1.0"
+
+from .design import PARAMETERS, PRESETS, Design, preset  # noqa: E402
+from .exceptions import InvalidParameter, OrthorobotsError, UnknownPreset  # noqa: E402
+from .kinematics import make_kinematics  # noqa: E402
+from .urdf import urdf_string, write_urdf  # noqa: E402
+
+__all__ = [
+    "PARAMETERS",
+    "PRESETS",
+    "Design",
+    "InvalidParameter",
+    "OrthorobotsError",
+    "UnknownPreset",
+    "__version__",
+    "make_kinematics",
+    "preset",
+    "urdf_string",
+    "write_urdf",
+]
