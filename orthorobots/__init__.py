@@ -9,10 +9,10 @@ positions and Jacobians (:mod:`orthorobots.kinematics`) -> IK (:mod:`orthorobots
 
 __version__ = "0.1.0"
 
-from .design import PARAMETERS, PRESETS, Design, preset  # noqa: E402
-from .exceptions import InvalidParameter, OrthorobotsError, UnknownPreset  # noqa: E402
-from .kinematics import make_kinematics  # noqa: E402
-from .urdf import urdf_string, write_urdf  # noqa: E402
+from .design import PARAMETERS, PRESETS, Design, preset
+from .exceptions import InvalidParameter, OrthorobotsError, UnknownPreset
+from .kinematics import make_kinematics
+from .urdf import urdf_string, write_urdf
 
 __all__ = [
     "PARAMETERS",

@@ -22,10 +22,10 @@ from .exceptions import InvalidParameter, UnknownPreset
 
 __all__ = [
     "DH_ALPHAS",
-    "Design",
     "PARAMETERS",
     "PRESETS",
     "WELL_CONNECTED_TYPES",
+    "Design",
     "preset",
 ]
 

@@ -1,0 +1,153 @@
+"""The regular workspace (largest singularity-free square) and the RDW (largest square with ``k^-1 > kmin``).
+
+Two methods:
+
+``"paper"``
+    Steps 1-5 of Zein, Wenger and Chablat, section III: the initial centre M0 is the middle of the longest
+    singularity-free segment of the ``z = 0`` axis inside the workspace; the Chebyshev distance to the singular points
+    is maximised by Hooke-Jeeves; the RDW is grown in steps of the scan step inside the regular square, its centre
+    again optimised by Hooke-Jeeves.
+
+``"global"``
+    The largest square over the whole half-section.  The free region is rasterised on the section grid, every local
+    optimum of the chessboard distance transform within 1.5 grid steps of the best is a candidate, and each is refined
+    by a compass search on the exact distance to the obstacles (singular curve points, the level curve
+    ``k^-1 = kmin`` traced by marching squares on the grid, and the axis ``rho = 0``).  A basin whose optimum is at
+    least one grid step better than the grid suggests cannot be missed, so the result is global up to the
+    discretisation; its accuracy is measured by the convergence study (see the README).
+"""
+
+from __future__ import annotations
+
+import contourpy
+import numpy as np
+
+from .ik import section_ik
+from .kinematics import Kinematics
+from .section import HalfSection, point_conditioning
+from .singular import SingularCurves
+from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search
+
+__all__ = ["METHODS", "kinv_level_curve", "rdw_global", "rdw_paper", "regular_global", "regular_paper",
+           "z_axis_segment"]
+
+METHODS = ("global", "paper")
+EMPTY = Square(center=(float("nan"), float("nan")), edge=0.0)
+
+
+def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
+    """Grid nodes whose cell holds a singular point."""
+    h = section.spacing
+    col = np.rint((singular.rho - section.rho[0]) / h).astype(int)
+    row = np.rint((singular.z - section.z[0]) / h).astype(int)
+    ok = (col >= 0) & (col < len(section.rho)) & (row >= 0) & (row < len(section.z))
+    mask = np.zeros(section.count.shape, dtype=bool)
+    mask[row[ok], col[ok]] = True
+    return mask
+
+
+def kinv_level_curve(section: HalfSection, kmin: float, step: float | None = None) -> np.ndarray:
+    """Points of the level curve ``k^-1 = kmin`` of the section (marching squares), at most ``step`` apart."""
+    step = section.spacing / 16 if step is None else step
+    generator = contourpy.contour_generator(x=section.rho, y=section.z, z=section.kinv,
+                                            line_type=contourpy.LineType.Separate)
+    lines = generator.lines(kmin)
+    if not lines:
+        return np.empty((0, 2))
+    return np.concatenate([densify(line, step) for line in lines])
+
+
+def _largest(mask: np.ndarray, section: HalfSection, obstacles: Obstacles, tol: float) -> Square:
+    best = EMPTY
+    for row, col in grid_candidates(mask, section.spacing):
+        start = (section.rho[col], section.z[row])
+        center, half = pattern_search(obstacles.distance, start, section.spacing, tol)
+        if 2 * half > best.edge + 1e-12:
+            best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))
+    return best
+
+
+def regular_global(section: HalfSection, singular: SingularCurves, tol: float) -> Square:
+    """Largest singularity-free square inside the workspace, over the whole half-section."""
+    mask = (section.count > 0) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
+    return _largest(mask, section, Obstacles(singular.points), tol)
+
+
+def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol: float) -> Square:
+    """Largest singularity-free square whose points all have ``k^-1 > kmin``, over the whole half-section."""
+    mask = (section.kinv > kmin) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
+    if not mask.any():
+        return EMPTY
+    obstacles = Obstacles(np.concatenate([singular.points, kinv_level_curve(section, kmin)]))
+    return _largest(mask, section, obstacles, tol)
+
+
+# -- the paper's Steps 1-5 -----------------------------------------------------------------------------------------
+def z_axis_segment(section: HalfSection, singular: SingularCurves) -> tuple[float, float]:
+    """Step 1: the ends ``(A, B)`` (values of rho) of the longest singularity-free piece of ``z = 0`` in the workspace.
+
+    Crossings of the singular curves with ``z = 0`` are interpolated along the traced curves; singular points lying
+    on the axis itself count too, and so does ``rho = 0``.
+    """
+    crossings = [0.0, section.rho_max]
+    for line in singular.polylines():
+        z = line[:, 1]
+        on = np.flatnonzero(np.abs(z) <= 1e-12 * section.rho_max)
+        crossings += line[on, 0].tolist()
+        i = np.flatnonzero(np.sign(z[:-1]) * np.sign(z[1:]) < 0)
+        t = z[i] / (z[i] - z[i + 1])
+        crossings += (line[i, 0] + t * (line[i + 1, 0] - line[i, 0])).tolist()
+    cuts = np.unique(np.clip(crossings, 0.0, section.rho_max))
+    mids = (cuts[:-1] + cuts[1:]) / 2
+    _, _, count = section_ik(section.design, mids, np.zeros_like(mids))
+    lengths = np.where(count > 0, np.diff(cuts), -1.0)
+    if not len(lengths) or lengths.max() <= 0:
+        return float("nan"), float("nan")
+    k = int(np.argmax(lengths))
+    return float(cuts[k]), float(cuts[k + 1])
+
+
+def regular_paper(section: HalfSection, singular: SingularCurves, tol: float) -> tuple[Square, tuple[float, float]]:
+    """Steps 1-3: M0 on ``z = 0``, then Hooke-Jeeves on the centre of the largest singularity-free square.
+
+    Returns the square and M0.
+    """
+    a, b = z_axis_segment(section, singular)
+    if not np.isfinite(a):
+        return EMPTY, (float("nan"), 0.0)
+    m0 = np.array([(a + b) / 2, 0.0])
+    obstacles = Obstacles(singular.points)
+    design = section.design
+
+    def objective(c: np.ndarray) -> float:
+        _, _, n = section_ik(design, c[:1], c[1:])
+        return float(obstacles.distance(c[None])[0]) if n[0] > 0 else -1.0
+
+    start_step = max(float(obstacles.distance(m0[None])[0]) / 2, tol)
+    center, half = hooke_jeeves(objective, m0, start_step, tol)
+    return Square(center=(float(center[0]), float(center[1])), edge=2 * max(half, 0.0)), (float(m0[0]), 0.0)
+
+
+def rdw_paper(kinematics: Kinematics, regular: Square, kmin: float, scan: int) -> Square:
+    """Steps 4-5: scan the regular square with step ``eps = edge / scan``, grow the RDW square in steps of ``eps``
+    around its centre, and optimise the centre by Hooke-Jeeves.  The RDW stays inside the regular square."""
+    if regular.edge <= 0:
+        return EMPTY
+    eps = regular.edge / scan
+    points = regular.samples(scan + 1)
+    good = point_conditioning(kinematics, points[:, 0], points[:, 1]).best > kmin
+    bad = Obstacles(points[~good], wall=False)
+    middle = np.asarray(regular.center)
+
+    def edge_at(c: np.ndarray) -> float:
+        room = regular.half - np.abs(c - middle).max()
+        if room < 0:
+            return -1.0
+        steps_free = np.ceil(2 * bad.distance(c[None])[0] / eps) - 1  # a = m eps with a / 2 < distance
+        steps_room = np.floor(2 * room / eps + 1e-9)
+        return float(max(min(steps_free, steps_room), 0.0) * eps)
+
+    center, edge = hooke_jeeves(edge_at, middle, 4 * eps, eps / 8)
+    if edge <= 0:
+        return EMPTY
+    return Square(center=(float(center[0]), float(center[1])), edge=edge)

@@ -1,0 +1,178 @@
+"""Singular curves: ``det J = 0`` in joint space ``(theta2, theta3)`` and their images in the half-section.
+
+For fixed theta3, ``det J / (-d4) = A c2 + B s2 + C`` with ``A = (c3 r2 - d3 s3) u``, ``B = (c3 r2 - d3 s3) r3``,
+``C = -d2 s3 u`` and ``u = d3 + d4 c3``: each theta3 gives its theta2 in closed form (two branches).  The theta3
+samples are refined adaptively until consecutive points of a branch are closer than ``spacing`` in the section, and
+turning points (where the two branches meet) are located by bisection.  Values of theta3 at which det J vanishes for
+every theta2 (whole lines of singular configurations) are found analytically and sampled along theta2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .design import Design
+from .kinematics import det_jacobian, planar_position
+
+__all__ = ["SingularCurves", "det_theta2_coefficients", "singular_curves"]
+
+
+def det_theta2_coefficients(design: Design, theta3):
+    """``(A, B, C)`` with ``det J = -d4 (A cos theta2 + B sin theta2 + C)`` at the given theta3."""
+    c3, s3 = np.cos(theta3), np.sin(theta3)
+    u = design.d3 + design.d4 * c3
+    lead = c3 * design.r2 - design.d3 * s3
+    return lead * u, lead * design.r3, -design.d2 * s3 * u
+
+
+def _branches(design: Design, theta3: np.ndarray) -> np.ndarray:
+    """theta2 of the two branches at each theta3, shape (n, 2), NaN where det J has no root in theta2."""
+    a, b, c = det_theta2_coefficients(design, theta3)
+    amp = np.hypot(a, b)
+    ratio = np.divide(-c, amp, out=np.full_like(amp, np.inf), where=amp > 1e-14 * design.length_scale ** 2)
+    ok = np.abs(ratio) <= 1.0
+    phase = np.arctan2(b, a)
+    delta = np.arccos(np.clip(ratio, -1.0, 1.0))
+    out = np.stack([phase + delta, phase - delta], axis=1)
+    out[~ok] = np.nan
+    return out
+
+
+def _image(design: Design, theta2, theta3):
+    x, y, z = planar_position(design, theta2, theta3)
+    return np.hypot(x, y), z
+
+
+def _line_theta3(design: Design) -> list[float]:
+    """theta3 values where det J = 0 for every theta2 (A = B = C = 0)."""
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    candidates = [0.0, np.pi]  # s3 = 0
+    if r2 or d3:
+        base = np.arctan2(r2, d3)  # c3 r2 - d3 s3 = 0
+        candidates += [base, base + np.pi]
+    if d3 <= d4:
+        base = np.arccos(-d3 / d4)  # u = 0
+        candidates += [base, -base]
+    lines = []
+    for t in candidates:
+        t = float(np.mod(t + np.pi, 2 * np.pi) - np.pi)
+        a, b, c = det_theta2_coefficients(design, t)
+        if max(abs(a), abs(b), abs(c)) <= 1e-12 * design.length_scale ** 2:
+            lines.append(t)
+    return sorted(set(np.round(lines, 14).tolist()))
+
+
+@dataclass(frozen=True)
+class SingularCurves:
+    """Points on the singular curves, in joint space and in the half-section.
+
+    Attributes
+    ----------
+    theta2, theta3 : numpy.ndarray, shape (n,)
+        Singular configurations (``|det J|`` at round-off level).
+    rho, z : numpy.ndarray, shape (n,)
+        Their images in the half-section.
+    branch : numpy.ndarray of int, shape (n,)
+        Which traced curve each point belongs to; points of one branch are in tracing order.
+    spacing : float
+        Largest gap between consecutive points of a branch in the section (except across a wrap), the accuracy of
+        distances measured to this point set.
+    """
+
+    theta2: np.ndarray
+    theta3: np.ndarray
+    rho: np.ndarray
+    z: np.ndarray
+    branch: np.ndarray
+    spacing: float
+
+    @property
+    def points(self) -> np.ndarray:
+        """``(n, 2)`` array of ``(rho, z)``."""
+        return np.column_stack([self.rho, self.z])
+
+    def polylines(self, gap: float | None = None) -> list[np.ndarray]:
+        """The curves as ``(m, 2)`` polylines in the section, split wherever consecutive points are far apart."""
+        gap = 3 * self.spacing if gap is None else gap
+        lines = []
+        for b in np.unique(self.branch):
+            pts = self.points[self.branch == b]
+            if len(pts) == 0:
+                continue
+            cut = np.flatnonzero(np.abs(np.diff(pts, axis=0)).max(axis=1) > gap) + 1
+            lines += [p for p in np.split(pts, cut) if len(p) > 1]
+        return lines
+
+
+def singular_curves(design: Design, spacing: float, initial: int = 1024, max_levels: int = 40) -> SingularCurves:
+    """Trace the singular curves of ``design`` with points at most ``spacing`` apart in the half-section.
+
+    Parameters
+    ----------
+    design : Design
+    spacing : float
+        Target largest gap between consecutive points (length units).
+    initial : int
+        Number of uniform theta3 samples before refinement.
+    max_levels : int
+        Refinement levels (each may halve every interval that is still too coarse).
+
+    Returns
+    -------
+    SingularCurves
+    """
+    # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
+    t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
+    t2 = _branches(design, t3)
+    rho, z = _image(design, t2, t3[:, None])
+    min_width = 1e-12
+    for _ in range(max_levels):
+        has = np.isfinite(t2)
+        gap = np.hypot(np.diff(rho, axis=0), np.diff(z, axis=0))
+        cross = np.hypot(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1])  # the branches may swap labels
+        coarse = (has[1:] & has[:-1]) & (np.minimum(gap, cross) > spacing)
+        # Across a turning point the two branches meet: refine until, at the sample that has roots, they are close.
+        across = np.hypot(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1])
+        across = np.where(has.all(axis=1), across, 0.0)
+        turning = (has[1:] ^ has[:-1]).any(axis=1) & (np.maximum(across[1:], across[:-1]) > spacing / 2)
+        split = np.flatnonzero((coarse.any(axis=1) | turning) & (np.diff(t3) > min_width))
+        if not len(split):
+            break
+        mid = (t3[split] + t3[split + 1]) / 2
+        mid_t2 = _branches(design, mid)
+        mid_rho, mid_z = _image(design, mid_t2, mid[:, None])
+        t3 = np.insert(t3, split + 1, mid)
+        t2 = np.insert(t2, split + 1, mid_t2, axis=0)
+        rho = np.insert(rho, split + 1, mid_rho, axis=0)
+        z = np.insert(z, split + 1, mid_z, axis=0)
+    # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
+    direct = np.nansum(np.hypot(np.diff(rho, axis=0), np.diff(z, axis=0)), axis=1)
+    crossed = np.nansum(np.hypot(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]), axis=1)
+    parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
+    t2[parity] = t2[parity, ::-1]
+    theta2 = [t2[:, 0], t2[:, 1]]
+    theta3 = [t3, t3]
+    branch = [np.zeros(len(t3), int), np.ones(len(t3), int)]
+    # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing.
+    for k, t in enumerate(_line_theta3(design)):
+        speed = np.hypot(design.d3 + design.d4 * np.cos(t), design.r3)  # |dP/dtheta2| along the line
+        n_line = int(np.ceil(2 * np.pi * speed / spacing)) + 2
+        line = np.linspace(-np.pi, np.pi, n_line)
+        theta2.append(line)
+        theta3.append(np.full(n_line, t))
+        branch.append(np.full(n_line, 2 + k))
+    theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
+    keep = np.isfinite(theta2)
+    theta2 = np.mod(theta2[keep] + np.pi, 2 * np.pi) - np.pi
+    theta3, branch = theta3[keep], branch[keep]
+    rho, z = _image(design, theta2, theta3)
+    steps = np.hypot(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
+    achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
+    return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0))
+
+
+def is_singular(design: Design, theta2, theta3, tol: float = 1e-9) -> np.ndarray:
+    """True where ``|det J|`` is below ``tol`` times ``d4`` times the squared length scale."""
+    return np.abs(det_jacobian(design, theta2, theta3)) <= tol * design.d4 * design.length_scale ** 2

@@ -1,0 +1,235 @@
+"""Largest axis-aligned squares among obstacles: pure geometry on arrays, no kinematics.
+
+The half-edge of the largest square centred at ``c`` that avoids a set of obstacle points is the Chebyshev
+(infinity-norm) distance from ``c`` to the nearest obstacle (the paper's eq. 2-3).  These helpers compute it with a
+KD-tree in the infinity norm, find candidate centres on a grid with a chessboard distance transform, and refine them
+with a pattern search (or the paper's Hooke-Jeeves scheme).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import distance_transform_cdt, maximum_filter
+from scipy.spatial import cKDTree
+
+__all__ = [
+    "Obstacles",
+    "Square",
+    "densify",
+    "grid_candidates",
+    "hooke_jeeves",
+    "pattern_search",
+]
+
+
+@dataclass(frozen=True)
+class Square:
+    """An axis-aligned square of the half-section.
+
+    Attributes
+    ----------
+    center : tuple of float
+        ``(rho, z)`` of the centre.
+    edge : float
+        Edge length (0 for an empty square).
+    """
+
+    center: tuple[float, float]
+    edge: float
+
+    @property
+    def half(self) -> float:
+        return self.edge / 2.0
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(rho_min, rho_max, z_min, z_max)``."""
+        r, z = self.center
+        return r - self.half, r + self.half, z - self.half, z + self.half
+
+    def contains(self, square: Square, tol: float = 0.0) -> bool:
+        """True when ``square`` lies inside this one (within ``tol``)."""
+        a, b = self.bounds, square.bounds
+        return a[0] - tol <= b[0] and b[1] <= a[1] + tol and a[2] - tol <= b[2] and b[3] <= a[3] + tol
+
+    def samples(self, n: int) -> np.ndarray:
+        """``n x n`` points on a regular grid covering the closed square, edges included: ``(n*n, 2)``."""
+        r0, r1, z0, z1 = self.bounds
+        rr, zz = np.meshgrid(np.linspace(r0, r1, n), np.linspace(z0, z1, n))
+        return np.column_stack([rr.ravel(), zz.ravel()])
+
+    def perimeter(self, n: int) -> np.ndarray:
+        """``4 (n - 1)`` points evenly spread along the boundary: ``(m, 2)``."""
+        r0, r1, z0, z1 = self.bounds
+        t = np.linspace(0.0, 1.0, n)[:-1]
+        sides = [np.column_stack([r0 + (r1 - r0) * t, np.full_like(t, z0)]),
+                 np.column_stack([np.full_like(t, r1), z0 + (z1 - z0) * t]),
+                 np.column_stack([r1 - (r1 - r0) * t, np.full_like(t, z1)]),
+                 np.column_stack([np.full_like(t, r0), z1 - (z1 - z0) * t])]
+        return np.concatenate(sides)
+
+
+def densify(polyline: np.ndarray, step: float) -> np.ndarray:
+    """Points along ``polyline`` (``(m, 2)``) no more than ``step`` apart, the vertices included."""
+    polyline = np.asarray(polyline, dtype=float)
+    if len(polyline) < 2:
+        return polyline
+    seg = np.diff(polyline, axis=0)
+    n = np.maximum(np.ceil(np.abs(seg).max(axis=1) / step).astype(int), 1)
+    t = np.concatenate([np.arange(k) / k for k in n])
+    start = np.repeat(polyline[:-1], n, axis=0)
+    return np.concatenate([start + np.repeat(seg, n, axis=0) * t[:, None], polyline[-1:]])
+
+
+class Obstacles:
+    """Obstacle points in the half-section, plus the first axis ``rho = 0`` as a wall.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        ``(rho, z)`` of the obstacles.
+    wall : bool
+        Treat the line ``rho = 0`` as an obstacle (squares stay in ``rho >= 0``).
+    """
+
+    def __init__(self, points, wall: bool = True) -> None:
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.points = pts
+        self.wall = wall
+        self._tree = cKDTree(pts) if len(pts) else None
+
+    def distance(self, centers) -> np.ndarray:
+        """Chebyshev distance from each centre to the nearest obstacle: the largest free half-edge."""
+        centers = np.atleast_2d(np.asarray(centers, dtype=float))
+        out = np.full(len(centers), np.inf)
+        if self._tree is not None:
+            out, _ = self._tree.query(centers, k=1, p=np.inf)
+        if self.wall:
+            out = np.minimum(out, np.maximum(centers[:, 0], 0.0))
+        return out
+
+    def nearest(self, center, k: int = 4) -> np.ndarray:
+        """The ``k`` obstacle points nearest to ``center`` (the contacts of a locally largest square)."""
+        if self._tree is None:
+            return np.empty((0, 2))
+        _, idx = self._tree.query(np.asarray(center, float), k=min(k, len(self.points)), p=np.inf)
+        return self.points[np.atleast_1d(idx)]
+
+
+def grid_candidates(mask: np.ndarray, spacing: float, slack: float = 1.5, most: int = 8) -> list[tuple[int, int]]:
+    """Grid nodes that may be centres of the largest square of ``True`` cells.
+
+    The chessboard distance transform gives every free node its distance to the nearest blocked node; nodes within
+    ``slack`` steps of the best that are local maxima are returned, best first (at most ``most``).
+
+    Returns
+    -------
+    list of (row, column)
+    """
+    if not mask.any():
+        return []
+    dist = distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1].astype(float)
+    best = dist.max()
+    peaks = (dist == maximum_filter(dist, size=3)) & (dist >= best - slack) & mask
+    rows, cols = np.nonzero(peaks)
+    order = np.lexsort((cols, rows, -dist[rows, cols]))
+    chosen: list[tuple[int, int]] = []
+    for i in order:
+        node = (int(rows[i]), int(cols[i]))
+        if all(max(abs(node[0] - a), abs(node[1] - b)) > 2 for a, b in chosen):
+            chosen.append(node)
+        if len(chosen) == most:
+            break
+    return chosen
+
+
+#: Sixteen compass directions (every 22.5 degrees), scaled to unit Chebyshev length.
+_ANGLES = np.arange(16) * np.pi / 8
+_DIRECTIONS = np.column_stack([np.cos(_ANGLES), np.sin(_ANGLES)])
+_DIRECTIONS /= np.abs(_DIRECTIONS).max(axis=1, keepdims=True)
+_DIRECTIONS[np.abs(_DIRECTIONS) < 1e-15] = 0.0
+
+
+def pattern_search(distance: Callable[[np.ndarray], np.ndarray], start, step: float, tol: float,
+                   max_iter: int = 500) -> tuple[np.ndarray, float]:
+    """Maximise a free half-edge ``distance(c)`` over centres ``c`` by a compass search in sixteen directions.
+
+    A move is accepted only if it is shorter than the current half-edge, so the centre never leaves the free
+    region it starts in (the square around it is free, and the new centre lies inside that square).
+
+    Returns
+    -------
+    center : numpy.ndarray, shape (2,)
+    half_edge : float
+    """
+    center = np.asarray(start, dtype=float)
+    value = float(distance(center[None])[0])
+    for _ in range(max_iter):
+        if step < tol:
+            break
+        probes = center + step * _DIRECTIONS
+        values = distance(probes)
+        k = int(np.argmax(values))
+        if values[k] > value and step < value:
+            center, value = probes[k], float(values[k])
+        else:
+            step /= 2.0
+    return center, value
+
+
+def hooke_jeeves(objective: Callable[[np.ndarray], float], start, step: float, tol: float,
+                 max_iter: int = 2000) -> tuple[np.ndarray, float]:
+    """Maximise ``objective`` by Hooke and Jeeves' pattern search (exploratory moves, then pattern moves).
+
+    Parameters
+    ----------
+    objective : callable
+        ``f(x) -> float`` for ``x`` of shape ``(2,)``.
+    start : array_like
+    step : float
+        Initial exploratory step.
+    tol : float
+        Stop when the step is below ``tol``.
+
+    Returns
+    -------
+    x : numpy.ndarray
+    value : float
+
+    References
+    ----------
+    R. Hooke and T. A. Jeeves, "Direct search solution of numerical and statistical problems", J. ACM 8 (1961).
+    """
+
+    def explore(base: np.ndarray, value: float, h: float) -> tuple[np.ndarray, float]:
+        x = base.copy()
+        for i in range(len(x)):
+            for sign in (1.0, -1.0):
+                trial = x.copy()
+                trial[i] += sign * h
+                f = objective(trial)
+                if f > value:
+                    x, value = trial, f
+                    break
+        return x, value
+
+    base = np.asarray(start, dtype=float)
+    best = objective(base)
+    evaluations = 0
+    while step >= tol and evaluations < max_iter:
+        evaluations += 1
+        x, value = explore(base, best, step)
+        if value > best:
+            while evaluations < max_iter:  # pattern moves along the improving direction
+                evaluations += 1
+                pattern = x + (x - base)
+                base, best = x, value
+                x, value = explore(pattern, objective(pattern), step)
+                if value <= best:
+                    break
+        else:
+            step /= 2.0
+    return base, float(best)
