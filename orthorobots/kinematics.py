@@ -50,7 +50,7 @@ def planar_jacobian(design: Design, theta2, theta3) -> np.ndarray:
     x = design.d2 + c2 * u + design.r3 * s2
     y = design.r2 + s3 * design.d4
     z = -s2 * u + design.r3 * c2
-    jac = np.empty(theta2.shape + (3, 3))
+    jac = np.empty((*theta2.shape, 3, 3))
     jac[..., 0, 0], jac[..., 1, 0], jac[..., 2, 0] = -y, x, 0.0
     jac[..., 0, 1], jac[..., 1, 1], jac[..., 2, 1] = z, 0.0, -(x - design.d2)
     jac[..., 0, 2], jac[..., 1, 2], jac[..., 2, 2] = -c2 * s3 * design.d4, c3 * design.d4, s2 * s3 * design.d4

@@ -47,7 +47,7 @@ def _image(design: Design, theta2, theta3):
 
 def _line_theta3(design: Design) -> list[float]:
     """theta3 values where det J = 0 for every theta2 (A = B = C = 0)."""
-    d2, d3, r2, r3, d4 = design.as_tuple()
+    _d2, d3, r2, _r3, d4 = design.as_tuple()
     candidates = [0.0, np.pi]  # s3 = 0
     if r2 or d3:
         base = np.arctan2(r2, d3)  # c3 r2 - d3 s3 = 0
