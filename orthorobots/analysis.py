@@ -157,6 +157,14 @@ def _polish_rdw(kinematics: Kinematics, square: Square, kmin: float, singular_fr
     return Square(center=square.center, edge=2 * lo) if lo > 0 else EMPTY
 
 
+def _conservative(square: Square, singular: SingularCurves) -> Square:
+    """Shrink a singularity-free square by the spacing of the singular points: the distance to a point cloud may
+    exceed the distance to the curve through it by half the spacing on each side."""
+    if square.edge <= 0:
+        return square
+    return Square(center=square.center, edge=max(square.edge - singular.spacing, 0.0))
+
+
 def analyze(design: Design, kmin: float = DEFAULT_KMIN, method: str = "global",
             resolution: int = DEFAULT_RESOLUTION, backend: str = "pinocchio", scan: int = DEFAULT_SCAN) -> Analysis:
     """Compute the half-section, singular curves, regular workspace, RDW and eta of ``design``.
@@ -196,9 +204,7 @@ def analyze(design: Design, kmin: float = DEFAULT_KMIN, method: str = "global",
     m0 = ((a + b) / 2, 0.0)
     if method == "global":
         sing = Obstacles(singular.points)
-        regular = regular_global(section, singular, tol)
-        if regular.edge > 0:  # conservative: the point cloud may overestimate distances by half its spacing
-            regular = Square(center=regular.center, edge=max(regular.edge - singular.spacing, 0.0))
+        regular = _conservative(regular_global(section, singular, tol), singular)
         rdw = rdw_global(section, singular, kmin, tol)
         if rdw.edge > 0:
             free = float(sing.distance(np.asarray(rdw.center)[None])[0]) - singular.spacing / 2
@@ -206,6 +212,7 @@ def analyze(design: Design, kmin: float = DEFAULT_KMIN, method: str = "global",
         tolerance = float(tol + singular.spacing)
     else:
         regular, m0 = regular_paper(section, singular, tol)
+        regular = _conservative(regular, singular)
         rdw = rdw_paper(kinematics, regular, kmin, scan)
         tolerance = float(regular.edge / scan) if regular.edge > 0 else 0.0
     return Analysis(design=design, kmin=float(kmin), method=method, backend=backend, resolution=resolution,

@@ -1,0 +1,226 @@
+"""Command line: ``orthorobots urdf|analyze|sweep|reproduce|show ...``.
+
+Bad values give a one-line message on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from . import __version__
+from .design import PARAMETERS, PRESETS, Design, preset
+from .exceptions import OrthorobotsError
+
+__all__ = ["main"]
+
+
+# -- typed argument validators -------------------------------------------------------------------------------------
+def _length(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (a length >= 0)") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a finite length >= 0")
+    return value
+
+
+def _positive_length(text: str) -> float:
+    value = _length(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: d4 > 0 (with d4 = 0 the robot is always singular)")
+    return value
+
+
+def _kmin(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (0 < kmin < 1)") from None
+    if not (math.isfinite(value) and 0 < value < 1):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: 0 < kmin < 1")
+    return value
+
+
+def _int_range(low: int, high: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer ({low} to {high})") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value} is not allowed: an integer from {low} to {high}")
+        return value
+
+    return parse
+
+
+def _preset_name(text: str) -> str:
+    if text not in PRESETS:
+        raise argparse.ArgumentTypeError(f"unknown preset {text!r}; available: {', '.join(PRESETS)}")
+    return text
+
+
+# -- shared options ------------------------------------------------------------------------------------------------
+def _add_design_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("design (DH lengths, modified DH; unset lengths are 0)")
+    for name in PARAMETERS:
+        group.add_argument(f"--{name}", type=_positive_length if name == "d4" else _length, default=None, metavar="L",
+                           help=f"length {name}" + (" (> 0, required unless --preset)" if name == "d4" else ""))
+    group.add_argument("--preset", type=_preset_name, default=None, metavar="NAME",
+                       help=f"one of the paper's designs: {', '.join(PRESETS)}")
+
+
+def _design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Design:
+    given = {name: getattr(args, name) for name in PARAMETERS if getattr(args, name) is not None}
+    if args.preset is not None:
+        if given:
+            parser.error(f"--preset cannot be combined with --{', --'.join(given)}")
+        return preset(args.preset)
+    if "d4" not in given:
+        parser.error("--d4 is required (d4 > 0), or give --preset NAME")
+    return Design(**given)
+
+
+def _add_analysis_options(parser: argparse.ArgumentParser) -> None:
+    from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, DEFAULT_SCAN
+    from .kinematics import BACKENDS
+    from .rdw import METHODS
+
+    parser.add_argument("--kmin", type=_kmin, default=DEFAULT_KMIN, help="bound on k^-1 in the RDW (default 0.25)")
+    parser.add_argument("--method", choices=METHODS, default="global", help="square search (default global)")
+    parser.add_argument("--resolution", type=_int_range(16, 4096), default=DEFAULT_RESOLUTION,
+                        help=f"grid steps across the reach (default {DEFAULT_RESOLUTION})")
+    parser.add_argument("--scan", type=_int_range(4, 2000), default=DEFAULT_SCAN,
+                        help=f"scan steps across the regular square, paper method (default {DEFAULT_SCAN})")
+    parser.add_argument("--backend", choices=BACKENDS, default="pinocchio",
+                        help="source of the Jacobians (default pinocchio)")
+
+
+# -- commands ------------------------------------------------------------------------------------------------------
+def _cmd_urdf(args, parser) -> int:
+    from .urdf import urdf_string
+
+    if args.list_presets:
+        for name, design in PRESETS.items():
+            lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
+            print(f"{name:10s} {lengths:30s} {design.describe_type()}")
+        return 0
+    design = _design_from(args, parser)
+    text = urdf_string(design, name=args.name)
+    if args.output in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        Path(args.output).write_text(text, encoding="utf-8")
+        print(f"wrote {args.output} ({design.describe_type()})", file=sys.stderr)
+    return 0
+
+
+def format_analysis(result) -> str:
+    """The readable table ``orthorobots analyze`` prints (the same numbers as ``--json``)."""
+    d = result.to_dict()
+    lengths = "  ".join(f"{k}={v:g}" for k, v in d["design"].items())
+
+    def sq(s):
+        if s["edge"] == 0:
+            return "empty"
+        return f"edge {s['edge']:.4f}  centre (rho, z) = ({s['center'][0]:.4f}, {s['center'][1]:.4f})"
+
+    rows = [
+        ("design", lengths),
+        ("classification", d["classification"]),
+        ("method / backend", f"{d['method']} / {d['backend']}  (resolution {d['resolution']})"),
+        ("kmin", f"{d['kmin']:g}"),
+        ("rho_max", f"{d['rho_max']:.4f}"),
+        ("M0 (Step 1)", f"({d['m0'][0]:.4f}, {d['m0'][1]:.4f})"),
+        ("regular square", sq(d["regular"])),
+        ("RDW square", sq(d["rdw"])),
+        ("eta = a_RDW / rho_max", f"{d['eta']:.4f}"),
+        ("a_regular / rho_max", f"{d['regular_ratio']:.4f}"),
+        ("tolerance (half-edge)", f"{d['tolerance']:.2g}"),
+        ("k^-1 spread over IK sols", f"{d['kinv_spread_over_solutions']:.3g}"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _cmd_analyze(args, parser) -> int:
+    from .analysis import analyze
+
+    design = _design_from(args, parser)
+    result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution,
+                     backend=args.backend, scan=args.scan)
+    payload = result.to_dict()
+    certificate = None
+    if args.certify:
+        from .certificate import certify
+
+        certificate = certify(result)
+        payload["certificate"] = {"passed": certificate.passed, "checks": certificate.checks,
+                                  "details": certificate.details}
+    if args.json:
+        print(json.dumps(payload, indent=2))
+    else:
+        print(format_analysis(result))
+        if certificate is not None:
+            print("certificate:", "PASSED" if certificate.passed else "FAILED")
+            print(certificate.summary())
+    if args.plot:
+        from .plotting import plot_section, save_figure
+
+        path = save_figure(plot_section(result), args.plot)
+        print(f"wrote {path}", file=sys.stderr)
+    return 0 if certificate is None or certificate.passed else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="orthorobots", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("urdf", help="write the URDF of a design")
+    _add_design_options(p)
+    p.add_argument("-o", "--output", default=None, metavar="PATH", help="output file (default: standard output)")
+    p.add_argument("--name", default="orthogonal_3r", help="robot name in the URDF")
+    p.add_argument("--list-presets", action="store_true", help="list the preset designs and exit")
+    p.set_defaults(func=_cmd_urdf, parser=p)
+
+    p = sub.add_parser("analyze", help="half-section, regular workspace, RDW and eta of a design")
+    _add_design_options(p)
+    _add_analysis_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", default=None, metavar="PNG", help="draw the half-section (paper Figs. 4-6)")
+    p.add_argument("--certify", action="store_true", help="check the squares independently with Pinocchio")
+    p.set_defaults(func=_cmd_analyze, parser=p)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return parser
+
+
+_EXTRA_COMMANDS: list = []
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``orthorobots`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args, args.parser) or 0)
+    except OrthorobotsError as error:
+        print(f"orthorobots {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. piped into head
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print("orthorobots: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""Figures (matplotlib): the half-section like the paper's Figures 4-6, and iso-eta maps like its Figures 7-11.
+
+The only module that imports matplotlib; it uses the non-interactive Agg canvas, so it works without a display.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from .analysis import Analysis
+
+__all__ = ["plot_section", "save_figure"]
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
+    """Save ``fig`` as a PNG (or any format matplotlib infers from the suffix)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    return path
+
+
+def plot_section(analysis: Analysis, title: str | None = None, kinv_levels=(0.25, 0.5, 0.75)) -> Figure:
+    """The half-section of an analysis: reachable region shaded by the number of IK solutions, singular curves,
+    iso-``k^-1`` lines, the largest singularity-free square hatched, the RDW square filled, the centres marked."""
+    sec = analysis.section
+    fig = Figure(figsize=(6.4, 6.0))
+    ax = fig.add_subplot()
+    ax.contourf(sec.rho, sec.z, sec.count, levels=[0.5, 2.5, 4.5], colors=["#e4e4e4", "#c4c4c4"])
+    ax.set_aspect("equal")
+    contour = ax.contour(sec.rho, sec.z, sec.kinv, levels=list(kinv_levels), colors="tab:blue", linewidths=0.6,
+                         linestyles="dotted")
+    ax.clabel(contour, fmt="k⁻¹=%.2f", fontsize=6)
+    for i, line in enumerate(analysis.singular.polylines()):
+        ax.plot(line[:, 0], line[:, 1], color="tab:red", linewidth=1.0, label="singular curves" if i == 0 else None)
+    reg, rdw = analysis.regular, analysis.rdw
+    if reg.edge > 0:
+        r0, _, z0, _ = reg.bounds
+        ax.add_patch(Rectangle((r0, z0), reg.edge, reg.edge, fill=False, hatch="///", edgecolor="black",
+                               linewidth=1.0, label=f"regular square, edge {reg.edge:.3f}"))
+        ax.plot(*reg.center, marker="+", color="black", markersize=9)
+    if rdw.edge > 0:
+        r0, _, z0, _ = rdw.bounds
+        ax.add_patch(Rectangle((r0, z0), rdw.edge, rdw.edge, facecolor="tab:blue", alpha=0.45, edgecolor="navy",
+                               label=f"RDW (k⁻¹ > {analysis.kmin:g}), edge {rdw.edge:.3f}"))
+        ax.plot(*rdw.center, marker="x", color="navy", markersize=8)
+    if np.isfinite(analysis.m0[0]):
+        ax.plot(*analysis.m0, marker="o", color="tab:orange", markersize=5, linestyle="none", label="M0 (Step 1)")
+    ax.set_xlim(-0.02 * sec.rho_max, sec.rho_max * 1.05)
+    ax.set_ylim(-sec.z_max * 1.05, sec.z_max * 1.05)
+    ax.set_xlabel("ρ = √(x² + y²)")
+    ax.set_ylabel("z")
+    d = analysis.design.as_dict()
+    params = ", ".join(f"{k}={v:g}" for k, v in d.items() if v)
+    kind = analysis.design.type or "no type"
+    ax.set_title(title or f"{kind}: {params}\nη = {analysis.eta:.3f} ({analysis.method}), ρmax = {analysis.rho_max:.3f}",
+                 fontsize=10)
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    ax.grid(alpha=0.2)
+    return fig
