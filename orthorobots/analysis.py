@@ -142,19 +142,21 @@ def _polish_rdw(kinematics: Kinematics, square: Square, kmin: float, singular_fr
 
     def ok(half: float) -> bool:
         probe = Square(center=square.center, edge=2 * half)
-        pts = np.concatenate([probe.perimeter(129), probe.samples(17)])
+        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
         return bool(np.all(point_conditioning(kinematics, pts[:, 0], pts[:, 1]).best > kmin + POLISH_MARGIN))
 
     hi = min(square.half, singular_free)
     if ok(hi):
         return Square(center=square.center, edge=2 * hi)
-    lo = 0.0
-    for _ in range(40):
+    lo = 0.98 * hi  # the search is accurate to far better than 2 %: start the bisection close
+    while not ok(lo):
+        hi, lo = lo, lo / 2
+        if lo < 1e-9 * max(abs(center).max(), 1.0):
+            return EMPTY
+    while hi - lo > 1e-5 * hi:
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-        if hi - lo < 1e-7 * max(abs(center).max(), 1.0):
-            break
-    return Square(center=square.center, edge=2 * lo) if lo > 0 else EMPTY
+    return Square(center=square.center, edge=2 * lo)
 
 
 def _conservative(square: Square, singular: SingularCurves) -> Square:

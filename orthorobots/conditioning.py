@@ -32,9 +32,13 @@ def singular_values(jacobians: np.ndarray) -> np.ndarray:
     array([3., 2., 1.])
     """
     jac = np.asarray(jacobians, dtype=float)
-    gram = np.einsum("...ki,...kj->...ij", jac, jac)
-    a11, a22, a33 = gram[..., 0, 0], gram[..., 1, 1], gram[..., 2, 2]
-    a12, a13, a23 = gram[..., 0, 1], gram[..., 0, 2], gram[..., 1, 2]
+    c0, c1, c2 = jac[..., :, 0], jac[..., :, 1], jac[..., :, 2]
+
+    def dot(u, v):
+        return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+    a11, a22, a33 = dot(c0, c0), dot(c1, c1), dot(c2, c2)  # the entries of J^T J
+    a12, a13, a23 = dot(c0, c1), dot(c0, c2), dot(c1, c2)
     q = (a11 + a22 + a33) / 3.0
     p1 = a12 * a12 + a13 * a13 + a23 * a23
     p2 = (a11 - q) ** 2 + (a22 - q) ** 2 + (a33 - q) ** 2 + 2.0 * p1

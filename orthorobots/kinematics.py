@@ -87,7 +87,10 @@ def tip_position(design: Design, q) -> np.ndarray:
 def tip_jacobian(design: Design, q) -> np.ndarray:
     """Positional Jacobians (LOCAL_WORLD_ALIGNED) for configurations ``q`` of shape ``(..., 3)``: ``(..., 3, 3)``."""
     q = np.asarray(q, dtype=float)
-    return _rotate_z(q[..., 0], planar_jacobian(design, q[..., 1], q[..., 2]))
+    planar = planar_jacobian(design, q[..., 1], q[..., 2])
+    if not np.any(q[..., 0]):  # theta1 = 0 everywhere: the half-section's case
+        return planar
+    return _rotate_z(q[..., 0], planar)
 
 
 # -- the interface -------------------------------------------------------------------------------------------------

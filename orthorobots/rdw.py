@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contourpy
 import numpy as np
+from scipy.ndimage import distance_transform_cdt
 
 from .ik import section_ik
 from .kinematics import Kinematics
@@ -57,11 +58,29 @@ def kinv_level_curve(section: HalfSection, kmin: float, step: float | None = Non
     return np.concatenate([densify(line, step) for line in lines])
 
 
-def _largest(mask: np.ndarray, section: HalfSection, obstacles: Obstacles, tol: float) -> Square:
+def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np.ndarray, float]:
+    """Every k-th singular point along each traced branch (ends kept), about a quarter grid step apart."""
+    k = max(1, int(section.spacing / 4 / max(singular.spacing, 1e-300)))
+    keep = np.zeros(len(singular.rho), dtype=bool)
+    for b in np.unique(singular.branch):
+        idx = np.flatnonzero(singular.branch == b)
+        keep[idx[::k]] = True
+        keep[idx[-1]] = True
+    return singular.points[keep], k * singular.spacing
+
+
+def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Obstacles, coarse_gap: float,
+             tol: float) -> Square:
+    """Refine every grid candidate on the coarse obstacle set, then polish the result on the fine one."""
     best = EMPTY
-    for row, col in grid_candidates(mask, section.spacing):
+    h = section.spacing
+    dist = distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1]
+    for row, col in grid_candidates(mask, h):
+        if (dist[row, col] + 1.5) * h < best.half:  # this basin cannot beat the best found so far
+            continue
         start = (section.rho[col], section.z[row])
-        center, half = pattern_search(obstacles.distance, start, section.spacing, tol)
+        center, half = pattern_search(coarse, start, h, tol)
+        center, half = pattern_search(fine, center, max(coarse_gap, 2 * tol), tol)
         if 2 * half > best.edge + 1e-12:
             best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))
     return best
@@ -70,7 +89,8 @@ def _largest(mask: np.ndarray, section: HalfSection, obstacles: Obstacles, tol: 
 def regular_global(section: HalfSection, singular: SingularCurves, tol: float) -> Square:
     """Largest singularity-free square inside the workspace, over the whole half-section."""
     mask = (section.count > 0) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
-    return _largest(mask, section, Obstacles(singular.points), tol)
+    coarse, gap = _coarse_singular(section, singular)
+    return _largest(mask, section, Obstacles(coarse), Obstacles(singular.points), gap, tol)
 
 
 def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol: float) -> Square:
@@ -78,8 +98,10 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
     mask = (section.kinv > kmin) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
     if not mask.any():
         return EMPTY
-    obstacles = Obstacles(np.concatenate([singular.points, kinv_level_curve(section, kmin)]))
-    return _largest(mask, section, obstacles, tol)
+    coarse, gap = _coarse_singular(section, singular)
+    coarse = Obstacles(np.concatenate([coarse, kinv_level_curve(section, kmin, section.spacing / 4)]))
+    fine = Obstacles(np.concatenate([singular.points, kinv_level_curve(section, kmin)]))
+    return _largest(mask, section, coarse, fine, max(gap, section.spacing / 4), tol)
 
 
 # -- the paper's Steps 1-5 -----------------------------------------------------------------------------------------

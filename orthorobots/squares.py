@@ -95,11 +95,22 @@ class Obstacles:
         Treat the line ``rho = 0`` as an obstacle (squares stay in ``rho >= 0``).
     """
 
+    #: Up to this many points, distances are computed by brute force (faster than a tree query).
+    BRUTE_FORCE = 2048
+
     def __init__(self, points, wall: bool = True) -> None:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         self.points = pts
         self.wall = wall
-        self._tree = cKDTree(pts) if len(pts) else None
+        self._tree = cKDTree(pts) if len(pts) > self.BRUTE_FORCE else None
+
+    def shell(self, center, inner: float, outer: float) -> Obstacles:
+        """The obstacles at Chebyshev distance ``inner`` to ``outer`` from ``center`` (a cheaper set for a local
+        search: when no obstacle is nearer than ``inner``, probes within ``(outer - inner) / 2`` of ``center`` have
+        their nearest obstacle in this shell)."""
+        center = np.asarray(center, dtype=float)
+        d = np.maximum(np.abs(self.points[:, 0] - center[0]), np.abs(self.points[:, 1] - center[1]))
+        return Obstacles(self.points[(d >= inner) & (d <= outer)], wall=self.wall)
 
     def distance(self, centers) -> np.ndarray:
         """Chebyshev distance from each centre to the nearest obstacle: the largest free half-edge."""
@@ -107,6 +118,10 @@ class Obstacles:
         out = np.full(len(centers), np.inf)
         if self._tree is not None:
             out, _ = self._tree.query(centers, k=1, p=np.inf)
+        elif len(self.points):
+            dr = np.abs(centers[:, 0, None] - self.points[None, :, 0])
+            dz = np.abs(centers[:, 1, None] - self.points[None, :, 1])
+            out = np.maximum(dr, dz, out=dr).min(axis=1)
         if self.wall:
             out = np.minimum(out, np.maximum(centers[:, 0], 0.0))
         return out
@@ -153,12 +168,16 @@ _DIRECTIONS /= np.abs(_DIRECTIONS).max(axis=1, keepdims=True)
 _DIRECTIONS[np.abs(_DIRECTIONS) < 1e-15] = 0.0
 
 
-def pattern_search(distance: Callable[[np.ndarray], np.ndarray], start, step: float, tol: float,
+def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
                    max_iter: int = 500) -> tuple[np.ndarray, float]:
-    """Maximise a free half-edge ``distance(c)`` over centres ``c`` by a compass search in sixteen directions.
+    """Maximise the free half-edge ``obstacles.distance(c)`` over centres ``c`` by a compass search in sixteen
+    directions, halving the step when no direction improves.
 
     A move is accepted only if it is shorter than the current half-edge, so the centre never leaves the free
-    region it starts in (the square around it is free, and the new centre lies inside that square).
+    region it starts in (the square around it is free, and the new centre lies inside that square).  Probes are
+    measured against the obstacles at distance ``d`` to ``d + 3 step`` from an anchor at distance ``d`` from all
+    obstacles, which contain the nearest obstacle of every probe within ``step`` of the anchor (the distance is
+    1-Lipschitz in the infinity norm); the shell is rebuilt when the centre or the step changes.
 
     Returns
     -------
@@ -166,12 +185,16 @@ def pattern_search(distance: Callable[[np.ndarray], np.ndarray], start, step: fl
     half_edge : float
     """
     center = np.asarray(start, dtype=float)
-    value = float(distance(center[None])[0])
+    value = float(obstacles.distance(center[None])[0])
+    local, anchor, built_step = None, center, 0.0
     for _ in range(max_iter):
         if step < tol:
             break
+        if local is None or np.abs(center - anchor).max() + step > built_step:
+            anchor, built_step = center, 1.5 * step  # valid for probes within 1.5 step of the anchor
+            local = obstacles.shell(center, value - 1e-12, value + 3.5 * step)
         probes = center + step * _DIRECTIONS
-        values = distance(probes)
+        values = local.distance(probes)
         k = int(np.argmax(values))
         if values[k] > value and step < value:
             center, value = probes[k], float(values[k])

@@ -1,0 +1,72 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from orthorobots.__main__ import main
+
+CLI = [sys.executable, "-m", "orthorobots"]
+
+
+def run(*args):
+    return subprocess.run([*CLI, *args], capture_output=True, text=True)
+
+
+def test_urdf_to_file_and_stdout(tmp_path):
+    out = tmp_path / "c.urdf"
+    assert main(["urdf", "--r2", "1", "--d4", "1.5", "-o", str(out)]) == 0
+    assert "<robot" in out.read_text()
+    result = run("urdf", "--preset", "fig12-H")
+    assert result.returncode == 0 and result.stdout.startswith("<?xml")
+
+
+def test_list_presets(capsys):
+    assert main(["urdf", "--list-presets"]) == 0
+    out = capsys.readouterr().out
+    assert "fig12-B1" in out and "type G" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["urdf", "--d4", "0"], "--d4"),
+        (["urdf", "--d4", "-2"], "--d4"),
+        (["urdf", "--d2", "abc", "--d4", "1"], "--d2"),
+        (["urdf", "--d2", "1"], "--d4 is required"),
+        (["urdf", "--preset", "nope"], "unknown preset"),
+        (["urdf", "--preset", "fig4-C", "--d2", "1"], "cannot be combined"),
+        (["analyze", "--preset", "fig4-C", "--kmin", "1.5"], "--kmin"),
+        (["analyze", "--preset", "fig4-C", "--resolution", "3"], "--resolution"),
+        (["analyze", "--preset", "fig4-C", "--method", "best"], "--method"),
+        (["analyze", "--d4", "nan"], "--d4"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, message):
+    result = run(*args)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert message in result.stderr
+
+
+def test_analyze_json_keys_and_values():
+    result = run("analyze", "--r2", "1", "--d4", "1.5", "--kmin", "0.25", "--method", "global", "--json")
+    assert result.returncode == 0, result.stderr
+    d = json.loads(result.stdout)
+    assert {"design", "family", "type", "kmin", "method", "rho_max", "regular", "rdw", "eta"} <= set(d)
+    assert d["type"] == "C" and d["method"] == "global" and d["kmin"] == 0.25
+    assert d["rho_max"] == pytest.approx(2.5)
+
+
+def test_analyze_table_plot_and_certificate(tmp_path, capsys):
+    png = tmp_path / "section.png"
+    assert main(["analyze", "--preset", "fig12-C", "--plot", str(png), "--certify", "--backend", "closed-form"]) == 0
+    out = capsys.readouterr().out
+    assert "eta = a_RDW / rho_max" in out and "certificate: PASSED" in out
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_analyze_paper_method(capsys):
+    assert main(["analyze", "--preset", "fig4-C", "--method", "paper", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["method"] == "paper" and d["m0"] == pytest.approx([1.5, 0.0], abs=1e-3)
