@@ -57,8 +57,8 @@ def plot_section(analysis: Analysis, title: str | None = None, kinv_levels=(0.25
     d = analysis.design.as_dict()
     params = ", ".join(f"{k}={v:g}" for k, v in d.items() if v)
     kind = analysis.design.type or "no type"
-    ax.set_title(title or f"{kind}: {params}\nη = {analysis.eta:.3f} ({analysis.method}), ρmax = {analysis.rho_max:.3f}",
-                 fontsize=10)
+    summary = f"η = {analysis.eta:.3f} ({analysis.method}), ρmax = {analysis.rho_max:.3f}"
+    ax.set_title(title or f"{kind}: {params}\n{summary}", fontsize=10)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
     ax.grid(alpha=0.2)
     return fig

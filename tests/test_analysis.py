@@ -7,8 +7,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from orthorobots import PRESETS, Design, InvalidParameter
 from orthorobots.analysis import analyze
 from orthorobots.certificate import certify
-from orthorobots.singular import singular_curves
 from orthorobots.kinematics import det_jacobian
+from orthorobots.singular import singular_curves
 
 from .conftest import TYPE_DESIGNS, designs, type_design
 
@@ -20,7 +20,7 @@ def test_fig4_checks_from_the_paper():
     assert result.rho_max == pytest.approx(2.5, abs=1e-9)
     assert result.m0 == pytest.approx((1.5, 0.0), abs=1e-3)
     # the lune spans rho in [0.5, 2.5] on z = 0, so no square is larger than 2 or reaches beyond
-    r0, r1, z0, z1 = result.regular.bounds
+    r0, r1, _z0, _z1 = result.regular.bounds
     assert 0.5 - 1e-9 <= r0 and r1 <= 2.5 + 1e-9
 
 

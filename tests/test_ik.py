@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-from scipy.ndimage import maximum_filter, minimum_filter
 from hypothesis import assume, given, settings
+from scipy.ndimage import maximum_filter, minimum_filter
 
 from orthorobots import PRESETS, Design, make_kinematics
 from orthorobots.ik import inverse_kinematics, section_ik
