@@ -62,3 +62,50 @@ def plot_section(analysis: Analysis, title: str | None = None, kinv_levels=(0.25
     ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
     ax.grid(alpha=0.2)
     return fig
+
+
+def plot_map(result, best=None, levels_step: float = 0.05) -> Figure:
+    """Iso-eta map of a sweep (paper Figs. 7-11): filled contours, labelled levels every ``levels_step``, the best
+    grid design and, if given, the optimiser's best design marked; B1's transition d3 = d4 drawn."""
+    sp = result.space
+    xx, yy, eta = result.eta_map()
+    fig = Figure(figsize=(6.4, 5.6))
+    ax = fig.add_subplot()
+    top = np.nanmax(eta) if np.isfinite(eta).any() else levels_step
+    levels = np.arange(0.0, top + levels_step, levels_step)
+    if np.isfinite(eta).any():
+        filled = ax.contourf(xx, yy, eta, levels=levels, cmap="viridis")
+        fig.colorbar(filled, ax=ax, label="η = a_RDW / ρmax")
+        lines = ax.contour(xx, yy, eta, levels=levels[1:], colors="white", linewidths=0.6)
+        ax.clabel(lines, fmt="%.2f", fontsize=7)
+    lo, hi = result.options["range"]
+    if sp.kind == "B1":
+        ax.plot([lo, hi], [lo, hi], color="tab:red", linewidth=1.2, label="B1/B2 transition d3 = d4")
+    point, value = result.best()
+    label_grid = f"best grid design η={value:.3f} at ({point[0]:.3g}, {point[1]:.3g})"
+    if sp.scale_invariant:
+        ratio = point[1] / point[0]
+        label_grid = f"best ratio {sp.axes[1]}/{sp.axes[0]} = {ratio:.3f}: η={value:.3f}"
+        ray = np.array([lo, hi])
+        ax.plot(ray, ray * ratio, color="white", linestyle="--", linewidth=1.0)
+        ax.plot(*point, marker="o", color="white", markeredgecolor="black", label=label_grid)
+    else:
+        ax.plot(*point, marker="o", color="white", markeredgecolor="black", linestyle="none", label=label_grid)
+    if best is not None:
+        ax.plot(*best.point, marker="*", markersize=13, color="tab:orange", markeredgecolor="black",
+                linestyle="none", label=f"optimiser: η={best.eta:.3f} at ({best.point[0]:.3g}, {best.point[1]:.3g})")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal")
+    ax.set_xlabel(sp.axes[0])
+    ax.set_ylabel(sp.axes[1])
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in sp.fixed.items())
+    o = result.options
+    title = f"Type {sp.kind}: iso-η for k⁻¹min = {o['kmin']:g}" + (f" ({fixed})" if fixed else "")
+    if sp.scale_invariant:
+        title += f"\nη depends on {sp.axes[1]}/{sp.axes[0]} only: map implied by {o['grid']} ratios"
+    else:
+        title += f"\n{o['grid']} x {o['grid']} grid"
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="lower right" if sp.kind != "B1" else "upper left", fontsize=7, framealpha=0.85)
+    return fig

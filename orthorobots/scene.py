@@ -54,6 +54,8 @@ with warnings.catch_warnings():  # meshcat's server module imports the deprecate
 __all__ = [
     "AZIMUTH_STEPS",
     "DEFAULT_FRAMES",
+    "FPS",
+    "OPACITY",
     "PATHS",
     "RDW_COLOR",
     "REGULAR_COLOR",
@@ -94,6 +96,7 @@ OPACITY = {"workspace": 0.12, "regular": 0.3, "rdw": 0.85}
 AZIMUTH_STEPS = 96
 #: Default number of animation frames along the RDW square (rounded up to a multiple of 4), at 30 frames/s.
 DEFAULT_FRAMES = 120
+#: Frame rate of the animation.
 FPS = 30
 #: Extra angle (radians) by which the regular ring is cut back behind the RDW ring, and margin around the robot.
 _LAYER_STEP = math.radians(12.0)
