@@ -86,7 +86,7 @@ def _design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> D
     return Design(**given)
 
 
-def _add_analysis_options(parser: argparse.ArgumentParser) -> None:
+def _add_analysis_options(parser: argparse.ArgumentParser, backend: str = "pinocchio", scan: bool = True) -> None:
     from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, DEFAULT_SCAN
     from .kinematics import BACKENDS
     from .rdw import METHODS
@@ -95,10 +95,11 @@ def _add_analysis_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=METHODS, default="global", help="square search (default global)")
     parser.add_argument("--resolution", type=_int_range(16, 4096), default=DEFAULT_RESOLUTION,
                         help=f"grid steps across the reach (default {DEFAULT_RESOLUTION})")
-    parser.add_argument("--scan", type=_int_range(4, 2000), default=DEFAULT_SCAN,
-                        help=f"scan steps across the regular square, paper method (default {DEFAULT_SCAN})")
-    parser.add_argument("--backend", choices=BACKENDS, default="pinocchio",
-                        help="source of the Jacobians (default pinocchio)")
+    if scan:
+        parser.add_argument("--scan", type=_int_range(4, 2000), default=DEFAULT_SCAN,
+                            help=f"scan steps across the regular square, paper method (default {DEFAULT_SCAN})")
+    parser.add_argument("--backend", choices=BACKENDS, default=backend,
+                        help=f"source of the Jacobians (default {backend})")
 
 
 # -- commands ------------------------------------------------------------------------------------------------------
@@ -177,6 +178,94 @@ def _cmd_analyze(args, parser) -> int:
     return 0 if certificate is None or certificate.passed else 1
 
 
+def _range(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LO:HI (two numbers, e.g. 0.5:5)") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: LO:HI with 0 < LO < HI")
+    return lo, hi
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (-1 for all cores, or >= 1)") from None
+    if value == 0 or value < -1:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: -1 (all cores) or a count >= 1")
+    return value
+
+
+def _cmd_sweep(args, parser) -> int:
+    from .sweep import failed_points, run_sweep, sweep_options
+
+    options = sweep_options(args.type, grid=args.grid, value_range=args.range, kmin=args.kmin, method=args.method,
+                            resolution=args.resolution, backend=args.backend)
+    out = args.out or f"runs/{args.type}.npz"
+    result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress)
+    point, eta = result.best()
+    sp = result.space
+    done = int((result.data.status == 1).sum())
+    print(f"type {sp.kind}: {done} of {len(result.data.points)} points computed, results in {out}")
+    print(f"best grid design: {sp.axes[0]} = {point[0]:.4g}, {sp.axes[1]} = {point[1]:.4g}"
+          + "".join(f", {k} = {v:g}" for k, v in sp.fixed.items()) + f"  eta = {eta:.3f}")
+    for where, why in failed_points(result):
+        print(f"failed at {where}: {why}")
+    best = None
+    if not args.no_optimize:
+        from .optimize import best_design
+
+        best = best_design(sp, options, x0=point, workers=1 if args.scheduler or args.jobs == 1 else 2)
+        print(f"optimiser (differential evolution, {best.evaluations} analyses): "
+              f"{sp.axes[0]} = {best.point[0]:.4g}, {sp.axes[1]} = {best.point[1]:.4g}  eta = {best.eta:.3f}")
+        print("certificate:", "PASSED" if best.certificate.passed else "FAILED")
+    if args.plot:
+        from .plotting import plot_map, save_figure
+
+        print(f"wrote {save_figure(plot_map(result, best), args.plot)}", file=sys.stderr)
+    return 0
+
+
+def _cmd_reproduce(args, parser) -> int:
+    from .reproduce import reproduce
+
+    report = reproduce(args.out, grid=args.grid, ratios=args.ratios, resolution=args.resolution, jobs=args.jobs,
+                       progress=not args.no_progress, scenes=not args.no_scenes)
+    print(f"wrote {report}")
+    return 0
+
+
+def _cmd_show(args, parser) -> int:
+    import time
+
+    from .analysis import analyze
+
+    design = _design_from(args, parser)
+    result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
+                     scan=args.scan)
+    if args.html:
+        from .scene import write_html
+
+        path = write_html(result, args.html)
+        print(f"wrote {path} (self-contained page, works offline)")
+        return 0
+    from .scene import show, stop_servers
+
+    url = show(result, open_browser=not args.no_browser)
+    print(f"meshcat scene of {design.describe_type()}, eta = {result.eta:.3f}: {url}", flush=True)
+    print("serving on 127.0.0.1 only; press Ctrl-C to stop", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        stop_servers()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="orthorobots", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
@@ -197,12 +286,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--certify", action="store_true", help="check the squares independently with Pinocchio")
     p.set_defaults(func=_cmd_analyze, parser=p)
 
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    p = sub.add_parser("show", help="3D scene in meshcat: the robot, its workspace, the revolved RDW")
+    _add_design_options(p)
+    _add_analysis_options(p)
+    p.add_argument("--html", default=None, metavar="PATH", help="write a self-contained offline page and exit")
+    p.add_argument("--no-browser", action="store_true", help="print the URL without opening a browser")
+    p.set_defaults(func=_cmd_show, parser=p)
+
+    from .space import SPACES
+
+    p = sub.add_parser("sweep", help="eta over a type's parameter space, in parallel, resumable")
+    p.add_argument("--type", required=True, choices=list(SPACES), help="the type whose plane is swept")
+    p.add_argument("--grid", type=_int_range(2, 2000), default=50,
+                   help="points per axis (B1, C, E: ratios along the ratio curve); default 50")
+    p.add_argument("--range", type=_range, default=(0.25, 5.0), metavar="LO:HI",
+                   help="range of both axes (default 0.25:5)")
+    _add_analysis_options(p, backend="closed-form", scan=False)
+    p.add_argument("--out", default=None, metavar="NPZ", help="results file (default runs/TYPE.npz); resumed")
+    p.add_argument("--plot", default=None, metavar="PNG", help="draw the iso-eta map")
+    p.add_argument("--jobs", type=_jobs, default=-1, help="workers on this machine (default -1: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster (tcp://host:port)")
+    p.add_argument("--no-optimize", action="store_true", help="skip the differential-evolution search")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep, parser=p)
+
+    p = sub.add_parser("reproduce", help="the paper's figures and a report beside its claims")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--grid", type=_int_range(4, 400), default=31, help="grid per axis for G and H (default 31)")
+    p.add_argument("--ratios", type=_int_range(4, 2000), default=61, help="ratios for B1, C, E (default 61)")
+    p.add_argument("--resolution", type=_int_range(16, 4096), default=64, help="section resolution (default 64)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help="workers (default -1: all cores)")
+    p.add_argument("--no-scenes", action="store_true", help="skip the meshcat pages of Fig. 12")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_reproduce, parser=p)
     return parser
-
-
-_EXTRA_COMMANDS: list = []
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import json
 import os
 import re
 import shutil
@@ -18,12 +19,11 @@ import umsgpack
 from PIL import Image
 
 from orthorobots import preset
+from orthorobots import scene as scene_mod
 from orthorobots.analysis import analyze
 from orthorobots.design import Design
 from orthorobots.squares import Square
 from orthorobots.urdf import LINK_COLORS, TIP_FRAME
-
-scene_mod = pytest.importorskip("orthorobots.scene")
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "test-artifacts"
@@ -275,3 +275,43 @@ def test_headless_chromium_renders_the_scene(analysis, tmp_path):
     # the scene is framed: something drawn in each half of the image, and the objects are not all at one edge
     ys, xs = np.nonzero(green | orange)
     assert 0.25 * 1024 < xs.mean() < 0.75 * 1024 and 0.25 * 768 < ys.mean() < 0.75 * 768
+
+
+PROBE = """<script>
+setTimeout(() => {{
+    const animator = viewer.animator;
+    animator.play();
+    animator.pause();
+    animator.seek({time});
+    const p = viewer.scene_tree.find({path}).object.position;
+    const out = document.createElement("pre");
+    out.id = "probe";
+    out.textContent = JSON.stringify([animator.actions.length, p.x, p.y, p.z]);
+    document.body.appendChild(out);
+}}, 1500);
+</script>
+"""
+
+
+@pytest.mark.browser
+def test_headless_chromium_plays_the_animation(scene, html, analysis, tmp_path):
+    exe = _chromium()
+    (tip,) = [g.name for g in scene.viewer.visual_model.geometryObjects if g.name.startswith(TIP_FRAME)]
+    path = ["meshcat", *scene_mod.PATHS["robot"].split("/"), "visuals", tip]
+    frame = len(scene.configurations) // 4  # a quarter of the way round: the corner (rho_max, z_min)
+    probe = PROBE.format(time=frame / scene_mod.FPS, path=json.dumps(path))
+    end = html.rindex("</body>")
+    page = tmp_path / "probe.html"
+    page.write_text(html[:end] + probe + html[end:], encoding="utf-8")
+    args = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+            "--virtual-time-budget=8000", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
+            "--window-size=1024,768", "--dump-dom", page.as_uri()]
+    result = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    found = re.search(r'<pre id="probe">(.*?)</pre>', result.stdout)
+    assert found, f"the probe did not run (rc {result.returncode}): {result.stderr[-2000:]}"
+    actions, *position = json.loads(found.group(1))
+    assert actions == 2 * len(scene.viewer.visual_model.geometryObjects)  # visuals and (hidden) collisions
+    _, r1, z0, _ = analysis.rdw.bounds
+    assert np.allclose(position, scene.targets[frame], atol=1e-6 * analysis.rho_max)  # float32 in three.js
+    assert np.allclose(position, [r1, 0.0, z0], atol=1e-6 * analysis.rho_max)
