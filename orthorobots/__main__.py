@@ -232,7 +232,8 @@ def _cmd_reproduce(args, parser) -> int:
     from .reproduce import reproduce
 
     report = reproduce(args.out, grid=args.grid, ratios=args.ratios, resolution=args.resolution, jobs=args.jobs,
-                       progress=not args.no_progress, scenes=not args.no_scenes)
+                       progress=not args.no_progress, scenes=not args.no_scenes,
+                       optimizer_iterations=args.optimizer_iterations)
     print(f"wrote {report}")
     return 0
 
@@ -317,6 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution", type=_int_range(16, 4096), default=64, help="section resolution (default 64)")
     p.add_argument("--jobs", type=_jobs, default=-1, help="workers (default -1: all cores)")
     p.add_argument("--no-scenes", action="store_true", help="skip the meshcat pages of Fig. 12")
+    p.add_argument("--optimizer-iterations", type=_int_range(1, 1000), default=30,
+                   help="differential-evolution generations per type (default 30)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce, parser=p)
     return parser

@@ -59,7 +59,7 @@ class _Objective:
         try:
             return -analyze(self.sp.design(x, y), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
                             backend=o["backend"]).eta
-        except Exception:  # noqa: BLE001 - an unanalysable point is simply not a candidate
+        except Exception:
             return 0.0
 
 

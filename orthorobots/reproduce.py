@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
-from .analysis import Analysis, analyze
+from .analysis import analyze
 from .certificate import certify
 from .design import PRESETS
 from .optimize import BestDesign, best_design
@@ -55,7 +55,7 @@ def _fmt_point(sp, point) -> str:
 
 
 def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int = 64, jobs: int = -1,
-              progress: bool = True, scenes: bool = True) -> Path:
+              progress: bool = True, scenes: bool = True, optimizer_iterations: int = 30) -> Path:
     """Regenerate the paper's Figures 4-12 and write ``out/report.md``.
 
     Parameters
@@ -72,6 +72,8 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         joblib workers (-1: all cores).
     scenes : bool
         Also write the meshcat pages of the Fig. 12 designs.
+    optimizer_iterations : int
+        Generations of the differential evolution per type.
 
     Returns
     -------
@@ -87,13 +89,15 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         options = sweep_options(kind, grid=ratios if sp.scale_invariant else grid, resolution=resolution)
         result: SweepResult = run_sweep(options, out / "sweeps" / f"{kind}.npz", jobs=jobs, progress=progress)
         point, grid_eta = result.best()
-        best: BestDesign = best_design(sp, options, x0=point, workers=1 if jobs == 1 else 2)
+        best: BestDesign = best_design(sp, options, x0=point, workers=1 if jobs == 1 else 2,
+                                       maxiter=optimizer_iterations)
         bests[kind] = best
+        paper_at_best = analyze(best.analysis.design, method="paper", resolution=resolution).eta
         claim = PAPER_CLAIMS[kind]
         name = f"fig{claim['figure']}-map-{kind}.png"
         save_figure(plot_map(result, best), out / name)
         figures.append((name, f"Fig. {claim['figure']}: iso-η map of type {kind}"))
-        rows.append((kind, claim, point, grid_eta, best, result))
+        rows.append((kind, claim, point, grid_eta, best, result, paper_at_best))
     fig12 = []
     for kind in SPACES:
         preset_name = f"fig12-{kind}"
@@ -128,14 +132,14 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
         "recomputed, no singular point in the regular square).",
         "",
         "| type | paper: best η | paper: where | ours: best grid η | ours: optimiser η | ours: where (optimiser) "
-        "| certificate | ours − paper |",
-        "|---|---|---|---|---|---|---|---|",
+        "| certificate | paper's Steps 1-5 at our optimum | ours − paper |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for kind, claim, point, grid_eta, best, result in rows:
+    for kind, claim, _point, grid_eta, best, result, paper_eta in rows:
         sp = result.space
         lines.append(
             f"| {kind} | {claim['eta']:.2f} | {claim['where']} | {grid_eta:.3f} | {best.eta:.3f} | "
-            f"{_fmt_point(sp, best.point)} | {'pass' if best.certificate.passed else 'FAIL'} | "
+            f"{_fmt_point(sp, best.point)} | {'pass' if best.certificate.passed else 'FAIL'} | {paper_eta:.3f} | "
             f"{best.eta - claim['eta']:+.3f} |")
     lines += ["", "## The designs of Fig. 12", "",
               "| design | type | η (global) | a_RDW | RDW centre (ρ, z) | a_regular / ρmax | ρmax | certificate |",
@@ -146,13 +150,16 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
                      f"({c[0]:.3f}, {c[1]:.3f}) | {analysis.regular_ratio:.3f} | {analysis.rho_max:.3f} | "
                      f"{'pass' if cert.passed else 'FAIL'} |")
     lines += ["", "## Differences from the paper", ""]
-    for kind, claim, point, grid_eta, best, result in rows:
+    for kind, claim, _point, _grid_eta, best, result, _ in rows:
         sp = result.space
         note = f"- Type {kind}: best η {best.eta:.3f} against the paper's {claim['eta']:.2f}"
         if claim["ratio"] is not None:
             ratio = best.point[1] / best.point[0]
             note += (f"; best at {sp.axes[1]}/{sp.axes[0]} = {ratio:.3f} against the paper's "
                      f"{claim['ratio']:.3f} ({claim['where']})")
+        lo, hi = result.options["range"]
+        if any(abs(v - hi) < 1e-3 * hi for v in best.point) and not sp.scale_invariant:
+            note += f" (at the edge of the swept range {lo:g}-{hi:g}: η still grows towards larger lengths)"
         lines.append(note + ".")
     lines += [
         "- For types G and H the four IK solutions of a point do not share one k⁻¹ (the paper says they do); the "
@@ -167,7 +174,7 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
     for name, caption in figures:
         lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
     lines += ["### Fig. 12: workspace and RDW of the best design of each type", ""]
-    for name, analysis, _, png, page in fig12:
+    for name, _analysis, _, png, page in fig12:
         lines += [f"![{name}]({png})", ""]
         if page:
             lines += [f"3D scene (meshcat, offline page): [{page}]({page})", ""]

@@ -166,7 +166,7 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
                 consume(Parallel(return_as="generator_unordered")(tasks))
         else:
             consume(Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks))
-    if path is not None:
+    if path is not None and (len(pending) or not path.exists()):
         data.save(path)
     return SweepResult(space=sp, data=data, path=path)
 

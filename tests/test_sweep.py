@@ -16,7 +16,7 @@ SMALL = {"resolution": 24}
 
 
 def test_spaces_cover_fig12_and_respect_b1():
-    for kind, sp in SPACES.items():
+    for _kind, sp in SPACES.items():
         pts = sp.grid_points(11, 0.25, 5.0)
         assert len(pts) and np.all(sp.allowed(pts[:, 0], pts[:, 1]))
     b1 = space("B1").grid_points(20, 0.25, 5.0)
