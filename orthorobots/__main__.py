@@ -1,4 +1,4 @@
-"""Command line: ``orthorobots urdf|analyze|sweep|reproduce|show ...``.
+"""Command line: ``orthorobots urdf|analyze|classify|compare|sweep|reproduce|show ...``.
 
 Bad values give a one-line message on stderr and exit code 2, never a traceback.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from . import __version__
 from .design import PARAMETERS, PRESETS, Design, preset
-from .exceptions import OrthorobotsError
+from .exceptions import InvalidParameter, OrthorobotsError
 
 __all__ = ["main"]
 
@@ -152,6 +152,9 @@ def format_analysis(result) -> str:
 def _cmd_analyze(args, parser) -> int:
     from .analysis import analyze
 
+    chain = _chain_from(args, parser)
+    if chain is not None:
+        return _cmd_analyze_chain(args, chain)
     design = _design_from(args, parser)
     result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution,
                      backend=args.backend, scan=args.scan)
@@ -176,6 +179,91 @@ def _cmd_analyze(args, parser) -> int:
         path = save_figure(plot_section(result), args.plot)
         print(f"wrote {path}", file=sys.stderr)
     return 0 if certificate is None or certificate.passed else 1
+
+
+def _add_chain_options(parser: argparse.ArgumentParser) -> None:
+    from .chain import ROBOT_CHAINS
+
+    group = parser.add_argument_group("robot chain (instead of DH lengths): any 3R positioning chain of a URDF")
+    group.add_argument("--urdf", default=None, metavar="PATH", help="URDF file of the robot (needs --joints, --tip)")
+    group.add_argument("--robot", default=None, metavar="NAME",
+                       help="an example-robot-data robot; --joints/--tip default for " + ", ".join(ROBOT_CHAINS))
+    group.add_argument("--joints", default=None, metavar="J1,J2,J3",
+                       help="the three revolute joints, base to tip (the section is about J1's axis)")
+    group.add_argument("--tip", default=None, metavar="FRAME", help="the tip frame (the point positioned)")
+
+
+def _chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The chain of ``--urdf`` or ``--robot``, or None when neither is given (a DH design then)."""
+    if args.urdf is None and args.robot is None:
+        for name in ("joints", "tip"):
+            if getattr(args, name) is not None:
+                parser.error(f"--{name} needs --urdf PATH or --robot NAME")
+        return None
+    from .chain import chain_from_robot, chain_from_urdf
+
+    given = [f"--{name}" for name in PARAMETERS if getattr(args, name) is not None]
+    if args.preset is not None:
+        given.append("--preset")
+    if given:
+        parser.error(f"--urdf/--robot cannot be combined with {', '.join(given)}")
+    if args.urdf is not None and args.robot is not None:
+        parser.error("give either --urdf PATH or --robot NAME, not both")
+    joints = None
+    if args.joints is not None:
+        joints = [j.strip() for j in args.joints.split(",") if j.strip()]
+        if len(joints) != 3:
+            raise InvalidParameter("--joints", args.joints, "three joint names separated by commas, base to tip")
+    if args.urdf is not None:
+        if joints is None or args.tip is None:
+            parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
+        return chain_from_urdf(args.urdf, joints, args.tip)
+    return chain_from_robot(args.robot, joints, args.tip)
+
+
+def _cmd_analyze_chain(args, chain) -> int:
+    from .chain import analyze_chain, format_chain_analysis
+
+    if args.method != "global":
+        raise InvalidParameter("--method", args.method, "global (the only method for a robot chain)")
+    if args.certify:
+        raise InvalidParameter("--certify", True, "only for DH designs; a chain's squares are checked by its tests")
+    result = analyze_chain(chain, kmin=args.kmin, resolution=args.resolution)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(format_chain_analysis(result))
+    if args.plot:
+        from .compare import compare
+
+        print(f"wrote {compare([result], kmin=args.kmin).plot(args.plot)}", file=sys.stderr)
+    return 0
+
+
+def _cmd_classify(args, parser) -> int:
+    from .topology import classify, format_topology
+
+    result = classify(_design_from(args, parser), resolution=args.resolution)
+    print(json.dumps(result.to_dict(), indent=2) if args.json else format_topology(result))
+    return 0
+
+
+def _robot_name(text: str) -> str:
+    from .chain import ROBOT_CHAINS
+
+    if text not in ROBOT_CHAINS:
+        raise argparse.ArgumentTypeError(f"no default chain for robot {text!r}; available: {', '.join(ROBOT_CHAINS)}")
+    return text
+
+
+def _cmd_compare(args, parser) -> int:
+    from .compare import DEFAULT_ITEMS, compare
+
+    result = compare(args.items or DEFAULT_ITEMS, kmin=args.kmin, resolution=args.resolution)
+    print(json.dumps(result.to_dict(), indent=2) if args.json else result.table_markdown())
+    if args.plot:
+        print(f"wrote {result.plot(args.plot)}", file=sys.stderr)
+    return 0
 
 
 def _range(text: str) -> tuple[float, float]:
@@ -285,7 +373,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the half-section (paper Figs. 4-6)")
     p.add_argument("--certify", action="store_true", help="check the squares independently with Pinocchio")
+    _add_chain_options(p)
     p.set_defaults(func=_cmd_analyze, parser=p)
+
+    p = sub.add_parser("classify", help="workspace topology of a design: cusps, nodes, IK-solution regions, voids")
+    _add_design_options(p)
+    p.add_argument("--resolution", type=_int_range(16, 4096), default=128,
+                   help="grid steps across the reach for regions and voids (default 128)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_classify, parser=p)
+
+    p = sub.add_parser("compare", help="robots' positioning chains beside the best design of each type")
+    p.add_argument("--preset", dest="items", action="append", type=_preset_name, metavar="NAME",
+                   help="a preset design (repeatable; order kept)")
+    p.add_argument("--robot", dest="items", action="append", type=_robot_name, metavar="NAME",
+                   help="an example-robot-data robot with a default chain (repeatable)")
+    p.add_argument("--kmin", type=_kmin, default=0.25, help="bound on k^-1 in the RDW (default 0.25)")
+    p.add_argument("--resolution", type=_int_range(16, 4096), default=64, help="grid steps across the reach")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", default=None, metavar="PNG", help="bar chart of eta and a_regular/rho_max, and sections")
+    p.set_defaults(func=_cmd_compare, parser=p)
 
     p = sub.add_parser("show", help="3D scene in meshcat: the robot, its workspace, the revolved RDW")
     _add_design_options(p)

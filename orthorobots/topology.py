@@ -47,7 +47,7 @@ from .section import HalfSection, half_section
 from .singular import SingularCurves, singular_curves
 
 __all__ = ["FOUR_SOLUTION_TOL", "MIN_CELLS", "PROBE", "Topology", "classify", "find_cusps", "find_nodes",
-           "planar_velocity"]
+           "format_topology", "planar_velocity"]
 
 #: Largest 2-solution area, relative to the workspace area, still called "fully 4-solution" (grid nodes next to a
 #: fold may be counted on either side).
@@ -406,3 +406,31 @@ def classify(design: Design, resolution: int = 128) -> Topology:
     return Topology(design=design, resolution=resolution, rho_max=section.rho_max, z_max=section.z_max, cusps=cusps,
                     nodes=nodes, regions=regions, voids=voids, interior_singular=interior, section=section,
                     singular=curves)
+
+
+def format_topology(topology: Topology) -> str:
+    """The readable table ``orthorobots classify`` prints (the same numbers as ``to_dict``)."""
+    d = topology.to_dict()
+
+    def points(rows):
+        return "  ".join(f"({r:.4f}, {z:.4f})" for r, z in rows) or "-"
+
+    regions = "  ".join(f"{n}: {v['area']:.4g}" + (f" ({v['components']} part{'s' if v['components'] != 1 else ''})"
+                                                   if v["components"] is not None else "")
+                        for n, v in d["regions"].items())
+    voids = "  ".join(f"{v['kind']} area {v['area']:.4g}" for v in d["voids"]) or "none"
+    rows = [
+        ("design", "  ".join(f"{k}={v:g}" for k, v in d["design"].items())),
+        ("classification", d["classification"]),
+        ("cuspidal", f"{'yes' if d['cuspidal'] else 'no'} ({d['cusps']} cusps)"),
+        ("cusps (rho, z)", points(d["cusp_points"])),
+        ("nodes (rho, z)", f"{d['nodes']}: " + points(d["node_points"])),
+        ("areas by IK solutions", regions),
+        ("2-solution share", f"{d['two_solution_ratio']:.4f}"),
+        ("voids", voids),
+        ("fully 4-solution", "yes" if d["fully_4_solution"] else "no"),
+        ("t-connected", "yes" if d["t_connected"] else f"no ({d['interior_singular_points']} singular points inside)"),
+        ("well-connected", "yes" if d["well_connected"] else "no"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

@@ -70,3 +70,34 @@ def test_analyze_paper_method(capsys):
     assert main(["analyze", "--preset", "fig4-C", "--method", "paper", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["method"] == "paper" and d["m0"] == pytest.approx([1.5, 0.0], abs=1e-3)
+
+
+def test_classify_json_reports_cusps_of_the_cuspidal_design():
+    result = run("classify", "--d2", "1", "--d3", "2", "--r2", "1", "--r3", "0", "--d4", "1.5", "--json")
+    assert result.returncode == 0, result.stderr
+    d = json.loads(result.stdout)
+    assert d["cusps"] == 4 and d["cuspidal"] is True
+
+
+@pytest.mark.slow
+def test_analyze_a_robot_chain_and_compare(tmp_path):
+    result = run("analyze", "--robot", "ur5", "--tip", "wrist_1_link", "--json", "--resolution", "32")
+    assert result.returncode == 0, result.stderr
+    d = json.loads(result.stdout)
+    assert 0 < d["eta"] < 1 and d["rho_max"] == pytest.approx(0.8174, abs=1e-3)
+    png = tmp_path / "compare.png"
+    result = run("compare", "--preset", "fig12-C", "--preset", "fig12-H", "--robot", "ur5", "--plot", str(png),
+                 "--resolution", "32")
+    assert result.returncode == 0, result.stderr
+    assert "fig12-C" in result.stdout and "ur5" in result.stdout and png.exists()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["analyze", "--robot", "ur5", "--joints", "a,b"], "--joints"),
+    (["analyze", "--urdf", "x.urdf"], "--joints"),
+    (["analyze", "--robot", "ur5", "--preset", "fig4-C"], "cannot be combined"),
+    (["compare", "--robot", "nao"], "--robot"),
+])
+def test_chain_options_bad_input(args, message):
+    result = run(*args)
+    assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr

@@ -1,0 +1,706 @@
+"""Any 3R positioning chain of any robot (URDF / Pinocchio model): half-section, singular curves, regular workspace,
+RDW and eta, with a numeric IK.
+
+Three revolute joints of a Pinocchio model are chosen (base to tip) with a tip frame; every other joint is frozen at
+its neutral configuration (``pinocchio.neutral``).  The section is taken about the axis of the FIRST chosen joint:
+positions are expressed in a frame ``F`` whose origin is that joint's origin and whose z axis is its axis, so that
+``rho`` is the distance from the axis and ``z`` the coordinate along it.  Since theta1 only rotates the tip about that
+axis, everything is computed at theta1 = 0 over ``(theta2, theta3)``.
+
+Kinematics.  The placements at the neutral configuration are read once from Pinocchio; the tip position is then the
+product ``o2 + R_F2 Rot(a2, theta2) (t23 + R23 Rot(a3, theta3) p3)`` evaluated in vectorised numpy, and the 3x3
+positional Jacobian has the columns ``e_z x p``, ``w2 x (p - o2)`` and ``w3 x (p - o3)``.  The tests hold both to
+Pinocchio's ``framesForwardKinematics`` and ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED).
+
+Inverse kinematics.  No closed form applies, so each ``(rho, z)`` is solved by damped Newton steps on the smooth
+residual ``(x^2 + y^2 - rho^2, z_tip - z)`` over ``(theta2, theta3)`` from an ``m x m`` grid of seeds, all points and
+seeds at once; converged solutions inside the joint limits are deduplicated on the joint torus.
+
+Singular curves.  ``det J`` is sampled on a joint grid over the allowed box, its zero level is traced by marching
+squares (contourpy), and every vertex is projected onto ``det J = 0`` by Newton steps along the gradient; segments
+whose images are farther apart than the target spacing are subdivided and projected again.  Only sign-changing
+zeros are traced (the generic case; a double zero such as the ``c3^2`` factor of type C is not).  With joint limits
+the images of the edges of the allowed box are added to the obstacles: crossing them changes the number of
+solutions just as a singular curve does.
+
+Joint limits.  A chosen joint is *limited* when the model's bounds are finite and span less than a full turn
+(``upper - lower < 2 pi``); otherwise it is unlimited and its angle ranges over ``[-pi, pi)``.  The first joint's
+limits only restrict the revolution of the section, not the section itself; they are reported, not used.
+
+The regular workspace and the RDW are found by the same global square search as :func:`orthorobots.analysis.analyze`
+(:func:`orthorobots.rdw.regular_global`, :func:`orthorobots.rdw.rdw_global`), then the RDW is shrunk until numeric-IK
+evaluations on its boundary and inside all exceed ``kmin`` plus a margin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import contourpy
+import numpy as np
+from scipy.optimize import minimize
+
+from .conditioning import inverse_condition
+from .exceptions import InvalidParameter
+from .rdw import EMPTY, rdw_global, regular_global
+from .section import HalfSection
+from .singular import SingularCurves
+from .squares import Obstacles, Square
+
+__all__ = [
+    "ROBOT_CHAINS",
+    "Chain",
+    "ChainAnalysis",
+    "analyze_chain",
+    "chain_from_model",
+    "chain_from_robot",
+    "chain_from_urdf",
+    "chain_section_ik",
+    "format_chain_analysis",
+]
+
+#: Default positioning chains of example-robot-data robots: (joints, tip frame).  UR5/UR10: the first three joints,
+#: tip at the wrist-1 frame (on the wrist-1 axis).  Panda: joints 1, 2, 4 (joint 3, the upper-arm roll, frozen at
+#: 0), tip at ``panda_link5`` whose origin is where the axes of joints 5 and 6 meet; joints 2 and 4 are limited.
+ROBOT_CHAINS = {
+    "ur5": (("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"), "wrist_1_link"),
+    "ur10": (("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"), "wrist_1_link"),
+    "panda": (("panda_joint1", "panda_joint2", "panda_joint4"), "panda_link5"),
+}
+POLISH_MARGIN = 1e-4
+_TWO_PI = 2.0 * math.pi
+
+
+# -- geometry helpers ----------------------------------------------------------------------------------------------
+def _rodrigues(axis: np.ndarray, theta) -> np.ndarray:
+    """Rotation matrices about the unit ``axis`` by ``theta`` (any shape): ``(..., 3, 3)``."""
+    theta = np.asarray(theta, dtype=float)
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def _orthonormal_frame(z_axis: np.ndarray) -> np.ndarray:
+    z_axis = z_axis / np.linalg.norm(z_axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z_axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x_axis = helper - helper.dot(z_axis) * z_axis
+    x_axis /= np.linalg.norm(x_axis)
+    return np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A 3R positioning chain extracted from a Pinocchio model (see the module notes).
+
+    Attributes
+    ----------
+    robot : str
+        Name of the robot (model name, or the example-robot-data name).
+    joints : tuple of str
+        The three chosen joints, base to tip.
+    tip : str
+        The tip frame.
+    limits : tuple of (float, float) or None
+        Allowed interval of each chosen joint, ``None`` when unlimited.
+    box : numpy.ndarray, shape (2, 2)
+        ``[[lo2, hi2], [lo3, hi3]]``: the ranges of theta2 and theta3 used by the analysis.
+    """
+
+    robot: str
+    joints: tuple[str, str, str]
+    tip: str
+    limits: tuple
+    box: np.ndarray
+    frame: np.ndarray = field(repr=False)  # 4x4 placement of F in the world (neutral configuration)
+    o2: np.ndarray = field(repr=False)
+    r_f2: np.ndarray = field(repr=False)
+    a2: np.ndarray = field(repr=False)
+    t23: np.ndarray = field(repr=False)
+    r23: np.ndarray = field(repr=False)
+    a3: np.ndarray = field(repr=False)
+    p3: np.ndarray = field(repr=False)
+    model: object = field(repr=False, compare=False)
+
+    @property
+    def length_scale(self) -> float:
+        """A reach-sized length: the sum of the distances between the joint origins and the tip."""
+        return float(np.linalg.norm(self.o2) + np.linalg.norm(self.t23) + np.linalg.norm(self.p3))
+
+    # -- vectorised kinematics at theta1 = 0, in F ---------------------------------------------------------------
+    def _parts(self, theta2, theta3):
+        theta2, theta3 = np.broadcast_arrays(np.asarray(theta2, float), np.asarray(theta3, float))
+        rot2 = self.r_f2 @ _rodrigues(self.a2, theta2)  # (..., 3, 3)
+        rot3 = self.r23 @ _rodrigues(self.a3, theta3)
+        local = self.t23 + np.einsum("...ij,j->...i", rot3, self.p3)
+        p = self.o2 + np.einsum("...ij,...j->...i", rot2, local)
+        o3 = self.o2 + np.einsum("...ij,j->...i", rot2, self.t23)
+        w2 = np.broadcast_to(self.r_f2 @ self.a2, p.shape)
+        w3 = np.einsum("...ij,j->...i", rot2 @ self.r23, self.a3)
+        return p, o3, w2, w3
+
+    def position(self, theta2, theta3) -> np.ndarray:
+        """Tip position in F at theta1 = 0: ``(..., 3)``."""
+        return self._parts(theta2, theta3)[0]
+
+    def section_point(self, theta2, theta3):
+        """``(rho, z)`` of the tip."""
+        p = self.position(theta2, theta3)
+        return np.hypot(p[..., 0], p[..., 1]), p[..., 2]
+
+    def jacobian(self, theta2, theta3) -> np.ndarray:
+        """3x3 positional Jacobian in F axes at theta1 = 0, columns d/dtheta1..3: ``(..., 3, 3)``."""
+        p, o3, w2, w3 = self._parts(theta2, theta3)
+        ez = np.zeros_like(p)
+        ez[..., 2] = 1.0
+        return np.stack([np.cross(ez, p), np.cross(w2, p - self.o2), np.cross(w3, p - o3)], axis=-1)
+
+    def det(self, theta2, theta3):
+        """``det J``."""
+        return np.linalg.det(self.jacobian(theta2, theta3))
+
+    def allowed(self, theta2, theta3) -> np.ndarray:
+        """True where both angles are inside the box (angles as given, no wrapping)."""
+        (lo2, hi2), (lo3, hi3) = self.box
+        return (theta2 >= lo2) & (theta2 <= hi2) & (theta3 >= lo3) & (theta3 <= hi3)
+
+    def wrap(self, theta2, theta3):
+        """Angles mapped into ``[lo, lo + 2 pi)`` of each joint's box."""
+        lo2, lo3 = self.box[0, 0], self.box[1, 0]
+        return np.mod(theta2 - lo2, _TWO_PI) + lo2, np.mod(theta3 - lo3, _TWO_PI) + lo3
+
+    # -- Pinocchio, for cross-checks ------------------------------------------------------------------------------
+    def pinocchio_configuration(self, q3) -> np.ndarray:
+        """The model's configuration with the chosen joints at ``q3 = (theta1, theta2, theta3)``."""
+        import pinocchio as pin
+
+        model = self.model
+        v = np.zeros(model.nv)
+        for name, angle in zip(self.joints, q3, strict=True):
+            v[model.idx_vs[model.getJointId(name)]] = angle
+        return pin.integrate(model, pin.neutral(model), v)
+
+    def pinocchio_positions(self, q3s) -> np.ndarray:
+        """Tip positions in F from Pinocchio's forward kinematics, for rows ``(theta1, theta2, theta3)``."""
+        import pinocchio as pin
+
+        model = self.model
+        data = model.createData()
+        frame = model.getFrameId(self.tip)
+        inv = np.linalg.inv(self.frame)
+        out = np.empty((len(q3s), 3))
+        for i, q3 in enumerate(np.atleast_2d(q3s)):
+            pin.framesForwardKinematics(model, data, self.pinocchio_configuration(q3))
+            out[i] = inv[:3, :3] @ data.oMf[frame].translation + inv[:3, 3]
+        return out
+
+    def pinocchio_jacobians(self, q3s) -> np.ndarray:
+        """3x3 positional Jacobians in F axes from ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED)."""
+        import pinocchio as pin
+
+        model = self.model
+        data = model.createData()
+        frame = model.getFrameId(self.tip)
+        cols = [model.idx_vs[model.getJointId(name)] for name in self.joints]
+        rot = self.frame[:3, :3].T
+        out = np.empty((len(q3s), 3, 3))
+        for i, q3 in enumerate(np.atleast_2d(q3s)):
+            jac = pin.computeFrameJacobian(model, data, self.pinocchio_configuration(q3), frame,
+                                           pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            out[i] = rot @ jac[:3, cols]
+        return out
+
+
+def chain_from_model(model, joints, tip: str, robot: str | None = None) -> Chain:
+    """Extract the positioning chain ``joints`` (three revolute joint names, base to tip) and ``tip`` (a frame name)
+    of a Pinocchio ``model``.
+
+    Raises
+    ------
+    InvalidParameter
+        For an unknown joint or frame, a joint that is not revolute, or joints that are not one serial chain ending
+        before the tip.
+    """
+    import pinocchio as pin
+
+    joints = tuple(joints)
+    if len(joints) != 3:
+        raise InvalidParameter("joints", ",".join(joints), "exactly three joint names, base to tip")
+    names = [model.names[i] for i in range(1, model.njoints)]
+    ids = []
+    for name in joints:
+        if name not in names:
+            raise InvalidParameter("joints", name, f"a joint of the model: {', '.join(names)}")
+        jid = model.getJointId(name)
+        if model.nvs[jid] != 1 or "R" not in model.joints[jid].shortname().replace("JointModel", "")[:2]:
+            raise InvalidParameter("joints", name, "a revolute joint (one degree of freedom)")
+        ids.append(jid)
+    frames = [f.name for f in model.frames]
+    if not model.existFrame(tip):
+        raise InvalidParameter("tip", tip, f"a frame of the model: {', '.join(frames)}")
+    fid = model.getFrameId(tip)
+    parent = model.frames[fid].parentJoint
+    if not (ids[0] in model.supports[ids[1]] and ids[1] in model.supports[ids[2]]
+            and ids[2] in model.supports[parent]):
+        raise InvalidParameter("joints", ",".join(joints), f"joints of one serial chain, base to tip, above {tip!r}")
+    data = model.createData()
+    q0 = pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q0)
+    pin.computeJointJacobians(model, data, q0)
+    axes = []
+    for jid in ids:
+        local = pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL)[3:, model.idx_vs[jid]]
+        axes.append(local / np.linalg.norm(local))
+    place = [data.oMi[jid].homogeneous for jid in ids]
+    frame = np.eye(4)
+    frame[:3, :3] = _orthonormal_frame(place[0][:3, :3] @ axes[0])
+    frame[:3, 3] = place[0][:3, 3]
+    f2 = np.linalg.inv(frame) @ place[1]
+    t23 = np.linalg.inv(place[1]) @ place[2]
+    tip_world = data.oMf[fid].homogeneous
+    p3 = (np.linalg.inv(place[2]) @ tip_world)[:3, 3]
+    limits, box = [], []
+    for k, jid in enumerate(ids):
+        iq = model.idx_qs[jid]
+        lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        limited = model.nqs[jid] == 1 and math.isfinite(lo) and math.isfinite(hi) and hi - lo < _TWO_PI - 1e-9
+        limits.append((lo, hi) if limited else None)
+        if k:
+            box.append([lo, hi] if limited else [-math.pi, math.pi])
+    return Chain(robot=robot or model.name, joints=joints, tip=tip, limits=tuple(limits), box=np.array(box),
+                 frame=frame, o2=f2[:3, 3], r_f2=f2[:3, :3], a2=axes[1], t23=t23[:3, 3], r23=t23[:3, :3],
+                 a3=axes[2], p3=p3, model=model)
+
+
+def chain_from_urdf(urdf, joints, tip: str, robot: str | None = None) -> Chain:
+    """The chain of a URDF given as a path or as XML text."""
+    import pinocchio as pin
+
+    text = str(urdf)
+    if text.lstrip().startswith("<"):
+        model = pin.buildModelFromXML(text)
+    else:
+        path = Path(text)
+        if not path.is_file():
+            raise InvalidParameter("urdf", text, "an existing URDF file")
+        model = pin.buildModelFromUrdf(str(path))
+    return chain_from_model(model, joints, tip, robot=robot)
+
+
+def chain_from_robot(name: str, joints=None, tip: str | None = None) -> Chain:
+    """The chain of an example-robot-data robot; ``joints`` and ``tip`` default to :data:`ROBOT_CHAINS`."""
+    import example_robot_data
+
+    try:
+        loaded = example_robot_data.load(name)
+    except Exception as error:  # the loader raises ValueError with the list of robots
+        raise InvalidParameter("robot", name, f"an example-robot-data robot ({error})") from None
+    default = ROBOT_CHAINS.get(name)
+    if joints is None or tip is None:
+        if default is None:
+            raise InvalidParameter("joints", None, f"--joints and --tip for {name!r} (defaults exist for "
+                                   f"{', '.join(ROBOT_CHAINS)})")
+        joints = default[0] if joints is None else joints
+        tip = default[1] if tip is None else tip
+    return chain_from_model(loaded.model, joints, tip, robot=name)
+
+
+# -- numeric inverse kinematics ------------------------------------------------------------------------------------
+def chain_section_ik(chain: Chain, rho, z, seeds: int = 6, iterations: int = 40, max_solutions: int = 4):
+    """All ``(theta2, theta3)`` inside the joint box that put the tip at ``(rho, z)``, by Newton from seeds.
+
+    Parameters
+    ----------
+    chain : Chain
+    rho, z : array_like, shape (n,)
+    seeds : int
+        Seeds per joint (``seeds**2`` starts per point on a regular grid of the box).
+    iterations : int
+        Newton steps.
+    max_solutions : int
+        Columns of the result (a 3R positioning chain has at most 4 solutions of a section point).
+
+    Returns
+    -------
+    theta2, theta3 : numpy.ndarray, shape (n, max_solutions)
+        NaN-padded, valid first.
+    count : numpy.ndarray of int, shape (n,)
+    """
+    rho = np.ravel(np.asarray(rho, dtype=float))
+    z = np.ravel(np.asarray(z, dtype=float))
+    n = len(rho)
+    scale = max(chain.length_scale, 1e-9)
+    (lo2, hi2), (lo3, hi3) = chain.box
+    g2 = lo2 + (np.arange(seeds) + 0.5) * (hi2 - lo2) / seeds
+    g3 = lo3 + (np.arange(seeds) + 0.5) * (hi3 - lo3) / seeds
+    s2, s3 = (a.ravel() for a in np.meshgrid(g2, g3))
+    m = len(s2)
+    t2 = np.tile(s2, n)
+    t3 = np.tile(s3, n)
+    tr = np.repeat(rho, m)
+    tz = np.repeat(z, m)
+    active = np.arange(n * m)
+    tol = 1e-12 * scale
+    converged = np.zeros(n * m, dtype=bool)
+    for _ in range(iterations):
+        a2, a3 = t2[active], t3[active]
+        p, o3, w2, w3 = chain._parts(a2, a3)
+        c2, c3 = np.cross(w2, p - chain.o2), np.cross(w3, p - o3)
+        f1 = (p[:, 0] ** 2 + p[:, 1] ** 2 - tr[active] ** 2) / (2 * scale)
+        f2 = p[:, 2] - tz[active]
+        j11 = (p[:, 0] * c2[:, 0] + p[:, 1] * c2[:, 1]) / scale
+        j12 = (p[:, 0] * c3[:, 0] + p[:, 1] * c3[:, 1]) / scale
+        j21, j22 = c2[:, 2], c3[:, 2]
+        done = np.hypot(f1, f2) < tol
+        converged[active[done]] = True
+        keep = ~done
+        if not keep.any():
+            active = active[keep]
+            break
+        # Levenberg-Marquardt step with a small damping, clipped to 0.5 rad.
+        lam = 1e-10 + 1e-3 * (f1 * f1 + f2 * f2)
+        a11, a12, a22 = j11 * j11 + j21 * j21 + lam, j11 * j12 + j21 * j22, j12 * j12 + j22 * j22 + lam
+        b1, b2 = j11 * f1 + j21 * f2, j12 * f1 + j22 * f2
+        det = a11 * a22 - a12 * a12
+        d2 = -(a22 * b1 - a12 * b2) / det
+        d3 = -(a11 * b2 - a12 * b1) / det
+        size = np.maximum(np.hypot(d2, d3) / 0.5, 1.0)
+        t2[active[keep]] = a2[keep] + d2[keep] / size[keep]
+        t3[active[keep]] = a3[keep] + d3[keep] / size[keep]
+        active = active[keep]
+    w2_, w3_ = chain.wrap(t2, t3)
+    ok = converged & chain.allowed(w2_, w3_)
+    w2_ = np.where(ok, w2_, np.nan).reshape(n, m)
+    w3_ = np.where(ok, w3_, np.nan).reshape(n, m)
+    return _dedupe_solutions(chain, w2_, w3_, max_solutions)
+
+
+def _dedupe_solutions(chain: Chain, t2: np.ndarray, t3: np.ndarray, columns: int, tol: float = 1e-6):
+    """Keep one of every group of solutions within ``tol`` (radians, on the torus) in each row."""
+    m = t2.shape[1]
+    order = np.argsort(np.isnan(t2), axis=1, kind="stable")
+    t2 = np.take_along_axis(t2, order, axis=1)
+    t3 = np.take_along_axis(t3, order, axis=1)
+    valid = np.isfinite(t2)
+    d2 = np.abs(np.angle(np.exp(1j * (t2[:, :, None] - t2[:, None, :]))))
+    d3 = np.abs(np.angle(np.exp(1j * (t3[:, :, None] - t3[:, None, :]))))
+    same = (np.maximum(d2, d3) < tol) & valid[:, :, None] & valid[:, None, :]
+    earlier = np.tril(same, k=-1).any(axis=2)  # a copy of an earlier solution
+    unique = valid & ~earlier
+    order = np.argsort(~unique, axis=1, kind="stable")
+    t2 = np.take_along_axis(np.where(unique, t2, np.nan), order, axis=1)
+    t3 = np.take_along_axis(np.where(unique, t3, np.nan), order, axis=1)
+    count = unique.sum(axis=1)
+    pad = max(columns - m, 0)
+    if pad:
+        t2 = np.pad(t2, ((0, 0), (0, pad)), constant_values=np.nan)
+        t3 = np.pad(t3, ((0, 0), (0, pad)), constant_values=np.nan)
+    return t2[:, :columns], t3[:, :columns], count
+
+
+def _chunked_ik(chain: Chain, rho, z, seeds: int, chunk: int = 2048):
+    rho, z = np.ravel(rho), np.ravel(z)
+    parts = [chain_section_ik(chain, rho[i:i + chunk], z[i:i + chunk], seeds=seeds) for i in range(0, len(rho), chunk)]
+    return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
+
+
+def _conditioning(chain: Chain, rho, z, seeds: int):
+    """``(count, best k^-1, worst k^-1)`` of points (largest / smallest over their solutions, 0 when unreachable)."""
+    t2, t3, count = _chunked_ik(chain, rho, z, seeds)
+    valid = np.isfinite(t2)
+    kinv = np.full(t2.shape, np.nan)
+    if valid.any():
+        kinv[valid] = inverse_condition(chain.jacobian(t2[valid], t3[valid]))
+    best = np.where(count > 0, np.nanmax(np.where(valid, kinv, -1.0), axis=1), 0.0)
+    worst = np.where(count > 0, np.nanmin(np.where(valid, kinv, 2.0), axis=1), 0.0)
+    return count, best, worst
+
+
+# -- reach and singular curves -------------------------------------------------------------------------------------
+def _reach(chain: Chain, n: int = 361) -> tuple[float, float, float]:
+    """``(rho_max, z_min, z_max)`` over the joint box: a grid, then a bounded local search from the best nodes."""
+    (lo2, hi2), (lo3, hi3) = chain.box
+    t2, t3 = np.meshgrid(np.linspace(lo2, hi2, n), np.linspace(lo3, hi3, n))
+    p = chain.position(t2, t3)
+    values = [np.hypot(p[..., 0], p[..., 1]), p[..., 2], -p[..., 2]]
+    out = []
+    for k, v in enumerate(values):
+        i = np.unravel_index(np.argmax(v), v.shape)
+
+        def negative(x, k=k):
+            q = chain.position(x[0], x[1])
+            return -(np.hypot(q[0], q[1]) if k == 0 else (q[2] if k == 1 else -q[2]))
+
+        res = minimize(negative, [t2[i], t3[i]], method="L-BFGS-B", bounds=[(lo2, hi2), (lo3, hi3)],
+                       options={"ftol": 1e-15, "gtol": 1e-12})
+        out.append(max(float(v[i]), float(-res.fun)))
+    return out[0], -out[2], out[1]
+
+
+def _project(chain: Chain, t2, t3, steps: int = 8, h: float = 1e-6):
+    for _ in range(steps):
+        f = chain.det(t2, t3)
+        g2 = (chain.det(t2 + h, t3) - chain.det(t2 - h, t3)) / (2 * h)
+        g3 = (chain.det(t2, t3 + h) - chain.det(t2, t3 - h)) / (2 * h)
+        n2 = g2 * g2 + g3 * g3
+        step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
+        step = np.clip(step, -0.05 / np.sqrt(np.maximum(n2, 1e-300)), 0.05 / np.sqrt(np.maximum(n2, 1e-300)))
+        t2, t3 = t2 - step * g2, t3 - step * g3
+    return t2, t3
+
+
+def chain_singular_curves(chain: Chain, spacing: float, grid: int = 257) -> SingularCurves:
+    """Singular curves of the chain (points at most about ``spacing`` apart in the section) plus, with joint limits,
+    the images of the edges of the joint box (branch labels after those of the curves)."""
+    # An unlimited joint's grid overlaps a full turn by a margin, shifted by an irrational fraction of a step, so that
+    # zeros on special angles (theta = pi: a folded elbow) are neither on the grid's edge nor on its nodes.
+    ranges = []
+    for k, (lo, hi) in enumerate(chain.box):
+        if chain.limits[k + 1] is None:
+            shift = (np.sqrt(5.0) - 1.0) / 2.0 * (hi - lo) / grid
+            lo, hi = lo - 0.05 + shift, hi + 0.05 + shift
+        ranges.append(np.linspace(lo, hi, grid))
+    g2, g3 = ranges
+    det = chain.det(*np.meshgrid(g2, g3))
+    scale_det = np.abs(det).max()
+    lines = contourpy.contour_generator(x=g2, y=g3, z=det, line_type=contourpy.LineType.Separate).lines(0.0)
+    theta2, theta3, branch = [], [], []
+    label = 0
+    for line in lines:
+        if len(line) < 2:
+            continue
+        a2, a3 = _project(chain, line[:, 0], line[:, 1])
+        for _ in range(3):  # subdivide until the images are close enough
+            rho, z = chain.section_point(a2, a3)
+            gap = np.hypot(np.diff(rho), np.diff(z))
+            k = np.maximum(np.ceil(gap / spacing).astype(int), 1)
+            if k.max() == 1:
+                break
+            t = np.concatenate([np.arange(j) / j for j in k] + [[0.0]])
+            start = np.concatenate([np.repeat(np.arange(len(k)), k), [len(k)]])
+            nxt = np.minimum(start + 1, len(a2) - 1)
+            a2 = a2[start] + t * (a2[nxt] - a2[start])
+            a3 = a3[start] + t * (a3[nxt] - a3[start])
+            a2, a3 = _project(chain, a2, a3)
+        w2, w3 = chain.wrap(a2, a3)
+        a2 = w2 if chain.limits[1] is None else a2
+        a3 = w3 if chain.limits[2] is None else a3
+        good = chain.allowed(a2, a3) & (np.abs(chain.det(a2, a3)) <= 1e-9 * max(scale_det, 1e-300))
+        # split where a point was dropped (outside the box, or not converged)
+        cut = np.flatnonzero(~good)
+        for piece in np.split(np.arange(len(a2)), cut):
+            piece = piece[good[piece]]
+            if len(piece):
+                theta2.append(a2[piece])
+                theta3.append(a3[piece])
+                branch.append(np.full(len(piece), label))
+                label += 1
+    edges = []
+    speed = max(chain.length_scale, 1e-9)
+    for k, (lo, hi) in enumerate(chain.box):
+        if chain.limits[k + 1] is None:
+            continue
+        other = chain.box[1 - k]
+        count = int(np.ceil((other[1] - other[0]) * speed / spacing)) + 2
+        run = np.linspace(other[0], other[1], count)
+        for edge in (lo, hi):
+            fixed = np.full(count, edge)
+            edges.append((fixed, run) if k == 0 else (run, fixed))
+    for e2, e3 in edges:
+        theta2.append(e2)
+        theta3.append(e3)
+        branch.append(np.full(len(e2), label))
+        label += 1
+    if not theta2:
+        empty = np.empty(0)
+        return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
+    theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
+    rho, z = chain.section_point(theta2, theta3)
+    steps = np.hypot(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
+    achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
+    return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=achieved)
+
+
+# -- the analysis ----------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ChainAnalysis:
+    """Result of :func:`analyze_chain`; the numbers mean what they mean in :class:`orthorobots.analysis.Analysis`.
+
+    Attributes
+    ----------
+    chain : Chain
+    kmin : float
+    method : str
+        Always ``"global"``.
+    resolution : int
+    rho_max, z_min, z_max : float
+        Reach: largest distance from the first axis, range of z along it.
+    regular, rdw : Square
+    tolerance : float
+    section : HalfSection
+        ``design`` is None; ``z`` covers ``[z_min, z_max]``.
+    singular : SingularCurves
+        Singular curves, then the images of the joint-box edges (with limits).
+    """
+
+    chain: Chain
+    kmin: float
+    method: str
+    resolution: int
+    seeds: int
+    rho_max: float
+    z_min: float
+    z_max: float
+    regular: Square
+    rdw: Square
+    tolerance: float
+    section: HalfSection = field(repr=False)
+    singular: SingularCurves = field(repr=False)
+
+    @property
+    def eta(self) -> float:
+        """``a_RDW / rho_max``."""
+        return self.rdw.edge / self.rho_max
+
+    @property
+    def regular_ratio(self) -> float:
+        """``a_regular / rho_max``."""
+        return self.regular.edge / self.rho_max
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary with the keys of :meth:`Analysis.to_dict` that apply, plus robot, joints and tip."""
+
+        def square(sq: Square) -> dict:
+            center = None if sq.edge == 0 else [round(float(c), 12) for c in sq.center]
+            return {"edge": float(sq.edge), "center": center, "ratio": float(sq.edge / self.rho_max)}
+
+        cell = self.section.spacing ** 2
+        counts = sorted({0, 2, 4} | set(np.unique(self.section.count).tolist()))  # with limits, 1 and 3 occur
+        areas = {str(n): float((self.section.count == n).sum() * cell) for n in counts}
+        c = self.chain
+        return {
+            "robot": c.robot,
+            "joints": list(c.joints),
+            "tip": c.tip,
+            "joint_limits": {name: (list(lim) if lim is not None else None)
+                             for name, lim in zip(c.joints, c.limits, strict=True)},
+            "kmin": self.kmin,
+            "method": self.method,
+            "backend": "numeric-ik",
+            "resolution": self.resolution,
+            "ik_seeds": self.seeds ** 2,
+            "rho_max": self.rho_max,
+            "z_min": self.z_min,
+            "z_max": self.z_max,
+            "regular": square(self.regular),
+            "rdw": square(self.rdw),
+            "eta": float(self.eta),
+            "regular_ratio": float(self.regular_ratio),
+            "tolerance": self.tolerance,
+            "ik_region_areas": areas,
+            "kinv_spread_over_solutions": float(self.section.kinv_spread.max()),
+        }
+
+
+def _polish(chain: Chain, square: Square, kmin: float, singular_free: float, seeds: int) -> Square:
+    """Shrink the RDW until numeric-IK evaluations on its boundary and inside all exceed ``kmin + margin``."""
+    if square.edge <= 0:
+        return square
+
+    def ok(half: float) -> bool:
+        probe = Square(center=square.center, edge=2 * half)
+        pts = np.concatenate([probe.perimeter(65), probe.samples(9)])
+        _, best, _ = _conditioning(chain, pts[:, 0], pts[:, 1], seeds)
+        return bool(np.all(best > kmin + POLISH_MARGIN))
+
+    hi = min(square.half, singular_free)
+    if ok(hi):
+        return Square(center=square.center, edge=2 * hi)
+    lo = 0.98 * hi
+    while not ok(lo):
+        hi, lo = lo, lo / 2
+        if lo < 1e-9 * max(chain.length_scale, 1.0):
+            return EMPTY
+    while hi - lo > 1e-5 * hi:
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return Square(center=square.center, edge=2 * lo)
+
+
+def analyze_chain(chain: Chain, kmin: float = 0.25, resolution: int = 64, seeds: int = 6) -> ChainAnalysis:
+    """Half-section, singular curves, regular workspace, RDW and eta of a positioning chain (global method).
+
+    Parameters
+    ----------
+    chain : Chain
+    kmin : float
+        Bound on ``k^-1`` in the RDW (0 < kmin < 1).
+    resolution : int
+        Grid steps across the reach (16 to 4096).
+    seeds : int
+        Newton seeds per joint for the numeric IK (2 to 32).
+
+    Returns
+    -------
+    ChainAnalysis
+    """
+    if not (isinstance(kmin, (int, float)) and math.isfinite(kmin) and 0.0 < kmin < 1.0):
+        raise InvalidParameter("kmin", kmin, "a number with 0 < kmin < 1")
+    if not (isinstance(resolution, int) and 16 <= resolution <= 4096):
+        raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
+    if not (isinstance(seeds, int) and 2 <= seeds <= 32):
+        raise InvalidParameter("seeds", seeds, "an integer from 2 to 32")
+    rho_max, z_min, z_max = _reach(chain)
+    h = rho_max / resolution
+    rho = np.linspace(0.0, rho_max, resolution + 1)
+    z = np.arange(int(np.floor(z_min / h)), int(np.ceil(z_max / h)) + 1) * h
+    rr, zz = np.meshgrid(rho, z)
+    count, best, worst = _conditioning(chain, rr, zz, seeds)
+    shape = rr.shape
+    count, best, worst = count.reshape(shape), best.reshape(shape), worst.reshape(shape)
+    section = HalfSection(design=None, rho=rho, z=z, spacing=h, count=count, kinv=best,
+                          kinv_spread=np.where(count > 0, best - worst, 0.0), rho_max=rho_max,
+                          z_max=max(abs(z_min), abs(z_max)))
+    spacing = min(5e-4 * rho_max, h / 4)
+    singular = chain_singular_curves(chain, spacing)
+    tol = 1e-4 * rho_max
+    regular = regular_global(section, singular, tol)
+    if regular.edge > 0:
+        regular = Square(center=regular.center, edge=max(regular.edge - singular.spacing, 0.0))
+    rdw = rdw_global(section, singular, kmin, tol)
+    if rdw.edge > 0:
+        free = float(Obstacles(singular.points).distance(np.asarray(rdw.center)[None])[0]) - singular.spacing / 2
+        rdw = _polish(chain, rdw, kmin, free, seeds)
+    return ChainAnalysis(chain=chain, kmin=float(kmin), method="global", resolution=resolution, seeds=seeds,
+                         rho_max=rho_max, z_min=z_min, z_max=z_max, regular=regular, rdw=rdw,
+                         tolerance=float(tol + singular.spacing), section=section, singular=singular)
+
+
+def format_chain_analysis(result: ChainAnalysis) -> str:
+    """A readable table of a chain analysis (the same numbers as ``to_dict``)."""
+    d = result.to_dict()
+
+    def sq(s):
+        if s["edge"] == 0:
+            return "empty"
+        return f"edge {s['edge']:.4f}  centre (rho, z) = ({s['center'][0]:.4f}, {s['center'][1]:.4f})"
+
+    limits = ", ".join(f"{k}: " + ("unlimited" if v is None else f"[{v[0]:.4g}, {v[1]:.4g}]")
+                       for k, v in d["joint_limits"].items())
+    rows = [
+        ("robot", d["robot"]),
+        ("joints / tip", f"{', '.join(d['joints'])} / {d['tip']}"),
+        ("joint limits", limits),
+        ("method / IK", f"{d['method']} / numeric IK, {d['ik_seeds']} seeds  (resolution {d['resolution']})"),
+        ("kmin", f"{d['kmin']:g}"),
+        ("rho_max", f"{d['rho_max']:.4f}"),
+        ("z range", f"[{d['z_min']:.4f}, {d['z_max']:.4f}]"),
+        ("regular square", sq(d["regular"])),
+        ("RDW square", sq(d["rdw"])),
+        ("eta = a_RDW / rho_max", f"{d['eta']:.4f}"),
+        ("a_regular / rho_max", f"{d['regular_ratio']:.4f}"),
+        ("tolerance (half-edge)", f"{d['tolerance']:.2g}"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

@@ -1,0 +1,177 @@
+"""Real robots' positioning chains beside the best design of each orthogonal type, normalised by reach.
+
+Every item is analysed by the global method with the same ``kmin``: a design (or a preset name) by
+:func:`orthorobots.analysis.analyze`, a robot (an example-robot-data name, or a :class:`~orthorobots.chain.Chain`) by
+:func:`orthorobots.chain.analyze_chain`.  Lengths are divided by ``rho_max``, so the columns ``a_regular / rho_max``
+and ``eta = a_RDW / rho_max`` compare robots of any size.
+
+The best design of each type is the paper's Fig. 12 preset (``fig12-B1`` ... ``fig12-H``, :data:`TYPE_PRESETS`).
+The robots with a default chain are those of :data:`orthorobots.chain.ROBOT_CHAINS`: the UR5 (and UR10), shoulder
+pan, shoulder lift and elbow with the tip at the wrist-1 frame, all joints unlimited; and the Franka Panda, joints
+1, 2 and 4 with joint 3 (upper-arm roll) frozen at 0 and the tip at ``panda_link5`` (where the axes of joints 5 and 6
+meet), with its joint limits on joints 2 and 4.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import Analysis, analyze
+from .chain import ROBOT_CHAINS, Chain, ChainAnalysis, analyze_chain, chain_from_robot
+from .design import PRESETS, Design
+from .exceptions import InvalidParameter
+
+__all__ = ["DEFAULT_ITEMS", "TYPE_PRESETS", "Comparison", "ComparisonRow", "compare"]
+
+#: The best design of each type (the paper's Fig. 12).
+TYPE_PRESETS = ("fig12-B1", "fig12-C", "fig12-E", "fig12-G", "fig12-H")
+#: What ``compare()`` sets side by side when given nothing.
+DEFAULT_ITEMS = (*TYPE_PRESETS, "ur5", "panda")
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """One line of the table (lengths normalised by ``rho_max``)."""
+
+    name: str
+    kind: str
+    rho_max: float
+    regular_ratio: float
+    eta: float
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "kind": self.kind, "rho_max": self.rho_max, "regular_ratio": self.regular_ratio,
+                "eta": self.eta}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of :func:`compare`: one row and one analysis per item, in the order given."""
+
+    kmin: float
+    rows: tuple[ComparisonRow, ...]
+    results: tuple = field(repr=False)
+
+    def to_dict(self) -> dict:
+        return {"kmin": self.kmin, "rows": [row.as_dict() for row in self.rows]}
+
+    def table_markdown(self) -> str:
+        """A Markdown table: name, type/robot, rho_max, a_regular/rho_max, eta."""
+        lines = [f"| name | type / robot | rho_max | a_regular / rho_max | eta (kmin = {self.kmin:g}) |",
+                 "| --- | --- | ---: | ---: | ---: |"]
+        lines += [f"| {r.name} | {r.kind} | {r.rho_max:.4g} | {r.regular_ratio:.3f} | {r.eta:.3f} |" for r in self.rows]
+        return "\n".join(lines)
+
+    def figure(self):
+        """A matplotlib figure: bars of eta and a_regular/rho_max, and every half-section normalised by its reach."""
+        from matplotlib.figure import Figure
+        from matplotlib.patches import Rectangle
+
+        n = len(self.rows)
+        fig = Figure(figsize=(max(2.2 * n, 8.0), 7.5), layout="constrained")
+        grid = fig.add_gridspec(2, n, height_ratios=[1.0, 1.5])
+        bars = fig.add_subplot(grid[0, :])
+        x = np.arange(n)
+        bars.bar(x - 0.2, [r.regular_ratio for r in self.rows], 0.4, label="a_regular / ρmax", color="0.6")
+        bars.bar(x + 0.2, [r.eta for r in self.rows], 0.4, label=f"η = a_RDW / ρmax (k⁻¹ > {self.kmin:g})",
+                 color="tab:blue")
+        bars.set_xticks(x, [f"{r.name}\n({r.kind.split(':')[0]})" for r in self.rows], fontsize=8)
+        bars.set_ylim(0, 1)
+        bars.legend(fontsize=8, loc="upper right")
+        bars.set_title("Orthogonal types (best designs, Fig. 12) and real robots' positioning chains")
+        for k, (row, result) in enumerate(zip(self.rows, self.results, strict=True)):
+            ax = fig.add_subplot(grid[1, k])
+            sec, scale = result.section, result.rho_max
+            ax.contourf(sec.rho / scale, sec.z / scale, sec.count, levels=[0.5, 1.5, 2.5, 3.5, 4.5],
+                        colors=["#eeeeee", "#dddddd", "#cfcfcf", "#bdbdbd"])
+            pts = result.singular.points / scale
+            ax.plot(pts[:, 0], pts[:, 1], ",", color="tab:red")
+            for square, style in ((result.regular, {"fill": False, "edgecolor": "black", "hatch": "///"}),
+                                  (result.rdw, {"facecolor": "tab:blue", "alpha": 0.5, "edgecolor": "navy"})):
+                if square.edge > 0:
+                    r0, _, z0, _ = square.bounds
+                    ax.add_patch(Rectangle((r0 / scale, z0 / scale), square.edge / scale, square.edge / scale,
+                                           **style))
+            ax.set_xlim(-0.02, 1.05)
+            ax.set_ylim(-1.3, 1.3)
+            ax.set_aspect("equal")
+            ax.set_title(f"{row.name}\nη = {row.eta:.3f}", fontsize=8)
+            ax.tick_params(labelsize=6)
+            ax.set_xlabel("ρ / ρmax", fontsize=7)
+        return fig
+
+    def plot(self, path: str | Path, dpi: int = 120) -> Path:
+        """Write :meth:`figure` to ``path`` (PNG or any format matplotlib infers) and return the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.figure().savefig(path, dpi=dpi)
+        return path
+
+
+def _analyse(item, kmin: float, resolution: int):
+    """``(name, kind, result)`` of one item."""
+    if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str):
+        name, obj = item
+    else:
+        name, obj = None, item
+    if isinstance(obj, str):
+        if obj in PRESETS:
+            name = name or obj
+            obj = PRESETS[obj]
+        elif obj in ROBOT_CHAINS:
+            name = name or obj
+            obj = chain_from_robot(obj)
+        else:
+            raise InvalidParameter("item", obj, f"a preset ({', '.join(PRESETS)}) or a robot with a default chain "
+                                   f"({', '.join(ROBOT_CHAINS)}); other robots: pass a Chain")
+    if isinstance(obj, Design):
+        result = analyze(obj, kmin=kmin, resolution=resolution, backend="closed-form")
+        params = ", ".join(f"{k}={v:g}" for k, v in obj.as_dict().items() if v)
+        return name or params, f"type {obj.type}" if obj.type else "orthogonal", result
+    if isinstance(obj, Chain):
+        result = analyze_chain(obj, kmin=kmin, resolution=resolution)
+        return name or obj.robot, f"robot: {', '.join(obj.joints)} -> {obj.tip}", result
+    if isinstance(obj, Analysis):
+        design = obj.design
+        return name or "design", f"type {design.type}" if design.type else "orthogonal", obj
+    if isinstance(obj, ChainAnalysis):
+        return name or obj.chain.robot, f"robot: {', '.join(obj.chain.joints)} -> {obj.chain.tip}", obj
+    raise InvalidParameter("item", obj, "a preset or robot name, a Design, a Chain, or an analysis of one")
+
+
+def compare(items=DEFAULT_ITEMS, kmin: float = 0.25, resolution: int = 64) -> Comparison:
+    """Analyse every item with the same ``kmin`` and set them side by side.
+
+    Parameters
+    ----------
+    items : iterable
+        Preset names, robot names with a default chain (:data:`orthorobots.chain.ROBOT_CHAINS`), :class:`Design`,
+        :class:`~orthorobots.chain.Chain`, finished analyses, or ``(label, any of these)`` pairs.
+    kmin : float
+    resolution : int
+        Grid steps across the reach of every section.
+
+    Returns
+    -------
+    Comparison
+
+    Examples
+    --------
+    >>> c = compare(["fig4-C"], resolution=32)
+    >>> c.rows[0].kind, round(c.rows[0].rho_max, 3)
+    ('type C', 2.5)
+    """
+    rows, results = [], []
+    for item in items:
+        name, kind, result = _analyse(item, kmin, resolution)
+        if result.kmin != kmin:
+            raise InvalidParameter("kmin", result.kmin, f"the comparison's kmin = {kmin:g} for every item")
+        rows.append(ComparisonRow(name=name, kind=kind, rho_max=float(result.rho_max),
+                                  regular_ratio=float(result.regular_ratio), eta=float(result.eta)))
+        results.append(result)
+    if not rows:
+        raise InvalidParameter("items", [], "at least one preset, design or robot")
+    return Comparison(kmin=float(kmin), rows=tuple(rows), results=tuple(results))

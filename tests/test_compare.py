@@ -1,0 +1,51 @@
+import json
+
+import numpy as np
+import pytest
+
+from orthorobots import InvalidParameter, preset
+from orthorobots.analysis import analyze
+from orthorobots.compare import DEFAULT_ITEMS, TYPE_PRESETS, compare
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    return compare(resolution=48)
+
+
+def test_default_items_are_the_types_and_two_robots(comparison):
+    names = [row.name for row in comparison.rows]
+    assert names == list(DEFAULT_ITEMS) and set(TYPE_PRESETS) <= set(names) and {"ur5", "panda"} <= set(names)
+    for row in comparison.rows:
+        assert 0 < row.eta <= row.regular_ratio < 1, row
+    kinds = {row.name: row.kind for row in comparison.rows}
+    assert kinds["fig12-C"] == "type C" and kinds["ur5"].startswith("robot")
+
+
+def test_type_rows_are_the_analyses_of_the_presets(comparison):
+    row = comparison.rows[list(DEFAULT_ITEMS).index("fig12-H")]
+    reference = analyze(preset("fig12-H"), resolution=48, backend="closed-form")
+    assert row.eta == pytest.approx(reference.eta, abs=1e-12)
+    assert row.rho_max == pytest.approx(reference.rho_max, abs=1e-12)
+
+
+def test_table_and_figure(comparison, tmp_path):
+    table = comparison.table_markdown().splitlines()
+    assert table[0].startswith("| name | type / robot | rho_max | a_regular / rho_max | eta")
+    assert len(table) == 2 + len(comparison.rows)
+    assert "| ur5 |" in comparison.table_markdown()
+    json.dumps(comparison.to_dict())
+    path = comparison.plot(tmp_path / "compare.png")
+    from matplotlib.image import imread
+
+    image = imread(path)
+    assert image.shape[0] > 300 and image.shape[1] > 600 and np.ptp(image) > 0
+
+
+def test_labels_objects_and_errors():
+    c = compare([("my C", preset("fig4-C"))], resolution=32)
+    assert c.rows[0].name == "my C" and c.rows[0].kind == "type C"
+    with pytest.raises(InvalidParameter):
+        compare(["no-such-thing"])
+    with pytest.raises(InvalidParameter):
+        compare([])
