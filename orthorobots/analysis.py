@@ -148,7 +148,7 @@ def _polish_rdw(kinematics: Kinematics, square: Square, kmin: float, singular_fr
     hi = min(square.half, singular_free)
     if ok(hi):
         return Square(center=square.center, edge=2 * hi)
-    lo = 0.98 * hi  # the search is accurate to far better than 2 %: start the bisection close
+    lo = 0.998 * hi  # the interpolated level curve is close to the true one: start the bisection close
     while not ok(lo):
         hi, lo = lo, lo / 2
         if lo < 1e-9 * max(abs(center).max(), 1.0):

@@ -17,8 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from .analysis import Analysis, analyze
 from .chain import ROBOT_CHAINS, Chain, ChainAnalysis, analyze_chain, chain_from_robot
 from .design import PRESETS, Design
@@ -66,42 +64,10 @@ class Comparison:
         return "\n".join(lines)
 
     def figure(self):
-        """A matplotlib figure: bars of eta and a_regular/rho_max, and every half-section normalised by its reach."""
-        from matplotlib.figure import Figure
-        from matplotlib.patches import Rectangle
+        """A matplotlib figure (see :func:`orthorobots.plotting.plot_comparison`)."""
+        from .plotting import plot_comparison
 
-        n = len(self.rows)
-        fig = Figure(figsize=(max(2.2 * n, 8.0), 7.5), layout="constrained")
-        grid = fig.add_gridspec(2, n, height_ratios=[1.0, 1.5])
-        bars = fig.add_subplot(grid[0, :])
-        x = np.arange(n)
-        bars.bar(x - 0.2, [r.regular_ratio for r in self.rows], 0.4, label="a_regular / ρmax", color="0.6")
-        bars.bar(x + 0.2, [r.eta for r in self.rows], 0.4, label=f"η = a_RDW / ρmax (k⁻¹ > {self.kmin:g})",
-                 color="tab:blue")
-        bars.set_xticks(x, [f"{r.name}\n({r.kind.split(':')[0]})" for r in self.rows], fontsize=8)
-        bars.set_ylim(0, 1)
-        bars.legend(fontsize=8, loc="upper right")
-        bars.set_title("Orthogonal types (best designs, Fig. 12) and real robots' positioning chains")
-        for k, (row, result) in enumerate(zip(self.rows, self.results, strict=True)):
-            ax = fig.add_subplot(grid[1, k])
-            sec, scale = result.section, result.rho_max
-            ax.contourf(sec.rho / scale, sec.z / scale, sec.count, levels=[0.5, 1.5, 2.5, 3.5, 4.5],
-                        colors=["#eeeeee", "#dddddd", "#cfcfcf", "#bdbdbd"])
-            pts = result.singular.points / scale
-            ax.plot(pts[:, 0], pts[:, 1], ",", color="tab:red")
-            for square, style in ((result.regular, {"fill": False, "edgecolor": "black", "hatch": "///"}),
-                                  (result.rdw, {"facecolor": "tab:blue", "alpha": 0.5, "edgecolor": "navy"})):
-                if square.edge > 0:
-                    r0, _, z0, _ = square.bounds
-                    ax.add_patch(Rectangle((r0 / scale, z0 / scale), square.edge / scale, square.edge / scale,
-                                           **style))
-            ax.set_xlim(-0.02, 1.05)
-            ax.set_ylim(-1.3, 1.3)
-            ax.set_aspect("equal")
-            ax.set_title(f"{row.name}\nη = {row.eta:.3f}", fontsize=8)
-            ax.tick_params(labelsize=6)
-            ax.set_xlabel("ρ / ρmax", fontsize=7)
-        return fig
+        return plot_comparison(self)
 
     def plot(self, path: str | Path, dpi: int = 120) -> Path:
         """Write :meth:`figure` to ``path`` (PNG or any format matplotlib infers) and return the path."""

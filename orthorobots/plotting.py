@@ -13,7 +13,7 @@ from matplotlib.patches import Rectangle
 
 from .analysis import Analysis
 
-__all__ = ["plot_section", "save_figure"]
+__all__ = ["plot_comparison", "plot_map", "plot_section", "save_figure"]
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
@@ -108,4 +108,41 @@ def plot_map(result, best=None, levels_step: float = 0.05) -> Figure:
         title += f"\n{o['grid']} x {o['grid']} grid"
     ax.set_title(title, fontsize=10)
     ax.legend(loc="lower right" if sp.kind != "B1" else "upper left", fontsize=7, framealpha=0.85)
+    return fig
+
+
+def plot_comparison(comparison) -> Figure:
+    """Bars of eta and a_regular/rho_max, and every half-section normalised by its reach (``orthorobots compare``)."""
+
+    n = len(comparison.rows)
+    fig = Figure(figsize=(max(2.2 * n, 8.0), 7.5), layout="constrained")
+    grid = fig.add_gridspec(2, n, height_ratios=[1.0, 1.5])
+    bars = fig.add_subplot(grid[0, :])
+    x = np.arange(n)
+    bars.bar(x - 0.2, [r.regular_ratio for r in comparison.rows], 0.4, label="a_regular / ρmax", color="0.6")
+    bars.bar(x + 0.2, [r.eta for r in comparison.rows], 0.4, label=f"η = a_RDW / ρmax (k⁻¹ > {comparison.kmin:g})",
+             color="tab:blue")
+    bars.set_xticks(x, [f"{r.name}\n({r.kind.split(':')[0]})" for r in comparison.rows], fontsize=8)
+    bars.set_ylim(0, 1)
+    bars.legend(fontsize=8, loc="upper right")
+    bars.set_title("Orthogonal types (best designs, Fig. 12) and real robots' positioning chains")
+    for k, (row, result) in enumerate(zip(comparison.rows, comparison.results, strict=True)):
+        ax = fig.add_subplot(grid[1, k])
+        sec, scale = result.section, result.rho_max
+        ax.contourf(sec.rho / scale, sec.z / scale, sec.count, levels=[0.5, 1.5, 2.5, 3.5, 4.5],
+                    colors=["#eeeeee", "#dddddd", "#cfcfcf", "#bdbdbd"])
+        pts = result.singular.points / scale
+        ax.plot(pts[:, 0], pts[:, 1], ",", color="tab:red")
+        for square, style in ((result.regular, {"fill": False, "edgecolor": "black", "hatch": "///"}),
+                              (result.rdw, {"facecolor": "tab:blue", "alpha": 0.5, "edgecolor": "navy"})):
+            if square.edge > 0:
+                r0, _, z0, _ = square.bounds
+                ax.add_patch(Rectangle((r0 / scale, z0 / scale), square.edge / scale, square.edge / scale,
+                                       **style))
+        ax.set_xlim(-0.02, 1.05)
+        ax.set_ylim(-1.3, 1.3)
+        ax.set_aspect("equal")
+        ax.set_title(f"{row.name}\nη = {row.eta:.3f}", fontsize=8)
+        ax.tick_params(labelsize=6)
+        ax.set_xlabel("ρ / ρmax", fontsize=7)
     return fig

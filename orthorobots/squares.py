@@ -98,11 +98,11 @@ class Obstacles:
     #: Up to this many points, distances are computed by brute force (faster than a tree query).
     BRUTE_FORCE = 2048
 
-    def __init__(self, points, wall: bool = True) -> None:
+    def __init__(self, points, wall: bool = True, tree: bool = True) -> None:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         self.points = pts
         self.wall = wall
-        self._tree = cKDTree(pts) if len(pts) > self.BRUTE_FORCE else None
+        self._tree = cKDTree(pts) if tree and len(pts) > self.BRUTE_FORCE else None
 
     def shell(self, center, inner: float, outer: float) -> Obstacles:
         """The obstacles at Chebyshev distance ``inner`` to ``outer`` from ``center`` (a cheaper set for a local
@@ -110,7 +110,7 @@ class Obstacles:
         their nearest obstacle in this shell)."""
         center = np.asarray(center, dtype=float)
         d = np.maximum(np.abs(self.points[:, 0] - center[0]), np.abs(self.points[:, 1] - center[1]))
-        return Obstacles(self.points[(d >= inner) & (d <= outer)], wall=self.wall)
+        return Obstacles(self.points[(d >= inner) & (d <= outer)], wall=self.wall, tree=False)
 
     def distance(self, centers) -> np.ndarray:
         """Chebyshev distance from each centre to the nearest obstacle: the largest free half-edge."""
