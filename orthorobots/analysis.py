@@ -19,7 +19,7 @@ from .section import HalfSection, half_section, point_conditioning
 from .singular import SingularCurves, singular_curves
 from .squares import Obstacles, Square
 
-__all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "Analysis", "analyze", "check_options"]
+__all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "Analysis", "SquareRatios", "analyze", "check_options"]
 
 DEFAULT_KMIN = 0.25
 DEFAULT_RESOLUTION = 64
@@ -42,8 +42,26 @@ def check_options(kmin: float, method: str, resolution: int, backend: str, scan:
         raise InvalidParameter("scan", scan, "an integer from 4 to 2000")
 
 
+class SquareRatios:
+    """eta and the regular ratio of any result with ``regular``, ``rdw`` and ``rho_max``."""
+
+    regular: Square
+    rdw: Square
+    rho_max: float
+
+    @property
+    def eta(self) -> float:
+        """The paper's index ``a_RDW / rho_max`` (eq. 4)."""
+        return self.rdw.edge / self.rho_max
+
+    @property
+    def regular_ratio(self) -> float:
+        """``a_regular / rho_max``: the same ratio for the singularity-free square."""
+        return self.regular.edge / self.rho_max
+
+
 @dataclass(frozen=True)
-class Analysis:
+class Analysis(SquareRatios):
     """Result of :func:`analyze`.
 
     Attributes
@@ -86,27 +104,12 @@ class Analysis:
     singular: SingularCurves = field(repr=False)
 
     @property
-    def eta(self) -> float:
-        """The paper's index ``a_RDW / rho_max`` (eq. 4)."""
-        return self.rdw.edge / self.rho_max
-
-    @property
-    def regular_ratio(self) -> float:
-        """``a_regular / rho_max``: the same ratio for the singularity-free square."""
-        return self.regular.edge / self.rho_max
-
-    @property
     def kinv_spread(self) -> float:
         """Largest difference of ``k^-1`` between the IK solutions of one point over the section grid."""
         return float(self.section.kinv_spread.max())
 
     def to_dict(self) -> dict:
         """JSON-ready summary: the keys the CLI's ``--json`` promises, and a few more."""
-
-        def square(sq: Square) -> dict:
-            center = None if sq.edge == 0 else [round(float(c), 12) for c in sq.center]
-            return {"edge": float(sq.edge), "center": center, "ratio": float(sq.edge / self.rho_max)}
-
         areas = self.section.areas()
         return {
             "design": self.design.as_dict(),
@@ -120,8 +123,8 @@ class Analysis:
             "rho_max": self.rho_max,
             "z_max": self.z_max,
             "m0": list(self.m0),
-            "regular": square(self.regular),
-            "rdw": square(self.rdw),
+            "regular": self.regular.summary(self.rho_max),
+            "rdw": self.rdw.summary(self.rho_max),
             "eta": float(self.eta),
             "regular_ratio": float(self.regular_ratio),
             "tolerance": self.tolerance,

@@ -42,6 +42,7 @@ import contourpy
 import numpy as np
 from scipy.optimize import minimize
 
+from .analysis import SquareRatios
 from .conditioning import inverse_condition
 from .exceptions import InvalidParameter
 from .rdw import EMPTY, rdw_global, regular_global
@@ -524,7 +525,7 @@ def chain_singular_curves(chain: Chain, spacing: float, grid: int = 257) -> Sing
 
 # -- the analysis ----------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class ChainAnalysis:
+class ChainAnalysis(SquareRatios):
     """Result of :func:`analyze_chain`; the numbers mean what they mean in :class:`orthorobots.analysis.Analysis`.
 
     Attributes
@@ -558,23 +559,8 @@ class ChainAnalysis:
     section: HalfSection = field(repr=False)
     singular: SingularCurves = field(repr=False)
 
-    @property
-    def eta(self) -> float:
-        """``a_RDW / rho_max``."""
-        return self.rdw.edge / self.rho_max
-
-    @property
-    def regular_ratio(self) -> float:
-        """``a_regular / rho_max``."""
-        return self.regular.edge / self.rho_max
-
     def to_dict(self) -> dict:
         """JSON-ready summary with the keys of :meth:`Analysis.to_dict` that apply, plus robot, joints and tip."""
-
-        def square(sq: Square) -> dict:
-            center = None if sq.edge == 0 else [round(float(c), 12) for c in sq.center]
-            return {"edge": float(sq.edge), "center": center, "ratio": float(sq.edge / self.rho_max)}
-
         cell = self.section.spacing ** 2
         counts = sorted({0, 2, 4} | set(np.unique(self.section.count).tolist()))  # with limits, 1 and 3 occur
         areas = {str(n): float((self.section.count == n).sum() * cell) for n in counts}
@@ -593,8 +579,8 @@ class ChainAnalysis:
             "rho_max": self.rho_max,
             "z_min": self.z_min,
             "z_max": self.z_max,
-            "regular": square(self.regular),
-            "rdw": square(self.rdw),
+            "regular": self.regular.summary(self.rho_max),
+            "rdw": self.rdw.summary(self.rho_max),
             "eta": float(self.eta),
             "regular_ratio": float(self.regular_ratio),
             "tolerance": self.tolerance,

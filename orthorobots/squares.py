@@ -50,6 +50,12 @@ class Square:
         r, z = self.center
         return r - self.half, r + self.half, z - self.half, z + self.half
 
+    def summary(self, reach: float) -> dict:
+        """JSON-ready ``{"edge", "center", "ratio"}``; ``center`` is None for an empty square, ``ratio`` is
+        ``edge / reach``."""
+        center = None if self.edge == 0 else [round(float(c), 12) for c in self.center]
+        return {"edge": float(self.edge), "center": center, "ratio": float(self.edge / reach)}
+
     def contains(self, square: Square, tol: float = 0.0) -> bool:
         """True when ``square`` lies inside this one (within ``tol``)."""
         a, b = self.bounds, square.bounds
