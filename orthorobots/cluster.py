@@ -23,9 +23,17 @@ def dask_backend(address: str) -> Iterator[object]:
     ------
     distributed.Client
     """
-    from dask.distributed import Client
+    from .exceptions import InvalidParameter, OrthorobotsError
 
-    client = Client(address, timeout="30s")
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise OrthorobotsError("--scheduler needs Dask: pip install 'orthorobots[dask]'") from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as error:
+        raise InvalidParameter("--scheduler", address, f"the address of a running Dask scheduler, e.g. "
+                               f"tcp://127.0.0.1:8786 (could not connect: {error})") from None
     try:
         with joblib.parallel_config(backend="dask"):
             yield client

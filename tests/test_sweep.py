@@ -147,3 +147,11 @@ def test_sweep_cli_prints_best_and_certificate(tmp_path):
 def test_sweep_cli_bad_input(args, message):
     result = subprocess.run([sys.executable, "-m", "orthorobots", "sweep", *args], capture_output=True, text=True)
     assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_unreachable_scheduler_is_a_clear_error():
+    result = subprocess.run([sys.executable, "-m", "orthorobots", "sweep", "--type", "C", "--grid", "3",
+                             "--scheduler", "tcp://127.0.0.1:9", "--no-optimize"], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert "--scheduler" in result.stderr and "Traceback" not in result.stderr
