@@ -137,7 +137,8 @@ def format_analysis(result) -> str:
         ("method / backend", f"{d['method']} / {d['backend']}  (resolution {d['resolution']})"),
         ("kmin", f"{d['kmin']:g}"),
         ("rho_max", f"{d['rho_max']:.4f}"),
-        ("M0 (Step 1)", f"({d['m0'][0]:.4f}, {d['m0'][1]:.4f})"),
+        ("M0 (Step 1)", "none (no singularity-free piece of z = 0)" if d["m0"] is None
+         else f"({d['m0'][0]:.4f}, {d['m0'][1]:.4f})"),
         ("regular square", sq(d["regular"])),
         ("RDW square", sq(d["rdw"])),
         ("eta = a_RDW / rho_max", f"{d['eta']:.4f}"),

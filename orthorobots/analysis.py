@@ -122,7 +122,7 @@ class Analysis(SquareRatios):
             "resolution": self.resolution,
             "rho_max": self.rho_max,
             "z_max": self.z_max,
-            "m0": list(self.m0),
+            "m0": list(self.m0) if np.isfinite(self.m0[0]) else None,
             "regular": self.regular.summary(self.rho_max),
             "rdw": self.rdw.summary(self.rho_max),
             "eta": float(self.eta),

@@ -67,7 +67,8 @@ def test_empty_rdw_is_zero_not_an_error():
 
 def test_always_singular_design_has_empty_squares():
     result = analyze(Design(r3=0.5, d4=1.0), backend="closed-form")
-    assert result.eta == 0
+    assert result.eta == 0 and result.regular.edge == 0
+    json.dumps(result.to_dict(), allow_nan=False)  # strict JSON, no NaN
 
 
 @pytest.mark.parametrize(("option", "value"), [("kmin", 0.0), ("kmin", 1.0), ("method", "fast"),

@@ -77,3 +77,14 @@ def test_yourdfpy_fk_matches_pinocchio_and_closed_form(design):
         tol = 1e-10 * max(design.length_scale, 1.0)
         np.testing.assert_allclose(p_pin, p_ydf, atol=tol)
         np.testing.assert_allclose(p_pin, tip_position(design, q), atol=tol)
+
+
+@settings(max_examples=15)
+@given(designs())
+def test_random_designs_pass_check_urdf_and_yourdfpy(design):
+    xml = urdf_string(design)
+    robot = yourdfpy.URDF.load(io.BytesIO(xml.encode("utf-8")), load_meshes=False)
+    assert robot.validate()
+    result = subprocess.run([str(CHECK_URDF), "/dev/stdin"], input=xml, capture_output=True, text=True)
+    assert result.returncode == 0 and "Successfully Parsed XML" in result.stdout, result.stderr
+    assert build_model(design).model.nq == 3
