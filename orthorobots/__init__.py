@@ -12,7 +12,15 @@ __version__ = "0.1.0"
 from .design import PARAMETERS, PRESETS, Design, preset
 from .exceptions import InvalidParameter, OrthorobotsError, UnknownPreset
 from .kinematics import make_kinematics
-from .urdf import urdf_string, write_urdf
+
+
+def __getattr__(name: str):
+    """Import the URDF writer (yourdfpy and trimesh: most of the import time) only when it is asked for."""
+    if name in ("urdf_string", "write_urdf"):
+        from . import urdf
+
+        return getattr(urdf, name)
+    raise AttributeError(f"module 'orthorobots' has no attribute {name!r}")
 
 __all__ = [
     "PARAMETERS",
