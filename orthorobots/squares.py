@@ -101,14 +101,13 @@ class Obstacles:
         Treat the line ``rho = 0`` as an obstacle (squares stay in ``rho >= 0``).
     """
 
-    #: Up to this many points, distances are computed by brute force (faster than a tree query).
-    BRUTE_FORCE = 2048
+    #: Queries of fewer centres times points than this are brute force; larger ones build a KD-tree once.
+    BRUTE_FORCE = 1 << 18
 
-    def __init__(self, points, wall: bool = True, tree: bool = True) -> None:
-        pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        self.points = pts
+    def __init__(self, points, wall: bool = True) -> None:
+        self.points = np.asarray(points, dtype=float).reshape(-1, 2)
         self.wall = wall
-        self._tree = cKDTree(pts) if tree and len(pts) > self.BRUTE_FORCE else None
+        self._tree = None
 
     def shell(self, center, inner: float, outer: float) -> Obstacles:
         """The obstacles at Chebyshev distance ``inner`` to ``outer`` from ``center`` (a cheaper set for a local
@@ -116,13 +115,15 @@ class Obstacles:
         their nearest obstacle in this shell)."""
         center = np.asarray(center, dtype=float)
         d = np.maximum(np.abs(self.points[:, 0] - center[0]), np.abs(self.points[:, 1] - center[1]))
-        return Obstacles(self.points[(d >= inner) & (d <= outer)], wall=self.wall, tree=False)
+        return Obstacles(self.points[(d >= inner) & (d <= outer)], wall=self.wall)
 
     def distance(self, centers) -> np.ndarray:
         """Chebyshev distance from each centre to the nearest obstacle: the largest free half-edge."""
         centers = np.atleast_2d(np.asarray(centers, dtype=float))
         out = np.full(len(centers), np.inf)
-        if self._tree is not None:
+        if len(centers) * len(self.points) > self.BRUTE_FORCE:
+            if self._tree is None:
+                self._tree = cKDTree(self.points)
             out, _ = self._tree.query(centers, k=1, p=np.inf)
         elif len(self.points):
             dr = np.abs(centers[:, 0, None] - self.points[None, :, 0])
@@ -134,10 +135,11 @@ class Obstacles:
 
     def nearest(self, center, k: int = 4) -> np.ndarray:
         """The ``k`` obstacle points nearest to ``center`` (the contacts of a locally largest square)."""
-        if self._tree is None:
+        if not len(self.points):
             return np.empty((0, 2))
-        _, idx = self._tree.query(np.asarray(center, float), k=min(k, len(self.points)), p=np.inf)
-        return self.points[np.atleast_1d(idx)]
+        center = np.asarray(center, dtype=float)
+        d = np.maximum(np.abs(self.points[:, 0] - center[0]), np.abs(self.points[:, 1] - center[1]))
+        return self.points[np.argsort(d, kind="stable")[:k]]
 
 
 def grid_candidates(mask: np.ndarray, spacing: float, slack: float = 1.5, most: int = 8) -> list[tuple[int, int]]:
