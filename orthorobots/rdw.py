@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contourpy
 import numpy as np
-from scipy.ndimage import distance_transform_cdt
 
 from .ik import section_ik
 from .kinematics import Kinematics
@@ -47,15 +46,16 @@ def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray
     return mask
 
 
-def kinv_level_curve(section: HalfSection, kmin: float, step: float | None = None) -> np.ndarray:
-    """Points of the level curve ``k^-1 = kmin`` of the section (marching squares), at most ``step`` apart."""
-    step = section.spacing / 16 if step is None else step
+def kinv_level_curve(section: HalfSection, kmin: float) -> list[np.ndarray]:
+    """Polylines of the level curve ``k^-1 = kmin`` of the section (marching squares on the grid)."""
     generator = contourpy.contour_generator(x=section.rho, y=section.z, z=section.kinv,
                                             line_type=contourpy.LineType.Separate)
-    lines = generator.lines(kmin)
-    if not lines:
-        return np.empty((0, 2))
-    return np.concatenate([densify(line, step) for line in lines])
+    return list(generator.lines(kmin))
+
+
+def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
+    """The polylines as points at most ``step`` apart."""
+    return np.concatenate([densify(line, step) for line in lines]) if lines else np.empty((0, 2))
 
 
 def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np.ndarray, float]:
@@ -74,9 +74,8 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
     """Refine every grid candidate on the coarse obstacle set, then polish the result on the fine one."""
     best = EMPTY
     h = section.spacing
-    dist = distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1]
-    for row, col in grid_candidates(mask, h):
-        if (dist[row, col] + 1.5) * h < best.half:  # this basin cannot beat the best found so far
+    for row, col, dist in grid_candidates(mask):
+        if (dist + 1.5) * h < best.half:  # this basin cannot beat the best found so far
             continue
         start = (section.rho[col], section.z[row])
         center, half = pattern_search(coarse, start, h, tol)
@@ -99,8 +98,9 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
     if not mask.any():
         return EMPTY
     coarse, gap = _coarse_singular(section, singular)
-    coarse = Obstacles(np.concatenate([coarse, kinv_level_curve(section, kmin, section.spacing / 4)]))
-    fine = Obstacles(np.concatenate([singular.points, kinv_level_curve(section, kmin)]))
+    level = kinv_level_curve(section, kmin)
+    coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
+    fine = Obstacles(np.concatenate([singular.points, _points(level, section.spacing / 16)]))
     return _largest(mask, section, coarse, fine, max(gap, section.spacing / 4), tol)
 
 

@@ -121,10 +121,6 @@ class HalfSection:
         inside = (self.rho[None, :] >= 0) & (np.abs(self.z[:, None]) <= self.z_max)
         return {n: float(((self.count == n) & inside).sum() * cell) for n in (0, 2, 4)}
 
-    @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """``(rho_min, rho_max, z_min, z_max)`` of the grid."""
-        return float(self.rho[0]), float(self.rho[-1]), float(self.z[0]), float(self.z[-1])
 
 
 def half_section(kinematics: Kinematics, resolution: int = 96) -> HalfSection:

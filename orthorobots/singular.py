@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import Design
-from .kinematics import det_jacobian, planar_position
+from .kinematics import planar_position
 
 __all__ = ["SingularCurves", "det_theta2_coefficients", "singular_curves"]
 
@@ -172,7 +172,3 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0))
 
-
-def is_singular(design: Design, theta2, theta3, tol: float = 1e-9) -> np.ndarray:
-    """True where ``|det J|`` is below ``tol`` times ``d4`` times the squared length scale."""
-    return np.abs(det_jacobian(design, theta2, theta3)) <= tol * design.d4 * design.length_scale ** 2

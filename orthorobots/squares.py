@@ -133,16 +133,8 @@ class Obstacles:
             out = np.minimum(out, np.maximum(centers[:, 0], 0.0))
         return out
 
-    def nearest(self, center, k: int = 4) -> np.ndarray:
-        """The ``k`` obstacle points nearest to ``center`` (the contacts of a locally largest square)."""
-        if not len(self.points):
-            return np.empty((0, 2))
-        center = np.asarray(center, dtype=float)
-        d = np.maximum(np.abs(self.points[:, 0] - center[0]), np.abs(self.points[:, 1] - center[1]))
-        return self.points[np.argsort(d, kind="stable")[:k]]
 
-
-def grid_candidates(mask: np.ndarray, spacing: float, slack: float = 1.5, most: int = 8) -> list[tuple[int, int]]:
+def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list[tuple[int, int, int]]:
     """Grid nodes that may be centres of the largest square of ``True`` cells.
 
     The chessboard distance transform gives every free node its distance to the nearest blocked node; nodes within
@@ -150,7 +142,8 @@ def grid_candidates(mask: np.ndarray, spacing: float, slack: float = 1.5, most: 
 
     Returns
     -------
-    list of (row, column)
+    list of (row, column, distance)
+        ``distance`` in grid steps.
     """
     if not mask.any():
         return []
@@ -159,10 +152,10 @@ def grid_candidates(mask: np.ndarray, spacing: float, slack: float = 1.5, most: 
     peaks = (dist == maximum_filter(dist, size=3)) & (dist >= best - slack) & mask
     rows, cols = np.nonzero(peaks)
     order = np.lexsort((cols, rows, -dist[rows, cols]))
-    chosen: list[tuple[int, int]] = []
+    chosen: list[tuple[int, int, int]] = []
     for i in order:
-        node = (int(rows[i]), int(cols[i]))
-        if all(max(abs(node[0] - a), abs(node[1] - b)) > 2 for a, b in chosen):
+        node = (int(rows[i]), int(cols[i]), int(dist[rows[i], cols[i]]))
+        if all(max(abs(node[0] - a), abs(node[1] - b)) > 2 for a, b, _ in chosen):
             chosen.append(node)
         if len(chosen) == most:
             break
