@@ -10,7 +10,7 @@ positions and Jacobians (:mod:`orthorobots.kinematics`) -> IK (:mod:`orthorobots
 __version__ = "0.1.0"
 
 from .design import PARAMETERS, PRESETS, Design, preset
-from .exceptions import InvalidParameter, OrthorobotsError, UnknownPreset
+from .exceptions import InvalidParameter, InvariantError, OrthorobotsError, UnknownPreset
 from .kinematics import make_kinematics
 
 
@@ -20,6 +20,10 @@ def __getattr__(name: str):
         from . import urdf
 
         return getattr(urdf, name)
+    if name in ("analyze", "certify"):
+        from . import analysis, certificate
+
+        return getattr(analysis if name == "analyze" else certificate, name)
     raise AttributeError(f"module 'orthorobots' has no attribute {name!r}")
 
 __all__ = [
@@ -27,9 +31,12 @@ __all__ = [
     "PRESETS",
     "Design",
     "InvalidParameter",
+    "InvariantError",
     "OrthorobotsError",
     "UnknownPreset",
     "__version__",
+    "analyze",
+    "certify",
     "make_kinematics",
     "preset",
     "urdf_string",

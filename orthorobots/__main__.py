@@ -1,4 +1,4 @@
-"""Command line: ``orthorobots urdf|analyze|classify|compare|sweep|reproduce|show ...``.
+"""Command line: ``orthorobots urdf|analyze|certify|classify|compare|sweep|reproduce|show ...``.
 
 Bad values give a one-line message on stderr and exit code 2, never a traceback.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from . import __version__
 from .design import PARAMETERS, PRESETS, Design, preset
-from .exceptions import InvalidParameter, OrthorobotsError
+from .exceptions import InvalidParameter, InvariantError, OrthorobotsError
 
 __all__ = ["main"]
 
@@ -121,65 +121,71 @@ def _cmd_urdf(args, parser) -> int:
     return 0
 
 
-def format_analysis(result) -> str:
-    """The readable table ``orthorobots analyze`` prints (the same numbers as ``--json``)."""
-    d = result.to_dict()
-    lengths = "  ".join(f"{k}={v:g}" for k, v in d["design"].items())
+def _target_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The robot chain of ``--urdf``/``--robot``, or the design of the DH options."""
+    chain = _chain_from(args, parser)
+    return chain if chain is not None else _design_from(args, parser)
 
-    def sq(s):
-        if s["edge"] == 0:
-            return "empty"
-        return f"edge {s['edge']:.4f}  centre (rho, z) = ({s['center'][0]:.4f}, {s['center'][1]:.4f})"
 
-    rows = [
-        ("design", lengths),
-        ("classification", d["classification"]),
-        ("method / backend", f"{d['method']} / {d['backend']}  (resolution {d['resolution']})"),
-        ("kmin", f"{d['kmin']:g}"),
-        ("rho_max", f"{d['rho_max']:.4f}"),
-        ("M0 (Step 1)", "none (no singularity-free piece of z = 0)" if d["m0"] is None
-         else f"({d['m0'][0]:.4f}, {d['m0'][1]:.4f})"),
-        ("regular square", sq(d["regular"])),
-        ("RDW square", sq(d["rdw"])),
-        ("eta = a_RDW / rho_max", f"{d['eta']:.4f}"),
-        ("a_regular / rho_max", f"{d['regular_ratio']:.4f}"),
-        ("tolerance (half-edge)", f"{d['tolerance']:.2g}"),
-        ("k^-1 spread over IK sols", f"{d['kinv_spread_over_solutions']:.3g}"),
-    ]
-    width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+def _options_from(args: argparse.Namespace):
+    from .analysis import AnalysisOptions
+
+    return AnalysisOptions(kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
+                           scan=args.scan)
 
 
 def _cmd_analyze(args, parser) -> int:
     from .analysis import analyze
+    from .report import format_analysis
 
-    chain = _chain_from(args, parser)
-    if chain is not None:
-        return _cmd_analyze_chain(args, chain)
-    design = _design_from(args, parser)
-    result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution,
-                     backend=args.backend, scan=args.scan)
+    target = _target_from(args, parser)
+    result = analyze(target, options=_options_from(args))
     payload = result.to_dict()
     certificate = None
     if args.certify:
         from .certificate import certify
 
-        certificate = certify(result)
-        payload["certificate"] = {"passed": certificate.passed, "checks": certificate.checks,
-                                  "details": certificate.details}
+        certificate = certify(result, progress=not args.json and sys.stderr.isatty())
+        payload["certificate"] = certificate.to_dict()
     if args.json:
         print(json.dumps(payload, indent=2))
     else:
         print(format_analysis(result))
         if certificate is not None:
-            print("certificate:", "PASSED" if certificate.passed else "FAILED")
+            print(f"certificate (interval arithmetic): {certificate.status.upper()}")
             print(certificate.summary())
     if args.plot:
         from .plotting import plot_section, save_figure
 
         path = save_figure(plot_section(result), args.plot)
         print(f"wrote {path}", file=sys.stderr)
-    return 0 if certificate is None or certificate.passed else 1
+    return 0 if certificate is None or certificate.status in ("proved", "empty") else 1
+
+
+def _cmd_certify(args, parser) -> int:
+    from .analysis import analyze
+    from .report import format_analysis
+
+    result = analyze(_target_from(args, parser), options=_options_from(args))
+    if args.quick:
+        from .certificate import quick_check
+
+        check = quick_check(result)
+        payload, ok = check.to_dict(), check.passed
+        text = f"sampled check (not a proof): {'PASSED' if ok else 'FAILED'}\n{check.summary()}"
+    else:
+        from .certificate import certify
+
+        cert = certify(result, max_boxes=args.max_boxes, posture=args.posture,
+                       progress=not args.no_progress and sys.stderr.isatty())
+        payload, ok = cert.to_dict(), cert.status in ("proved", "empty")
+        text = f"certificate (interval arithmetic): {cert.status.upper()} in {cert.seconds:.2f} s\n{cert.summary()}"
+    if args.json:
+        print(json.dumps({"analysis": result.to_dict(), "certificate": payload}, indent=2))
+    else:
+        print(format_analysis(result))
+        print(text)
+    return 0 if ok else 1
 
 
 def _add_chain_options(parser: argparse.ArgumentParser) -> None:
@@ -220,25 +226,6 @@ def _chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
             parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
         return chain_from_urdf(args.urdf, joints, args.tip)
     return chain_from_robot(args.robot, joints, args.tip)
-
-
-def _cmd_analyze_chain(args, chain) -> int:
-    from .chain import analyze_chain, format_chain_analysis
-
-    if args.method != "global":
-        raise InvalidParameter("--method", args.method, "global (the only method for a robot chain)")
-    if args.certify:
-        raise InvalidParameter("--certify", True, "only for DH designs; a chain's squares are checked by its tests")
-    result = analyze_chain(chain, kmin=args.kmin, resolution=args.resolution)
-    if args.json:
-        print(json.dumps(result.to_dict(), indent=2))
-    else:
-        print(format_chain_analysis(result))
-    if args.plot:
-        from .compare import compare
-
-        print(f"wrote {compare([result], kmin=args.kmin).plot(args.plot)}", file=sys.stderr)
-    return 0
 
 
 def _cmd_classify(args, parser) -> int:
@@ -373,9 +360,25 @@ def build_parser() -> argparse.ArgumentParser:
     _add_analysis_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the half-section (paper Figs. 4-6)")
-    p.add_argument("--certify", action="store_true", help="check the squares independently with Pinocchio")
+    p.add_argument("--certify", action="store_true",
+                   help="prove both squares by interval arithmetic (see 'orthorobots certify')")
     _add_chain_options(p)
     p.set_defaults(func=_cmd_analyze, parser=p)
+
+    from .certificate import DEFAULT_MAX_BOXES, POSTURES
+
+    p = sub.add_parser("certify", help="prove (or refute) the squares of an analysis by interval arithmetic")
+    _add_design_options(p)
+    _add_analysis_options(p)
+    _add_chain_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quick", action="store_true", help="the sampled check instead (fast, not a proof)")
+    p.add_argument("--max-boxes", type=_int_range(1, 10**9), default=DEFAULT_MAX_BOXES,
+                   help=f"box budget per square (default {DEFAULT_MAX_BOXES})")
+    p.add_argument("--posture", choices=POSTURES, default="any",
+                   help="RDW rule: some IK solution at every point (any, the paper's) or one branch (fixed)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_certify, parser=p)
 
     p = sub.add_parser("classify", help="workspace topology of a design: cusps, nodes, IK-solution regions, voids")
     _add_design_options(p)
@@ -439,6 +442,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args, args.parser) or 0)
+    except InvariantError as error:
+        print(f"orthorobots {args.command}: internal check failed (please report): {error}", file=sys.stderr)
+        return 1
     except OrthorobotsError as error:
         print(f"orthorobots {args.command}: error: {error}", file=sys.stderr)
         return 2

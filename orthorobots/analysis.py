@@ -1,7 +1,13 @@
-"""One analysis of one design: half-section, singular curves, regular workspace, RDW and eta.
+"""One analysis of one manipulator: half-section, singular curves, regular workspace, RDW and eta.
 
-:func:`analyze` is the single entry point; :class:`Analysis` is the one result object whose numbers the CLI, the
-sweeps and the report print.
+:func:`analyze` is the single entry point, for a DH design and for a robot chain alike (both are
+:class:`~orthorobots.workspace.Workspace` implementations); :class:`Analysis` is the one result object whose numbers
+the CLI, the sweeps, the comparisons and the report print; :class:`AnalysisOptions` is the one place where the
+options are checked.
+
+The pipeline runs on the normalised workspace (lengths divided by the length scale) and scales the squares, the
+section and the curves back, so the ratios do not depend on the unit.  Every result is checked against invariants
+that any correct answer satisfies (:func:`check_invariants`); a violation raises :class:`InvariantError`.
 """
 
 from __future__ import annotations
@@ -12,71 +18,107 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .design import Design
-from .exceptions import InvalidParameter
-from .kinematics import BACKENDS, Kinematics, make_kinematics
-from .rdw import EMPTY, METHODS, rdw_global, rdw_paper, regular_global, regular_paper, z_axis_segment
-from .section import HalfSection, half_section, point_conditioning
-from .singular import SingularCurves, singular_curves
-from .squares import Obstacles, Square
+from .exceptions import InvalidParameter, InvariantError
+from .kinematics import BACKENDS
+from .rdw import (
+    METHODS,
+    conservative_regular,
+    polish_rdw,
+    rdw_global,
+    rdw_paper,
+    regular_global,
+    regular_paper,
+    z_axis_segment,
+)
+from .section import HalfSection, half_section
+from .singular import SingularCurves
+from .squares import Square
+from .workspace import Workspace, as_workspace
 
-__all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "Analysis", "SquareRatios", "analyze", "check_options"]
+__all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "Analysis", "AnalysisOptions", "analyze",
+           "check_invariants", "check_options"]
 
 DEFAULT_KMIN = 0.25
 DEFAULT_RESOLUTION = 64
 DEFAULT_SCAN = 100
-#: Margin in k^-1 kept by the conservative polish of the global RDW (every certified point has k^-1 > kmin).
-POLISH_MARGIN = 1e-4
+#: Largest resolution: a 4096 section has about 33 million nodes (minutes of IK, about 1 GB of result arrays).
+MAX_RESOLUTION = 4096
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """The options of :func:`analyze`, checked once.
+
+    Parameters
+    ----------
+    kmin : float
+        Bound on ``k^-1`` inside the RDW, ``0 < kmin < 1`` (the paper uses 0.25).
+    method : {"global", "paper"}
+        Square search (see :mod:`orthorobots.rdw`).
+    resolution : int
+        Grid steps across the reach of the half-section, 16 to 4096.
+    backend : {"pinocchio", "closed-form"}
+        Source of the Jacobians of a DH design (a robot chain always uses its own).
+    scan : int
+        Scan steps across the regular square for the paper's Steps 4-5, 4 to 2000.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming the first option outside what is allowed.
+    """
+
+    kmin: float = DEFAULT_KMIN
+    method: str = "global"
+    resolution: int = DEFAULT_RESOLUTION
+    backend: str = "pinocchio"
+    scan: int = DEFAULT_SCAN
+
+    def __post_init__(self) -> None:
+        kmin = self.kmin
+        if not (isinstance(kmin, (int, float, np.floating)) and not isinstance(kmin, bool)
+                and math.isfinite(kmin) and 0.0 < kmin < 1.0):
+            raise InvalidParameter("kmin", kmin, "a number with 0 < kmin < 1")
+        if self.method not in METHODS:
+            raise InvalidParameter("method", self.method, f"one of {', '.join(METHODS)}")
+        if not (_is_int(self.resolution) and 16 <= self.resolution <= MAX_RESOLUTION):
+            raise InvalidParameter("resolution", self.resolution, f"an integer from 16 to {MAX_RESOLUTION}")
+        if self.backend not in BACKENDS:
+            raise InvalidParameter("backend", self.backend, f"one of {', '.join(BACKENDS)}")
+        if not (_is_int(self.scan) and 4 <= self.scan <= 2000):
+            raise InvalidParameter("scan", self.scan, "an integer from 4 to 2000")
+        object.__setattr__(self, "kmin", float(kmin))
+        object.__setattr__(self, "resolution", int(self.resolution))
+        object.__setattr__(self, "scan", int(self.scan))
 
 
 def check_options(kmin: float, method: str, resolution: int, backend: str, scan: int = DEFAULT_SCAN) -> None:
     """Raise :class:`InvalidParameter` for any option outside what :func:`analyze` accepts."""
-    if not (isinstance(kmin, (int, float)) and math.isfinite(kmin) and 0.0 < kmin < 1.0):
-        raise InvalidParameter("kmin", kmin, "a number with 0 < kmin < 1")
-    if method not in METHODS:
-        raise InvalidParameter("method", method, f"one of {', '.join(METHODS)}")
-    if not (isinstance(resolution, int) and 16 <= resolution <= 4096):
-        raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
-    if backend not in BACKENDS:
-        raise InvalidParameter("backend", backend, f"one of {', '.join(BACKENDS)}")
-    if not (isinstance(scan, int) and 4 <= scan <= 2000):
-        raise InvalidParameter("scan", scan, "an integer from 4 to 2000")
-
-
-class SquareRatios:
-    """eta and the regular ratio of any result with ``regular``, ``rdw`` and ``rho_max``."""
-
-    regular: Square
-    rdw: Square
-    rho_max: float
-
-    @property
-    def eta(self) -> float:
-        """The paper's index ``a_RDW / rho_max`` (eq. 4)."""
-        return self.rdw.edge / self.rho_max
-
-    @property
-    def regular_ratio(self) -> float:
-        """``a_regular / rho_max``: the same ratio for the singularity-free square."""
-        return self.regular.edge / self.rho_max
+    AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, scan=scan)
 
 
 @dataclass(frozen=True)
-class Analysis(SquareRatios):
+class Analysis:
     """Result of :func:`analyze`.
 
     Attributes
     ----------
-    design : Design
+    design : Design or None
+        The DH design; None for a robot chain (see ``workspace``).
     kmin : float
         Bound on the conditioning index ``k^-1`` inside the RDW.
     method : str
         ``"global"`` or ``"paper"``.
     backend : str
-        Source of the Jacobians.
+        Source of the Jacobians (``"pinocchio"``, ``"closed-form"`` or ``"chain"``).
     resolution : int
         Grid steps across the reach.
     rho_max, z_max : float
-        Reach.
+        Reach: largest distance from the first axis, largest ``|z|``.
     regular : Square
         Largest singularity-free square of the half-section (the regular workspace section).
     rdw : Square
@@ -87,9 +129,13 @@ class Analysis(SquareRatios):
         Stated accuracy of the squares' half-edges (length units), see :mod:`orthorobots.rdw`.
     section : HalfSection
     singular : SingularCurves
+    workspace : Workspace
+        What was analysed.
+    z_min : float
+        Smallest z of the workspace (``-z_max`` for orthogonal designs).
     """
 
-    design: Design
+    design: Design | None
     kmin: float
     method: str
     backend: str
@@ -102,6 +148,29 @@ class Analysis(SquareRatios):
     tolerance: float
     section: HalfSection = field(repr=False)
     singular: SingularCurves = field(repr=False)
+    workspace: Workspace | None = field(default=None, repr=False, compare=False)
+    z_min: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.z_min is None:
+            object.__setattr__(self, "z_min", -self.z_max)
+
+    @property
+    def label(self) -> str:
+        """Short name of what was analysed, e.g. ``"type C: r2=1, d4=1.5"``."""
+        if self.workspace is not None:
+            return self.workspace.label
+        return as_workspace(self.design, "closed-form").label
+
+    @property
+    def eta(self) -> float:
+        """The paper's index ``a_RDW / rho_max`` (eq. 4)."""
+        return self.rdw.edge / self.rho_max
+
+    @property
+    def regular_ratio(self) -> float:
+        """``a_regular / rho_max``: the same ratio for the singularity-free square."""
+        return self.regular.edge / self.rho_max
 
     @property
     def kinv_spread(self) -> float:
@@ -111,16 +180,17 @@ class Analysis(SquareRatios):
     def to_dict(self) -> dict:
         """JSON-ready summary: the keys the CLI's ``--json`` promises, and a few more."""
         areas = self.section.areas()
+        described = (self.workspace.describe() if self.workspace is not None
+                     else as_workspace(self.design, "closed-form").describe())
         return {
-            "design": self.design.as_dict(),
-            "family": self.design.family,
-            "type": self.design.type,
-            "classification": self.design.describe_type(),
+            **described,
+            "label": self.label,
             "kmin": self.kmin,
             "method": self.method,
             "backend": self.backend,
             "resolution": self.resolution,
             "rho_max": self.rho_max,
+            "z_min": self.z_min,
             "z_max": self.z_max,
             "m0": list(self.m0) if np.isfinite(self.m0[0]) else None,
             "regular": self.regular.summary(self.rho_max),
@@ -133,50 +203,70 @@ class Analysis(SquareRatios):
         }
 
 
-def _polish_rdw(kinematics: Kinematics, square: Square, kmin: float, singular_free: float) -> Square:
-    """Shrink the global RDW until exact IK evaluations on its boundary and inside all exceed ``kmin + margin``.
+def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
+    """The pipeline on a workspace of length scale about 1: the numbers of an :class:`Analysis`, unscaled."""
+    section = half_section(workspace, options.resolution)
+    spacing = min(5e-4 * section.rho_max, section.spacing / 4)
+    singular = workspace.singular_curves(spacing)
+    tol = 1e-4 * section.rho_max
+    a, b = z_axis_segment(section, singular, workspace)
+    m0 = ((a + b) / 2, 0.0)
+    if options.method == "global":
+        regular = conservative_regular(regular_global(section, singular, tol), singular)
+        rdw = polish_rdw(workspace, rdw_global(section, singular, options.kmin, tol), options.kmin, singular)
+        tolerance = float(tol + singular.spacing)
+    else:
+        regular, m0 = regular_paper(section, singular, tol, workspace)
+        regular = conservative_regular(regular, singular)
+        rdw = rdw_paper(workspace, regular, options.kmin, options.scan)
+        tolerance = float(regular.edge / options.scan) if regular.edge > 0 else 0.0
+    return {"section": section, "singular": singular, "regular": regular, "rdw": rdw, "m0": m0,
+            "tolerance": tolerance}
 
-    The search works on interpolated level curves; this makes the reported square conservative with respect to
-    the true conditioning field.
+
+def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) -> None:
+    """Raise :class:`InvariantError` unless ``result`` satisfies what every correct analysis satisfies.
+
+    Both squares have edges in ``[0, min(rho_max, z_max - z_min)]``, lie in ``rho >= 0``, and a non-empty square's
+    centre is reachable; the RDW centre has ``k^-1 > kmin``; eta and ``a_regular / rho_max`` are in ``[0, 1]``.
+    ``unit_workspace`` is ``result.workspace.normalized()`` when the caller has it.
     """
-    if square.edge <= 0:
-        return square
-    center = np.asarray(square.center)
+    from .section import point_conditioning
 
-    def ok(half: float) -> bool:
-        probe = Square(center=square.center, edge=2 * half)
-        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
-        return bool(np.all(point_conditioning(kinematics, pts[:, 0], pts[:, 1]).best > kmin + POLISH_MARGIN))
-
-    hi = min(square.half, singular_free)
-    if ok(hi):
-        return Square(center=square.center, edge=2 * hi)
-    lo = 0.998 * hi  # the interpolated level curve is close to the true one: start the bisection close
-    while not ok(lo):
-        hi, lo = lo, lo / 2
-        if lo < 1e-9 * max(abs(center).max(), 1.0):
-            return EMPTY
-    while hi - lo > 1e-5 * hi:
-        mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return Square(center=square.center, edge=2 * lo)
-
-
-def _conservative(square: Square, singular: SingularCurves) -> Square:
-    """Shrink a singularity-free square by the spacing of the singular points: the distance to a point cloud may
-    exceed the distance to the curve through it by half the spacing on each side."""
-    if square.edge <= 0:
-        return square
-    return Square(center=square.center, edge=max(square.edge - singular.spacing, 0.0))
+    height = result.z_max - result.z_min
+    slack = 1e-9 * result.rho_max
+    bound = min(result.rho_max, height)
+    for name, square in (("regular", result.regular), ("rdw", result.rdw)):
+        if not (0.0 <= square.edge <= bound + slack):
+            raise InvariantError(f"{name} edge {square.edge:.6g} outside [0, min(rho_max, height) = {bound:.6g}]")
+        if square.edge == 0:
+            continue
+        if square.bounds[0] < -slack:
+            raise InvariantError(f"{name} square crosses the first axis (rho_min = {square.bounds[0]:.6g})")
+        if result.workspace is None:
+            continue
+        if unit_workspace is None:
+            unit_workspace = result.workspace.normalized()
+        unit = result.workspace.length_scale
+        rho, z = (c / unit for c in square.center)
+        cond = point_conditioning(unit_workspace, [rho], [z])
+        if cond.count[0] == 0:
+            raise InvariantError(f"{name} centre {square.center} is not reachable")
+        if name == "rdw" and not cond.best[0] > result.kmin:
+            raise InvariantError(f"RDW centre has k^-1 = {cond.best[0]:.6g} <= kmin = {result.kmin:g}")
+    if not (0.0 <= result.eta <= 1.0 and 0.0 <= result.regular_ratio <= 1.0):
+        raise InvariantError(f"eta = {result.eta:.6g} or a_regular / rho_max = {result.regular_ratio:.6g} "
+                             "outside [0, 1]")
 
 
-def analyze(design: Design, kmin: float = DEFAULT_KMIN, method: str = "global",
-            resolution: int = DEFAULT_RESOLUTION, backend: str = "pinocchio", scan: int = DEFAULT_SCAN) -> Analysis:
-    """Compute the half-section, singular curves, regular workspace, RDW and eta of ``design``.
+def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resolution: int = DEFAULT_RESOLUTION,
+            backend: str = "pinocchio", scan: int = DEFAULT_SCAN, options: AnalysisOptions | None = None) -> Analysis:
+    """Compute the half-section, singular curves, regular workspace, RDW and eta.
 
     Parameters
     ----------
-    design : Design
+    target : Design or Workspace
+        A DH design, or a robot chain (:func:`orthorobots.chain.chain_from_robot`, ``chain_from_urdf``).
     kmin : float
         Bound on ``k^-1`` (0 < kmin < 1); the paper uses 0.25.
     method : {"global", "paper"}
@@ -184,9 +274,11 @@ def analyze(design: Design, kmin: float = DEFAULT_KMIN, method: str = "global",
     resolution : int
         Grid steps across the reach for the half-section (default 64; see the convergence study).
     backend : {"pinocchio", "closed-form"}
-        Source of the Jacobians (identical to 1e-10; the closed form is faster).
+        Source of the Jacobians of a design (identical to 1e-10; the closed form is faster).
     scan : int
         Scan steps across the regular square for the paper's Steps 4-5.
+    options : AnalysisOptions, optional
+        All of the above at once (then the other keyword arguments are ignored).
 
     Returns
     -------
@@ -196,30 +288,24 @@ def analyze(design: Design, kmin: float = DEFAULT_KMIN, method: str = "global",
     --------
     >>> from orthorobots import preset
     >>> result = analyze(preset("fig4-C"))
-    >>> round(result.rho_max, 6), result.m0
-    (2.5, (1.5, 0.0))
+    >>> round(result.rho_max, 6), [round(c, 6) for c in result.m0]
+    (2.5, [1.5, 0.0])
     """
-    check_options(kmin, method, resolution, backend, scan)
-    kinematics = make_kinematics(design, backend)
-    section = half_section(kinematics, resolution)
-    spacing = min(5e-4 * section.rho_max, section.spacing / 4)
-    singular = singular_curves(design, spacing)
-    tol = 1e-4 * section.rho_max
-    a, b = z_axis_segment(section, singular)
-    m0 = ((a + b) / 2, 0.0)
-    if method == "global":
-        sing = Obstacles(singular.points)
-        regular = _conservative(regular_global(section, singular, tol), singular)
-        rdw = rdw_global(section, singular, kmin, tol)
-        if rdw.edge > 0:
-            free = float(sing.distance(np.asarray(rdw.center)[None])[0]) - singular.spacing / 2
-            rdw = _polish_rdw(kinematics, rdw, kmin, free)
-        tolerance = float(tol + singular.spacing)
-    else:
-        regular, m0 = regular_paper(section, singular, tol)
-        regular = _conservative(regular, singular)
-        rdw = rdw_paper(kinematics, regular, kmin, scan)
-        tolerance = float(regular.edge / scan) if regular.edge > 0 else 0.0
-    return Analysis(design=design, kmin=float(kmin), method=method, backend=backend, resolution=resolution,
-                    rho_max=section.rho_max, z_max=section.z_max, regular=regular, rdw=rdw,
-                    m0=(float(m0[0]), float(m0[1])), tolerance=tolerance, section=section, singular=singular)
+    if options is None:
+        options = AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, scan=scan)
+    workspace = as_workspace(target, options.backend)
+    scale = float(workspace.length_scale)
+    if not (math.isfinite(scale) and scale > 0):
+        raise InvalidParameter("lengths", scale, "finite lengths whose sum is > 0")
+    unit_workspace = workspace.normalized()
+    unit = _analyze_unit(unit_workspace, options)
+    section, singular = unit["section"], unit["singular"]
+    m0 = unit["m0"]
+    result = Analysis(design=workspace.design, kmin=options.kmin, method=options.method, backend=workspace.backend,
+                      resolution=options.resolution, rho_max=section.rho_max * scale, z_max=section.z_max * scale,
+                      regular=unit["regular"].scaled(scale), rdw=unit["rdw"].scaled(scale),
+                      m0=(float(m0[0]) * scale, float(m0[1]) * scale), tolerance=unit["tolerance"] * scale,
+                      section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
+                      workspace=workspace, z_min=section.z_min * scale)
+    check_invariants(result, unit_workspace)
+    return result

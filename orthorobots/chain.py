@@ -1,5 +1,6 @@
-"""Any 3R positioning chain of any robot (URDF / Pinocchio model): half-section, singular curves, regular workspace,
-RDW and eta, with a numeric IK.
+"""Any 3R positioning chain of any robot (URDF / Pinocchio model) as a :class:`~orthorobots.workspace.Workspace`:
+kinematics, numeric IK and traced singular curves, analysed by the same pipeline as a DH design
+(:func:`orthorobots.analysis.analyze`).
 
 Three revolute joints of a Pinocchio model are chosen (base to tip) with a tip frame; every other joint is frozen at
 its neutral configuration (``pinocchio.neutral``).  The section is taken about the axis of the FIRST chosen joint:
@@ -27,39 +28,32 @@ Joint limits.  A chosen joint is *limited* when the model's bounds are finite an
 (``upper - lower < 2 pi``); otherwise it is unlimited and its angle ranges over ``[-pi, pi)``.  The first joint's
 limits only restrict the revolution of the section, not the section itself; they are reported, not used.
 
-The regular workspace and the RDW are found by the same global square search as :func:`orthorobots.analysis.analyze`
-(:func:`orthorobots.rdw.regular_global`, :func:`orthorobots.rdw.rdw_global`), then the RDW is shrunk until numeric-IK
-evaluations on its boundary and inside all exceed ``kmin`` plus a margin.
+Degenerate chains are refused when they are built (:class:`~orthorobots.exceptions.InvalidParameter`, naming the
+defect): repeated joints, joints that are not three distinct revolute joints in series above the tip, a tip on the
+last joint's axis, and a positional Jacobian that is rank deficient everywhere (e.g. three parallel axes).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import contourpy
 import numpy as np
 from scipy.optimize import minimize
 
-from .analysis import SquareRatios
-from .conditioning import inverse_condition
 from .exceptions import InvalidParameter
-from .rdw import EMPTY, rdw_global, regular_global
-from .section import HalfSection
 from .singular import SingularCurves
-from .squares import Obstacles, Square
 
 __all__ = [
     "ROBOT_CHAINS",
     "Chain",
-    "ChainAnalysis",
-    "analyze_chain",
     "chain_from_model",
     "chain_from_robot",
     "chain_from_urdf",
     "chain_section_ik",
-    "format_chain_analysis",
+    "chain_singular_curves",
 ]
 
 #: Default positioning chains of example-robot-data robots: (joints, tip frame).  UR5/UR10: the first three joints,
@@ -70,7 +64,6 @@ ROBOT_CHAINS = {
     "ur10": (("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"), "wrist_1_link"),
     "panda": (("panda_joint1", "panda_joint2", "panda_joint4"), "panda_link5"),
 }
-POLISH_MARGIN = 1e-4
 _TWO_PI = 2.0 * math.pi
 
 
@@ -123,11 +116,53 @@ class Chain:
     a3: np.ndarray = field(repr=False)
     p3: np.ndarray = field(repr=False)
     model: object = field(repr=False, compare=False)
+    #: Length unit of the vectors above, in the model's units (1 unless :meth:`normalized`).
+    unit: float = 1.0
+    #: Newton seeds per joint of the numeric IK.
+    seeds: int = 6
+
+    design = None
+    backend = "chain"
+
+    @property
+    def label(self) -> str:
+        return f"{self.robot}: {', '.join(self.joints)} -> {self.tip}"
 
     @property
     def length_scale(self) -> float:
         """A reach-sized length: the sum of the distances between the joint origins and the tip."""
         return float(np.linalg.norm(self.o2) + np.linalg.norm(self.t23) + np.linalg.norm(self.p3))
+
+    # -- the Workspace protocol -----------------------------------------------------------------------------------
+    def normalized(self) -> Chain:
+        """The chain with lengths divided by :attr:`length_scale` (the Pinocchio cross-checks keep model units)."""
+        scale = self.length_scale
+        return replace(self, o2=self.o2 / scale, t23=self.t23 / scale, p3=self.p3 / scale, unit=self.unit * scale)
+
+    def with_seeds(self, seeds: int) -> Chain:
+        """The chain with ``seeds`` Newton seeds per joint (2 to 32)."""
+        if not (isinstance(seeds, int) and 2 <= seeds <= 32):
+            raise InvalidParameter("seeds", seeds, "an integer from 2 to 32")
+        return replace(self, seeds=seeds)
+
+    def reach(self) -> tuple[float, float, float]:
+        """``(rho_max, z_min, z_max)`` over the joint box."""
+        return _reach(self)
+
+    def jacobians(self, theta2, theta3) -> np.ndarray:
+        return self.jacobian(np.ravel(theta2), np.ravel(theta3))
+
+    def section_ik(self, rho, z):
+        return chain_section_ik(self, rho, z, seeds=self.seeds)
+
+    def singular_curves(self, spacing: float) -> SingularCurves:
+        return chain_singular_curves(self, spacing)
+
+    def describe(self) -> dict:
+        return {"robot": self.robot, "joints": list(self.joints), "tip": self.tip,
+                "joint_limits": {name: (list(lim) if lim is not None else None)
+                                 for name, lim in zip(self.joints, self.limits, strict=True)},
+                "ik_seeds": self.seeds ** 2}
 
     # -- vectorised kinematics at theta1 = 0, in F ---------------------------------------------------------------
     def _parts(self, theta2, theta3):
@@ -194,7 +229,7 @@ class Chain:
         for i, q3 in enumerate(np.atleast_2d(q3s)):
             pin.framesForwardKinematics(model, data, self.pinocchio_configuration(q3))
             out[i] = inv[:3, :3] @ data.oMf[frame].translation + inv[:3, 3]
-        return out
+        return out / self.unit
 
     def pinocchio_jacobians(self, q3s) -> np.ndarray:
         """3x3 positional Jacobians in F axes from ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED)."""
@@ -210,7 +245,7 @@ class Chain:
             jac = pin.computeFrameJacobian(model, data, self.pinocchio_configuration(q3), frame,
                                            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
             out[i] = rot @ jac[:3, cols]
-        return out
+        return out / self.unit
 
 
 def chain_from_model(model, joints, tip: str, robot: str | None = None) -> Chain:
@@ -220,14 +255,19 @@ def chain_from_model(model, joints, tip: str, robot: str | None = None) -> Chain
     Raises
     ------
     InvalidParameter
-        For an unknown joint or frame, a joint that is not revolute, or joints that are not one serial chain ending
-        before the tip.
+        For an unknown joint or frame, a joint that is not revolute or has no axis, a repeated joint, joints that
+        are not one serial chain ending before the tip, a tip on the last joint's axis, or a chain whose positional
+        Jacobian is rank deficient everywhere (e.g. three parallel axes).
     """
     import pinocchio as pin
 
     joints = tuple(joints)
     if len(joints) != 3:
         raise InvalidParameter("joints", ",".join(joints), "exactly three joint names, base to tip")
+    repeated = sorted({name for name in joints if joints.count(name) > 1})
+    if repeated:
+        raise InvalidParameter("joints", ",".join(joints),
+                               f"three distinct joints ({repeated[0]!r} is given more than once)")
     names = [model.names[i] for i in range(1, model.njoints)]
     ids = []
     for name in joints:
@@ -250,9 +290,12 @@ def chain_from_model(model, joints, tip: str, robot: str | None = None) -> Chain
     pin.framesForwardKinematics(model, data, q0)
     pin.computeJointJacobians(model, data, q0)
     axes = []
-    for jid in ids:
+    for name, jid in zip(joints, ids, strict=True):
         local = pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL)[3:, model.idx_vs[jid]]
-        axes.append(local / np.linalg.norm(local))
+        norm = float(np.linalg.norm(local))
+        if not (math.isfinite(norm) and norm > 1e-12):
+            raise InvalidParameter("joints", name, "a revolute joint with a non-zero axis")
+        axes.append(local / norm)
     place = [data.oMi[jid].homogeneous for jid in ids]
     frame = np.eye(4)
     frame[:3, :3] = _orthonormal_frame(place[0][:3, :3] @ axes[0])
@@ -269,9 +312,28 @@ def chain_from_model(model, joints, tip: str, robot: str | None = None) -> Chain
         limits.append((lo, hi) if limited else None)
         if k:
             box.append([lo, hi] if limited else [-math.pi, math.pi])
-    return Chain(robot=robot or model.name, joints=joints, tip=tip, limits=tuple(limits), box=np.array(box),
-                 frame=frame, o2=f2[:3, 3], r_f2=f2[:3, :3], a2=axes[1], t23=t23[:3, 3], r23=t23[:3, :3],
-                 a3=axes[2], p3=p3, model=model)
+    chain = Chain(robot=robot or model.name, joints=joints, tip=tip, limits=tuple(limits), box=np.array(box),
+                  frame=frame, o2=f2[:3, 3], r_f2=f2[:3, :3], a2=axes[1], t23=t23[:3, 3], r23=t23[:3, :3],
+                  a3=axes[2], p3=p3, model=model)
+    _check_not_degenerate(chain)
+    return chain
+
+
+def _check_not_degenerate(chain: Chain) -> None:
+    """Refuse chains that cannot position a point: tip on the last axis, or rank-deficient everywhere."""
+    scale = chain.length_scale
+    if not (math.isfinite(scale) and scale > 0):
+        raise InvalidParameter("tip", chain.tip, "a tip away from the chain's joints (all lengths are zero)")
+    if np.linalg.norm(np.cross(chain.a3, chain.p3)) <= 1e-9 * scale:
+        raise InvalidParameter("tip", chain.tip, f"a frame off the axis of the last joint {chain.joints[2]!r} "
+                               "(a tip on that axis does not move with it)")
+    rng = np.random.default_rng(0)
+    (lo2, hi2), (lo3, hi3) = chain.box
+    t2, t3 = rng.uniform(lo2, hi2, 256), rng.uniform(lo3, hi3, 256)
+    sigma = np.linalg.svd(chain.normalized().jacobian(t2, t3), compute_uv=False)
+    if float(np.max(sigma[:, 2] / np.maximum(sigma[:, 0], 1e-300))) < 1e-9:
+        raise InvalidParameter("joints", ",".join(chain.joints), "joints whose positional Jacobian has full rank "
+                               "somewhere (this chain is singular everywhere, e.g. three parallel axes)")
 
 
 def chain_from_urdf(urdf, joints, tip: str, robot: str | None = None) -> Chain:
@@ -400,24 +462,6 @@ def _dedupe_solutions(chain: Chain, t2: np.ndarray, t3: np.ndarray, columns: int
     return t2[:, :columns], t3[:, :columns], count
 
 
-def _chunked_ik(chain: Chain, rho, z, seeds: int, chunk: int = 2048):
-    rho, z = np.ravel(rho), np.ravel(z)
-    parts = [chain_section_ik(chain, rho[i:i + chunk], z[i:i + chunk], seeds=seeds) for i in range(0, len(rho), chunk)]
-    return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
-
-
-def _conditioning(chain: Chain, rho, z, seeds: int):
-    """``(count, best k^-1, worst k^-1)`` of points (largest / smallest over their solutions, 0 when unreachable)."""
-    t2, t3, count = _chunked_ik(chain, rho, z, seeds)
-    valid = np.isfinite(t2)
-    kinv = np.full(t2.shape, np.nan)
-    if valid.any():
-        kinv[valid] = inverse_condition(chain.jacobian(t2[valid], t3[valid]))
-    best = np.where(count > 0, np.nanmax(np.where(valid, kinv, -1.0), axis=1), 0.0)
-    worst = np.where(count > 0, np.nanmin(np.where(valid, kinv, 2.0), axis=1), 0.0)
-    return count, best, worst
-
-
 # -- reach and singular curves -------------------------------------------------------------------------------------
 def _reach(chain: Chain, n: int = 361) -> tuple[float, float, float]:
     """``(rho_max, z_min, z_max)`` over the joint box: a grid, then a bounded local search from the best nodes."""
@@ -439,21 +483,51 @@ def _reach(chain: Chain, n: int = 361) -> tuple[float, float, float]:
     return out[0], -out[2], out[1]
 
 
-def _project(chain: Chain, t2, t3, steps: int = 8, h: float = 1e-6):
+def _gradient(chain: Chain, t2, t3, h: float = 1e-6):
+    g2 = (chain.det(t2 + h, t3) - chain.det(t2 - h, t3)) / (2 * h)
+    g3 = (chain.det(t2, t3 + h) - chain.det(t2, t3 - h)) / (2 * h)
+    return g2, g3
+
+
+def _project(chain: Chain, t2, t3, steps: int = 8):
+    """Newton steps along ``grad det J`` onto ``det J = 0`` (quadratic at simple zeros, halving at double zeros)."""
     for _ in range(steps):
         f = chain.det(t2, t3)
-        g2 = (chain.det(t2 + h, t3) - chain.det(t2 - h, t3)) / (2 * h)
-        g3 = (chain.det(t2, t3 + h) - chain.det(t2, t3 - h)) / (2 * h)
+        g2, g3 = _gradient(chain, t2, t3)
         n2 = g2 * g2 + g3 * g3
         step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
-        step = np.clip(step, -0.05 / np.sqrt(np.maximum(n2, 1e-300)), 0.05 / np.sqrt(np.maximum(n2, 1e-300)))
+        limit = 0.05 / np.sqrt(np.maximum(n2, 1e-300))
+        step = np.clip(step, -limit, limit)
         t2, t3 = t2 - step * g2, t3 - step * g3
     return t2, t3
 
 
+def _densify(chain: Chain, a2, a3, spacing: float, steps: int, rounds: int = 8, most: int = 64):
+    """Subdivide a projected polyline until consecutive images are at most ``spacing`` apart."""
+    for _ in range(rounds):
+        rho, z = chain.section_point(a2, a3)
+        gap = np.hypot(np.diff(rho), np.diff(z))
+        k = np.clip(np.ceil(gap / spacing), 1, most).astype(int)
+        if k.max() == 1:
+            break
+        t = np.concatenate([np.arange(j) / j for j in k] + [[0.0]])
+        start = np.concatenate([np.repeat(np.arange(len(k)), k), [len(k)]])
+        nxt = np.minimum(start + 1, len(a2) - 1)
+        a2 = a2[start] + t * (a2[nxt] - a2[start])
+        a3 = a3[start] + t * (a3[nxt] - a3[start])
+        a2, a3 = _project(chain, a2, a3, steps)
+    return a2, a3
+
+
 def chain_singular_curves(chain: Chain, spacing: float, grid: int = 257) -> SingularCurves:
     """Singular curves of the chain (points at most about ``spacing`` apart in the section) plus, with joint limits,
-    the images of the edges of the joint box (branch labels after those of the curves)."""
+    the images of the edges of the joint box (branch labels after those of the curves).
+
+    Sign-changing zeros of ``det J`` are traced as the zero contour of ``det J`` on a joint grid; double zeros
+    (``det J`` touches 0 without changing sign, like the ``c3^2`` factor of type C) as the zero contours of its
+    partial derivatives along which ``det J`` and its gradient vanish.  Every vertex is projected onto
+    ``det J = 0`` by Newton steps along the gradient.
+    """
     # An unlimited joint's grid overlaps a full turn by a margin, shifted by an irrational fraction of a step, so that
     # zeros on special angles (theta = pi: a folded elbow) are neither on the grid's edge nor on its nodes.
     ranges = []
@@ -463,40 +537,57 @@ def chain_singular_curves(chain: Chain, spacing: float, grid: int = 257) -> Sing
             lo, hi = lo - 0.05 + shift, hi + 0.05 + shift
         ranges.append(np.linspace(lo, hi, grid))
     g2, g3 = ranges
-    det = chain.det(*np.meshgrid(g2, g3))
-    scale_det = np.abs(det).max()
-    lines = contourpy.contour_generator(x=g2, y=g3, z=det, line_type=contourpy.LineType.Separate).lines(0.0)
-    theta2, theta3, branch = [], [], []
-    label = 0
-    for line in lines:
-        if len(line) < 2:
-            continue
-        a2, a3 = _project(chain, line[:, 0], line[:, 1])
-        for _ in range(3):  # subdivide until the images are close enough
-            rho, z = chain.section_point(a2, a3)
-            gap = np.hypot(np.diff(rho), np.diff(z))
-            k = np.maximum(np.ceil(gap / spacing).astype(int), 1)
-            if k.max() == 1:
-                break
-            t = np.concatenate([np.arange(j) / j for j in k] + [[0.0]])
-            start = np.concatenate([np.repeat(np.arange(len(k)), k), [len(k)]])
-            nxt = np.minimum(start + 1, len(a2) - 1)
-            a2 = a2[start] + t * (a2[nxt] - a2[start])
-            a3 = a3[start] + t * (a3[nxt] - a3[start])
-            a2, a3 = _project(chain, a2, a3)
+    mesh2, mesh3 = np.meshgrid(g2, g3)
+    det = chain.det(mesh2, mesh3)
+    scale_det = max(float(np.abs(det).max()), 1e-300)
+    d3, d2 = np.gradient(det, g3, g2)  # axis 0 is theta3, axis 1 is theta2
+    scale_grad = max(float(np.hypot(d2, d3).max()), 1e-300)
+    step = max(g2[1] - g2[0], g3[1] - g3[0])
+    pieces = []  # (theta2, theta3) runs of singular points
+
+    def contour(values):
+        generator = contourpy.contour_generator(x=g2, y=g3, z=values, line_type=contourpy.LineType.Separate)
+        return [line for line in generator.lines(0.0) if len(line) >= 2]
+
+    def keep(a2, a3, good):
         w2, w3 = chain.wrap(a2, a3)
         a2 = w2 if chain.limits[1] is None else a2
         a3 = w3 if chain.limits[2] is None else a3
-        good = chain.allowed(a2, a3) & (np.abs(chain.det(a2, a3)) <= 1e-9 * max(scale_det, 1e-300))
-        # split where a point was dropped (outside the box, or not converged)
+        good = good & chain.allowed(a2, a3)
         cut = np.flatnonzero(~good)
         for piece in np.split(np.arange(len(a2)), cut):
             piece = piece[good[piece]]
             if len(piece):
-                theta2.append(a2[piece])
-                theta3.append(a3[piece])
-                branch.append(np.full(len(piece), label))
-                label += 1
+                pieces.append((a2[piece], a3[piece]))
+
+    for line in contour(det):
+        a2, a3 = _project(chain, line[:, 0], line[:, 1])
+        a2, a3 = _densify(chain, a2, a3, spacing, steps=8)
+        keep(a2, a3, np.abs(chain.det(a2, a3)) <= 1e-9 * scale_det)
+    for derivative in (d2, d3):
+        for line in contour(derivative):
+            near = np.abs(chain.det(line[:, 0], line[:, 1])) <= 1e-2 * scale_det
+            if not near.any():
+                continue
+            a2, a3 = _project(chain, line[:, 0], line[:, 1], steps=60)
+            moved = np.hypot(a2 - line[:, 0], a3 - line[:, 1])
+            gr2, gr3 = _gradient(chain, a2, a3)
+            double = (near & (moved <= 2 * step) & (np.abs(chain.det(a2, a3)) <= 1e-9 * scale_det)
+                      & (np.hypot(gr2, gr3) <= 1e-4 * scale_grad))
+            if double.sum() < 2:
+                continue
+            for run in np.split(np.arange(len(a2)), np.flatnonzero(~double)):
+                run = run[double[run]]
+                if len(run) < 2:
+                    continue
+                b2, b3 = _densify(chain, a2[run], a3[run], spacing, steps=60)
+                gr2, gr3 = _gradient(chain, b2, b3)
+                keep(b2, b3, (np.abs(chain.det(b2, b3)) <= 1e-9 * scale_det)
+                     & (np.hypot(gr2, gr3) <= 1e-4 * scale_grad))
+    theta2 = [p[0] for p in pieces]
+    theta3 = [p[1] for p in pieces]
+    branch = [np.full(len(p[0]), k) for k, p in enumerate(pieces)]
+    label = len(pieces)
     edges = []
     speed = max(chain.length_scale, 1e-9)
     for k, (lo, hi) in enumerate(chain.box):
@@ -518,175 +609,8 @@ def chain_singular_curves(chain: Chain, spacing: float, grid: int = 257) -> Sing
         return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
     theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
     rho, z = chain.section_point(theta2, theta3)
-    steps = np.hypot(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
-    achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
+    steps = np.hypot(np.diff(rho), np.diff(z))
+    # Gaps next to the first axis do not count: the axis rho = 0 is an obstacle of every square search itself.
+    counted = (np.diff(branch) == 0) & (np.minimum(rho[:-1], rho[1:]) > steps) & (steps <= 4 * spacing)
+    achieved = float(np.max(steps[counted], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=achieved)
-
-
-# -- the analysis ----------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ChainAnalysis(SquareRatios):
-    """Result of :func:`analyze_chain`; the numbers mean what they mean in :class:`orthorobots.analysis.Analysis`.
-
-    Attributes
-    ----------
-    chain : Chain
-    kmin : float
-    method : str
-        Always ``"global"``.
-    resolution : int
-    rho_max, z_min, z_max : float
-        Reach: largest distance from the first axis, range of z along it.
-    regular, rdw : Square
-    tolerance : float
-    section : HalfSection
-        ``design`` is None; ``z`` covers ``[z_min, z_max]``.
-    singular : SingularCurves
-        Singular curves, then the images of the joint-box edges (with limits).
-    """
-
-    chain: Chain
-    kmin: float
-    method: str
-    resolution: int
-    seeds: int
-    rho_max: float
-    z_min: float
-    z_max: float
-    regular: Square
-    rdw: Square
-    tolerance: float
-    section: HalfSection = field(repr=False)
-    singular: SingularCurves = field(repr=False)
-
-    def to_dict(self) -> dict:
-        """JSON-ready summary with the keys of :meth:`Analysis.to_dict` that apply, plus robot, joints and tip."""
-        cell = self.section.spacing ** 2
-        counts = sorted({0, 2, 4} | set(np.unique(self.section.count).tolist()))  # with limits, 1 and 3 occur
-        areas = {str(n): float((self.section.count == n).sum() * cell) for n in counts}
-        c = self.chain
-        return {
-            "robot": c.robot,
-            "joints": list(c.joints),
-            "tip": c.tip,
-            "joint_limits": {name: (list(lim) if lim is not None else None)
-                             for name, lim in zip(c.joints, c.limits, strict=True)},
-            "kmin": self.kmin,
-            "method": self.method,
-            "backend": "numeric-ik",
-            "resolution": self.resolution,
-            "ik_seeds": self.seeds ** 2,
-            "rho_max": self.rho_max,
-            "z_min": self.z_min,
-            "z_max": self.z_max,
-            "regular": self.regular.summary(self.rho_max),
-            "rdw": self.rdw.summary(self.rho_max),
-            "eta": float(self.eta),
-            "regular_ratio": float(self.regular_ratio),
-            "tolerance": self.tolerance,
-            "ik_region_areas": areas,
-            "kinv_spread_over_solutions": float(self.section.kinv_spread.max()),
-        }
-
-
-def _polish(chain: Chain, square: Square, kmin: float, singular_free: float, seeds: int) -> Square:
-    """Shrink the RDW until numeric-IK evaluations on its boundary and inside all exceed ``kmin + margin``."""
-    if square.edge <= 0:
-        return square
-
-    def ok(half: float) -> bool:
-        probe = Square(center=square.center, edge=2 * half)
-        pts = np.concatenate([probe.perimeter(65), probe.samples(9)])
-        _, best, _ = _conditioning(chain, pts[:, 0], pts[:, 1], seeds)
-        return bool(np.all(best > kmin + POLISH_MARGIN))
-
-    hi = min(square.half, singular_free)
-    if ok(hi):
-        return Square(center=square.center, edge=2 * hi)
-    lo = 0.98 * hi
-    while not ok(lo):
-        hi, lo = lo, lo / 2
-        if lo < 1e-9 * max(chain.length_scale, 1.0):
-            return EMPTY
-    while hi - lo > 1e-5 * hi:
-        mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return Square(center=square.center, edge=2 * lo)
-
-
-def analyze_chain(chain: Chain, kmin: float = 0.25, resolution: int = 64, seeds: int = 6) -> ChainAnalysis:
-    """Half-section, singular curves, regular workspace, RDW and eta of a positioning chain (global method).
-
-    Parameters
-    ----------
-    chain : Chain
-    kmin : float
-        Bound on ``k^-1`` in the RDW (0 < kmin < 1).
-    resolution : int
-        Grid steps across the reach (16 to 4096).
-    seeds : int
-        Newton seeds per joint for the numeric IK (2 to 32).
-
-    Returns
-    -------
-    ChainAnalysis
-    """
-    if not (isinstance(kmin, (int, float)) and math.isfinite(kmin) and 0.0 < kmin < 1.0):
-        raise InvalidParameter("kmin", kmin, "a number with 0 < kmin < 1")
-    if not (isinstance(resolution, int) and 16 <= resolution <= 4096):
-        raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
-    if not (isinstance(seeds, int) and 2 <= seeds <= 32):
-        raise InvalidParameter("seeds", seeds, "an integer from 2 to 32")
-    rho_max, z_min, z_max = _reach(chain)
-    h = rho_max / resolution
-    rho = np.linspace(0.0, rho_max, resolution + 1)
-    z = np.arange(int(np.floor(z_min / h)), int(np.ceil(z_max / h)) + 1) * h
-    rr, zz = np.meshgrid(rho, z)
-    count, best, worst = _conditioning(chain, rr, zz, seeds)
-    shape = rr.shape
-    count, best, worst = count.reshape(shape), best.reshape(shape), worst.reshape(shape)
-    section = HalfSection(design=None, rho=rho, z=z, spacing=h, count=count, kinv=best,
-                          kinv_spread=np.where(count > 0, best - worst, 0.0), rho_max=rho_max,
-                          z_max=max(abs(z_min), abs(z_max)))
-    spacing = min(5e-4 * rho_max, h / 4)
-    singular = chain_singular_curves(chain, spacing)
-    tol = 1e-4 * rho_max
-    regular = regular_global(section, singular, tol)
-    if regular.edge > 0:
-        regular = Square(center=regular.center, edge=max(regular.edge - singular.spacing, 0.0))
-    rdw = rdw_global(section, singular, kmin, tol)
-    if rdw.edge > 0:
-        free = float(Obstacles(singular.points).distance(np.asarray(rdw.center)[None])[0]) - singular.spacing / 2
-        rdw = _polish(chain, rdw, kmin, free, seeds)
-    return ChainAnalysis(chain=chain, kmin=float(kmin), method="global", resolution=resolution, seeds=seeds,
-                         rho_max=rho_max, z_min=z_min, z_max=z_max, regular=regular, rdw=rdw,
-                         tolerance=float(tol + singular.spacing), section=section, singular=singular)
-
-
-def format_chain_analysis(result: ChainAnalysis) -> str:
-    """A readable table of a chain analysis (the same numbers as ``to_dict``)."""
-    d = result.to_dict()
-
-    def sq(s):
-        if s["edge"] == 0:
-            return "empty"
-        return f"edge {s['edge']:.4f}  centre (rho, z) = ({s['center'][0]:.4f}, {s['center'][1]:.4f})"
-
-    limits = ", ".join(f"{k}: " + ("unlimited" if v is None else f"[{v[0]:.4g}, {v[1]:.4g}]")
-                       for k, v in d["joint_limits"].items())
-    rows = [
-        ("robot", d["robot"]),
-        ("joints / tip", f"{', '.join(d['joints'])} / {d['tip']}"),
-        ("joint limits", limits),
-        ("method / IK", f"{d['method']} / numeric IK, {d['ik_seeds']} seeds  (resolution {d['resolution']})"),
-        ("kmin", f"{d['kmin']:g}"),
-        ("rho_max", f"{d['rho_max']:.4f}"),
-        ("z range", f"[{d['z_min']:.4f}, {d['z_max']:.4f}]"),
-        ("regular square", sq(d["regular"])),
-        ("RDW square", sq(d["rdw"])),
-        ("eta = a_RDW / rho_max", f"{d['eta']:.4f}"),
-        ("a_regular / rho_max", f"{d['regular_ratio']:.4f}"),
-        ("tolerance (half-edge)", f"{d['tolerance']:.2g}"),
-    ]
-    width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)

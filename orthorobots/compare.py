@@ -2,7 +2,7 @@
 
 Every item is analysed by the global method with the same ``kmin``: a design (or a preset name) by
 :func:`orthorobots.analysis.analyze`, a robot (an example-robot-data name, or a :class:`~orthorobots.chain.Chain`) by
-:func:`orthorobots.chain.analyze_chain`.  Lengths are divided by ``rho_max``, so the columns ``a_regular / rho_max``
+the same function.  Lengths are divided by ``rho_max``, so the columns ``a_regular / rho_max``
 and ``eta = a_RDW / rho_max`` compare robots of any size.
 
 The best design of each type is the paper's Fig. 12 preset (``fig12-B1`` ... ``fig12-H``, :data:`TYPE_PRESETS`).
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .analysis import Analysis, analyze
-from .chain import ROBOT_CHAINS, Chain, ChainAnalysis, analyze_chain, chain_from_robot
+from .chain import ROBOT_CHAINS, Chain, chain_from_robot
 from .design import PRESETS, Design
 from .exceptions import InvalidParameter
 
@@ -98,13 +98,14 @@ def _analyse(item, kmin: float, resolution: int):
         params = ", ".join(f"{k}={v:g}" for k, v in obj.as_dict().items() if v)
         return name or params, f"type {obj.type}" if obj.type else "orthogonal", result
     if isinstance(obj, Chain):
-        result = analyze_chain(obj, kmin=kmin, resolution=resolution)
+        result = analyze(obj, kmin=kmin, resolution=resolution)
         return name or obj.robot, f"robot: {', '.join(obj.joints)} -> {obj.tip}", result
     if isinstance(obj, Analysis):
         design = obj.design
+        if design is None:
+            chain = obj.workspace
+            return name or chain.robot, f"robot: {', '.join(chain.joints)} -> {chain.tip}", obj
         return name or "design", f"type {design.type}" if design.type else "orthogonal", obj
-    if isinstance(obj, ChainAnalysis):
-        return name or obj.chain.robot, f"robot: {', '.join(obj.chain.joints)} -> {obj.chain.tip}", obj
     raise InvalidParameter("item", obj, "a preset or robot name, a Design, a Chain, or an analysis of one")
 
 

@@ -22,6 +22,8 @@ from .exceptions import InvalidParameter, UnknownPreset
 
 __all__ = [
     "DH_ALPHAS",
+    "LENGTH_RANGE",
+    "MIN_LENGTH_RATIO",
     "PARAMETERS",
     "PRESETS",
     "WELL_CONNECTED_TYPES",
@@ -31,6 +33,13 @@ __all__ = [
 
 #: The five DH lengths, in the order used everywhere (arrays, files, CLI).
 PARAMETERS = ("d2", "d3", "r2", "r3", "d4")
+
+#: Smallest and largest non-zero length: every computation runs on lengths divided by their sum, so the lengths
+#: themselves may be of any unit, from 1e-200 to 1e200.
+LENGTH_RANGE = (1e-200, 1e200)
+#: Smallest ratio of a non-zero length to the largest one (smaller lengths are zeros in all but name and make the
+#: kinematics numerically degenerate).
+MIN_LENGTH_RATIO = 1e-12
 
 #: Twist angles of joints 1, 2, 3 in radians.
 DH_ALPHAS = (0.0, -math.pi / 2, math.pi / 2)
@@ -59,7 +68,8 @@ class Design:
     Raises
     ------
     InvalidParameter
-        When a length is not a finite number, is negative, or ``d4`` is not positive.
+        When a length is not a finite number, is negative, or ``d4`` is not positive; when a non-zero length is
+        outside :data:`LENGTH_RANGE` or below :data:`MIN_LENGTH_RATIO` times the largest length.
 
     Examples
     --------
@@ -88,7 +98,16 @@ class Design:
                     raise InvalidParameter(name, value, "d4 > 0 (with d4 = 0 the manipulator is always singular)")
             elif number < 0:
                 raise InvalidParameter(name, value, f"{name} >= 0 (a length)")
+            if number != 0 and not LENGTH_RANGE[0] <= number <= LENGTH_RANGE[1]:
+                raise InvalidParameter(name, value, f"0 or a length from {LENGTH_RANGE[0]:g} to {LENGTH_RANGE[1]:g} "
+                                       "(lengths are in any unit; only their ratios matter)")
             object.__setattr__(self, name, number + 0.0)  # +0.0 turns -0.0 into 0.0
+        largest = max(self.as_tuple())
+        for name in PARAMETERS:
+            value = getattr(self, name)
+            if 0 < value < MIN_LENGTH_RATIO * largest:
+                raise InvalidParameter(name, value, f"0 or at least {MIN_LENGTH_RATIO:g} times the largest length "
+                                       f"({largest:g}): a smaller length is a zero in all but name")
 
     # -- views -----------------------------------------------------------------------------------------------------
     def as_dict(self) -> dict[str, float]:

@@ -41,3 +41,10 @@ class UnknownPreset(OrthorobotsError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the whole message
         return self.args[0]
+
+
+class InvariantError(OrthorobotsError, RuntimeError):
+    """A result broke an invariant that every correct answer satisfies (a defect, not bad input).
+
+    The CLI prints it on one line and exits with code 1.
+    """

@@ -22,17 +22,17 @@ from __future__ import annotations
 import contourpy
 import numpy as np
 
-from .ik import section_ik
-from .kinematics import Kinematics
 from .section import HalfSection, point_conditioning
 from .singular import SingularCurves
 from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search
 
-__all__ = ["METHODS", "kinv_level_curve", "rdw_global", "rdw_paper", "regular_global", "regular_paper",
-           "z_axis_segment"]
+__all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "kinv_level_curve", "polish_rdw",
+           "rdw_global", "rdw_paper", "regular_global", "regular_paper", "z_axis_segment"]
 
 METHODS = ("global", "paper")
 EMPTY = Square(center=(float("nan"), float("nan")), edge=0.0)
+#: Margin in k^-1 kept by the conservative polish of the global RDW (every sampled point has k^-1 > kmin + margin).
+POLISH_MARGIN = 1e-4
 
 
 def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
@@ -105,12 +105,22 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
 
 
 # -- the paper's Steps 1-5 -----------------------------------------------------------------------------------------
-def z_axis_segment(section: HalfSection, singular: SingularCurves) -> tuple[float, float]:
+def _workspace_of(section: HalfSection, workspace):
+    if workspace is not None:
+        return workspace
+    from .workspace import DHWorkspace
+
+    return DHWorkspace(section.design, "closed-form")
+
+
+def z_axis_segment(section: HalfSection, singular: SingularCurves, workspace=None) -> tuple[float, float]:
     """Step 1: the ends ``(A, B)`` (values of rho) of the longest singularity-free piece of ``z = 0`` in the workspace.
 
     Crossings of the singular curves with ``z = 0`` are interpolated along the traced curves; singular points lying
-    on the axis itself count too, and so does ``rho = 0``.
+    on the axis itself count too, and so does ``rho = 0``.  ``workspace`` (default: the section's DH design) solves
+    the IK that tells which pieces are reachable.
     """
+    workspace = _workspace_of(section, workspace)
     crossings = [0.0, section.rho_max]
     for line in singular.polylines():
         z = line[:, 1]
@@ -121,7 +131,7 @@ def z_axis_segment(section: HalfSection, singular: SingularCurves) -> tuple[floa
         crossings += (line[i, 0] + t * (line[i + 1, 0] - line[i, 0])).tolist()
     cuts = np.unique(np.clip(crossings, 0.0, section.rho_max))
     mids = (cuts[:-1] + cuts[1:]) / 2
-    _, _, count = section_ik(section.design, mids, np.zeros_like(mids))
+    _, _, count = workspace.section_ik(mids, np.zeros_like(mids))
     lengths = np.where(count > 0, np.diff(cuts), -1.0)
     if not len(lengths) or lengths.max() <= 0:
         return float("nan"), float("nan")
@@ -129,20 +139,21 @@ def z_axis_segment(section: HalfSection, singular: SingularCurves) -> tuple[floa
     return float(cuts[k]), float(cuts[k + 1])
 
 
-def regular_paper(section: HalfSection, singular: SingularCurves, tol: float) -> tuple[Square, tuple[float, float]]:
+def regular_paper(section: HalfSection, singular: SingularCurves, tol: float,
+                  workspace=None) -> tuple[Square, tuple[float, float]]:
     """Steps 1-3: M0 on ``z = 0``, then Hooke-Jeeves on the centre of the largest singularity-free square.
 
     Returns the square and M0.
     """
-    a, b = z_axis_segment(section, singular)
+    workspace = _workspace_of(section, workspace)
+    a, b = z_axis_segment(section, singular, workspace)
     if not np.isfinite(a):
         return EMPTY, (float("nan"), 0.0)
     m0 = np.array([(a + b) / 2, 0.0])
     obstacles = Obstacles(singular.points)
-    design = section.design
 
     def objective(c: np.ndarray) -> float:
-        _, _, n = section_ik(design, c[:1], c[1:])
+        _, _, n = workspace.section_ik(c[:1], c[1:])
         return float(obstacles.distance(c[None])[0]) if n[0] > 0 else -1.0
 
     start_step = max(float(obstacles.distance(m0[None])[0]) / 2, tol)
@@ -150,14 +161,14 @@ def regular_paper(section: HalfSection, singular: SingularCurves, tol: float) ->
     return Square(center=(float(center[0]), float(center[1])), edge=2 * max(half, 0.0)), (float(m0[0]), 0.0)
 
 
-def rdw_paper(kinematics: Kinematics, regular: Square, kmin: float, scan: int) -> Square:
+def rdw_paper(workspace, regular: Square, kmin: float, scan: int) -> Square:
     """Steps 4-5: scan the regular square with step ``eps = edge / scan``, grow the RDW square in steps of ``eps``
     around its centre, and optimise the centre by Hooke-Jeeves.  The RDW stays inside the regular square."""
     if regular.edge <= 0:
         return EMPTY
     eps = regular.edge / scan
     points = regular.samples(scan + 1)
-    good = point_conditioning(kinematics, points[:, 0], points[:, 1]).best > kmin
+    good = point_conditioning(workspace, points[:, 0], points[:, 1]).best > kmin
     bad = Obstacles(points[~good], wall=False)
     middle = np.asarray(regular.center)
 
@@ -173,3 +184,45 @@ def rdw_paper(kinematics: Kinematics, regular: Square, kmin: float, scan: int) -
     if edge <= 0:
         return EMPTY
     return Square(center=(float(center[0]), float(center[1])), edge=edge)
+
+
+# -- making the global squares conservative ------------------------------------------------------------------------
+def conservative_regular(square: Square, singular: SingularCurves) -> Square:
+    """Shrink a singularity-free square by the spacing of the singular points: the distance to a point cloud may
+    exceed the distance to the curve through it by half the spacing on each side."""
+    if square.edge <= 0:
+        return square
+    return Square(center=square.center, edge=max(square.edge - singular.spacing, 0.0))
+
+
+def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves) -> Square:
+    """Shrink the global RDW until exact IK evaluations on its boundary and inside all exceed ``kmin + margin``.
+
+    The search works on interpolated level curves; this makes the reported square conservative with respect to
+    the true conditioning field (:data:`POLISH_MARGIN`).  The square is also kept at least half the singular-point
+    spacing away from the singular points.
+    """
+    if square.edge <= 0:
+        return square
+    center = np.asarray(square.center)
+    free = float(Obstacles(singular.points).distance(center[None])[0]) - singular.spacing / 2
+
+    def ok(half: float) -> bool:
+        probe = Square(center=square.center, edge=2 * half)
+        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
+        return bool(np.all(point_conditioning(workspace, pts[:, 0], pts[:, 1]).best > kmin + POLISH_MARGIN))
+
+    hi = min(square.half, free)
+    if hi <= 0:
+        return EMPTY
+    if ok(hi):
+        return Square(center=square.center, edge=2 * hi)
+    lo = 0.998 * hi  # the interpolated level curve is close to the true one: start the bisection close
+    while not ok(lo):
+        hi, lo = lo, lo / 2
+        if lo < 1e-9 * max(abs(center).max(), 1.0):
+            return EMPTY
+    while hi - lo > 1e-5 * hi:
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return Square(center=square.center, edge=2 * lo)

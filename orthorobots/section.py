@@ -1,7 +1,7 @@
 """The workspace half-section in ``(rho, z)``: reach, number of IK solutions and conditioning on a grid.
 
-A point's conditioning index is the largest ``k^-1`` over its IK solutions (the paper's Step 4 rule), with the
-Jacobians taken from a :class:`~orthorobots.kinematics.Kinematics` backend.
+A point's conditioning index is the largest ``k^-1`` over its IK solutions (the paper's Step 4 rule).  Everything is
+computed through the :class:`~orthorobots.workspace.Workspace` protocol, so DH designs and robot chains share it.
 """
 
 from __future__ import annotations
@@ -13,8 +13,6 @@ from scipy.optimize import minimize_scalar
 
 from .conditioning import inverse_condition
 from .design import Design
-from .ik import section_ik
-from .kinematics import Kinematics
 
 __all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "reach"]
 
@@ -68,17 +66,23 @@ class PointConditioning:
         return np.where(self.count > 0, np.nanmin(np.where(np.isfinite(self.kinv), self.kinv, 2.0), axis=1), 0.0)
 
 
-def point_conditioning(kinematics: Kinematics, rho, z) -> PointConditioning:
-    """Solve the IK of each ``(rho, z)`` and evaluate ``k^-1`` at every solution with ``kinematics``."""
-    design = kinematics.design
+#: Points solved per call of the IK (bounds the memory of a fine section: a few hundred bytes per point).
+CHUNK = 1 << 15
+
+
+def point_conditioning(workspace, rho, z) -> PointConditioning:
+    """Solve the IK of each ``(rho, z)`` with ``workspace`` and evaluate ``k^-1`` at every solution."""
     rho = np.ravel(np.asarray(rho, dtype=float))
     z = np.ravel(np.asarray(z, dtype=float))
-    t2, t3, count = section_ik(design, rho, z)
-    valid = np.isfinite(t2)
-    q = np.column_stack([np.zeros(valid.sum()), t2[valid], t3[valid]])
-    kinv = np.full(t2.shape, np.nan)
-    if len(q):
-        kinv[valid] = inverse_condition(kinematics.jacobians(q))
+    parts = []
+    for start in range(0, max(len(rho), 1), CHUNK):
+        t2, t3, count = workspace.section_ik(rho[start:start + CHUNK], z[start:start + CHUNK])
+        valid = np.isfinite(t2)
+        kinv = np.full(t2.shape, np.nan)
+        if valid.any():
+            kinv[valid] = inverse_condition(workspace.jacobians(t2[valid], t3[valid]))
+        parts.append((count, kinv, t2, t3))
+    count, kinv, t2, t3 = (np.concatenate(p) for p in zip(*parts, strict=True))
     return PointConditioning(count=count, kinv=kinv, theta2=t2, theta3=t3)
 
 
@@ -88,11 +92,12 @@ class HalfSection:
 
     Attributes
     ----------
-    design : Design
+    design : Design or None
+        The DH design (None for a robot chain).
     rho : numpy.ndarray, shape (nr,)
         Grid abscissae, from 0 to ``rho_max``.
     z : numpy.ndarray, shape (nz,)
-        Grid ordinates, symmetric about 0, covering ``[-z_max, z_max]``.
+        Grid ordinates covering ``[z_min, z_max]`` (symmetric about 0 for orthogonal designs).
     spacing : float
         Grid step (the same along rho and z).
     count : numpy.ndarray of int, shape (nz, nr)
@@ -102,10 +107,12 @@ class HalfSection:
     kinv_spread : numpy.ndarray, shape (nz, nr)
         Largest minus smallest ``k^-1`` over the solutions (0 outside).
     rho_max, z_max : float
-        Reach.
+        Reach: largest distance from the first axis, largest ``|z|``.
+    z_min : float
+        Smallest z of the workspace (``-z_max`` for orthogonal designs).
     """
 
-    design: Design
+    design: Design | None
     rho: np.ndarray
     z: np.ndarray
     spacing: float
@@ -114,35 +121,51 @@ class HalfSection:
     kinv_spread: np.ndarray
     rho_max: float
     z_max: float
+    z_min: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.z_min is None:
+            object.__setattr__(self, "z_min", -self.z_max)
 
     def areas(self) -> dict[int, float]:
-        """Area of the half-section covered by 0, 2 and 4 IK solutions (nodes times cell area)."""
+        """Area of the half-section covered by each number of IK solutions (nodes times cell area).
+
+        Keys 0, 2 and 4 always; other counts (1 and 3 occur with joint limits) when present.
+        """
         cell = self.spacing ** 2
-        inside = (self.rho[None, :] >= 0) & (np.abs(self.z[:, None]) <= self.z_max)
-        return {n: float(((self.count == n) & inside).sum() * cell) for n in (0, 2, 4)}
+        counts = sorted({0, 2, 4} | set(np.unique(self.count).tolist()))
+        return {int(n): float((self.count == n).sum() * cell) for n in counts}
+
+    def scaled(self, factor: float, design: Design | None = None) -> HalfSection:
+        """The same section with lengths multiplied by ``factor`` (and the given design)."""
+        return HalfSection(design=design, rho=self.rho * factor, z=self.z * factor, spacing=self.spacing * factor,
+                           count=self.count, kinv=self.kinv, kinv_spread=self.kinv_spread,
+                           rho_max=self.rho_max * factor, z_max=self.z_max * factor, z_min=self.z_min * factor)
 
 
-
-def half_section(kinematics: Kinematics, resolution: int = 96) -> HalfSection:
-    """Sample the half-section of ``kinematics.design`` with ``resolution`` grid steps along ``[0, rho_max]``.
+def half_section(workspace, resolution: int = 64) -> HalfSection:
+    """Sample the half-section of ``workspace`` with ``resolution`` grid steps along ``[0, rho_max]``.
 
     Parameters
     ----------
-    kinematics : Kinematics
-        Source of the Jacobians.
+    workspace : Workspace
+        A :class:`~orthorobots.workspace.Workspace`.
     resolution : int
         Number of grid steps across the reach; the step is ``rho_max / resolution``.
     """
-    design = kinematics.design
-    rho_max, z_max = reach(design)
+    rho_max, z_min, z_max = workspace.reach()
     h = rho_max / resolution
     rho = np.linspace(0.0, rho_max, resolution + 1)
-    m = int(np.ceil(z_max / h))
-    z = np.arange(-m, m + 1) * h
+    if z_min == -z_max:  # symmetric (orthogonal designs): a grid symmetric about z = 0
+        m = int(np.ceil(z_max / h))
+        z = np.arange(-m, m + 1) * h
+    else:
+        z = np.arange(int(np.floor(z_min / h)), int(np.ceil(z_max / h)) + 1) * h
     rr, zz = np.meshgrid(rho, z)
-    cond = point_conditioning(kinematics, rr, zz)
+    cond = point_conditioning(workspace, rr, zz)
     shape = rr.shape
     best, worst = cond.best.reshape(shape), cond.worst.reshape(shape)
-    return HalfSection(design=design, rho=rho, z=z, spacing=h, count=cond.count.reshape(shape), kinv=best,
-                       kinv_spread=np.where(cond.count.reshape(shape) > 0, best - worst, 0.0),
-                       rho_max=rho_max, z_max=z_max)
+    count = cond.count.reshape(shape)
+    return HalfSection(design=workspace.design, rho=rho, z=z, spacing=h, count=count, kinv=best,
+                       kinv_spread=np.where(count > 0, best - worst, 0.0), rho_max=rho_max,
+                       z_max=max(abs(z_min), abs(z_max)), z_min=z_min)

@@ -93,6 +93,11 @@ class SingularCurves:
         """``(n, 2)`` array of ``(rho, z)``."""
         return np.column_stack([self.rho, self.z])
 
+    def scaled(self, factor: float) -> SingularCurves:
+        """The same curves with lengths multiplied by ``factor`` (angles unchanged)."""
+        return SingularCurves(theta2=self.theta2, theta3=self.theta3, rho=self.rho * factor, z=self.z * factor,
+                              branch=self.branch, spacing=self.spacing * factor)
+
     def polylines(self, gap: float | None = None) -> list[np.ndarray]:
         """The curves as ``(m, 2)`` polylines in the section, split wherever consecutive points are far apart."""
         gap = 3 * self.spacing if gap is None else gap

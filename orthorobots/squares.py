@@ -50,6 +50,10 @@ class Square:
         r, z = self.center
         return r - self.half, r + self.half, z - self.half, z + self.half
 
+    def scaled(self, factor: float) -> Square:
+        """The same square with lengths multiplied by ``factor``."""
+        return Square(center=(self.center[0] * factor, self.center[1] * factor), edge=self.edge * factor)
+
     def summary(self, reach: float) -> dict:
         """JSON-ready ``{"edge", "center", "ratio"}``; ``center`` is None for an empty square, ``ratio`` is
         ``edge / reach``."""

@@ -42,9 +42,10 @@ from scipy.spatial import cKDTree
 from .design import Design
 from .exceptions import InvalidParameter
 from .ik import section_ik
-from .kinematics import ClosedFormKinematics, det_jacobian, planar_jacobian, planar_position
+from .kinematics import det_jacobian, planar_jacobian, planar_position
 from .section import HalfSection, half_section
 from .singular import SingularCurves, singular_curves
+from .workspace import DHWorkspace
 
 __all__ = ["FOUR_SOLUTION_TOL", "MIN_CELLS", "PROBE", "Topology", "classify", "find_cusps", "find_nodes",
            "format_topology", "planar_velocity"]
@@ -397,7 +398,7 @@ def classify(design: Design, resolution: int = 128) -> Topology:
     """
     if not (isinstance(resolution, int) and 16 <= resolution <= 4096):
         raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
-    section = half_section(ClosedFormKinematics(design), resolution)
+    section = half_section(DHWorkspace(design, "closed-form"), resolution)
     curves = singular_curves(design, 2e-3 * section.rho_max)
     cusps = find_cusps(design, curves)
     nodes = find_nodes(curves, cusps, section.rho_max)

@@ -1,13 +1,15 @@
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 
-from orthorobots import PRESETS, Design, InvalidParameter
-from orthorobots.analysis import analyze
-from orthorobots.certificate import certify
+from orthorobots import PRESETS, Design, InvalidParameter, InvariantError
+from orthorobots.analysis import AnalysisOptions, analyze, check_invariants
+from orthorobots.certificate import quick_check
 from orthorobots.kinematics import det_jacobian
+from orthorobots.squares import Square
 from orthorobots.singular import singular_curves
 
 from .conftest import TYPE_DESIGNS, designs, type_design
@@ -25,12 +27,70 @@ def test_fig4_checks_from_the_paper():
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
-def test_preset_certificates_pass(name):
+def test_preset_quick_checks_pass(name):
     result = analyze(PRESETS[name], backend="closed-form")
-    cert = certify(result, samples=61)
-    assert cert.passed, cert.summary()
-    assert 0 < result.rdw.edge < result.rho_max
-    assert result.rdw.edge <= result.regular.edge + 1e-9 or result.method == "global"
+    check = quick_check(result, samples=61)
+    assert check.passed, check.summary()
+    assert 0 < result.rdw.edge < result.regular.edge < result.rho_max
+
+
+@pytest.mark.parametrize(("name", "analytic"), [
+    ("fig4-C", (1 + np.sqrt(11)) / 2.5),  # the lune's largest inscribed square
+    ("fig12-C", 4 * np.sqrt(2)),
+    ("fig12-H", np.sqrt(34)),
+])
+def test_regular_edges_against_the_analytic_values(name, analytic):
+    """Conservative (never larger) and within the stated tolerance of the exact edge."""
+    result = analyze(PRESETS[name], backend="closed-form")
+    assert analytic - 2 * result.tolerance <= result.regular.edge <= analytic
+    assert analytic - result.regular.edge < 5e-4 * result.rho_max
+
+
+@pytest.mark.parametrize("scale", [1e-150, 1e-60, 1e-3, 1e3, 1e60, 1e150])
+def test_ratios_do_not_depend_on_the_unit(scale):
+    reference = analyze(PRESETS["fig4-C"], backend="closed-form")
+    result = analyze(PRESETS["fig4-C"].scaled(scale), backend="closed-form")
+    assert result.eta == pytest.approx(reference.eta, abs=1e-9)
+    assert result.regular_ratio == pytest.approx(reference.regular_ratio, abs=1e-9)
+    assert result.rho_max == pytest.approx(2.5 * scale, rel=1e-12)
+    np.testing.assert_allclose(result.rdw.center, np.asarray(reference.rdw.center) * scale, rtol=1e-9,
+                               atol=1e-9 * result.rho_max)
+    assert result.section.rho[-1] == pytest.approx(2.5 * scale, rel=1e-12)
+
+
+def test_pinocchio_backend_at_extreme_scales():
+    reference = analyze(PRESETS["fig12-H"], resolution=32)
+    for scale in (1e-150, 1e150):
+        assert analyze(PRESETS["fig12-H"].scaled(scale), resolution=32).eta == pytest.approx(reference.eta, abs=1e-9)
+
+
+@pytest.mark.parametrize("values", [{"r2": 1e-320, "d4": 1.5e-320}, {"r2": 1e250, "d4": 1.5}, {"r2": 1e-13, "d4": 1}])
+def test_lengths_that_cannot_be_computed_are_refused(values):
+    with pytest.raises(InvalidParameter, match="^r2="):
+        Design(**values)
+
+
+def test_invariants_catch_impossible_results():
+    result = analyze(PRESETS["fig4-C"], backend="closed-form")
+    check_invariants(result)
+    too_big = Square(center=result.regular.center, edge=1.01 * result.rho_max)
+    with pytest.raises(InvariantError, match="regular edge"):
+        check_invariants(replace(result, regular=too_big))
+    outside = Square(center=(0.1, 0.0), edge=0.1)  # rho in [0.05, 0.15]: outside the lune [0.5, 2.5] on z = 0
+    with pytest.raises(InvariantError, match="not reachable"):
+        check_invariants(replace(result, rdw=outside))
+    crossing = Square(center=(0.5, 0.0), edge=1.5)
+    with pytest.raises(InvariantError, match="first axis"):
+        check_invariants(replace(result, regular=crossing))
+
+
+def test_options_are_checked_once():
+    options = AnalysisOptions(kmin=0.3, resolution=np.int64(40))
+    assert options.resolution == 40 and isinstance(options.resolution, int)
+    for bad in ({"resolution": True}, {"kmin": True}, {"scan": 2.5}):
+        with pytest.raises(InvalidParameter):
+            AnalysisOptions(**bad)
+    assert analyze(PRESETS["fig4-C"], options=AnalysisOptions(resolution=32)).resolution == 32
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
@@ -62,7 +122,8 @@ def test_empty_rdw_is_zero_not_an_error():
     result = analyze(PRESETS["fig4-C"], kmin=0.99, backend="closed-form")
     assert result.rdw.edge == 0 and result.eta == 0
     assert result.to_dict()["rdw"]["center"] is None
-    assert certify(result).passed
+    check = quick_check(result)
+    assert check.passed and "rdw_kinv_above_kmin" not in check.checks and check.details["rdw_empty"] == 1
 
 
 def test_always_singular_design_has_empty_squares():
@@ -114,8 +175,11 @@ def test_paper_and_global_methods_are_close_and_reported():
 
 @settings(max_examples=250, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(designs())
-def test_certificates_pass_on_random_designs(design):
+def test_quick_checks_pass_on_random_designs(design):
     assume(not design.always_singular)
     result = analyze(design, resolution=48, backend="closed-form")
-    cert = certify(result, samples=25)
-    assert cert.passed, (design, cert.summary())
+    check = quick_check(result, samples=25)
+    if result.regular.edge == 0:  # nothing to check: not a pass (e.g. a regular square thinner than the grid)
+        assert not check.passed and not check.checks
+        return
+    assert check.passed, (design, check.summary())

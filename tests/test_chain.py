@@ -5,14 +5,9 @@ import pytest
 
 from orthorobots import Design, InvalidParameter, preset
 from orthorobots.analysis import analyze
-from orthorobots.chain import (
-    analyze_chain,
-    chain_from_robot,
-    chain_from_urdf,
-    chain_section_ik,
-    format_chain_analysis,
-)
+from orthorobots.chain import chain_from_robot, chain_from_urdf, chain_section_ik
 from orthorobots.ik import section_ik
+from orthorobots.report import format_analysis
 from orthorobots.urdf import urdf_string
 
 UR5_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint")
@@ -26,7 +21,7 @@ def ur5_chain():
 
 @pytest.fixture(scope="module")
 def ur5(ur5_chain):
-    return analyze_chain(ur5_chain)
+    return analyze(ur5_chain)
 
 
 def test_ur5_frames_and_limits(ur5_chain):
@@ -79,7 +74,7 @@ def test_ur5_analysis(ur5, ur5_chain):
     assert 0 < ur5.eta < 1 and 0 < ur5.rdw.edge <= ur5.regular.edge
     # reach: shoulder-to-wrist-1 distance with the arm stretched, the lateral offset included
     assert ur5.rho_max == pytest.approx(np.hypot(0.425 + 0.39225, 0.13585 - 0.1197), rel=1e-6)
-    assert "eta" in format_chain_analysis(ur5)
+    assert "eta" in format_analysis(ur5) and "shoulder_lift_joint" in format_analysis(ur5)
 
 
 def test_ur5_fk_of_numeric_ik_with_pinocchio(ur5, ur5_chain):
@@ -119,13 +114,20 @@ def test_ur5_certificate_like_check(ur5, ur5_chain):
     assert not np.any((rho > r0) & (rho < r1) & (z > z0) & (z < z1))
 
 
-def test_chain_of_the_generated_urdf_matches_the_closed_form_analysis():
-    chain = chain_from_urdf(urdf_string(preset("fig12-C")), ["joint1", "joint2", "joint3"], "tip")
-    result = analyze_chain(chain)
-    reference = analyze(preset("fig12-C"), backend="closed-form")
+@pytest.mark.parametrize("name", ["fig4-C", "fig12-C", "fig12-E"])
+def test_chain_of_the_generated_urdf_matches_the_closed_form_analysis(name):
+    """The chain route (numeric IK, traced singular curves, Pinocchio's model) against the closed form: eta to 1e-4.
+
+    Type C's ``c3^2`` factor of det J is a double zero: the chain traces it as well (points with cos theta3 = 0).
+    """
+    chain = chain_from_urdf(urdf_string(preset(name)), ["joint1", "joint2", "joint3"], "tip")
+    result = analyze(chain)
+    reference = analyze(preset(name), backend="closed-form")
     assert result.rho_max == pytest.approx(reference.rho_max, rel=1e-9)
-    assert result.eta == pytest.approx(reference.eta, abs=0.01)
-    assert result.regular_ratio == pytest.approx(reference.regular_ratio, abs=0.01)
+    assert result.eta == pytest.approx(reference.eta, abs=1e-4)
+    assert result.regular_ratio == pytest.approx(reference.regular_ratio, abs=1e-3)
+    if name != "fig12-E":
+        assert np.any(np.abs(np.cos(result.singular.theta3)) < 1e-9)  # the double zero c3 = 0 is traced
 
 
 def test_limits_are_used_when_narrower_than_a_turn():
