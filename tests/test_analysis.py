@@ -9,8 +9,8 @@ from orthorobots import PRESETS, Design, InvalidParameter, InvariantError
 from orthorobots.analysis import AnalysisOptions, analyze, check_invariants
 from orthorobots.certificate import quick_check
 from orthorobots.kinematics import det_jacobian
-from orthorobots.squares import Square
 from orthorobots.singular import singular_curves
+from orthorobots.squares import Square
 
 from .conftest import TYPE_DESIGNS, designs, type_design
 
@@ -66,7 +66,7 @@ def test_pinocchio_backend_at_extreme_scales():
 
 @pytest.mark.parametrize("values", [{"r2": 1e-320, "d4": 1.5e-320}, {"r2": 1e250, "d4": 1.5}, {"r2": 1e-13, "d4": 1}])
 def test_lengths_that_cannot_be_computed_are_refused(values):
-    with pytest.raises(InvalidParameter, match="^r2="):
+    with pytest.raises(InvalidParameter, match=r"^r2="):
         Design(**values)
 
 
