@@ -157,3 +157,107 @@ def test_unknown_robot_and_missing_file():
         chain_from_robot("no-such-robot")
     with pytest.raises(InvalidParameter):
         chain_from_urdf("/nonexistent/robot.urdf", ["a", "b", "c"], "tip")
+
+
+PARALLEL_URDF = """<?xml version="1.0"?>
+<robot name="planar3r">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="tip"/>
+  <joint name="a" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-6.3" upper="6.3" effort="1" velocity="1"/></joint>
+  <joint name="b" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-6.3" upper="6.3" effort="1" velocity="1"/></joint>
+  <joint name="c" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-6.3" upper="6.3" effort="1" velocity="1"/></joint>
+  <joint name="t" type="fixed"><parent link="l3"/><child link="tip"/><origin xyz="1 0 0"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--joints", "joint1,joint1,joint1", "--tip", "tip"], "three distinct joints"),
+    (["--joints", "joint1,joint2,joint2", "--tip", "tip"], "three distinct joints"),
+    (["--joints", "joint1,joint2,joint3", "--tip", "joint3"], "off the axis of the last joint"),
+    (["--joints", "joint3,joint2,joint1", "--tip", "tip"], "one serial chain"),
+    (["--joints", "a,b,c", "--tip", "tip"], "singular everywhere"),
+])
+def test_degenerate_chains_are_refused_quickly(tmp_path, args, message):
+    import subprocess
+    import sys
+    import time
+
+    ours = tmp_path / "c.urdf"
+    ours.write_text(urdf_string(preset("fig12-C")))
+    planar = tmp_path / "planar.urdf"
+    planar.write_text(PARALLEL_URDF)
+    path = planar if args[1] == "a,b,c" else ours
+    started = time.perf_counter()
+    result = subprocess.run([sys.executable, "-m", "orthorobots", "analyze", "--urdf", str(path), *args],
+                            capture_output=True, text=True, timeout=60)
+    assert time.perf_counter() - started < 5.0
+    assert result.returncode == 2 and result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+
+
+def test_chain_results_satisfy_the_invariants(ur5):
+    """Edges below the reach and the height, centres reachable, the RDW centre well conditioned."""
+    from orthorobots.analysis import check_invariants
+
+    check_invariants(ur5)
+    assert ur5.regular.edge <= min(ur5.rho_max, ur5.z_max - ur5.z_min)
+
+
+@pytest.mark.slow
+def test_ur5_against_a_dense_forward_rasterisation(ur5):
+    """An independent route: the UR5's joints read by yourdfpy (not Pinocchio), forward kinematics written here,
+    a 1500 x 1500 joint grid rasterised into cells of rho_max / 160, the largest square of cells holding a sample with
+    k^-1 > kmin (SVD) and no sign change of det J.  Its edge is known to within one cell on each side."""
+    import yourdfpy
+    from example_robot_data.robots_loader import UR5Loader
+    from scipy.ndimage import distance_transform_cdt
+
+    urdf = yourdfpy.URDF.load(UR5Loader().df_path, load_meshes=False, build_scene_graph=False,
+                              build_collision_scene_graph=False)
+    names = [*UR5_JOINTS, "wrist_1_joint"]
+    origin = [urdf.joint_map[name].origin for name in names]
+    axis = [urdf.joint_map[name].axis for name in names[:3]]
+
+    def rot(a, q):
+        k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]], float)
+        s, c = np.sin(q)[..., None, None], np.cos(q)[..., None, None]
+        return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+    n = 1500
+    grid = np.linspace(-np.pi, np.pi, n, endpoint=False)
+    q2, q3 = (a.ravel() for a in np.meshgrid(grid, grid))
+    r1, p1 = origin[0][:3, :3], origin[0][:3, 3]
+    r2 = r1 @ origin[1][:3, :3] @ rot(axis[1], q2)
+    p2 = p1 + r1 @ origin[1][:3, 3]
+    r3 = r2 @ origin[2][:3, :3] @ rot(axis[2], q3)
+    p3 = p2 + np.einsum("nij,j->ni", r2, origin[2][:3, 3])
+    p = p3 + np.einsum("nij,j->ni", r3, origin[3][:3, 3])
+    w = [r1 @ axis[0], np.einsum("nij,j->ni", r2, axis[1]), np.einsum("nij,j->ni", r3, axis[2])]
+    jac = np.stack([np.cross(w[0], p - p1), np.cross(w[1], p - p2), np.cross(w[2], p - p3)], axis=-1)
+    sigma = np.linalg.svd(jac, compute_uv=False)
+    kinv = sigma[:, 2] / sigma[:, 0]
+    rho, z = np.hypot(p[:, 0] - p1[0], p[:, 1] - p1[1]), p[:, 2] - p1[2]
+    det = np.linalg.det(jac).reshape(n, n)
+    rho_max = rho.max()
+    assert rho_max == pytest.approx(ur5.rho_max, rel=1e-5)
+    h = rho_max / 160
+    nz = int(np.ceil(np.abs(z).max() / h)) + 1
+    col, row = np.floor(rho / h).astype(int), np.floor(z / h).astype(int) + nz
+    best = np.full((2 * nz + 1, 162), -1.0)
+    np.maximum.at(best, (row, col), kinv)
+    singular = np.zeros(best.shape, bool)
+    for other in (np.roll(det, -1, 0), np.roll(det, -1, 1)):  # neighbours on the joint torus
+        i = np.flatnonzero((det * other).ravel() < 0)
+        singular[row[i], col[i]] = True
+
+    def largest(mask):  # edge of the largest square of cells: between (2d - 1) h and (2d + 1) h
+        return distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1].max()
+
+    d_rdw = largest((best > ur5.kmin) & ~singular)
+    d_reg = largest((best >= 0) & ~singular)
+    assert abs(ur5.rdw.edge - 2 * d_rdw * h) <= 2 * h
+    assert abs(ur5.regular.edge - 2 * d_reg * h) <= 2 * h
