@@ -23,18 +23,21 @@ Method
 5. Verification: independent multi-seed vectorised Newton IK on points of the
    final squares (and on a 1% enlarged square).
 """
+import argparse
 import json
 import os
-import sys
 import time
+from pathlib import Path
 
 import contourpy
 import numpy as np
 from scipy.optimize import minimize
 from scipy.spatial import cKDTree
 
-OUT = os.environ.get("CROSSCHECK_OUT", "crosscheck-out")  # output folder
-os.makedirs(OUT, exist_ok=True)
+OUT = os.environ.get("CROSSCHECK_OUT", "crosscheck-out")  # folder of the raw results and fields (see main)
+REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "reference_crosscheck.json"
+SOURCE = ("independent brute-force computation (forward rasterisation of a 2000x2000 joint grid, Newton projection, "
+          "continuous largest-square search); see scripts/crosscheck_reference.py")
 
 T0 = time.time()
 KMIN = 0.25
@@ -430,7 +433,7 @@ def analyse(name, rob, N=4000, NCELL=400, verify=True, spread_check=False):
             c1 = CC[np.argmax(hh)]
             r_ = minimize(negf, c1, method='Nelder-Mead',
                           options=dict(xatol=1e-7 * rho_max, fatol=1e-9 * rho_max, maxiter=600,
-                                       initial_simplex=[c1, [*c1, h / 4, 0], [*c1, 0, h / 4]]))
+                                       initial_simplex=[c1, c1 + np.array([h / 4, 0.0]), c1 + np.array([0.0, h / 4])]))
             val = -r_.fun
             if best is None or val > best[0]:
                 best = (val, r_.x.copy())
@@ -573,30 +576,64 @@ def self_checks():
                 fig4C_rho_max_samples=float(rho.max()))
 
 
-if __name__ == '__main__':
-    only = sys.argv[1:] or None
-    import os
-    N = int(os.environ.get('NJ', 2000))
-    import os.path
-    if os.path.exists(OUT + '/raw_results.json'):
-        results = json.load(open(OUT + '/raw_results.json'))
-    else:
-        results = {'method': __doc__, 'kmin': KMIN, 'NCELL': 400}
+def reference_entry(info: dict) -> dict:
+    """The summary of one design kept in tests/reference_crosscheck.json (error bars: h / 20, h = rho_max / 400)."""
+    rho_max = info['rho_max']
+    err = rho_max / 8000
+    reg, rdw = info['regular_continuous'], info['rdw_continuous']
+    rdw_edge = rdw['edge'] if rdw else 0.0
+    return {'design': {k: float(info['params'][k]) for k in ('d2', 'd3', 'r2', 'r3', 'd4')}, 'rho_max': rho_max,
+            'regular_edge': reg['edge'] if reg else 0.0, 'regular_edge_err': err, 'rdw_edge': rdw_edge,
+            'rdw_edge_err': err, 'eta': rdw_edge / rho_max, 'eta_err': err / rho_max}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
+    parser.add_argument('--designs', nargs='*', default=None, help='designs to compute (default: all ten)')
+    parser.add_argument('--out', default=str(REFERENCE), help='summary JSON to write (default: the tests\' file)')
+    parser.add_argument('--check', metavar='NAME', default=None,
+                        help='compute one design and compare it with the committed summary (exit 1 if it differs)')
+    parser.add_argument('--joint-grid', type=int, default=int(os.environ.get('NJ', 2000)),
+                        help='joint samples per axis (default 2000, the committed values)')
+    args = parser.parse_args(argv)
+    os.makedirs(OUT, exist_ok=True)
+    D = designs()
+    if args.check is not None:
+        if args.check not in D:
+            parser.error(f'--check: unknown design {args.check!r}; one of {", ".join(D)}')
+        info = analyse(args.check, Robot(**D[args.check]), N=args.joint_grid, NCELL=400, verify=False)
+        got = reference_entry(info)
+        want = json.loads(REFERENCE.read_text())['designs'][args.check]
+        bad = [k for k in ('rho_max', 'regular_edge', 'rdw_edge', 'eta')
+               if not abs(got[k] - want[k]) <= 1e-9 * max(abs(want[k]), 1.0)]
+        for k in ('rho_max', 'regular_edge', 'rdw_edge', 'eta'):
+            print(f'{args.check} {k}: computed {got[k]!r}, committed {want[k]!r}')
+        print('check:', 'FAILED ' + ', '.join(bad) if bad else 'passed (equal to 1e-9)')
+        return 1 if bad else 0
+    raw_path = Path(OUT) / 'raw_results.json'
+    results = json.loads(raw_path.read_text()) if raw_path.exists() else {'method': __doc__, 'kmin': KMIN,
+                                                                           'NCELL': 400}
     results['self_checks'] = self_checks()
     print(results['self_checks'], flush=True)
-    D = designs()
     for name, prm in D.items():
-        if (only and name not in only) or name in results:
+        if (args.designs and name not in args.designs) or name in results:
             continue
-        rob = Robot(**prm)
-        info = analyse(name, rob, N=N, NCELL=400, verify=True, spread_check=name.startswith('fig12'))
-        info['N_joint'] = N
+        info = analyse(name, Robot(**prm), N=args.joint_grid, NCELL=400, verify=True,
+                       spread_check=name.startswith('fig12'))
+        info['N_joint'] = args.joint_grid
         results[name] = info
         print(name, json.dumps({k: info[k] for k in ('rho_max', 'regular_continuous', 'rdw_continuous',
                                                       'regular_dp', 'rdw_dp', 'rdw_continuous_2h', 'time_s')}),
               flush=True)
-        with open(OUT + '/raw_results.json', 'w') as fh:
-            json.dump(results, fh, indent=1, default=float)
+        raw_path.write_text(json.dumps(results, indent=1, default=float))
     results['total_time_s'] = time.time() - T0
-    with open(OUT + '/raw_results.json', 'w') as fh:
-        json.dump(results, fh, indent=1, default=float)
+    raw_path.write_text(json.dumps(results, indent=1, default=float))
+    summary = {'source': SOURCE, 'kmin': KMIN,
+               'designs': {name: reference_entry(results[name]) for name in D if name in results}}
+    Path(args.out).write_text(json.dumps(summary, indent=1) + '\n')
+    print('wrote', args.out)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,10 +1,10 @@
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from orthorobots import InvalidParameter, preset
-from orthorobots.analysis import analyze
 from orthorobots.compare import DEFAULT_ITEMS, TYPE_PRESETS, compare
 
 
@@ -22,11 +22,17 @@ def test_default_items_are_the_types_and_two_robots(comparison):
     assert kinds["fig12-C"] == "type C" and kinds["ur5"].startswith("robot")
 
 
-def test_type_rows_are_the_analyses_of_the_presets(comparison):
-    row = comparison.rows[list(DEFAULT_ITEMS).index("fig12-H")]
-    reference = analyze(preset("fig12-H"), resolution=48, backend="closed-form")
-    assert row.eta == pytest.approx(reference.eta, abs=1e-12)
-    assert row.rho_max == pytest.approx(reference.rho_max, abs=1e-12)
+@pytest.mark.parametrize("name", TYPE_PRESETS)
+def test_type_rows_agree_with_the_independent_reference(comparison, name):
+    """The rows against the brute-force reference (tests/reference_crosscheck.json, no shared code), and each row
+    is the comparison's own analysis of that preset."""
+    reference = json.loads((Path(__file__).with_name("reference_crosscheck.json")).read_text())["designs"][name]
+    k = list(DEFAULT_ITEMS).index(name)
+    row, result = comparison.rows[k], comparison.results[k]
+    assert result.design == preset(name) and result.resolution == 48
+    assert row.rho_max == pytest.approx(reference["rho_max"], rel=1e-9)
+    assert reference["eta"] - 0.003 <= row.eta <= reference["eta"] + reference["eta_err"]
+    assert row.regular_ratio <= (reference["regular_edge"] + reference["regular_edge_err"]) / reference["rho_max"]
 
 
 def test_table_and_figure(comparison, tmp_path):
