@@ -228,7 +228,8 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
     """Raise :class:`InvariantError` unless ``result`` satisfies what every correct analysis satisfies.
 
     Both squares have edges in ``[0, min(rho_max, z_max - z_min)]``, lie in ``rho >= 0``, and a non-empty square's
-    centre is reachable; the RDW centre has ``k^-1 > kmin``; eta and ``a_regular / rho_max`` are in ``[0, 1]``.
+    centre is reachable; the global method's RDW centre has ``k^-1 > kmin`` (the paper's Steps 4-5 test scan points
+    only, and may not: see the README's differences from the paper); eta and ``a_regular / rho_max`` are in ``[0, 1]``.
     ``unit_workspace`` is ``result.workspace.normalized()`` when the caller has it.
     """
     from .section import point_conditioning
@@ -252,7 +253,7 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
         cond = point_conditioning(unit_workspace, [rho], [z])
         if cond.count[0] == 0:
             raise InvariantError(f"{name} centre {square.center} is not reachable")
-        if name == "rdw" and not cond.best[0] > result.kmin:
+        if name == "rdw" and result.method == "global" and not cond.best[0] > result.kmin:
             raise InvariantError(f"RDW centre has k^-1 = {cond.best[0]:.6g} <= kmin = {result.kmin:g}")
     if not (0.0 <= result.eta <= 1.0 and 0.0 <= result.regular_ratio <= 1.0):
         raise InvariantError(f"eta = {result.eta:.6g} or a_regular / rho_max = {result.regular_ratio:.6g} "

@@ -113,19 +113,39 @@ def _workspace_of(section: HalfSection, workspace):
     return DHWorkspace(section.design, "closed-form")
 
 
+def _count_changes(workspace, rho_max: float, samples: int = 4097, iterations: int = 48) -> list[float]:
+    """Values of rho where the number of IK solutions of ``(rho, 0)`` changes, bisected to ~1e-14 rho_max."""
+    rho = np.linspace(0.0, rho_max, samples)
+    _, _, count = workspace.section_ik(rho, np.zeros_like(rho))
+    i = np.flatnonzero(np.diff(count))
+    lo, hi = rho[i], rho[i + 1]
+    left = count[i]
+    for _ in range(iterations):
+        mid = (lo + hi) / 2
+        _, _, c = workspace.section_ik(mid, np.zeros_like(mid))
+        same = c == left
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    return ((lo + hi) / 2).tolist()
+
+
 def z_axis_segment(section: HalfSection, singular: SingularCurves, workspace=None) -> tuple[float, float]:
     """Step 1: the ends ``(A, B)`` (values of rho) of the longest singularity-free piece of ``z = 0`` in the workspace.
 
-    Crossings of the singular curves with ``z = 0`` are interpolated along the traced curves; singular points lying
-    on the axis itself count too, and so does ``rho = 0``.  ``workspace`` (default: the section's DH design) solves
-    the IK that tells which pieces are reachable.
+    The cuts of ``z = 0`` are ``rho = 0``, ``rho_max``, every change of the number of IK solutions along the axis
+    (bisected on the exact IK count: the folds of the workspace), every crossing of a traced singular curve with the
+    axis (interpolated; this adds the singular curves that do not change the count), and every end of a traced
+    curve that lies on the axis within the curves' point spacing (two branches that meet on ``z = 0``).
+    ``workspace`` (default: the section's DH design) solves the IK that tells which pieces are reachable.
     """
     workspace = _workspace_of(section, workspace)
-    crossings = [0.0, section.rho_max]
+    crossings = [0.0, section.rho_max, *_count_changes(workspace, section.rho_max)]
+    near = max(singular.spacing, 1e-12 * section.rho_max)
     for line in singular.polylines():
         z = line[:, 1]
         on = np.flatnonzero(np.abs(z) <= 1e-12 * section.rho_max)
         crossings += line[on, 0].tolist()
+        ends = [k for k in (0, len(z) - 1) if abs(z[k]) <= near]
+        crossings += line[ends, 0].tolist()
         i = np.flatnonzero(np.sign(z[:-1]) * np.sign(z[1:]) < 0)
         t = z[i] / (z[i] - z[i + 1])
         crossings += (line[i, 0] + t * (line[i + 1, 0] - line[i, 0])).tolist()

@@ -183,3 +183,27 @@ def test_quick_checks_pass_on_random_designs(design):
         assert not check.passed and not check.checks
         return
     assert check.passed, (design, check.summary())
+
+
+@settings(max_examples=20)
+@given(designs(zero_probability=0.0))
+def test_step1_segment_against_the_solution_counts_on_the_axis(design):
+    """Step 1 on general designs: [A, B] is reachable, the IK count is constant inside it, and the count changes
+    (or a traced singular curve crosses z = 0) at both ends, unless an end is rho = 0 or rho_max."""
+    from orthorobots.ik import section_ik
+    from orthorobots.rdw import z_axis_segment
+
+    result = analyze(design, resolution=48, backend="closed-form")
+    a, b = z_axis_segment(result.section, result.singular)
+    assert np.isfinite(a) and 0 <= a < b <= result.rho_max
+    assert result.m0[0] == pytest.approx((a + b) / 2)
+    eps = 1e-7 * result.rho_max
+    inside = np.linspace(a + eps, b - eps, 2001)
+    _, _, count = section_ik(design, inside, np.zeros_like(inside))
+    assert count.min() == count.max() > 0
+    for end, outward in ((a, -1), (b, +1)):
+        if end in (0.0, result.rho_max):
+            continue
+        _, _, beyond = section_ik(design, [end + outward * 1e-5 * result.rho_max], [0.0])
+        near_curve = np.min(np.hypot(result.singular.rho - end, result.singular.z)) <= 2 * result.singular.spacing
+        assert beyond[0] != count[0] or near_curve
