@@ -20,13 +20,20 @@ from .design import Design
 from .kinematics import planar_position
 from .trigpoly import trig_roots
 
-__all__ = ["inverse_kinematics", "section_ik"]
+__all__ = ["inverse_kinematics", "section_ik", "theta3_polynomial"]
 
 #: Tolerance of the forward-kinematics check, relative to the design's length scale.
 FK_TOL = 1e-9
 
 
-def _theta3_roots(design: Design, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
+def theta3_polynomial(design: Design, rho, z) -> np.ndarray:
+    """Coefficient rows ``(a0, a1, b1, a2, b2)`` of the trigonometric polynomial in theta3 whose real roots are the
+    theta3 of the IK solutions of each ``(rho, z)`` (see the module notes): ``(n, 5)``.
+
+    For ``d2 != 0`` it is the classical quartic; for ``d2 = 0`` it is of degree 1.
+    """
+    rho = np.atleast_1d(np.asarray(rho, dtype=float))
+    z = np.atleast_1d(np.asarray(z, dtype=float))
     d2, d3, r2, r3, d4 = design.as_tuple()
     k0 = rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
     one = np.ones_like(k0)
@@ -40,7 +47,11 @@ def _theta3_roots(design: Design, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
             (2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4) * one,
             4 * d4 * d4 * d3 * r2 * one,
         ], axis=1)
-    roots, _ = trig_roots(coeffs)
+    return coeffs
+
+
+def _theta3_roots(design: Design, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
+    roots, _ = trig_roots(theta3_polynomial(design, rho, z))
     return roots
 
 

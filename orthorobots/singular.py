@@ -75,10 +75,13 @@ class SingularCurves:
     rho, z : numpy.ndarray, shape (n,)
         Their images in the half-section.
     branch : numpy.ndarray of int, shape (n,)
-        Which traced curve each point belongs to; points of one branch are in tracing order.
+        Which traced curve each point belongs to; points of one branch are in tracing order and continuous (a branch
+        ends where the curve has no point, e.g. at a turning point in theta3).
     spacing : float
         Largest gap between consecutive points of a branch in the section (except across a wrap), the accuracy of
         distances measured to this point set.
+    line_branches : tuple of int
+        Labels of the branches that are whole lines of singular configurations (theta3 fixed, every theta2).
     """
 
     theta2: np.ndarray
@@ -87,6 +90,7 @@ class SingularCurves:
     z: np.ndarray
     branch: np.ndarray
     spacing: float
+    line_branches: tuple = ()
 
     @property
     def points(self) -> np.ndarray:
@@ -96,7 +100,7 @@ class SingularCurves:
     def scaled(self, factor: float) -> SingularCurves:
         """The same curves with lengths multiplied by ``factor`` (angles unchanged)."""
         return SingularCurves(theta2=self.theta2, theta3=self.theta3, rho=self.rho * factor, z=self.z * factor,
-                              branch=self.branch, spacing=self.spacing * factor)
+                              branch=self.branch, spacing=self.spacing * factor, line_branches=self.line_branches)
 
     def polylines(self, gap: float | None = None) -> list[np.ndarray]:
         """The curves as ``(m, 2)`` polylines in the section, split wherever consecutive points are far apart."""
@@ -157,23 +161,36 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     crossed = np.nansum(np.hypot(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]), axis=1)
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
     t2[parity] = t2[parity, ::-1]
-    theta2 = [t2[:, 0], t2[:, 1]]
-    theta3 = [t3, t3]
-    branch = [np.zeros(len(t3), int), np.ones(len(t3), int)]
+    # Each continuous run of a column (no missing root between consecutive samples) is one branch.
+    theta2, theta3, branch = [], [], []
+    label = 0
+    for column in (0, 1):
+        finite = np.isfinite(t2[:, column])
+        starts = np.flatnonzero(finite & ~np.concatenate([[False], finite[:-1]]))
+        ends = np.flatnonzero(finite & ~np.concatenate([finite[1:], [False]])) + 1
+        for a, b in zip(starts, ends, strict=True):
+            theta2.append(t2[a:b, column])
+            theta3.append(t3[a:b])
+            branch.append(np.full(b - a, label))
+            label += 1
+    lines = []
     # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing.
-    for k, t in enumerate(_line_theta3(design)):
+    for t in _line_theta3(design):
         speed = np.hypot(design.d3 + design.d4 * np.cos(t), design.r3)  # |dP/dtheta2| along the line
         n_line = int(np.ceil(2 * np.pi * speed / spacing)) + 2
         line = np.linspace(-np.pi, np.pi, n_line)
         theta2.append(line)
         theta3.append(np.full(n_line, t))
-        branch.append(np.full(n_line, 2 + k))
+        branch.append(np.full(n_line, label))
+        lines.append(label)
+        label += 1
+    if not theta2:
+        empty = np.empty(0)
+        return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
     theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
-    keep = np.isfinite(theta2)
-    theta2 = np.mod(theta2[keep] + np.pi, 2 * np.pi) - np.pi
-    theta3, branch = theta3[keep], branch[keep]
+    theta2 = np.mod(theta2 + np.pi, 2 * np.pi) - np.pi
     rho, z = _image(design, theta2, theta3)
     steps = np.hypot(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
-    return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0))
-
+    return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
+                          line_branches=tuple(lines))

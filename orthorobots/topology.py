@@ -41,14 +41,14 @@ from scipy.spatial import cKDTree
 
 from .design import Design
 from .exceptions import InvalidParameter
-from .ik import section_ik
+from .ik import section_ik, theta3_polynomial
 from .kinematics import det_jacobian, planar_jacobian, planar_position
 from .section import HalfSection, half_section
 from .singular import SingularCurves, singular_curves
 from .workspace import DHWorkspace
 
 __all__ = ["FOUR_SOLUTION_TOL", "MIN_CELLS", "PROBE", "Topology", "classify", "find_cusps", "find_nodes",
-           "format_topology", "planar_velocity"]
+           "format_topology", "is_triple_root", "planar_velocity"]
 
 #: Largest 2-solution area, relative to the workspace area, still called "fully 4-solution" (grid nodes next to a
 #: fold may be counted on either side).
@@ -100,25 +100,40 @@ def _wrap(angle):
     return np.mod(angle + np.pi, 2 * np.pi) - np.pi
 
 
-def _runs(curves: SingularCurves, jump: float = 0.25) -> list[np.ndarray]:
-    """Index runs of consecutive points of one traced branch that are close on the joint torus."""
+def _runs(curves: SingularCurves) -> list[np.ndarray]:
+    """Index runs of the traced branches (each continuous by construction: see
+    :class:`~orthorobots.singular.SingularCurves`), with at least three points."""
     runs = []
     for b in np.unique(curves.branch):
         idx = np.flatnonzero(curves.branch == b)
-        if len(idx) < 2:
-            continue
-        d2 = np.abs(_wrap(np.diff(curves.theta2[idx])))
-        d3 = np.abs(_wrap(np.diff(curves.theta3[idx])))
-        cut = np.flatnonzero(np.maximum(d2, d3) > jump) + 1
-        runs += [r for r in np.split(idx, cut) if len(r) > 2]
+        if len(idx) > 2:
+            runs.append(idx)
     return runs
+
+
+def is_triple_root(design: Design, theta3: float, rho: float, z: float, tol: float = 1e-7) -> bool:
+    """True when ``theta3`` is a root of multiplicity three of the IK polynomial of ``(rho, z)``.
+
+    The polynomial is :func:`orthorobots.ik.theta3_polynomial`; the test is ``f = f' = f'' = 0`` within ``tol`` of
+    the size of its coefficients, with a non-zero third derivative.  With ``d2 = 0`` the polynomial has degree 1:
+    no triple root.
+    """
+    if design.d2 == 0.0:
+        return False
+    a0, a1, b1, a2, b2 = theta3_polynomial(design, [rho], [z])[0]
+    c, s, c2, s2 = np.cos(theta3), np.sin(theta3), np.cos(2 * theta3), np.sin(2 * theta3)
+    f = [a0 + a1 * c + b1 * s + a2 * c2 + b2 * s2, -a1 * s + b1 * c - 2 * a2 * s2 + 2 * b2 * c2,
+         -a1 * c - b1 * s - 4 * a2 * c2 - 4 * b2 * s2, a1 * s - b1 * c + 8 * a2 * s2 - 8 * b2 * c2]
+    scale = max(abs(a0), abs(a1), abs(b1), abs(a2), abs(b2), 1e-300)
+    return bool(max(abs(v) for v in f[:3]) <= tol * scale and abs(f[3]) > 1e3 * tol * scale)
 
 
 def find_cusps(design: Design, curves: SingularCurves, tol: float = 1e-12) -> np.ndarray:
     """Cusps of the image of the singular curves: ``(k, 4)`` rows ``(theta2, theta3, rho, z)``.
 
-    Only the branches traced from ``det J = A c2 + B s2 + C`` are searched (branch labels 0 and 1); whole lines of
-    singular configurations (labels >= 2, non-generic designs) are not.  Two kinds of reversal of the image are not
+    Only the branches traced from ``det J = A c2 + B s2 + C`` are searched; whole lines of singular configurations
+    (``curves.line_branches``, non-generic designs) are not.  Every reversal kept is verified as a triple root of the
+    IK polynomial (:func:`is_triple_root`).  Two kinds of reversal of the image are not
     cusps and are dropped: on the z axis (``rho`` is not differentiable there, the image is reflected) and where
     ``grad det J`` vanishes (two singular branches cross in joint space, so the tangent is not defined).
     """
@@ -127,7 +142,7 @@ def find_cusps(design: Design, curves: SingularCurves, tol: float = 1e-12) -> np
     flat_tol = 1e-6 * design.d4 * scale ** 2
     found = []
     for run in _runs(curves):
-        if curves.branch[run[0]] >= 2:
+        if curves.branch[run[0]] in curves.line_branches:
             continue
         t2, t3 = curves.theta2[run], curves.theta3[run]
         vr, vz, a, b = planar_velocity(design, t2, t3)
@@ -161,6 +176,8 @@ def find_cusps(design: Design, curves: SingularCurves, tol: float = 1e-12) -> np
             g2, g3 = _grad_det(design, c2, c3)
             if np.hypot(x, y)[0] <= axis_tol or np.hypot(g2, g3)[0] <= flat_tol:
                 continue
+            if not is_triple_root(design, float(c3[0]), float(np.hypot(x, y)[0]), float(z[0])):
+                continue  # a reversal of the traced image that is not a cusp
             found.append([float(_wrap(c2[0])), float(_wrap(c3[0])), float(np.hypot(x, y)[0]), float(z[0])])
     return _dedupe(np.array(found).reshape(-1, 4), 1e-7 * max(design.length_scale, 1.0), columns=(2, 3))
 

@@ -2,12 +2,13 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
 
 from orthorobots import Design, InvalidParameter, preset
 from orthorobots.kinematics import det_jacobian, planar_position
 from orthorobots.topology import classify
 
-from .conftest import type_design
+from .conftest import designs, type_design
 
 CUSPIDAL = Design(d2=1.0, d3=2.0, r2=1.0, r3=0.0, d4=1.5)
 
@@ -116,3 +117,33 @@ def test_to_dict_is_json_and_checks_resolution(cuspidal):
     assert {"voids", "nodes", "fully_4_solution", "t_connected", "well_connected"} <= set(d)
     with pytest.raises(InvalidParameter):
         classify(preset("fig4-C"), resolution=8)
+
+
+def test_reversals_that_are_not_triple_roots_are_not_cusps():
+    """Two singular loops of this design end 2.49 degrees apart in theta3; joined by a threshold they made a false
+    pair of cusps near (0.850, 0). Branches are now joined by continuity, and each cusp is a verified triple root."""
+    from orthorobots.topology import is_triple_root
+
+    design = Design(d2=1.922, d3=1.032, r2=2.002, r3=1.081, d4=2.171)
+    topo = classify(design)
+    assert len(topo.cusps) == 2
+    for _t2, t3, rho, z in topo.cusps:
+        assert is_triple_root(design, t3, rho, z)
+    assert not np.any(np.abs(topo.cusps[:, 2] - 0.850) < 0.05)
+
+
+@settings(max_examples=15)
+@given(designs(zero_probability=0.2))
+def test_cusps_and_nodes_are_symmetric_about_z0(design):
+    from orthorobots.topology import is_triple_root
+
+    topo = classify(design, resolution=48)
+    tol = 1e-6 * topo.rho_max
+    for points in (topo.cusps[:, 2:4], topo.nodes):
+        for rho, z in points:
+            mirror = np.hypot(points[:, 0] - rho, points[:, 1] + z).min()
+            assert mirror <= max(tol, 5 * topo.singular.spacing), (design, rho, z)
+    for _t2, t3, rho, z in topo.cusps:
+        assert is_triple_root(design, t3, rho, z)
+    if design.d2 == 0:
+        assert len(topo.cusps) == 0
