@@ -89,6 +89,7 @@ def _design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> D
 def _add_analysis_options(parser: argparse.ArgumentParser, backend: str = "pinocchio", scan: bool = True) -> None:
     from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, DEFAULT_SCAN
     from .kinematics import BACKENDS
+    from .posture import POSTURES
     from .rdw import METHODS
 
     parser.add_argument("--kmin", type=_kmin, default=DEFAULT_KMIN, help="bound on k^-1 in the RDW (default 0.25)")
@@ -100,6 +101,9 @@ def _add_analysis_options(parser: argparse.ArgumentParser, backend: str = "pinoc
                             help=f"scan steps across the regular square, paper method (default {DEFAULT_SCAN})")
     parser.add_argument("--backend", choices=BACKENDS, default=backend,
                         help=f"source of the Jacobians (default {backend})")
+    parser.add_argument("--posture", choices=POSTURES, default="any",
+                        help="RDW rule: some IK solution with k^-1 > kmin at every point (any, the paper's) or one "
+                             "IK branch over the whole square (fixed); default any")
 
 
 # -- commands ------------------------------------------------------------------------------------------------------
@@ -127,11 +131,12 @@ def _target_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
     return chain if chain is not None else _design_from(args, parser)
 
 
-def _options_from(args: argparse.Namespace):
+def _options_from(args: argparse.Namespace, both_postures: bool = False):
     from .analysis import AnalysisOptions
 
     return AnalysisOptions(kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
-                           scan=args.scan)
+                           scan=args.scan, posture=args.posture,
+                           both_postures=both_postures and args.method == "global")
 
 
 def _cmd_analyze(args, parser) -> int:
@@ -139,7 +144,7 @@ def _cmd_analyze(args, parser) -> int:
     from .report import format_analysis
 
     target = _target_from(args, parser)
-    result = analyze(target, options=_options_from(args))
+    result = analyze(target, options=_options_from(args, both_postures=True))
     payload = result.to_dict()
     certificate = None
     if args.certify:
@@ -176,8 +181,7 @@ def _cmd_certify(args, parser) -> int:
     else:
         from .certificate import certify
 
-        cert = certify(result, max_boxes=args.max_boxes, posture=args.posture,
-                       progress=not args.no_progress and sys.stderr.isatty())
+        cert = certify(result, max_boxes=args.max_boxes, progress=not args.no_progress and sys.stderr.isatty())
         payload, ok = cert.to_dict(), cert.status in ("proved", "empty")
         text = f"certificate (interval arithmetic): {cert.status.upper()} in {cert.seconds:.2f} s\n{cert.summary()}"
     if args.json:
@@ -365,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_chain_options(p)
     p.set_defaults(func=_cmd_analyze, parser=p)
 
-    from .certificate import DEFAULT_MAX_BOXES, POSTURES
+    from .certificate import DEFAULT_MAX_BOXES
 
     p = sub.add_parser("certify", help="prove (or refute) the squares of an analysis by interval arithmetic")
     _add_design_options(p)
@@ -375,8 +379,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="the sampled check instead (fast, not a proof)")
     p.add_argument("--max-boxes", type=_int_range(1, 10**9), default=DEFAULT_MAX_BOXES,
                    help=f"box budget per square (default {DEFAULT_MAX_BOXES})")
-    p.add_argument("--posture", choices=POSTURES, default="any",
-                   help="RDW rule: some IK solution at every point (any, the paper's) or one branch (fixed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_certify, parser=p)
 

@@ -20,6 +20,7 @@ import numpy as np
 from .design import Design
 from .exceptions import InvalidParameter, InvariantError
 from .kinematics import BACKENDS
+from .posture import POSTURES
 from .rdw import (
     METHODS,
     conservative_regular,
@@ -65,6 +66,11 @@ class AnalysisOptions:
         Source of the Jacobians of a DH design (a robot chain always uses its own).
     scan : int
         Scan steps across the regular square for the paper's Steps 4-5, 4 to 2000.
+    posture : {"any", "fixed"}
+        Rule of the RDW: some IK solution with ``k^-1 > kmin`` at every point (``"any"``, the paper's), or one IK
+        branch over the whole square (``"fixed"``, see :mod:`orthorobots.posture`; global method only).
+    both_postures : bool
+        Also compute the RDW under the other rule (``Analysis.rdw_other``).
 
     Raises
     ------
@@ -77,6 +83,8 @@ class AnalysisOptions:
     resolution: int = DEFAULT_RESOLUTION
     backend: str = "pinocchio"
     scan: int = DEFAULT_SCAN
+    posture: str = "any"
+    both_postures: bool = False
 
     def __post_init__(self) -> None:
         kmin = self.kmin
@@ -91,6 +99,11 @@ class AnalysisOptions:
             raise InvalidParameter("backend", self.backend, f"one of {', '.join(BACKENDS)}")
         if not (_is_int(self.scan) and 4 <= self.scan <= 2000):
             raise InvalidParameter("scan", self.scan, "an integer from 4 to 2000")
+        if self.posture not in POSTURES:
+            raise InvalidParameter("posture", self.posture, f"one of {', '.join(POSTURES)}")
+        if self.posture == "fixed" and self.method != "global":
+            raise InvalidParameter("posture", self.posture, "any with the paper's method (its Steps 4-5 use the "
+                                   "paper's rule); use the global method for a fixed posture")
         object.__setattr__(self, "kmin", float(kmin))
         object.__setattr__(self, "resolution", int(self.resolution))
         object.__setattr__(self, "scan", int(self.scan))
@@ -133,6 +146,13 @@ class Analysis:
         What was analysed.
     z_min : float
         Smallest z of the workspace (``-z_max`` for orthogonal designs).
+    posture : str
+        Rule of ``rdw``: ``"any"`` (the paper's) or ``"fixed"`` (one IK branch).
+    rdw_other : Square or None
+        The RDW under the other rule, when it was computed.
+    branch : dict or None
+        The IK branch of the fixed-posture RDW (aspect, sign of det J, joint angles and ``k^-1`` at its centre), when
+        that rule was computed.
     """
 
     design: Design | None
@@ -150,6 +170,9 @@ class Analysis:
     singular: SingularCurves = field(repr=False)
     workspace: Workspace | None = field(default=None, repr=False, compare=False)
     z_min: float | None = None
+    posture: str = "any"
+    rdw_other: Square | None = None
+    branch: dict | None = None
 
     def __post_init__(self) -> None:
         if self.z_min is None:
@@ -171,6 +194,14 @@ class Analysis:
     def regular_ratio(self) -> float:
         """``a_regular / rho_max``: the same ratio for the singularity-free square."""
         return self.regular.edge / self.rho_max
+
+    @property
+    def rdw_by_posture(self) -> dict[str, Square]:
+        """The RDW under each rule that was computed."""
+        out = {self.posture: self.rdw}
+        if self.rdw_other is not None:
+            out[next(p for p in POSTURES if p != self.posture)] = self.rdw_other
+        return out
 
     @property
     def kinv_spread(self) -> float:
@@ -196,6 +227,10 @@ class Analysis:
             "regular": self.regular.summary(self.rho_max),
             "rdw": self.rdw.summary(self.rho_max),
             "eta": float(self.eta),
+            "posture": self.posture,
+            "eta_by_posture": {k: float(v.edge / self.rho_max) for k, v in self.rdw_by_posture.items()},
+            "rdw_by_posture": {k: v.summary(self.rho_max) for k, v in self.rdw_by_posture.items()},
+            "fixed_branch": self.branch,
             "regular_ratio": float(self.regular_ratio),
             "tolerance": self.tolerance,
             "ik_region_areas": {str(k): v for k, v in areas.items()},
@@ -203,25 +238,58 @@ class Analysis:
         }
 
 
+def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCurves, kmin: float,
+               tol: float) -> tuple[Square, dict | None]:
+    """The RDW under the fixed-posture rule and its branch (see :mod:`orthorobots.posture`)."""
+    from .posture import aspects, branch_at, branch_fields, branch_score, solution_aspects
+
+    table = aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
+    owner = solution_aspects(workspace, table, section.solutions)
+    candidates = []
+    for aspect, values in branch_fields(section, section.solutions, owner).items():
+        square = rdw_global(section, singular, kmin, tol, field=values)
+        if square.edge > 0:
+            candidates.append((square.edge, aspect, square))
+    best, best_aspect = Square(center=(float("nan"), float("nan")), edge=0.0), None
+    for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
+        if edge <= best.edge:
+            break
+        polished = polish_rdw(workspace, square, kmin, singular, score=branch_score(workspace, table, aspect))
+        if polished.edge > best.edge:
+            best, best_aspect = polished, aspect
+    if best_aspect is None:
+        return best, None
+    return best, branch_at(workspace, table, best_aspect, *best.center)
+
+
 def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
     """The pipeline on a workspace of length scale about 1: the numbers of an :class:`Analysis`, unscaled."""
-    section = half_section(workspace, options.resolution)
+    global_method = options.method == "global"
+    need_fixed = global_method and (options.posture == "fixed" or options.both_postures)
+    need_any = options.posture == "any" or options.both_postures
+    section = half_section(workspace, options.resolution, keep_solutions=need_fixed)
     spacing = min(5e-4 * section.rho_max, section.spacing / 4)
     singular = workspace.singular_curves(spacing)
     tol = 1e-4 * section.rho_max
     a, b = z_axis_segment(section, singular, workspace)
     m0 = ((a + b) / 2, 0.0)
-    if options.method == "global":
+    squares, branch = {}, None
+    if global_method:
         regular = conservative_regular(regular_global(section, singular, tol), singular)
-        rdw = polish_rdw(workspace, rdw_global(section, singular, options.kmin, tol), options.kmin, singular)
+        if need_any:
+            squares["any"] = polish_rdw(workspace, rdw_global(section, singular, options.kmin, tol), options.kmin,
+                                        singular)
+        if need_fixed:
+            squares["fixed"], branch = _fixed_rdw(workspace, section, singular, options.kmin, tol)
         tolerance = float(tol + singular.spacing)
     else:
         regular, m0 = regular_paper(section, singular, tol, workspace)
         regular = conservative_regular(regular, singular)
-        rdw = rdw_paper(workspace, regular, options.kmin, options.scan)
+        squares["any"] = rdw_paper(workspace, regular, options.kmin, options.scan)
         tolerance = float(regular.edge / options.scan) if regular.edge > 0 else 0.0
-    return {"section": section, "singular": singular, "regular": regular, "rdw": rdw, "m0": m0,
-            "tolerance": tolerance}
+    other = next((v for k, v in squares.items() if k != options.posture), None)
+    return {"section": section, "singular": singular, "regular": regular, "rdw": squares[options.posture],
+            "rdw_other": other, "branch": branch, "m0": m0, "tolerance": tolerance}
 
 
 def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) -> None:
@@ -261,7 +329,8 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
 
 
 def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resolution: int = DEFAULT_RESOLUTION,
-            backend: str = "pinocchio", scan: int = DEFAULT_SCAN, options: AnalysisOptions | None = None) -> Analysis:
+            backend: str = "pinocchio", scan: int = DEFAULT_SCAN, posture: str = "any",
+            options: AnalysisOptions | None = None) -> Analysis:
     """Compute the half-section, singular curves, regular workspace, RDW and eta.
 
     Parameters
@@ -278,6 +347,8 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
         Source of the Jacobians of a design (identical to 1e-10; the closed form is faster).
     scan : int
         Scan steps across the regular square for the paper's Steps 4-5.
+    posture : {"any", "fixed"}
+        Rule of the RDW (see :class:`AnalysisOptions`).
     options : AnalysisOptions, optional
         All of the above at once (then the other keyword arguments are ignored).
 
@@ -293,7 +364,8 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
     (2.5, [1.5, 0.0])
     """
     if options is None:
-        options = AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, scan=scan)
+        options = AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, scan=scan,
+                                  posture=posture)
     workspace = as_workspace(target, options.backend)
     scale = float(workspace.length_scale)
     if not (math.isfinite(scale) and scale > 0):
@@ -307,6 +379,8 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
                       regular=unit["regular"].scaled(scale), rdw=unit["rdw"].scaled(scale),
                       m0=(float(m0[0]) * scale, float(m0[1]) * scale), tolerance=unit["tolerance"] * scale,
                       section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
-                      workspace=workspace, z_min=section.z_min * scale)
+                      workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
+                      rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),
+                      branch=unit["branch"])
     check_invariants(result, unit_workspace)
     return result

@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .exceptions import InvalidParameter
+from .posture import POSTURES
 
 __all__ = ["DEFAULT_MAX_BOXES", "POSTURES", "Certificate", "QuickCheck", "certify", "quick_check"]
 
 #: Default box budget per square.
 DEFAULT_MAX_BOXES = 2_000_000
-POSTURES = ("any", "fixed")
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ def _overall(statuses: list[str]) -> str:
     return "proved"
 
 
-def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str = "any",
+def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = None,
             progress: bool = False) -> Certificate:
     """Prove (or refute) both squares of ``analysis`` by interval arithmetic (see the module notes).
 
@@ -111,8 +111,9 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str = "any",
     analysis : Analysis
     max_boxes : int
         Box budget per square (at least 1).
-    posture : {"any", "fixed"}
-        Rule of the RDW: some IK solution at every point (the paper's), or one IK branch over the whole square.
+    posture : {"any", "fixed"}, optional
+        Rule of the RDW: some IK solution at every point (the paper's), or one IK branch over the whole square;
+        default: the rule the analysis used (``analysis.posture``).
     progress : bool
         Show a progress bar of the boxes.
 
@@ -122,6 +123,7 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str = "any",
     """
     from . import proof
 
+    posture = getattr(analysis, "posture", "any") if posture is None else posture
     if posture not in POSTURES:
         raise InvalidParameter("posture", posture, f"one of {', '.join(POSTURES)}")
     if not (isinstance(max_boxes, int) and max_boxes >= 1):

@@ -46,9 +46,10 @@ def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray
     return mask
 
 
-def kinv_level_curve(section: HalfSection, kmin: float) -> list[np.ndarray]:
-    """Polylines of the level curve ``k^-1 = kmin`` of the section (marching squares on the grid)."""
-    generator = contourpy.contour_generator(x=section.rho, y=section.z, z=section.kinv,
+def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None = None) -> list[np.ndarray]:
+    """Polylines of the level curve ``k^-1 = kmin`` of the section (marching squares on the grid); ``field``
+    replaces ``section.kinv`` (e.g. the ``k^-1`` of one IK branch)."""
+    generator = contourpy.contour_generator(x=section.rho, y=section.z, z=section.kinv if field is None else field,
                                             line_type=contourpy.LineType.Separate)
     return list(generator.lines(kmin))
 
@@ -92,13 +93,19 @@ def regular_global(section: HalfSection, singular: SingularCurves, tol: float) -
     return _largest(mask, section, Obstacles(coarse), Obstacles(singular.points), gap, tol)
 
 
-def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol: float) -> Square:
-    """Largest singularity-free square whose points all have ``k^-1 > kmin``, over the whole half-section."""
-    mask = (section.kinv > kmin) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
+def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol: float,
+               field: np.ndarray | None = None) -> Square:
+    """Largest singularity-free square whose points all have ``k^-1 > kmin``, over the whole half-section.
+
+    ``field`` replaces the section's ``k^-1`` (largest over the IK solutions) by another field on the section grid,
+    e.g. the ``k^-1`` of one IK branch (:mod:`orthorobots.posture`).
+    """
+    field = section.kinv if field is None else field
+    mask = (field > kmin) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
     if not mask.any():
         return EMPTY
     coarse, gap = _coarse_singular(section, singular)
-    level = kinv_level_curve(section, kmin)
+    level = kinv_level_curve(section, kmin, field)
     coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
     fine = Obstacles(np.concatenate([singular.points, _points(level, section.spacing / 16)]))
     return _largest(mask, section, coarse, fine, max(gap, section.spacing / 4), tol)
@@ -215,13 +222,18 @@ def conservative_regular(square: Square, singular: SingularCurves) -> Square:
     return Square(center=square.center, edge=max(square.edge - singular.spacing, 0.0))
 
 
-def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves) -> Square:
+def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves, score=None) -> Square:
     """Shrink the global RDW until exact IK evaluations on its boundary and inside all exceed ``kmin + margin``.
 
     The search works on interpolated level curves; this makes the reported square conservative with respect to
     the true conditioning field (:data:`POLISH_MARGIN`).  The square is also kept at least half the singular-point
-    spacing away from the singular points.
+    spacing away from the singular points.  ``score(rho, z)`` gives the ``k^-1`` that must exceed the bound
+    (default: the largest over each point's IK solutions, the paper's rule).
     """
+    if score is None:
+        def score(rho, z):
+            return point_conditioning(workspace, rho, z).best
+
     if square.edge <= 0:
         return square
     center = np.asarray(square.center)
@@ -230,7 +242,7 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves)
     def ok(half: float) -> bool:
         probe = Square(center=square.center, edge=2 * half)
         pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
-        return bool(np.all(point_conditioning(workspace, pts[:, 0], pts[:, 1]).best > kmin + POLISH_MARGIN))
+        return bool(np.all(score(pts[:, 0], pts[:, 1]) > kmin + POLISH_MARGIN))
 
     hi = min(square.half, free)
     if hi <= 0:

@@ -51,10 +51,15 @@ def format_analysis(result) -> str:
         ("M0 (Step 1)", "none (no singularity-free piece of z = 0)" if d["m0"] is None
          else f"({d['m0'][0]:.6g}, {d['m0'][1]:.6g})"),
         ("regular square", format_square(d["regular"])),
-        ("RDW square", format_square(d["rdw"])),
+        (f"RDW square ({d['posture']} posture)", format_square(d["rdw"])),
         ("eta = a_RDW / rho_max", f"{d['eta']:.4f}"),
+        ("eta by posture rule", "  ".join(f"{k}: {v:.4f}" for k, v in d["eta_by_posture"].items())),
         ("a_regular / rho_max", f"{d['regular_ratio']:.4f}"),
         ("tolerance (half-edge)", f"{d['tolerance']:.2g}"),
         ("k^-1 spread over IK sols", f"{d['kinv_spread_over_solutions']:.3g}"),
     ]
+    if d.get("fixed_branch") and "theta2" in d["fixed_branch"]:
+        b = d["fixed_branch"]
+        rows.insert(-3, ("fixed-posture branch", f"det J {'> 0' if b['det_sign'] > 0 else '< 0'}, at the RDW centre "
+                         f"theta2 = {b['theta2']:.4f}, theta3 = {b['theta3']:.4f} rad"))
     return table(rows)

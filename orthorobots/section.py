@@ -6,7 +6,7 @@ computed through the :class:`~orthorobots.workspace.Workspace` protocol, so DH d
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -110,6 +110,8 @@ class HalfSection:
         Reach: largest distance from the first axis, largest ``|z|``.
     z_min : float
         Smallest z of the workspace (``-z_max`` for orthogonal designs).
+    solutions : PointConditioning or None
+        Every node's IK solutions and their ``k^-1`` (kept when asked: ``half_section(..., keep_solutions=True)``).
     """
 
     design: Design | None
@@ -122,6 +124,7 @@ class HalfSection:
     rho_max: float
     z_max: float
     z_min: float | None = None
+    solutions: PointConditioning | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.z_min is None:
@@ -140,10 +143,11 @@ class HalfSection:
         """The same section with lengths multiplied by ``factor`` (and the given design)."""
         return HalfSection(design=design, rho=self.rho * factor, z=self.z * factor, spacing=self.spacing * factor,
                            count=self.count, kinv=self.kinv, kinv_spread=self.kinv_spread,
-                           rho_max=self.rho_max * factor, z_max=self.z_max * factor, z_min=self.z_min * factor)
+                           rho_max=self.rho_max * factor, z_max=self.z_max * factor, z_min=self.z_min * factor,
+                           solutions=self.solutions)
 
 
-def half_section(workspace, resolution: int = 64) -> HalfSection:
+def half_section(workspace, resolution: int = 64, keep_solutions: bool = False) -> HalfSection:
     """Sample the half-section of ``workspace`` with ``resolution`` grid steps along ``[0, rho_max]``.
 
     Parameters
@@ -152,6 +156,8 @@ def half_section(workspace, resolution: int = 64) -> HalfSection:
         A :class:`~orthorobots.workspace.Workspace`.
     resolution : int
         Number of grid steps across the reach; the step is ``rho_max / resolution``.
+    keep_solutions : bool
+        Keep every node's IK solutions in ``solutions``.
     """
     rho_max, z_min, z_max = workspace.reach()
     h = rho_max / resolution
@@ -168,4 +174,4 @@ def half_section(workspace, resolution: int = 64) -> HalfSection:
     count = cond.count.reshape(shape)
     return HalfSection(design=workspace.design, rho=rho, z=z, spacing=h, count=count, kinv=best,
                        kinv_spread=np.where(count > 0, best - worst, 0.0), rho_max=rho_max,
-                       z_max=max(abs(z_min), abs(z_max)), z_min=z_min)
+                       z_max=max(abs(z_min), abs(z_max)), z_min=z_min, solutions=cond if keep_solutions else None)
