@@ -12,6 +12,7 @@ variables per joint (nq = 6), so the joints are ``revolute`` with limits ``[-2 p
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +20,12 @@ import yourdfpy
 from lxml import etree
 
 from .design import Design
+from .exceptions import InvalidParameter
 
-__all__ = ["JOINT_LIMIT", "JOINT_NAMES", "LINK_COLORS", "TIP_FRAME", "urdf_robot", "urdf_string", "write_urdf"]
+__all__ = ["JOINT_LIMIT", "JOINT_NAMES", "LINK_COLORS", "TIP_FRAME", "check_robot_name", "urdf_robot", "urdf_string",
+           "write_urdf"]
 
+_NAME = re.compile(r"[A-Za-z0-9_.\-]+")
 #: Names of the three actuated joints, base to tip.
 JOINT_NAMES = ("joint1", "joint2", "joint3")
 #: Name of the link (and Pinocchio frame) at the operation point P.
@@ -59,8 +63,15 @@ def _cylinder(name: str, origin: np.ndarray, radius: float, length: float, role:
     return yourdfpy.Visual(name=name, origin=origin, geometry=geometry, material=_material(role))
 
 
+#: Largest radius used for the placeholder inertias (keeps ``0.4 m r^2`` finite for lengths up to 1e200).
+_INERTIA_RADIUS = 1e100
+
+
 def _inertial(mass: float, radius: float) -> yourdfpy.Inertial:
-    """A small, valid inertial (a solid sphere) so that simulators load the model; kinematics ignore it."""
+    """A small, valid inertial (a solid sphere) so that simulators load the model; kinematics ignore it.
+
+    The radius is capped at 1e100 so that the moments stay finite (they are placeholders)."""
+    radius = min(radius, _INERTIA_RADIUS)
     moment = 0.4 * mass * radius * radius
     return yourdfpy.Inertial(origin=np.eye(4), mass=mass, inertia=np.diag([moment, moment, moment]))
 
@@ -78,7 +89,20 @@ def _link_visuals(prefix: str, d_next: float, r_next: float, alpha_next: float, 
     return visuals
 
 
-def urdf_robot(design: Design, name: str = "orthogonal_3r") -> yourdfpy.URDF:
+def check_robot_name(name: str) -> str:
+    """Return ``name`` if it is a valid robot name (letters, digits, ``_ . -``, 1 to 100 characters).
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``name`` and what is allowed.
+    """
+    if not (isinstance(name, str) and 0 < len(name) <= 100 and _NAME.fullmatch(name)):
+        raise InvalidParameter("name", name, "1 to 100 letters, digits, '_', '.' or '-' (a URDF robot name)")
+    return name
+
+
+def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) -> yourdfpy.URDF:
     """The yourdfpy model of ``design``.
 
     Parameters
@@ -87,12 +111,15 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r") -> yourdfpy.URDF:
         The five DH lengths.
     name : str
         Name of the ``<robot>`` element.
+    scene : bool
+        Build yourdfpy's scene graph (needed for its forward kinematics; trimesh cannot mesh lengths far from 1).
 
     Returns
     -------
     yourdfpy.URDF
         A model whose joints ``joint1..3`` take the DH angles and whose link ``tip`` is the operation point.
     """
+    check_robot_name(name)
     table = design.dh_table()  # rows (alpha, d, r): joint1, joint2, joint3, tip
     scale = max(design.as_tuple())
     radius = 0.035 * scale
@@ -120,12 +147,12 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r") -> yourdfpy.URDF:
                                  origin=_origin((design.d4, 0.0, 0.0))))
     robot = yourdfpy.Robot(name=name, links=links, joints=joints,
                            materials=[_material(role) for role in LINK_COLORS])
-    return yourdfpy.URDF(robot=robot, load_meshes=False)
+    return yourdfpy.URDF(robot=robot, load_meshes=False, build_scene_graph=scene, build_collision_scene_graph=False)
 
 
 def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
     """The URDF text of ``design``: deterministic, the same design always gives the same bytes."""
-    element = urdf_robot(design, name).write_xml()
+    element = urdf_robot(design, name, scene=False).write_xml()
     comment = etree.Comment(
         " orthorobots: 3R orthogonal manipulator, modified DH (Khalil-Kleinfinger); "
         + " ".join(f"{k}={v!r}" for k, v in design.as_dict().items()) + " ")

@@ -7,6 +7,7 @@ from orthorobots import PRESETS, Design, make_kinematics
 from orthorobots.ik import inverse_kinematics, section_ik
 from orthorobots.kinematics import tip_position
 from orthorobots.section import half_section
+from orthorobots.workspace import DHWorkspace
 
 from .conftest import designs
 
@@ -55,7 +56,7 @@ def test_fig4_section_is_the_lune():
 def test_solution_counts_agree_with_forward_sampling():
     """Counts on the section grid against the images of a dense joint grid (a forward route)."""
     design = Design(d2=1, d3=2, r2=1, d4=1.5)  # cuspidal: has 2- and 4-solution regions
-    sec = half_section(make_kinematics(design, "closed-form"), 48)
+    sec = half_section(DHWorkspace(design, "closed-form"), 48)
     t = np.linspace(-np.pi, np.pi, 800)
     t2, t3 = np.meshgrid(t, t)
     p = tip_position(design, np.stack([np.zeros_like(t2), t2, t3], axis=-1).reshape(-1, 3))

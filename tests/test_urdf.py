@@ -1,4 +1,5 @@
 import io
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +10,7 @@ import pytest
 import yourdfpy
 from hypothesis import given, settings
 
-from orthorobots import PRESETS, Design
+from orthorobots import PRESETS, Design, InvalidParameter
 from orthorobots.kinematics import tip_position
 from orthorobots.model import build_model
 from orthorobots.urdf import JOINT_LIMIT, JOINT_NAMES, urdf_string
@@ -88,3 +89,25 @@ def test_random_designs_pass_check_urdf_and_yourdfpy(design):
     result = subprocess.run([str(CHECK_URDF), "/dev/stdin"], input=xml, capture_output=True, text=True)
     assert result.returncode == 0 and "Successfully Parsed XML" in result.stdout, result.stderr
     assert build_model(design).model.nq == 3
+
+
+@pytest.mark.parametrize("scale", [1e-150, 1e150, 1e199])
+def test_extreme_scales_give_finite_valid_urdfs(tmp_path, scale):
+    import shutil
+
+    design = Design(r2=1.0 * scale, d4=1.5 * scale)
+    text = urdf_string(design)
+    assert not re.search(r'["\s](-?inf|nan)["\s]', text)
+    model = pin.buildModelFromXML(text)
+    assert model.nq == 3
+    checker = shutil.which("check_urdf")
+    if checker:
+        path = tmp_path / "x.urdf"
+        path.write_text(text)
+        assert subprocess.run([checker, str(path)], capture_output=True).returncode == 0
+
+
+@pytest.mark.parametrize("name", ["", "a\\x01b", "x" * 101, "two words", "<robot>"])
+def test_bad_robot_names_are_refused(name):
+    with pytest.raises(InvalidParameter, match=r"^name="):
+        urdf_string(Design(d4=1.0, r2=1.0), name=name)
