@@ -35,7 +35,11 @@ last joint's axis, and a positional Jacobian that is rank deficient everywhere (
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
+import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -308,6 +312,9 @@ def chain_from_model(model, joints, tip: str, robot: str | None = None) -> Chain
     for k, jid in enumerate(ids):
         iq = model.idx_qs[jid]
         lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        if model.nqs[jid] == 1 and not lo < hi:
+            raise InvalidParameter("joints", joints[k], f"a joint whose limits have lower < upper (the model has "
+                                   f"lower = {lo:g}, upper = {hi:g})")
         limited = model.nqs[jid] == 1 and math.isfinite(lo) and math.isfinite(hi) and hi - lo < _TWO_PI - 1e-9
         limits.append((lo, hi) if limited else None)
         if k:
@@ -336,18 +343,40 @@ def _check_not_degenerate(chain: Chain) -> None:
                                "somewhere (this chain is singular everywhere, e.g. three parallel axes)")
 
 
+@contextlib.contextmanager
+def _captured_stderr():
+    """Capture what C++ code (urdfdom) writes to file descriptor 2; yields a function returning its lines."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        lines: list[str] = []
+        try:
+            yield lambda: lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines += [line.strip() for line in sink.read().decode("utf-8", "replace").splitlines() if line.strip()]
+
+
 def chain_from_urdf(urdf, joints, tip: str, robot: str | None = None) -> Chain:
     """The chain of a URDF given as a path or as XML text."""
     import pinocchio as pin
 
     text = str(urdf)
-    if text.lstrip().startswith("<"):
-        model = pin.buildModelFromXML(text)
-    else:
-        path = Path(text)
-        if not path.is_file():
-            raise InvalidParameter("urdf", text, "an existing URDF file")
-        model = pin.buildModelFromUrdf(str(path))
+    inline = text.lstrip().startswith("<")
+    if not inline and not Path(text).is_file():
+        raise InvalidParameter("urdf", text, "an existing URDF file")
+    with _captured_stderr() as said:
+        try:
+            model = pin.buildModelFromXML(text) if inline else pin.buildModelFromUrdf(text)
+        except (ValueError, RuntimeError) as error:
+            model, failure = None, str(error)
+    if model is None:
+        shown = "the URDF text" if inline else text
+        detail = " ".join(said()[0:1]) or failure
+        raise InvalidParameter("urdf", shown, f"a URDF that Pinocchio can read ({detail.strip()})")
     return chain_from_model(model, joints, tip, robot=robot)
 
 

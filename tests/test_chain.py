@@ -261,3 +261,21 @@ def test_ur5_against_a_dense_forward_rasterisation(ur5):
     d_reg = largest((best >= 0) & ~singular)
     assert abs(ur5.rdw.edge - 2 * d_rdw * h) <= 2 * h
     assert abs(ur5.regular.edge - 2 * d_reg * h) <= 2 * h
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda text: text.replace('lower="-6.283185307179586" upper="6.283185307179586"', 'lower="1" upper="-1"'),
+     "lower < upper"),
+    (lambda text: text.replace('<axis xyz="0.0 0.0 1.0"/>', '<axis xyz="0 0 0"/>'), "non-zero axis"),
+    (lambda text: text[: len(text) // 2], "Pinocchio can read"),
+])
+def test_broken_urdfs_are_one_line_errors(tmp_path, edit, message):
+    import subprocess
+    import sys
+
+    path = tmp_path / "broken.urdf"
+    path.write_text(edit(urdf_string(preset("fig12-C"))))
+    result = subprocess.run([sys.executable, "-m", "orthorobots", "analyze", "--urdf", str(path), "--joints",
+                             "joint1,joint2,joint3", "--tip", "tip"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and message in result.stderr, result.stderr
