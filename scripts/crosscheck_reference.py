@@ -596,20 +596,32 @@ def main(argv=None) -> int:
     parser.add_argument('--joint-grid', type=int, default=int(os.environ.get('NJ', 2000)),
                         help='joint samples per axis (default 2000, the committed values)')
     args = parser.parse_args(argv)
-    os.makedirs(OUT, exist_ok=True)
+    global OUT
     D = designs()
     if args.check is not None:
         if args.check not in D:
             parser.error(f'--check: unknown design {args.check!r}; one of {", ".join(D)}')
-        info = analyse(args.check, Robot(**D[args.check]), N=args.joint_grid, NCELL=400, verify=False)
+        temporary = 'CROSSCHECK_OUT' not in os.environ  # a check leaves nothing behind
+        if temporary:
+            import tempfile
+            OUT = tempfile.mkdtemp(prefix='crosscheck-')
+        try:
+            info = analyse(args.check, Robot(**D[args.check]), N=args.joint_grid, NCELL=400, verify=False)
+        finally:
+            if temporary:
+                import shutil
+                shutil.rmtree(OUT, ignore_errors=True)
         got = reference_entry(info)
         want = json.loads(REFERENCE.read_text())['designs'][args.check]
-        bad = [k for k in ('rho_max', 'regular_edge', 'rdw_edge', 'eta')
-               if not abs(got[k] - want[k]) <= 1e-9 * max(abs(want[k]), 1.0)]
-        for k in ('rho_max', 'regular_edge', 'rdw_edge', 'eta'):
-            print(f'{args.check} {k}: computed {got[k]!r}, committed {want[k]!r}')
-        print('check:', 'FAILED ' + ', '.join(bad) if bad else 'passed (equal to 1e-9)')
+        # Within the committed error bars (rho_max to 1e-9): the committed file comes from a full run (--out).
+        tolerance = {'rho_max': 1e-9 * want['rho_max'], 'regular_edge': want['regular_edge_err'],
+                     'rdw_edge': want['rdw_edge_err'], 'eta': want['eta_err']}
+        bad = [k for k, tol in tolerance.items() if not abs(float(got[k]) - want[k]) <= tol]
+        for k, tol in tolerance.items():
+            print(f'{args.check} {k}: computed {float(got[k])!r}, committed {want[k]!r} (tolerance {tol:.3g})')
+        print('check:', 'FAILED ' + ', '.join(bad) if bad else 'passed (within the committed error bars)')
         return 1 if bad else 0
+    os.makedirs(OUT, exist_ok=True)
     raw_path = Path(OUT) / 'raw_results.json'
     results = json.loads(raw_path.read_text()) if raw_path.exists() else {'method': __doc__, 'kmin': KMIN,
                                                                            'NCELL': 400}

@@ -1,0 +1,24 @@
+"""Every script in scripts/ runs (its --check or small mode), so a lint fix cannot silently break one."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
+
+
+@pytest.mark.parametrize("script", ["bench_analysis.py", "generate_urdfs.py"])
+def test_script_check_mode_runs(script):
+    result = subprocess.run([sys.executable, str(SCRIPTS / script), "--check"], capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_crosscheck_script_parses_its_options():
+    """The brute-force reference itself takes minutes (CI runs ``--check fig4-C``, see .ci/run); here: its CLI."""
+    result = subprocess.run([sys.executable, str(SCRIPTS / "crosscheck_reference.py"), "--check", "nope"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "unknown design 'nope'" in result.stderr
