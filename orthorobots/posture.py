@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import label
 
 from .conditioning import inverse_condition
 from .section import HalfSection, PointConditioning
@@ -118,6 +117,8 @@ def aspects(workspace, n: int = 256) -> Aspects:
             axes.append(lo + (np.arange(n) + _SHIFT) * (hi - lo) / n)
         else:
             axes.append(np.linspace(lo, hi, n))
+    from scipy.ndimage import label  # imported here: scipy.ndimage costs ~0.2 s at start-up
+
     g2, g3 = np.meshgrid(*axes)
     sign = np.sign(np.reshape(workspace.det(g2.ravel(), g3.ravel()), g2.shape)).astype(int)
     labels = np.zeros(sign.shape, dtype=int)

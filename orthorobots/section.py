@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .conditioning import inverse_condition
 from .design import Design
@@ -23,6 +22,8 @@ def reach(design: Design) -> tuple[float, float]:
     ``rho^2 = (d2 + X)^2 + (r2 + d4 s3)^2`` with ``|X| <= sqrt(u^2 + r3^2)``, so ``rho_max`` is a one-dimensional
     maximum over theta3 (sampled, then refined with a bounded scalar search); ``z_max = sqrt((d3 + d4)^2 + r3^2)``.
     """
+    from scipy.optimize import minimize_scalar  # imported here: scipy.optimize costs ~0.2 s at start-up
+
     d2, d3, r2, r3, d4 = design.as_tuple()
 
     def rho2(t3):

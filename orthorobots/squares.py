@@ -12,8 +12,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import distance_transform_cdt, maximum_filter
-from scipy.spatial import cKDTree
 
 __all__ = [
     "Obstacles",
@@ -127,6 +125,8 @@ class Obstacles:
         out = np.full(len(centers), np.inf)
         if len(centers) * len(self.points) > self.BRUTE_FORCE:
             if self._tree is None:
+                from scipy.spatial import cKDTree
+
                 self._tree = cKDTree(self.points)
             out, _ = self._tree.query(centers, k=1, p=np.inf)
         elif len(self.points):
@@ -149,6 +149,8 @@ def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list
     list of (row, column, distance)
         ``distance`` in grid steps.
     """
+    from scipy.ndimage import distance_transform_cdt, maximum_filter
+
     if not mask.any():
         return []
     dist = distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1].astype(float)
