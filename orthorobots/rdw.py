@@ -120,18 +120,27 @@ def _workspace_of(section: HalfSection, workspace):
     return DHWorkspace(section.design, "closed-form")
 
 
-def _count_changes(workspace, rho_max: float, samples: int = 4097, iterations: int = 48) -> list[float]:
-    """Values of rho where the number of IK solutions of ``(rho, 0)`` changes, bisected to ~1e-14 rho_max."""
+def _count_changes(workspace, rho_max: float, samples: int = 2049, rounds: int = 11) -> list[float]:
+    """Values of rho where the number of IK solutions of ``(rho, 0)`` changes, located to ~1e-16 rho_max.
+
+    Each round splits every bracket into 16 and keeps the first piece where the count changes (a 16-ary bisection:
+    one vectorised IK call per round).
+    """
     rho = np.linspace(0.0, rho_max, samples)
     _, _, count = workspace.section_ik(rho, np.zeros_like(rho))
     i = np.flatnonzero(np.diff(count))
-    lo, hi = rho[i], rho[i + 1]
-    left = count[i]
-    for _ in range(iterations):
-        mid = (lo + hi) / 2
-        _, _, c = workspace.section_ik(mid, np.zeros_like(mid))
-        same = c == left
-        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    lo, hi, left = rho[i], rho[i + 1], count[i]
+    if not len(i):
+        return []
+    t = np.arange(1, 16) / 16
+    for _ in range(rounds):
+        probes = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+        _, _, c = workspace.section_ik(probes.ravel(), np.zeros(probes.size))
+        changed = c.reshape(probes.shape) != left[:, None]
+        first = np.where(changed.any(axis=1), np.argmax(changed, axis=1), 15)  # index of the first changed probe
+        new_hi = np.where(first < 15, probes[np.arange(len(lo)), np.minimum(first, 14)], hi)
+        new_lo = np.where(first > 0, probes[np.arange(len(lo)), np.maximum(first - 1, 0)], lo)
+        lo, hi = new_lo, new_hi
     return ((lo + hi) / 2).tolist()
 
 
