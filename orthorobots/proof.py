@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -284,8 +284,14 @@ def geometry_from_model(model: pin.Model, joints: tuple[str, str, str], tip: str
 
 
 def geometry_from_design(design: Design) -> ChainGeometry:
-    """:func:`geometry_from_model` of the design's URDF model (joints ``joint1..3``, tip ``tip``)."""
-    return geometry_from_model(build_model(design).model, ("joint1", "joint2", "joint3"), "tip")
+    """:func:`geometry_from_model` of the design's URDF model (joints ``joint1..3``, tip ``tip``).
+
+    The model is built for the design scaled to a unit length sum (the URDF text holds 17 significant digits but
+    not every exponent survives the URDF round trip, e.g. lengths of 1e-150), and the scale is multiplied back.
+    """
+    unit = design.length_scale
+    geometry = geometry_from_model(build_model(design.scaled(1.0 / unit)).model, ("joint1", "joint2", "joint3"), "tip")
+    return replace(geometry, scale=geometry.scale * unit)
 
 
 # ---------------------------------------------------------------------------------------------------------------------
@@ -506,20 +512,20 @@ class _Covering:
                                                                                                np.ndarray]:
         """How many boxes of ``mask`` have an enclosure containing each point of a grid of ``square``.
 
-        Conservative for refutations: each enclosure is widened by one grid step, so a point counted 0 is contained
-        in no enclosure of ``mask``. Returns (counts (G, G), grid rho (G,), grid z (G,)).
+        Exact float comparisons (``searchsorted`` on the grid coordinates): a point counted 0 is contained in no
+        enclosure of ``mask``. Returns (counts (G, G), grid rho (G,), grid z (G,)).
         """
         r0, r1, z0, z1 = square
         rg = np.clip(r0 + (r1 - r0) * np.arange(_GRID) / (_GRID - 1), r0, r1)
         zg = np.clip(z0 + (z1 - z0) * np.arange(_GRID) / (_GRID - 1), z0, z1)
         rg[-1], zg[-1] = r1, z1
         e = self.enc
-        hr, hz = (r1 - r0) / (_GRID - 1), (z1 - z0) / (_GRID - 1)
+        rg, zg = np.maximum.accumulate(rg), np.maximum.accumulate(zg)  # sorted, for searchsorted
         sel = mask & self.meets(square)
-        ilo = np.maximum(np.ceil((e["rho_lo"][sel] - r0) / hr) - 1, 0).astype(np.int64)
-        ihi = np.minimum(np.floor((e["rho_hi"][sel] - r0) / hr) + 1, _GRID - 1).astype(np.int64)
-        jlo = np.maximum(np.ceil((e["z_lo"][sel] - z0) / hz) - 1, 0).astype(np.int64)
-        jhi = np.minimum(np.floor((e["z_hi"][sel] - z0) / hz) + 1, _GRID - 1).astype(np.int64)
+        ilo = np.searchsorted(rg, e["rho_lo"][sel], side="left")  # first point >= lo
+        ihi = np.searchsorted(rg, e["rho_hi"][sel], side="right") - 1  # last point <= hi
+        jlo = np.searchsorted(zg, e["z_lo"][sel], side="left")
+        jhi = np.searchsorted(zg, e["z_hi"][sel], side="right") - 1
         ok = (ilo <= ihi) & (jlo <= jhi)
         ilo, ihi, jlo, jhi = ilo[ok], ihi[ok], jlo[ok], jhi[ok]
         diff = np.zeros((_GRID + 1, _GRID + 1), dtype=np.int64)
@@ -628,6 +634,25 @@ def _point(geometry: ChainGeometry, t2: float, t3: float) -> tuple[float, float]
     return float(math.hypot(p[0], p[1])), float(p[2])
 
 
+def _singular_image(geometry: ChainGeometry, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    """Image (rho, z) of a zero of det J found by floating-point bisection on the segment from a to b (where det J
+    has opposite signs): an illustration of the witness; the proof of the refutation is the sign change itself."""
+    a_, b_ = np.array(a, dtype=float), np.array(b, dtype=float)
+
+    def det(t: np.ndarray) -> float:
+        return float(np.linalg.det(geometry.jacobian(t[:1], t[1:])[0]))
+
+    da = det(a_)
+    for _ in range(60):
+        mid = 0.5 * (a_ + b_)
+        dm = det(mid)
+        if (dm > 0) == (da > 0):
+            a_, da = mid, dm
+        else:
+            b_ = mid
+    return _point(geometry, *(0.5 * (a_ + b_)))
+
+
 def _refute_regular(cov: _Covering, geometry: ChainGeometry, s_in: Square) -> tuple[tuple[float, float], str] | None:
     e = cov.enc
     idx = np.flatnonzero(~e["nonsingular"] & cov.inside(s_in))
@@ -638,16 +663,31 @@ def _refute_regular(cov: _Covering, geometry: ChainGeometry, s_in: Square) -> tu
         sign = cov.evaluate(t2, zero, t3, zero).det_sign.reshape(5, len(idx))
         change = np.flatnonzero((sign == 1).any(axis=0) & (sign == -1).any(axis=0))
         if len(change):
-            k = idx[change[0]]
+            c = change[0]
+            k = idx[c]
+            ends = [(t2[q * len(idx) + c], t3[q * len(idx) + c]) for q in range(5)]
+            pos = next(x for q, x in enumerate(ends) if sign[q, c] == 1)
+            neg = next(x for q, x in enumerate(ends) if sign[q, c] == -1)
             box = f"[{e['a2'][k]:.6g}, {e['b2'][k]:.6g}] x [{e['a3'][k]:.6g}, {e['b3'][k]:.6g}]"
-            return (_point(geometry, e["c2"][k], e["c3"][k]),
+            return (_singular_image(geometry, pos, neg),
                     f"det J takes both signs (proven) on the joint box {box}, whose whole FK enclosure lies in the "
-                    f"square: a singular configuration maps into the square (the witness is the box centre's image)")
+                    f"square: a singular configuration maps into the square")
+    # Two touching boxes with images inside the square and proven opposite signs of det J at their centres: det J
+    # vanishes on their (path-connected) union, which maps into the square. Catches zeros on box edges.
+    inside = cov.inside(s_in)
+    u, v = cov.edges(inside)
+    change = np.flatnonzero(e["det_sign"][u] * e["det_sign"][v] == -1)
+    if len(change):
+        k, m = u[change[0]], v[change[0]]
+        return (_singular_image(geometry, (e["c2"][k], e["c3"][k]), (e["c2"][m], e["c3"][m])),
+                f"det J has proven opposite signs at ({e['c2'][k]:.6g}, {e['c3'][k]:.6g}) and "
+                f"({e['c2'][m]:.6g}, {e['c3'][m]:.6g}), centres of two touching joint boxes whose FK enclosures lie in "
+                f"the square: a singular configuration maps into the square")
     counts, rg, zg = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
     holes = np.argwhere(counts == 0)
     if len(holes):
         a, b = holes[0]
-        return ((rg[a] * geometry.scale, zg[b] * geometry.scale),
+        return ((float(rg[a] * geometry.scale), float(zg[b] * geometry.scale)),
                 "no box's FK enclosure contains this point: no configuration reaches it")
     return None
 
@@ -727,6 +767,24 @@ def _components(gs: np.ndarray, u: np.ndarray, v: np.ndarray, n: int) -> np.ndar
     _, lab = connected_components(graph, directed=False)
     labels[idx] = lab
     return labels
+
+
+def _suspects(cov: _Covering, good: np.ndarray, bad: np.ndarray, counts: np.ndarray, rg: np.ndarray,
+              zg: np.ndarray, limit: int = 16) -> np.ndarray:
+    """Boxes to refine in search of a refutation: the boxes not proven bad whose enclosures contain one of the
+    grid points of the square (at most ``limit``, the least covered ones) that no good box's enclosure contains."""
+    nongood_counts = counts  # coverage by boxes not proven bad
+    good_counts, _, _ = cov.coverage(good, (rg[0], rg[-1], zg[0], zg[-1]))
+    points = np.argwhere(good_counts == 0)
+    mask = np.zeros(len(cov), dtype=bool)
+    if len(points) == 0:
+        return mask
+    order = np.argsort(nongood_counts[points[:, 0], points[:, 1]], kind="stable")[:limit]
+    e = cov.enc
+    for a, b in points[order]:
+        r, z = rg[a], zg[b]
+        mask |= ~bad & (e["rho_lo"] <= r) & (e["rho_hi"] >= r) & (e["z_lo"] <= z) & (e["z_hi"] >= z)
+    return mask
 
 
 def _children(s: Square) -> list[Square]:
@@ -863,6 +921,7 @@ def prove_rdw(geometry: ChainGeometry, square, kmin: float, posture: str = "any"
                 what = "no configuration reaches it" if reach[a_, b_] == 0 else \
                     f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
                 return result("refuted", point, what)
+            refine |= _suspects(cov, good, bad, counts, rg, zg)
             refine = cov.can_split(refine)
             if not refine.any() or cov.evaluated + 4 * int(refine.sum()) > max_boxes:
                 first = _as_pair(tuple(float(x) * geometry.scale for x in pending[0]))
