@@ -911,7 +911,8 @@ def prove_rdw(geometry: ChainGeometry, square, kmin: float, posture: str = "any"
                     still.append(s)
             pending = still
             if not pending:
-                return result("proved", None, f"covered by {len(done)} connected set(s) of good boxes")
+                return result("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of "
+                              "good boxes")
             counts, rg, zg = cov.coverage(~bad, s_in)
             holes = np.argwhere(counts == 0)
             if len(holes):
