@@ -58,6 +58,7 @@ _MAX_LEVEL = 27  # box keys pack (level, i, j) in 5 + 28 + 28 bits
 _GRID = 257  # witness points per side of a square
 _MIN_SUBSQUARE = 2.0**-10  # smallest sub-square edge, relative to the square
 _DEFAULT_MAX_BOXES = 400_000
+_SPLIT = 16  # split a sub-square when violations inside it are this many times smaller than it
 
 
 # ---------------------------------------------------------------------------------------------------------------------
@@ -505,7 +506,8 @@ class _Covering:
         u, v = idx[u], idx[v]
         keep = u != v
         lo, hi = np.minimum(u[keep], v[keep]), np.maximum(u[keep], v[keep])
-        pairs = np.unique(lo * len(self) + hi)
+        pairs = np.sort(lo * len(self) + hi)  # sort-based de-duplication (faster here than np.unique's hashing)
+        pairs = pairs[np.concatenate([[True], pairs[1:] != pairs[:-1]])]
         return pairs // len(self), pairs % len(self)
 
     def coverage(self, mask: np.ndarray, square: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray,
@@ -719,6 +721,16 @@ def prove_regular(geometry: ChainGeometry, square, max_boxes: int = _DEFAULT_MAX
     Returns
     -------
     SquareProof
+
+    Examples
+    --------
+    >>> from orthorobots.design import preset
+    >>> geometry = geometry_from_design(preset("fig12-C"))
+    >>> prove_regular(geometry, ((3.0, 5.0), (-1.0, 1.0))).status
+    'proved'
+    >>> proof = prove_regular(geometry, ((7.0, 9.0), (-1.0, 1.0)))
+    >>> proof.status, proof.explanation
+    ('refuted', "no box's FK enclosure contains this point: no configuration reaches it")
     """
     bounds = _check_square(square)
     max_boxes = _check_budget(max_boxes)
@@ -822,6 +834,14 @@ def prove_rdw(geometry: ChainGeometry, square, kmin: float, posture: str = "any"
     Returns
     -------
     SquareProof
+
+    Examples
+    --------
+    >>> from orthorobots.design import preset
+    >>> geometry = geometry_from_design(preset("fig12-C"))
+    >>> proof = prove_rdw(geometry, ((3.0, 4.0), (-0.5, 0.5)), kmin=0.25)
+    >>> proof.status, proof.components[0]["det_sign"] in (-1, 1)
+    ('proved', True)
     """
     bounds = _check_square(square)
     try:
@@ -904,7 +924,7 @@ def prove_rdw(geometry: ChainGeometry, square, kmin: float, posture: str = "any"
                     cand |= tainted_comp & ~inside & (cov.level < finest - 3)
                 refine |= cand
                 # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
-                crossing = violation & inside & (diameter < edge / 16)
+                crossing = violation & inside & (diameter < edge / _SPLIT)
                 if posture == "any" and crossing.any() and edge / 2 >= min_edge:
                     still.extend(_children(s))
                 else:

@@ -172,6 +172,11 @@ def test_interval_operations_contain_sampled_results():
     t = centre[None] + radius[None] * rng.uniform(-1, 1, (50, 400))
     assert np.all(cos.contains(np.cos(t)) & sin.contains(np.sin(t)))
     assert np.all(cos.hi - cos.lo <= 2 * radius + 1e-14)  # width O(r)
+    # The padding of numpy's cos/sin covers their error against libm's (math.cos, within an ulp of the truth).
+    t = rng.uniform(-4 * math.pi, 4 * math.pi, 20_000)
+    libm_cos = np.array([math.cos(x) for x in t])
+    libm_sin = np.array([math.sin(x) for x in t])
+    assert max(np.abs(np.cos(t) - libm_cos).max(), np.abs(np.sin(t) - libm_sin).max()) < iv.TRIG_PAD / 4
 
 
 @settings(max_examples=25)
