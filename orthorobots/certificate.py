@@ -28,7 +28,7 @@ from .posture import POSTURES
 __all__ = ["DEFAULT_MAX_BOXES", "POSTURES", "Certificate", "QuickCheck", "certify", "quick_check"]
 
 #: Default box budget per square.
-DEFAULT_MAX_BOXES = 2_000_000
+DEFAULT_MAX_BOXES = 400_000
 
 
 @dataclass(frozen=True)
@@ -76,9 +76,9 @@ class Certificate:
             text = f"{name:8s} {info['status'].upper()}: {info['claim']}"
             text += f"  [{info['boxes']} boxes, smallest {info['smallest_box']:.2g} rad, {info['seconds']:.2f} s]"
             if info.get("witness") is not None:
-                text += f"  witness (rho, z) = ({info['witness'][0]:.6g}, {info['witness'][1]:.6g})"
-            if info.get("detail"):
-                text += f"  {info['detail']}"
+                text += f"\n         witness (rho, z) = ({info['witness'][0]:.6g}, {info['witness'][1]:.6g})"
+            if info["status"] != "proved" and info.get("explanation"):
+                text += f"\n         {info['explanation']}"
             lines.append(text)
         return "\n".join(lines)
 
@@ -90,6 +90,14 @@ def _geometry(analysis):
         return proof.geometry_from_design(analysis.design)
     chain = analysis.workspace
     return proof.geometry_from_model(chain.model, chain.joints, chain.tip)
+
+
+def _proof_dict(result) -> dict:
+    """JSON-ready fields of a :class:`orthorobots.proof.SquareProof`."""
+    witness = None if result.witness is None else [float(v) for v in result.witness]
+    return {"status": result.status, "claim": result.claim, "witness": witness, "explanation": result.explanation,
+            "boxes": int(result.boxes), "smallest_box": float(result.smallest_box), "seconds": float(result.seconds),
+            "components": [dict(c) for c in result.components]}
 
 
 def _overall(statuses: list[str]) -> str:
@@ -141,7 +149,7 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = 
             result = proof.prove_rdw(geometry, square, analysis.kmin, posture=posture, max_boxes=max_boxes,
                                      progress=progress)
         proofs[name] = result
-        squares[name] = result.to_dict()
+        squares[name] = _proof_dict(result)
     return Certificate(status=_overall([s["status"] for s in squares.values()]), squares=squares,
                        seconds=time.perf_counter() - started, posture=posture, max_boxes=max_boxes, proofs=proofs)
 
