@@ -328,32 +328,68 @@ def _cmd_reproduce(args, parser) -> int:
 
 
 def _cmd_show(args, parser) -> int:
-    import time
-
-    from .analysis import analyze
+    from ._paths import check_output_path
 
     design = _design_from(args, parser)
+    html = None
+    if args.html is not None:  # checked before any work: '' is an error, not "no page"
+        html = check_output_path(args.html, "--html", suffixes=(".html", ".htm"))
+    from ._server import is_loopback
+
+    host = args.host
+    if not host or any(c.isspace() or ord(c) < 32 for c in host):
+        raise InvalidParameter("--host", host, "an IP address or host name of this machine (default 127.0.0.1)")
+    from .analysis import analyze
+
     result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
                      scan=args.scan)
-    if args.html:
+    if html is not None:
         from .scene import write_html
 
-        path = write_html(result, args.html)
+        path = write_html(result, html, name=args.preset)
         print(f"wrote {path} (self-contained page, works offline)")
         return 0
-    from .scene import show, stop_servers
+    return _serve_until_stopped(result, args, host, is_loopback(host))
 
-    url = show(result, open_browser=not args.no_browser)
-    print(f"meshcat scene of {design.describe_type()}, eta = {result.eta:.3f}: {url}", flush=True)
-    print("serving on 127.0.0.1 only; press Ctrl-C to stop", file=sys.stderr, flush=True)
+
+def _serve_until_stopped(result, args, host: str, loopback: bool) -> int:
+    """Serve the scene until Ctrl-C, SIGTERM or SIGHUP; the server child never outlives this process."""
+    import signal
+    import time
+
+    from .scene import serve, stop_servers
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
-        while True:
-            time.sleep(3600)
+        try:
+            server = serve(result, name=args.preset, host=host)
+        except OSError as error:
+            raise InvalidParameter("--host", host, f"an address this machine can listen on ({error.strerror})"
+                                   ) from None
+        if not args.no_browser:
+            from .browser import open_browser
+
+            open_browser(server.web_url)
+        label = args.preset or result.design.describe_type()
+        print(f"meshcat scene of {label}, eta = {result.eta:.3f}: {server.web_url}", flush=True)
+        if loopback:
+            print(f"serving on {host} only (loopback); press Ctrl-C to stop", file=sys.stderr, flush=True)
+        else:
+            print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
+                  "it can open the scene; press Ctrl-C to stop", file=sys.stderr, flush=True)
+        while server.alive():
+            time.sleep(0.5)
+        print("orthorobots show: error: the meshcat server stopped", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        pass
+        return 0
     finally:
         stop_servers()
-    return 0
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -398,8 +434,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("show", help="3D scene in meshcat: the robot, its workspace, the revolved RDW")
     _add_design_options(p)
     _add_analysis_options(p)
-    p.add_argument("--html", default=None, metavar="PATH", help="write a self-contained offline page and exit")
+    p.add_argument("--html", default=None, metavar="PATH",
+                   help="write a self-contained offline page (.html) and exit; no server is started")
     p.add_argument("--no-browser", action="store_true", help="print the URL without opening a browser")
+    p.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
+                   help="address the live viewer listens on (default 127.0.0.1; another one is reachable from "
+                        "other machines and gets a warning)")
     p.set_defaults(func=_cmd_show, parser=p)
 
     from .space import SPACES

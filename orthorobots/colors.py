@@ -10,15 +10,19 @@ __all__ = [
     "AXIS",
     "BASE",
     "FOUR_SOLUTIONS",
+    "GRID",
     "KINV_LEVEL",
     "LINK",
     "M0",
     "RDW",
+    "RDW_EDGE",
     "REGULAR",
+    "SECTION_PLANE",
     "SINGULAR",
     "TIP",
     "TWO_SOLUTIONS",
     "WORKSPACE",
+    "WORKSPACE_EDGE",
     "to_hex",
     "to_int",
 ]
@@ -62,3 +66,13 @@ def to_int(rgb) -> int:
     '0xff8000'
     """
     return int(to_hex(rgb)[1:], 16)
+
+#: Additions for the 3D scene (appended; the colours above are the figures').
+#: The RDW square's outline in the plane of the motion, the path the tip traces (a darker RDW green).
+RDW_EDGE = (0.00, 0.35, 0.10)
+#: The workspace boundary's outline in the plane of the motion (a darker WORKSPACE).
+WORKSPACE_EDGE = (0.25, 0.35, 0.55)
+#: The plane of the motion (the section plane), drawn translucent.
+SECTION_PLANE = (0.80, 0.83, 0.90)
+#: The floor grid in length units.
+GRID = (0.55, 0.57, 0.62)
