@@ -52,6 +52,17 @@ FOUR_SOLUTIONS = (0.77, 0.77, 0.77)
 M0 = (1.0, 0.50, 0.05)
 
 
+# Added for the 3D scene; the colours above are the figures' too.
+#: The RDW square's outline in the plane of the motion, the path the tip traces (a darker RDW green).
+RDW_EDGE = (0.00, 0.35, 0.10)
+#: The workspace boundary's outline in the plane of the motion (a darker WORKSPACE).
+WORKSPACE_EDGE = (0.25, 0.35, 0.55)
+#: The plane of the motion (the section plane), drawn translucent.
+SECTION_PLANE = (0.80, 0.83, 0.90)
+#: The floor grid in length units.
+GRID = (0.55, 0.57, 0.62)
+
+
 def to_hex(rgb) -> str:
     """``"#rrggbb"`` of an RGB triple of floats in [0, 1] (values outside are clipped)."""
     return "#{:02x}{:02x}{:02x}".format(*(round(255 * min(max(float(c), 0.0), 1.0)) for c in rgb[:3]))
@@ -67,12 +78,3 @@ def to_int(rgb) -> int:
     """
     return int(to_hex(rgb)[1:], 16)
 
-#: Additions for the 3D scene (appended; the colours above are the figures').
-#: The RDW square's outline in the plane of the motion, the path the tip traces (a darker RDW green).
-RDW_EDGE = (0.00, 0.35, 0.10)
-#: The workspace boundary's outline in the plane of the motion (a darker WORKSPACE).
-WORKSPACE_EDGE = (0.25, 0.35, 0.55)
-#: The plane of the motion (the section plane), drawn translucent.
-SECTION_PLANE = (0.80, 0.83, 0.90)
-#: The floor grid in length units.
-GRID = (0.55, 0.57, 0.62)

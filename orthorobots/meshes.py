@@ -266,21 +266,20 @@ def square_outline(square: Square) -> np.ndarray:
 
 
 def nice_step(length: float, divisions: int = 4) -> float:
-    """A round step (1, 2 or 5 times a power of ten) close to ``length / divisions``, never larger than ``length``.
+    """The round step (1, 2 or 5 times a power of ten) nearest to ``length / divisions`` on a log scale.
 
     Examples
     --------
     >>> nice_step(8.0), nice_step(2.5), nice_step(0.03)
-    (2.0, 0.5, 0.005)
+    (2.0, 0.5, 0.01)
     """
     if not (math.isfinite(length) and length > 0):
         raise ValueError(f"length must be a finite number > 0, not {length!r}")
     raw = length / divisions
     power = 10.0 ** math.floor(math.log10(raw))
-    for factor in (1.0, 2.0, 5.0, 10.0):
-        if factor * power >= raw * 0.999:
-            return float(round(factor * power, 12))
-    return float(10.0 * power)  # pragma: no cover - the loop always returns
+    candidates = [f * power for f in (1.0, 2.0, 5.0, 10.0)]
+    best = min(candidates, key=lambda c: abs(math.log(c / raw)))
+    return float(f"{best:.12g}")
 
 
 def grid_segments(radius: float, step: float, z: float) -> np.ndarray:

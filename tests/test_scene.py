@@ -9,7 +9,6 @@ import re
 import shutil
 import subprocess
 import time
-import webbrowser
 from pathlib import Path
 
 import numpy as np
@@ -18,10 +17,12 @@ import pytest
 import umsgpack
 from PIL import Image
 
-from orthorobots import preset
+from orthorobots import colors, meshes, preset
+from orthorobots import motion as motion_mod
 from orthorobots import scene as scene_mod
 from orthorobots.analysis import analyze
 from orthorobots.design import Design
+from orthorobots.exceptions import OrthorobotsError
 from orthorobots.squares import Square
 from orthorobots.urdf import LINK_COLORS, TIP_FRAME
 
@@ -48,9 +49,7 @@ def analysis():
 
 @pytest.fixture(scope="module")
 def scene(analysis):
-    built = scene_mod.build_scene(analysis)
-    yield built
-    built.close()
+    return scene_mod.build_scene(analysis, name="fig12-C")
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +68,7 @@ def decoded(html):
 def test_ring_mesh_has_the_square_cross_section():
     square = Square(center=(2.0, 0.5), edge=1.0)
     for start, stop in ((0.0, 2 * np.pi), (0.5, 5.0)):
-        vertices, faces = scene_mod.ring_mesh(square, start, stop, steps=48)
+        vertices, faces = meshes.ring_mesh(square, start, stop, steps=48)
         rho = np.hypot(vertices[:, 0], vertices[:, 1])
         assert rho.min() == pytest.approx(1.5) and rho.max() == pytest.approx(2.5)
         assert vertices[:, 2].min() == pytest.approx(0.0) and vertices[:, 2].max() == pytest.approx(1.0)
@@ -80,18 +79,55 @@ def test_ring_mesh_has_the_square_cross_section():
     assert phi.min() == pytest.approx(0.5) and phi.max() == pytest.approx(5.0)
 
 
+def _edge_counts(faces):
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    return np.unique(edges, axis=0, return_counts=True)[1]
+
+
 def test_revolved_curve_is_closed():
     curve = np.array([[1.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0]])
-    vertices, faces = scene_mod.revolve_curve(curve, steps=12)
+    vertices, faces = meshes.revolve_curve(curve, steps=12)
     assert vertices.shape == (48, 3) and faces.shape == (96, 3)
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
-    assert np.all(counts == 2)  # a closed surface: every edge is shared by exactly two triangles
+    assert np.all(_edge_counts(faces) == 2)  # a closed surface: every edge is shared by exactly two triangles
+
+
+def test_partial_revolution_spans_its_azimuths_and_has_a_free_rim():
+    curve = np.array([[1.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0]])
+    start, stop = meshes.CUTAWAY[1], 2 * np.pi
+    vertices, faces = meshes.revolve_curve(curve, start, stop, steps=12)
+    phi = np.mod(np.arctan2(vertices[:, 1], vertices[:, 0]), 2 * np.pi)
+    phi[phi < 1e-9] = 2 * np.pi
+    assert phi.min() == pytest.approx(start) and phi.max() == pytest.approx(stop)
+    counts = _edge_counts(faces)
+    assert np.sum(counts == 1) == 2 * len(curve)  # the two cut rims are open: each of their edges is used once
+    assert faces.max() == len(vertices) - 1
+
+
+def test_grid_segments_are_round_and_in_length_units():
+    segments = meshes.grid_segments(8.4, 2.0, -3.0)
+    assert np.all(segments[:, 2] == -3.0)
+    assert np.hypot(segments[:, 0], segments[:, 1]).max() <= 8.4 + 1e-12
+    ticks = np.unique(np.round(np.concatenate([segments[0::4, 0], segments[2::4, 1]]), 9))
+    assert np.allclose(ticks, np.arange(-8, 9, 2.0))
+    assert meshes.nice_step(8.0) == 2.0 and meshes.nice_step(0.3) == 0.1 and meshes.nice_step(40.0) == 10.0
+
+
+def test_in_plane_puts_points_at_their_azimuth():
+    pts = meshes.in_plane([[2.0, 1.0]], azimuth=np.pi / 2, offset=0.5)
+    assert np.allclose(pts, [[-0.5, 2.0, 1.0]])
+    assert np.allclose(meshes.in_plane([[3.0, -1.0]]), [[3.0, 0.0, -1.0]])
+
+
+def test_always_singular_workspace_is_the_sphere():
+    a = analyze(Design(r3=0.5, d4=1.0), backend="closed-form", resolution=24)
+    curve = meshes.workspace_boundary(a.section)
+    assert np.allclose(np.hypot(curve[:, 0], curve[:, 1]), np.hypot(0.5, 1.0), rtol=1e-12)
+    assert curve[:, 0].min() >= -1e-12 and curve[0, 1] < 0 < curve[-1, 1]
 
 
 def test_workspace_boundary_of_the_type_c_lune():
     a = analyze(Design(r2=1.0, d4=1.5), backend="closed-form", resolution=32)  # the paper's Fig. 4
-    curve = scene_mod.workspace_boundary(a.section)
+    curve = meshes.workspace_boundary(a.section)
     assert curve[:, 0].min() >= 0.0
     assert curve[:, 0].max() == pytest.approx(2.5, abs=a.section.spacing)
     # the outer boundary is the circle of centre (1, 0), radius 1.5 (where rho > 0.5 is not on the inner circle)
@@ -104,29 +140,138 @@ def test_workspace_boundary_of_the_type_c_lune():
 # ----------------------------------------------------------------------------------------------- the scene
 
 
+def _objects(decoded):
+    return {c["path"]: c for c in decoded if c["type"] == "set_object"}
+
+
+def _positions(command) -> np.ndarray:
+    """Vertex positions of a decoded set_object command (meshcat packs them as a float32 msgpack extension)."""
+    array = command["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    assert array.type == 0x17  # Float32Array
+    return np.frombuffer(array.data, dtype=np.float32).astype(float).reshape(-1, 3)
+
+
+def _material_color(command) -> int:
+    (material,) = command["object"]["materials"]
+    return material["color"]
+
+
 def test_scene_tree_paths_are_in_the_page(scene, decoded):
-    objects = {c["path"] for c in decoded if c["type"] == "set_object"}
-    for name in ("workspace", "regular", "rdw", "rdw_path"):
+    objects = _objects(decoded)
+    expected = {"robot", "workspace", "regular", "rdw", "rdw_path", "section", "boundary", "singular",
+                "regular_outline", "grid"}
+    assert set(scene.paths) == expected
+    for name in expected - {"robot"}:
         assert f"/meshcat/{scene_mod.PATHS[name]}" in objects
     visuals = [g.name for g in scene.viewer.visual_model.geometryObjects]
     assert len(visuals) >= 5
     for name in visuals:
         assert f"/meshcat/{scene_mod.PATHS['robot']}/visuals/{name}" in objects
-    assert set(scene.paths) == {"robot", "workspace", "regular", "rdw", "rdw_path"}
 
 
-def test_rdw_ring_uses_rdw_color(decoded):
-    (rdw,) = [c for c in decoded if c["type"] == "set_object" and c["path"].endswith("/rdw")]
-    (material,) = rdw["object"]["materials"]
-    r, g, b = scene_mod.RDW_COLOR
-    assert material["color"] == (round(255 * r) << 16) + (round(255 * g) << 8) + round(255 * b)
+def test_every_object_uses_the_shared_colour_scheme(decoded):
+    objects = _objects(decoded)
+    expected = {"workspace": colors.WORKSPACE, "regular": colors.REGULAR, "rdw": colors.RDW,
+                "section": colors.SECTION_PLANE, "boundary": colors.WORKSPACE_EDGE, "singular": colors.SINGULAR,
+                "regular_outline": colors.REGULAR, "rdw_path": colors.RDW_EDGE, "grid": colors.GRID}
+    for name, rgb in expected.items():
+        assert _material_color(objects[f"/meshcat/{scene_mod.PATHS[name]}"]) == colors.to_int(rgb), name
+    (material,) = objects[f"/meshcat/{scene_mod.PATHS['rdw']}"]["object"]["materials"]
     assert 0.5 <= material["opacity"] < 1.0
+    assert scene_mod.RDW_COLOR == colors.RDW  # the figures draw the RDW with the same colour
 
 
-def test_camera_is_set(decoded):
+def test_legend_swatches_are_the_drawn_material_colours(scene, decoded):
+    objects = _objects(decoded)
+    legend = {item["key"]: item["color"] for item in scene.legend}
+    for key, path in scene.paths.items():
+        if key != "robot":
+            assert legend[key] == _material_color(objects[f"/meshcat/{path}"]), key
+    robot = f"/meshcat/{scene_mod.PATHS['robot']}/visuals/"
+    roles = {}
+    for obj in scene.viewer.visual_model.geometryObjects:  # the role of each visual is its URDF colour
+        (role,) = [k for k, rgba in LINK_COLORS.items() if np.allclose(obj.meshColor, rgba)]
+        roles.setdefault(role, set()).add(_material_color(objects[robot + obj.name]))
+    assert set(roles) == {"link", "axis", "tip", "base"}
+    for role, found in roles.items():
+        assert found == {legend[f"robot_{role}"]}, role
+    # every swatch is in the panel with its colour
+    for item in scene.legend:
+        assert f'data-color="#{item["color"]:06x}" style="background: #{item["color"]:06x}"' in scene.panel
+
+
+def test_page_has_a_title_and_a_panel_with_the_numbers(scene, html, analysis):
+    assert "<title>orthorobots — fig12-C (type C: r2=4, d4=4)</title>" in html
+    assert '<div id="orthorobots-panel">' in html and scene.panel in html
+    info = scene_mod.panel_info(analysis, "fig12-C")
+    assert info["eta"] == pytest.approx(analysis.eta) and info["a_rdw"] == pytest.approx(analysis.rdw.edge)
+    assert info["a_regular"] == pytest.approx(analysis.regular.edge) and info["rho_max"] == pytest.approx(8.0)
+    for text in ("type C (well-connected workspace)", f"{analysis.eta:.4g}", f"{analysis.rdw.edge:.4g}",
+                 f"{analysis.regular.edge:.4g}", ">8<", ">0.25<", "d2", "r2", "d4", "Pause",
+                 f"squares of <span id=\"orthorobots-grid\">{scene.grid_step:g}</span> length units"):
+        assert text in scene.panel, text
+
+
+def test_panel_falls_back_when_keys_are_missing(analysis, monkeypatch):
+    full = analysis.to_dict()
+    partial = {k: v for k, v in full.items() if k not in ("design", "family", "type", "classification")}
+    monkeypatch.setattr(type(analysis), "to_dict", lambda self: partial)
+    info = scene_mod.panel_info(analysis)
+    assert info["label"] == "design" and info["lengths"] is None and info["eta"] == pytest.approx(analysis.eta)
+
+
+def test_cutaway_is_the_same_quarter_for_every_design(decoded):
+    for kind in ("fig4-C", "fig12-B1", "fig12-G"):
+        scene = scene_mod.build_scene(analyze(preset(kind), backend="closed-form", resolution=32), frames=8)
+        assert scene.cutaway == pytest.approx(meshes.CUTAWAY)
+        objects = _objects(commands(scene.html()))
+        for name, layer in (("rdw", 0), ("regular", 1), ("workspace", 2)):
+            xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS[name]}"])
+            away = np.hypot(xyz[:, 0], xyz[:, 1]) > 1e-9
+            phi = np.mod(np.arctan2(xyz[away, 1], xyz[away, 0]), 2 * np.pi)
+            gap = meshes.CUTAWAY[1] + layer * meshes.LAYER_STEP
+            assert phi.min() == pytest.approx(gap, abs=1e-5), (kind, name)
+            assert phi.max() == pytest.approx(2 * np.pi - layer * meshes.LAYER_STEP, abs=1e-5), (kind, name)
+
+
+def test_section_plane_holds_the_singular_curves_and_both_squares(scene, decoded, analysis):
+    objects = _objects(decoded)
+    for name in ("singular", "regular_outline", "rdw_path", "boundary"):
+        xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS[name]}"])
+        assert np.abs(xyz[:, 1]).max() < 1e-2 * analysis.rho_max, name  # in the plane y = 0 (offset towards camera)
+        assert xyz[:, 0].min() >= -1e-6, name
+    xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS['rdw_path']}"])
+    r0, r1, z0, z1 = analysis.rdw.bounds
+    assert xyz[:, 0].min() == pytest.approx(r0, rel=1e-6) and xyz[:, 0].max() == pytest.approx(r1, rel=1e-6)
+    assert xyz[:, 2].min() == pytest.approx(z0, abs=1e-6 * analysis.rho_max)
+    assert xyz[:, 2].max() == pytest.approx(z1, abs=1e-6 * analysis.rho_max)
+    n = len(_positions(objects[f"/meshcat/{scene_mod.PATHS['singular']}"]))
+    assert n == sum(2 * (len(p) - 1) for p in analysis.singular.polylines())
+    # the singular curves' points, back in (rho, z), are the analysis's own
+    xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS['singular']}"])
+    points = np.concatenate(analysis.singular.polylines())
+    assert np.allclose(xyz[0, [0, 2]], points[0], rtol=1e-6)
+
+
+def test_scene_is_scaled_and_framed_for_the_camera(scene, decoded, analysis):
     camera = [c for c in decoded if c["type"] == "set_property" and c["path"] == "/Cameras/default/rotated/<object>"]
     assert camera and camera[-1]["property"] == "position"
-    assert np.linalg.norm(camera[-1]["value"]) > 8.0  # outside the workspace (rho_max = 8)
+    x, y, z = camera[-1]["value"]
+    position = np.array([x, -z, y])  # three.js y-up local coordinates back to the world's z-up
+    assert np.allclose(position, scene.camera[1])
+    assert 3.0 < np.linalg.norm(position) < 60.0  # inside meshcat's far plane (100), whatever the design's size
+    sigma = scene.transform[0, 0]
+    assert sigma == pytest.approx(scene_mod._VIEW_RADIUS / np.hypot(8.0, 4.0), rel=0.02)
+    big = scene_mod.build_scene(analyze(preset("fig12-C").scaled(100.0), backend="closed-form", resolution=32),
+                                frames=8)
+    assert np.linalg.norm(big.camera[1]) == pytest.approx(np.linalg.norm(scene.camera[1]), rel=0.05)
+    # every corner of the workspace's bounding cylinder is in view, and the view is filled (not a quarter empty)
+    phi = np.linspace(0, 2 * np.pi, 37)
+    rim = np.concatenate([np.column_stack([8 * np.cos(phi), 8 * np.sin(phi), np.full(37, z)]) for z in (-4, 4)])
+    world = (scene.transform @ np.column_stack([rim, np.ones(len(rim))]).T).T[:, :3]
+    xy = scene_mod._project(world, scene.camera[1])
+    assert np.abs(xy).max() <= 1.0
+    assert xy[:, 1].max() > 0.6 and xy[:, 1].min() < -0.6  # neither the top nor the bottom of the view is empty
 
 
 def test_page_is_self_contained(html):
@@ -138,7 +283,7 @@ def test_page_is_self_contained(html):
 
 
 def test_scene_html_and_write_html(analysis, tmp_path):
-    path = scene_mod.write_html(analysis, tmp_path / "sub" / "scene.html", frames=8)
+    path = scene_mod.write_html(analysis, tmp_path / "sub" / "scene.html", frames=8, name="fig12-C")
     text = path.read_text(encoding="utf-8")
     assert path.exists() and len(text) > 1_000_000 and "<script src=" not in text
     assert f"/meshcat/{scene_mod.PATHS['rdw']}" in {c["path"] for c in commands(text)}
@@ -163,7 +308,7 @@ def test_every_animation_frame_puts_the_tip_on_the_rdw_perimeter(scene, analysis
         tips.append(data.oMf[tip_id].translation.copy())
     tips = np.array(tips)
     tol = 1e-9 * analysis.rho_max
-    assert len(tips) == scene_mod.DEFAULT_FRAMES + 1
+    assert len(tips) == motion_mod.DEFAULT_FRAMES + 1
     assert np.all(np.abs(tips[:, 1]) < tol)  # azimuth 0
     assert np.all(perimeter_distance(analysis.rdw, np.hypot(tips[:, 0], tips[:, 1]), tips[:, 2]) < tol)
     assert np.allclose(tips, scene.targets, atol=tol)
@@ -176,9 +321,10 @@ def test_every_animation_frame_puts_the_tip_on_the_rdw_perimeter(scene, analysis
     assert np.abs(np.diff(scene.configurations, axis=0)).max() < 0.5
 
 
-def test_animation_in_the_page_moves_the_robot_visuals(scene, decoded, analysis):
+def test_animation_in_the_page_plays_on_load_and_moves_the_robot_visuals(scene, decoded, analysis):
     (cmd,) = [c for c in decoded if c["type"] == "set_animation"]
-    assert cmd["options"]["play"] is False
+    assert cmd["options"]["play"] is True and cmd["options"]["repetitions"] >= 1000
+    assert decoded[-1] is cmd  # after the objects it moves
     clips = {a["path"]: a["clip"] for a in cmd["animations"]}
     robot = f"/meshcat/{scene_mod.PATHS['robot']}"
     visuals = {f"{robot}/visuals/{g.name}" for g in scene.viewer.visual_model.geometryObjects}
@@ -193,42 +339,23 @@ def test_animation_in_the_page_moves_the_robot_visuals(scene, decoded, analysis)
 
 def test_closed_rings_and_an_empty_rdw_do_not_break(analysis):
     vis_scene = scene_mod.build_scene(analysis, frames=4, cutaway=False)
-    try:
-        assert vis_scene.cutaway == (0.0, 0.0) and len(vis_scene.configurations) == 5
-    finally:
-        vis_scene.close()
+    assert vis_scene.cutaway == (0.0, 0.0) and len(vis_scene.configurations) == 5
     empty = analyze(preset("fig12-C"), backend="closed-form", kmin=0.99)
     assert empty.rdw.edge == 0
     vis_scene = scene_mod.build_scene(empty)
-    try:
-        assert vis_scene.animation is None and "rdw" not in vis_scene.paths and "regular" in vis_scene.paths
-    finally:
-        vis_scene.close()
-    with pytest.raises(ValueError, match="empty"):
-        scene_mod.motion(empty)
+    assert vis_scene.animation is None and "rdw" not in vis_scene.paths and "regular" in vis_scene.paths
+    assert "No motion: the RDW is empty." in vis_scene.panel and 'id="orthorobots-play"' not in vis_scene.panel
+    with pytest.raises(OrthorobotsError, match="empty"):
+        motion_mod.motion(empty)
 
 
-def test_show_serves_on_loopback_and_never_raises(analysis, monkeypatch):
-    opened = []
-
-    class FakeBrowser:
-        def open(self, url, new=0):
-            opened.append(url)
-            return True
-
-    monkeypatch.setattr(webbrowser, "get", lambda *args: FakeBrowser())
-    try:
-        url = scene_mod.show(analysis, frames=4)
-        assert url.startswith("http://127.0.0.1:") and opened == [url]
-
-        def no_browser(*args):
-            raise webbrowser.Error("could not locate runnable browser")
-
-        monkeypatch.setattr(webbrowser, "get", no_browser)
-        assert scene_mod.show(analysis, frames=4).startswith("http://127.0.0.1:")
-        assert scene_mod.show(analysis, open_browser=False, frames=4).startswith("http://127.0.0.1:")
-    finally:
-        assert scene_mod.stop_servers() == 3
+def test_always_singular_design_draws_its_sphere():
+    a = analyze(Design(r3=0.5, d4=1.0), backend="closed-form", resolution=24)
+    vis_scene = scene_mod.build_scene(a)
+    assert set(vis_scene.paths) == {"robot", "workspace", "section", "boundary", "grid"} | (
+        {"singular"} if a.singular.polylines() else set())
+    assert "always singular" in vis_scene.panel and vis_scene.animation is None
+    assert "<title>orthorobots — family r3,d4: r3=0.5, d4=1</title>" in vis_scene.html()
 
 
 # ----------------------------------------------------------------------------------------------- real browser
