@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
+import psutil
+import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
@@ -13,6 +16,38 @@ from orthorobots.design import Design
 settings.register_profile("repro", derandomize=True, deadline=None, print_blob=True,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repro"))
+
+
+
+@pytest.fixture(scope="session", autouse=True)
+def nothing_left_running():
+    """At the end of the session, fail if a child process of pytest is still alive or anything listens.
+
+    joblib's reusable loky pool (kept alive between ``Parallel`` calls on purpose) is shut down first; the
+    multiprocessing resource trackers are exempt: they read a pipe from this process and exit with it.
+    """
+    yield
+    if "joblib" in sys.modules:
+        from joblib.externals.loky import get_reusable_executor
+
+        get_reusable_executor().shutdown(wait=True)
+    me = psutil.Process()
+    children = [p for p in me.children(recursive=True) if "resource_tracker" not in " ".join(_cmdline(p))]
+    _, alive = psutil.wait_procs(children, timeout=10)
+    alive = [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    listening = [c for c in me.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+    if alive or listening:
+        pytest.fail(f"the tests left {len(alive)} process(es) running "
+                    f"({'; '.join(' '.join(_cmdline(p))[:120] for p in alive)}) and {len(listening)} listening "
+                    f"socket(s) ({', '.join(f'{c.laddr.ip}:{c.laddr.port}' for c in listening)})", pytrace=False)
+
+
+def _cmdline(proc: psutil.Process) -> list[str]:
+    try:
+        return proc.cmdline()
+    except psutil.Error:
+        return []
+
 
 # Non-zero lengths from 0.05: a length of 1e-16 beside lengths of 1 is a zero in all but name, and makes designs
 # numerically degenerate (a continuum of IK solutions) rather than tests of the code.

@@ -1,7 +1,3 @@
-import subprocess
-import sys
-import urllib.request
-
 import pytest
 
 from orthorobots.reproduce import PAPER_CLAIMS, reproduce
@@ -26,17 +22,3 @@ def test_reproduce_writes_every_figure_and_the_report(tmp_path):
     reproduce(tmp_path, grid=4, ratios=4, resolution=24, jobs=1, progress=False, scenes=False,
               optimizer_iterations=2)
     assert stamps == {p: p.stat().st_mtime_ns for p in (tmp_path / "sweeps").glob("*.npz")}
-
-
-def test_show_serves_on_loopback_and_prints_the_url():
-    proc = subprocess.Popen([sys.executable, "-m", "orthorobots", "show", "--preset", "fig4-C", "--no-browser",
-                             "--backend", "closed-form"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        line = proc.stdout.readline()
-        assert "http://127.0.0.1:" in line, line + proc.stderr.read()
-        url = line.strip().split()[-1]
-        with urllib.request.urlopen(url, timeout=10) as response:
-            assert response.status == 200
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=30)

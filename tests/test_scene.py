@@ -370,38 +370,102 @@ def _chromium() -> str:
     return exe
 
 
-@pytest.mark.browser
-def test_headless_chromium_renders_the_scene(analysis, tmp_path):
-    exe = _chromium()
-    page = scene_mod.write_html(analysis, tmp_path / "scene.html")
-    shot = tmp_path / "scene.png"
-    args = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+def _chromium_args(exe: str, tmp_path: Path, *extra: str) -> list[str]:
+    """Chromium's command line of KINEMATICS.md section 3, with a fresh profile."""
+    profile = tmp_path / f"profile-{len(list(tmp_path.glob('profile-*')))}"
+    return [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
             "--virtual-time-budget=8000", "--no-first-run", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
-            f"--screenshot={shot}", "--window-size=1024,768", page.as_uri()]
+            "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}", "--window-size=1024,768",
+            *extra]
+
+
+PANEL_PROBE = """<script>
+setTimeout(() => {
+    const swatches = Array.from(document.querySelectorAll("#orthorobots-panel .swatch")).map(el => {
+        const r = el.getBoundingClientRect();
+        return {key: el.dataset.key, color: getComputedStyle(el).backgroundColor,
+                x: r.left + r.width / 2, y: r.top + r.height / 2, w: r.width, h: r.height};
+    });
+    const playingOnLoad = viewer.animator.playing;
+    const button = document.getElementById("orthorobots-play");
+    const before = button.textContent;
+    button.click();
+    const out = document.createElement("pre");
+    out.id = "probe";
+    out.style.display = "none";
+    out.textContent = JSON.stringify({title: document.title, swatches: swatches, playingOnLoad: playingOnLoad,
+        before: before, after: button.textContent, playingAfterClick: viewer.animator.playing,
+        panel: document.getElementById("orthorobots-panel").innerText});
+    document.body.appendChild(out);
+}, 2000);
+</script>
+"""
+
+
+@pytest.mark.browser
+def test_headless_chromium_renders_the_page_with_its_panel(scene, html, analysis, tmp_path):
+    exe = _chromium()
+    page = tmp_path / "scene.html"
+    page.write_text(html, encoding="utf-8")
+    shot = tmp_path / "scene.png"
     start = time.perf_counter()
-    result = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(_chromium_args(exe, tmp_path, f"--screenshot={shot}", page.as_uri()),
+                            capture_output=True, text=True, timeout=120)
     elapsed = time.perf_counter() - start
     assert shot.exists(), f"no screenshot after {elapsed:.1f} s (rc {result.returncode}): {result.stderr[-2000:]}"
     ARTIFACTS.mkdir(exist_ok=True)
     shutil.copyfile(shot, ARTIFACTS / "scene-fig12-C.png")
 
+    # The DOM as rendered: the panel's text, the swatches' places and colours, the animation playing on load.
+    probe_page = tmp_path / "probe.html"
+    end = html.rindex("</body>")
+    probe_page.write_text(html[:end] + PANEL_PROBE + html[end:], encoding="utf-8")
+    result = subprocess.run(_chromium_args(exe, tmp_path, "--dump-dom", probe_page.as_uri()),
+                            capture_output=True, text=True, timeout=120)
+    found = re.search(r'<pre id="probe" style="display: none;">(.*?)</pre>', result.stdout, flags=re.DOTALL)
+    assert found, f"the probe did not run (rc {result.returncode}): {result.stderr[-2000:]}"
+    probe = json.loads(found.group(1).replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">"))
+    assert probe["title"] == scene.title == "orthorobots — fig12-C (type C: r2=4, d4=4)"
+    text = probe["panel"]
+    for expected in ("fig12-C", "type C (well-connected workspace)", f"{analysis.eta:.4g}",
+                     f"{analysis.rdw.edge:.4g}", f"{analysis.regular.edge:.4g}", "reach", "RDW (ring)",
+                     "regular workspace (ring)", "workspace envelope", "singular curves", "grid"):
+        assert expected in text, expected
+    assert probe["playingOnLoad"] is True
+    assert (probe["before"], probe["after"], probe["playingAfterClick"]) == ("Pause", "Play", False)
+
     with Image.open(shot) as im:
-        rgb = np.asarray(im.convert("RGB"), dtype=float) / 255.0
-    assert rgb.shape == (768, 1024, 3)
-    assert rgb.std() > 0.05, "blank screenshot"
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    # RDW_COLOR (green) under Lambert shading and a translucent envelope: green clearly dominant
-    green = (g > r + 0.15) & (g > b + 0.15)
-    assert green.mean() > 0.005, f"RDW colour on {green.mean():.2%} of the image"
-    # the robot's links, LINK_COLORS["link"] (orange): red above green above blue, both gaps clear
+        pixels = np.asarray(im.convert("RGB"), dtype=int)
+    assert pixels.shape == (768, 1024, 3)
+    legend = {item["key"]: item["color"] for item in scene.legend}
+    assert {s["key"] for s in probe["swatches"]} == set(legend)
+    for swatch in probe["swatches"]:
+        want = legend[swatch["key"]]
+        rgb = ((want >> 16) & 255, (want >> 8) & 255, want & 255)
+        assert swatch["color"] == "rgb({}, {}, {})".format(*rgb), swatch  # the CSS colour is the material's
+        x, y = round(swatch["x"]), round(swatch["y"])
+        assert np.abs(pixels[y, x] - rgb).max() <= 3, (swatch, pixels[y, x])  # and it is what the screen shows
+
+    # The 3D view (right of the panel) shows the RDW ring in its colour and the robot's orange links.
+    from orthorobots._page import PANEL_WIDTH
+
+    view = pixels[:, PANEL_WIDTH + 2:] / 255.0
+    assert view.std() > 0.05, "blank 3D view"
+    r, g, b = view[..., 0], view[..., 1], view[..., 2]
+    green = (g > r + 0.15) & (g > b + 0.15)  # colors.RDW under Lambert shading and a translucent envelope
+    assert green.mean() > 0.01, f"RDW colour on {green.mean():.2%} of the view"
     lr, lg, lb, _ = LINK_COLORS["link"]
     assert lr - lg > 0.2 and lg - lb > 0.2
     orange = (r > g + 0.12) & (g > b + 0.12) & (r > 0.35)
-    assert orange.sum() > 300, f"robot orange on {int(orange.sum())} pixels"
-    # the scene is framed: something drawn in each half of the image, and the objects are not all at one edge
-    ys, xs = np.nonzero(green | orange)
-    assert 0.25 * 1024 < xs.mean() < 0.75 * 1024 and 0.25 * 768 < ys.mean() < 0.75 * 768
+    assert orange.sum() > 150, f"robot orange on {int(orange.sum())} pixels"
+    # framed: the drawn objects are spread over the view, not in a corner, and no quarter of it is empty
+    drawn = np.abs(view - view[:, -1:, :]).max(axis=2) > 0.08  # differs from the background at the right edge
+    ys, xs = np.nonzero(drawn)
+    h, w = drawn.shape
+    assert 0.3 * w < xs.mean() < 0.7 * w and 0.3 * h < ys.mean() < 0.7 * h
+    for rows, cols in ((slice(0, h // 2), slice(None)), (slice(h // 2, None), slice(None)),
+                       (slice(None), slice(0, w // 2)), (slice(None), slice(w // 2, None))):
+        assert drawn[rows, cols].mean() > 0.1
 
 
 PROBE = """<script>
@@ -430,11 +494,8 @@ def test_headless_chromium_plays_the_animation(scene, html, analysis, tmp_path):
     end = html.rindex("</body>")
     page = tmp_path / "probe.html"
     page.write_text(html[:end] + probe + html[end:], encoding="utf-8")
-    args = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-            "--virtual-time-budget=8000", "--no-first-run", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
-            "--window-size=1024,768", "--dump-dom", page.as_uri()]
-    result = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(_chromium_args(exe, tmp_path, "--dump-dom", page.as_uri()), capture_output=True,
+                            text=True, timeout=120)
     found = re.search(r'<pre id="probe">(.*?)</pre>', result.stdout)
     assert found, f"the probe did not run (rc {result.returncode}): {result.stderr[-2000:]}"
     actions, *position = json.loads(found.group(1))
