@@ -26,20 +26,21 @@ body { margin: 0; font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; }
                 overflow: hidden; }
 #orthorobots-panel { position: absolute; left: 0; top: 0; width: %(iw)dpx; height: 100vh; overflow-y: auto;
                      box-sizing: border-box; padding: 10px 12px; background: #fbfbfc; color: #222;
-                     border-right: 1px solid #ccd; font-size: 12.5px; line-height: 1.35; }
+                     border-right: 1px solid #ccd; font-size: 12px; line-height: 1.3;
+                     scrollbar-gutter: stable; }
 #orthorobots-panel h1 { font-size: 16px; margin: 0 0 2px 0; }
-#orthorobots-panel h2 { font-size: 12.5px; margin: 10px 0 3px 0; color: #445; text-transform: uppercase;
+#orthorobots-panel h2 { font-size: 12px; margin: 8px 0 3px 0; color: #445; text-transform: uppercase;
                         letter-spacing: 0.04em; }
 #orthorobots-panel p { margin: 2px 0; }
 #orthorobots-panel table { border-collapse: collapse; }
 #orthorobots-panel td { padding: 1px 8px 1px 0; }
 #orthorobots-panel td.num { text-align: right; font-variant-numeric: tabular-nums; }
 #orthorobots-panel ul.legend { list-style: none; padding: 0; margin: 0; }
-#orthorobots-panel ul.legend li { margin: 3px 0; display: flex; align-items: center; }
+#orthorobots-panel ul.legend li { margin: 2px 0; display: flex; align-items: center; }
 #orthorobots-panel .swatch { display: inline-block; width: 26px; height: 14px; margin-right: 8px;
                              border: 1px solid #556; flex: none; }
 #orthorobots-panel .swatch.line { height: 4px; margin-top: 5px; margin-bottom: 5px; }
-#orthorobots-panel button { font-size: 12.5px; padding: 2px 12px; margin-right: 6px; }
+#orthorobots-panel button { font-size: 12px; width: 5.5em; padding: 2px 0; margin-right: 6px; }
 #orthorobots-panel .note { color: #555; font-size: 11.5px; }
 """
 
@@ -47,7 +48,9 @@ _CONTROL = """
 (function () {
     var button = document.getElementById("orthorobots-play");
     if (!button) { return; }
-    function label() { button.textContent = viewer.animator.playing ? "Pause" : "Play"; }
+    function label() {  // once the animation is loaded (the scene's commands arrive after this script runs)
+        if (viewer.animator.actions.length) { button.textContent = viewer.animator.playing ? "Pause" : "Play"; }
+    }
     button.addEventListener("click", function () {
         if (viewer.animator.playing) { viewer.animator.pause(); } else { viewer.animator.play(); }
         label();

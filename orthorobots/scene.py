@@ -105,7 +105,7 @@ FPS = 30
 #: Camera: azimuth (in the cut-away quarter), elevation above the plane z = 0, meshcat's vertical field of view,
 #: the aspect ratio (width / height) of the viewer the framing is made for, and the fraction of the view it fills.
 _CAMERA_AZIMUTH = math.radians(52.0)
-_ELEVATION = math.radians(24.0)
+_ELEVATION = math.radians(30.0)
 _FOV = math.radians(75.0)
 _ASPECT = 1.0
 _FILL = 0.92
@@ -362,11 +362,11 @@ def _panel_html(info: dict, legend: list, grid_step: float, frames: int, always_
             f"<h2>Results</h2>\n<table>{table}</table>\n"
             f"<h2>Motion</h2>\n{motion_text}\n"
             f"<h2>Legend</h2>\n<ul class=\"legend\">{items}</ul>\n"
-            f'<p class="note">Grid: squares of <span id="orthorobots-grid">{grid_step:g}</span> length units '
-            f"(any unit: the ratios are unitless) at the workspace's lowest z.</p>\n"
-            f'<p class="note">Cut-away: the quarter of azimuths 0&deg;&ndash;90&deg; is left out of every '
-            f"revolved surface (each outer layer {math.degrees(LAYER_STEP):g}&deg; more); the plane of the motion "
-            f"is at 0&deg;. Drag to orbit, scroll to zoom; the viewer's Controls menu toggles each object.</p>")
+            f'<p class="note">Lengths in any unit (the ratios are unitless); the grid, at the workspace\'s lowest z, '
+            f'has squares of <span id="orthorobots-grid">{grid_step:g}</span> length units. Cut-away: the quarter of '
+            f"azimuths 0&deg;&ndash;90&deg; is left out of every revolved surface (each outer layer "
+            f"{math.degrees(LAYER_STEP):g}&deg; more); the plane of the motion is at 0&deg;. Drag to orbit, scroll "
+            f"to zoom; the viewer's Controls menu toggles each object.</p>")
 
 
 def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frames: int = DEFAULT_FRAMES,

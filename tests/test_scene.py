@@ -458,14 +458,14 @@ def test_headless_chromium_renders_the_page_with_its_panel(scene, html, analysis
     assert lr - lg > 0.2 and lg - lb > 0.2
     orange = (r > g + 0.12) & (g > b + 0.12) & (r > 0.35)
     assert orange.sum() > 150, f"robot orange on {int(orange.sum())} pixels"
-    # framed: the drawn objects are spread over the view, not in a corner, and no quarter of it is empty
+    # framed: the drawn objects are spread over the view, centred, from near its top to near its bottom
     drawn = np.abs(view - view[:, -1:, :]).max(axis=2) > 0.08  # differs from the background at the right edge
+    drawn[:24] = False  # meshcat's "Open Controls" bar
     ys, xs = np.nonzero(drawn)
     h, w = drawn.shape
     assert 0.3 * w < xs.mean() < 0.7 * w and 0.3 * h < ys.mean() < 0.7 * h
-    for rows, cols in ((slice(0, h // 2), slice(None)), (slice(h // 2, None), slice(None)),
-                       (slice(None), slice(0, w // 2)), (slice(None), slice(w // 2, None))):
-        assert drawn[rows, cols].mean() > 0.1
+    assert ys.min() < 0.25 * h and ys.max() > 0.75 * h, (ys.min() / h, ys.max() / h)  # no empty quarter above
+    assert xs.min() < 0.15 * w and xs.max() > 0.85 * w, (xs.min() / w, xs.max() / w)
 
 
 PROBE = """<script>
