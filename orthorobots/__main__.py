@@ -339,6 +339,13 @@ def _cmd_show(args, parser) -> int:
     host = args.host
     if not host or any(c.isspace() or ord(c) < 32 for c in host):
         raise InvalidParameter("--host", host, "an IP address or host name of this machine (default 127.0.0.1)")
+    if html is None:
+        import socket
+
+        try:
+            socket.getaddrinfo(host, None)
+        except OSError:
+            raise InvalidParameter("--host", host, "an IP address or a host name that resolves") from None
     from .analysis import analyze
 
     result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
@@ -364,11 +371,7 @@ def _serve_until_stopped(result, args, host: str, loopback: bool) -> int:
 
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
-        try:
-            server = serve(result, name=args.preset, host=host)
-        except OSError as error:
-            raise InvalidParameter("--host", host, f"an address this machine can listen on ({error.strerror})"
-                                   ) from None
+        server = serve(result, name=args.preset, host=host)
         if not args.no_browser:
             from .browser import open_browser
 

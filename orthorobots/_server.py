@@ -24,6 +24,7 @@ import argparse
 import atexit
 import contextlib
 import ctypes
+import errno
 import ipaddress
 import os
 import signal
@@ -35,7 +36,9 @@ import warnings
 
 import zmq
 
-__all__ = ["MeshcatServer", "is_loopback", "url_host"]
+from .exceptions import OrthorobotsError
+
+__all__ = ["MeshcatServer", "ServerError", "is_loopback", "url_host"]
 
 #: First port tried for the web server (meshcat's default); the next ones are tried when it is taken.
 DEFAULT_PORT = 7000
@@ -57,6 +60,10 @@ def is_loopback(host: str) -> bool:
     except OSError:
         return False
     return bool(infos) and all(ipaddress.ip_address(info[4][0].split("%")[0]).is_loopback for info in infos)
+
+
+class ServerError(OrthorobotsError, RuntimeError):
+    """The meshcat server could not start (e.g. the address cannot be listened on) or stopped answering."""
 
 
 def _is_unspecified(host: str) -> bool:
@@ -167,8 +174,8 @@ def _bridge_class():
                 try:
                     sockets = tornado.netutil.bind_sockets(candidate, address=host)
                     break
-                except OSError:
-                    if candidate == candidates[-1]:
+                except OSError as error:
+                    if error.errno != errno.EADDRINUSE or candidate == candidates[-1]:
                         raise
             self.fileserver_port = sockets[0].getsockname()[1]
             self.allowed_hosts = {f"{url_host(host)}:{self.fileserver_port}"}
@@ -222,7 +229,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     _die_with_parent(args.parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop (Ctrl-C reaches it, not us)
-    bridge = _bridge_class()(args.host, args.port)
+    try:
+        bridge = _bridge_class()(args.host, args.port)
+    except Exception as error:  # one line for the parent, then leave at once (the watchdog thread holds stdin)
+        print(f"{type(error).__name__}: {error}", file=sys.stderr, flush=True)
+        os._exit(2)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     # Nobody reads our output any more: send it (tornado's logs included) to /dev/null rather than fill a pipe, or
@@ -236,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
 
         logging.basicConfig(level=logging.INFO)
     bridge.run()
-    return 0
+    os._exit(0)
 
 
 # ------------------------------------------------------------------------------------------------ the parent's side
@@ -259,11 +270,13 @@ class MeshcatServer:
 
     Raises
     ------
-    RuntimeError
-        If the child exits or prints nothing for :data:`START_TIMEOUT` seconds.
+    ServerError
+        If the child exits before it is ready (its last line of error is in the message), or prints nothing for
+        :data:`START_TIMEOUT` seconds.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int | None = None) -> None:
+        self.host = host
         args = [sys.executable, "-u", "-m", "orthorobots._server", "--host", host, "--parent-pid", str(os.getpid())]
         if port is not None:
             args += ["--port", str(port)]
@@ -294,7 +307,7 @@ class MeshcatServer:
                 if not line:
                     self.process.wait()
                     error = self.process.stderr.read().decode("utf-8", "replace").strip().splitlines()
-                    raise RuntimeError("the meshcat server exited before it was ready"
+                    raise ServerError(f"the meshcat server for --host {self.host} exited before it was ready"
                                        + (f": {error[-1]}" if error else ""))
                 key, _, value = line.partition("=")
                 if key in ("zmq_url", "web_url"):
@@ -322,7 +335,7 @@ class MeshcatServer:
         for kind, path, data in commands:
             answer = self.request(kind.encode("utf-8"), path.encode("utf-8"), data)
             if answer != b"ok":
-                raise RuntimeError(f"the meshcat server refused {kind} {path}: {answer!r}")
+                raise ServerError(f"the meshcat server refused {kind} {path}: {answer!r}")
 
     def set_page(self, page: str) -> None:
         """Serve ``page`` (an :func:`orthorobots._page.page_html` with ``live=True``) at ``/static/``."""

@@ -89,6 +89,43 @@ def test_show_serves_on_loopback_and_leaves_nothing_behind(stop):
         proc.communicate(timeout=30)
 
 
+def _has_ipv6_loopback() -> bool:
+    import socket
+
+    try:
+        with socket.socket(socket.AF_INET6) as sock:
+            sock.bind(("::1", 0))
+        return True
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not _has_ipv6_loopback(), reason="no IPv6 loopback on this machine")
+def test_show_on_ipv6_loopback_binds_only_loopback():
+    proc, url = _start_show("--host", "::1")
+    try:
+        assert url.startswith("http://[::1]:")
+        with urllib.request.urlopen(url, timeout=10) as response:
+            assert response.status == 200
+        tree = _tree(proc.pid)
+        assert {c.laddr.ip for c in _listening(tree)} == {"::1", "127.0.0.1"}  # web on ::1, ZMQ on 127.0.0.1
+        proc.terminate()
+        proc.wait(timeout=30)
+        assert not _wait_gone(tree)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate(timeout=30)
+
+
+def test_show_on_an_address_of_no_interface_gives_one_line(capsys):
+    assert main(["show", "--preset", "fig4-C", "--backend", "closed-form", "--resolution", "32", "--no-browser",
+                 "--host", "192.0.2.1"]) == 2  # TEST-NET-1: documentation only, on no interface of this machine
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--host 192.0.2.1 exited before it was ready: OSError" in err
+    assert not psutil.Process().children()
+
+
 def test_server_refuses_foreign_host_headers_and_stops_when_closed():
     server = _server.MeshcatServer()
     try:
