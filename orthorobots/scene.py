@@ -315,8 +315,8 @@ def panel_info(analysis: Analysis, name: str | None = None) -> dict:
     Returns
     -------
     dict
-        ``label``, ``classification``, ``lengths`` (dict or None), and the numbers ``kmin``, ``eta``, ``a_rdw``,
-        ``a_regular``, ``rho_max``.
+        ``label``, ``classification``, ``family`` and ``type`` (str or None), ``lengths`` (dict or None), and the
+        numbers ``kmin``, ``eta``, ``a_rdw``, ``a_regular``, ``rho_max``.
     """
     info = analysis.to_dict()
     rdw = info.get("rdw") or {}
@@ -324,6 +324,8 @@ def panel_info(analysis: Analysis, name: str | None = None) -> dict:
     return {
         "label": _label(analysis, name),
         "classification": info.get("classification") or "",
+        "family": info.get("family"),
+        "type": info.get("type"),
         "lengths": info.get("design"),
         "kmin": float(info.get("kmin", analysis.kmin)),
         "eta": float(info.get("eta", analysis.eta)),
@@ -357,7 +359,9 @@ def _panel_html(info: dict, legend: list, grid_step: float, frames: int, always_
     if always_singular:
         motion_text += ("<p>This design is always singular (d2 = d3 = r2 = 0): its workspace is a sphere, with no "
                         "regular workspace and no RDW.</p>")
-    return (f"<h1>{e(info['label'])}</h1>\n<p>{e(info['classification'])}</p>\n"
+    kind = (f"<p>family {e(info['family'] or 'none (no zero length)')} &middot; "
+            f"type {e(info['type'] or 'none of B1, C, E, G, H')}</p>\n")
+    return (f"<h1>{e(info['label'])}</h1>\n<p>{e(info['classification'])}</p>\n{kind}"
             f"<h2>Lengths</h2>\n{''.join(rows)}\n"
             f"<h2>Results</h2>\n<table>{table}</table>\n"
             f"<h2>Motion</h2>\n{motion_text}\n"

@@ -206,8 +206,8 @@ def test_page_has_a_title_and_a_panel_with_the_numbers(scene, html, analysis):
     info = scene_mod.panel_info(analysis, "fig12-C")
     assert info["eta"] == pytest.approx(analysis.eta) and info["a_rdw"] == pytest.approx(analysis.rdw.edge)
     assert info["a_regular"] == pytest.approx(analysis.regular.edge) and info["rho_max"] == pytest.approx(8.0)
-    for text in ("type C (well-connected workspace)", f"{analysis.eta:.4g}", f"{analysis.rdw.edge:.4g}",
-                 f"{analysis.regular.edge:.4g}", ">8<", ">0.25<", "d2", "r2", "d4", "Pause",
+    for text in ("type C (well-connected workspace)", "family r2,d4 &middot; type C", f"{analysis.eta:.4g}",
+                 f"{analysis.rdw.edge:.4g}", f"{analysis.regular.edge:.4g}", ">8<", ">0.25<", "d2", "r2", "d4", "Pause",
                  f"squares of <span id=\"orthorobots-grid\">{scene.grid_step:g}</span> length units"):
         assert text in scene.panel, text
 

@@ -56,7 +56,7 @@ def _start_show(*extra: str) -> tuple[subprocess.Popen, str]:
     return proc, line.strip().split()[-1]
 
 
-@pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT", "SIGKILL-parent"])
+@pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT", "SIGHUP", "SIGKILL-parent"])
 def test_show_serves_on_loopback_and_leaves_nothing_behind(stop):
     proc, url = _start_show()
     try:
@@ -82,7 +82,7 @@ def test_show_serves_on_loopback_and_leaves_nothing_behind(stop):
         proc.wait(timeout=30)
         assert not _wait_gone(tree), f"left running after {stop}"
         if stop != "SIGKILL-parent":
-            assert proc.returncode in (0, 128 + signal.SIGTERM, -signal.SIGTERM), proc.returncode
+            assert proc.returncode in (0, 128 + signal.SIGTERM, 128 + signal.SIGHUP), proc.returncode
     finally:
         if proc.poll() is None:
             proc.kill()
