@@ -81,7 +81,7 @@ def page_html(title: str, panel: str, commands: list[bytes] | None = None, live:
     title : str
         Text of ``<title>`` (escaped here).
     panel : str
-        HTML of the information panel (trusted: built by :func:`orthorobots.scene.panel_html`).
+        HTML of the information panel (trusted: built by :func:`orthorobots.scene.build_scene`).
     commands : list of bytes, optional
         msgpack-encoded meshcat commands, in order (offline page only).
     live : bool

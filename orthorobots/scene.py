@@ -177,9 +177,6 @@ class Scene:
         """The self-contained page of the scene (requires the default, recording visualizer)."""
         return self.vis.static_html()
 
-    def close(self) -> None:
-        """Nothing to stop: the scene is recorded in memory (kept for compatibility)."""
-
 
 # --------------------------------------------------------------------------------------------------------- drawing
 
@@ -204,6 +201,13 @@ def _lines(vis, path: str, polylines, color, offset: float) -> int:
     if segments:
         data = np.concatenate(segments).T.astype(np.float32)
         vis[path].set_object(mg.LineSegments(mg.PointsGeometry(data), mg.LineBasicMaterial(color=value)))
+    return value
+
+
+def _lines_3d(vis, path: str, segments: np.ndarray, color) -> int:
+    value = colors.to_int(color)
+    vis[path].set_object(mg.LineSegments(mg.PointsGeometry(segments.T.astype(np.float32)),
+                                         mg.LineBasicMaterial(color=value)))
     return value
 
 
@@ -527,13 +531,6 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
                  title=title, panel=panel)
 
 
-def _lines_3d(vis, path: str, segments: np.ndarray, color) -> int:
-    value = colors.to_int(color)
-    vis[path].set_object(mg.LineSegments(mg.PointsGeometry(segments.T.astype(np.float32)),
-                                         mg.LineBasicMaterial(color=value)))
-    return value
-
-
 # --------------------------------------------------------------------------------------------------------- output
 
 
@@ -586,13 +583,13 @@ def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True
 
     scene = build_scene(analysis, frames=frames, cutaway=cutaway, name=name)
     server = MeshcatServer(host=host, port=port)
-    _LIVE.append(server)
     try:
         server.send_commands(scene.vis.window.commands())
         server.set_page(page_html(scene.title, scene.panel, live=True))
     except BaseException:
-        stop_servers()
+        server.close()
         raise
+    _LIVE.append(server)
     return server
 
 
