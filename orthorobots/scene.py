@@ -3,7 +3,8 @@ and a motion, with a page that explains itself.
 
 The scene modules are the only ones of orthorobots that import :mod:`meshcat` (this one, :mod:`orthorobots._page`
 and :mod:`orthorobots._server`); the geometry is in :mod:`orthorobots.meshes`, the motion in
-:mod:`orthorobots.motion`.
+:mod:`orthorobots.motion`, the camera's framing in :mod:`orthorobots.camera` and the panel's text in
+:mod:`orthorobots.panel` (none of which imports meshcat).
 
 The scene tree, under the visualizer's root (``/meshcat``), holds one node per object so that each can be toggled in
 the viewer's "Scene" menu (paths in :data:`PATHS`): the robot (Pinocchio's ``MeshcatVisualizer`` of the URDF
@@ -25,8 +26,6 @@ on 127.0.0.1 unless another host is asked for.
 
 from __future__ import annotations
 
-import html
-import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +36,7 @@ import pinocchio as pin
 from . import colors
 from ._page import Recorder, page_html
 from .analysis import Analysis
+from .camera import VIEW_RADIUS, fit_view
 from .meshes import (
     AZIMUTH_STEPS,
     CUTAWAY,
@@ -51,6 +51,7 @@ from .meshes import (
 )
 from .model import RobotModel, build_model
 from .motion import DEFAULT_FRAMES, home_configuration, motion
+from .panel import panel_html, panel_info
 
 with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.ioloop
     warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"zmq(\..*)?")
@@ -102,15 +103,6 @@ WORKSPACE_COLOR = colors.WORKSPACE
 OPACITY = {"workspace": 0.14, "regular": 0.3, "rdw": 0.85, "section": 0.22}
 #: Frame rate of the animation.
 FPS = 30
-#: Camera: azimuth (in the cut-away quarter), elevation above the plane z = 0, meshcat's vertical field of view,
-#: the aspect ratio (width / height) of the viewer the framing is made for, and the fraction of the view it fills.
-_CAMERA_AZIMUTH = math.radians(52.0)
-_ELEVATION = math.radians(30.0)
-_FOV = math.radians(75.0)
-_ASPECT = 1.0
-_FILL = 0.92
-#: Radius (viewer units) of the scene's bounding sphere after scaling: well inside meshcat's far plane (100).
-_VIEW_RADIUS = 5.0
 _BACKGROUND = ((0.97, 0.97, 0.98), (0.80, 0.82, 0.86))
 #: Servers started by :func:`serve`, kept until :func:`stop_servers`.
 _LIVE: list = []
@@ -239,51 +231,6 @@ def _robot_points(robot: RobotModel, viewer: MeshcatVisualizer, configurations: 
     return np.asarray(out).reshape(-1, 3)
 
 
-def _project(points: np.ndarray, position: np.ndarray) -> np.ndarray:
-    """Normalised screen coordinates ``(x, y)`` (``|x|, |y| <= 1`` in view) of a camera at ``position`` looking at
-    the origin with meshcat's field of view, for the aspect :data:`_ASPECT`."""
-    forward = -position / np.linalg.norm(position)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    v = points - position
-    depth = v @ forward
-    t = math.tan(_FOV / 2)
-    return np.column_stack([(v @ right) / depth / (t * _ASPECT), (v @ up) / depth / t])
-
-
-def _frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Shift of the points and camera position so that the points fill :data:`_FILL` of the view, centred.
-
-    meshcat 0.3.2's orbit controls look at the world origin, so the scene is moved instead of the camera's target.
-    """
-    direction = np.array([math.cos(_ELEVATION) * math.cos(_CAMERA_AZIMUTH),
-                          math.cos(_ELEVATION) * math.sin(_CAMERA_AZIMUTH), math.sin(_ELEVATION)])
-    shift = np.zeros(3)
-    distance = 2 * _VIEW_RADIUS
-    for _ in range(6):
-        lo, hi = 0.5, 200.0
-        for _ in range(50):  # smallest distance at which every point is in view (and in front of the camera)
-            mid = (lo + hi) / 2
-            pos = mid * direction
-            p = points + shift
-            if np.all((p - pos) @ (-direction) > 0.05) and np.abs(_project(p, pos)).max() <= _FILL:
-                hi = mid
-            else:
-                lo = mid
-        distance = hi
-        pos = distance * direction
-        xy = _project(points + shift, pos)
-        centre = (xy.max(axis=0) + xy.min(axis=0)) / 2
-        forward = -direction
-        right = np.cross(forward, [0.0, 0.0, 1.0])
-        right /= np.linalg.norm(right)
-        up = np.cross(right, forward)
-        t = math.tan(_FOV / 2)
-        shift -= distance * t * (centre[0] * _ASPECT * right + centre[1] * up) * 0.9
-    return shift, distance * direction
-
-
 def _set_camera(vis, position: np.ndarray) -> None:
     """Put meshcat's default camera at ``position`` (world coordinates), looking at the origin.
 
@@ -293,88 +240,6 @@ def _set_camera(vis, position: np.ndarray) -> None:
     vis["/Cameras/default"].set_transform(np.eye(4))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [float(position[0]), float(position[2]),
                                                                        float(-position[1])])
-
-
-def _label(analysis: Analysis, name: str | None) -> str:
-    """Short text naming the design: the preset's name, ``Analysis.label`` when it exists, or the type and lengths."""
-    label = getattr(analysis, "label", None)
-    if not label:
-        info = analysis.to_dict()
-        lengths = info.get("design") or {}
-        kind = f"type {info['type']}" if info.get("type") else (f"family {info['family']}" if info.get("family")
-                                                                 else "design")
-        label = kind + ": " + ", ".join(f"{k}={v:g}" for k, v in lengths.items() if v) if lengths else kind
-    return f"{name} ({label})" if name else label
-
-
-def panel_info(analysis: Analysis, name: str | None = None) -> dict:
-    """The values the information panel shows, from ``analysis.to_dict()`` (with fallbacks for missing keys).
-
-    Parameters
-    ----------
-    analysis : Analysis
-    name : str, optional
-        The preset's name (e.g. ``"fig12-C"``).
-
-    Returns
-    -------
-    dict
-        ``label``, ``classification``, ``family`` and ``type`` (str or None), ``lengths`` (dict or None), and the
-        numbers ``kmin``, ``eta``, ``a_rdw``, ``a_regular``, ``rho_max``.
-    """
-    info = analysis.to_dict()
-    rdw = info.get("rdw") or {}
-    regular = info.get("regular") or {}
-    return {
-        "label": _label(analysis, name),
-        "classification": info.get("classification") or "",
-        "family": info.get("family"),
-        "type": info.get("type"),
-        "lengths": info.get("design"),
-        "kmin": float(info.get("kmin", analysis.kmin)),
-        "eta": float(info.get("eta", analysis.eta)),
-        "a_rdw": float(rdw.get("edge", analysis.rdw.edge)),
-        "a_regular": float(regular.get("edge", analysis.regular.edge)),
-        "rho_max": float(info.get("rho_max", analysis.rho_max)),
-    }
-
-
-def _panel_html(info: dict, legend: list, grid_step: float, frames: int, always_singular: bool) -> str:
-    e = html.escape
-    rows = []
-    lengths = info["lengths"]
-    if lengths:
-        rows.append('<table class="lengths"><tr>' + "".join(f"<td>{e(k)}</td>" for k in lengths) + "</tr><tr>"
-                    + "".join(f'<td class="num">{v:.4g}</td>' for v in lengths.values()) + "</tr></table>")
-    numbers = [("k<sub>min</sub>", info["kmin"]), ("&eta; = a<sub>RDW</sub> / &rho;<sub>max</sub>", info["eta"]),
-               ("a<sub>RDW</sub> (RDW edge)", info["a_rdw"]), ("a<sub>regular</sub> (regular edge)",
-                                                               info["a_regular"]),
-               ("&rho;<sub>max</sub> (reach)", info["rho_max"])]
-    table = "".join(f'<tr><td>{k}</td><td class="num" data-key="{i}">{v:.4g}</td></tr>'
-                    for i, (k, v) in enumerate(numbers))
-    items = "".join(f'<li><span class="swatch{" line" if item["kind"] == "line" else ""}" data-key="{e(item["key"])}" '
-                    f'data-color="#{item["color"]:06x}" style="background: #{item["color"]:06x}"></span>'
-                    f'{e(item["label"])}</li>' for item in legend)
-    if frames:
-        motion_text = (f'<p><button id="orthorobots-play" type="button">Pause</button>'
-                       f"the tip runs around the RDW square ({frames} frames at {FPS} frames/s).</p>")
-    else:
-        motion_text = "<p>No motion: the RDW is empty.</p>"
-    if always_singular:
-        motion_text += ("<p>This design is always singular (d2 = d3 = r2 = 0): its workspace is a sphere, with no "
-                        "regular workspace and no RDW.</p>")
-    kind = (f"<p>family {e(info['family'] or 'none (no zero length)')} &middot; "
-            f"type {e(info['type'] or 'none of B1, C, E, G, H')}</p>\n")
-    return (f"<h1>{e(info['label'])}</h1>\n<p>{e(info['classification'])}</p>\n{kind}"
-            f"<h2>Lengths</h2>\n{''.join(rows)}\n"
-            f"<h2>Results</h2>\n<table>{table}</table>\n"
-            f"<h2>Motion</h2>\n{motion_text}\n"
-            f"<h2>Legend</h2>\n<ul class=\"legend\">{items}</ul>\n"
-            f'<p class="note">Lengths in any unit (the ratios are unitless); the grid, at the workspace\'s lowest z, '
-            f'has squares of <span id="orthorobots-grid">{grid_step:g}</span> length units. Cut-away: the quarter of '
-            f"azimuths 0&deg;&ndash;90&deg; is left out of every revolved surface (each outer layer "
-            f"{math.degrees(LAYER_STEP):g}&deg; more); the plane of the motion is at 0&deg;. Drag to orbit, scroll "
-            f"to zoom; the viewer's Controls menu toggles each object.</p>")
 
 
 def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frames: int = DEFAULT_FRAMES,
@@ -506,9 +371,9 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
     robot_points = _robot_points(robot, viewer, np.concatenate([home[None], configurations]))
     grid = grid_segments(1.05 * reach, grid_step, zmin)
     points = np.concatenate([*rims, robot_points, grid])
-    sigma = _VIEW_RADIUS / scale
+    sigma = VIEW_RADIUS / scale
     centre = np.array([0.0, 0.0, (zmin + zmax) / 2])
-    shift, position = _frame(sigma * (points - centre))
+    shift, position = fit_view(sigma * (points - centre))
     transform = np.eye(4)
     transform[:3, :3] *= sigma
     transform[:3, 3] = shift - sigma * centre
@@ -521,7 +386,8 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
 
     info = panel_info(analysis, name)
     title = f"orthorobots — {info['label']}"
-    panel = _panel_html(info, legend, grid_step, max(len(configurations) - 1, 0), design.always_singular)
+    panel = panel_html(info, legend, grid_step, max(len(configurations) - 1, 0), FPS, design.always_singular,
+                       cutaway)
     if recorder is not None:
         recorder.title, recorder.panel = title, panel
     return Scene(vis=vis, viewer=viewer, robot=robot, analysis=analysis, home=home, targets=targets,

@@ -17,6 +17,7 @@ import pytest
 import umsgpack
 from PIL import Image
 
+from orthorobots import camera as camera_mod
 from orthorobots import colors, meshes, preset
 from orthorobots import motion as motion_mod
 from orthorobots import scene as scene_mod
@@ -261,7 +262,7 @@ def test_scene_is_scaled_and_framed_for_the_camera(scene, decoded, analysis):
     assert np.allclose(position, scene.camera[1])
     assert 3.0 < np.linalg.norm(position) < 60.0  # inside meshcat's far plane (100), whatever the design's size
     sigma = scene.transform[0, 0]
-    assert sigma == pytest.approx(scene_mod._VIEW_RADIUS / np.hypot(8.0, 4.0), rel=0.02)
+    assert sigma == pytest.approx(camera_mod.VIEW_RADIUS / np.hypot(8.0, 4.0), rel=0.02)
     big = scene_mod.build_scene(analyze(preset("fig12-C").scaled(100.0), backend="closed-form", resolution=32),
                                 frames=8)
     assert np.linalg.norm(big.camera[1]) == pytest.approx(np.linalg.norm(scene.camera[1]), rel=0.05)
@@ -269,7 +270,7 @@ def test_scene_is_scaled_and_framed_for_the_camera(scene, decoded, analysis):
     phi = np.linspace(0, 2 * np.pi, 37)
     rim = np.concatenate([np.column_stack([8 * np.cos(phi), 8 * np.sin(phi), np.full(37, z)]) for z in (-4, 4)])
     world = (scene.transform @ np.column_stack([rim, np.ones(len(rim))]).T).T[:, :3]
-    xy = scene_mod._project(world, scene.camera[1])
+    xy = camera_mod.project(world, scene.camera[1])
     assert np.abs(xy).max() <= 1.0
     assert xy[:, 1].max() > 0.6 and xy[:, 1].min() < -0.6  # neither the top nor the bottom of the view is empty
 
