@@ -164,6 +164,27 @@ def test_server_dies_when_its_parent_is_killed(tmp_path):
             parent.communicate(timeout=30)
 
 
+def test_server_child_watchdog_exits_at_the_end_of_its_pipe_or_without_its_parent():
+    """The child's own guards, without the parent dying: end of the stdin pipe, and a parent pid that is not its."""
+    args = [sys.executable, "-m", "orthorobots._server", "--parent-pid"]
+    child = subprocess.Popen([*args, str(os.getpid())], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL)
+    try:
+        assert child.stdout.readline().startswith(b"zmq_url=tcp://127.0.0.1:")
+        assert child.stdout.readline().startswith(b"web_url=http://127.0.0.1:")
+        assert child.poll() is None
+        child.stdin.close()  # what the kernel does when the parent dies
+        assert child.wait(timeout=10) == 0
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait(timeout=10)
+        for stream in (child.stdin, child.stdout):
+            stream.close()
+    orphan = subprocess.run([*args, "1"], stdin=subprocess.PIPE, capture_output=True, timeout=30)
+    assert orphan.returncode == 0 and orphan.stdout == b""  # its parent is not pid 1: it leaves before serving
+
+
 def test_html_page_starts_no_server_and_leaves_nothing(tmp_path):
     out = tmp_path / "scene.html"
     proc = subprocess.Popen([*SHOW, "--html", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
