@@ -15,7 +15,8 @@ module replaces it:
   does when the parent dies, even by SIGKILL).
 
 :class:`MeshcatServer` is the parent's side: it starts the child, reads the URLs it prints, sends it commands and
-stops it.
+stops it. Once serving, the child writes nothing; set the environment variable ``ORTHOROBOTS_SERVER_LOG`` to a file
+name to keep its log (tornado's requests and errors).
 """
 
 from __future__ import annotations
