@@ -94,7 +94,10 @@ class DHWorkspace:
         self.backend = backend
         self._kinematics = None  # built on first use (a Pinocchio model for the "pinocchio" backend)
         lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
-        self.label = f"type {design.type}: {lengths}" if design.type else f"{design.family or 'general'}: {lengths}"
+        if design.type:
+            self.label = f"type {design.type}: {lengths}"
+        else:
+            self.label = f"family {design.family}: {lengths}" if design.family else f"general: {lengths}"
 
     @property
     def length_scale(self) -> float:

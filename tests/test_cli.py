@@ -62,7 +62,7 @@ def test_analyze_table_plot_and_certificate(tmp_path, capsys):
     png = tmp_path / "section.png"
     assert main(["analyze", "--preset", "fig12-C", "--plot", str(png), "--certify", "--backend", "closed-form"]) == 0
     out = capsys.readouterr().out
-    assert "eta = a_RDW / rho_max" in out and "certificate: PASSED" in out
+    assert "eta = a_RDW / rho_max" in out and "certificate (interval arithmetic): PROVED" in out
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 

@@ -215,10 +215,10 @@ def test_page_has_a_title_and_a_panel_with_the_numbers(scene, html, analysis):
 
 def test_panel_falls_back_when_keys_are_missing(analysis, monkeypatch):
     full = analysis.to_dict()
-    partial = {k: v for k, v in full.items() if k not in ("design", "family", "type", "classification")}
+    partial = {k: v for k, v in full.items() if k not in ("design", "family", "type", "classification", "label")}
     monkeypatch.setattr(type(analysis), "to_dict", lambda self: partial)
     info = scene_mod.panel_info(analysis)
-    assert info["label"] == "design" and info["lengths"] is None and info["eta"] == pytest.approx(analysis.eta)
+    assert info["label"] == analysis.label and info["lengths"] is None and info["eta"] == pytest.approx(analysis.eta)
 
 
 def test_cutaway_is_the_same_quarter_for_every_design(decoded):
