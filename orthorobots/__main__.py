@@ -288,29 +288,56 @@ def _jobs(text: str) -> int:
 
 
 def _cmd_sweep(args, parser) -> int:
-    from .sweep import failed_points, run_sweep, sweep_options
+    from .sweep import check_out_path, check_plot_path, check_resources, failed_points, run_sweep, sweep_options
 
+    if args.convert:
+        from .store import convert_npz
+
+        source, target = (Path(p) for p in args.convert)
+        if target.suffix != ".zarr":
+            raise InvalidParameter("--convert", str(target), "a NEW.zarr path for the converted store")
+        if target.exists():
+            raise InvalidParameter("--convert", str(target), "a path where nothing is yet (it is never overwritten)")
+        check_out_path(target)
+        store = convert_npz(source, target)
+        print(f"converted {source} ({store.n} points) into {target}")
+        return 0
+    if args.type is None:
+        parser.error("the following arguments are required: --type")
     options = sweep_options(args.type, grid=args.grid, value_range=args.range, kmin=args.kmin, method=args.method,
                             resolution=args.resolution, backend=args.backend)
-    out = args.out or f"runs/{args.type}.npz"
-    result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress)
-    point, eta = result.best()
+    check_resources(options, args.jobs, args.scheduler)
+    if args.out is None:
+        out = Path("runs") / f"{args.type}.zarr"
+        out.parent.mkdir(exist_ok=True)
+    else:
+        out = Path(args.out)
+    check_out_path(out)
+    if args.plot is not None:
+        check_plot_path(args.plot)
+    result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress,
+                       optimize=not args.no_optimize)
     sp = result.space
+    total = len(result.data.points)
     done = int((result.data.status == 1).sum())
-    print(f"type {sp.kind}: {done} of {len(result.data.points)} points computed, results in {out}")
-    print(f"best grid design: {sp.axes[0]} = {point[0]:.4g}, {sp.axes[1]} = {point[1]:.4g}"
-          + "".join(f", {k} = {v:g}" for k, v in sp.fixed.items()) + f"  eta = {eta:.3f}")
+    if result.computed == 0:
+        print(f"nothing to compute: all {total} points of {out} are recorded")
+    print(f"type {sp.kind}: {done} of {total} points computed, results in {out}")
+    point, eta = result.best()
+    if done:
+        print(f"best grid design: {sp.axes[0]} = {point[0]:.4g}, {sp.axes[1]} = {point[1]:.4g}"
+              + "".join(f", {k} = {v:g}" for k, v in sp.fixed.items()) + f"  eta = {eta:.3f}")
     for where, why in failed_points(result):
         print(f"failed at {where}: {why}")
-    best = None
-    if not args.no_optimize:
-        from .optimize import best_design
-
-        best = best_design(sp, options, x0=point, workers=1 if args.scheduler or args.jobs == 1 else 2)
-        print(f"optimiser (differential evolution, {best.evaluations} analyses): "
+    best = result.best_design
+    if best is not None:
+        how = "stored in the sweep, options unchanged" if result.optimizer_reused else f"{best.evaluations} analyses"
+        print(f"optimiser (differential evolution, {how}): "
               f"{sp.axes[0]} = {best.point[0]:.4g}, {sp.axes[1]} = {best.point[1]:.4g}  eta = {best.eta:.3f}")
         print("certificate:", "PASSED" if best.certificate.passed else "FAILED")
     if args.plot:
+        if not done:
+            raise OrthorobotsError(f"--plot: no point of the sweep was computed ({total} failed), no map to draw")
         from .plotting import plot_map, save_figure
 
         print(f"wrote {save_figure(plot_map(result, best), args.plot)}", file=sys.stderr)
@@ -405,17 +432,22 @@ def build_parser() -> argparse.ArgumentParser:
     from .space import SPACES
 
     p = sub.add_parser("sweep", help="eta over a type's parameter space, in parallel, resumable")
-    p.add_argument("--type", required=True, choices=list(SPACES), help="the type whose plane is swept")
+    p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required)")
     p.add_argument("--grid", type=_int_range(2, 2000), default=50,
                    help="points per axis (B1, C, E: ratios along the ratio curve); default 50")
     p.add_argument("--range", type=_range, default=(0.25, 5.0), metavar="LO:HI",
                    help="range of both axes (default 0.25:5)")
     _add_analysis_options(p, backend="closed-form", scan=False)
-    p.add_argument("--out", default=None, metavar="NPZ", help="results file (default runs/TYPE.npz); resumed")
-    p.add_argument("--plot", default=None, metavar="PNG", help="draw the iso-eta map")
-    p.add_argument("--jobs", type=_jobs, default=-1, help="workers on this machine (default -1: all cores)")
+    p.add_argument("--out", default=None, metavar="STORE.zarr",
+                   help="results store (default runs/TYPE.zarr); resumed, locked while a sweep runs")
+    p.add_argument("--plot", default=None, metavar="PNG", help="draw the iso-eta map (.png, .pdf, .svg, ...)")
+    p.add_argument("--jobs", type=_jobs, default=-1,
+                   help="workers on this machine, at most its cores (default -1: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster (tcp://host:port)")
-    p.add_argument("--no-optimize", action="store_true", help="skip the differential-evolution search")
+    p.add_argument("--no-optimize", action="store_true",
+                   help="skip the differential-evolution search (its answer is otherwise kept in the store)")
+    p.add_argument("--convert", nargs=2, default=None, metavar=("OLD.npz", "NEW.zarr"),
+                   help="convert an old .npz results file into a zarr store and exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep, parser=p)
 

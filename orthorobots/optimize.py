@@ -38,6 +38,24 @@ class BestDesign:
     def eta(self) -> float:
         return self.analysis.eta
 
+    def to_record(self) -> dict:
+        """What a sweep store keeps of this answer (JSON): the point, eta and the number of analyses."""
+        return {"point": [float(v) for v in self.point], "eta": float(self.eta), "evaluations": self.evaluations}
+
+    @classmethod
+    def from_record(cls, record: dict, sp: ParameterSpace, options: dict) -> BestDesign:
+        """The answer rebuilt from :meth:`to_record`: one analysis of the stored point (not a new search)."""
+        point = (float(record["point"][0]), float(record["point"][1]))
+        analysis = _analyze(sp, point, options)
+        return cls(point=point, analysis=analysis, certificate=certify(analysis),
+                   evaluations=int(record["evaluations"]))
+
+
+def _analyze(sp: ParameterSpace, point, options: dict) -> Analysis:
+    o = options
+    return analyze(sp.design(*point), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
+                   backend=o["backend"])
+
 
 class _Objective:
     """Picklable ``-eta`` of a point of the search box (an angle for scale-invariant types)."""
@@ -82,7 +100,5 @@ def best_design(sp: ParameterSpace, options: dict, seed: int = 0, maxiter: int =
                                     polish=False, workers=workers, updating="deferred" if workers != 1 else "immediate",
                                     x0=x0, init="sobol" if not sp.scale_invariant else "latinhypercube")
     point = objective.point(np.atleast_1d(result.x))
-    o = options
-    analysis = analyze(sp.design(*point), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
-                       backend=o["backend"])
+    analysis = _analyze(sp, point, options)
     return BestDesign(point=point, analysis=analysis, certificate=certify(analysis), evaluations=int(result.nfev))

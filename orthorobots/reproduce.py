@@ -87,7 +87,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
     rows, bests = [], {}
     for kind, sp in SPACES.items():
         options = sweep_options(kind, grid=ratios if sp.scale_invariant else grid, resolution=resolution)
-        result: SweepResult = run_sweep(options, out / "sweeps" / f"{kind}.npz", jobs=jobs, progress=progress)
+        result: SweepResult = run_sweep(options, out / "sweeps" / f"{kind}.zarr", jobs=jobs, progress=progress)
         point, grid_eta = result.best()
         best: BestDesign = best_design(sp, options, x0=point, workers=1 if jobs == 1 else 2,
                                        maxiter=optimizer_iterations)

@@ -1,30 +1,45 @@
 """Sweeps of eta over a type's parameter space: parallel (joblib; Dask for clusters), resumable, with progress.
 
-Each point of the grid is one :func:`~orthorobots.analysis.analyze`; results go to a
-:class:`~orthorobots.store.SweepFile` after every finished chunk, so an interrupted run keeps everything it
-computed and the same command computes only what is missing.
+Each point of the grid is one :func:`~orthorobots.analysis.analyze`.  Results go to a chunked zarr store
+(:class:`~orthorobots.store.SweepStore`): every task is one chunk of the store, and the worker that computes it
+writes it (values first, status last), returning only a small summary.  So an interrupted run keeps every chunk it
+finished, the same command computes only what is missing, and two tasks never write the same chunk.  A lock beside
+the store (``OUT.lock``) keeps a second sweep off the same store while one runs.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import shutil
 import sys
-from collections.abc import Callable
-from dataclasses import dataclass
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from joblib import Parallel, delayed
 
 from . import __version__
 from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, analyze, check_options
 from .design import Design
-from .exceptions import InvalidParameter
+from .exceptions import InvalidParameter, OrthorobotsError
 from .space import DEFAULT_RANGE, ParameterSpace, space
-from .store import DONE, FAILED, SweepFile
+from .store import DONE, FAILED, MAX_ERROR, PENDING, SweepFile, SweepStore
 
-__all__ = ["SweepResult", "evaluate_design", "run_sweep", "sweep_options"]
+__all__ = ["SweepResult", "available_cores", "check_out_path", "check_plot_path", "check_resources",
+           "evaluate_design", "failed_points", "run_sweep", "sweep_options"]
 
 DEFAULT_GRID = 50
+#: Fraction of the machine's physical memory a sweep may plan to use.
+MEMORY_FRACTION = 0.75
+# Memory model (measured with the closed-form backend, see docs/notes-store.md): the client holds about this many
+# bytes per design (points, status, pending indices, and the arrays and map grids of a figure), and one analysis
+# needs a fixed part plus a part per cell of the resolution x resolution section grid.
+_CLIENT_BYTES_PER_DESIGN = 200
+_ANALYSIS_FIXED_BYTES = 120e6
+_ANALYSIS_BYTES_PER_CELL = 1300
 
 
 def evaluate_design(design: Design, options: dict) -> tuple[float, float, tuple[float, float]]:
@@ -34,34 +49,91 @@ def evaluate_design(design: Design, options: dict) -> tuple[float, float, tuple[
     return result.eta, result.regular_ratio, result.rdw.center
 
 
-def _run_chunk(indices, points, sp: ParameterSpace, options: dict, evaluate: Callable) -> list:
-    out = []
-    for i, (x, y) in zip(indices, points, strict=True):
+def _chunk_task(path: str, k: int, sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
+    """Compute the pending designs of store chunk ``k`` and write the chunk; return a summary.
+
+    Runs in a worker (loky process or Dask worker); the summary is ``{"chunk", "done", "failed", "best_eta",
+    "best_index", "pid"}`` with the counts of the designs computed here.
+    """
+    store = SweepStore.open(path, writable=True)
+    start, _ = store.chunk_range(k)
+    values = store.read_chunk(k)
+    values["error"] = np.asarray(values["error"], dtype=object)
+    done = failed = 0
+    best_eta, best_index = -math.inf, -1
+    for j in np.flatnonzero(values["status"] == PENDING):
+        x, y = values["points"][j]
         try:
             eta, ratio, center = evaluate(sp.design(x, y), options)
-            out.append((int(i), float(eta), float(ratio), tuple(map(float, center)), None))
+            values["eta"][j], values["regular_ratio"][j] = float(eta), float(ratio)
+            values["rdw_center"][j] = [float(c) for c in center]
+            values["status"][j] = DONE
+            done += 1
+            if float(eta) > best_eta:
+                best_eta, best_index = float(eta), start + int(j)
         except Exception as error:  # a failing point is recorded with its reason; the sweep goes on
-            out.append((int(i), np.nan, np.nan, (np.nan, np.nan), f"{type(error).__name__}: {error}"))
-    return out
+            values["status"][j] = FAILED
+            values["error"][j] = " ".join(f"{type(error).__name__}: {error}".split())[:MAX_ERROR]
+            failed += 1
+    if done or failed:
+        store.write_chunk(k, values)
+    return {"chunk": k, "done": done, "failed": failed, "best_eta": best_eta, "best_index": best_index,
+            "pid": os.getpid()}
 
 
-@dataclass(frozen=True)
 class SweepResult:
-    """A finished (or partly finished) sweep: the space, the file contents and where they are."""
+    """A finished (or partly finished) sweep: the space, its store and what this run did.
 
-    space: ParameterSpace
-    data: SweepFile
-    path: Path | None
+    Attributes
+    ----------
+    space : ParameterSpace
+    path : pathlib.Path or None
+        The store (None for a sweep run without ``out``, whose results are only in :attr:`data`).
+    computed : int
+        Designs computed by this run (0: nothing was left to compute).
+    writers : frozenset of int
+        Process ids of the workers that wrote chunks in this run.
+    best_design : BestDesign or None
+        The optimiser's answer, when the run was asked for it.
+    optimizer_reused : bool
+        True when :attr:`best_design` was read from the store instead of searched for again.
+    """
+
+    def __init__(self, space: ParameterSpace, path: Path | None, provenance: dict, computed: int = 0,
+                 writers: frozenset = frozenset(), data: SweepFile | None = None, best_design=None,
+                 optimizer_reused: bool = False) -> None:
+        self.space, self.path, self.provenance = space, path, provenance
+        self.computed, self.writers = computed, writers
+        self.best_design, self.optimizer_reused = best_design, optimizer_reused
+        if data is not None:
+            self.__dict__["data"] = data
+
+    @cached_property
+    def data(self) -> SweepFile:
+        """Every array of the store, in memory (read on first use)."""
+        return SweepStore.open(self.path).load()
 
     @property
     def options(self) -> dict:
-        return self.data.provenance["options"]
+        return self.provenance["options"]
 
     def best(self) -> tuple[np.ndarray, float]:
-        """The grid point with the largest eta and its eta."""
-        eta = np.where(self.data.status == DONE, self.data.eta, -np.inf)
-        i = int(np.argmax(eta))
-        return self.data.points[i], float(eta[i])
+        """The grid point with the largest eta and its eta (``-inf`` if no point was computed)."""
+        if "data" in self.__dict__ or self.path is None:
+            status, eta = self.data.status, self.data.eta
+
+            def point_of(i):
+                return self.data.points[i]
+        else:  # status and eta only
+            store = SweepStore.open(self.path)
+            status, eta = store.status(), store.read("eta")
+
+            def point_of(i):
+                return store.read("points", slice(i, i + 1))[0]
+        values = np.where(status == DONE, eta, -np.inf)
+        i = int(np.argmax(values))
+        point = point_of(i)
+        return point, float(values[i])
 
     def eta_map(self, grid: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x, y, eta)`` on a ``grid x grid`` mesh of the plane (NaN where not allowed or not computed).
@@ -77,7 +149,11 @@ class SweepResult:
         if self.space.scale_invariant:
             phi = np.arctan2(self.data.points[done, 1], self.data.points[done, 0])
             order = np.argsort(phi)
-            eta = np.interp(np.arctan2(yy, xx), phi[order], self.data.eta[done][order], left=np.nan, right=np.nan)
+            if len(phi):
+                eta = np.interp(np.arctan2(yy, xx), phi[order], self.data.eta[done][order], left=np.nan,
+                                right=np.nan)
+            else:
+                eta = np.full(xx.shape, np.nan)
         else:
             eta = np.full(xx.shape, np.nan)
             step = (hi - lo) / (grid - 1)
@@ -102,76 +178,279 @@ def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE
             "resolution": resolution, "backend": backend}
 
 
+# -- limits of the machine ------------------------------------------------------------------------------------------
+def available_cores() -> int:
+    """Cores this process may run on (``os.sched_getaffinity``)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _physical_memory() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 0
+
+
+def check_resources(options: dict, jobs: int, scheduler: str | None = None) -> int:
+    """Refuse a sweep this machine cannot run; return the number of local workers.
+
+    ``jobs`` above :func:`available_cores` is refused (not capped); ``-1`` means all of them.  The memory the sweep
+    would need here (client arrays, plus one analysis at the sweep's resolution per local worker) is estimated and
+    refused above :data:`MEMORY_FRACTION` of the physical memory.
+
+    Raises
+    ------
+    InvalidParameter
+        ``jobs``, ``grid`` or ``resolution``, with the limit.
+    """
+    cores = available_cores()
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
+        raise InvalidParameter("jobs", jobs, "-1 (all cores) or a count >= 1")
+    if jobs > cores:
+        raise InvalidParameter("jobs", jobs, f"at most the {cores} cores this process may use (or -1 for all)")
+    workers = cores if jobs == -1 else jobs
+    local_workers = 0 if scheduler is not None else workers
+    grid, resolution = options["grid"], options["resolution"]
+    n = grid if space(options["type"]).scale_invariant else grid * grid
+    client = n * _CLIENT_BYTES_PER_DESIGN
+    analysis = _ANALYSIS_FIXED_BYTES + _ANALYSIS_BYTES_PER_CELL * resolution**2
+    need = client + max(local_workers, 1) * analysis
+    memory = _physical_memory()
+    if memory and need > MEMORY_FRACTION * memory:
+        gib = 2.0**30
+        text = (f"the sweep would need about {need / gib:.1f} GiB here (estimate: {n} designs, "
+                f"{max(local_workers, 1)} analyses of {resolution}x{resolution} at once), more than "
+                f"{MEMORY_FRACTION:.0%} of this machine's {memory / gib:.1f} GiB")
+        if client > analysis * max(local_workers, 1):
+            raise InvalidParameter("grid", grid, text + "; use a smaller --grid")
+        raise InvalidParameter("resolution", resolution, text + "; use a lower --resolution or fewer --jobs")
+    return workers
+
+
+# -- output paths ---------------------------------------------------------------------------------------------------
+def _check_parent(name: str, path: Path) -> None:
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InvalidParameter(name, str(path), f"a path in a folder ({parent} is a file)")
+            break
+    if not path.parent.is_dir():
+        raise InvalidParameter(name, str(path), f"a path in an existing folder ({path.parent} does not exist)")
+    if not os.access(path.parent, os.W_OK):
+        raise InvalidParameter(name, str(path), f"a path in a folder you may write ({path.parent} is not)")
+
+
+def check_out_path(out: str | Path) -> Path:
+    """Check ``sweep --out`` before computing: a ``.zarr`` store to create in an existing folder, or an existing
+    sweep store (checked by :meth:`SweepStore.open`).  Raises :class:`InvalidParameter` / :class:`StoreError`."""
+    if str(out) == "":
+        raise InvalidParameter("--out", "", "a path ending in .zarr")
+    path = Path(out)
+    if path.suffix == ".npz" and path.is_file():
+        raise InvalidParameter("--out", str(path), "a .zarr store; convert this old .npz results file first with "
+                               f"orthorobots sweep --convert {path} {path.with_suffix('.zarr')}")
+    if path.suffix != ".zarr":
+        raise InvalidParameter("--out", str(path), "a path ending in .zarr (a zarr directory store)")
+    _check_parent("--out", path)
+    if os.path.lexists(path):
+        SweepStore.open(path)  # refuses a file, an empty or foreign folder, a damaged store
+    return path
+
+
+def check_plot_path(plot: str | Path) -> Path:
+    """Check ``--plot`` before computing: a file name with an image suffix matplotlib writes, in an existing
+    folder, not a folder itself."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    if str(plot) == "":
+        raise InvalidParameter("--plot", "", "a file name such as map.png")
+    path = Path(plot)
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in formats:
+        raise InvalidParameter("--plot", str(path), f"a file name ending in one of .{', .'.join(formats)}")
+    if path.is_dir():
+        raise InvalidParameter("--plot", str(path), "a file name, not a folder")
+    _check_parent("--plot", path)
+    return path
+
+
+# -- the lock -------------------------------------------------------------------------------------------------------
+@contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    """Hold ``PATH.lock`` (filelock) for the duration; refuse if another process holds it."""
+    from filelock import FileLock, Timeout
+
+    lock_path = Path(f"{path}.lock")
+    lock = FileLock(str(lock_path), timeout=0)
+    try:
+        lock.acquire()
+    except Timeout:
+        try:
+            owner = lock_path.read_text().strip()
+        except OSError:
+            owner = ""
+        who = f" (pid {owner})" if owner.isdigit() else ""
+        raise OrthorobotsError(f"{path} is being written by another sweep{who}; wait for it to finish or "
+                               "choose another --out") from None
+    try:
+        try:
+            lock_path.write_text(str(os.getpid()))
+        except OSError:
+            pass
+        yield
+    finally:
+        lock.release()
+
+
+def _provenance(sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
+    return {"package": "orthorobots", "version": __version__, "options": options,
+            "evaluate": f"{evaluate.__module__}.{evaluate.__qualname__}",
+            "note": ("scale-invariant type: points are the ratio curve (angles at radius HI)"
+                     if sp.scale_invariant else "grid nodes of [LO, HI]^2 allowed for the type")}
+
+
+def _open_or_create(path: Path, sp: ParameterSpace, options: dict, provenance: dict,
+                    chunk: int | None) -> SweepStore:
+    """The store at ``path``, checked against ``provenance``; created (atomically, by a rename) if absent."""
+    if os.path.lexists(path):
+        store = SweepStore.open(path, writable=True)
+        prov = store.provenance
+        if prov.get("options") != options or prov.get("evaluate") != provenance["evaluate"]:
+            raise InvalidParameter("out", str(path), "a results file of the same sweep options to resume "
+                                   f"(this one was made with {prov.get('options')}, evaluate "
+                                   f"{prov.get('evaluate')}); choose another --out or delete the store")
+        store.verify()
+        return store
+    for stale in path.parent.glob(f".{path.name}.creating-*"):  # left by a run killed while creating (we hold
+        shutil.rmtree(stale, ignore_errors=True)                # the lock, so nobody else is creating)
+    lo, hi = options["range"]
+    tmp = path.parent / f".{path.name}.creating-{os.getpid()}"
+    SweepStore.create(tmp, sp.grid_points(options["grid"], lo, hi), provenance, chunk=chunk)
+    os.rename(tmp, path)
+    return SweepStore.open(path, writable=True)
+
+
 def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, scheduler: str | None = None,
-              progress: bool = True, chunk: int = 4, evaluate: Callable = evaluate_design) -> SweepResult:
-    """Evaluate every pending point of a sweep, writing ``out`` after each finished chunk.
+              progress: bool = True, chunk: int | None = None, evaluate: Callable = evaluate_design,
+              optimize: bool | dict = False) -> SweepResult:
+    """Evaluate every pending point of a sweep; each task writes its chunk of the store at ``out``.
 
     Parameters
     ----------
     options : dict
         From :func:`sweep_options`.
     out : path, optional
-        Results file (``.npz``). If it exists and was made with the same options, only the points it lacks are
-        computed; if it was made with other options, :class:`InvalidParameter` is raised.
+        Sweep store (a ``.zarr`` folder; parent folders are created).  If it exists and was made with the same
+        options and evaluate function, only the points it lacks are computed; otherwise :class:`InvalidParameter`.
+        Without ``out`` the sweep runs in a temporary store and the results are returned in memory.
     jobs : int
-        joblib workers on this machine (-1: all cores). Ignored with ``scheduler``.
+        joblib (loky) workers on this machine: -1 for all cores, at most :func:`available_cores`.  With
+        ``scheduler`` only the memory check uses it.
     scheduler : str, optional
-        Address of a Dask distributed scheduler: the same tasks run on that cluster.
+        Address of a Dask distributed scheduler: the chunk tasks run on its workers, which write the store
+        themselves (they must reach ``out`` at the same path).
     progress : bool
-        Show a progress bar (only when standard error is a terminal).
-    chunk : int
-        Designs per task.
+        Show a progress bar of designs done (only when standard error is a terminal).
+    chunk : int, optional
+        Designs per store chunk (= per task) for a new store (default :func:`~orthorobots.store.default_chunk`);
+        an existing store keeps its own.
     evaluate : callable
         ``evaluate(design, options) -> (eta, regular_ratio, rdw_center)``; must be picklable for parallel runs.
+    optimize : bool or dict
+        Also find the best design with :func:`~orthorobots.optimize.best_design` (a dict gives its ``seed``,
+        ``maxiter``, ``popsize``, ``workers``).  Its answer is kept in the store with those options and the grid
+        point that seeds it, and reused (one analysis, no search) when they match.
+
+    Raises
+    ------
+    InvalidParameter
+        Bad ``jobs``, a sweep too large for the machine, or a store of other options.
+    StoreError
+        A damaged or foreign store (never written to).
+    OrthorobotsError
+        Another sweep holds the store's lock.
     """
     sp = space(options["type"])
-    lo, hi = options["range"]
-    points = sp.grid_points(options["grid"], lo, hi)
-    provenance = {"package": "orthorobots", "version": __version__, "options": options,
-                  "evaluate": f"{evaluate.__module__}.{evaluate.__qualname__}",
-                  "note": ("scale-invariant type: points are the ratio curve (angles at radius HI)"
-                           if sp.scale_invariant else "grid nodes of [LO, HI]^2 allowed for the type")}
-    path = Path(out) if out is not None else None
-    data = None
-    if path is not None and path.exists():
-        data = SweepFile.load(path)
-        if data.provenance.get("options") != options or data.provenance.get("evaluate") != provenance["evaluate"]:
-            raise InvalidParameter("out", str(path), "a results file of the same sweep options to resume "
-                                   f"(this one was made with {data.provenance.get('options')}); "
-                                   "choose another --out or delete the file")
-    if data is None:
-        data = SweepFile.new(points, provenance)
-    pending = data.pending
-    if len(pending):
-        chunks = [pending[i:i + chunk] for i in range(0, len(pending), chunk)]
-        tasks = (delayed(_run_chunk)(c, data.points[c], sp, options, evaluate) for c in chunks)
+    workers = check_resources(options, jobs, scheduler)
+    provenance = _provenance(sp, options, evaluate)
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="orthorobots-sweep-") as tmp:
+            result = run_sweep(options, Path(tmp) / "sweep.zarr", jobs, scheduler, progress, chunk, evaluate,
+                               optimize)
+            result.data  # noqa: B018 - read into memory before the store goes
+            result.path = None
+            return result
+    path = Path(out).absolute()
+    if path.suffix == ".npz":
+        raise InvalidParameter("out", str(out), "a .zarr store (old .npz files: convert them with "
+                               "orthorobots sweep --convert OLD.npz NEW.zarr)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with _locked(path):
+        store = _open_or_create(path, sp, options, provenance, chunk)
+        status = store.status()
+        pending = np.flatnonzero(status == PENDING)
+        chunks = np.unique(pending // store.chunk)
+        computed, writers = 0, set()
+        if len(chunks):
+            computed, writers = _compute(store, chunks, len(pending), sp, options, evaluate, workers, scheduler,
+                                         progress)
+        result = SweepResult(space=sp, path=path, provenance=store.provenance, computed=computed,
+                             writers=frozenset(writers))
+        if optimize:
+            _optimize(result, store, optimize if isinstance(optimize, dict) else {}, workers)
+        return result
 
-        def consume(results):
-            from tqdm.auto import tqdm
 
-            bar = tqdm(total=len(pending), unit="design", desc=f"sweep {options['type']}",
-                       disable=not (progress and sys.stderr.isatty()), file=sys.stderr)
-            with bar:
-                for rows in results:
-                    for i, eta, ratio, center, error in rows:
-                        data.record(i, eta, ratio, center, error)
-                    if path is not None:
-                        data.save(path)
-                    bar.update(len(rows))
+def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, sp: ParameterSpace, options: dict,
+             evaluate: Callable, workers: int, scheduler: str | None, progress: bool) -> tuple[int, set]:
+    from tqdm.auto import tqdm
 
-        if scheduler is not None:
-            from .cluster import dask_backend
+    arguments = [(str(store.path), int(k), sp, options, evaluate) for k in chunks]
+    if scheduler is not None:
+        from .cluster import map_unordered
 
-            with dask_backend(scheduler):
-                consume(Parallel(return_as="generator_unordered")(tasks))
-        else:
-            consume(Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks))
-    if path is not None and (len(pending) or not path.exists()):
-        data.save(path)
-    return SweepResult(space=sp, data=data, path=path)
+        summaries = map_unordered(scheduler, _chunk_task, arguments)
+    else:
+        from joblib import Parallel, delayed
+
+        n_jobs = min(workers, len(arguments))
+        summaries = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+            delayed(_chunk_task)(*args) for args in arguments)
+    computed, writers = 0, set()
+    bar = tqdm(total=n_pending, unit="design", desc=f"sweep {options['type']}",
+               disable=not (progress and sys.stderr.isatty()), file=sys.stderr)
+    with bar:
+        for summary in summaries:
+            computed += summary["done"] + summary["failed"]
+            writers.add(summary["pid"])
+            bar.update(summary["done"] + summary["failed"])
+    return computed, writers
+
+
+def _optimize(result: SweepResult, store: SweepStore, settings: dict, workers: int) -> None:
+    from .optimize import BestDesign, best_design
+
+    settings = {"seed": 0, "maxiter": 30, "popsize": 10, "workers": 1 if workers == 1 else 2, **settings}
+    point, _ = result.best()
+    key = {"options": result.options, "version": __version__, "x0": [float(v) for v in point], **settings}
+    stored = store.get_attr("optimizer")
+    if isinstance(stored, dict) and stored.get("key") == key and isinstance(stored.get("result"), dict):
+        try:
+            result.best_design = BestDesign.from_record(stored["result"], result.space, result.options)
+            result.optimizer_reused = True
+            return
+        except (KeyError, TypeError, ValueError, IndexError):
+            pass  # a malformed record: search again
+    result.best_design = best_design(result.space, result.options, x0=point, **settings)
+    store.set_attr("optimizer", {"key": key, "result": result.best_design.to_record()})
 
 
 def failed_points(result: SweepResult) -> list[tuple[tuple[float, float], str]]:
     """The points that failed and why."""
-    idx = np.flatnonzero(result.data.status == FAILED)
-    return [(tuple(result.data.points[i]), str(result.data.error[i])) for i in idx]
+    data = result.data
+    return [(tuple(float(v) for v in data.points[i]), data.errors.get(int(i), ""))
+            for i in np.flatnonzero(data.status == FAILED)]
