@@ -306,7 +306,10 @@ def _cmd_sweep(args, parser) -> int:
         parser.error("the following arguments are required: --type")
     options = sweep_options(args.type, grid=args.grid, value_range=args.range, kmin=args.kmin, method=args.method,
                             resolution=args.resolution, backend=args.backend)
-    check_resources(options, args.jobs, args.scheduler)
+    try:
+        check_resources(options, args.jobs, args.scheduler)
+    except InvalidParameter as error:  # name the option as the user spells it
+        raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
     if args.out is None:
         out = Path("runs") / f"{args.type}.zarr"
         out.parent.mkdir(exist_ok=True)
@@ -338,6 +341,8 @@ def _cmd_sweep(args, parser) -> int:
     if args.plot:
         if not done:
             raise OrthorobotsError(f"--plot: no point of the sweep was computed ({total} failed), no map to draw")
+        if not eta > 0:
+            raise OrthorobotsError(f"--plot: eta = 0 at every computed point ({done}), no iso-eta map to draw")
         from .plotting import plot_map, save_figure
 
         print(f"wrote {save_figure(plot_map(result, best), args.plot)}", file=sys.stderr)

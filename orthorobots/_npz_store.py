@@ -1,4 +1,8 @@
-"""The results file of a sweep: a ``.npz`` written atomically, with its provenance.
+"""The previous results file of a sweep (before the zarr store): a ``.npz`` rewritten whole, atomically.
+
+Kept importable for ``scripts/bench_store.py`` (bytes written per point, old against new) and as the reference of
+the format :meth:`orthorobots.store.SweepFile.load` still reads and :func:`orthorobots.store.convert_npz` converts.
+Not used by sweeps any more.
 
 Arrays: ``points (n, 2)``, ``eta (n,)``, ``regular_ratio (n,)``, ``rdw_center (n, 2)``, ``status (n,)``
 (0 pending, 1 done, 2 failed), ``error (n,)`` (the reason a point failed) and ``provenance`` (a JSON string).
