@@ -14,6 +14,8 @@ import os
 import shutil
 import sys
 import tempfile
+import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import cached_property
@@ -49,12 +51,37 @@ def evaluate_design(design: Design, options: dict) -> tuple[float, float, tuple[
     return result.eta, result.regular_ratio, result.rdw.center
 
 
-def _chunk_task(path: str, k: int, sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
+_WATCHDOG: list[threading.Thread] = []
+
+
+def _watch_parent(client: int) -> None:
+    """In a local worker process (a child of the sweep's process ``client``): end this process when the client is
+    gone (killed, or ended by a signal that skipped joblib's clean-up), so that no worker outlives its sweep.
+
+    Chunk files are written whole under a temporary name, so ending at any moment loses nothing written."""
+    if _WATCHDOG or os.getpid() == client or os.getppid() != client:
+        return
+
+    def watch() -> None:
+        while os.getppid() == client:
+            time.sleep(0.5)
+        os._exit(1)
+
+    thread = threading.Thread(target=watch, name="orthorobots-parent-watchdog", daemon=True)
+    thread.start()
+    _WATCHDOG.append(thread)
+
+
+def _chunk_task(path: str, k: int, sp: ParameterSpace, options: dict, evaluate: Callable,
+                client: int | None = None) -> dict:
     """Compute the pending designs of store chunk ``k`` and write the chunk; return a summary.
 
     Runs in a worker (loky process or Dask worker); the summary is ``{"chunk", "done", "failed", "best_eta",
-    "best_index", "pid"}`` with the counts of the designs computed here.
+    "best_index", "pid"}`` with the counts of the designs computed here.  ``client`` (the pid of the sweep's
+    process) starts :func:`_watch_parent` in local worker processes.
     """
+    if client is not None:
+        _watch_parent(client)
     store = SweepStore.open(path, writable=True)
     start, _ = store.chunk_range(k)
     values = store.read_chunk(k)
@@ -419,7 +446,7 @@ def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, sp: Paramete
 
         n_jobs = min(workers, len(arguments))
         summaries = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-            delayed(_chunk_task)(*args) for args in arguments)
+            delayed(_chunk_task)(*args, client=os.getpid()) for args in arguments)
     computed, writers = 0, set()
     bar = tqdm(total=n_pending, unit="design", desc=f"sweep {options['type']}",
                disable=not (progress and sys.stderr.isatty()), file=sys.stderr)

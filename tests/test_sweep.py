@@ -177,6 +177,7 @@ def _done(path: Path) -> int:
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_killed_sweep_resumes_to_the_uninterrupted_result(tmp_path, jobs):
+    psutil = pytest.importorskip("psutil")
     cmd = [*CLI, "--type", "G", "--grid", "12", "--resolution", "24", "--jobs", str(jobs), "--no-optimize",
            "--no-progress"]
     killed = tmp_path / "killed.zarr"
@@ -184,9 +185,12 @@ def test_killed_sweep_resumes_to_the_uninterrupted_result(tmp_path, jobs):
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and _done(killed) < 12:
         time.sleep(0.02)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert len(children) >= (2 if jobs == 2 else 0)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    time.sleep(0.5)  # loky workers notice their parent's death and stop
+    _, alive = psutil.wait_procs(children, timeout=20)  # the workers see their parent gone and stop
+    assert not alive, [p.cmdline() for p in alive]
     partial = SweepStore.open(killed).status()  # never corrupt
     assert 12 <= np.sum(partial == DONE) < len(partial), "the run must be killed part-way"
     resumed = subprocess.run([*cmd, "--out", str(killed)], check=True, capture_output=True, text=True)
