@@ -110,8 +110,10 @@ class SweepStore:
         return cls(path, group, "r+")
 
     @classmethod
-    def open(cls, path: str | Path, writable: bool = False) -> SweepStore:
+    def open(cls, path: str | Path, writable: bool = False, check: bool = True) -> SweepStore:
         """Open and validate an existing store; ``writable`` opens it for :meth:`write_chunk` and attributes.
+
+        ``check=False`` skips the validation (for the tasks of a sweep whose client validated the store).
 
         Raises
         ------
@@ -121,6 +123,8 @@ class SweepStore:
         """
         zarr = _zarr()
         path = Path(path)
+        if not check:
+            return cls(path, zarr.open_group(str(path), mode="r+" if writable else "r"), "r+" if writable else "r")
         if not path.is_dir():
             raise StoreError(path, "is not a sweep store (a .zarr folder)" if path.exists() else "does not exist")
         if not (path / "zarr.json").is_file():

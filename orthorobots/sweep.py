@@ -82,7 +82,7 @@ def _chunk_task(path: str, k: int, sp: ParameterSpace, options: dict, evaluate: 
     """
     if client is not None:
         _watch_parent(client)
-    store = SweepStore.open(path, writable=True)
+    store = SweepStore.open(path, writable=True, check=False)  # the client checked it
     start, _ = store.chunk_range(k)
     values = store.read_chunk(k)
     values["error"] = np.asarray(values["error"], dtype=object)

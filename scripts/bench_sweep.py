@@ -1,10 +1,10 @@
 """Benchmark: sweep throughput (designs per second) with 1 and 2 joblib workers and with a Dask LocalCluster of 1
 and 2 workers, the speed-ups against one worker, and whether all runs give identical results.
 
-Every run is a fresh sweep into its own zarr store (the workers write their chunks).  The joblib times include
-starting the loky workers (this process is warmed up by a 2 x 2 sweep first); the Dask times do not include
-starting the cluster (127.0.0.1, no dashboard), which is started before the clock.  Cores are shared: run it on an
-otherwise idle machine.
+Every run is a fresh sweep into its own zarr store (the workers write their chunks), timed after a 2 x 2 warm-up
+sweep with the same workers (its time, which includes starting the workers and their imports, is printed beside);
+the Dask LocalCluster (127.0.0.1, no dashboard) is started before the warm-up.  Cores are shared: the load average
+is printed; run it on an otherwise idle machine.
 
 Usage::
 
@@ -15,6 +15,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -25,10 +26,19 @@ from orthorobots.cluster import local_cluster
 from orthorobots.sweep import available_cores, run_sweep, sweep_options
 
 
-def _timed(options, out: Path, **kwargs):
+def _timed(options, folder: Path, name: str, repeat: int, **kwargs):
+    """The result and the best of ``repeat`` wall times of a fresh sweep, after a 2 x 2 warm-up sweep (whose time,
+    which includes starting and importing in the workers, is returned too)."""
     start = time.perf_counter()
-    result = run_sweep(options, out, progress=False, **kwargs)
-    return result, time.perf_counter() - start
+    run_sweep(sweep_options(options["type"], grid=2, resolution=options["resolution"]), folder / f"{name}-warm.zarr",
+              progress=False, chunk=1, **kwargs)  # 4 tasks of 1 design: every worker starts
+    warm = time.perf_counter() - start
+    times = []
+    for i in range(repeat):
+        start = time.perf_counter()
+        result = run_sweep(options, folder / f"{name}-{i}.zarr", progress=False, **kwargs)
+        times.append(time.perf_counter() - start)
+    return result, min(times), warm
 
 
 def main() -> None:
@@ -36,35 +46,38 @@ def main() -> None:
     parser.add_argument("--type", default="H")
     parser.add_argument("--grid", type=int, default=12)
     parser.add_argument("--resolution", type=int, default=64)
+    parser.add_argument("--repeat", type=int, default=2, help="timed runs per configuration (the best is kept)")
     parser.add_argument("--check", action="store_true", help="a 4 x 4 grid at resolution 24, with assertions")
     args = parser.parse_args()
     grid, resolution = (4, 24) if args.check else (args.grid, args.resolution)
     options = sweep_options(args.type, grid=grid, resolution=resolution)
     workers = [w for w in (1, 2) if w <= available_cores()]
-    run_sweep(sweep_options(args.type, grid=2, resolution=resolution), None, jobs=1, progress=False)  # warm-up
+    load = os.getloadavg()
+    repeat = 1 if args.check else args.repeat
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for jobs in workers:
-            runs[("joblib", jobs)] = _timed(options, folder / f"joblib-{jobs}.zarr", jobs=jobs)
+            runs[("joblib", jobs)] = _timed(options, folder, f"joblib-{jobs}", repeat, jobs=jobs)
         for n in workers:
             with local_cluster(n) as cluster:
-                runs[("dask", n)] = _timed(options, folder / f"dask-{n}.zarr", scheduler=cluster.scheduler_address)
-        data = {key: result.data for key, (result, _) in runs.items()}
+                runs[("dask", n)] = _timed(options, folder, f"dask-{n}", repeat, scheduler=cluster.scheduler_address)
+        data = {key: result.data for key, (result, _, _) in runs.items()}
     reference = data[("joblib", 1)]
     same = all(np.array_equal(d.status, reference.status) and np.array_equal(d.eta, reference.eta, equal_nan=True)
                and np.array_equal(d.rdw_center, reference.rdw_center, equal_nan=True) for d in data.values())
     n = len(reference.points)
-    print(f"type {args.type}, {n} designs, resolution {resolution}, identical results: {same}")
-    print("| scheduler | workers | designs / s | speed-up |")
-    print("|---|---|---|---|")
-    for (kind, w), (_, elapsed) in runs.items():
+    print(f"type {args.type}, {n} designs, resolution {resolution}, best of {repeat}, identical results: {same}")
+    print(f"load average before the run: {load[0]:.2f} on {available_cores()} cores")
+    print("| scheduler | workers | designs / s | speed-up | first 2 x 2 sweep, s (worker start-up) |")
+    print("|---|---|---|---|---|")
+    for (kind, w), (_, elapsed, warm) in runs.items():
         one = n / runs[(kind, 1)][1]
-        print(f"| {kind} | {w} | {n / elapsed:.1f} | {(n / elapsed) / one:.2f}x |")
+        print(f"| {kind} | {w} | {n / elapsed:.1f} | {(n / elapsed) / one:.2f}x | {warm:.2f} |")
     if args.check:
         assert same, "parallel runs differ"
-        assert all(result.computed == n for result, _ in runs.values())
-        assert all(result.writers for result, _ in runs.values())
+        assert all(result.computed == n for result, _, _ in runs.values())
+        assert all(result.writers for result, _, _ in runs.values())
 
 
 if __name__ == "__main__":

@@ -389,9 +389,11 @@ def test_sweep_cli_prints_best_and_certificate_and_a_rerun_computes_nothing(tmp_
     assert "nothing to compute" in again.stdout and "stored in the sweep" in again.stdout
     assert time.monotonic() - start < 30
     assert snapshot(out) == before  # nothing rewritten
-    optimiser = [line for line in result.stdout.splitlines() if line.startswith("optimiser")][0]
-    assert optimiser.split(":", 1)[1] == [line for line in again.stdout.splitlines()
-                                         if line.startswith("optimiser")][0].split(":", 1)[1]
+
+    def optimiser(text):  # the answer after the "(differential evolution, ...):" prefix
+        return next(line for line in text.splitlines() if line.startswith("optimiser")).split(":", 1)[1]
+
+    assert optimiser(again.stdout) == optimiser(result.stdout)
 
 
 def test_stores_keep_their_file_mode(tmp_path):
@@ -458,3 +460,21 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path):
                  tmp_path / "C.zarr", timeout=120)
     assert result.returncode == 2, result.stderr
     assert "--scheduler" in result.stderr and "Traceback" not in result.stderr
+
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def test_bench_store_check_mode():
+    result = subprocess.run([sys.executable, str(SCRIPTS / "bench_store.py"), "--check"], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "bytes written per point" in result.stdout and "ratio old / new" in result.stdout
+
+
+def test_bench_sweep_check_mode():
+    pytest.importorskip("distributed")
+    result = subprocess.run([sys.executable, str(SCRIPTS / "bench_sweep.py"), "--check"], capture_output=True,
+                            text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "identical results: True" in result.stdout and "| dask | 2 |" in result.stdout
