@@ -249,7 +249,8 @@ def check_resources(options: dict, jobs: int, scheduler: str | None = None) -> i
     if memory and need > MEMORY_FRACTION * memory:
         gib = 2.0**30
         text = (f"the sweep would need about {need / gib:.1f} GiB here (estimate: {n} designs, "
-                f"{max(local_workers, 1)} analyses of {resolution}x{resolution} at once), more than "
+                f"{max(local_workers, 1)} analys{'is' if max(local_workers, 1) == 1 else 'es'} of "
+                f"{resolution}x{resolution} at once), more than "
                 f"{MEMORY_FRACTION:.0%} of this machine's {memory / gib:.1f} GiB")
         if client > analysis * max(local_workers, 1):
             raise InvalidParameter("grid", grid, text + "; use a smaller --grid")

@@ -4,7 +4,9 @@ and 2 workers, the speed-ups against one worker, and whether all runs give ident
 Every run is a fresh sweep into its own zarr store (the workers write their chunks), timed after a 2 x 2 warm-up
 sweep with the same workers (its time, which includes starting the workers and their imports, is printed beside);
 the Dask LocalCluster (127.0.0.1, no dashboard) is started before the warm-up.  Cores are shared: the load average
-is printed; run it on an otherwise idle machine.
+is printed; run it on an otherwise idle machine.  BLAS/OpenMP threads are limited to one per process (as loky and
+Dask do in their workers), so that "1 worker" is one core: without the limit a ``--jobs 1`` sweep in the main
+process lets numpy's BLAS use every core.
 
 Usage::
 
@@ -16,14 +18,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
-import time
-from pathlib import Path
 
-import numpy as np
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # one thread per worker, as in the
+    os.environ.setdefault(_name, "1")                                       # loky and Dask workers
 
-from orthorobots.cluster import local_cluster
-from orthorobots.sweep import available_cores, run_sweep, sweep_options
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from orthorobots.cluster import local_cluster  # noqa: E402
+from orthorobots.sweep import available_cores, run_sweep, sweep_options  # noqa: E402
 
 
 def _timed(options, folder: Path, name: str, repeat: int, **kwargs):
