@@ -321,8 +321,8 @@ def _cmd_sweep(args, parser) -> int:
     result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress,
                        optimize=not args.no_optimize)
     sp = result.space
-    total = len(result.data.points)
-    done = int((result.data.status == 1).sum())
+    status = result.status
+    total, done = len(status), int((status == 1).sum())
     if result.computed == 0:
         print(f"nothing to compute: all {total} points of {out} are recorded")
     print(f"type {sp.kind}: {done} of {total} points computed, results in {out}")
@@ -330,8 +330,11 @@ def _cmd_sweep(args, parser) -> int:
     if done:
         print(f"best grid design: {sp.axes[0]} = {point[0]:.4g}, {sp.axes[1]} = {point[1]:.4g}"
               + "".join(f", {k} = {v:g}" for k, v in sp.fixed.items()) + f"  eta = {eta:.3f}")
-    for where, why in failed_points(result):
+    failed = failed_points(result)
+    for where, why in failed[:20]:
         print(f"failed at {where}: {why}")
+    if len(failed) > 20:
+        print(f"... and {len(failed) - 20} more failed points (their reasons are in the store's error array)")
     best = result.best_design
     if best is not None:
         how = "stored in the sweep, options unchanged" if result.optimizer_reused else f"{best.evaluations} analyses"

@@ -144,6 +144,13 @@ class SweepResult:
     def options(self) -> dict:
         return self.provenance["options"]
 
+    @property
+    def status(self) -> np.ndarray:
+        """The status of every design (read from the store alone if :attr:`data` was not loaded)."""
+        if "data" in self.__dict__ or self.path is None:
+            return self.data.status
+        return SweepStore.open(self.path).status()
+
     def best(self) -> tuple[np.ndarray, float]:
         """The grid point with the largest eta and its eta (``-inf`` if no point was computed)."""
         if "data" in self.__dict__ or self.path is None:
@@ -478,7 +485,9 @@ def _optimize(result: SweepResult, store: SweepStore, settings: dict, workers: i
 
 
 def failed_points(result: SweepResult) -> list[tuple[tuple[float, float], str]]:
-    """The points that failed and why."""
+    """The points that failed and why (reads the whole store only if a point failed)."""
+    if not np.any(result.status == FAILED):
+        return []
     data = result.data
     return [(tuple(float(v) for v in data.points[i]), data.errors.get(int(i), ""))
             for i in np.flatnonzero(data.status == FAILED)]
