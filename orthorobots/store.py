@@ -60,8 +60,9 @@ class StoreError(OrthorobotsError):
 
 
 def default_chunk(n: int) -> int:
-    """Designs per store chunk for a sweep of ``n`` designs: a power of two from 4 to 256, about ``n / 64``."""
-    return int(min(256, max(4, 2 ** round(math.log2(max(n, 1) / 64)) if n >= 64 else 4)))
+    """Designs per store chunk (and per task) for a sweep of ``n`` designs: a power of two from 8 to 256, about
+    ``n / 64`` (each task then costs about 30 ms of store reads and writes against 8 or more analyses)."""
+    return int(min(256, max(8, 2 ** round(math.log2(n / 64)) if n >= 64 else 8)))
 
 
 def _zarr():
@@ -198,9 +199,14 @@ class SweepStore:
         return k * self.chunk, min(self.n, (k + 1) * self.chunk)
 
     def read_chunk(self, k: int) -> dict[str, np.ndarray]:
-        """Every array's slice of chunk ``k``."""
+        """Every array's slice of chunk ``k`` (only ``points`` and ``status`` are read if all of it is pending)."""
         sel = slice(*self.chunk_range(k))
-        return {name: self.read(name, sel) for name in _ARRAYS}
+        status = self.read("status", sel)
+        if np.any(status != PENDING):
+            return {name: self.read(name, sel) for name in _ARRAYS}
+        m = len(status)
+        return {"points": self.read("points", sel), "eta": np.full(m, np.nan), "regular_ratio": np.full(m, np.nan),
+                "rdw_center": np.full((m, 2), np.nan), "status": status, "error": np.array([""] * m, dtype=object)}
 
     def load(self) -> SweepFile:
         """The whole store in memory (for figures and analysis of a finished sweep)."""

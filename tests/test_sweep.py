@@ -114,7 +114,7 @@ def test_store_layout_chunks_and_compact_errors(tmp_path):
     eta_chunks = sorted(p.name for p in (result.path / "eta" / "c").iterdir())
     assert eta_chunks == sorted(str(k) for k in done)  # an all-failed chunk keeps the NaN fill: nothing written
     assert len(done | failing) == 7  # ceil(25 / 4) chunks, each written by one task
-    assert [default_chunk(n) for n in (10, 144, 2500, 90000, 4_000_000)] == [4, 4, 32, 256, 256]
+    assert [default_chunk(n) for n in (10, 144, 2500, 90000, 4_000_000)] == [8, 8, 32, 256, 256]
 
 
 def flaky(design, options):
