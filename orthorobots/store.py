@@ -74,8 +74,8 @@ def _zarr():
 class SweepStore:
     """A sweep's zarr store on disk: create, open (validated), read and write whole chunks.
 
-    Use :meth:`create` or :meth:`open`; both check what they find and raise :class:`StoreError` (one line) for a
-    damaged or foreign store, without writing anything to it.
+    Use :meth:`create` (only where nothing exists) or :meth:`open`, which checks what it finds and raises
+    :class:`StoreError` (one line) for a damaged or foreign store without writing anything to it.
     """
 
     def __init__(self, path: Path, group, mode: str) -> None:
