@@ -21,11 +21,14 @@ def test_reproduce_writes_every_figure_and_the_report(tmp_path):
         assert f"]({name})" in text
     assert "## Differences from the paper" in text
     # a second run resumes the sweeps instead of recomputing them: their files are not rewritten
-    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "sweeps").glob("*.npz")}
-    assert len(stamps) == 5
+    def stamps():  # every file of the sweep stores (zarr folders)
+        return {p: p.stat().st_mtime_ns for p in (tmp_path / "sweeps").glob("*.zarr/**/*") if p.is_file()}
+
+    before = stamps()
+    assert len({p.relative_to(tmp_path / "sweeps").parts[0] for p in before}) == 5
     reproduce(tmp_path, grid=4, ratios=4, resolution=24, jobs=1, progress=False, scenes=False,
               optimizer_iterations=2)
-    assert stamps == {p: p.stat().st_mtime_ns for p in (tmp_path / "sweeps").glob("*.npz")}
+    assert stamps() == before
 
 
 def test_show_serves_on_loopback_and_prints_the_url():
