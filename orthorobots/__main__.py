@@ -296,7 +296,7 @@ def _cmd_sweep(args, parser) -> int:
     if args.type is None:
         parser.error("the following arguments are required: --type")
     options = sweep_options(args.type, grid=args.grid, value_range=args.range, kmin=args.kmin, method=args.method,
-                            resolution=args.resolution, backend=args.backend)
+                            resolution=args.resolution, backend=args.backend, posture=args.posture)
     try:
         check_resources(options, args.jobs, args.scheduler)
     except InvalidParameter as error:  # name the option as the user spells it

@@ -37,7 +37,7 @@ from .squares import Square
 from .workspace import Workspace, as_workspace
 
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "Analysis", "AnalysisOptions", "analyze",
-           "check_invariants", "check_options"]
+           "check_invariants"]
 
 DEFAULT_KMIN = 0.25
 DEFAULT_RESOLUTION = 64
@@ -107,11 +107,6 @@ class AnalysisOptions:
         object.__setattr__(self, "kmin", float(kmin))
         object.__setattr__(self, "resolution", int(self.resolution))
         object.__setattr__(self, "scan", int(self.scan))
-
-
-def check_options(kmin: float, method: str, resolution: int, backend: str, scan: int = DEFAULT_SCAN) -> None:
-    """Raise :class:`InvalidParameter` for any option outside what :func:`analyze` accepts."""
-    AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, scan=scan)
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ class BestDesign:
 def _analyze(sp: ParameterSpace, point, options: dict) -> Analysis:
     o = options
     return analyze(sp.design(*point), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
-                   backend=o["backend"])
+                   backend=o["backend"], posture=o.get("posture", "any"))
 
 
 class _Objective:
@@ -76,7 +76,7 @@ class _Objective:
         o = self.options
         try:
             return -analyze(self.sp.design(x, y), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
-                            backend=o["backend"]).eta
+                            backend=o["backend"], posture=o.get("posture", "any")).eta
         except Exception:
             return 0.0
 

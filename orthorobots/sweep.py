@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, analyze, check_options
+from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, AnalysisOptions, analyze
 from .design import Design
 from .exceptions import InvalidParameter, OrthorobotsError
 from .space import DEFAULT_RANGE, ParameterSpace, space
@@ -47,7 +47,7 @@ _ANALYSIS_BYTES_PER_CELL = 1300
 def evaluate_design(design: Design, options: dict) -> tuple[float, float, tuple[float, float]]:
     """``(eta, regular_ratio, rdw_center)`` of one design: the default work of a sweep point."""
     result = analyze(design, kmin=options["kmin"], method=options["method"], resolution=options["resolution"],
-                     backend=options["backend"])
+                     backend=options["backend"], posture=options.get("posture", "any"))
     return result.eta, result.regular_ratio, result.rdw.center
 
 
@@ -199,17 +199,22 @@ class SweepResult:
 
 
 def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE, kmin: float = DEFAULT_KMIN,
-                  method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form") -> dict:
-    """Validated options of a sweep (what its provenance records)."""
+                  method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form",
+                  posture: str = "any") -> dict:
+    """Validated options of a sweep (what its provenance records; ``posture`` only when it is not the paper's
+    ``"any"``, so that stores made before the option existed still resume)."""
     space(kind)
-    check_options(kmin, method, resolution, backend)
+    AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, posture=posture)
     if not (isinstance(grid, int) and 2 <= grid <= 2000):
         raise InvalidParameter("grid", grid, "an integer from 2 to 2000")
     lo, hi = (float(v) for v in value_range)
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
         raise InvalidParameter("range", f"{lo}:{hi}", "LO:HI with 0 < LO < HI")
-    return {"type": kind, "grid": grid, "range": [lo, hi], "kmin": float(kmin), "method": method,
-            "resolution": resolution, "backend": backend}
+    options = {"type": kind, "grid": grid, "range": [lo, hi], "kmin": float(kmin), "method": method,
+               "resolution": resolution, "backend": backend}
+    if posture != "any":
+        options["posture"] = posture
+    return options
 
 
 # -- limits of the machine ------------------------------------------------------------------------------------------
