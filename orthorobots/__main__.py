@@ -1,4 +1,4 @@
-"""Command line: ``orthorobots urdf|analyze|classify|compare|sweep|reproduce|show ...``.
+"""Command line: orthorobots urdf|analyze|classify|compare|sweep|reproduce|show ...
 
 Bad values give a one-line message on stderr and exit code 2, never a traceback.
 """
@@ -356,35 +356,74 @@ def _cmd_show(args, parser) -> int:
     return 0
 
 
+_DESCRIPTION = """\
+orthorobots: regular dextrous workspace (RDW) and the index eta = a_RDW / rho_max of
+3R orthogonal positioning manipulators (Zein, Wenger & Chablat), computed on Pinocchio.
+
+Lengths (--d2 --d3 --r2 --r3 --d4) are in any unit you like: every result is in the
+same unit, and eta and the ratios printed are unitless. Run `orthorobots COMMAND --help`
+for a description and an example of each command."""
+
+_EPILOG = """\
+examples:
+  orthorobots analyze --preset fig4-C --plot fig4-C.png
+  orthorobots sweep --type C --grid 60 --plot C.svg
+  orthorobots reproduce --out paper/"""
+
+_PLOT_HELP = "write the figure to FILE: .png (200 dpi), .svg or .pdf, chosen by the suffix"
+
+
+def _command(sub, name: str, help: str, description: str, example: str) -> argparse.ArgumentParser:
+    """A subcommand with a one-line ``help``, a ``description`` and an ``example`` shown by its ``--help``."""
+    return sub.add_parser(name, help=help, description=description, epilog="example:\n  " + example,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="orthorobots", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="orthorobots", description=_DESCRIPTION, epilog=_EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("urdf", help="write the URDF of a design")
+    p = _command(sub, "urdf", "write the URDF of a design",
+                 "Write the URDF of a 3R orthogonal design (modified DH, Khalil-Kleinfinger), lengths in any unit;\n"
+                 "the file loads in Pinocchio, yourdfpy and check_urdf.",
+                 "orthorobots urdf --r2 1 --d4 1.5 -o c.urdf")
     _add_design_options(p)
     p.add_argument("-o", "--output", default=None, metavar="PATH", help="output file (default: standard output)")
     p.add_argument("--name", default="orthogonal_3r", help="robot name in the URDF")
     p.add_argument("--list-presets", action="store_true", help="list the preset designs and exit")
     p.set_defaults(func=_cmd_urdf, parser=p)
 
-    p = sub.add_parser("analyze", help="half-section, regular workspace, RDW and eta of a design")
+    p = _command(sub, "analyze", "half-section, regular workspace, RDW and eta of a design",
+                 "Compute the workspace half-section, the singular curves, the largest singularity-free square\n"
+                 "(regular workspace), the largest square with k^-1 > kmin (RDW) and eta = a_RDW / rho_max of one\n"
+                 "design (lengths in any unit; eta is unitless), or of a robot's positioning chain (--urdf/--robot).",
+                 "orthorobots analyze --preset fig4-C --certify --plot fig4-C.png")
     _add_design_options(p)
     _add_analysis_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", default=None, metavar="PNG", help="draw the half-section (paper Figs. 4-6)")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="draw the half-section (paper Figs. 4-6); " + _PLOT_HELP)
     p.add_argument("--certify", action="store_true", help="check the squares independently with Pinocchio")
     _add_chain_options(p)
     p.set_defaults(func=_cmd_analyze, parser=p)
 
-    p = sub.add_parser("classify", help="workspace topology of a design: cusps, nodes, IK-solution regions, voids")
+    p = _command(sub, "classify", "workspace topology of a design: cusps, nodes, IK-solution regions, voids",
+                 "Classify the workspace of a design: cusps and nodes of the singular curves, regions of 0, 2\n"
+                 "and 4 IK solutions, voids, the family and type of the paper's tree (lengths in any unit).",
+                 "orthorobots classify --d2 1 --d3 2 --r2 1 --d4 1.5")
     _add_design_options(p)
     p.add_argument("--resolution", type=_int_range(16, 4096), default=128,
                    help="grid steps across the reach for regions and voids (default 128)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_classify, parser=p)
 
-    p = sub.add_parser("compare", help="robots' positioning chains beside the best design of each type")
+    p = _command(sub, "compare", "robots' positioning chains beside the paper's Fig. 12 designs",
+                 "Set designs and real robots' positioning chains side by side, every length divided by the\n"
+                 "reach rho_max: a_regular / rho_max and eta. Default items: the paper's Fig. 12 designs, the UR5\n"
+                 "and the Panda.",
+                 "orthorobots compare --preset fig12-C --preset fig12-H --robot ur5 --plot compare.png")
     p.add_argument("--preset", dest="items", action="append", type=_preset_name, metavar="NAME",
                    help="a preset design (repeatable; order kept)")
     p.add_argument("--robot", dest="items", action="append", type=_robot_name, metavar="NAME",
@@ -392,10 +431,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kmin", type=_kmin, default=0.25, help="bound on k^-1 in the RDW (default 0.25)")
     p.add_argument("--resolution", type=_int_range(16, 4096), default=64, help="grid steps across the reach")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", default=None, metavar="PNG", help="bar chart of eta and a_regular/rho_max, and sections")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="bar chart of eta and a_regular/rho_max, and the sections; " + _PLOT_HELP)
     p.set_defaults(func=_cmd_compare, parser=p)
 
-    p = sub.add_parser("show", help="3D scene in meshcat: the robot, its workspace, the revolved RDW")
+    p = _command(sub, "show", "3D scene in meshcat: the robot, its workspace, the revolved RDW",
+                 "Open the 3D scene of a design in meshcat (server on 127.0.0.1 only), or write it as a\n"
+                 "self-contained offline page with --html.",
+                 "orthorobots show --preset fig12-C --html scene.html")
     _add_design_options(p)
     _add_analysis_options(p)
     p.add_argument("--html", default=None, metavar="PATH", help="write a self-contained offline page and exit")
@@ -404,22 +447,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .space import SPACES
 
-    p = sub.add_parser("sweep", help="eta over a type's parameter space, in parallel, resumable")
+    p = _command(sub, "sweep", "eta over a type's parameter space, in parallel, resumable",
+                 "Compute eta over the plane of a type's two free lengths, in parallel (joblib, or a Dask\n"
+                 "cluster), saved after every chunk and resumed by the same command.\n"
+                 "B1, C and E have two non-zero lengths: eta depends on their ratio only, so --grid counts ratios\n"
+                 "and the map is implied by that ratio curve. G and H are normalised by r3: r3 = 1 is fixed and\n"
+                 "--grid counts points per axis. Lengths in any unit (ratios are unitless).",
+                 "orthorobots sweep --type H --grid 31 --range 0.5:5 --out runs/H.npz --plot runs/H.png")
     p.add_argument("--type", required=True, choices=list(SPACES), help="the type whose plane is swept")
     p.add_argument("--grid", type=_int_range(2, 2000), default=50,
-                   help="points per axis (B1, C, E: ratios along the ratio curve); default 50")
+                   help="G, H: points per axis; B1, C, E: ratios along the ratio curve (default 50)")
     p.add_argument("--range", type=_range, default=(0.25, 5.0), metavar="LO:HI",
-                   help="range of both axes (default 0.25:5)")
+                   help="range of both axes, in length units (G, H: multiples of r3 = 1); default 0.25:5")
     _add_analysis_options(p, backend="closed-form", scan=False)
     p.add_argument("--out", default=None, metavar="NPZ", help="results file (default runs/TYPE.npz); resumed")
-    p.add_argument("--plot", default=None, metavar="PNG", help="draw the iso-eta map")
+    p.add_argument("--plot", default=None, metavar="FILE", help="draw the iso-eta map; " + _PLOT_HELP)
     p.add_argument("--jobs", type=_jobs, default=-1, help="workers on this machine (default -1: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster (tcp://host:port)")
     p.add_argument("--no-optimize", action="store_true", help="skip the differential-evolution search")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep, parser=p)
 
-    p = sub.add_parser("reproduce", help="the paper's figures and a report beside its claims")
+    p = _command(sub, "reproduce", "the paper's figures and a report beside its claims",
+                 "Regenerate the paper's Figures 4-12 (sections, iso-eta maps of the five types, the Fig. 12\n"
+                 "panel) and write DIR/report.md with our numbers beside the paper's. Sweeps are kept in DIR/sweeps\n"
+                 "and resumed.",
+                 "orthorobots reproduce --out paper/ --grid 31 --ratios 61")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--grid", type=_int_range(4, 400), default=31, help="grid per axis for G and H (default 31)")
     p.add_argument("--ratios", type=_int_range(4, 2000), default=61, help="ratios for B1, C, E (default 61)")

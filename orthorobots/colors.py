@@ -13,6 +13,8 @@ __all__ = [
     "KINV_LEVEL",
     "LINK",
     "M0",
+    "NO_RDW",
+    "OPTIMUM",
     "RDW",
     "REGULAR",
     "SINGULAR",
@@ -46,6 +48,10 @@ TWO_SOLUTIONS = (0.89, 0.89, 0.89)
 FOUR_SOLUTIONS = (0.77, 0.77, 0.77)
 #: The paper's initial centre M0 (Step 1).
 M0 = (1.0, 0.50, 0.05)
+#: Parameter-space maps: designs without any RDW (eta = 0).
+NO_RDW = (0.80, 0.78, 0.76)
+#: Parameter-space maps: the optimiser's best design.
+OPTIMUM = (1.0, 0.50, 0.05)
 
 
 def to_hex(rgb) -> str:

@@ -69,12 +69,13 @@ class Comparison:
 
         return plot_comparison(self)
 
-    def plot(self, path: str | Path, dpi: int = 120) -> Path:
-        """Write :meth:`figure` to ``path`` (PNG or any format matplotlib infers) and return the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.figure().savefig(path, dpi=dpi)
-        return path
+    def plot(self, path: str | Path) -> Path:
+        """Write :meth:`figure` to ``path`` (.png at 200 dpi, .svg or .pdf) with
+        :func:`orthorobots.plotting.save_figure` and return the path written."""
+        from .plotting import check_figure_path, save_figure
+
+        path = check_figure_path(path)  # before drawing: a bad suffix fails fast
+        return save_figure(self.figure(), path)
 
 
 def _analyse(item, kmin: float, resolution: int):

@@ -2,48 +2,38 @@
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
 from .analysis import analyze
 from .certificate import certify
 from .design import PRESETS
+from .figures_common import PAPER_CLAIMS
 from .optimize import BestDesign, best_design
-from .plotting import plot_map, plot_section, save_figure
+from .plotting import plot_fig12, plot_map, plot_section, save_figure
 from .space import SPACES
-from .squares import Square
 from .sweep import SweepResult, run_sweep, sweep_options
 
 __all__ = ["PAPER_CLAIMS", "reproduce"]
-
-#: What the paper states about each type's iso-eta map (k^-1 min = 0.25), Section IV.
-PAPER_CLAIMS = {
-    "B1": {"figure": 7, "eta": 0.50, "where": "d3 ≈ 1.5 d4", "ratio": 1 / 1.5},
-    "C": {"figure": 8, "eta": 0.55, "where": "r2 ≈ d4 (the bisector)", "ratio": 1.0},
-    "E": {"figure": 9, "eta": 0.40, "where": "not stated", "ratio": None},
-    "G": {"figure": 10, "eta": 0.50, "where": "d3 ≈ 1.5 d4 (r3 = 1)", "ratio": 1 / 1.5},
-    "H": {"figure": 11, "eta": 0.55, "where": "r2 ≈ d4 (r3 = 1)", "ratio": 1.0},
-}
-
 
 def _fig4to6(out: Path, resolution: int) -> list[tuple[str, str]]:
     design = PRESETS["fig4-C"]
     result = analyze(design, resolution=resolution)
     paper = analyze(design, method="paper", resolution=resolution)
-    empty = Square(center=(math.nan, math.nan), edge=0.0)
     stages = [
-        ("fig4-section.png", "Fig. 4: workspace section of the type C design r2 = 1, d4 = 1.5, singular curves, M0",
-         replace(result, regular=empty, rdw=empty)),
-        ("fig5-regular.png", "Fig. 5: the largest singularity-free square (global method)", replace(result, rdw=empty)),
-        ("fig6-rdw.png", "Fig. 6: the RDW for k⁻¹min = 0.25 (global method)", result),
-        ("fig6-rdw-paper-method.png", "Fig. 6 with the paper's Steps 1-5", paper),
+        ("fig4-section.png", "Fig. 4: workspace section of the type C design r2 = 1, d4 = 1.5; Step 1: segment AB "
+         "of z = 0 and its middle M0", result, ("regions", "singular", "segment", "m0")),
+        ("fig5-regular.png", "Fig. 5: the largest singularity-free square", result,
+         ("regions", "singular", "m0", "regular")),
+        ("fig6-rdw.png", "Fig. 6: the RDW for k⁻¹min = 0.25", result,
+         ("regions", "singular", "kinv", "m0", "regular", "rdw")),
+        ("fig6-rdw-paper-method.png", "Fig. 6 with the paper's Steps 1-5", paper,
+         ("regions", "singular", "kinv", "m0", "regular", "rdw")),
     ]
     files = []
-    for name, caption, analysis in stages:
-        save_figure(plot_section(analysis, title=caption), out / name)
+    for name, caption, analysis, layers in stages:
+        save_figure(plot_section(analysis, title=caption, layers=layers), out / name)
         files.append((name, caption))
     return files
 
@@ -95,7 +85,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         paper_at_best = analyze(best.analysis.design, method="paper", resolution=resolution).eta
         claim = PAPER_CLAIMS[kind]
         name = f"fig{claim['figure']}-map-{kind}.png"
-        save_figure(plot_map(result, best), out / name)
+        save_figure(plot_map(result, best, claim=claim), out / name)
         figures.append((name, f"Fig. {claim['figure']}: iso-η map of type {kind}"))
         rows.append((kind, claim, point, grid_eta, best, result, paper_at_best))
     fig12 = []
@@ -111,6 +101,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
             page = f"fig12-{kind}-scene.html"
             write_html(analysis, out / page)
         fig12.append((preset_name, analysis, certify(analysis), name, page))
+    save_figure(plot_fig12([row[1] for row in fig12]), out / "fig12-panel.png")
     elapsed = time.perf_counter() - started
     report = out / "report.md"
     report.write_text(_report(figures, rows, fig12, elapsed, resolution), encoding="utf-8")
@@ -173,7 +164,9 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
     ]
     for name, caption in figures:
         lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
-    lines += ["### Fig. 12: workspace and RDW of the best design of each type", ""]
+    lines += ["### Fig. 12: morphology, workspace and RDW of the paper's design of each type", "",
+              "One panel, every section normalised by its ρmax (equal-sized panels):", "",
+              "![Fig. 12 panel](fig12-panel.png)", "", "Each design on its own scale:", ""]
     for name, _analysis, _, png, page in fig12:
         lines += [f"![{name}]({png})", ""]
         if page:
