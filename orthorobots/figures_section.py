@@ -318,7 +318,7 @@ def draw_morphology(ax, design) -> None:
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_zlim(mid[2] - half, mid[2] + half)
-    ax.set_box_aspect((1, 1, 1))
+    ax.set_box_aspect((1, 1, 1), zoom=1.35)
     ax.view_init(elev=22, azim=-55)
     ax.set_axis_off()
 
@@ -328,8 +328,8 @@ def plot_fig12(analyses, kinv_levels=()) -> Figure:
     half-section, every section normalised by its ``rho_max`` so that the panels have equal size; one legend."""
     analyses = list(analyses)
     n = len(analyses)
-    fig = Figure(figsize=(3.0 * n, 8.4), layout="constrained")
-    grid = fig.add_gridspec(2, n, height_ratios=[1.0, 2.0])
+    fig = Figure(figsize=(3.0 * n, 8.0), layout="constrained")
+    grid = fig.add_gridspec(2, n, height_ratios=[0.8, 2.0])
     legend: dict = {}
     z_top = max(max(abs(a.section.z[0]), abs(a.section.z[-1])) / a.rho_max for a in analyses)
     for k, analysis in enumerate(analyses):
@@ -338,7 +338,7 @@ def plot_fig12(analyses, kinv_levels=()) -> Figure:
         if design is not None:
             sketch = fig.add_subplot(grid[0, k], projection="3d")
             draw_morphology(sketch, design)
-            sketch.set_title(label, fontsize=9)
+            sketch.set_title(label, fontsize=9, pad=0)
         ax = fig.add_subplot(grid[1, k])
         handles = draw_section(ax, analysis, ("regions", "singular", "kinv", "regular", "rdw"),
                                scale=analysis.rho_max, kinv_levels=kinv_levels, markersize=6, numbers=False)

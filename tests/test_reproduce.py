@@ -1,24 +1,68 @@
 import subprocess
 import sys
 import urllib.request
+from pathlib import Path
 
+import numpy as np
 import pytest
 
+from orthorobots.analysis import analyze
+from orthorobots.design import PRESETS
 from orthorobots.reproduce import PAPER_CLAIMS, reproduce
+from orthorobots.store import DONE, SweepFile
 
 
 @pytest.mark.slow
-def test_reproduce_writes_every_figure_and_the_report(tmp_path):
+def test_reproduce_writes_every_figure_and_the_report(tmp_path, monkeypatch):
+    import orthorobots.reproduce as module
+
+    drawn = {}
+    real_save = module.save_figure
+
+    def recording_save(fig, path):
+        drawn[Path(path).name] = fig
+        return real_save(fig, path)
+
+    monkeypatch.setattr(module, "save_figure", recording_save)
     report = reproduce(tmp_path, grid=4, ratios=4, resolution=24, jobs=1, progress=False, scenes=True,
                        optimizer_iterations=2)
     text = report.read_text()
     for kind, claim in PAPER_CLAIMS.items():
-        assert (tmp_path / f"fig{claim['figure']}-map-{kind}.png").exists()
+        name = f"fig{claim['figure']}-map-{kind}.png"
+        assert (tmp_path / name).stat().st_size > 10_000 and f"]({name})" in text
         assert (tmp_path / f"fig12-{kind}.png").exists() and (tmp_path / f"fig12-{kind}-scene.html").exists()
-        assert f"| {kind} | {claim['eta']:.2f} |" in text
-    for name in ("fig4-section.png", "fig5-regular.png", "fig6-rdw.png", "fig6-rdw-paper-method.png"):
+        # the report's best grid eta is the sweep file's
+        data = SweepFile.load(tmp_path / "sweeps" / f"{kind}.npz")
+        grid_eta = float(np.max(np.where(data.status == DONE, data.eta, -np.inf)))
+        assert f"| {kind} | {claim['eta']:.2f} | {claim['where']} | {grid_eta:.3f} |" in text
+        # each map names the paper's claim, our best grid design and the optimiser's, and draws eta = 0 apart
+        names = [t.get_text() for legend in drawn[name].legends for t in legend.get_texts()]
+        assert any(n.startswith(f"paper: best η ≈ {claim['eta']:.2f}") for n in names), names
+        assert any(n.startswith("best grid") for n in names) and any(n.startswith("optimiser") for n in names)
+    # the Fig. 12 rows are the analyses of the presets, printed to the same digits
+    for kind in PAPER_CLAIMS:
+        a = analyze(PRESETS[f"fig12-{kind}"], resolution=24)
+        c = a.rdw.center
+        assert (f"| fig12-{kind} | {kind} | {a.eta:.3f} | {a.rdw.edge:.3f} | ({c[0]:.3f}, {c[1]:.3f}) | "
+                f"{a.regular_ratio:.3f} | {a.rho_max:.3f} | pass |") in text
+    for name in ("fig4-section.png", "fig5-regular.png", "fig6-rdw.png", "fig6-rdw-paper-method.png",
+                 "fig12-panel.png"):
         assert (tmp_path / name).stat().st_size > 10_000
         assert f"]({name})" in text
+    fig4 = analyze(PRESETS["fig4-C"], resolution=24)
+
+    def legend(name):
+        return [t.get_text() for t in drawn[name].axes[0].get_legend().get_texts()]
+
+    assert any(n.startswith("Step 1: segment AB of z = 0, ρ from 0.500 to 2.500") for n in legend("fig4-section.png"))
+    assert not any(n.startswith("RDW") for n in legend("fig4-section.png"))
+    regular = f"regular square (hatched), a = {fig4.regular.edge:.3f}"
+    assert any(n.startswith(regular) for n in legend("fig5-regular.png"))
+    assert any(n.startswith(f"RDW (k⁻¹ > 0.25), a_RDW = {fig4.rdw.edge:.3f}") for n in legend("fig6-rdw.png"))
+    for name in ("fig5-regular.png", "fig6-rdw.png"):
+        assert f"η = a_RDW/ρmax = {fig4.eta:.3f}" in drawn[name].axes[0].get_title()
+    panel = drawn["fig12-panel.png"]
+    assert sum(ax.name == "3d" for ax in panel.axes) == 5 and len(panel.axes) == 10
     assert "## Differences from the paper" in text
     # a second run resumes the sweeps instead of recomputing them: their files are not rewritten
     stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "sweeps").glob("*.npz")}
