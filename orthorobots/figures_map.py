@@ -3,9 +3,11 @@
 What is drawn, and how it relates to the computed numbers:
 
 - G and H (a grid of the plane): the grid values are resampled for drawing on a finer mesh by monotone piecewise
-  cubic interpolation (scipy's ``RegularGridInterpolator``, ``method="pchip"``; linear below 4 points per axis).
+  cubic interpolation (scipy's ``PchipInterpolator`` along each axis; linear below 4 points per axis).
   The values at the grid nodes are the computed ones; the nodes where no RDW exists (eta = 0) are drawn in their own
-  colour up to half-way to the next node, and the interpolation of eta does not use them (so no false
+  colour, bounded by the zero level of their signed distance, smoothed over one grid step wherever that keeps every
+  node on its side (so every eta = 0 node is in that colour and no other node is, and the cliff is drawn as a smooth
+  curve rather than the grid's staircase); the interpolation of eta does not use those nodes (so no false
   0 < eta < 0.2 bands appear along the cliff).
 - B1, C and E (scale-invariant: eta depends on y/x only): the map is the ratio curve, linear in the angle between
   the computed ratios and held at the end values out to the edges of the type's angle range, evaluated at every
@@ -20,8 +22,8 @@ from matplotlib.colors import BoundaryNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
-from scipy.interpolate import RegularGridInterpolator
-from scipy.ndimage import distance_transform_edt
+from scipy.interpolate import PchipInterpolator
+from scipy.ndimage import distance_transform_edt, gaussian_filter
 
 from .figures_common import PAPER_CLAIMS, hex_color
 from .store import DONE
@@ -43,12 +45,21 @@ def _nearest_fill(values: np.ndarray, good: np.ndarray) -> np.ndarray:
     return values[rows, cols]
 
 
+def _resample(coarse: np.ndarray, values: np.ndarray, fine: np.ndarray) -> np.ndarray:
+    """``values`` on the ``coarse x coarse`` grid, resampled on ``fine x fine`` (rows: y, columns: x): monotone
+    piecewise cubic (pchip) along each axis in turn, linear below 4 nodes. Exact at the nodes."""
+    if len(coarse) >= 4:
+        return PchipInterpolator(coarse, PchipInterpolator(coarse, values, axis=1)(fine), axis=0)(fine)
+    rows = np.stack([np.interp(fine, coarse, row) for row in values])
+    return np.stack([np.interp(fine, coarse, col) for col in rows.T], axis=1)
+
+
 def map_field(result, cells: int = DRAW_CELLS):
     """The map as drawn: ``(x, y, eta, no_rdw, missing)`` on a ``cells x cells`` mesh of ``[LO, HI]^2``.
 
-    ``eta`` is the interpolated positive eta (NaN outside the type); ``no_rdw`` and ``missing`` are the interpolated
-    shares (0 to 1) of the nearby nodes whose computed eta is 0, or which are not computed or failed; each is drawn
-    where it exceeds 1/2, over ``eta``. See the module docstring.
+    ``eta`` is the interpolated positive eta (NaN outside the type); ``no_rdw`` and ``missing`` are fields above 1/2
+    exactly around the nodes whose computed eta is 0, or which are not computed or failed (boundary half-way between
+    nodes); each is drawn where it exceeds 1/2, over ``eta``. See the module docstring.
     """
     sp = result.space
     lo, hi = result.options["range"]
@@ -80,13 +91,19 @@ def map_field(result, cells: int = DRAW_CELLS):
         positive = np.isfinite(grid_eta) & (grid_eta > 0)
         zero = np.isfinite(grid_eta) & (grid_eta <= 0)
         filled = _nearest_fill(np.where(positive, grid_eta, 0.0), positive)
-        method = "pchip" if n >= 4 else "linear"
-        points = np.column_stack([yy.ravel(), xx.ravel()])
-        field = RegularGridInterpolator((coarse, coarse), filled, method=method)(points).reshape(xx.shape)
+        field = _resample(coarse, filled, values)
         field = np.clip(field, filled.min(), filled.max())
 
         def share(mask):
-            return RegularGridInterpolator((coarse, coarse), mask.astype(float))(points).reshape(xx.shape)
+            """A field above 1/2 exactly on the side of the ``mask`` nodes: the signed distance (grid steps) to the
+            boundary half-way between nodes, smoothed (Gaussian, one step) where that keeps every node's side, then
+            interpolated. So the boundary is a smooth curve instead of the grid's staircase."""
+            if not mask.any():
+                return np.zeros(xx.shape)
+            signed = np.where(mask, distance_transform_edt(mask) - 0.5, 0.5 - distance_transform_edt(~mask))
+            smooth = gaussian_filter(signed, sigma=1.0, mode="nearest")
+            kept = np.where(np.sign(smooth) == np.sign(signed), smooth, 0.05 * np.sign(signed))
+            return 0.5 + _resample(coarse, kept, values)
 
         no_rdw = share(zero)
         missing = share(~(positive | zero))
@@ -145,31 +162,32 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
     fig.colorbar(filled, ax=ax, label="η = a_RDW / ρmax (one scale for every type)", ticks=ETA_LEVELS[::2],
                  shrink=0.85)
     if (no_rdw > 0.5).any():
-        ax.contourf(xx, yy, no_rdw, levels=[0.5, 1.5], colors=[hex_color("NO_RDW")], zorder=2)
+        ax.contourf(xx, yy, no_rdw, levels=[0.5, max(1.5, no_rdw.max() + 1)], colors=[hex_color("NO_RDW")], zorder=2)
         handles["η = 0: no RDW"] = Patch(facecolor=hex_color("NO_RDW"))
     visible = np.where((no_rdw > 0.5) | (missing > 0.5), np.nan, eta)  # no lines under the grey and white
     if np.isfinite(visible).any():
         lines = ax.contour(xx, yy, visible, levels=ETA_LEVELS[1:], colors="white", linewidths=0.5, zorder=1)
         labelled = [v for v in ETA_LEVELS[2::2] if np.nanmin(visible) < v < np.nanmax(visible)]
-        if sp.scale_invariant:
-            gen = contourpy.contour_generator(x=xx[0], y=yy[:, 0], z=visible)
-            inner = lo + 0.05 * (hi - lo), hi - 0.1 * (hi - lo)
-            manual, kept = [], []
-            for v in labelled:
-                segs = [s for s in gen.lines(v) if len(s)]
-                if not segs:
-                    continue
+        # one label per labelled level: on a ray, towards the far corner; on a curve, the middle of its longest piece
+        gen = contourpy.contour_generator(x=xx[0], y=yy[:, 0], z=visible)
+        inner = lo + 0.05 * (hi - lo), hi - 0.08 * (hi - lo)
+        manual, kept = [], []
+        for v in labelled:
+            segs = [seg for seg in gen.lines(v) if len(seg) > 1]
+            if not segs:
+                continue
+            if sp.scale_invariant:
                 pts = np.concatenate(segs)
-                ok = (pts > inner[0]).all(axis=1) & (pts < inner[1]).all(axis=1)
-                pts = pts[ok] if ok.any() else pts
-                manual.append(tuple(pts[np.argmax(pts.sum(axis=1))]))
-                kept.append(v)
-            if kept:
-                ax.clabel(lines, levels=kept, fmt="%.2f", fontsize=7, manual=manual)
-        elif labelled:
-            ax.clabel(lines, levels=labelled, fmt="%.2f", fontsize=7, inline_spacing=2)
+            else:
+                pts = max(segs, key=lambda seg: np.hypot(*np.diff(seg, axis=0).T).sum())
+            ok = (pts > inner[0]).all(axis=1) & (pts < inner[1]).all(axis=1)
+            pts = pts[ok] if ok.any() else pts
+            manual.append(tuple(pts[np.argmax(pts.sum(axis=1))] if sp.scale_invariant else pts[len(pts) // 2]))
+            kept.append(v)
+        if kept:
+            ax.clabel(lines, levels=kept, fmt="%.2f", fontsize=7, manual=manual)
     if (missing > 0.5).any():
-        ax.contourf(xx, yy, missing, levels=[0.5, 1.5], colors=["white"], zorder=2)
+        ax.contourf(xx, yy, missing, levels=[0.5, max(1.5, missing.max() + 1)], colors=["white"], zorder=2)
         handles["not computed or failed"] = Patch(facecolor="white", edgecolor="0.5")
     if sp.kind == "B1":
         ax.add_patch(Polygon([(lo, lo), (hi, hi), (lo, hi)], closed=True, facecolor="0.94", edgecolor="none",
@@ -227,7 +245,8 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
         title += (f"\nη depends on {sp.axes[1]}/{sp.axes[0]} only: map drawn from {o['grid']} computed ratios "
                   "(linear in the angle)")
     else:
-        title += f"\n{o['grid']} × {o['grid']} grid, drawn with monotone cubic (pchip) interpolation"
+        title += (f"\n{o['grid']} × {o['grid']} grid, drawn resampled (monotone cubic, pchip); "
+                  "η = 0 edge smoothed between nodes")
     ax.set_title(title, fontsize=9)
     note = "markers of ratios are drawn on their ray (η is the same all along it)" if sp.scale_invariant else None
     fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center", fontsize=7.5, ncol=1,

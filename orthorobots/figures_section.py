@@ -184,7 +184,7 @@ def draw_section(ax, analysis, layers=DEFAULT_LAYERS, scale: float = 1.0, kinv_l
                           linewidth=1.2, zorder=6)
         ax.add_patch(patch)
         handles[f"RDW (k⁻¹ > {analysis.kmin:g})" + (f", a_RDW = {rdw.edge:.3f}" if numbers else "")] = patch
-    if "segment" in layers:
+    if "segment" in layers and getattr(sec, "design", None) is not None:
         a, b = z_axis_segment(sec, analysis.singular)
         if np.isfinite(a):
             seg, = ax.plot([a / s, b / s], [0.0, 0.0], color="black", linewidth=2.2, zorder=7,
@@ -195,11 +195,12 @@ def draw_section(ax, analysis, layers=DEFAULT_LAYERS, scale: float = 1.0, kinv_l
                 ax.annotate(name, (value / s, 0.0), xytext=(-6 if ha == "right" else 6, 6), textcoords="offset points",
                             ha=ha, fontsize=10, fontweight="bold", zorder=12)
             handles["Step 1: segment AB of z = 0" + (f", ρ from {a:.3f} to {b:.3f}" if numbers else "")] = seg
-    if "m0" in layers and np.isfinite(analysis.m0[0]):
-        h, = ax.plot(analysis.m0[0] / s, analysis.m0[1] / s, marker="o", markersize=markersize * 1.3,
+    m0 = getattr(analysis, "m0", None)  # robot chains have none
+    if "m0" in layers and m0 is not None and np.isfinite(m0[0]):
+        h, = ax.plot(m0[0] / s, m0[1] / s, marker="o", markersize=markersize * 1.3,
                      markerfacecolor="none", markeredgecolor=hex_color("M0"), markeredgewidth=1.8, linestyle="none",
                      zorder=8, clip_on=False, gid="M0")
-        handles["M0 (Step 1)" + (f" = {_xy(analysis.m0)}" if numbers else "")] = h
+        handles["M0 (Step 1)" + (f" = {_xy(m0)}" if numbers else "")] = h
     if "regular" in layers and reg.edge > 0:
         h, = ax.plot(reg.center[0] / s, reg.center[1] / s, marker="+", markersize=markersize * 1.2, color="black",
                      markeredgewidth=1.5, linestyle="none", zorder=9, clip_on=False, gid="M")
