@@ -245,8 +245,7 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
         title += (f"\nη depends on {sp.axes[1]}/{sp.axes[0]} only: map drawn from {o['grid']} computed ratios "
                   "(linear in the angle)")
     else:
-        title += (f"\n{o['grid']} × {o['grid']} grid, drawn resampled (monotone cubic, pchip); "
-                  "η = 0 edge smoothed between nodes")
+        title += f"\n{o['grid']} × {o['grid']} grid, drawn resampled (pchip); η = 0 edge smoothed"
     ax.set_title(title, fontsize=9)
     note = "markers of ratios are drawn on their ray (η is the same all along it)" if sp.scale_invariant else None
     fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center", fontsize=7.5, ncol=1,
