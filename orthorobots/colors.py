@@ -14,6 +14,8 @@ __all__ = [
     "KINV_LEVEL",
     "LINK",
     "M0",
+    "NO_RDW",
+    "OPTIMUM",
     "RDW",
     "RDW_EDGE",
     "REGULAR",
@@ -50,6 +52,10 @@ TWO_SOLUTIONS = (0.89, 0.89, 0.89)
 FOUR_SOLUTIONS = (0.77, 0.77, 0.77)
 #: The paper's initial centre M0 (Step 1).
 M0 = (1.0, 0.50, 0.05)
+#: Parameter-space maps: designs without any RDW (eta = 0).
+NO_RDW = (0.80, 0.78, 0.76)
+#: Parameter-space maps: the optimiser's best design.
+OPTIMUM = (1.0, 0.50, 0.05)
 
 
 # Added for the 3D scene; the colours above are the figures' too.
