@@ -116,12 +116,17 @@ def _cmd_urdf(args, parser) -> int:
             print(f"{name:10s} {lengths:30s} {design.describe_type()}")
         return 0
     design = _design_from(args, parser)
+    out = None
+    if args.output not in (None, "-"):
+        from ._paths import check_output_path
+
+        out = check_output_path(args.output, "-o", suffixes=(".urdf", ".xml"))
     text = urdf_string(design, name=args.name)
-    if args.output in (None, "-"):
+    if out is None:
         sys.stdout.write(text)
     else:
-        Path(args.output).write_text(text, encoding="utf-8")
-        print(f"wrote {args.output} ({design.describe_type()})", file=sys.stderr)
+        out.write_text(text, encoding="utf-8")
+        print(f"wrote {out} ({design.describe_type()})", file=sys.stderr)
     return 0
 
 
@@ -139,10 +144,20 @@ def _options_from(args: argparse.Namespace, both_postures: bool = False):
                            both_postures=both_postures and args.method == "global")
 
 
+def _check_plot(args) -> None:
+    """Refuse a bad ``--plot`` path (suffix, folder, missing folder) before any work."""
+    if getattr(args, "plot", None) is not None:
+        from ._paths import check_output_path
+        from .figures_common import FIGURE_SUFFIXES
+
+        check_output_path(args.plot, "--plot", suffixes=FIGURE_SUFFIXES)
+
+
 def _cmd_analyze(args, parser) -> int:
     from .analysis import analyze
     from .report import format_analysis
 
+    _check_plot(args)
     target = _target_from(args, parser)
     result = analyze(target, options=_options_from(args, both_postures=True))
     payload = result.to_dict()
@@ -251,6 +266,7 @@ def _robot_name(text: str) -> str:
 def _cmd_compare(args, parser) -> int:
     from .compare import DEFAULT_ITEMS, compare
 
+    _check_plot(args)
     result = compare(args.items or DEFAULT_ITEMS, kmin=args.kmin, resolution=args.resolution)
     print(json.dumps(result.to_dict(), indent=2) if args.json else result.table_markdown())
     if args.plot:
@@ -344,8 +360,10 @@ def _cmd_sweep(args, parser) -> int:
 
 
 def _cmd_reproduce(args, parser) -> int:
+    from ._paths import check_output_folder
     from .reproduce import reproduce
 
+    check_output_folder(args.out, "--out")
     report = reproduce(args.out, grid=args.grid, ratios=args.ratios, resolution=args.resolution, jobs=args.jobs,
                        progress=not args.no_progress, scenes=not args.no_scenes,
                        optimizer_iterations=args.optimizer_iterations)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .exceptions import InvalidParameter
 
-__all__ = ["check_output_path"]
+__all__ = ["check_output_folder", "check_output_path"]
 
 
 def check_output_path(path, name: str, suffixes=None, create_parents: bool = False) -> Path:
@@ -85,4 +85,28 @@ def check_output_path(path, name: str, suffixes=None, create_parents: bool = Fal
         raise InvalidParameter(name, text, f"a path in a writable folder; {str(parent)!r} is not writable")
     if out.exists() and not os.access(out, os.W_OK):
         raise InvalidParameter(name, text, "a writable file (it exists and is read-only)")
+    return out
+
+
+def check_output_folder(path, name: str) -> Path:
+    """Check that ``path`` is, or can be created as, a folder (nothing is created) and return it.
+
+    Raises
+    ------
+    InvalidParameter
+        If ``path`` is empty, is an existing file, or lies under a regular file.
+    """
+    text = os.fspath(path)
+    if not isinstance(text, str):
+        text = os.fsdecode(text)
+    if not text.strip():
+        raise InvalidParameter(name, text, "a folder path (it is empty)")
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise InvalidParameter(name, text, "a folder, not an existing file")
+    ancestor = out
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise InvalidParameter(name, text, f"a path in a folder; {str(ancestor)!r} is a file, not a folder")
     return out

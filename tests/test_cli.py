@@ -101,3 +101,36 @@ def test_analyze_a_robot_chain_and_compare(tmp_path):
 def test_chain_options_bad_input(args, message):
     result = run(*args)
     assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["urdf", "--d4", "1", "-o", "{file}/x.urdf"], "is a file, not a folder"),
+    (["urdf", "--d4", "1", "-o", "{dir}"], "not a folder"),
+    (["urdf", "--d4", "1", "-o", "{dir}/missing/x.urdf"], "does not exist"),
+    (["urdf", "--d4", "1", "-o", "{dir}/x.txt"], "ending in .urdf, .xml"),
+    (["analyze", "--preset", "fig4-C", "--plot", "{dir}/x.xyz"], "ending in .png, .svg, .pdf"),
+    (["analyze", "--preset", "fig4-C", "--plot", "{dir}/noext"], "ending in .png, .svg, .pdf"),
+    (["analyze", "--preset", "fig4-C", "--plot", ""], "it is empty"),
+    (["compare", "--plot", "{file}/c.png"], "is a file, not a folder"),
+    (["reproduce", "--out", "{file}"], "not an existing file"),
+    (["reproduce", "--out", "{file}/sub"], "is a file, not a folder"),
+])
+def test_bad_output_paths_are_one_line_before_any_work(tmp_path, args, message):
+    regular = tmp_path / "a-file"
+    regular.write_text("x")
+    args = [a.format(file=regular, dir=tmp_path) for a in args]
+    result = run(*args)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and message in result.stderr, result.stderr
+    assert regular.read_text() == "x"
+
+
+@pytest.mark.parametrize("scale", ["1e-150", "1e150"])
+def test_scale_sweep_of_the_fig4_design(scale):
+    """Issue 9: eta is scale invariant; lengths from 1e-150 to 1e150 give 0.4516."""
+    value = float(scale)
+    result = run("analyze", "--r2", repr(value), "--d4", repr(1.5 * value), "--json", "--backend", "closed-form")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["eta"] == pytest.approx(0.4516, abs=0.003)
+    tiny = run("analyze", "--r2", "1e-320", "--d4", "1.5e-320")
+    assert tiny.returncode == 2 and "r2=" in tiny.stderr and "Traceback" not in tiny.stderr
