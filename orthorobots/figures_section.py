@@ -17,9 +17,9 @@ from matplotlib.patches import Patch, Rectangle
 
 from .figures_common import analysis_label, hex_color
 from .ik import section_ik
-from .kinematics import make_kinematics
 from .rdw import z_axis_segment
 from .section import point_conditioning
+from .workspace import DHWorkspace
 
 __all__ = ["ALL_LAYERS", "FineSection", "draw_morphology", "draw_section", "fine_section", "home_pose_points",
            "isolated_singular_points", "plot_fig12", "plot_section"]
@@ -70,7 +70,8 @@ def fine_section(analysis, count_cells: int = COUNT_CELLS, kinv_cells: int = KIN
     _, _, count = section_ik(design, rr.ravel(), zz.ravel())
     krho, kz = grid(kinv_cells)
     kr, kk = np.meshgrid(krho, kz)
-    cond = point_conditioning(make_kinematics(design, "closed-form"), kr.ravel(), kk.ravel())
+    unit = design.length_scale  # conditioning of the normalised design: the same k^-1 at any scale
+    cond = point_conditioning(DHWorkspace(design, "closed-form").normalized(), kr.ravel() / unit, kk.ravel() / unit)
     return FineSection(rho, z, count.reshape(rr.shape), krho, kz, cond.best.reshape(kr.shape), exact=True)
 
 

@@ -70,10 +70,19 @@ def section_ik(design: Design, rho, z):
         Solutions, NaN-padded; valid ones first in each row.
     count : numpy.ndarray of int, shape (n,)
         Number of solutions of each point (0, 2 or 4 away from singular curves).
+
+    Notes
+    -----
+    Lengths are divided by the design's length scale first (the angles do not depend on it), so that designs of any
+    size give the same solutions: the quartic's coefficients grow with the fourth power of the lengths.
     """
     rho = np.atleast_1d(np.asarray(rho, dtype=float))
     z = np.atleast_1d(np.asarray(z, dtype=float))
     rho, z = np.broadcast_arrays(rho, z)
+    scale = design.length_scale
+    if scale != 1.0:
+        design = Design(**{k: v / scale for k, v in design.as_dict().items()})
+        rho, z = rho / scale, z / scale
     d2, d3, r2, r3, d4 = design.as_tuple()
     t3 = _theta3_roots(design, rho, z)
     zz = z[:, None]

@@ -37,6 +37,7 @@ from . import colors
 from ._page import Recorder, page_html
 from .analysis import Analysis
 from .camera import VIEW_RADIUS, fit_view
+from .exceptions import InvalidParameter
 from .meshes import (
     AZIMUTH_STEPS,
     CUTAWAY,
@@ -242,6 +243,10 @@ def _set_camera(vis, position: np.ndarray) -> None:
                                                                        float(-position[1])])
 
 
+#: Reaches the 3D viewer can draw: meshcat's vertices are float32 (largest about 3.4e38), with room to spare.
+VIEWER_RANGE = (1e-30, 1e30)
+
+
 def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frames: int = DEFAULT_FRAMES,
                 cutaway: bool = True, steps: int = AZIMUTH_STEPS, name: str | None = None,
                 play: bool = True) -> Scene:
@@ -279,6 +284,12 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
     >>> "<title>orthorobots — fig4-C" in scene.html()
     True
     """
+    if analysis.design is None:
+        raise InvalidParameter("design", analysis.label, "a DH design (the 3D scene draws the generated URDF)")
+    if not VIEWER_RANGE[0] <= analysis.rho_max <= VIEWER_RANGE[1]:
+        raise InvalidParameter("lengths", f"rho_max = {analysis.rho_max:g}",
+                               f"a reach from {VIEWER_RANGE[0]:g} to {VIEWER_RANGE[1]:g} for the 3D viewer, which "
+                               "draws in single precision (scale the lengths: only their ratios matter)")
     recorder = None
     if vis is None:
         recorder = Recorder()
