@@ -31,7 +31,8 @@ import numpy as np
 from .design import PARAMETERS, WELL_CONNECTED_TYPES, Design
 from .exceptions import InvalidParameter
 
-__all__ = ["DEFAULT_RATIO_RANGE", "FAMILIES", "FREE_LENGTHS", "TYPES", "Family", "family", "log_bounds", "select_families"]
+__all__ = ["DEFAULT_RATIO_RANGE", "FAMILIES", "FREE_LENGTHS", "TYPES", "Family", "family", "log_bounds",
+           "select_families"]
 
 #: The lengths whose ratio to d4 may be free.
 FREE_LENGTHS = ("d2", "d3", "r2", "r3")
