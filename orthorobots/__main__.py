@@ -1,4 +1,4 @@
-"""Command line: ``orthorobots urdf|analyze|certify|classify|compare|sweep|reproduce|show ...``.
+"""Command line: ``orthorobots urdf|analyze|certify|classify|compare|sweep|reproduce|show|optimize|design ...``.
 
 Bad values give a one-line message on stderr and exit code 2, never a traceback.
 """
@@ -347,6 +347,89 @@ def _cmd_show(args, parser) -> int:
     return 0
 
 
+# -- design searches: optimize (best eta per family) and design (smallest reach for a task) -----------------------
+def _family_selector(text: str) -> str:
+    from .families import family
+
+    if text in ("all", "types"):
+        return text
+    try:
+        family(text)
+    except InvalidParameter as error:
+        raise argparse.ArgumentTypeError(error.allowed) from None
+    return text
+
+
+def _interval(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not A:B (two numbers, e.g. 0.5:1.5)") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: A:B with A < B")
+    return lo, hi
+
+
+def _cmd_optimize(args, parser) -> int:
+    from .best import SearchOptions, optimize
+
+    budget = {"generations": 2, "popsize": 4, "polish": 1, "polish_steps": 1} if args.quick else {}
+    if args.generations is not None:
+        budget["generations"] = args.generations
+    if args.popsize is not None:
+        budget["popsize"] = args.popsize
+    options = SearchOptions(kmin=args.kmin, posture=args.posture, requires=tuple(args.require or ()),
+                            ratio_range=args.range, resolution=args.resolution, final_resolution=args.final_resolution,
+                            seed=args.seed, **budget)
+    cache = False if args.no_cache else args.cache
+    result = optimize(args.family, options, cache_path=cache, jobs=args.jobs, scheduler=args.scheduler,
+                      progress=not args.no_progress and sys.stderr.isatty(), certify=not args.no_certify)
+    print(json.dumps(result.to_dict(), indent=2) if args.json else result.table())
+    return 0 if result.best is not None else 1
+
+
+def _cmd_design(args, parser) -> int:
+    from .task import Task, design_for_task
+
+    if args.points is not None:
+        if args.rho is not None or args.z is not None:
+            parser.error("--points cannot be combined with --rho/--z")
+        task = Task.from_csv(args.points)
+    else:
+        if args.rho is None or args.z is None:
+            parser.error("give --rho A:B and --z C:D, or --points FILE.csv")
+        if args.rho[0] < 0:
+            parser.error(f"--rho {args.rho[0]:g}:{args.rho[1]:g} is not allowed: 0 <= A < B (a distance)")
+        task = Task(rho=args.rho, z=args.z)
+    if args.type is not None and args.family is not None:
+        parser.error("give --type or --family, not both")
+    selector = args.type or args.family or "types"
+    budget = {"generations": 2, "popsize": 4} if args.quick else {}
+    if args.generations is not None:
+        budget["generations"] = args.generations
+    result = design_for_task(task, kmin=args.kmin, selector=selector, posture=args.posture, seed=args.seed,
+                             jobs=args.jobs, scheduler=args.scheduler, ratio_range=args.range,
+                             progress=not args.no_progress and sys.stderr.isatty(), certify=not args.no_certify,
+                             **budget)
+    best = result.best
+    if args.output and best is not None:
+        from .urdf import write_urdf
+
+        print(f"wrote {write_urdf(best.design, args.output)}", file=sys.stderr)
+    if args.plot and best is not None:
+        from .task_plot import plot_task
+
+        print(f"wrote {plot_task(result, args.plot)}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(result.table())
+    if best is None:
+        print(result.statement(), file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="orthorobots", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
@@ -435,6 +518,62 @@ def build_parser() -> argparse.ArgumentParser:
                    help="differential-evolution generations per type (default 30)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce, parser=p)
+
+    from .best import REQUIREMENTS
+    from .families import DEFAULT_RATIO_RANGE
+    from .posture import POSTURES
+
+    lo, hi = DEFAULT_RATIO_RANGE
+    ratio_help = f"range of every free ratio length/d4 (default {lo:g}:{hi:g}; searched on a log scale)"
+    family_help = ("a family as Design.family spells it (e.g. d3,d4 or d2,d3,r2,d4), general (no zero length), a "
+                   "type B1/C/E/G/H, types (the five), or all (13 families with a zero length + general)")
+    p = sub.add_parser("optimize", help="the best eta of each family under constraints, verified and certified")
+    p.add_argument("--family", type=_family_selector, default="all", help=family_help + "; default all")
+    p.add_argument("--require", action="append", choices=list(REQUIREMENTS), help="a constraint (repeatable)")
+    p.add_argument("--kmin", type=_kmin, default=0.25, help="bound on k^-1 in the RDW (default 0.25)")
+    p.add_argument("--posture", choices=POSTURES, default="any", help="RDW rule maximised (default any)")
+    p.add_argument("--range", type=_range, default=DEFAULT_RATIO_RANGE, metavar="LO:HI", help=ratio_help)
+    p.add_argument("--resolution", type=_int_range(16, 4096), default=32,
+                   help="section resolution during the search (default 32)")
+    p.add_argument("--final-resolution", type=_int_range(16, 4096), default=64,
+                   help="resolution of the re-analysis of each family's best (default 64)")
+    p.add_argument("--seed", type=_int_range(0, 2**32 - 1), default=0, help="seed of differential evolution")
+    p.add_argument("--generations", type=_int_range(1, 10000), default=None, help="DE generations (default 6)")
+    p.add_argument("--popsize", type=_int_range(2, 1000), default=None, help="DE population per free ratio (default 5)")
+    p.add_argument("--quick", action="store_true", help="a small budget (2 generations, population 4 per ratio)")
+    p.add_argument("--cache", default=None, metavar="JSON",
+                   help="evaluated points, reused on rerun (default runs/optimize-<hash of the options>.json)")
+    p.add_argument("--no-cache", action="store_true", help="keep evaluated points in memory only")
+    p.add_argument("--jobs", type=_jobs, default=-1, help="workers on this machine (default -1: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster (tcp://host:port)")
+    p.add_argument("--no-certify", action="store_true", help="skip the certificate of each answer")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_optimize, parser=p)
+
+    p = sub.add_parser("design", help="the design of smallest reach whose dextrous region holds a task rectangle")
+    p.add_argument("--rho", type=_interval, default=None, metavar="A:B", help="task range of rho (0 <= A < B)")
+    p.add_argument("--z", type=_interval, default=None, metavar="C:D",
+                   help="task range of z (C < D; write --z=-0.3:0.3 when C < 0)")
+    p.add_argument("--points", default=None, metavar="CSV",
+                   help="task as 3D points x,y,z (header optional), revolved about z; their bounding rectangle is used")
+    p.add_argument("--kmin", type=_kmin, default=0.25, help="bound on k^-1 over the task (default 0.25)")
+    p.add_argument("--posture", choices=POSTURES, default="any",
+                   help="any: some IK solution at every point; fixed: one IK branch over the whole task")
+    p.add_argument("--type", choices=["B1", "C", "E", "G", "H"], default=None, help="search one type")
+    p.add_argument("--family", type=_family_selector, default=None, help=family_help + "; default types")
+    p.add_argument("--range", type=_range, default=DEFAULT_RATIO_RANGE, metavar="LO:HI", help=ratio_help)
+    p.add_argument("--seed", type=_int_range(0, 2**32 - 1), default=0, help="seed of differential evolution")
+    p.add_argument("--generations", type=_int_range(1, 10000), default=None, help="DE generations (default 8)")
+    p.add_argument("--quick", action="store_true", help="a small budget (2 generations, population 4 per ratio)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help="workers on this machine (default -1: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster (tcp://host:port)")
+    p.add_argument("-o", "--output", default=None, metavar="URDF", help="write the URDF of the best design")
+    p.add_argument("--plot", default=None, metavar="PNG", help="draw the section with the task rectangle")
+    p.add_argument("--no-certify", action="store_true", help="skip the certificate of the design's squares")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_design, parser=p)
     return parser
 
 
