@@ -1,0 +1,119 @@
+"""orthorobots optimize: families, determinism, constraints, cache, verified answers, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from orthorobots.__main__ import main
+from orthorobots.analysis import AnalysisOptions, analyze
+from orthorobots.best import EvaluationCache, SearchOptions, optimize, optimize_family, score
+from orthorobots.design import PARAMETERS, Design
+from orthorobots.exceptions import InvalidParameter
+from orthorobots.families import FAMILIES, family, select_families
+from orthorobots.topology import classify
+
+TINY = {"generations": 2, "popsize": 4, "polish": 1, "polish_steps": 1}
+
+
+def test_families_are_the_non_degenerate_sets_of_lengths():
+    names = [n for n in FAMILIES if n != "general"]
+    assert len(names) == 13 and "general" in FAMILIES
+    for name, fam in FAMILIES.items():
+        design = fam.design(np.linspace(0.3, 0.9, fam.dimension))
+        assert (design.family or "general") == name
+        assert not design.always_singular
+    assert "d4" not in FAMILIES and "r3,d4" not in FAMILIES  # always singular
+    assert family("d4,d3").name == "d3,d4"
+    assert family("d2,d3,r2,r3,d4").name == "general"
+    assert [f.kind for f in select_families("types")] == ["B1", "C", "E", "G", "H"]
+
+
+def test_type_selection_bounds_and_bad_names():
+    (lo, hi), = family("B1").bounds((0.05, 5.0))
+    assert lo > 1.0 and hi == 5.0
+    assert family("B1").design([lo]).type == "B1"
+    with pytest.raises(InvalidParameter, match="family"):
+        family("x9")
+    with pytest.raises(InvalidParameter, match="family"):
+        family("r3,d4")
+    with pytest.raises(InvalidParameter, match="ratio_range"):
+        family("B1").bounds((0.1, 0.9))
+    with pytest.raises(InvalidParameter, match="require"):
+        SearchOptions(requires=("compact",))
+
+
+def test_infeasible_points_never_beat_feasible_ones():
+    feasible = {"eta": 0.0, "broken": [], "error": None}
+    broken = {"eta": 0.9, "broken": ["non-cuspidal"], "error": None}
+    failed = {"eta": 0.0, "broken": [], "error": "InvariantError: x"}
+    assert score(feasible) <= 0 < score(broken) < score(failed)
+
+
+@pytest.fixture(scope="module")
+def c_best():
+    return optimize_family(family("C"), SearchOptions(seed=3, **TINY), certify=True)
+
+
+def test_deterministic_for_a_seed(c_best):
+    again = optimize_family(family("C"), SearchOptions(seed=3, **TINY), certify=False, jobs=2)
+    assert again.design == c_best.design and again.eta == c_best.eta
+
+
+def test_answer_is_reanalysed_and_certified(c_best):
+    d = c_best.design
+    assert d.type == "C" and d.d4 == 1.0
+    result = analyze(d, options=AnalysisOptions(resolution=64))
+    assert c_best.eta == pytest.approx(result.eta, abs=1e-12)
+    assert set(c_best.eta_by_posture) == {"any", "fixed"}
+    assert c_best.certificate["passed"] and c_best.certificate["method"] in ("proof", "sampled")
+    # the paper's type C: the best ratio r2/d4 lies near 1 (its Fig. 8); a tiny budget still gets within 0.1
+    assert 0.45 < c_best.eta < 0.6 and 0.5 < d.r2 < 1.6
+
+
+def test_non_cuspidal_constraint_is_honoured(tmp_path):
+    options = SearchOptions(requires=("non-cuspidal",), seed=1, **TINY)
+    cache = tmp_path / "cache.json"
+    result = optimize("d2,d3,d4", options, cache_path=cache, jobs=1, certify=False)
+    best = result.families[0]
+    data = json.loads(cache.read_text())
+    records = list(data["points"].values())
+    assert any(r["broken"] for r in records), "the family has cuspidal designs: the constraint must bite"
+    assert best.design is not None
+    assert not classify(best.design, 128).cuspidal  # independent call of the classifier at its own resolution
+    # resumable: a rerun replays every point from the cache and gives the same answer
+    again = optimize("d2,d3,d4", options, cache_path=cache, jobs=1, certify=False)
+    assert again.families[0].design == best.design
+    assert again.reused >= len(records)
+    assert len(json.loads(cache.read_text())["points"]) == len(records)
+
+
+def test_cache_of_other_options_is_refused(tmp_path):
+    path = tmp_path / "c.json"
+    cache = EvaluationCache(path, SearchOptions().cache_key())
+    cache.put("x", {"eta": 0.1})
+    cache.save()
+    with pytest.raises(InvalidParameter, match="cache"):
+        EvaluationCache(path, SearchOptions(kmin=0.3).cache_key())
+
+
+def test_cli_optimize_json(capsys):
+    code = main(["optimize", "--family", "E", "--quick", "--no-cache", "--jobs", "1", "--json", "--no-progress"])
+    assert code == 0
+    payload = json.loads(capsys.readouterr().out)
+    best = payload["overall"]
+    assert best["family"] == "d2,d4" and set(best["design"]) == set(PARAMETERS)
+    assert Design(**best["design"]).type == "E"
+    for key in ("eta", "eta_by_posture", "regular_ratio", "topology", "certificate"):
+        assert key in best
+
+
+@pytest.mark.parametrize("argv, word", [(["--family", "q1"], "--family"), (["--require", "compact"], "--require"),
+                                        (["--range", "5:1"], "--range")])
+def test_cli_optimize_bad_arguments(argv, word, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["optimize", *argv])
+    assert info.value.code == 2
+    assert word in capsys.readouterr().err
