@@ -211,10 +211,12 @@ class _Evaluator:
     def __init__(self, family: Family, options: SearchOptions, cache: EvaluationCache, jobs: int, bar) -> None:
         self.family, self.options, self.cache, self.jobs, self.bar = family, options, cache, jobs, bar
         self.evaluated = 0
+        self.seen: dict[str, None] = {}  # keys of this run, in order (the answer depends on them, not on the cache)
 
     def records(self, points) -> list[dict]:
         points = [np.asarray(p, dtype=float) for p in points]
         keys = [_point_key(self.family, p) for p in points]
+        self.seen.update(dict.fromkeys(keys))
         missing = {}
         for k, p in zip(keys, points, strict=True):
             if k in self.cache:
@@ -355,15 +357,13 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
         differential_evolution(evaluator, bounds, seed=options.seed, maxiter=options.generations,
                                popsize=options.popsize, tol=0.0, polish=False, updating="deferred",
                                workers=evaluator.map, init="latinhypercube")
-        mine = [(k, r) for k, r in cache.points.items() if k.startswith(family.name + "|")
-                and _in_bounds(k, bounds)]
-        ranked = sorted((score(r), k) for k, r in mine)
+        ranked = sorted((score(cache.get(k)), k) for k in evaluator.seen)
         starts = [np.array([float(v) for v in k.split("|")[1].split(",")]) for s, k in ranked[:options.polish] if s < 0]
         if starts and options.polish_steps:
             _compass(evaluator, starts, bounds, options.polish_steps)
     finally:
         bar.close()
-    mine = [r for k, r in cache.points.items() if k.startswith(family.name + "|") and _in_bounds(k, bounds)]
+    mine = [cache.get(k) for k in evaluator.seen]
     feasible = sorted((r for r in mine if r["error"] is None and not r["broken"]), key=lambda r: -r["eta"])
     failed = sum(r["error"] is not None for r in mine)
     common = {"evaluations": evaluator.evaluated, "feasible": len(feasible), "failed": failed}
@@ -383,12 +383,6 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
     return FamilyBest(family=family, design=None, eta=0.0, eta_by_posture={}, regular_ratio=0.0, topology={},
                       certificate={"method": "none", "status": "not run", "passed": False}, search_eta=0.0,
                       seconds=time.perf_counter() - started, note=note, **common)
-
-
-def _in_bounds(key: str, bounds) -> bool:
-    values = [float(v) for v in key.split("|")[1].split(",")]
-    return len(values) == len(bounds) and all(lo - 1e-12 <= v <= hi + 1e-12 for v, (lo, hi) in
-                                              zip(values, bounds, strict=True))
 
 
 @dataclass(frozen=True)

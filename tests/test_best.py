@@ -74,9 +74,10 @@ def test_answer_is_reanalysed_and_certified(c_best):
 
 
 def test_non_cuspidal_constraint_is_honoured(tmp_path):
-    options = SearchOptions(requires=("non-cuspidal",), seed=1, **TINY)
+    # d2, d3, r2 > 0 with r3 = 0: a family where many designs are cuspidal
+    options = SearchOptions(requires=("non-cuspidal",), seed=1, generations=1, popsize=3, polish=1, polish_steps=1)
     cache = tmp_path / "cache.json"
-    result = optimize("d2,d3,d4", options, cache_path=cache, jobs=1, certify=False)
+    result = optimize("d2,d3,r2,d4", options, cache_path=cache, jobs=2, certify=False)
     best = result.families[0]
     data = json.loads(cache.read_text())
     records = list(data["points"].values())
@@ -84,7 +85,7 @@ def test_non_cuspidal_constraint_is_honoured(tmp_path):
     assert best.design is not None
     assert not classify(best.design, 128).cuspidal  # independent call of the classifier at its own resolution
     # resumable: a rerun replays every point from the cache and gives the same answer
-    again = optimize("d2,d3,d4", options, cache_path=cache, jobs=1, certify=False)
+    again = optimize("d2,d3,r2,d4", options, cache_path=cache, jobs=1, certify=False)
     assert again.families[0].design == best.design
     assert again.reused >= len(records)
     assert len(json.loads(cache.read_text())["points"]) == len(records)
