@@ -5,8 +5,9 @@ differential evolution (deterministic for a seed, population updated once per ge
 depend on the number of workers), then the best few feasible points are polished by a parallel compass search.
 Every point is analysed at the search resolution (default 32); the constraints (``non-cuspidal``,
 ``well-connected``, ``fully-4-solution``) are decided by :func:`orthorobots.topology.classify` at the search's
-classify resolution (default 64).  An infeasible point scores ``+number of broken constraints`` (any feasible point
-scores ``-eta <= 0``), a failed analysis ``+4``.
+classify resolution (default 64).  An infeasible point scores the sum over its broken constraints of ``1 + distance``
+(distance in [0, 1]: the 2-solution share of the workspace, the number of cusps / 10; any feasible point scores
+``-eta <= 0``), a failed analysis ``+12``.
 
 The answer of a family is verified: the best feasible point is analysed again at the final resolution (default 64,
 both posture rules), classified at 128, and certified (:func:`orthorobots._certify.certify_analysis`); if it breaks a
@@ -109,6 +110,7 @@ class SearchOptions:
         """Hash of the options that change the value of a point (not the budget, not the seed)."""
         keep = {k: v for k, v in asdict(self).items() if k in ("kmin", "posture", "requires", "resolution",
                                                                "classify_resolution")}
+        keep["record_format"] = 2
         text = json.dumps(keep, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
@@ -126,7 +128,7 @@ def evaluate_point(family: Family, log_ratios, options: SearchOptions) -> dict:
     from .analysis import AnalysisOptions, analyze
 
     record = {"ratios": [float(10.0 ** v) for v in log_ratios], "eta": 0.0, "regular_ratio": 0.0, "rho_max": None,
-              "flags": {}, "broken": [], "error": None}
+              "flags": {}, "broken": [], "violation": 0.0, "error": None}
     try:
         design = family.design(record["ratios"])
         result = analyze(design, options=AnalysisOptions(kmin=options.kmin, resolution=options.resolution,
@@ -141,17 +143,29 @@ def evaluate_point(family: Family, log_ratios, options: SearchOptions) -> dict:
                 record["flags"][prop] = bool(getattr(topo, prop))
                 if bool(getattr(topo, prop)) != wanted:
                     record["broken"].append(name)
+                    record["violation"] += 1.0 + _distance(name, topo)
     except OrthorobotsError as error:  # an analysis that fails is an infeasible point, recorded with its reason
         record["error"] = f"{type(error).__name__}: {error}"
     return record
 
 
+def _distance(name: str, topo) -> float:
+    """How far a design is from meeting a constraint it breaks, in [0, 1] (a slope for the search)."""
+    share = min(float(topo.two_solution_ratio), 1.0)
+    if name == "non-cuspidal":
+        return min(len(topo.cusps), 10) / 10.0
+    if name == "fully-4-solution":
+        return share
+    return min(share + 0.5 * (topo.toroidal_voids > 0) + 0.5 * (not topo.t_connected), 1.0)
+
+
 def score(record: dict) -> float:
-    """The minimised objective: ``-eta`` of a feasible point, the number of broken constraints otherwise."""
+    """The minimised objective: ``-eta`` of a feasible point; for an infeasible one, the sum over the broken
+    constraints of ``1 + distance`` (the 2-solution share of the workspace, the number of cusps / 10, ...)."""
     if record["error"] is not None:
-        return _FAILED
+        return _FAILED * len(REQUIREMENTS)
     if record["broken"]:
-        return float(len(record["broken"]))
+        return float(record.get("violation") or len(record["broken"]))
     return -float(record["eta"])
 
 
