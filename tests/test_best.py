@@ -118,3 +118,14 @@ def test_cli_optimize_bad_arguments(argv, word, capsys):
         main(["optimize", *argv])
     assert info.value.code == 2
     assert word in capsys.readouterr().err
+
+
+def test_dask_scheduler_gives_the_local_answer():
+    distributed = pytest.importorskip("distributed")
+    options = SearchOptions(seed=5, **TINY)
+    local = optimize("E", options, cache_path=False, jobs=1, certify=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None, silence_logs=40) as cluster:
+        remote = optimize("E", options, cache_path=False, scheduler=cluster.scheduler_address, certify=False)
+    assert remote.families[0].design == local.families[0].design
+    assert remote.families[0].eta == local.families[0].eta
