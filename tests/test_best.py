@@ -129,3 +129,11 @@ def test_dask_scheduler_gives_the_local_answer():
         remote = optimize("E", options, cache_path=False, scheduler=cluster.scheduler_address, certify=False)
     assert remote.families[0].design == local.families[0].design
     assert remote.families[0].eta == local.families[0].eta
+
+
+def test_fixed_posture_is_maximised_and_reported_beside_any():
+    best = optimize_family(family("H"), SearchOptions(posture="fixed", seed=2, **TINY), certify=False)
+    assert best.eta == best.eta_by_posture["fixed"]
+    # one branch with k^-1 > kmin over a square also satisfies the paper's rule there (searches to 1e-3)
+    assert best.eta_by_posture["fixed"] <= best.eta_by_posture["any"] + 1e-3
+    assert best.analysis.posture == "fixed" and best.analysis.branch is not None
