@@ -207,60 +207,106 @@ def test_chain_results_satisfy_the_invariants(ur5):
     assert ur5.regular.edge <= min(ur5.rho_max, ur5.z_max - ur5.z_min)
 
 
-@pytest.mark.slow
-def test_ur5_against_a_dense_forward_rasterisation(ur5):
-    """An independent route: the UR5's joints read by yourdfpy (not Pinocchio), forward kinematics written here,
-    a 1500 x 1500 joint grid rasterised into cells of rho_max / 160, the largest square of cells holding a sample with
-    k^-1 > kmin (SVD) and no sign change of det J.  Its edge is known to within one cell on each side."""
+def _rasterised_squares(urdf_path, names, moving, kmin, n=1500, cells=160):
+    """An independent route to a chain's two squares: the joints read by yourdfpy (not Pinocchio), forward
+    kinematics written here, an n x n grid of the two moving joints (over their limits, or a full turn) rasterised
+    into cells of rho_max / cells; the largest square of cells holding a sample with k^-1 > kmin (SVD) and no sign
+    change of det J nor image of a joint-limit face.  Returns (rho_max, h, d_rdw, d_reg): the squares' edges lie
+    between (2d - 1) h and (2d + 1) h."""
     import yourdfpy
-    from example_robot_data.robots_loader import UR5Loader
     from scipy.ndimage import distance_transform_cdt
 
-    urdf = yourdfpy.URDF.load(UR5Loader().df_path, load_meshes=False, build_scene_graph=False,
+    urdf = yourdfpy.URDF.load(urdf_path, load_meshes=False, build_scene_graph=False,
                               build_collision_scene_graph=False)
-    names = [*UR5_JOINTS, "wrist_1_joint"]
-    origin = [urdf.joint_map[name].origin for name in names]
-    axis = [urdf.joint_map[name].axis for name in names[:3]]
+    joints = [urdf.joint_map[name] for name in names]
 
     def rot(a, q):
         k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]], float)
+        q = np.asarray(q, float)
         s, c = np.sin(q)[..., None, None], np.cos(q)[..., None, None]
         return np.eye(3) + s * k + (1 - c) * (k @ k)
 
-    n = 1500
-    grid = np.linspace(-np.pi, np.pi, n, endpoint=False)
-    q2, q3 = (a.ravel() for a in np.meshgrid(grid, grid))
-    r1, p1 = origin[0][:3, :3], origin[0][:3, 3]
-    r2 = r1 @ origin[1][:3, :3] @ rot(axis[1], q2)
-    p2 = p1 + r1 @ origin[1][:3, 3]
-    r3 = r2 @ origin[2][:3, :3] @ rot(axis[2], q3)
-    p3 = p2 + np.einsum("nij,j->ni", r2, origin[2][:3, 3])
-    p = p3 + np.einsum("nij,j->ni", r3, origin[3][:3, 3])
-    w = [r1 @ axis[0], np.einsum("nij,j->ni", r2, axis[1]), np.einsum("nij,j->ni", r3, axis[2])]
-    jac = np.stack([np.cross(w[0], p - p1), np.cross(w[1], p - p2), np.cross(w[2], p - p3)], axis=-1)
+    periodic = []
+    axes = []
+    for name in moving:
+        lim = urdf.joint_map[name].limit
+        limited = lim is not None and lim.upper - lim.lower < 2 * np.pi - 1e-9
+        periodic.append(not limited)
+        axes.append(np.linspace(lim.lower, lim.upper, n) if limited
+                    else np.linspace(-np.pi, np.pi, n, endpoint=False))
+    qa, qb = (a.ravel() for a in np.meshgrid(*axes))
+    rotation, position = np.eye(3), np.zeros(3)
+    columns, first = [], None
+    for joint in joints[:-1]:
+        position = position + rotation @ joint.origin[:3, 3] if rotation.ndim == 2 else \
+            position + np.einsum("nij,j->ni", rotation, joint.origin[:3, 3])
+        rotation = rotation @ joint.origin[:3, :3]
+        if joint.name == names[0]:
+            first = position.copy()
+        if joint.name in (names[0], *moving):
+            axis = rotation @ joint.axis if rotation.ndim == 2 else np.einsum("nij,j->ni", rotation, joint.axis)
+            columns.append((np.broadcast_to(axis, (len(qa), 3)), np.broadcast_to(position, (len(qa), 3))))
+        if joint.name in moving:
+            rotation = rotation @ rot(joint.axis, qa if joint.name == moving[0] else qb)
+    tip = position + np.einsum("nij,j->ni", rotation, joints[-1].origin[:3, 3])
+    jac = np.stack([np.cross(w, tip - o) for w, o in columns], axis=-1)
     sigma = np.linalg.svd(jac, compute_uv=False)
     kinv = sigma[:, 2] / sigma[:, 0]
-    rho, z = np.hypot(p[:, 0] - p1[0], p[:, 1] - p1[1]), p[:, 2] - p1[2]
+    rho, z = np.hypot(tip[:, 0] - first[0], tip[:, 1] - first[1]), tip[:, 2] - first[2]
     det = np.linalg.det(jac).reshape(n, n)
     rho_max = rho.max()
-    assert rho_max == pytest.approx(ur5.rho_max, rel=1e-5)
-    h = rho_max / 160
+    h = rho_max / cells
     nz = int(np.ceil(np.abs(z).max() / h)) + 1
     col, row = np.floor(rho / h).astype(int), np.floor(z / h).astype(int) + nz
-    best = np.full((2 * nz + 1, 162), -1.0)
+    best = np.full((2 * nz + 1, cells + 2), -1.0)
     np.maximum.at(best, (row, col), kinv)
     singular = np.zeros(best.shape, bool)
-    for other in (np.roll(det, -1, 0), np.roll(det, -1, 1)):  # neighbours on the joint torus
-        i = np.flatnonzero((det * other).ravel() < 0)
+    index = np.arange(n * n).reshape(n, n)
+    for axis_index, wrap in ((0, periodic[1]), (1, periodic[0])):
+        other = np.roll(det, -1, axis_index)
+        changes = det * other < 0
+        if not wrap:  # no neighbour across the limits
+            edge = [slice(None)] * 2
+            edge[axis_index] = -1
+            changes[tuple(edge)] = False
+        i = np.flatnonzero(changes.ravel())
         singular[row[i], col[i]] = True
+    for k, wrap in enumerate(periodic):  # images of the joint-limit faces bound the workspace like singularities
+        if not wrap:
+            face = np.concatenate([index[:, 0], index[:, -1]]) if k == 0 else np.concatenate([index[0], index[-1]])
+            singular[row[face], col[face]] = True
 
-    def largest(mask):  # edge of the largest square of cells: between (2d - 1) h and (2d + 1) h
+    def largest(mask):
         return distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1].max()
 
-    d_rdw = largest((best > ur5.kmin) & ~singular)
-    d_reg = largest((best >= 0) & ~singular)
+    return rho_max, h, largest((best > kmin) & ~singular), largest((best >= 0) & ~singular)
+
+
+@pytest.mark.slow
+def test_ur5_against_a_dense_forward_rasterisation(ur5):
+    """The UR5's squares against :func:`_rasterised_squares` (independent of the chain code and of Pinocchio)."""
+    from example_robot_data.robots_loader import UR5Loader
+
+    rho_max, h, d_rdw, d_reg = _rasterised_squares(UR5Loader().df_path, [*UR5_JOINTS, "wrist_1_joint"],
+                                                   UR5_JOINTS[1:], ur5.kmin)
+    assert rho_max == pytest.approx(ur5.rho_max, rel=1e-5)
     assert abs(ur5.rdw.edge - 2 * d_rdw * h) <= 2 * h
     assert abs(ur5.regular.edge - 2 * d_reg * h) <= 2 * h
+
+
+@pytest.mark.slow
+def test_panda_against_a_dense_forward_rasterisation():
+    """The Panda's chain (joints 1, 2, 4; joint 3 frozen at 0; limited joints 2 and 4) the same way."""
+    from example_robot_data.robots_loader import PandaLoader
+
+    panda = analyze(chain_from_robot("panda"))
+    names = ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5"]
+    rho_max, h, d_rdw, d_reg = _rasterised_squares(PandaLoader().df_path, names, ["panda_joint2", "panda_joint4"],
+                                                   panda.kmin)
+    assert rho_max == pytest.approx(panda.rho_max, rel=1e-4)
+    assert abs(panda.rdw.edge - 2 * d_rdw * h) <= 2 * h
+    assert abs(panda.regular.edge - 2 * d_reg * h) <= 2 * h
+
 
 
 @pytest.mark.parametrize(("edit", "message"), [
