@@ -403,7 +403,7 @@ def _cmd_show(args, parser) -> int:
     return _serve_until_stopped(result, args, host, is_loopback(host))
 
 
-def _serve_until_stopped(result, args, host: str, loopback: bool) -> int:
+def _serve_until_stopped(result, args, host: str, loopback: bool, task=None) -> int:
     """Serve the scene until Ctrl-C, SIGTERM or SIGHUP; the server child never outlives this process."""
     import signal
     import time
@@ -415,7 +415,7 @@ def _serve_until_stopped(result, args, host: str, loopback: bool) -> int:
 
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
-        server = serve(result, name=args.preset, host=host)
+        server = serve(result, name=args.preset, host=host, task=task)
         if not args.no_browser:
             from .browser import open_browser
 
@@ -518,6 +518,13 @@ def _cmd_design(args, parser) -> int:
         task = Task(rho=args.rho, z=args.z)
     if args.type is not None and args.family is not None:
         parser.error("give --type or --family, not both")
+    from ._paths import check_output_path
+    from .figures_common import FIGURE_SUFFIXES
+
+    for option, path, suffixes in (("-o", args.output, (".urdf", ".xml")), ("--plot", args.plot, FIGURE_SUFFIXES),
+                                   ("--html", args.html, (".html", ".htm"))):
+        if path is not None:
+            check_output_path(path, option, suffixes=suffixes)
     selector = args.type or args.family or "types"
     budget = {"generations": 2, "popsize": 4} if args.quick else {}
     if args.generations is not None:
@@ -542,6 +549,20 @@ def _cmd_design(args, parser) -> int:
     if best is None:
         print(result.statement(), file=sys.stderr)
         return 1
+    if args.html is not None or args.show:
+        from types import SimpleNamespace
+
+        from .analysis import analyze
+
+        scene_of = analyze(best.design, posture=args.posture)
+        rectangle = (tuple(task.rho), tuple(task.z))
+        if args.html is not None:
+            from .scene import write_html
+
+            print(f"wrote {write_html(scene_of, args.html, task=rectangle)}", file=sys.stderr)
+        if args.show:
+            view = SimpleNamespace(preset=None, no_browser=args.no_browser)
+            return _serve_until_stopped(scene_of, view, "127.0.0.1", True, task=rectangle)
     return 0
 
 
@@ -731,6 +752,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", default=None, metavar="URDF", help="write the URDF of the best design")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the section with the task rectangle")
     p.add_argument("--no-certify", action="store_true", help="skip the certificate of the design's squares")
+    p.add_argument("--html", default=None, metavar="PATH",
+                   help="write the 3D scene of the best design with the task's ring (offline page)")
+    p.add_argument("--show", action="store_true", help="serve that scene live on 127.0.0.1 (Ctrl-C to stop)")
+    p.add_argument("--no-browser", action="store_true", help="with --show: print the URL, open no browser")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_design, parser=p)

@@ -21,6 +21,7 @@ __all__ = [
     "REGULAR",
     "SECTION_PLANE",
     "SINGULAR",
+    "TASK",
     "TIP",
     "TWO_SOLUTIONS",
     "WORKSPACE",
@@ -50,6 +51,8 @@ KINV_LEVEL = (0.12, 0.47, 0.71)
 #: Shades of the half-section by number of IK solutions.
 TWO_SOLUTIONS = (0.89, 0.89, 0.89)
 FOUR_SOLUTIONS = (0.77, 0.77, 0.77)
+#: A designer's task region (``orthorobots design``): its rectangle and its revolved ring.
+TASK = (0.98, 0.74, 0.05)
 #: The paper's initial centre M0 (Step 1).
 M0 = (1.0, 0.50, 0.05)
 #: Parameter-space maps: designs without any RDW (eta = 0).

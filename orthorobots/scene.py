@@ -95,13 +95,15 @@ PATHS = {
     "singular": f"{ROOT}/section/singular",
     "regular_outline": f"{ROOT}/section/regular",
     "grid": f"{ROOT}/grid",
+    "task": f"{ROOT}/task",
+    "task_outline": f"{ROOT}/section/task",
 }
 #: Colours of the surfaces (from :mod:`orthorobots.colors`, shared with the figures).
 RDW_COLOR = colors.RDW
 REGULAR_COLOR = colors.REGULAR
 WORKSPACE_COLOR = colors.WORKSPACE
 #: Opacities of the surfaces.
-OPACITY = {"workspace": 0.14, "regular": 0.3, "rdw": 0.85, "section": 0.22}
+OPACITY = {"workspace": 0.14, "regular": 0.3, "rdw": 0.85, "section": 0.22, "task": 0.9}
 #: Frame rate of the animation.
 FPS = 30
 _BACKGROUND = ((0.97, 0.97, 0.98), (0.80, 0.82, 0.86))
@@ -249,7 +251,7 @@ VIEWER_RANGE = (1e-30, 1e30)
 
 def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frames: int = DEFAULT_FRAMES,
                 cutaway: bool = True, steps: int = AZIMUTH_STEPS, name: str | None = None,
-                play: bool = True) -> Scene:
+                play: bool = True, task=None) -> Scene:
     """Draw ``analysis`` in a meshcat visualizer: robot, surfaces, plane of the motion, grid, camera and motion.
 
     Parameters
@@ -269,6 +271,9 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
         The design's name (a preset's name) for the title and the panel.
     play : bool
         Start the animation when the page loads.
+    task : ((rho0, rho1), (z0, z1)), optional
+        A designer's task rectangle of the half-section (``orthorobots design``): drawn as its revolved ring
+        (:data:`orthorobots.colors.TASK`) and as an outline in the plane of the motion.
 
     Returns
     -------
@@ -331,6 +336,11 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
         vertices, faces = ring_mesh(rdw, start, stop, steps)
         note("rdw", "RDW (ring)",
              _surface(vis, PATHS["rdw"], vertices, faces, colors.RDW, OPACITY["rdw"]))
+    if task is not None:
+        rect = _Rectangle(*map(float, (*task[0], *task[1])))
+        vertices, faces = ring_mesh(rect, start - layer, stop + layer, steps)
+        note("task", "task region (ring)",
+             _surface(vis, PATHS["task"], vertices, faces, colors.TASK, OPACITY["task"]))
 
     # The plane of the motion (azimuth 0): a translucent half-plane behind the lines drawn in it.
     zmin, zmax = float(boundary[:, 1].min()), float(boundary[:, 1].max())
@@ -353,6 +363,9 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
     if rdw.edge > 0:
         note("rdw_path", "RDW square: the tip's path",
              _lines(vis, PATHS["rdw_path"], [square_outline(rdw)], colors.RDW_EDGE, 3 * eps), "line")
+    if task is not None:
+        note("task_outline", "task rectangle",
+             _lines(vis, PATHS["task_outline"], [square_outline(rect)], colors.TASK, 4 * eps), "line")
 
     # A floor grid in length units, under the workspace.
     grid_step = nice_step(reach, 4)
@@ -411,7 +424,22 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
 # --------------------------------------------------------------------------------------------------------- output
 
 
-def scene_html(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True, name: str | None = None) -> str:
+@dataclass(frozen=True)
+class _Rectangle:
+    """An axis-aligned rectangle of the half-section, with the ``bounds`` a ring needs."""
+
+    rho0: float
+    rho1: float
+    z0: float
+    z1: float
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        return self.rho0, self.rho1, self.z0, self.z1
+
+
+def scene_html(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True, name: str | None = None,
+               task=None) -> str:
     """A self-contained HTML page of the scene of ``analysis`` (viewer code and scene inlined; works offline).
 
     No server is started: the scene is recorded in memory.
@@ -419,28 +447,28 @@ def scene_html(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool =
     Parameters
     ----------
     analysis : Analysis
-    frames, cutaway, name
+    frames, cutaway, name, task
         See :func:`build_scene`.
 
     Returns
     -------
     str
     """
-    return build_scene(analysis, frames=frames, cutaway=cutaway, name=name).html()
+    return build_scene(analysis, frames=frames, cutaway=cutaway, name=name, task=task).html()
 
 
 def write_html(analysis: Analysis, path: str | Path, frames: int = DEFAULT_FRAMES, cutaway: bool = True,
-               name: str | None = None) -> Path:
+               name: str | None = None, task=None) -> Path:
     """Write :func:`scene_html` of ``analysis`` to ``path`` (parent folders created) and return the path."""
     path = Path(path)
-    page = scene_html(analysis, frames=frames, cutaway=cutaway, name=name)
+    page = scene_html(analysis, frames=frames, cutaway=cutaway, name=name, task=task)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page, encoding="utf-8")
     return path
 
 
 def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True, name: str | None = None,
-          host: str = "127.0.0.1", port: int | None = None):
+          host: str = "127.0.0.1", port: int | None = None, task=None):
     """Serve the scene of ``analysis`` live and return the server (:class:`orthorobots._server.MeshcatServer`).
 
     The scene is built in memory, then sent to a new server child process with the live page (title and panel).
@@ -458,7 +486,7 @@ def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True
     """
     from ._server import MeshcatServer
 
-    scene = build_scene(analysis, frames=frames, cutaway=cutaway, name=name)
+    scene = build_scene(analysis, frames=frames, cutaway=cutaway, name=name, task=task)
     server = MeshcatServer(host=host, port=port)
     try:
         server.send_commands(scene.vis.window.commands())

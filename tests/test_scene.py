@@ -504,3 +504,26 @@ def test_headless_chromium_plays_the_animation(scene, html, analysis, tmp_path):
     _, r1, z0, _ = analysis.rdw.bounds
     assert np.allclose(position, scene.targets[frame], atol=1e-6 * analysis.rho_max)  # float32 in three.js
     assert np.allclose(position, [r1, 0.0, z0], atol=1e-6 * analysis.rho_max)
+
+
+def test_task_ring_is_drawn_in_the_task_colour(tmp_path):
+    """``orthorobots design --html``: the task rectangle as a ring and an outline, with a legend swatch."""
+    result = analyze(preset("fig12-C"), backend="closed-form")
+    built = scene_mod.build_scene(result, frames=8, task=((4.0, 6.0), (-1.0, 1.0)))
+    entries = {item["key"]: item for item in built.legend}
+    assert entries["task"]["label"] == "task region (ring)"
+    assert entries["task"]["color"] == colors.to_int(colors.TASK)
+    assert "task_outline" in entries and "task" not in scene_mod.build_scene(result, frames=8).paths
+    assert "task region (ring)" in built.panel
+
+
+def test_design_writes_the_scene_with_the_task(tmp_path):
+    import subprocess
+    import sys
+
+    page = tmp_path / "task.html"
+    result = subprocess.run([sys.executable, "-m", "orthorobots", "design", "--rho", "0.8:1.4", "--z=-0.25:0.35",
+                             "--type", "C", "--quick", "--no-certify", "--no-progress", "--html", str(page)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "task region (ring)" in page.read_text()
