@@ -392,8 +392,7 @@ def _cmd_show(args, parser) -> int:
             raise InvalidParameter("--host", host, "an IP address or a host name that resolves") from None
     from .analysis import analyze
 
-    result = analyze(design, kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
-                     scan=args.scan)
+    result = analyze(design, options=_options_from(args))
     if html is not None:
         from .scene import write_html
 
