@@ -48,7 +48,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .exceptions import InvalidParameter
-from .singular import SingularCurves
+from .singular import SingularCurves, det_gradient, project_onto_singular
 
 __all__ = [
     "ROBOT_CHAINS",
@@ -512,23 +512,12 @@ def _reach(chain: Chain, n: int = 361) -> tuple[float, float, float]:
     return out[0], -out[2], out[1]
 
 
-def _gradient(chain: Chain, t2, t3, h: float = 1e-6):
-    g2 = (chain.det(t2 + h, t3) - chain.det(t2 - h, t3)) / (2 * h)
-    g3 = (chain.det(t2, t3 + h) - chain.det(t2, t3 - h)) / (2 * h)
-    return g2, g3
+def _gradient(chain: Chain, t2, t3):
+    return det_gradient(chain.det, t2, t3)
 
 
 def _project(chain: Chain, t2, t3, steps: int = 8):
-    """Newton steps along ``grad det J`` onto ``det J = 0`` (quadratic at simple zeros, halving at double zeros)."""
-    for _ in range(steps):
-        f = chain.det(t2, t3)
-        g2, g3 = _gradient(chain, t2, t3)
-        n2 = g2 * g2 + g3 * g3
-        step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
-        limit = 0.05 / np.sqrt(np.maximum(n2, 1e-300))
-        step = np.clip(step, -limit, limit)
-        t2, t3 = t2 - step * g2, t3 - step * g3
-    return t2, t3
+    return project_onto_singular(chain.det, t2, t3, steps)
 
 
 def _densify(chain: Chain, a2, a3, spacing: float, steps: int, rounds: int = 8, most: int = 64):

@@ -16,7 +16,27 @@ import numpy as np
 from .design import Design
 from .kinematics import planar_position
 
-__all__ = ["SingularCurves", "det_theta2_coefficients", "singular_curves"]
+__all__ = ["SingularCurves", "det_gradient", "det_theta2_coefficients", "project_onto_singular", "singular_curves"]
+
+
+def det_gradient(det, theta2, theta3, h: float = 1e-6):
+    """Central finite differences ``(d det / d theta2, d det / d theta3)`` of a function ``det(theta2, theta3)``."""
+    return ((det(theta2 + h, theta3) - det(theta2 - h, theta3)) / (2 * h),
+            (det(theta2, theta3 + h) - det(theta2, theta3 - h)) / (2 * h))
+
+
+def project_onto_singular(det, theta2, theta3, steps: int = 8, most: float = 0.05):
+    """Newton steps along the gradient of ``det(theta2, theta3)`` onto ``det = 0`` (quadratic at simple zeros,
+    halving at double zeros); each step is at most ``most`` radians.  Used for designs and robot chains alike."""
+    for _ in range(steps):
+        f = det(theta2, theta3)
+        g2, g3 = det_gradient(det, theta2, theta3)
+        n2 = g2 * g2 + g3 * g3
+        step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
+        limit = most / np.sqrt(np.maximum(n2, 1e-300))
+        step = np.clip(step, -limit, limit)
+        theta2, theta3 = theta2 - step * g2, theta3 - step * g3
+    return theta2, theta3
 
 
 def det_theta2_coefficients(design: Design, theta3):

@@ -44,7 +44,7 @@ from .exceptions import InvalidParameter
 from .ik import section_ik, theta3_polynomial
 from .kinematics import det_jacobian, planar_jacobian, planar_position
 from .section import HalfSection, half_section
-from .singular import SingularCurves, singular_curves
+from .singular import SingularCurves, det_gradient, project_onto_singular, singular_curves
 from .workspace import DHWorkspace
 
 __all__ = ["FOUR_SOLUTION_TOL", "MIN_CELLS", "PROBE", "Topology", "classify", "find_cusps", "find_nodes",
@@ -62,20 +62,12 @@ _FD = 1e-6  # finite-difference step of grad det J (radians)
 
 # -- pure array functions ------------------------------------------------------------------------------------------
 def _grad_det(design: Design, t2, t3):
-    d2 = (det_jacobian(design, t2 + _FD, t3) - det_jacobian(design, t2 - _FD, t3)) / (2 * _FD)
-    d3 = (det_jacobian(design, t2, t3 + _FD) - det_jacobian(design, t2, t3 - _FD)) / (2 * _FD)
-    return d2, d3
+    return det_gradient(lambda a, b: det_jacobian(design, a, b), t2, t3, h=_FD)
 
 
 def _project(design: Design, t2, t3, steps: int = 6):
     """Newton steps along ``grad det J`` onto ``det J = 0``."""
-    for _ in range(steps):
-        f = det_jacobian(design, t2, t3)
-        g2, g3 = _grad_det(design, t2, t3)
-        n2 = g2 * g2 + g3 * g3
-        step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
-        t2, t3 = t2 - step * g2, t3 - step * g3
-    return t2, t3
+    return project_onto_singular(lambda a, b: det_jacobian(design, a, b), t2, t3, steps)
 
 
 def planar_velocity(design: Design, t2, t3):
