@@ -707,7 +707,12 @@ def build_parser() -> argparse.ArgumentParser:
     ratio_help = f"range of every free ratio length/d4 (default {lo:g}:{hi:g}; searched on a log scale)"
     family_help = ("a family as Design.family spells it (e.g. d3,d4 or d2,d3,r2,d4), general (no zero length), a "
                    "type B1/C/E/G/H, types (the five), or all (13 families with a zero length + general)")
-    p = sub.add_parser("optimize", help="the best eta of each family under constraints, verified and certified")
+    p = _command(sub, "optimize", "the best eta of each family under constraints, verified and certified",
+                 "Search every family of orthogonal 3R (the sets of non-zero lengths, and the general one) over its\n"
+                 "ratios to d4 for the largest eta, under constraints (--require), by seeded differential evolution\n"
+                 "and a compass polish; each family's answer is re-analysed, classified and certified. Points are\n"
+                 "cached (resumable). Lengths are ratios to d4 = 1.",
+                 "orthorobots optimize --family all --json")
     p.add_argument("--family", type=_family_selector, default="all", help=family_help + "; default all")
     p.add_argument("--require", action="append", choices=list(REQUIREMENTS), help="a constraint (repeatable)")
     p.add_argument("--kmin", type=_kmin, default=0.25, help="bound on k^-1 in the RDW (default 0.25)")
@@ -731,7 +736,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_optimize, parser=p)
 
-    p = sub.add_parser("design", help="the design of smallest reach whose dextrous region holds a task rectangle")
+    p = _command(sub, "design", "the design of smallest reach whose dextrous region holds a task rectangle",
+                 "Find the design of smallest reach whose dextrous region (singularity-free, k^-1 > kmin under the\n"
+                 "posture rule) contains the task rectangle [A, B] x [C, D] of the half-section (a revolved ring in\n"
+                 "3D), per type or family and overall; write its URDF, its figure and its 3D scene. Lengths in any\n"
+                 "unit (the task's).",
+                 "orthorobots design --rho 0.8:1.4 --z=-0.25:0.35 --kmin 0.25 -o robot.urdf --plot task.png")
     p.add_argument("--rho", type=_interval, default=None, metavar="A:B", help="task range of rho (0 <= A < B)")
     p.add_argument("--z", type=_interval, default=None, metavar="C:D",
                    help="task range of z (C < D; write --z=-0.3:0.3 when C < 0)")

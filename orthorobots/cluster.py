@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 
-__all__ = ["connect", "local_cluster", "map_unordered"]
+__all__ = ["connect", "dask_backend", "local_cluster", "map_unordered"]
 
 
 @contextmanager
@@ -39,6 +39,17 @@ def connect(address: str) -> Iterator[object]:
         yield client
     finally:
         client.close()
+
+
+@contextmanager
+def dask_backend(address: str) -> Iterator[object]:
+    """Route joblib's work to the Dask scheduler at ``address`` for the duration (``joblib.parallel_config``);
+    yields the ``distributed.Client`` (used by the design searches of :mod:`orthorobots.best`, :mod:`orthorobots.task`).
+    """
+    import joblib
+
+    with connect(address) as client, joblib.parallel_config(backend="dask"):
+        yield client
 
 
 def map_unordered(address: str, func: Callable, argument_tuples: Iterable[tuple]) -> Iterator[object]:

@@ -119,11 +119,12 @@ def test_show_on_ipv6_loopback_binds_only_loopback():
 
 
 def test_show_on_an_address_of_no_interface_gives_one_line(capsys):
+    before = {p.pid for p in psutil.Process().children()}  # e.g. joblib's reusable workers of earlier tests
     assert main(["show", "--preset", "fig4-C", "--backend", "closed-form", "--resolution", "32", "--no-browser",
                  "--host", "192.0.2.1"]) == 2  # TEST-NET-1: documentation only, on no interface of this machine
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--host 192.0.2.1 exited before it was ready: OSError" in err
-    assert not psutil.Process().children()
+    assert not [p for p in psutil.Process().children() if p.pid not in before]
 
 
 def test_server_refuses_foreign_host_headers_and_stops_when_closed():
