@@ -413,6 +413,9 @@ def _serve_until_stopped(result, args, host: str, loopback: bool, task=None) -> 
         raise SystemExit(128 + signum)
 
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    # Ctrl-C stops the server even when this process was started with SIGINT ignored (a background job of a
+    # non-interactive shell inherits SIG_IGN, and Python then installs no KeyboardInterrupt handler).
+    previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         server = serve(result, name=args.preset, host=host, task=task)
         if not args.no_browser:

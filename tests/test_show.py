@@ -46,14 +46,31 @@ def _wait_gone(processes, timeout: float = 10.0) -> list:
     return [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
 
 
-def _start_show(*extra: str) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([*SHOW, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _start_show(*extra: str, ignore_sigint: bool = False) -> tuple[subprocess.Popen, str]:
+    def ignore():  # what a background job of a non-interactive shell inherits
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    proc = subprocess.Popen([*SHOW, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ignore if ignore_sigint else None)
     line = proc.stdout.readline()
     if "http://" not in line:
         proc.kill()
         _, err = proc.communicate(timeout=30)
         pytest.fail(f"no URL printed: {line!r} {err[-2000:]}")
     return proc, line.strip().split()[-1]
+
+
+def test_ctrl_c_stops_show_even_when_sigint_was_ignored_at_start():
+    proc, _url = _start_show(ignore_sigint=True)
+    try:
+        tree = _tree(proc.pid)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+        assert proc.returncode == 0 and not _wait_gone(tree)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate(timeout=30)
 
 
 @pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT", "SIGHUP", "SIGKILL-parent"])
