@@ -22,6 +22,7 @@ from .exceptions import InvalidParameter, InvariantError
 from .kinematics import BACKENDS
 from .posture import POSTURES
 from .rdw import (
+    EMPTY,
     METHODS,
     conservative_regular,
     polish_rdw,
@@ -245,7 +246,7 @@ def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCur
         square = rdw_global(section, singular, kmin, tol, field=values)
         if square.edge > 0:
             candidates.append((square.edge, aspect, square))
-    best, best_aspect = Square(center=(float("nan"), float("nan")), edge=0.0), None
+    best, best_aspect = EMPTY, None
     for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
         if edge <= best.edge:
             break

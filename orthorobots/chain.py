@@ -143,12 +143,6 @@ class Chain:
         scale = self.length_scale
         return replace(self, o2=self.o2 / scale, t23=self.t23 / scale, p3=self.p3 / scale, unit=self.unit * scale)
 
-    def with_seeds(self, seeds: int) -> Chain:
-        """The chain with ``seeds`` Newton seeds per joint (2 to 32)."""
-        if not (isinstance(seeds, int) and 2 <= seeds <= 32):
-            raise InvalidParameter("seeds", seeds, "an integer from 2 to 32")
-        return replace(self, seeds=seeds)
-
     def reach(self) -> tuple[float, float, float]:
         """``(rho_max, z_min, z_max)`` over the joint box."""
         return _reach(self)
