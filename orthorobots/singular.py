@@ -135,6 +135,69 @@ class SingularCurves:
         return lines
 
 
+def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
+    """Refine the theta3 samples until no interval fails :func:`_pair_checks`.
+
+    An interval whose points are ``g`` apart is cut into about ``1.25 g / spacing`` equal parts at once; one with a
+    turning point is cut into 16 (the branches meet with a square-root behaviour, so locating it takes several
+    levels).  Only the intervals that still fail
+    are examined again, and the samples are sorted once at the end.
+    """
+    t2 = _branches(design, t3)
+    rho, z = _image(design, t2, t3[:, None])
+    found = [(t3, t2, rho, z)]
+    nodes = (t3, t2, rho, z)  # a chain of samples; its pending intervals are the consecutive pairs
+    pairs = np.arange(len(t3) - 1)  # index of each pending interval's left node
+    for _ in range(max_levels):
+        t3, t2, rho, z = nodes
+        lo, hi = pairs, pairs + 1
+        size, turning = _pair_checks(t2, rho, z, lo, hi, spacing)
+        split = ((size > spacing) | turning) & (t3[hi] - t3[lo] > 1e-12)
+        if not split.any():
+            break
+        lo, hi = lo[split], hi[split]
+        counts = np.where(turning[split], 16, np.clip(np.ceil(1.25 * size[split] / spacing), 2, 256)).astype(int)
+        # New chains [left end, counts - 1 new samples, right end], one per split interval.
+        length = counts + 1
+        start = np.r_[0, np.cumsum(length)[:-1]]
+        owner = np.repeat(np.arange(len(counts)), length)
+        j = np.arange(length.sum()) - start[owner]  # position in the chain
+        inner = (j > 0) & (j < counts[owner])
+        frac = j / counts[owner]
+        chain_t3 = t3[lo][owner] + (t3[hi] - t3[lo])[owner] * frac
+        chain_t3[j == 0] = t3[lo]
+        chain_t3[j == counts[owner]] = t3[hi]
+        mid = chain_t3[inner]
+        mid_t2 = _branches(design, mid)
+        mid_rho, mid_z = _image(design, mid_t2, mid[:, None])
+        found.append((mid, mid_t2, mid_rho, mid_z))
+        chain = []
+        for values, new in zip((t3, t2, rho, z), (mid, mid_t2, mid_rho, mid_z), strict=True):
+            out = np.empty((len(owner), *values.shape[1:]))
+            out[j == 0] = values[lo]
+            out[j == counts[owner]] = values[hi]
+            out[inner] = new
+            chain.append(out)
+        nodes = tuple(chain)
+        pairs = np.flatnonzero(j < counts[owner])
+    t3, t2, rho, z = (np.concatenate(v) for v in zip(*found, strict=True))
+    order = np.argsort(t3, kind="stable")
+    return t3[order], t2[order], rho[order], z[order]
+
+
+def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the intervals between samples ``lo`` and ``hi`` (rows): the largest gap of a branch (the smaller of the
+    direct and the crossed pairing: the branches may swap labels), and whether a turning point (where the two
+    branches meet) lies inside and is not yet located within ``spacing / 2``."""
+    has_lo, has_hi = np.isfinite(t2[lo]), np.isfinite(t2[hi])
+    gap = np.hypot(rho[hi] - rho[lo], z[hi] - z[lo])
+    cross = np.hypot(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
+    size = np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0).max(axis=1)
+    across = np.where(np.isfinite(t2).all(axis=1), np.hypot(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
+    turning = (has_lo ^ has_hi).any(axis=1) & (np.maximum(across[lo], across[hi]) > spacing / 2)
+    return size, turning
+
+
 def singular_curves(design: Design, spacing: float, initial: int = 1024, max_levels: int = 40) -> SingularCurves:
     """Trace the singular curves of ``design`` with points at most ``spacing`` apart in the half-section.
 
@@ -154,35 +217,14 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     """
     # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
     t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
-    t2 = _branches(design, t3)
-    rho, z = _image(design, t2, t3[:, None])
-    min_width = 1e-12
-    for _ in range(max_levels):
-        has = np.isfinite(t2)
-        gap = np.hypot(np.diff(rho, axis=0), np.diff(z, axis=0))
-        cross = np.hypot(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1])  # the branches may swap labels
-        coarse = (has[1:] & has[:-1]) & (np.minimum(gap, cross) > spacing)
-        # Across a turning point the two branches meet: refine until, at the sample that has roots, they are close.
-        across = np.hypot(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1])
-        across = np.where(has.all(axis=1), across, 0.0)
-        turning = (has[1:] ^ has[:-1]).any(axis=1) & (np.maximum(across[1:], across[:-1]) > spacing / 2)
-        split = np.flatnonzero((coarse.any(axis=1) | turning) & (np.diff(t3) > min_width))
-        if not len(split):
-            break
-        mid = (t3[split] + t3[split + 1]) / 2
-        mid_t2 = _branches(design, mid)
-        mid_rho, mid_z = _image(design, mid_t2, mid[:, None])
-        t3 = np.insert(t3, split + 1, mid)
-        t2 = np.insert(t2, split + 1, mid_t2, axis=0)
-        rho = np.insert(rho, split + 1, mid_rho, axis=0)
-        z = np.insert(z, split + 1, mid_z, axis=0)
+    t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
     # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
     direct = np.nansum(np.hypot(np.diff(rho, axis=0), np.diff(z, axis=0)), axis=1)
     crossed = np.nansum(np.hypot(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]), axis=1)
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
-    t2[parity] = t2[parity, ::-1]
+    t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
     # Each continuous run of a column (no missing root between consecutive samples) is one branch.
-    theta2, theta3, branch = [], [], []
+    theta2, theta3, branch, images = [], [], [], []
     label = 0
     for column in (0, 1):
         finite = np.isfinite(t2[:, column])
@@ -191,6 +233,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
         for a, b in zip(starts, ends, strict=True):
             theta2.append(t2[a:b, column])
             theta3.append(t3[a:b])
+            images.append((rho[a:b, column], z[a:b, column]))
             branch.append(np.full(b - a, label))
             label += 1
     lines = []
@@ -201,6 +244,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
         line = np.linspace(-np.pi, np.pi, n_line)
         theta2.append(line)
         theta3.append(np.full(n_line, t))
+        images.append(_image(design, line, theta3[-1]))
         branch.append(np.full(n_line, label))
         lines.append(label)
         label += 1
@@ -208,8 +252,8 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
         empty = np.empty(0)
         return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
     theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
+    rho, z = (np.concatenate(v) for v in zip(*images, strict=True))
     theta2 = np.mod(theta2 + np.pi, 2 * np.pi) - np.pi
-    rho, z = _image(design, theta2, theta3)
     steps = np.hypot(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),

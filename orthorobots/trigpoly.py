@@ -1,26 +1,35 @@
 """Real roots of trigonometric polynomials of degree 2, vectorised: the algebra under the IK and the singular curves.
 
-``f(t) = a0 + a1 cos t + b1 sin t + a2 cos 2t + b2 sin 2t``.  Multiplying by ``w^2`` with ``w = exp(i t)`` gives a
-quartic in ``w`` whose roots on the unit circle are the real roots ``t``; degree-1 and double-angle polynomials are
-solved in closed form.
+``f(t) = a0 + a1 cos t + b1 sin t + a2 cos 2t + b2 sin 2t``.  Degree-1 and double-angle polynomials are solved in
+closed form.  The general case is a quartic: with the half-angle substitution ``t = phi + 2 atan(x)`` it is a real
+quartic in x, solved by Ferrari's closed form in real arithmetic; each row's factorisation and roots are checked
+(backward error at round-off level) and a row that fails is solved again from the companion matrix of the quartic
+in ``w = exp(i t)`` (whose roots on the unit circle are the real roots).  The companion route is also available for
+every row (``method="companion"``): it is the reference the tests compare with, about five times slower.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["trig_eval", "trig_roots"]
+__all__ = ["METHODS", "trig_eval", "trig_roots"]
 
 #: Relative size under which a coefficient group counts as zero.
 ZERO = 1e-13
 #: How far from the unit circle (relative) a root of the quartic may be and still count as real before polishing.
 CIRCLE_TOL = 1e-6
+#: Largest relative backward error of a closed-form factorisation or root accepted without the companion fallback.
+CHECK_TOL = 1e-10
+METHODS = ("closed-form", "companion")
+#: Eight equally spaced angles: the half-angle substitution is centred away from the largest of |f| at these.
+_PROBES = np.arange(8) * np.pi / 4
 
 
 def trig_eval(coeffs: np.ndarray, t: np.ndarray, derivative: bool = False):
     """Evaluate ``f`` (and optionally ``f'``) for coefficient rows ``coeffs[..., 5]`` at angles ``t[..., k]``."""
     a0, a1, b1, a2, b2 = (coeffs[..., i, None] for i in range(5))
-    c, s, c2, s2 = np.cos(t), np.sin(t), np.cos(2 * t), np.sin(2 * t)
+    c, s = np.cos(t), np.sin(t)
+    c2, s2 = 2.0 * c * c - 1.0, 2.0 * s * c
     value = a0 + a1 * c + b1 * s + a2 * c2 + b2 * s2
     if not derivative:
         return value
@@ -39,7 +48,123 @@ def _first_order(a0, a1, b1, period: float = 2 * np.pi):
     return np.mod(roots + np.pi, period) - np.pi
 
 
-def trig_roots(coeffs, polish: int = 3):
+def _polish(g: np.ndarray, t: np.ndarray, steps: int) -> np.ndarray:
+    """Newton steps on ``f(t) = 0`` (each at most 1e-3 rad), NaN roots left alone."""
+    for _ in range(steps):
+        value, slope = trig_eval(g, t, derivative=True)
+        step = np.divide(value, slope, out=np.zeros_like(value), where=np.abs(slope) > 1e-300)
+        t = t - np.clip(step, -1e-3, 1e-3)
+    return t
+
+
+def _guarded_newton(g: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """One Newton step on ``f(t) = 0``, kept only where it lowers ``|f|`` (at a double root the step is
+    meaningless: ``f'`` vanishes with ``f``)."""
+    value, slope = trig_eval(g, t, derivative=True)
+    step = np.divide(value, slope, out=np.zeros_like(value), where=np.abs(slope) > 1e-300)
+    moved = t - np.clip(step, -1e-3, 1e-3)
+    return np.where(np.abs(trig_eval(g, moved)) < np.abs(value), moved, t)
+
+
+def _companion_roots(g: np.ndarray) -> np.ndarray:
+    """Real roots (NaN for the others) from the eigenvalues of the companion matrix of the quartic in
+    ``w = exp(i t)``: the reference route."""
+    lead = (g[:, 3] - 1j * g[:, 4]) / 2.0
+    poly = np.stack([(g[:, 1] - 1j * g[:, 2]) / 2.0, g[:, 0] + 0j, (g[:, 1] + 1j * g[:, 2]) / 2.0,
+                     (g[:, 3] + 1j * g[:, 4]) / 2.0], axis=1) / lead[:, None]
+    companion = np.zeros((len(g), 4, 4), dtype=complex)
+    companion[:, 0, :] = -poly
+    companion[:, 1, 0] = companion[:, 2, 1] = companion[:, 3, 2] = 1.0
+    w = np.linalg.eigvals(companion)
+    on_circle = np.abs(np.abs(w) - 1.0) <= CIRCLE_TOL
+    return np.where(on_circle, np.angle(w), np.nan)
+
+
+def _largest_cubic_root(a, b, c):
+    """Largest real root of ``m^3 + a m^2 + b m + c`` (real coefficients; Cardano or the trigonometric form)."""
+    p = b - a * a / 3.0
+    q = 2.0 * a ** 3 / 27.0 - a * b / 3.0 + c
+    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    one = disc > 0
+    sq = np.sqrt(np.where(one, disc, 0.0))
+    u = np.cbrt(-q / 2.0 - np.where(q >= 0, sq, -sq))
+    single = u - np.divide(p, 3.0 * u, out=np.zeros_like(u), where=u != 0)
+    neg = np.minimum(p, 0.0)
+    amp = 2.0 * np.sqrt(-neg / 3.0)
+    arg = np.divide(3.0 * q, 2.0 * neg, out=np.zeros_like(q), where=neg < 0) * np.sqrt(-3.0 / np.where(neg < 0, neg,
+                                                                                                        -1.0))
+    three = amp * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
+    m = np.where(one, single, three) - a / 3.0
+    for _ in range(2):  # Newton steps against the rounding of the closed form
+        value = ((m + a) * m + b) * m + c
+        slope = (3.0 * m + 2.0 * a) * m + b
+        m = m - np.divide(value, slope, out=np.zeros_like(m), where=np.abs(slope) > 1e-300)
+    return m
+
+
+def _quadratic_roots(b, c, tol):
+    """Real roots of ``y^2 + b y + c`` (stable form), a double root where the discriminant is negative by less than
+    ``tol``; NaN for complex roots.  Shape ``(n, 2)``."""
+    disc = b * b - 4.0 * c
+    disc = np.where((disc < 0) & (disc >= -tol), 0.0, disc)
+    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    first = (-b - np.where(b >= 0, sq, -sq)) / 2.0
+    second = np.divide(c, first, out=(-b / 2.0) * np.ones_like(first), where=first != 0)
+    return np.stack([first, second], axis=1)
+
+
+def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real roots through the half-angle substitution ``t = phi + 2 atan(x)`` and Ferrari's closed form of the real
+    quartic in x; ``phi + pi`` is where |f| is largest among eight angles, so no root runs to ``x = inf``.
+
+    Returns the roots ``(n, 4)`` (NaN-padded) and the rows that fail the checks (backward error of the
+    factorisation into two quadratics and of each root above :data:`CHECK_TOL`): those must be solved again.
+    """
+    values = trig_eval(g, _PROBES[None, :])
+    phi = _PROBES[np.argmax(np.abs(values), axis=1)] - np.pi
+    cp, sp, c2p, s2p = np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)
+    a0, a1, b1, a2, b2 = g.T
+    ra1, rb1 = a1 * cp + b1 * sp, b1 * cp - a1 * sp
+    ra2, rb2 = a2 * c2p + b2 * s2p, b2 * c2p - a2 * s2p
+    lead = a0 - ra1 + ra2  # f(phi + pi)
+    e3, e2, e1, e0 = ((2 * rb1 - 4 * rb2) / lead, (2 * a0 - 6 * ra2) / lead, (2 * rb1 + 4 * rb2) / lead,
+                      (a0 + ra1 + ra2) / lead)
+    shift = e3 / 4.0
+    p = e2 - 6.0 * shift * shift
+    q = e1 - 2.0 * e2 * shift + 8.0 * shift ** 3
+    r = e0 - e1 * shift + e2 * shift * shift - 3.0 * shift ** 4
+    m = np.maximum(_largest_cubic_root(p, p * p / 4.0 - r, -q * q / 8.0), 0.0)
+    s = np.sqrt(2.0 * m)
+    q_s = np.divide(q, s, out=np.zeros_like(q), where=s > 0)
+    alpha, beta = p / 2.0 + m + q_s / 2.0, p / 2.0 + m - q_s / 2.0
+    size = 1.0 + np.abs(p) + np.abs(q) + np.abs(r)
+    # A conjugate pair whose half-angles are within CIRCLE_TOL of real counts as a double real root, as in the
+    # companion route (|w| within CIRCLE_TOL of 1): |Im y| <= CIRCLE_TOL (1 + x^2) / 2.
+    near = CIRCLE_TOL ** 2 * (1.0 + (np.abs(s) / 2.0 + np.abs(shift)) ** 2) ** 2
+    y = np.concatenate([_quadratic_roots(-s, alpha, near), _quadratic_roots(s, beta, near)], axis=1)
+    x = y - shift[:, None]
+    t = phi[:, None] + 2.0 * np.arctan(x)
+    bad = np.abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) ** 2
+    bad |= ~np.isfinite(m) | (lead == 0)
+    residual = np.abs(trig_eval(g, t))
+    bad |= np.nanmax(np.where(np.isfinite(t), residual, 0.0), axis=1) > CHECK_TOL * 16
+    return t, bad
+
+
+def _general_roots(g: np.ndarray, polish: int, method: str) -> np.ndarray:
+    """Real roots of rows with both a degree-1 and a degree-2 part (``g`` scaled to a largest coefficient of 1)."""
+    if method == "companion":
+        return _polish(g, _companion_roots(g), polish)
+    with np.errstate(all="ignore"):
+        t, bad = _closed_form_roots(g)
+    if polish:
+        t = _guarded_newton(g, t)  # the closed form is at round-off level already: one step
+    if bad.any():
+        t[bad] = _polish(g[bad], _companion_roots(g[bad]), polish)
+    return t
+
+
+def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
     """All real roots in ``[-pi, pi)`` of degree-2 trigonometric polynomials.
 
     Parameters
@@ -48,6 +173,9 @@ def trig_roots(coeffs, polish: int = 3):
         Rows ``(a0, a1, b1, a2, b2)``.
     polish : int
         Newton steps applied to roots found through the quartic.
+    method : {"closed-form", "companion"}
+        How the quartic is solved: Ferrari's closed form, checked, with the companion matrix as fallback (the
+        default), or the companion matrix's eigenvalues for every row (the reference the tests compare with).
 
     Returns
     -------
@@ -62,6 +190,8 @@ def trig_roots(coeffs, polish: int = 3):
     >>> np.round(r, 6).tolist()
     [[-2.356194, -0.785398, 0.785398, 2.356194]]
     """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, not {method!r}")
     coeffs = np.atleast_2d(np.asarray(coeffs, dtype=float))
     n = len(coeffs)
     scale = np.abs(coeffs).max(axis=1)
@@ -83,21 +213,7 @@ def trig_roots(coeffs, polish: int = 3):
 
     general = deg2 & deg1
     if general.any():
-        g = unit[general]
-        lead = (g[:, 3] - 1j * g[:, 4]) / 2.0
-        poly = np.stack([(g[:, 1] - 1j * g[:, 2]) / 2.0, g[:, 0] + 0j, (g[:, 1] + 1j * g[:, 2]) / 2.0,
-                         (g[:, 3] + 1j * g[:, 4]) / 2.0], axis=1) / lead[:, None]
-        companion = np.zeros((len(g), 4, 4), dtype=complex)
-        companion[:, 0, :] = -poly
-        companion[:, 1, 0] = companion[:, 2, 1] = companion[:, 3, 2] = 1.0
-        w = np.linalg.eigvals(companion)
-        on_circle = np.abs(np.abs(w) - 1.0) <= CIRCLE_TOL
-        t = np.where(on_circle, np.angle(w), np.nan)
-        for _ in range(polish):
-            value, slope = trig_eval(g, t, derivative=True)
-            step = np.divide(value, slope, out=np.zeros_like(value), where=np.abs(slope) > 1e-300)
-            t = t - np.clip(step, -1e-3, 1e-3)
-        roots[general] = t
+        roots[general] = _general_roots(unit[general], polish, method)
     roots = np.mod(roots + np.pi, 2 * np.pi) - np.pi
     roots.sort(axis=1)
     return roots, zero
