@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["inverse_condition", "singular_values"]
+__all__ = ["gram_inverse_condition", "gram_singular_values", "inverse_condition", "singular_values"]
 
 
 def singular_values(jacobians: np.ndarray) -> np.ndarray:
@@ -37,8 +37,13 @@ def singular_values(jacobians: np.ndarray) -> np.ndarray:
     def dot(u, v):
         return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
-    a11, a22, a33 = dot(c0, c0), dot(c1, c1), dot(c2, c2)  # the entries of J^T J
-    a12, a13, a23 = dot(c0, c1), dot(c0, c2), dot(c1, c2)
+    det_j = np.linalg.det(jac) if jac.ndim == 2 else _det3(jac)
+    return gram_singular_values(dot(c0, c0), dot(c1, c1), dot(c2, c2), dot(c0, c1), dot(c0, c2), dot(c1, c2), det_j)
+
+
+def gram_singular_values(a11, a22, a33, a12, a13, a23, det_j) -> np.ndarray:
+    """Singular values ``sigma_1 >= sigma_2 >= sigma_3`` of 3x3 matrices given by the entries of their Gram matrix
+    ``J^T J`` and their determinant (see :func:`singular_values`): shape ``(..., 3)``."""
     q = (a11 + a22 + a33) / 3.0
     p1 = a12 * a12 + a13 * a13 + a23 * a23
     p2 = (a11 - q) ** 2 + (a22 - q) ** 2 + (a33 - q) ** 2 + 2.0 * p1
@@ -47,15 +52,24 @@ def singular_values(jacobians: np.ndarray) -> np.ndarray:
     b11, b22, b33 = (a11 - q) / safe_p, (a22 - q) / safe_p, (a33 - q) / safe_p
     b12, b13, b23 = a12 / safe_p, a13 / safe_p, a23 / safe_p
     det_b = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13)
-    phi = np.arccos(np.clip(det_b / 2.0, -1.0, 1.0)) / 3.0
-    lam1 = np.where(p > 0, q + 2.0 * p * np.cos(phi), q)
-    lam3_direct = np.where(p > 0, q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0), q)
+    phi = np.arccos(np.clip(det_b / 2.0, -1.0, 1.0)) / 3.0  # in [0, pi / 3]
+    cos_phi = np.cos(phi)
+    sin_phi = np.sqrt(np.maximum(1.0 - cos_phi * cos_phi, 0.0))
+    lam1 = np.where(p > 0, q + 2.0 * p * cos_phi, q)
+    # cos(phi + 2 pi / 3) = -cos(phi) / 2 - sin(phi) sqrt(3) / 2
+    lam3_direct = np.where(p > 0, q - p * (cos_phi + np.sqrt(3.0) * sin_phi), q)
     lam2 = np.maximum(3.0 * q - lam1 - lam3_direct, 0.0)
-    det_j = np.linalg.det(jac) if jac.ndim == 2 else _det3(jac)
     denom = lam1 * lam2
     lam3 = np.where(denom > 0, det_j * det_j / np.where(denom > 0, denom, 1.0), np.maximum(lam3_direct, 0.0))
     lam3 = np.minimum(lam3, lam2)
     return np.sqrt(np.stack([np.maximum(lam1, 0.0), lam2, lam3], axis=-1))
+
+
+def gram_inverse_condition(a11, a22, a33, a12, a13, a23, det_j) -> np.ndarray:
+    """``k^-1 = sigma_min / sigma_max`` from the Gram entries and the determinant (see :func:`inverse_condition`)."""
+    sigma = gram_singular_values(a11, a22, a33, a12, a13, a23, det_j)
+    top = sigma[..., 0]
+    return np.where(top > 0, sigma[..., 2] / np.where(top > 0, top, 1.0), 0.0)
 
 
 def _det3(jac: np.ndarray) -> np.ndarray:

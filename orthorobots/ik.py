@@ -20,7 +20,7 @@ from .design import Design
 from .kinematics import planar_position
 from .trigpoly import trig_roots
 
-__all__ = ["inverse_kinematics", "section_ik", "theta3_polynomial"]
+__all__ = ["inverse_kinematics", "section_conditioning", "section_ik", "theta3_polynomial"]
 
 #: Tolerance of the forward-kinematics check, relative to the design's length scale.
 FK_TOL = 1e-9
@@ -55,6 +55,62 @@ def _theta3_roots(design: Design, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
     return roots
 
 
+def _unit(design: Design, rho, z):
+    """The design and the points divided by the design's length scale (see :func:`section_ik`)."""
+    rho = np.atleast_1d(np.asarray(rho, dtype=float))
+    z = np.atleast_1d(np.asarray(z, dtype=float))
+    rho, z = np.broadcast_arrays(rho, z)
+    scale = design.length_scale
+    if scale != 1.0:
+        design = Design(**{k: v / scale for k, v in design.as_dict().items()})
+        rho, z = rho / scale, z / scale
+    return design, rho, z
+
+
+def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
+    """Every candidate solution of each point (four slots, unsorted) with the quantities the Jacobian reuses:
+    ``t2, t3, valid`` and ``c2, s2, c3, s3, x, y, u`` (tip at theta1 = 0: ``x, y``; ``u = d3 + d4 c3``)."""
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    t3 = _theta3_roots(design, rho, z)
+    zz = z[:, None]
+    if d2 == 0.0:  # two roots in theta3 (degree 1), each with two X of opposite signs
+        t3 = t3[:, :2]
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        radicand = u * u + r3 * r3 - zz * zz
+        root = np.sqrt(np.maximum(radicand, 0.0))
+        root = np.where(radicand >= -1e-12 * design.length_scale ** 2, root, np.nan)
+        big_x = np.concatenate([root, -root], axis=1)
+        t3, c3, s3, u = (np.concatenate([v, v], axis=1) for v in (t3, c3, s3, u))
+    else:
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        k0 = (rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2)[:, None]
+        big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
+    norm = u * u + r3 * r3
+    good_norm = norm > 1e-24 * design.length_scale ** 2
+    safe = np.where(good_norm, norm, 1.0)
+    c2 = (u * big_x + r3 * zz) / safe
+    s2 = (r3 * big_x - u * zz) / safe
+    t2 = np.where(good_norm, np.arctan2(s2, c2), np.nan)
+    # Forward kinematics of the solution (cos and sin of its theta2 are c2, s2 normalised).
+    length = np.sqrt(c2 * c2 + s2 * s2)  # unit lengths: no overflow (np.hypot is several times slower)
+    c2, s2 = c2 / length, s2 / length
+    x = d2 + c2 * u + r3 * s2
+    y = r2 + d4 * s3
+    zc = r3 * c2 - s2 * u
+    dr, dz = np.sqrt(x * x + y * y) - rho[:, None], zc - zz
+    miss = np.sqrt(dr * dr + dz * dz)
+    valid = np.isfinite(t2) & np.isfinite(t3) & (miss <= FK_TOL * max(design.length_scale, 1.0))
+    return {"t2": t2, "t3": t3, "valid": valid, "c2": c2, "s2": s2, "c3": c3, "s3": s3, "x": x, "y": y, "u": u}
+
+
+def _valid_first(valid: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:
+    """``arrays`` with the valid slots of each row first (stable) and NaN in the others."""
+    order = np.argsort(~valid, axis=1, kind="stable")
+    return [np.take_along_axis(np.where(valid, a, np.nan), order, axis=1) for a in arrays]
+
+
 def section_ik(design: Design, rho, z):
     """All ``(theta2, theta3)`` that put the tip at distance ``rho`` from the first axis and height ``z``.
 
@@ -76,41 +132,37 @@ def section_ik(design: Design, rho, z):
     Lengths are divided by the design's length scale first (the angles do not depend on it), so that designs of any
     size give the same solutions: the quartic's coefficients grow with the fourth power of the lengths.
     """
-    rho = np.atleast_1d(np.asarray(rho, dtype=float))
-    z = np.atleast_1d(np.asarray(z, dtype=float))
-    rho, z = np.broadcast_arrays(rho, z)
-    scale = design.length_scale
-    if scale != 1.0:
-        design = Design(**{k: v / scale for k, v in design.as_dict().items()})
-        rho, z = rho / scale, z / scale
+    design, rho, z = _unit(design, rho, z)
+    sol = _solve(design, rho, z)
+    t2, t3 = _valid_first(sol["valid"], sol["t2"], sol["t3"])
+    return t2, t3, sol["valid"].sum(axis=1)
+
+
+def section_conditioning(design: Design, rho, z):
+    """:func:`section_ik` and the conditioning index ``k^-1`` of every solution, in one pass (closed form).
+
+    The Gram matrix ``J^T J`` of the positional Jacobian has closed-form entries in the quantities the IK computes
+    (``x^2 + y^2``, ``u^2 + r3^2``, ``d4^2``, ``-y z``, ``d4 (y c2 s3 + x c3)``, ``-d4 r3 s3``), so no Jacobian is
+    built; :func:`orthorobots.conditioning.gram_inverse_condition` gives ``k^-1`` from them and ``det J``.
+
+    Returns
+    -------
+    theta2, theta3, kinv : numpy.ndarray, shape (n, 4)
+        NaN-padded, valid solutions first.
+    count : numpy.ndarray of int, shape (n,)
+    """
+    from .conditioning import gram_inverse_condition
+
+    design, rho, z = _unit(design, rho, z)
     d2, d3, r2, r3, d4 = design.as_tuple()
-    t3 = _theta3_roots(design, rho, z)
+    sol = _solve(design, rho, z)
+    c2, c3, s3, x, y, u = (sol[k] for k in ("c2", "c3", "s3", "x", "y", "u"))
     zz = z[:, None]
-    c3, s3 = np.cos(t3), np.sin(t3)
-    u = d3 + d4 * c3
-    if d2 == 0.0:
-        radicand = u * u + r3 * r3 - zz * zz
-        root = np.sqrt(np.maximum(radicand, 0.0))
-        root = np.where(radicand >= -1e-12 * design.length_scale ** 2, root, np.nan)
-        big_x = np.concatenate([root[:, :2], -root[:, :2]], axis=1)
-        t3 = np.concatenate([t3[:, :2], t3[:, :2]], axis=1)
-        u = np.concatenate([u[:, :2], u[:, :2]], axis=1)
-    else:
-        k0 = (rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2)[:, None]
-        big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
-    norm = u * u + r3 * r3
-    good_norm = norm > 1e-24 * design.length_scale ** 2
-    safe = np.where(good_norm, norm, 1.0)
-    c2 = (u * big_x + r3 * zz) / safe
-    s2 = (r3 * big_x - u * zz) / safe
-    t2 = np.where(good_norm, np.arctan2(s2, c2), np.nan)
-    x, y, zc = planar_position(design, t2, t3)
-    miss = np.hypot(np.hypot(x, y) - rho[:, None], zc - zz)
-    valid = np.isfinite(t2) & np.isfinite(t3) & (miss <= FK_TOL * max(design.length_scale, 1.0))
-    order = np.argsort(~valid, axis=1, kind="stable")
-    t2 = np.take_along_axis(np.where(valid, t2, np.nan), order, axis=1)
-    t3 = np.take_along_axis(np.where(valid, t3, np.nan), order, axis=1)
-    return t2, t3, valid.sum(axis=1)
+    det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
+    kinv = gram_inverse_condition(x * x + y * y, u * u + r3 * r3, np.full_like(x, d4 * d4), -y * zz,
+                                  d4 * (y * c2 * s3 + x * c3), -d4 * r3 * s3, det)
+    t2, t3, kinv = _valid_first(sol["valid"], sol["t2"], sol["t3"], kinv)
+    return t2, t3, kinv, sol["valid"].sum(axis=1)
 
 
 def inverse_kinematics(design: Design, points):

@@ -72,14 +72,22 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
 
 def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Obstacles, coarse_gap: float,
              tol: float) -> Square:
-    """Refine every grid candidate on the coarse obstacle set, then polish the result on the fine one."""
-    best = EMPTY
+    """Refine every grid candidate on the coarse obstacle set, then polish the promising ones on the fine set.
+
+    The coarse search stops at a quarter of the coarse set's gap (finer steps are the fine search's job).  A
+    candidate is polished unless its coarse value is more than the gap below the best polished half-edge (the two
+    distances differ by less than the gap)."""
     h = section.spacing
+    found = []
     for row, col, dist in grid_candidates(mask):
-        if (dist + 1.5) * h < best.half:  # this basin cannot beat the best found so far
+        if found and (dist + 1.5) * h < max(v for _, v in found) - coarse_gap:  # cannot beat the best found
             continue
-        start = (section.rho[col], section.z[row])
-        center, half = pattern_search(coarse, start, h, tol)
+        center, half = pattern_search(coarse, (section.rho[col], section.z[row]), h, max(coarse_gap / 4, tol))
+        found.append((center, half))
+    best = EMPTY
+    for center, half in sorted(found, key=lambda c: -c[1]):
+        if half + coarse_gap < best.half:
+            break
         center, half = pattern_search(fine, center, max(coarse_gap, 2 * tol), tol)
         if 2 * half > best.edge + 1e-12:
             best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))
@@ -234,6 +242,9 @@ def conservative_regular(square: Square, singular: SingularCurves) -> Square:
 def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves, score=None) -> Square:
     """Shrink the global RDW until exact IK evaluations on its boundary and inside all exceed ``kmin + margin``.
 
+    The half-edge is bracketed between a size whose samples all pass and one where some fail, and the bracket is
+    narrowed to 1e-5 of the size by false position (Illinois) on the worst sampled margin, about five evaluations.
+
     The search works on interpolated level curves; this makes the reported square conservative with respect to
     the true conditioning field (:data:`POLISH_MARGIN`).  The square is also kept at least half the singular-point
     spacing away from the singular points.  ``score(rho, z)`` gives the ``k^-1`` that must exceed the bound
@@ -248,22 +259,38 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     center = np.asarray(square.center)
     free = float(Obstacles(singular.points).distance(center[None])[0]) - singular.spacing / 2
 
-    def ok(half: float) -> bool:
-        probe = Square(center=square.center, edge=2 * half)
-        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
-        return bool(np.all(score(pts[:, 0], pts[:, 1]) > kmin + POLISH_MARGIN))
-
     hi = min(square.half, free)
     if hi <= 0:
         return EMPTY
-    if ok(hi):
+    floor = 1e-9 * max(abs(center).max(), 1.0)
+
+    def margin(half: float) -> float:
+        probe = Square(center=square.center, edge=2 * half)
+        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
+        return float(np.min(score(pts[:, 0], pts[:, 1]))) - (kmin + POLISH_MARGIN)
+
+    g_hi = margin(hi)
+    if g_hi > 0:
         return Square(center=square.center, edge=2 * hi)
-    lo = 0.998 * hi  # the interpolated level curve is close to the true one: start the bisection close
-    while not ok(lo):
-        hi, lo = lo, lo / 2
-        if lo < 1e-9 * max(abs(center).max(), 1.0):
+    lo = 0.998 * hi  # the interpolated level curve is close to the true one: start the bracket close
+    g_lo = margin(lo)
+    while not g_lo > 0:
+        hi, g_hi, lo = lo, g_lo, lo / 2
+        if lo < floor:
             return EMPTY
+        g_lo = margin(lo)
+    # Illinois false position on the worst sampled margin, which changes sign between lo (all pass) and hi.
+    side = 0
     while hi - lo > 1e-5 * hi:
-        mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo) if np.isfinite(g_hi) else (lo + hi) / 2
+        mid = min(max(mid, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
+        g_mid = margin(mid)
+        if g_mid > 0:
+            lo, g_lo = mid, g_mid
+            g_hi = g_hi / 2 if side == 1 else g_hi
+            side = 1
+        else:
+            hi, g_hi = mid, g_mid
+            g_lo = g_lo / 2 if side == -1 else g_lo
+            side = -1
     return Square(center=square.center, edge=2 * lo)

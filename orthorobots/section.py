@@ -72,11 +72,22 @@ CHUNK = 1 << 15
 
 
 def point_conditioning(workspace, rho, z) -> PointConditioning:
-    """Solve the IK of each ``(rho, z)`` with ``workspace`` and evaluate ``k^-1`` at every solution."""
+    """Solve the IK of each ``(rho, z)`` with ``workspace`` and evaluate ``k^-1`` at every solution.
+
+    A workspace with a fused closed-form pass (``section_conditioning``, the closed-form DH backend) uses it; the
+    others get the Jacobians of the solutions from ``workspace.jacobians``.
+    """
     rho = np.ravel(np.asarray(rho, dtype=float))
     z = np.ravel(np.asarray(z, dtype=float))
+    fused = getattr(workspace, "section_conditioning", None)
     parts = []
     for start in range(0, max(len(rho), 1), CHUNK):
+        if fused is not None:
+            out = fused(rho[start:start + CHUNK], z[start:start + CHUNK])
+            if out is not None:
+                t2, t3, kinv, count = out
+                parts.append((count, kinv, t2, t3))
+                continue
         t2, t3, count = workspace.section_ik(rho[start:start + CHUNK], z[start:start + CHUNK])
         valid = np.isfinite(t2)
         kinv = np.full(t2.shape, np.nan)

@@ -47,10 +47,16 @@ def det_theta2_coefficients(design: Design, theta3):
     return lead * u, lead * design.r3, -design.d2 * s3 * u
 
 
+def _length(a, b):
+    """``hypot(a, b)`` for unit-scale values (several times faster than ``np.hypot``; the curves are traced on the
+    normalised design, so nothing overflows)."""
+    return np.sqrt(a * a + b * b)
+
+
 def _branches(design: Design, theta3: np.ndarray) -> np.ndarray:
     """theta2 of the two branches at each theta3, shape (n, 2), NaN where det J has no root in theta2."""
     a, b, c = det_theta2_coefficients(design, theta3)
-    amp = np.hypot(a, b)
+    amp = _length(a, b)
     ratio = np.divide(-c, amp, out=np.full_like(amp, np.inf), where=amp > 1e-14 * design.length_scale ** 2)
     ok = np.abs(ratio) <= 1.0
     phase = np.arctan2(b, a)
@@ -62,7 +68,7 @@ def _branches(design: Design, theta3: np.ndarray) -> np.ndarray:
 
 def _image(design: Design, theta2, theta3):
     x, y, z = planar_position(design, theta2, theta3)
-    return np.hypot(x, y), z
+    return _length(x, y), z
 
 
 def _line_theta3(design: Design) -> list[float]:
@@ -190,10 +196,10 @@ def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.nda
     direct and the crossed pairing: the branches may swap labels), and whether a turning point (where the two
     branches meet) lies inside and is not yet located within ``spacing / 2``."""
     has_lo, has_hi = np.isfinite(t2[lo]), np.isfinite(t2[hi])
-    gap = np.hypot(rho[hi] - rho[lo], z[hi] - z[lo])
-    cross = np.hypot(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
+    gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
+    cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
     size = np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0).max(axis=1)
-    across = np.where(np.isfinite(t2).all(axis=1), np.hypot(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
+    across = np.where(np.isfinite(t2).all(axis=1), _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
     turning = (has_lo ^ has_hi).any(axis=1) & (np.maximum(across[lo], across[hi]) > spacing / 2)
     return size, turning
 
@@ -215,12 +221,16 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     -------
     SingularCurves
     """
+    scale = design.length_scale
+    if abs(scale - 1.0) > 1e-12:  # trace the normalised design (any size traces the same curves) and scale back
+        unit = Design(**{k: v / scale for k, v in design.as_dict().items()})
+        return singular_curves(unit, spacing / scale, initial, max_levels).scaled(scale)
     # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
     t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
     t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
     # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
-    direct = np.nansum(np.hypot(np.diff(rho, axis=0), np.diff(z, axis=0)), axis=1)
-    crossed = np.nansum(np.hypot(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]), axis=1)
+    direct = np.nansum(_length(np.diff(rho, axis=0), np.diff(z, axis=0)), axis=1)
+    crossed = np.nansum(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]), axis=1)
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
     t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
     # Each continuous run of a column (no missing root between consecutive samples) is one branch.
@@ -254,7 +264,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
     rho, z = (np.concatenate(v) for v in zip(*images, strict=True))
     theta2 = np.mod(theta2 + np.pi, 2 * np.pi) - np.pi
-    steps = np.hypot(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
+    steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
                           line_branches=tuple(lines))

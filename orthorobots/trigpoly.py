@@ -38,7 +38,7 @@ def trig_eval(coeffs: np.ndarray, t: np.ndarray, derivative: bool = False):
 
 def _first_order(a0, a1, b1, period: float = 2 * np.pi):
     """Roots of ``a0 + a1 cos t + b1 sin t`` (two columns, NaN where none)."""
-    amp = np.hypot(a1, b1)
+    amp = np.sqrt(a1 * a1 + b1 * b1)
     ratio = np.divide(-a0, amp, out=np.full_like(amp, np.inf), where=amp > 0)
     ok = np.abs(ratio) <= 1.0
     phase = np.arctan2(b1, a1)
@@ -199,8 +199,8 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
     a0, a1, b1, a2, b2 = unit.T
     roots = np.full((n, 4), np.nan)
     zero = scale == 0
-    deg2 = np.hypot(a2, b2) > ZERO
-    deg1 = np.hypot(a1, b1) > ZERO
+    deg2 = np.sqrt(a2 * a2 + b2 * b2) > ZERO  # unit coefficients: no overflow
+    deg1 = np.sqrt(a1 * a1 + b1 * b1) > ZERO
     zero |= ~deg2 & ~deg1 & (np.abs(a0) <= ZERO)
 
     first = ~zero & ~deg2

@@ -139,6 +139,15 @@ class DHWorkspace:
 
         return section_ik(self.design, rho, z)
 
+    def section_conditioning(self, rho, z):
+        """IK and ``k^-1`` of every solution in one pass: ``(theta2, theta3, kinv, count)``; for the closed-form
+        backend only (None otherwise), see :func:`orthorobots.ik.section_conditioning`."""
+        if self.backend != "closed-form":
+            return None
+        from .ik import section_conditioning
+
+        return section_conditioning(self.design, rho, z)
+
     def singular_curves(self, spacing: float):
         from .singular import singular_curves
 
