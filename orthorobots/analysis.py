@@ -132,8 +132,6 @@ class Analysis:
         Largest singularity-free square of the half-section (the regular workspace section).
     rdw : Square
         Largest square inside which every point has ``k^-1 > kmin`` (the RDW section); edge 0 when empty.
-    m0 : tuple of float
-        The paper's initial centre M0 (Step 1).
     tolerance : float
         Stated accuracy of the squares' half-edges (length units), see :mod:`orthorobots.rdw`.
     section : HalfSection
@@ -149,6 +147,8 @@ class Analysis:
     branch : dict or None
         The IK branch of the fixed-posture RDW (aspect, sign of det J, joint angles and ``k^-1`` at its centre), when
         that rule was computed.
+    step1 : tuple of float or None
+        M0 when it is known; see :attr:`m0`.
     """
 
     design: Design | None
@@ -160,7 +160,6 @@ class Analysis:
     z_max: float
     regular: Square
     rdw: Square
-    m0: tuple[float, float]
     tolerance: float
     section: HalfSection = field(repr=False)
     singular: SingularCurves = field(repr=False)
@@ -169,10 +168,23 @@ class Analysis:
     posture: str = "any"
     rdw_other: Square | None = None
     branch: dict | None = None
+    step1: tuple[float, float] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.z_min is None:
             object.__setattr__(self, "z_min", -self.z_max)
+
+    @property
+    def m0(self) -> tuple[float, float]:
+        """The paper's initial centre M0 (Step 1): the middle of the longest singularity-free piece of ``z = 0``
+        (NaN when there is none).  The paper's method computes it; the global search does not use it, so there it
+        is computed on first access (about one IK call per refinement round, see
+        :func:`orthorobots.rdw.z_axis_segment`)."""
+        if self.step1 is None:
+            workspace = self.workspace if self.workspace is not None else as_workspace(self.design, "closed-form")
+            a, b = z_axis_segment(self.section, self.singular, workspace)
+            object.__setattr__(self, "step1", ((a + b) / 2, 0.0))
+        return self.step1
 
     @property
     def label(self) -> str:
@@ -267,8 +279,7 @@ def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
     spacing = min(5e-4 * section.rho_max, section.spacing / 4)
     singular = workspace.singular_curves(spacing)
     tol = 1e-4 * section.rho_max
-    a, b = z_axis_segment(section, singular, workspace)
-    m0 = ((a + b) / 2, 0.0)
+    m0 = None  # the global search does not use Step 1: Analysis.m0 computes it when asked
     squares, branch = {}, None
     if global_method:
         regular = conservative_regular(regular_global(section, singular, tol), singular)
@@ -301,6 +312,7 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
     height = result.z_max - result.z_min
     slack = 1e-9 * result.rho_max
     bound = min(result.rho_max, height)
+    centres = []
     for name, square in (("regular", result.regular), ("rdw", result.rdw)):
         if not (0.0 <= square.edge <= bound + slack):
             raise InvariantError(f"{name} edge {square.edge:.6g} outside [0, min(rho_max, height) = {bound:.6g}]")
@@ -308,17 +320,18 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
             continue
         if square.bounds[0] < -slack:
             raise InvariantError(f"{name} square crosses the first axis (rho_min = {square.bounds[0]:.6g})")
-        if result.workspace is None:
-            continue
+        centres.append((name, square.center))
+    if result.workspace is not None and centres:
         if unit_workspace is None:
             unit_workspace = result.workspace.normalized()
         unit = result.workspace.length_scale
-        rho, z = (c / unit for c in square.center)
-        cond = point_conditioning(unit_workspace, [rho], [z])
-        if cond.count[0] == 0:
-            raise InvariantError(f"{name} centre {square.center} is not reachable")
-        if name == "rdw" and result.method == "global" and not cond.best[0] > result.kmin:
-            raise InvariantError(f"RDW centre has k^-1 = {cond.best[0]:.6g} <= kmin = {result.kmin:g}")
+        cond = point_conditioning(unit_workspace, [c[0] / unit for _, c in centres], [c[1] / unit for _, c in centres])
+        best = cond.best
+        for k, (name, center) in enumerate(centres):
+            if cond.count[k] == 0:
+                raise InvariantError(f"{name} centre {center} is not reachable")
+            if name == "rdw" and result.method == "global" and not best[k] > result.kmin:
+                raise InvariantError(f"RDW centre has k^-1 = {best[k]:.6g} <= kmin = {result.kmin:g}")
     if not (0.0 <= result.eta <= 1.0 and 0.0 <= result.regular_ratio <= 1.0):
         raise InvariantError(f"eta = {result.eta:.6g} or a_regular / rho_max = {result.regular_ratio:.6g} "
                              "outside [0, 1]")
@@ -370,10 +383,11 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
     unit = _analyze_unit(unit_workspace, options)
     section, singular = unit["section"], unit["singular"]
     m0 = unit["m0"]
+    step1 = None if m0 is None else (float(m0[0]) * scale, float(m0[1]) * scale)
     result = Analysis(design=workspace.design, kmin=options.kmin, method=options.method, backend=workspace.backend,
                       resolution=options.resolution, rho_max=section.rho_max * scale, z_max=section.z_max * scale,
                       regular=unit["regular"].scaled(scale), rdw=unit["rdw"].scaled(scale),
-                      m0=(float(m0[0]) * scale, float(m0[1]) * scale), tolerance=unit["tolerance"] * scale,
+                      step1=step1, tolerance=unit["tolerance"] * scale,
                       section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
                       workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
                       rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),

@@ -95,6 +95,7 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
     t2 = np.where(good_norm, np.arctan2(s2, c2), np.nan)
     # Forward kinematics of the solution (cos and sin of its theta2 are c2, s2 normalised).
     length = np.sqrt(c2 * c2 + s2 * s2)  # unit lengths: no overflow (np.hypot is several times slower)
+    length = np.where(length > 0, length, 1.0)  # c2 = s2 = 0 where u = r3 = 0: theta2 is NaN there
     c2, s2 = c2 / length, s2 / length
     x = d2 + c2 * u + r3 * s2
     y = r2 + d4 * s3

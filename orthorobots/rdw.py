@@ -128,8 +128,8 @@ def _workspace_of(section: HalfSection, workspace):
     return DHWorkspace(section.design, "closed-form")
 
 
-def _count_changes(workspace, rho_max: float, samples: int = 2049, rounds: int = 11) -> list[float]:
-    """Values of rho where the number of IK solutions of ``(rho, 0)`` changes, located to ~1e-16 rho_max.
+def _count_changes(workspace, rho_max: float, samples: int = 2049, rounds: int = 8) -> list[float]:
+    """Values of rho where the number of IK solutions of ``(rho, 0)`` changes, located to ~1e-13 rho_max.
 
     Each round splits every bracket into 16 and keeps the first piece where the count changes (a 16-ary bisection:
     one vectorised IK call per round).
