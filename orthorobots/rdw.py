@@ -24,7 +24,7 @@ import numpy as np
 
 from .section import HalfSection, point_conditioning
 from .singular import SingularCurves
-from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search
+from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search, pattern_search_many
 
 __all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "kinv_level_curve", "polish_rdw",
            "rdw_global", "rdw_paper", "regular_global", "regular_paper", "z_axis_segment"]
@@ -74,21 +74,20 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
              tol: float) -> Square:
     """Refine every grid candidate on the coarse obstacle set, then polish the promising ones on the fine set.
 
-    The coarse search stops at a quarter of the coarse set's gap (finer steps are the fine search's job).  A
-    candidate is polished unless its coarse value is more than the gap below the best polished half-edge (the two
-    distances differ by less than the gap)."""
+    The coarse searches run together (:func:`~orthorobots.squares.pattern_search_many`) and stop at a quarter of the
+    coarse set's gap (finer steps are the fine search's job).  A candidate is polished unless its coarse value is
+    more than the gap below the best polished half-edge (the two distances differ by less than the gap)."""
     h = section.spacing
-    found = []
-    for row, col, dist in grid_candidates(mask):
-        if found and (dist + 1.5) * h < max(v for _, v in found) - coarse_gap:  # cannot beat the best found
-            continue
-        center, half = pattern_search(coarse, (section.rho[col], section.z[row]), h, max(coarse_gap / 4, tol))
-        found.append((center, half))
+    candidates = grid_candidates(mask)
+    if not candidates:
+        return EMPTY
+    starts = [(section.rho[col], section.z[row]) for row, col, _ in candidates]
+    centers, halves = pattern_search_many(coarse, starts, h, max(coarse_gap / 4, tol))
     best = EMPTY
-    for center, half in sorted(found, key=lambda c: -c[1]):
-        if half + coarse_gap < best.half:
+    for i in np.argsort(-halves, kind="stable"):
+        if halves[i] + coarse_gap < best.half:
             break
-        center, half = pattern_search(fine, center, max(coarse_gap, 2 * tol), tol)
+        center, half = pattern_search(fine, centers[i], max(coarse_gap, 2 * tol), tol)
         if 2 * half > best.edge + 1e-12:
             best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))
     return best

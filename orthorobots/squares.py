@@ -20,6 +20,7 @@ __all__ = [
     "grid_candidates",
     "hooke_jeeves",
     "pattern_search",
+    "pattern_search_many",
 ]
 
 
@@ -175,6 +176,26 @@ _DIRECTIONS /= np.abs(_DIRECTIONS).max(axis=1, keepdims=True)
 _DIRECTIONS[np.abs(_DIRECTIONS) < 1e-15] = 0.0
 
 
+class _Window:
+    """The obstacles near a moving search, cut from the whole set once and again only when the search has moved.
+
+    Cut around an anchor ``a`` (free half-edge ``v_a``, step ``s``) to Chebyshev distance ``v_a + 12 s``, the window
+    holds every obstacle of every shell :func:`pattern_search` builds while its centre stays within ``4 s`` of ``a``
+    (steps only shrink; a centre ``c`` there has ``v_c <= v_a + 4 s`` and a shell reaches ``v_c + 3.5 s`` from it,
+    which is within ``v_a + 11.5 s`` of ``a``).  So the searches give exactly the results of shells cut from the whole
+    set, at the cost of the window's points."""
+
+    def __init__(self, obstacles: Obstacles) -> None:
+        self.obstacles = obstacles
+        self.anchor, self.step, self.subset = None, 0.0, obstacles
+
+    def near(self, center: np.ndarray, value: float, step: float) -> Obstacles:
+        if self.anchor is None or np.abs(center - self.anchor).max() > 4 * self.step:
+            self.anchor, self.step = np.array(center, dtype=float), float(step)
+            self.subset = self.obstacles.shell(center, -np.inf, value + 12 * step)
+        return self.subset
+
+
 def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
                    max_iter: int = 500) -> tuple[np.ndarray, float]:
     """Maximise the free half-edge ``obstacles.distance(c)`` over centres ``c`` by a compass search in sixteen
@@ -194,12 +215,13 @@ def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
     center = np.asarray(start, dtype=float)
     value = float(obstacles.distance(center[None])[0])
     local, anchor, built_step = None, center, 0.0
+    window = _Window(obstacles)
     for _ in range(max_iter):
         if step < tol:
             break
         if local is None or np.abs(center - anchor).max() + step > built_step:
             anchor, built_step = center, 1.5 * step  # valid for probes within 1.5 step of the anchor
-            local = obstacles.shell(center, value - 1e-12, value + 3.5 * step)
+            local = window.near(center, value, step).shell(center, value - 1e-12, value + 3.5 * step)
         probes = center + step * _DIRECTIONS
         values = local.distance(probes)
         k = int(np.argmax(values))
@@ -208,6 +230,52 @@ def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
         else:
             step /= 2.0
     return center, value
+
+
+def pattern_search_many(obstacles: Obstacles, starts, step: float, tol: float,
+                        max_iter: int = 500) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pattern_search` from several starts at once: the same moves, step halvings and shells for each start,
+    with the probes of every start that is still searching measured in one array operation per iteration.
+
+    Returns
+    -------
+    centers : numpy.ndarray, shape (k, 2)
+    half_edges : numpy.ndarray, shape (k,)
+    """
+    centers = np.array(starts, dtype=float).reshape(-1, 2)
+    k = len(centers)
+    values = obstacles.distance(centers) if k else np.empty(0)
+    steps = np.full(k, float(step))
+    anchors, built = centers.copy(), np.zeros(k)
+    shells: list[np.ndarray | None] = [None] * k
+    windows = [_Window(obstacles) for _ in range(k)]
+    for _ in range(max_iter):
+        active = np.flatnonzero(steps >= tol)
+        if not len(active):
+            break
+        for i in active:
+            if shells[i] is None or np.abs(centers[i] - anchors[i]).max() + steps[i] > built[i]:
+                anchors[i], built[i] = centers[i], 1.5 * steps[i]
+                near = windows[i].near(centers[i], values[i], steps[i])
+                shells[i] = near.shell(centers[i], values[i] - 1e-12, values[i] + 3.5 * steps[i]).points
+        width = max(1, max(len(shells[i]) for i in active))
+        local = np.full((len(active), width, 2), np.inf)
+        for row, i in enumerate(active):
+            local[row, :len(shells[i])] = shells[i]
+        probes = centers[active, None, :] + steps[active, None, None] * _DIRECTIONS[None, :, :]  # (a, 16, 2)
+        dr = np.abs(probes[:, :, None, 0] - local[:, None, :, 0])
+        dz = np.abs(probes[:, :, None, 1] - local[:, None, :, 1])
+        dist = np.maximum(dr, dz, out=dr).min(axis=2)  # (a, 16); inf where a shell is empty
+        if obstacles.wall:
+            dist = np.minimum(dist, np.maximum(probes[:, :, 0], 0.0))
+        best = np.argmax(dist, axis=1)
+        gain = dist[np.arange(len(active)), best]
+        move = (gain > values[active]) & (steps[active] < values[active])
+        moved = active[move]
+        centers[moved] = probes[np.flatnonzero(move), best[move]]
+        values[moved] = gain[move]
+        steps[active[~move]] /= 2.0
+    return centers, values
 
 
 def hooke_jeeves(objective: Callable[[np.ndarray], float], start, step: float, tol: float,

@@ -1,0 +1,59 @@
+"""The square searches: the batched compass search and the obstacle windows give exactly the plain search's
+results."""
+
+import numpy as np
+import pytest
+
+import orthorobots.squares as squares
+from orthorobots.squares import Obstacles, pattern_search, pattern_search_many
+
+
+def _cases(seed: int, count: int):
+    rng = np.random.default_rng(seed)
+    for trial in range(count):
+        points = rng.uniform(0, 1, (int(rng.integers(5, 2500)), 2))
+        yield Obstacles(points, wall=bool(trial % 2)), rng.uniform(0, 1, (6, 2))
+
+
+def test_batched_search_equals_one_search_per_start():
+    for obstacles, starts in _cases(41, 40):
+        centers, halves = pattern_search_many(obstacles, starts, 0.05, 1e-5)
+        for start, center, half in zip(starts, centers, halves, strict=True):
+            one_center, one_half = pattern_search(obstacles, start, 0.05, 1e-5)
+            assert np.array_equal(center, one_center) and half == one_half
+
+
+def test_windows_change_nothing(monkeypatch):
+    """Cutting the obstacles to a window around the search is exact: the same centres without the windows."""
+    cases = list(_cases(42, 30))
+    windowed = [pattern_search_many(o, s, 0.05, 1e-5) for o, s in cases]
+
+    class Everything:
+        def __init__(self, obstacles):
+            self.obstacles = obstacles
+
+        def near(self, center, value, step):
+            return self.obstacles
+
+    monkeypatch.setattr(squares, "_Window", Everything)
+    for (obstacles, starts), (centers, halves) in zip(cases, windowed, strict=True):
+        plain_centers, plain_halves = pattern_search_many(obstacles, starts, 0.05, 1e-5)
+        assert np.array_equal(centers, plain_centers) and np.array_equal(halves, plain_halves)
+
+
+def test_search_result_is_a_free_square_and_locally_best():
+    """The found half-edge is the exact free distance at the centre, and no nearby centre is clearly better."""
+    rng = np.random.default_rng(43)
+    for obstacles, starts in _cases(44, 10):
+        centers, halves = pattern_search_many(obstacles, starts, 0.05, 1e-6)
+        assert np.allclose(obstacles.distance(centers), halves, rtol=0, atol=1e-15)
+        for center, half in zip(centers, halves, strict=True):
+            nearby = center + rng.uniform(-1e-3, 1e-3, (200, 2))
+            assert obstacles.distance(nearby).max() <= half + 2e-3
+
+
+@pytest.mark.parametrize("count", [0, 1])
+def test_batched_search_with_few_starts(count):
+    obstacles = Obstacles(np.random.default_rng(45).uniform(0, 1, (50, 2)))
+    centers, halves = pattern_search_many(obstacles, np.full((count, 2), 0.5), 0.05, 1e-5)
+    assert centers.shape == (count, 2) and halves.shape == (count,)
