@@ -52,7 +52,7 @@ def gram_singular_values(a11, a22, a33, a12, a13, a23, det_j) -> np.ndarray:
     b11, b22, b33 = (a11 - q) / safe_p, (a22 - q) / safe_p, (a33 - q) / safe_p
     b12, b13, b23 = a12 / safe_p, a13 / safe_p, a23 / safe_p
     det_b = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13)
-    phi = np.arccos(np.clip(det_b / 2.0, -1.0, 1.0)) / 3.0  # in [0, pi / 3]
+    phi = np.arccos(np.minimum(np.maximum(det_b / 2.0, -1.0), 1.0)) / 3.0  # in [0, pi / 3]
     cos_phi = np.cos(phi)
     sin_phi = np.sqrt(np.maximum(1.0 - cos_phi * cos_phi, 0.0))
     lam1 = np.where(p > 0, q + 2.0 * p * cos_phi, q)

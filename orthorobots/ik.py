@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._rows import row_count, valid_first
 from .design import Design
 from .kinematics import planar_position
 from .trigpoly import trig_roots
@@ -80,8 +81,10 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
         radicand = u * u + r3 * r3 - zz * zz
         root = np.sqrt(np.maximum(radicand, 0.0))
         root = np.where(radicand >= -1e-12 * design.length_scale ** 2, root, np.nan)
-        big_x = np.concatenate([root, -root], axis=1)
-        t3, c3, s3, u = (np.concatenate([v, v], axis=1) for v in (t3, c3, s3, u))
+        # Slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1], built as (n, 2, 2) (a reshape, no copy).
+        n = len(rho)
+        big_x = np.stack([root, -root], axis=1).reshape(n, 4)
+        t3, c3, s3, u = (np.broadcast_to(v[:, None, :], (n, 2, 2)).reshape(n, 4) for v in (t3, c3, s3, u))
     else:
         c3, s3 = np.cos(t3), np.sin(t3)
         u = d3 + d4 * c3
@@ -104,12 +107,6 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
     miss = np.sqrt(dr * dr + dz * dz)
     valid = np.isfinite(t2) & np.isfinite(t3) & (miss <= FK_TOL * max(design.length_scale, 1.0))
     return {"t2": t2, "t3": t3, "valid": valid, "c2": c2, "s2": s2, "c3": c3, "s3": s3, "x": x, "y": y, "u": u}
-
-
-def _valid_first(valid: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:
-    """``arrays`` with the valid slots of each row first (stable) and NaN in the others."""
-    order = np.argsort(~valid, axis=1, kind="stable")
-    return [np.take_along_axis(np.where(valid, a, np.nan), order, axis=1) for a in arrays]
 
 
 def section_ik(design: Design, rho, z):
@@ -135,8 +132,8 @@ def section_ik(design: Design, rho, z):
     """
     design, rho, z = _unit(design, rho, z)
     sol = _solve(design, rho, z)
-    t2, t3 = _valid_first(sol["valid"], sol["t2"], sol["t3"])
-    return t2, t3, sol["valid"].sum(axis=1)
+    t2, t3 = valid_first(sol["valid"], sol["t2"], sol["t3"])
+    return t2, t3, row_count(sol["valid"])
 
 
 def section_conditioning(design: Design, rho, z):
@@ -162,8 +159,8 @@ def section_conditioning(design: Design, rho, z):
     det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
     kinv = gram_inverse_condition(x * x + y * y, u * u + r3 * r3, np.full_like(x, d4 * d4), -y * zz,
                                   d4 * (y * c2 * s3 + x * c3), -d4 * r3 * s3, det)
-    t2, t3, kinv = _valid_first(sol["valid"], sol["t2"], sol["t3"], kinv)
-    return t2, t3, kinv, sol["valid"].sum(axis=1)
+    t2, t3, kinv = valid_first(sol["valid"], sol["t2"], sol["t3"], kinv)
+    return t2, t3, kinv, row_count(sol["valid"])
 
 
 def inverse_kinematics(design: Design, points):

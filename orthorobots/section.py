@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._rows import row_nanmax, row_nanmin
 from .conditioning import inverse_condition
 from .design import Design
 
@@ -59,36 +60,38 @@ class PointConditioning:
     @property
     def best(self) -> np.ndarray:
         """Largest ``k^-1`` over the solutions of each point, 0 where the point is not reachable."""
-        return np.where(self.count > 0, np.nanmax(np.where(np.isfinite(self.kinv), self.kinv, -1.0), axis=1), 0.0)
+        return np.where(self.count > 0, row_nanmax(self.kinv), 0.0)
 
     @property
     def worst(self) -> np.ndarray:
         """Smallest ``k^-1`` over the solutions, 0 where the point is not reachable."""
-        return np.where(self.count > 0, np.nanmin(np.where(np.isfinite(self.kinv), self.kinv, 2.0), axis=1), 0.0)
+        return np.where(self.count > 0, row_nanmin(self.kinv), 0.0)
 
 
 #: Points solved per call of the IK (bounds the memory of a fine section: a few hundred bytes per point).
 CHUNK = 1 << 15
+#: Points per call of a fused closed-form pass: its temporaries then stay in the processor's cache (measured best
+#: among 512 to 8192 on the sections of the presets).
+FUSED_CHUNK = 2048
 
 
 def point_conditioning(workspace, rho, z) -> PointConditioning:
     """Solve the IK of each ``(rho, z)`` with ``workspace`` and evaluate ``k^-1`` at every solution.
 
-    A workspace with a fused closed-form pass (``section_conditioning``, the closed-form DH backend) uses it; the
-    others get the Jacobians of the solutions from ``workspace.jacobians``.
+    A workspace with a fused closed-form pass (a ``section_conditioning`` attribute that is not None: the
+    closed-form DH backend) uses it; the others get the Jacobians of the solutions from ``workspace.jacobians``.
     """
     rho = np.ravel(np.asarray(rho, dtype=float))
     z = np.ravel(np.asarray(z, dtype=float))
     fused = getattr(workspace, "section_conditioning", None)
+    chunk = FUSED_CHUNK if fused is not None else CHUNK
     parts = []
-    for start in range(0, max(len(rho), 1), CHUNK):
+    for start in range(0, max(len(rho), 1), chunk):
         if fused is not None:
-            out = fused(rho[start:start + CHUNK], z[start:start + CHUNK])
-            if out is not None:
-                t2, t3, kinv, count = out
-                parts.append((count, kinv, t2, t3))
-                continue
-        t2, t3, count = workspace.section_ik(rho[start:start + CHUNK], z[start:start + CHUNK])
+            t2, t3, kinv, count = fused(rho[start:start + chunk], z[start:start + chunk])
+            parts.append((count, kinv, t2, t3))
+            continue
+        t2, t3, count = workspace.section_ik(rho[start:start + chunk], z[start:start + chunk])
         valid = np.isfinite(t2)
         kinv = np.full(t2.shape, np.nan)
         if valid.any():

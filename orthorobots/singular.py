@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._rows import clip, safe_divide
 from .design import Design
 from .kinematics import planar_position
 
@@ -57,10 +58,10 @@ def _branches(design: Design, theta3: np.ndarray) -> np.ndarray:
     """theta2 of the two branches at each theta3, shape (n, 2), NaN where det J has no root in theta2."""
     a, b, c = det_theta2_coefficients(design, theta3)
     amp = _length(a, b)
-    ratio = np.divide(-c, amp, out=np.full_like(amp, np.inf), where=amp > 1e-14 * design.length_scale ** 2)
+    ratio = safe_divide(-c, amp, amp > 1e-14 * design.length_scale ** 2, np.inf)
     ok = np.abs(ratio) <= 1.0
     phase = np.arctan2(b, a)
-    delta = np.arccos(np.clip(ratio, -1.0, 1.0))
+    delta = np.arccos(clip(ratio, -1.0, 1.0))
     out = np.stack([phase + delta, phase - delta], axis=1)
     out[~ok] = np.nan
     return out

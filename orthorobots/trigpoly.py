@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._rows import clip, row_argmax, row_max, row_nanmax, safe_divide, sort_rows, wrap_angle
+
 __all__ = ["METHODS", "trig_eval", "trig_roots"]
 
 #: Relative size under which a coefficient group counts as zero.
@@ -39,21 +41,21 @@ def trig_eval(coeffs: np.ndarray, t: np.ndarray, derivative: bool = False):
 def _first_order(a0, a1, b1, period: float = 2 * np.pi):
     """Roots of ``a0 + a1 cos t + b1 sin t`` (two columns, NaN where none)."""
     amp = np.sqrt(a1 * a1 + b1 * b1)
-    ratio = np.divide(-a0, amp, out=np.full_like(amp, np.inf), where=amp > 0)
+    ratio = safe_divide(-a0, amp, amp > 0, np.inf)
     ok = np.abs(ratio) <= 1.0
     phase = np.arctan2(b1, a1)
-    delta = np.arccos(np.clip(ratio, -1.0, 1.0))
+    delta = np.arccos(clip(ratio, -1.0, 1.0))
     roots = np.stack([phase + delta, phase - delta], axis=-1)
     roots[~ok] = np.nan
-    return np.mod(roots + np.pi, period) - np.pi
+    return wrap_angle(roots) if period == 2 * np.pi else np.mod(roots + np.pi, period) - np.pi
 
 
 def _polish(g: np.ndarray, t: np.ndarray, steps: int) -> np.ndarray:
     """Newton steps on ``f(t) = 0`` (each at most 1e-3 rad), NaN roots left alone."""
     for _ in range(steps):
         value, slope = trig_eval(g, t, derivative=True)
-        step = np.divide(value, slope, out=np.zeros_like(value), where=np.abs(slope) > 1e-300)
-        t = t - np.clip(step, -1e-3, 1e-3)
+        step = safe_divide(value, slope, np.abs(slope) > 1e-300)
+        t = t - clip(step, -1e-3, 1e-3)
     return t
 
 
@@ -61,8 +63,8 @@ def _guarded_newton(g: np.ndarray, t: np.ndarray) -> np.ndarray:
     """One Newton step on ``f(t) = 0``, kept only where it lowers ``|f|`` (at a double root the step is
     meaningless: ``f'`` vanishes with ``f``)."""
     value, slope = trig_eval(g, t, derivative=True)
-    step = np.divide(value, slope, out=np.zeros_like(value), where=np.abs(slope) > 1e-300)
-    moved = t - np.clip(step, -1e-3, 1e-3)
+    step = safe_divide(value, slope, np.abs(slope) > 1e-300)
+    moved = t - clip(step, -1e-3, 1e-3)
     return np.where(np.abs(trig_eval(g, moved)) < np.abs(value), moved, t)
 
 
@@ -83,22 +85,23 @@ def _companion_roots(g: np.ndarray) -> np.ndarray:
 def _largest_cubic_root(a, b, c):
     """Largest real root of ``m^3 + a m^2 + b m + c`` (real coefficients; Cardano or the trigonometric form)."""
     p = b - a * a / 3.0
-    q = 2.0 * a ** 3 / 27.0 - a * b / 3.0 + c
-    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c  # no ** 3: numpy's pow is a hundred times slower here
+    p3 = p / 3.0
+    disc = (q / 2.0) ** 2 + p3 * p3 * p3
     one = disc > 0
     sq = np.sqrt(np.where(one, disc, 0.0))
     u = np.cbrt(-q / 2.0 - np.where(q >= 0, sq, -sq))
-    single = u - np.divide(p, 3.0 * u, out=np.zeros_like(u), where=u != 0)
+    single = u - safe_divide(p, 3.0 * u, u != 0)
     neg = np.minimum(p, 0.0)
     amp = 2.0 * np.sqrt(-neg / 3.0)
-    arg = np.divide(3.0 * q, 2.0 * neg, out=np.zeros_like(q), where=neg < 0) * np.sqrt(-3.0 / np.where(neg < 0, neg,
+    arg = safe_divide(3.0 * q, 2.0 * neg, neg < 0) * np.sqrt(-3.0 / np.where(neg < 0, neg,
                                                                                                         -1.0))
-    three = amp * np.cos(np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0)
+    three = amp * np.cos(np.arccos(clip(arg, -1.0, 1.0)) / 3.0)
     m = np.where(one, single, three) - a / 3.0
     for _ in range(2):  # Newton steps against the rounding of the closed form
         value = ((m + a) * m + b) * m + c
         slope = (3.0 * m + 2.0 * a) * m + b
-        m = m - np.divide(value, slope, out=np.zeros_like(m), where=np.abs(slope) > 1e-300)
+        m = m - safe_divide(value, slope, np.abs(slope) > 1e-300)
     return m
 
 
@@ -109,7 +112,7 @@ def _quadratic_roots(b, c, tol):
     disc = np.where((disc < 0) & (disc >= -tol), 0.0, disc)
     sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
     first = (-b - np.where(b >= 0, sq, -sq)) / 2.0
-    second = np.divide(c, first, out=(-b / 2.0) * np.ones_like(first), where=first != 0)
+    second = safe_divide(c, first, first != 0, -b / 2.0)
     return np.stack([first, second], axis=1)
 
 
@@ -121,7 +124,7 @@ def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     factorisation into two quadratics and of each root above :data:`CHECK_TOL`): those must be solved again.
     """
     values = trig_eval(g, _PROBES[None, :])
-    phi = _PROBES[np.argmax(np.abs(values), axis=1)] - np.pi
+    phi = _PROBES[row_argmax(np.abs(values))] - np.pi
     cp, sp, c2p, s2p = np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)
     a0, a1, b1, a2, b2 = g.T
     ra1, rb1 = a1 * cp + b1 * sp, b1 * cp - a1 * sp
@@ -131,23 +134,25 @@ def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                       (a0 + ra1 + ra2) / lead)
     shift = e3 / 4.0
     p = e2 - 6.0 * shift * shift
-    q = e1 - 2.0 * e2 * shift + 8.0 * shift ** 3
-    r = e0 - e1 * shift + e2 * shift * shift - 3.0 * shift ** 4
+    shift2 = shift * shift
+    q = e1 - 2.0 * e2 * shift + 8.0 * shift2 * shift
+    r = e0 - e1 * shift + e2 * shift2 - 3.0 * shift2 * shift2
     m = np.maximum(_largest_cubic_root(p, p * p / 4.0 - r, -q * q / 8.0), 0.0)
     s = np.sqrt(2.0 * m)
-    q_s = np.divide(q, s, out=np.zeros_like(q), where=s > 0)
+    q_s = safe_divide(q, s, s > 0)
     alpha, beta = p / 2.0 + m + q_s / 2.0, p / 2.0 + m - q_s / 2.0
     size = 1.0 + np.abs(p) + np.abs(q) + np.abs(r)
     # A conjugate pair whose half-angles are within CIRCLE_TOL of real counts as a double real root, as in the
     # companion route (|w| within CIRCLE_TOL of 1): |Im y| <= CIRCLE_TOL (1 + x^2) / 2.
-    near = CIRCLE_TOL ** 2 * (1.0 + (np.abs(s) / 2.0 + np.abs(shift)) ** 2) ** 2
+    spread = 1.0 + (np.abs(s) / 2.0 + np.abs(shift)) ** 2
+    near = CIRCLE_TOL ** 2 * spread * spread
     y = np.concatenate([_quadratic_roots(-s, alpha, near), _quadratic_roots(s, beta, near)], axis=1)
     x = y - shift[:, None]
     t = phi[:, None] + 2.0 * np.arctan(x)
     bad = np.abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) ** 2
     bad |= ~np.isfinite(m) | (lead == 0)
     residual = np.abs(trig_eval(g, t))
-    bad |= np.nanmax(np.where(np.isfinite(t), residual, 0.0), axis=1) > CHECK_TOL * 16
+    bad |= row_nanmax(residual) > CHECK_TOL * 16
     return t, bad
 
 
@@ -194,7 +199,7 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
         raise ValueError(f"method must be one of {METHODS}, not {method!r}")
     coeffs = np.atleast_2d(np.asarray(coeffs, dtype=float))
     n = len(coeffs)
-    scale = np.abs(coeffs).max(axis=1)
+    scale = row_max(np.abs(coeffs))
     unit = coeffs / np.where(scale > 0, scale, 1.0)[:, None]
     a0, a1, b1, a2, b2 = unit.T
     roots = np.full((n, 4), np.nan)
@@ -214,6 +219,5 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
     general = deg2 & deg1
     if general.any():
         roots[general] = _general_roots(unit[general], polish, method)
-    roots = np.mod(roots + np.pi, 2 * np.pi) - np.pi
-    roots.sort(axis=1)
+    roots = sort_rows(wrap_angle(roots))
     return roots, zero

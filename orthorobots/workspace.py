@@ -93,6 +93,9 @@ class DHWorkspace:
         self.design = design
         self.backend = backend
         self._kinematics = None  # built on first use (a Pinocchio model for the "pinocchio" backend)
+        #: IK and ``k^-1`` of every solution in one pass, ``(theta2, theta3, kinv, count)``, for the closed-form
+        #: backend (:func:`orthorobots.ik.section_conditioning`); None for Pinocchio's Jacobians.
+        self.section_conditioning = self._fused if backend == "closed-form" else None
         lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
         if design.type:
             self.label = f"type {design.type}: {lengths}"
@@ -139,11 +142,7 @@ class DHWorkspace:
 
         return section_ik(self.design, rho, z)
 
-    def section_conditioning(self, rho, z):
-        """IK and ``k^-1`` of every solution in one pass: ``(theta2, theta3, kinv, count)``; for the closed-form
-        backend only (None otherwise), see :func:`orthorobots.ik.section_conditioning`."""
-        if self.backend != "closed-form":
-            return None
+    def _fused(self, rho, z):
         from .ik import section_conditioning
 
         return section_conditioning(self.design, rho, z)
