@@ -76,17 +76,21 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
 
     The coarse searches run together (:func:`~orthorobots.squares.pattern_search_many`) and stop at a quarter of the
     coarse set's gap (finer steps are the fine search's job).  A candidate is polished unless its coarse value is
-    more than the gap below the best polished half-edge (the two distances differ by less than the gap)."""
+    more than the gap below the best polished half-edge (the two distances differ by less than the gap), or its
+    coarse search ended within a quarter of the tolerance of one already polished."""
     h = section.spacing
     candidates = grid_candidates(mask)
     if not candidates:
         return EMPTY
     starts = [(section.rho[col], section.z[row]) for row, col, _ in candidates]
     centers, halves = pattern_search_many(coarse, starts, h, max(coarse_gap / 4, tol))
-    best = EMPTY
+    best, polished = EMPTY, []
     for i in np.argsort(-halves, kind="stable"):
         if halves[i] + coarse_gap < best.half:
             break
+        if any(np.abs(centers[i] - c).max() <= tol / 4 for c in polished):
+            continue  # its coarse search ended where a polished candidate's did
+        polished.append(centers[i])
         center, half = pattern_search(fine, centers[i], max(coarse_gap, 2 * tol), tol)
         if 2 * half > best.edge + 1e-12:
             best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))

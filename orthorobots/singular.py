@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._rows import clip, safe_divide
+from ._rows import clip, row_max, safe_divide, wrap_angle
 from .design import Design
 from .kinematics import planar_position
 
@@ -137,7 +137,8 @@ class SingularCurves:
             pts = self.points[self.branch == b]
             if len(pts) == 0:
                 continue
-            cut = np.flatnonzero(np.abs(np.diff(pts, axis=0)).max(axis=1) > gap) + 1
+            step = np.abs(np.diff(pts, axis=0))
+            cut = np.flatnonzero(np.maximum(step[:, 0], step[:, 1]) > gap) + 1
             lines += [p for p in np.split(pts, cut) if len(p) > 1]
         return lines
 
@@ -199,9 +200,11 @@ def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.nda
     has_lo, has_hi = np.isfinite(t2[lo]), np.isfinite(t2[hi])
     gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
     cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
-    size = np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0).max(axis=1)
-    across = np.where(np.isfinite(t2).all(axis=1), _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
-    turning = (has_lo ^ has_hi).any(axis=1) & (np.maximum(across[lo], across[hi]) > spacing / 2)
+    size = row_max(np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0))
+    has = np.isfinite(t2)
+    across = np.where(has[:, 0] & has[:, 1], _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
+    flip = has_lo ^ has_hi
+    turning = (flip[:, 0] | flip[:, 1]) & (np.maximum(across[lo], across[hi]) > spacing / 2)
     return size, turning
 
 
@@ -230,8 +233,9 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
     t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
     # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
-    direct = np.nansum(_length(np.diff(rho, axis=0), np.diff(z, axis=0)), axis=1)
-    crossed = np.nansum(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]), axis=1)
+    direct = np.nan_to_num(_length(np.diff(rho, axis=0), np.diff(z, axis=0)))
+    crossed = np.nan_to_num(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]))
+    direct, crossed = direct[:, 0] + direct[:, 1], crossed[:, 0] + crossed[:, 1]
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
     t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
     # Each continuous run of a column (no missing root between consecutive samples) is one branch.
@@ -264,7 +268,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
         return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
     theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
     rho, z = (np.concatenate(v) for v in zip(*images, strict=True))
-    theta2 = np.mod(theta2 + np.pi, 2 * np.pi) - np.pi
+    theta2 = wrap_angle(theta2)
     steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),

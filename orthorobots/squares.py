@@ -87,8 +87,10 @@ def densify(polyline: np.ndarray, step: float) -> np.ndarray:
     if len(polyline) < 2:
         return polyline
     seg = np.diff(polyline, axis=0)
-    n = np.maximum(np.ceil(np.abs(seg).max(axis=1) / step).astype(int), 1)
-    t = np.concatenate([np.arange(k) / k for k in n])
+    size = np.maximum(np.abs(seg[:, 0]), np.abs(seg[:, 1]))
+    n = np.maximum(np.ceil(size / step).astype(int), 1)
+    reps = np.repeat(n, n)
+    t = (np.arange(reps.size) - np.repeat(np.cumsum(n) - n, n)) / reps  # 0, 1/k, ..., (k-1)/k per segment
     start = np.repeat(polyline[:-1], n, axis=0)
     return np.concatenate([start + np.repeat(seg, n, axis=0) * t[:, None], polyline[-1:]])
 
