@@ -56,15 +56,42 @@ def _length(a, b):
 
 def _branches(design: Design, theta3: np.ndarray) -> np.ndarray:
     """theta2 of the two branches at each theta3, shape (n, 2), NaN where det J has no root in theta2."""
-    a, b, c = det_theta2_coefficients(design, theta3)
+    return _sample(design, theta3)[0]
+
+
+def _sample(design: Design, theta3: np.ndarray):
+    """theta2 of the two branches at each theta3 (``(n, 2)``, NaN where det J has no root in theta2) and their
+    images ``rho, z`` (``(n, 2)``).
+
+    ``theta2 = phase +- delta`` with ``cos(phase), sin(phase) = (A, B) / |(A, B)|`` and ``cos(delta) = -C / |(A, B)|``,
+    so the cosines and sines of theta2 are algebraic: only theta3 needs trigonometric functions (numpy's cos and
+    sin cost several times an arithmetic operation).
+    """
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    c3, s3 = np.cos(theta3), np.sin(theta3)
+    u = d3 + d4 * c3
+    lead = c3 * r2 - d3 * s3
+    a, b, c = lead * u, lead * r3, -d2 * s3 * u
     amp = _length(a, b)
-    ratio = safe_divide(-c, amp, amp > 1e-14 * design.length_scale ** 2, np.inf)
+    good = amp > 1e-14 * design.length_scale ** 2
+    ratio = safe_divide(-c, amp, good, np.inf)
     ok = np.abs(ratio) <= 1.0
+    cd = clip(ratio, -1.0, 1.0)
+    sd = np.sqrt(np.maximum(1.0 - cd * cd, 0.0))
+    safe = np.where(good, amp, 1.0)
+    cp, sp = a / safe, b / safe
     phase = np.arctan2(b, a)
-    delta = np.arccos(clip(ratio, -1.0, 1.0))
-    out = np.stack([phase + delta, phase - delta], axis=1)
-    out[~ok] = np.nan
-    return out
+    delta = np.arccos(cd)
+    t2 = np.stack([phase + delta, phase - delta], axis=1)
+    t2[~ok] = np.nan
+    c2 = np.stack([cp * cd - sp * sd, cp * cd + sp * sd], axis=1)  # cos(phase +- delta)
+    s2 = np.stack([sp * cd + cp * sd, sp * cd - cp * sd], axis=1)  # sin(phase +- delta)
+    uu = u[:, None]
+    x = d2 + c2 * uu + r3 * s2
+    y = (r2 + d4 * s3)[:, None]
+    rho = np.where(ok[:, None], _length(x, y), np.nan)
+    z = np.where(ok[:, None], r3 * c2 - s2 * uu, np.nan)
+    return t2, rho, z
 
 
 def _image(design: Design, theta2, theta3):
@@ -151,8 +178,7 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
     levels).  Only the intervals that still fail
     are examined again, and the samples are sorted once at the end.
     """
-    t2 = _branches(design, t3)
-    rho, z = _image(design, t2, t3[:, None])
+    t2, rho, z = _sample(design, t3)
     found = [(t3, t2, rho, z)]
     nodes = (t3, t2, rho, z)  # a chain of samples; its pending intervals are the consecutive pairs
     pairs = np.arange(len(t3) - 1)  # index of each pending interval's left node
@@ -176,8 +202,7 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
         chain_t3[j == 0] = t3[lo]
         chain_t3[j == counts[owner]] = t3[hi]
         mid = chain_t3[inner]
-        mid_t2 = _branches(design, mid)
-        mid_rho, mid_z = _image(design, mid_t2, mid[:, None])
+        mid_t2, mid_rho, mid_z = _sample(design, mid)
         found.append((mid, mid_t2, mid_rho, mid_z))
         chain = []
         for values, new in zip((t3, t2, rho, z), (mid, mid_t2, mid_rho, mid_z), strict=True):
