@@ -248,25 +248,27 @@ def pattern_search_many(obstacles: Obstacles, starts, step: float, tol: float,
     k = len(centers)
     values = obstacles.distance(centers) if k else np.empty(0)
     steps = np.full(k, float(step))
-    anchors, built = centers.copy(), np.zeros(k)
-    shells: list[np.ndarray | None] = [None] * k
+    anchors, built = centers.copy(), np.full(k, -np.inf)  # -inf: no shell yet
     windows = [_Window(obstacles) for _ in range(k)]
+    local = np.full((k, 1, 2), np.inf)  # every start's shell, padded with points at infinity
     for _ in range(max_iter):
         active = np.flatnonzero(steps >= tol)
         if not len(active):
             break
-        for i in active:
-            if shells[i] is None or np.abs(centers[i] - anchors[i]).max() + steps[i] > built[i]:
-                anchors[i], built[i] = centers[i], 1.5 * steps[i]
-                near = windows[i].near(centers[i], values[i], steps[i])
-                shells[i] = near.shell(centers[i], values[i] - 1e-12, values[i] + 3.5 * steps[i]).points
-        width = max(1, max(len(shells[i]) for i in active))
-        local = np.full((len(active), width, 2), np.inf)
-        for row, i in enumerate(active):
-            local[row, :len(shells[i])] = shells[i]
+        stale = active[np.maximum(np.abs(centers[active, 0] - anchors[active, 0]),
+                                  np.abs(centers[active, 1] - anchors[active, 1])) + steps[active] > built[active]]
+        for i in stale:
+            anchors[i], built[i] = centers[i], 1.5 * steps[i]
+            near = windows[i].near(centers[i], values[i], steps[i])
+            shell = near.shell(centers[i], values[i] - 1e-12, values[i] + 3.5 * steps[i]).points
+            if len(shell) > local.shape[1]:
+                local = np.concatenate([local, np.full((k, len(shell) - local.shape[1], 2), np.inf)], axis=1)
+            local[i] = np.inf
+            local[i, :len(shell)] = shell
+        here = local[active]
         probes = centers[active, None, :] + steps[active, None, None] * _DIRECTIONS[None, :, :]  # (a, 16, 2)
-        dr = np.abs(probes[:, :, None, 0] - local[:, None, :, 0])
-        dz = np.abs(probes[:, :, None, 1] - local[:, None, :, 1])
+        dr = np.abs(probes[:, :, None, 0] - here[:, None, :, 0])
+        dz = np.abs(probes[:, :, None, 1] - here[:, None, :, 1])
         dist = np.maximum(dr, dz, out=dr).min(axis=2)  # (a, 16); inf where a shell is empty
         if obstacles.wall:
             dist = np.minimum(dist, np.maximum(probes[:, :, 0], 0.0))
