@@ -83,3 +83,28 @@ def test_always_singular_design_is_reported_not_solved():
     assert design.always_singular
     _, count = inverse_kinematics(design, tip_position(design, np.array([[0.1, 0.2, 0.3]])))
     assert count[0] == 0  # a continuum of solutions: no finite list to return
+
+
+@settings(max_examples=40)
+@given(designs())
+def test_fused_conditioning_equals_the_jacobians_route(design):
+    """section_conditioning (IK and k^-1 from the closed-form Gram entries, no Jacobian built) against section_ik and
+    k^-1 of the built Jacobians, closed form and Pinocchio: same solutions, k^-1 within 1e-10."""
+    from orthorobots.conditioning import inverse_condition
+    from orthorobots.ik import section_conditioning
+
+    assume(not design.always_singular)
+    rng = np.random.default_rng(14)
+    ws = DHWorkspace(design, "closed-form")
+    rho_max, z_min, z_max = ws.reach()
+    rho, z = rng.uniform(0, rho_max, 1500), rng.uniform(z_min, z_max, 1500)
+    t2, t3, kinv, count = section_conditioning(design, rho, z)
+    s2, s3, scount = section_ik(design, rho, z)
+    assert np.array_equal(count, scount)
+    np.testing.assert_array_equal(np.isfinite(t2), np.isfinite(s2))
+    np.testing.assert_allclose(t2, s2, atol=1e-12, equal_nan=True)
+    np.testing.assert_allclose(t3, s3, atol=1e-12, equal_nan=True)
+    valid = np.isfinite(t2)
+    for backend in ("closed-form", "pinocchio"):
+        jac = DHWorkspace(design, backend).jacobians(t2[valid], t3[valid])
+        np.testing.assert_allclose(kinv[valid], inverse_condition(jac), rtol=0, atol=1e-10)
