@@ -2,7 +2,8 @@
 
 numpy's reductions, sorts and ``np.mod`` along a short last axis cost 20-140 ns per element on this project's
 machines; a loop over the ``k`` columns of whole-column operations costs about 1 ns per element.  These helpers give
-the same results as the numpy calls named in their docstrings (the tests compare them).
+the same results as the numpy calls named in their docstrings (the tests compare them).  Below :data:`FEW` rows the
+numpy call itself is used: one call costs less than a loop over the columns.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ __all__ = ["clip", "row_argmax", "row_count", "row_max", "row_nanmax", "row_nanm
            "valid_first", "wrap_angle"]
 
 TWO_PI = 2.0 * np.pi
+#: Below this many rows the helpers call numpy directly.
+FEW = 64
 
 
 def wrap_angle(t):
@@ -39,21 +42,29 @@ def _columns(a: np.ndarray) -> list[np.ndarray]:
 
 def row_max(a: np.ndarray) -> np.ndarray:
     """``a.max(axis=1)`` (NaN propagates)."""
+    if len(a) < FEW:
+        return a.max(axis=1)
     return reduce(np.maximum, _columns(a))
 
 
 def row_nanmax(a: np.ndarray) -> np.ndarray:
     """``np.nanmax(a, axis=1)`` (NaN where a whole row is NaN, without the warning)."""
+    if len(a) < FEW:
+        return np.fmax.reduce(a, axis=1)
     return reduce(np.fmax, _columns(a))
 
 
 def row_nanmin(a: np.ndarray) -> np.ndarray:
     """``np.nanmin(a, axis=1)`` (NaN where a whole row is NaN, without the warning)."""
+    if len(a) < FEW:
+        return np.fmin.reduce(a, axis=1)
     return reduce(np.fmin, _columns(a))
 
 
 def row_count(mask: np.ndarray) -> np.ndarray:
     """``mask.sum(axis=1)`` for a boolean mask, as int."""
+    if len(mask) < FEW:
+        return mask.sum(axis=1, dtype=np.int64)
     columns = _columns(mask)
     out = columns[0].astype(np.int64)
     for column in columns[1:]:
@@ -63,6 +74,8 @@ def row_count(mask: np.ndarray) -> np.ndarray:
 
 def row_argmax(a: np.ndarray) -> np.ndarray:
     """``np.argmax(a, axis=1)`` for rows without NaN (the first of equal maxima)."""
+    if len(a) < FEW:
+        return np.argmax(a, axis=1)
     best, index = a[:, 0], np.zeros(len(a), dtype=np.int64)
     for k in range(1, a.shape[1]):
         better = a[:, k] > best
@@ -73,7 +86,7 @@ def row_argmax(a: np.ndarray) -> np.ndarray:
 
 def sort_rows(a: np.ndarray) -> np.ndarray:
     """``np.sort(a, axis=1)`` for rows of four finite or NaN values (NaN last), by a sorting network."""
-    if a.shape[1] != 4:
+    if a.shape[1] != 4 or len(a) < FEW:
         return np.sort(a, axis=1)
     c = [np.where(np.isnan(col), np.inf, col) for col in _columns(a)]
     for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):
@@ -86,6 +99,9 @@ def valid_first(valid: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:
     """Each of ``arrays`` with the valid slots of each row first, in their order, and NaN in the others: the same
     as ``np.take_along_axis(np.where(valid, a, nan), np.argsort(~valid, axis=1, kind="stable"), axis=1)``."""
     n, k = valid.shape
+    if n < FEW:
+        order = np.argsort(~valid, axis=1, kind="stable")
+        return [np.take_along_axis(np.where(valid, a, np.nan), order, axis=1) for a in arrays]
     before = np.zeros(n, dtype=np.int64)  # valid slots seen so far in the row
     total = row_count(valid)
     dest = np.empty((n, k), dtype=np.int64)

@@ -93,7 +93,7 @@ def inverse_condition(jacobians: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> float(inverse_condition(np.diag([2.0, 1.0, 4.0])))
+    >>> round(float(inverse_condition(np.diag([2.0, 1.0, 4.0]))), 12)
     0.25
     """
     sigma = singular_values(jacobians)

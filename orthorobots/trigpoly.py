@@ -23,6 +23,8 @@ CIRCLE_TOL = 1e-6
 #: Largest relative backward error of a closed-form factorisation or root accepted without the companion fallback.
 CHECK_TOL = 1e-10
 METHODS = ("closed-form", "companion")
+#: Below this many general rows the companion route is the faster one (fewer array operations), and it is used.
+SMALL = 16
 #: Eight equally spaced angles: the half-angle substitution is centred away from the largest of |f| at these.
 _PROBES = np.arange(8) * np.pi / 4
 
@@ -158,7 +160,7 @@ def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _general_roots(g: np.ndarray, polish: int, method: str) -> np.ndarray:
     """Real roots of rows with both a degree-1 and a degree-2 part (``g`` scaled to a largest coefficient of 1)."""
-    if method == "companion":
+    if method == "companion" or len(g) < SMALL:
         return _polish(g, _companion_roots(g), polish)
     with np.errstate(all="ignore"):
         t, bad = _closed_form_roots(g)
@@ -180,7 +182,8 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
         Newton steps applied to roots found through the quartic.
     method : {"closed-form", "companion"}
         How the quartic is solved: Ferrari's closed form, checked, with the companion matrix as fallback (the
-        default), or the companion matrix's eigenvalues for every row (the reference the tests compare with).
+        default; calls with fewer than :data:`SMALL` general rows use the companion matrix, which is then faster),
+        or the companion matrix's eigenvalues for every row (the reference the tests compare with).
 
     Returns
     -------

@@ -15,10 +15,10 @@ from orthorobots._rows import (
 )
 
 
-@pytest.fixture
-def rows():
+@pytest.fixture(params=[3000, 20])  # the column loops and, below FEW rows, numpy itself
+def rows(request):
     rng = np.random.default_rng(51)
-    a = rng.uniform(-10, 10, (3000, 4))
+    a = rng.uniform(-10, 10, (request.param, 4))
     a[rng.random(a.shape) < 0.3] = np.nan
     a[:5] = np.nan  # whole rows of NaN
     a[5:10, 1] = a[5:10, 2]  # ties

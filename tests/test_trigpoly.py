@@ -38,7 +38,7 @@ def test_closed_form_equals_the_companion_route_on_ik_polynomials(design):
 @settings(max_examples=60)
 @given(st.lists(st.floats(-1, 1), min_size=5, max_size=5))
 def test_closed_form_equals_the_companion_route_on_random_polynomials(c):
-    coeffs = np.array([c])
+    coeffs = np.array([c] * 32)  # a batch: fewer than trigpoly.SMALL rows take the companion route anyway
     fast, _ = trig_roots(coeffs)
     reference, _ = trig_roots(coeffs, method="companion")
     _same_roots(fast, reference, 1e-7)
