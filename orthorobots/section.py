@@ -70,9 +70,9 @@ class PointConditioning:
 
 #: Points solved per call of the IK (bounds the memory of a fine section: a few hundred bytes per point).
 CHUNK = 1 << 15
-#: Points per call of a fused closed-form pass: its temporaries then stay in the processor's cache (measured best
-#: among 512 to 8192 on the sections of the presets).
-FUSED_CHUNK = 2048
+#: Points per call of a fused closed-form pass (its temporaries stay within a few MB; from 2048 to 16384 the time of a
+#: preset's section is the same).
+FUSED_CHUNK = 8192
 
 
 def point_conditioning(workspace, rho, z) -> PointConditioning:

@@ -10,6 +10,7 @@ every theta2 (whole lines of singular configurations) are found analytically and
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -146,9 +147,9 @@ class SingularCurves:
     spacing: float
     line_branches: tuple = ()
 
-    @property
+    @cached_property
     def points(self) -> np.ndarray:
-        """``(n, 2)`` array of ``(rho, z)``."""
+        """``(n, 2)`` array of ``(rho, z)`` (built once: the searches and the polish use it several times)."""
         return np.column_stack([self.rho, self.z])
 
     def scaled(self, factor: float) -> SingularCurves:
