@@ -6,6 +6,7 @@ computed through the :class:`~orthorobots.workspace.Workspace` protocol, so DH d
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,20 +22,34 @@ def reach(design: Design) -> tuple[float, float]:
     """``(rho_max, z_max)``: the largest distance from the first axis and the largest ``|z|`` in the workspace.
 
     ``rho^2 = (d2 + X)^2 + (r2 + d4 s3)^2`` with ``|X| <= sqrt(u^2 + r3^2)``, so ``rho_max`` is a one-dimensional
-    maximum over theta3 (sampled, then refined with a bounded scalar search); ``z_max = sqrt((d3 + d4)^2 + r3^2)``.
+    maximum over theta3 (sampled, then refined by a golden-section search to 1e-12 rad);
+    ``z_max = sqrt((d3 + d4)^2 + r3^2)``.
     """
-    from scipy.optimize import minimize_scalar  # imported here: scipy.optimize costs ~0.2 s at start-up
-
     d2, d3, r2, r3, d4 = design.as_tuple()
 
     def rho2(t3):
         return (d2 + np.hypot(d3 + d4 * np.cos(t3), r3)) ** 2 + (r2 + d4 * np.sin(t3)) ** 2
 
+    def rho2_scalar(t3: float) -> float:
+        return (d2 + math.hypot(d3 + d4 * math.cos(t3), r3)) ** 2 + (r2 + d4 * math.sin(t3)) ** 2
+
     grid = np.linspace(-np.pi, np.pi, 4097)
     i = int(np.argmax(rho2(grid)))
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    best = minimize_scalar(lambda t: -rho2(t), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-    rho_max = float(np.sqrt(max(rho2(best.x), rho2(grid[i]))))
+    lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)])
+    # Golden-section search for the maximum inside the bracket (rho2 is unimodal there), to 1e-12 rad.
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+    fa, fb = rho2_scalar(a), rho2_scalar(b)
+    while hi - lo > 1e-12:
+        if fa >= fb:
+            hi, b, fb = b, a, fa
+            a = hi - ratio * (hi - lo)
+            fa = rho2_scalar(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + ratio * (hi - lo)
+            fb = rho2_scalar(b)
+    rho_max = float(np.sqrt(max(fa, fb, float(rho2(grid[i])))))
     return rho_max, float(np.hypot(d3 + d4, r3))
 
 

@@ -16,6 +16,7 @@ import numpy as np
 __all__ = [
     "Obstacles",
     "Square",
+    "chessboard_distance",
     "densify",
     "grid_candidates",
     "hooke_jeeves",
@@ -141,6 +142,31 @@ class Obstacles:
         return out
 
 
+def chessboard_distance(mask: np.ndarray) -> np.ndarray:
+    """Chessboard distance from every ``True`` cell to the nearest ``False`` cell or to the outside of the grid (0 on
+    ``False`` cells): ``scipy.ndimage.distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1]``.
+
+    A cell is at distance greater than ``k`` exactly when it survives ``k`` erosions by the 3 x 3 square, so the
+    distance is one plus the number of erosions it survives (a few dozen array operations; no scipy import).
+    """
+    dist = np.zeros(mask.shape, dtype=np.int64)
+    alive = np.asarray(mask, dtype=bool)
+    while alive.any():
+        dist += alive
+        padded = np.pad(alive, 1)
+        rows = padded[:-2] & padded[1:-1] & padded[2:]
+        alive = rows[:, :-2] & rows[:, 1:-1] & rows[:, 2:]
+    return dist
+
+
+def _max3x3(values: np.ndarray) -> np.ndarray:
+    """``scipy.ndimage.maximum_filter(values, size=3)`` for values >= 0 (its default border mode, reflect, takes the
+    maximum over the neighbours inside the grid, as padding with zeros does here)."""
+    padded = np.pad(values, 1)
+    rows = np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
+    return np.maximum(np.maximum(rows[:, :-2], rows[:, 1:-1]), rows[:, 2:])
+
+
 def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list[tuple[int, int, int]]:
     """Grid nodes that may be centres of the largest square of ``True`` cells.
 
@@ -152,13 +178,11 @@ def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list
     list of (row, column, distance)
         ``distance`` in grid steps.
     """
-    from scipy.ndimage import distance_transform_cdt, maximum_filter
-
     if not mask.any():
         return []
-    dist = distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1].astype(float)
+    dist = chessboard_distance(mask).astype(float)
     best = dist.max()
-    peaks = (dist == maximum_filter(dist, size=3)) & (dist >= best - slack) & mask
+    peaks = (dist == _max3x3(dist)) & (dist >= best - slack) & mask
     rows, cols = np.nonzero(peaks)
     order = np.lexsort((cols, rows, -dist[rows, cols]))
     chosen: list[tuple[int, int, int]] = []

@@ -57,3 +57,43 @@ def test_batched_search_with_few_starts(count):
     obstacles = Obstacles(np.random.default_rng(45).uniform(0, 1, (50, 2)))
     centers, halves = pattern_search_many(obstacles, np.full((count, 2), 0.5), 0.05, 1e-5)
     assert centers.shape == (count, 2) and halves.shape == (count,)
+
+
+def test_chessboard_distance_and_peak_filter_equal_scipy():
+    from scipy.ndimage import distance_transform_cdt, maximum_filter
+
+    from orthorobots.squares import _max3x3, chessboard_distance
+
+    rng = np.random.default_rng(46)
+    for trial in range(30):
+        shape = tuple(int(v) for v in rng.integers(1, 60, 2))
+        mask = rng.random(shape) < (0.5 + 0.5 * trial / 30)
+        expected = distance_transform_cdt(np.pad(mask, 1), metric="chessboard")[1:-1, 1:-1]
+        got = chessboard_distance(mask)
+        assert np.array_equal(got, expected)
+        values = got.astype(float)
+        assert np.array_equal(_max3x3(values), maximum_filter(values, size=3))
+
+
+def test_reach_equals_a_bounded_scalar_search():
+    """section.reach's golden-section refinement against scipy's bounded search (the previous implementation)."""
+    from scipy.optimize import minimize_scalar
+
+    from orthorobots.design import Design
+    from orthorobots.section import reach
+
+    rng = np.random.default_rng(47)
+    for _ in range(30):
+        d2, d3, r2, r3 = rng.uniform(0, 2, 4)
+        d4 = rng.uniform(0.2, 2)
+        design = Design(d2=d2, d3=d3, r2=r2, r3=r3, d4=d4)
+
+        def rho2(t3, d2=d2, d3=d3, r2=r2, r3=r3, d4=d4):
+            return (d2 + np.hypot(d3 + d4 * np.cos(t3), r3)) ** 2 + (r2 + d4 * np.sin(t3)) ** 2
+
+        grid = np.linspace(-np.pi, np.pi, 4097)
+        i = int(np.argmax(rho2(grid)))
+        best = minimize_scalar(lambda t: -rho2(t), bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 4096)]),
+                               method="bounded", options={"xatol": 1e-12})
+        expected = float(np.sqrt(max(rho2(best.x), rho2(grid[i]))))
+        assert reach(design)[0] == pytest.approx(expected, rel=1e-14)
