@@ -14,12 +14,13 @@ from .conftest import designs
 
 
 def _same_roots(a, b, tol):
-    """Both root sets have the same number of roots per row and they agree within ``tol`` (angles)."""
+    """Both root sets have the same number of roots per row and every root of one is within ``tol`` (on the circle:
+    a root at pi may be written -pi) of a root of the other."""
     assert np.array_equal(np.isfinite(a).sum(axis=1), np.isfinite(b).sum(axis=1))
-    both = np.isfinite(a) & np.isfinite(b)
-    assert np.array_equal(np.isfinite(a), both)
-    diff = np.angle(np.exp(1j * (a[both] - b[both])))
-    assert np.abs(diff).max(initial=0.0) < tol
+    for x, y in ((a, b), (b, a)):
+        gap = np.abs(np.angle(np.exp(1j * (x[:, :, None] - y[:, None, :]))))  # (n, 4, 4), NaN where a slot is empty
+        nearest = np.nanmin(np.where(np.isfinite(gap), gap, np.inf), axis=2)
+        assert nearest[np.isfinite(x)].max(initial=0.0) < tol
 
 
 @settings(max_examples=40)
