@@ -11,11 +11,15 @@ __version__ = "0.1.0"
 
 from .design import PARAMETERS, PRESETS, Design, preset
 from .exceptions import InvalidParameter, InvariantError, OrthorobotsError, UnknownPreset
-from .kinematics import make_kinematics
 
 
 def __getattr__(name: str):
-    """Import the URDF writer (yourdfpy and trimesh: most of the import time) only when it is asked for."""
+    """Import the URDF writer (yourdfpy and trimesh: most of the import time), the kinematics and the analysis (numpy)
+    only when they are asked for, so that ``orthorobots --help`` imports no numpy."""
+    if name == "make_kinematics":
+        from .kinematics import make_kinematics
+
+        return make_kinematics
     if name in ("urdf_string", "write_urdf"):
         from . import urdf
 

@@ -458,10 +458,41 @@ examples:
 _PLOT_HELP = "write the figure to FILE: .png (200 dpi), .svg or .pdf, chosen by the suffix"
 
 
-def _command(sub, name: str, help: str, description: str, example: str) -> argparse.ArgumentParser:
-    """A subcommand with a one-line ``help``, a ``description`` and an ``example`` shown by its ``--help``."""
+class _CommandParser(argparse.ArgumentParser):
+    """The parser of one subcommand, whose options are added when it is first used (to parse or to format help).
+
+    Adding them imports the modules that own their choices and defaults (the analysis, the robot chains, the
+    certificate, the sweeps and searches): ``orthorobots --help`` then imports none of them, and each command only
+    its own.
+    """
+
+    def __init__(self, *args, add_options=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._add_options = add_options
+
+    def _populate(self) -> None:
+        add_options, self._add_options = self._add_options, None
+        if add_options is not None:
+            add_options(self)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._populate()
+        return super().parse_known_args(args, namespace)
+
+    def format_usage(self) -> str:
+        self._populate()
+        return super().format_usage()
+
+    def format_help(self) -> str:
+        self._populate()
+        return super().format_help()
+
+
+def _command(sub, name: str, help: str, description: str, example: str, add_options) -> argparse.ArgumentParser:
+    """A subcommand with a one-line ``help``, a ``description`` and an ``example`` shown by its ``--help``; its
+    options are added by ``add_options(parser)`` on first use."""
     return sub.add_parser(name, help=help, description=description, epilog="example:\n  " + example,
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+                          formatter_class=argparse.RawDescriptionHelpFormatter, add_options=add_options)
 
 
 # -- design searches: optimize (best eta per family) and design (smallest reach for a task) -----------------------
@@ -568,27 +599,14 @@ def _cmd_design(args, parser) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="orthorobots", description=_DESCRIPTION, epilog=_EPILOG,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    p = _command(sub, "urdf", "write the URDF of a design",
-                 "Write the URDF of a 3R orthogonal design (modified DH, Khalil-Kleinfinger), lengths in any unit;\n"
-                 "the file loads in Pinocchio, yourdfpy and check_urdf.",
-                 "orthorobots urdf --r2 1 --d4 1.5 -o c.urdf")
+def _urdf_options(p: argparse.ArgumentParser) -> None:
     _add_design_options(p)
     p.add_argument("-o", "--output", default=None, metavar="PATH", help="output file (default: standard output)")
     p.add_argument("--name", default="orthogonal_3r", help="robot name in the URDF")
     p.add_argument("--list-presets", action="store_true", help="list the preset designs and exit")
-    p.set_defaults(func=_cmd_urdf, parser=p)
 
-    p = _command(sub, "analyze", "half-section, regular workspace, RDW and eta of a design",
-                 "Compute the workspace half-section, the singular curves, the largest singularity-free square\n"
-                 "(regular workspace), the largest square with k^-1 > kmin (RDW) and eta = a_RDW / rho_max of one\n"
-                 "design (lengths in any unit; eta is unitless), or of a robot's positioning chain (--urdf/--robot).",
-                 "orthorobots analyze --preset fig4-C --certify --plot fig4-C.png")
+
+def _analyze_options(p: argparse.ArgumentParser) -> None:
     _add_design_options(p)
     _add_analysis_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -597,17 +615,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--certify", action="store_true",
                    help="prove both squares by interval arithmetic (see 'orthorobots certify')")
     _add_chain_options(p)
-    p.set_defaults(func=_cmd_analyze, parser=p)
 
+
+def _certify_options(p: argparse.ArgumentParser) -> None:
     from .certificate import DEFAULT_MAX_BOXES
 
-    p = _command(sub, "certify", "prove (or refute) the squares of an analysis by interval arithmetic",
-                 "Analyse a design or a robot chain, then prove each square by interval arithmetic over a box\n"
-                 "covering of the joint torus (orthorobots.proof): the regular square holds no image of a singular\n"
-                 "configuration and lies in the workspace; every point of the RDW square has an IK solution with\n"
-                 "k^-1 > kmin (--posture fixed: one IK branch over the whole square). Each square is proved,\n"
-                 "refuted (with a witness point) or undecided (box budget used). --quick: the sampled check.",
-                 "orthorobots certify --preset fig12-C --json")
     _add_design_options(p)
     _add_analysis_options(p)
     _add_chain_options(p)
@@ -616,23 +628,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-boxes", type=_int_range(1, 10**9), default=DEFAULT_MAX_BOXES,
                    help=f"box budget per square (default {DEFAULT_MAX_BOXES})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_certify, parser=p)
 
-    p = _command(sub, "classify", "workspace topology of a design: cusps, nodes, IK-solution regions, voids",
-                 "Classify the workspace of a design: cusps and nodes of the singular curves, regions of 0, 2\n"
-                 "and 4 IK solutions, voids, the family and type of the paper's tree (lengths in any unit).",
-                 "orthorobots classify --d2 1 --d3 2 --r2 1 --d4 1.5")
+
+def _classify_options(p: argparse.ArgumentParser) -> None:
     _add_design_options(p)
     p.add_argument("--resolution", type=_int_range(16, 4096), default=128,
                    help="grid steps across the reach for regions and voids (default 128)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_cmd_classify, parser=p)
 
-    p = _command(sub, "compare", "robots' positioning chains beside the paper's Fig. 12 designs",
-                 "Set designs and real robots' positioning chains side by side, every length divided by the\n"
-                 "reach rho_max: a_regular / rho_max and eta. Default items: the paper's Fig. 12 designs, the UR5\n"
-                 "and the Panda.",
-                 "orthorobots compare --preset fig12-C --preset fig12-H --robot ur5 --plot compare.png")
+
+def _compare_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", dest="items", action="append", type=_preset_name, metavar="NAME",
                    help="a preset design (repeatable; order kept)")
     p.add_argument("--robot", dest="items", action="append", type=_robot_name, metavar="NAME",
@@ -642,12 +647,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="bar chart of eta and a_regular/rho_max, and the sections; " + _PLOT_HELP)
-    p.set_defaults(func=_cmd_compare, parser=p)
 
-    p = _command(sub, "show", "3D scene in meshcat: the robot, its workspace, the revolved RDW",
-                 "Open the 3D scene of a design in meshcat (server on 127.0.0.1 only), or write it as a\n"
-                 "self-contained offline page with --html.",
-                 "orthorobots show --preset fig12-C --html scene.html")
+
+def _show_options(p: argparse.ArgumentParser) -> None:
     _add_design_options(p)
     _add_analysis_options(p)
     p.add_argument("--html", default=None, metavar="PATH",
@@ -656,17 +658,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
                    help="address the live viewer listens on (default 127.0.0.1; another one is reachable from "
                         "other machines and gets a warning)")
-    p.set_defaults(func=_cmd_show, parser=p)
 
+
+def _sweep_options(p: argparse.ArgumentParser) -> None:
     from .space import SPACES
 
-    p = _command(sub, "sweep", "eta over a type's parameter space, in parallel, resumable",
-                 "Compute eta over the plane of a type's two free lengths, in parallel (joblib, or a Dask\n"
-                 "cluster), written chunk by chunk into a zarr store and resumed by the same command.\n"
-                 "B1, C and E have two non-zero lengths: eta depends on their ratio only, so --grid counts ratios\n"
-                 "and the map is implied by that ratio curve. G and H are normalised by r3: r3 = 1 is fixed and\n"
-                 "--grid counts points per axis. Lengths in any unit (ratios are unitless).",
-                 "orthorobots sweep --type H --grid 31 --range 0.5:5 --out runs/H.zarr --plot runs/H.png")
     p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required unless --convert)")
     p.add_argument("--grid", type=_int_range(2, 2000), default=50,
                    help="G, H: points per axis; B1, C, E: ratios along the ratio curve (default 50)")
@@ -684,13 +680,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--convert", nargs=2, default=None, metavar=("OLD.npz", "NEW.zarr"),
                    help="convert an old .npz results file into a zarr store and exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_sweep, parser=p)
 
-    p = _command(sub, "reproduce", "the paper's figures and a report beside its claims",
-                 "Regenerate the paper's Figures 4-12 (sections, iso-eta maps of the five types, the Fig. 12\n"
-                 "panel) and write DIR/report.md with our numbers beside the paper's. Sweeps are kept in DIR/sweeps\n"
-                 "and resumed.",
-                 "orthorobots reproduce --out paper/ --grid 31 --ratios 61")
+
+def _reproduce_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--grid", type=_int_range(4, 400), default=31, help="grid per axis for G and H (default 31)")
     p.add_argument("--ratios", type=_int_range(4, 2000), default=61, help="ratios for B1, C, E (default 61)")
@@ -700,22 +692,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--optimizer-iterations", type=_int_range(1, 1000), default=30,
                    help="differential-evolution generations per type (default 30)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_reproduce, parser=p)
 
+
+_FAMILY_HELP = ("a family as Design.family spells it (e.g. d3,d4 or d2,d3,r2,d4), general (no zero length), a "
+                "type B1/C/E/G/H, types (the five), or all (13 families with a zero length + general)")
+
+
+def _ratio_help(ratio_range: tuple[float, float]) -> str:
+    lo, hi = ratio_range
+    return f"range of every free ratio length/d4 (default {lo:g}:{hi:g}; searched on a log scale)"
+
+
+def _optimize_options(p: argparse.ArgumentParser) -> None:
     from .best import REQUIREMENTS
     from .families import DEFAULT_RATIO_RANGE
     from .posture import POSTURES
 
-    lo, hi = DEFAULT_RATIO_RANGE
-    ratio_help = f"range of every free ratio length/d4 (default {lo:g}:{hi:g}; searched on a log scale)"
-    family_help = ("a family as Design.family spells it (e.g. d3,d4 or d2,d3,r2,d4), general (no zero length), a "
-                   "type B1/C/E/G/H, types (the five), or all (13 families with a zero length + general)")
-    p = _command(sub, "optimize", "the best eta of each family under constraints, verified and certified",
-                 "Search every family of orthogonal 3R (the sets of non-zero lengths, and the general one) over its\n"
-                 "ratios to d4 for the largest eta, under constraints (--require), by seeded differential evolution\n"
-                 "and a compass polish; each family's answer is re-analysed, classified and certified. Points are\n"
-                 "cached (resumable). Lengths are ratios to d4 = 1.",
-                 "orthorobots optimize --family all --json")
+    ratio_help, family_help = _ratio_help(DEFAULT_RATIO_RANGE), _FAMILY_HELP
     p.add_argument("--family", type=_family_selector, default="all", help=family_help + "; default all")
     p.add_argument("--require", action="append", choices=list(REQUIREMENTS), help="a constraint (repeatable)")
     p.add_argument("--kmin", type=_kmin, default=0.25, help="bound on k^-1 in the RDW (default 0.25)")
@@ -737,14 +730,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-certify", action="store_true", help="skip the certificate of each answer")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_optimize, parser=p)
 
-    p = _command(sub, "design", "the design of smallest reach whose dextrous region holds a task rectangle",
-                 "Find the design of smallest reach whose dextrous region (singularity-free, k^-1 > kmin under the\n"
-                 "posture rule) contains the task rectangle [A, B] x [C, D] of the half-section (a revolved ring in\n"
-                 "3D), per type or family and overall; write its URDF, its figure and its 3D scene. Lengths in any\n"
-                 "unit (the task's).",
-                 "orthorobots design --rho 0.8:1.4 --z=-0.25:0.35 --kmin 0.25 -o robot.urdf --plot task.png")
+
+def _design_options(p: argparse.ArgumentParser) -> None:
+    from .families import DEFAULT_RATIO_RANGE
+    from .posture import POSTURES
+
+    ratio_help, family_help = _ratio_help(DEFAULT_RATIO_RANGE), _FAMILY_HELP
     p.add_argument("--rho", type=_interval, default=None, metavar="A:B", help="task range of rho (0 <= A < B)")
     p.add_argument("--z", type=_interval, default=None, metavar="C:D",
                    help="task range of z (C < D; write --z=-0.3:0.3 when C < 0)")
@@ -770,6 +762,95 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-browser", action="store_true", help="with --show: print the URL, open no browser")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="orthorobots", description=_DESCRIPTION, epilog=_EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_CommandParser)
+
+    p = _command(sub, "urdf", "write the URDF of a design",
+                 "Write the URDF of a 3R orthogonal design (modified DH, Khalil-Kleinfinger), lengths in any unit;\n"
+                 "the file loads in Pinocchio, yourdfpy and check_urdf.",
+                 "orthorobots urdf --r2 1 --d4 1.5 -o c.urdf",
+                 _urdf_options)
+    p.set_defaults(func=_cmd_urdf, parser=p)
+
+    p = _command(sub, "analyze", "half-section, regular workspace, RDW and eta of a design",
+                 "Compute the workspace half-section, the singular curves, the largest singularity-free square\n"
+                 "(regular workspace), the largest square with k^-1 > kmin (RDW) and eta = a_RDW / rho_max of one\n"
+                 "design (lengths in any unit; eta is unitless), or of a robot's positioning chain (--urdf/--robot).",
+                 "orthorobots analyze --preset fig4-C --certify --plot fig4-C.png",
+                 _analyze_options)
+    p.set_defaults(func=_cmd_analyze, parser=p)
+
+    p = _command(sub, "certify", "prove (or refute) the squares of an analysis by interval arithmetic",
+                 "Analyse a design or a robot chain, then prove each square by interval arithmetic over a box\n"
+                 "covering of the joint torus (orthorobots.proof): the regular square holds no image of a singular\n"
+                 "configuration and lies in the workspace; every point of the RDW square has an IK solution with\n"
+                 "k^-1 > kmin (--posture fixed: one IK branch over the whole square). Each square is proved,\n"
+                 "refuted (with a witness point) or undecided (box budget used). --quick: the sampled check.",
+                 "orthorobots certify --preset fig12-C --json",
+                 _certify_options)
+    p.set_defaults(func=_cmd_certify, parser=p)
+
+    p = _command(sub, "classify", "workspace topology of a design: cusps, nodes, IK-solution regions, voids",
+                 "Classify the workspace of a design: cusps and nodes of the singular curves, regions of 0, 2\n"
+                 "and 4 IK solutions, voids, the family and type of the paper's tree (lengths in any unit).",
+                 "orthorobots classify --d2 1 --d3 2 --r2 1 --d4 1.5",
+                 _classify_options)
+    p.set_defaults(func=_cmd_classify, parser=p)
+
+    p = _command(sub, "compare", "robots' positioning chains beside the paper's Fig. 12 designs",
+                 "Set designs and real robots' positioning chains side by side, every length divided by the\n"
+                 "reach rho_max: a_regular / rho_max and eta. Default items: the paper's Fig. 12 designs, the UR5\n"
+                 "and the Panda.",
+                 "orthorobots compare --preset fig12-C --preset fig12-H --robot ur5 --plot compare.png",
+                 _compare_options)
+    p.set_defaults(func=_cmd_compare, parser=p)
+
+    p = _command(sub, "show", "3D scene in meshcat: the robot, its workspace, the revolved RDW",
+                 "Open the 3D scene of a design in meshcat (server on 127.0.0.1 only), or write it as a\n"
+                 "self-contained offline page with --html.",
+                 "orthorobots show --preset fig12-C --html scene.html",
+                 _show_options)
+    p.set_defaults(func=_cmd_show, parser=p)
+
+    p = _command(sub, "sweep", "eta over a type's parameter space, in parallel, resumable",
+                 "Compute eta over the plane of a type's two free lengths, in parallel (joblib, or a Dask\n"
+                 "cluster), written chunk by chunk into a zarr store and resumed by the same command.\n"
+                 "B1, C and E have two non-zero lengths: eta depends on their ratio only, so --grid counts ratios\n"
+                 "and the map is implied by that ratio curve. G and H are normalised by r3: r3 = 1 is fixed and\n"
+                 "--grid counts points per axis. Lengths in any unit (ratios are unitless).",
+                 "orthorobots sweep --type H --grid 31 --range 0.5:5 --out runs/H.zarr --plot runs/H.png",
+                 _sweep_options)
+    p.set_defaults(func=_cmd_sweep, parser=p)
+
+    p = _command(sub, "reproduce", "the paper's figures and a report beside its claims",
+                 "Regenerate the paper's Figures 4-12 (sections, iso-eta maps of the five types, the Fig. 12\n"
+                 "panel) and write DIR/report.md with our numbers beside the paper's. Sweeps are kept in DIR/sweeps\n"
+                 "and resumed.",
+                 "orthorobots reproduce --out paper/ --grid 31 --ratios 61",
+                 _reproduce_options)
+    p.set_defaults(func=_cmd_reproduce, parser=p)
+
+    p = _command(sub, "optimize", "the best eta of each family under constraints, verified and certified",
+                 "Search every family of orthogonal 3R (the sets of non-zero lengths, and the general one) over its\n"
+                 "ratios to d4 for the largest eta, under constraints (--require), by seeded differential evolution\n"
+                 "and a compass polish; each family's answer is re-analysed, classified and certified. Points are\n"
+                 "cached (resumable). Lengths are ratios to d4 = 1.",
+                 "orthorobots optimize --family all --json",
+                 _optimize_options)
+    p.set_defaults(func=_cmd_optimize, parser=p)
+
+    p = _command(sub, "design", "the design of smallest reach whose dextrous region holds a task rectangle",
+                 "Find the design of smallest reach whose dextrous region (singularity-free, k^-1 > kmin under the\n"
+                 "posture rule) contains the task rectangle [A, B] x [C, D] of the half-section (a revolved ring in\n"
+                 "3D), per type or family and overall; write its URDF, its figure and its 3D scene. Lengths in any\n"
+                 "unit (the task's).",
+                 "orthorobots design --rho 0.8:1.4 --z=-0.25:0.35 --kmin 0.25 -o robot.urdf --plot task.png",
+                 _design_options)
     p.set_defaults(func=_cmd_design, parser=p)
     return parser
 

@@ -45,7 +45,6 @@ from pathlib import Path
 
 import contourpy
 import numpy as np
-from scipy.optimize import minimize
 
 from .exceptions import InvalidParameter
 from .singular import SingularCurves, det_gradient, project_onto_singular
@@ -488,6 +487,8 @@ def _dedupe_solutions(chain: Chain, t2: np.ndarray, t3: np.ndarray, columns: int
 # -- reach and singular curves -------------------------------------------------------------------------------------
 def _reach(chain: Chain, n: int = 361) -> tuple[float, float, float]:
     """``(rho_max, z_min, z_max)`` over the joint box: a grid, then a bounded local search from the best nodes."""
+    from scipy.optimize import minimize  # imported here: scipy.optimize costs ~0.35 s at start-up
+
     (lo2, hi2), (lo3, hi3) = chain.box
     t2, t3 = np.meshgrid(np.linspace(lo2, hi2, n), np.linspace(lo3, hi3, n))
     p = chain.position(t2, t3)
