@@ -108,8 +108,6 @@ def _add_analysis_options(parser: argparse.ArgumentParser, backend: str = "pinoc
 
 # -- commands ------------------------------------------------------------------------------------------------------
 def _cmd_urdf(args, parser) -> int:
-    from .urdf import urdf_string
-
     if args.list_presets:
         for name, design in PRESETS.items():
             lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
@@ -121,6 +119,8 @@ def _cmd_urdf(args, parser) -> int:
         from ._paths import check_output_path
 
         out = check_output_path(args.output, "-o", suffixes=(".urdf", ".xml"))
+    from .urdf import urdf_string
+
     text = urdf_string(design, name=args.name)
     if out is None:
         sys.stdout.write(text)
@@ -175,7 +175,8 @@ def _cmd_analyze(args, parser) -> int:
             print(f"certificate (interval arithmetic): {certificate.status.upper()}")
             print(certificate.summary())
     if args.plot:
-        from .plotting import plot_section, save_figure
+        from .figures_common import save_figure
+        from .figures_section import plot_section  # not .plotting: the iso-eta maps' scipy is not needed here
 
         path = save_figure(plot_section(result), args.plot)
         print(f"wrote {path}", file=sys.stderr)
@@ -353,7 +354,8 @@ def _cmd_sweep(args, parser) -> int:
             raise OrthorobotsError(f"--plot: no point of the sweep was computed ({total} failed), no map to draw")
         if not eta > 0:
             raise OrthorobotsError(f"--plot: eta = 0 at every computed point ({done}), no iso-eta map to draw")
-        from .plotting import plot_map, save_figure
+        from .figures_common import save_figure
+        from .figures_map import plot_map
 
         print(f"wrote {save_figure(plot_map(result, best), args.plot)}", file=sys.stderr)
     return 0
