@@ -601,6 +601,7 @@ def _cmd_design(args, parser) -> int:
     return 0
 
 
+# -- the parser: each command's options, added when that command is used (see _CommandParser) --------------------
 def _urdf_options(p: argparse.ArgumentParser) -> None:
     _add_design_options(p)
     p.add_argument("-o", "--output", default=None, metavar="PATH", help="output file (default: standard output)")
