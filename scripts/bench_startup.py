@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -33,7 +34,7 @@ from pathlib import Path
 DESIGN = ["--r2", "1", "--d4", "1.5"]
 RESOLUTION = 16
 
-#: Run in a fresh process: the first call to analyze() and the median of three more, as JSON on stdout.
+#: Run in a fresh process: wall and CPU time of the first call to analyze() and the medians of three more, as JSON.
 _IN_PROCESS = """
 import json, statistics, sys, time
 from orthorobots import Design
@@ -45,15 +46,14 @@ options = AnalysisOptions(resolution={resolution}, both_postures=True, **({{"bac
 if _options_from(build_parser().parse_args(argv), both_postures=True) != options:  # the command's own options
     raise SystemExit(f"the options differ from those of orthorobots {{' '.join(argv)}}")
 design = Design(r2=1.0, d4=1.5)
-start = time.perf_counter()
-eta = analyze(design, options=options).eta
-first = time.perf_counter() - start
-later = []
-for _ in range(3):
-    start = time.perf_counter()
-    analyze(design, options=options)
-    later.append(time.perf_counter() - start)
-print(json.dumps({{"first": first, "later": statistics.median(later), "eta": eta}}))
+times = []
+for _ in range(4):
+    wall, cpu = time.perf_counter(), time.process_time()
+    eta = analyze(design, options=options).eta
+    times.append((time.perf_counter() - wall, time.process_time() - cpu))
+print(json.dumps({{"first": times[0][0], "first_cpu": times[0][1], "eta": eta,
+                  "later": statistics.median(t[0] for t in times[1:]),
+                  "later_cpu": statistics.median(t[1] for t in times[1:])}}))
 """
 
 
@@ -76,21 +76,25 @@ def commands() -> dict[str, list[str]]:
     }
 
 
-def run(argv: list[str]) -> tuple[float, str]:
-    """Wall time of one run of ``argv`` and its standard output; a failure ends the benchmark with its output."""
+def run(argv: list[str]) -> tuple[float, float, str]:
+    """Wall and CPU time (user + system) of one run of ``argv`` and its standard output; a failure ends the
+    benchmark with its output."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     result = subprocess.run(argv, capture_output=True, text=True, timeout=600)
     wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if result.returncode != 0 or "Traceback" in result.stderr:
         raise SystemExit(f"failed (exit {result.returncode}): {' '.join(argv)}\n{result.stdout}{result.stderr}")
-    return wall, result.stdout
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, result.stdout
 
 
 def in_process(backend: str | None) -> dict:
     """The first and later in-process times of the analysis of the ``analyze`` command (fresh process)."""
     argv = ["analyze", *DESIGN, "--resolution", str(RESOLUTION)] + (["--backend", backend] if backend else [])
     code = _IN_PROCESS.format(resolution=RESOLUTION)
-    _, out = run([sys.executable, "-c", code, backend or "", *argv])
+    _, _, out = run([sys.executable, "-c", code, backend or "", *argv])
     return json.loads(out)
 
 
@@ -119,12 +123,14 @@ def main() -> None:
         for argv in cmds.values():
             run(argv)
     walls = {name: [] for name in cmds}
+    cpus = {name: [] for name in cmds}
     inside = {name: [] for name in backends}
     outputs = {}
     for _ in range(repeat):
         for name, argv in cmds.items():
-            wall, outputs[name] = run(argv)
+            wall, cpu, outputs[name] = run(argv)
             walls[name].append(wall)
+            cpus[name].append(cpu)
         for name, backend in backends.items():
             inside[name].append(in_process(backend))
     for name in ("orthorobots analyze, closed-form", "orthorobots analyze, default backend"):
@@ -132,27 +138,29 @@ def main() -> None:
     assert "analyze" in outputs["orthorobots --help"], outputs["orthorobots --help"]
 
     wall = {name: statistics.median(times) for name, times in walls.items()}
-    first = {name: statistics.median(r["first"] for r in runs) for name, runs in inside.items()}
-    later = {name: statistics.median(r["later"] for r in runs) for name, runs in inside.items()}
+    cpu = {name: statistics.median(times) for name, times in cpus.items()}
+    keys = ("first", "first_cpu", "later", "later_cpu")
+    inner = {name: {key: statistics.median(r[key] for r in runs) for key in keys} for name, runs in inside.items()}
     base = wall["python -c pass"]
-    print(f"Median of {repeat} round(s), {Path(sys.executable)}; ratios against `python -c pass`; "
+    print(f"Median of {repeat} round(s), {Path(sys.executable)}; ratios against the wall time of `python -c pass`; "
           f"orthorobots' bytecode {bytecode()}.\n")
-    print("| measurement | time | x baseline |")
-    print("|---|---|---|")
+    print("| measurement | wall | x baseline | CPU (user + system) |")
+    print("|---|---|---|---|")
     for name, t in wall.items():
-        print(f"| `{name}` (wall) | {t * 1e3:.0f} ms | {t / base:.1f}x |")
+        print(f"| `{name}` | {t * 1e3:.0f} ms | {t / base:.1f}x | {cpu[name] * 1e3:.0f} ms |")
     for name in backends:
-        print(f"| analysis in-process, {name}: first call | {first[name] * 1e3:.0f} ms | {first[name] / base:.1f}x |")
-        print(f"| analysis in-process, {name}: later calls | {later[name] * 1e3:.0f} ms | {later[name] / base:.1f}x |")
+        for key, label in (("first", "first call"), ("later", "later calls")):
+            t, c = inner[name][key], inner[name][f"{key}_cpu"]
+            print(f"| analysis in-process, {name}: {label} | {t * 1e3:.0f} ms | {t / base:.1f}x | {c * 1e3:.0f} ms |")
+    commands_of = {"closed-form": "orthorobots analyze, closed-form", "default": "orthorobots analyze, default backend"}
     print("\n| fixed cost of `orthorobots analyze` | closed-form | default backend |")
     print("|---|---|---|")
-    rows = (("wall - first call (start-up and module-level imports)", first),
-            ("wall - later calls (all that is not computing)", later))
-    for label, analysis in rows:
-        cf = wall["orthorobots analyze, closed-form"] - analysis["closed-form"]
-        default = wall["orthorobots analyze, default backend"] - analysis["default"]
-        print(f"| {label} | {cf * 1e3:.0f} ms | {default * 1e3:.0f} ms |")
-
+    rows = (("wall - first call (start-up and module-level imports)", wall, "first"),
+            ("wall - later calls (all that is not computing)", wall, "later"),
+            ("CPU - CPU of the first call (start-up and module-level imports)", cpu, "first_cpu"))
+    for label, total, key in rows:
+        cells = [f"{(total[commands_of[name]] - inner[name][key]) * 1e3:.0f} ms" for name in backends]
+        print(f"| {label} | {' | '.join(cells)} |")
 
 if __name__ == "__main__":
     main()
