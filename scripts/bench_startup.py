@@ -1,17 +1,19 @@
 """Benchmark: the fixed cost of the command line (start-up and imports) beside the analysis it runs.
 
 Measured in one run, each a fresh process, median of ``--repeat`` rounds (the commands take turns within a round, so
-that a change of load on the machine touches them all alike):
+that a change of load on the machine touches them all alike), wall time and CPU time (user + system, all threads:
+OpenBLAS's threads make it exceed the wall time of an import of numpy):
 
-(a) ``python -c pass`` (the baseline every figure is divided by), (b) ``python -c "import numpy"``,
-(c) ``python -c "import orthorobots.analysis"``, (d) ``orthorobots --help``, (e) ``orthorobots analyze ... --backend
-closed-form --resolution 16``, (f) the same with the default backend, and, in a fresh process each, the time of that
-analysis itself (``analyze()`` of the same design with the same options as the command): its first call, which
-includes the imports the numerics do when they first run (scipy.optimize, scipy.ndimage; Pinocchio and yourdfpy for
-the default backend), and the median of three more calls (the computing alone).
+(a) ``python -c pass`` (the baseline every wall time is divided by), (b) ``python -c "import numpy"``,
+(c) ``python -c "import orthorobots.analysis"``, (d) the imports the numerics do when they first run on a DH design
+(scipy.optimize and scipy.ndimage) and (e) those of the Pinocchio backend (pinocchio, yourdfpy), (f) ``orthorobots
+--help``, (g) ``orthorobots analyze ... --backend closed-form --resolution 16``, (h) the same with the default backend
+(Pinocchio), and, in a fresh process each, the time of that analysis itself (``analyze()`` of the same design with
+the same options as the command): its first call, which includes the imports of (d), and of (e) for the default
+backend, and the median of three more calls (the computing alone).
 
 The fixed cost of a command is its wall time minus the in-process time of its analysis, with either of those two
-times: minus the first call, it is start-up and module-level imports only (what the layout of the imports decides);
+times: minus the first call, it is start-up, module-level imports and exit (what the layout of the imports decides);
 minus the later calls, it is everything that is not computing (also the imports the numerics do on their first run).
 
 Usage::
@@ -70,6 +72,8 @@ def commands() -> dict[str, list[str]]:
         "python -c pass": [py, "-c", "pass"],
         "python -c 'import numpy'": [py, "-c", "import numpy"],
         "python -c 'import orthorobots.analysis'": [py, "-c", "import orthorobots.analysis"],
+        "python -c 'import scipy.optimize, scipy.ndimage'": [py, "-c", "import scipy.optimize, scipy.ndimage"],
+        "python -c 'import pinocchio, yourdfpy'": [py, "-c", "import pinocchio, yourdfpy"],
         "orthorobots --help": [*orthorobots, "--help"],
         "orthorobots analyze, closed-form": [*analyze, "--backend", "closed-form"],
         "orthorobots analyze, default backend": analyze,
@@ -155,11 +159,10 @@ def main() -> None:
     commands_of = {"closed-form": "orthorobots analyze, closed-form", "default": "orthorobots analyze, default backend"}
     print("\n| fixed cost of `orthorobots analyze` | closed-form | default backend |")
     print("|---|---|---|")
-    rows = (("wall - first call (start-up and module-level imports)", wall, "first"),
-            ("wall - later calls (all that is not computing)", wall, "later"),
-            ("CPU - CPU of the first call (start-up and module-level imports)", cpu, "first_cpu"))
-    for label, total, key in rows:
-        cells = [f"{(total[commands_of[name]] - inner[name][key]) * 1e3:.0f} ms" for name in backends]
+    rows = (("wall - first call (start-up, module-level imports, exit)", "first"),
+            ("wall - later calls (all that is not computing)", "later"))
+    for label, key in rows:
+        cells = [f"{(wall[commands_of[name]] - inner[name][key]) * 1e3:.0f} ms" for name in backends]
         print(f"| {label} | {' | '.join(cells)} |")
 
 if __name__ == "__main__":
