@@ -78,31 +78,46 @@ class Aspects:
         return out
 
 
-def _merge_wrap(labels: np.ndarray, periodic: tuple[bool, bool]) -> np.ndarray:
-    """Merge labels that meet across the wrapped edges (union-find), then number them 1..m."""
-    parent = np.arange(labels.max() + 1)
+def _components(sign: np.ndarray, periodic: tuple[bool, bool]) -> np.ndarray:
+    """Labels 1..m of the 4-connected components of equal non-zero ``sign`` (0 where ``sign`` is 0), joined across
+    the wrapped edges of the periodic axes (axis 1 is theta2, axis 0 theta3); the components with sign +1 come first,
+    each group in the raster order of its first cell (the numbering of ``scipy.ndimage.label`` per sign, which the
+    tests compare with).
 
-    def find(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    pairs = []
+    Union-find on arrays: every edge between equal signs hooks the larger root under the smaller, then pointer
+    jumping flattens the trees; a few rounds for a torus grid.
+    """
+    index = np.arange(sign.size).reshape(sign.shape)
+    pairs = [(index[:, :-1], index[:, 1:]), (index[:-1, :], index[1:, :])]
     if periodic[0]:
-        pairs.append((labels[:, 0], labels[:, -1]))
+        pairs.append((index[:, -1], index[:, 0]))
     if periodic[1]:
-        pairs.append((labels[0, :], labels[-1, :]))
-    for a_side, b_side in pairs:
-        for a, b in zip(a_side, b_side, strict=True):
-            if a and b:
-                ra, rb = find(int(a)), find(int(b))
-                if ra != rb:
-                    parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([find(i) for i in range(len(parent))])
-    _, compact = np.unique(roots, return_inverse=True)
-    compact = compact.reshape(roots.shape)
-    return compact[labels]
+        pairs.append((index[-1, :], index[0, :]))
+    flat = sign.ravel()
+    u = np.concatenate([a.ravel() for a, _ in pairs])
+    v = np.concatenate([b.ravel() for _, b in pairs])
+    keep = (flat[u] == flat[v]) & (flat[u] != 0)
+    u, v = u[keep], v[keep]
+    parent = np.arange(sign.size)
+    while True:
+        ru, rv = parent[u], parent[v]
+        differ = ru != rv
+        if not differ.any():
+            break
+        np.minimum.at(parent, np.maximum(ru, rv)[differ], np.minimum(ru, rv)[differ])
+        while True:
+            jumped = parent[parent]
+            if np.array_equal(jumped, parent):
+                break
+            parent = jumped
+    labels = np.zeros(sign.size, dtype=int)
+    count = 0
+    for s in (1, -1):
+        cells = np.flatnonzero(flat == s)
+        roots, inverse = np.unique(parent[cells], return_inverse=True)  # the root is the component's first cell
+        labels[cells] = inverse + 1 + count
+        count += len(roots)
+    return labels.reshape(sign.shape)
 
 
 def aspects(workspace, n: int = 256) -> Aspects:
@@ -117,17 +132,9 @@ def aspects(workspace, n: int = 256) -> Aspects:
             axes.append(lo + (np.arange(n) + _SHIFT) * (hi - lo) / n)
         else:
             axes.append(np.linspace(lo, hi, n))
-    from scipy.ndimage import label  # imported here: scipy.ndimage costs ~0.2 s at start-up
-
     g2, g3 = np.meshgrid(*axes)
     sign = np.sign(np.reshape(workspace.det(g2.ravel(), g3.ravel()), g2.shape)).astype(int)
-    labels = np.zeros(sign.shape, dtype=int)
-    count = 0
-    for s in (1, -1):
-        lab, m = label(sign == s)
-        labels[lab > 0] = lab[lab > 0] + count
-        count += m
-    labels = _merge_wrap(labels, periodic)
+    labels = _components(sign, periodic)
     signs = {}
     for k in range(1, labels.max() + 1):
         where = np.flatnonzero(labels.ravel() == k)

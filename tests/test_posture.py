@@ -82,3 +82,51 @@ def test_fixed_posture_option_and_errors():
         analyze(preset("fig12-H"), posture="best")
     with pytest.raises(InvalidParameter, match=r"^posture="):
         analyze(preset("fig12-H"), posture="fixed", method="paper")
+
+
+def test_components_equal_scipy_labels_joined_across_the_wrap():
+    """posture._components against scipy.ndimage.label per sign, with the pieces that meet across a periodic edge
+    joined when their signs agree (and never across a sign change: a + and a - region touching at the wrap are
+    different aspects)."""
+    from scipy.ndimage import label
+
+    from orthorobots.posture import _components
+
+    rng = np.random.default_rng(61)
+    for trial in range(40):
+        shape = tuple(int(v) for v in rng.integers(2, 40, 2))
+        sign = rng.choice([-1, 0, 1], size=shape, p=[0.45, 0.1, 0.45])
+        periodic = (bool(trial % 2), bool(trial // 2 % 2))
+        got = _components(sign, periodic)
+        # Reference: scipy per sign, then union-find over the wrap pairs of equal sign, numbered like _components.
+        labels = np.zeros(shape, dtype=int)
+        count, plus = 0, 0
+        for s in (1, -1):
+            lab, m = label(sign == s)
+            labels[lab > 0] = lab[lab > 0] + count
+            count += m
+            if s == 1:
+                plus = count  # labels 1..plus have sign +1
+        parent = list(range(count + 1))
+
+        def find(a, parent=parent):
+            while parent[a] != a:
+                a = parent[a]
+            return a
+
+        pairs = []
+        if periodic[0]:
+            pairs.append((labels[:, 0], labels[:, -1]))
+        if periodic[1]:
+            pairs.append((labels[0, :], labels[-1, :]))
+        for a_side, b_side in pairs:
+            for a, b in zip(a_side, b_side, strict=True):
+                if a and b and (a <= plus) == (b <= plus) and find(a) != find(b):
+                    ra, rb = find(a), find(b)
+                    parent[max(ra, rb)] = min(ra, rb)
+        roots = np.array([find(i) for i in range(count + 1)])
+        _, compact = np.unique(roots, return_inverse=True)
+        expected = compact[labels]
+        assert np.array_equal(got, expected), (trial, periodic)
+        for k in range(1, got.max() + 1):
+            assert len(set(sign[got == k].tolist())) == 1  # one sign per aspect
