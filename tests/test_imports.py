@@ -16,10 +16,10 @@ import pytest
 #: module: each costs from tens of milliseconds (joblib) to a third of a second (scipy.optimize, yourdfpy) at start-up.
 HEAVY = ("pinocchio", "matplotlib", "zarr", "dask", "joblib", "meshcat", "yourdfpy", "trimesh", "scipy.optimize",
          "scipy.spatial", "scipy.ndimage", "tqdm", "filelock", "psutil")
-#: Never imported by ``orthorobots analyze --backend closed-form`` (the numerics import scipy.optimize and
-#: scipy.ndimage when they first run: that is their module's choice, not the command line's).
+#: Never imported by ``orthorobots analyze --backend closed-form``, the analysis included (its reach, square search
+#: and aspects are numpy: scipy alone would cost a third of a second).
 NOT_FOR_CLOSED_FORM = ("pinocchio", "matplotlib", "zarr", "dask", "joblib", "meshcat", "yourdfpy", "trimesh", "tqdm",
-                       "filelock")
+                       "filelock", "scipy")
 _MARK = "MODULES:"
 
 
