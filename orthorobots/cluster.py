@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 
-__all__ = ["connect", "dask_backend", "local_cluster", "map_unordered"]
+__all__ = ["connect", "dask_backend", "local_cluster", "map_unordered", "total_threads"]
 
 
 @contextmanager
@@ -52,28 +52,41 @@ def dask_backend(address: str) -> Iterator[object]:
         yield client
 
 
-def map_unordered(address: str, func: Callable, argument_tuples: Iterable[tuple]) -> Iterator[object]:
-    """``func(*args)`` for every tuple on the cluster at ``address``, yielding results as they finish.
+def total_threads(client) -> int:
+    """Threads of all the workers of ``client``'s cluster now (at least 1): how many tasks run at once."""
+    return max(1, sum(client.nthreads().values()))
 
-    Tasks that have not finished when the caller stops iterating (or on an error) are cancelled.
+
+def map_unordered(client, func: Callable, argument_tuples: Iterable[tuple]) -> Iterator[object]:
+    """``func(*args)`` for every tuple on ``client``'s cluster, yielding results as they finish.
+
+    Tasks are submitted in order and, the scheduler queuing them until a worker is free, start roughly in that
+    order.  Tasks that have not finished when the caller stops iterating (or on an error) are cancelled.
     """
     from dask.distributed import as_completed
 
-    with connect(address) as client:
-        futures = [client.submit(func, *args, pure=False) for args in argument_tuples]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            client.cancel(futures)
+    futures = [client.submit(func, *args, pure=False) for args in argument_tuples]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.cancel(futures)
 
 
 @contextmanager
-def local_cluster(n_workers: int) -> Iterator[object]:
+def local_cluster(n_workers: int, profile: bool = False) -> Iterator[object]:
     """A private ``distributed.LocalCluster`` of ``n_workers`` single-threaded processes on 127.0.0.1, with no
-    dashboard; yields the cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``)."""
+    dashboard; yields the cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``).
+
+    ``profile=False`` turns off the workers' statistical profiler (``distributed.worker.profile.enabled``), which
+    samples the running task's stack every 10 ms from the worker's event loop: it costs pure-Python tasks such as an
+    analysis CPU time in the worker (see ``docs/notes-sweep.md``), and nothing here reads its profiles.
+    """
+    import dask
     from dask.distributed import LocalCluster
 
-    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=40) as cluster:
+    with dask.config.set({"distributed.worker.profile.enabled": bool(profile)}):  # read by the nannies when
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,  # they start
+                               host="127.0.0.1", dashboard_address=None, silence_logs=40)
+    with cluster:
         yield cluster

@@ -1,34 +1,33 @@
 """Sweeps of eta over a type's parameter space: parallel (joblib; Dask for clusters), resumable, with progress.
 
 Each point of the grid is one :func:`~orthorobots.analysis.analyze`.  Results go to a chunked zarr store
-(:class:`~orthorobots.store.SweepStore`): every task is one chunk of the store, and the worker that computes it
-writes it (values first, status last), returning only a small summary.  So an interrupted run keeps every chunk it
-finished, the same command computes only what is missing, and two tasks never write the same chunk.  A lock beside
-the store (``OUT.lock``) keeps a second sweep off the same store while one runs.
+(:class:`~orthorobots.store.SweepStore`): every task is a few chunks of the store (:mod:`orthorobots._tasks`), and
+the worker that computes a chunk writes it (values first, status last), returning only a small summary of numbers.
+So an interrupted run keeps every chunk it finished, the same command computes only what is missing, and two tasks
+never write the same chunk.  A lock beside the store (``OUT.lock``) keeps a second sweep off the same store while
+one runs.
 """
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import sys
 import tempfile
-import threading
-import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
+from ._tasks import map_local, plan_tasks, run_task
 from .analysis import DEFAULT_KMIN, DEFAULT_RESOLUTION, AnalysisOptions, analyze
 from .design import Design
 from .exceptions import InvalidParameter, OrthorobotsError
 from .space import DEFAULT_RANGE, ParameterSpace, space
-from .store import DONE, FAILED, MAX_ERROR, PENDING, SweepFile, SweepStore
+from .store import DONE, FAILED, PENDING, SweepFile, SweepStore
 
 __all__ = ["SweepResult", "available_cores", "check_out_path", "check_plot_path", "check_resources",
            "evaluate_design", "failed_points", "run_sweep", "sweep_options"]
@@ -51,63 +50,6 @@ def evaluate_design(design: Design, options: dict) -> tuple[float, float, tuple[
     return result.eta, result.regular_ratio, result.rdw.center
 
 
-_WATCHDOG: list[threading.Thread] = []
-
-
-def _watch_parent(client: int) -> None:
-    """In a local worker process (a child of the sweep's process ``client``): end this process when the client is
-    gone (killed, or ended by a signal that skipped joblib's clean-up), so that no worker outlives its sweep.
-
-    Chunk files are written whole under a temporary name, so ending at any moment loses nothing written."""
-    if _WATCHDOG or os.getpid() == client or os.getppid() != client:
-        return
-
-    def watch() -> None:
-        while os.getppid() == client:
-            time.sleep(0.5)
-        os._exit(1)
-
-    thread = threading.Thread(target=watch, name="orthorobots-parent-watchdog", daemon=True)
-    thread.start()
-    _WATCHDOG.append(thread)
-
-
-def _chunk_task(path: str, k: int, sp: ParameterSpace, options: dict, evaluate: Callable,
-                client: int | None = None) -> dict:
-    """Compute the pending designs of store chunk ``k`` and write the chunk; return a summary.
-
-    Runs in a worker (loky process or Dask worker); the summary is ``{"chunk", "done", "failed", "best_eta",
-    "best_index", "pid"}`` with the counts of the designs computed here.  ``client`` (the pid of the sweep's
-    process) starts :func:`_watch_parent` in local worker processes.
-    """
-    if client is not None:
-        _watch_parent(client)
-    store = SweepStore.open(path, writable=True, check=False)  # the client checked it
-    start, _ = store.chunk_range(k)
-    values = store.read_chunk(k)
-    values["error"] = np.asarray(values["error"], dtype=object)
-    done = failed = 0
-    best_eta, best_index = -math.inf, -1
-    for j in np.flatnonzero(values["status"] == PENDING):
-        x, y = values["points"][j]
-        try:
-            eta, ratio, center = evaluate(sp.design(x, y), options)
-            values["eta"][j], values["regular_ratio"][j] = float(eta), float(ratio)
-            values["rdw_center"][j] = [float(c) for c in center]
-            values["status"][j] = DONE
-            done += 1
-            if float(eta) > best_eta:
-                best_eta, best_index = float(eta), start + int(j)
-        except Exception as error:  # a failing point is recorded with its reason; the sweep goes on
-            values["status"][j] = FAILED
-            values["error"][j] = " ".join(f"{type(error).__name__}: {error}".split())[:MAX_ERROR]
-            failed += 1
-    if done or failed:
-        store.write_chunk(k, values)
-    return {"chunk": k, "done": done, "failed": failed, "best_eta": best_eta, "best_index": best_index,
-            "pid": os.getpid()}
-
-
 class SweepResult:
     """A finished (or partly finished) sweep: the space, its store and what this run did.
 
@@ -120,6 +62,9 @@ class SweepResult:
         Designs computed by this run (0: nothing was left to compute).
     writers : frozenset of int
         Process ids of the workers that wrote chunks in this run.
+    tasks : tuple of dict
+        The summaries of this run's tasks, in the order they finished (see :func:`orthorobots._tasks.run_task`:
+        chunks, counts, pid, start and stop times, seconds in ``evaluate`` and in the store).
     best_design : BestDesign or None
         The optimiser's answer, when the run was asked for it.
     optimizer_reused : bool
@@ -128,9 +73,9 @@ class SweepResult:
 
     def __init__(self, space: ParameterSpace, path: Path | None, provenance: dict, computed: int = 0,
                  writers: frozenset = frozenset(), data: SweepFile | None = None, best_design=None,
-                 optimizer_reused: bool = False) -> None:
+                 optimizer_reused: bool = False, tasks: tuple = ()) -> None:
         self.space, self.path, self.provenance = space, path, provenance
-        self.computed, self.writers = computed, writers
+        self.computed, self.writers, self.tasks = computed, writers, tasks
         self.best_design, self.optimizer_reused = best_design, optimizer_reused
         if data is not None:
             self.__dict__["data"] = data
@@ -376,7 +321,7 @@ def _open_or_create(path: Path, sp: ParameterSpace, options: dict, provenance: d
 
 def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, scheduler: str | None = None,
               progress: bool = True, chunk: int | None = None, evaluate: Callable = evaluate_design,
-              optimize: bool | dict = False) -> SweepResult:
+              optimize: bool | dict = False, processes: bool | None = None) -> SweepResult:
     """Evaluate every pending point of a sweep; each task writes its chunk of the store at ``out``.
 
     Parameters
@@ -388,22 +333,26 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
         options and evaluate function, only the points it lacks are computed; otherwise :class:`InvalidParameter`.
         Without ``out`` the sweep runs in a temporary store and the results are returned in memory.
     jobs : int
-        joblib (loky) workers on this machine: -1 for all cores, at most :func:`available_cores`.  With
-        ``scheduler`` only the memory check uses it.
+        Local workers: -1 for all cores, at most :func:`available_cores`.  More than one run in a pool of
+        worker processes (loky's reusable executor, the one joblib uses); one runs in this process unless
+        ``processes``.  With ``scheduler`` only the memory check uses it.
     scheduler : str, optional
         Address of a Dask distributed scheduler: the chunk tasks run on its workers, which write the store
         themselves (they must reach ``out`` at the same path).
     progress : bool
         Show a progress bar of designs done (only when standard error is a terminal).
     chunk : int, optional
-        Designs per store chunk (= per task) for a new store (default :func:`~orthorobots.store.default_chunk`);
-        an existing store keeps its own.
+        Designs per store chunk for a new store (default :func:`~orthorobots.store.default_chunk`); an existing
+        store keeps its own.  A task computes one or more chunks (:func:`~orthorobots._tasks.plan_tasks`).
     evaluate : callable
         ``evaluate(design, options) -> (eta, regular_ratio, rdw_center)``; must be picklable for parallel runs.
     optimize : bool or dict
         Also find the best design with :func:`~orthorobots.optimize.best_design` (a dict gives its ``seed``,
         ``maxiter``, ``popsize``, ``workers``).  Its answer is kept in the store with those options and the grid
         point that seeds it, and reused (one analysis, no search) when they match.
+    processes : bool, optional
+        Run the tasks in worker processes even for ``jobs=1`` (default: only for more than one worker).  One
+        worker process is how a benchmark compares one worker with two on the same footing.
 
     Raises
     ------
@@ -420,7 +369,7 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
     if out is None:
         with tempfile.TemporaryDirectory(prefix="orthorobots-sweep-") as tmp:
             result = run_sweep(options, Path(tmp) / "sweep.zarr", jobs, scheduler, progress, chunk, evaluate,
-                               optimize)
+                               optimize, processes)
             result.data  # noqa: B018 - read into memory before the store goes
             result.path = None
             return result
@@ -434,41 +383,47 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
         status = store.status()
         pending = np.flatnonzero(status == PENDING)
         chunks = np.unique(pending // store.chunk)
-        computed, writers = 0, set()
+        tasks = []
         if len(chunks):
-            computed, writers = _compute(store, chunks, len(pending), sp, options, evaluate, workers, scheduler,
-                                         progress)
-        result = SweepResult(space=sp, path=path, provenance=store.provenance, computed=computed,
-                             writers=frozenset(writers))
+            tasks = _compute(store, chunks, len(pending), sp, options, evaluate, workers, scheduler, progress,
+                             workers > 1 if processes is None else bool(processes))
+        result = SweepResult(space=sp, path=path, provenance=store.provenance,
+                             computed=sum(t["done"] + t["failed"] for t in tasks),
+                             writers=frozenset(t["pid"] for t in tasks), tasks=tuple(tasks))
         if optimize:
             _optimize(result, store, optimize if isinstance(optimize, dict) else {}, workers)
         return result
 
 
 def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, sp: ParameterSpace, options: dict,
-             evaluate: Callable, workers: int, scheduler: str | None, progress: bool) -> tuple[int, set]:
+             evaluate: Callable, workers: int, scheduler: str | None, progress: bool,
+             processes: bool) -> list[dict]:
+    """Run the tasks of the pending ``chunks`` (planned by :func:`~orthorobots._tasks.plan_tasks`); return their
+    summaries."""
     from tqdm.auto import tqdm
 
-    arguments = [(str(store.path), int(k), sp, options, evaluate) for k in chunks]
-    if scheduler is not None:
-        from .cluster import map_unordered
-
-        summaries = map_unordered(scheduler, _chunk_task, arguments)
-    else:
-        from joblib import Parallel, delayed
-
-        n_jobs = min(workers, len(arguments))
-        summaries = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-            delayed(_chunk_task)(*args, client=os.getpid()) for args in arguments)
-    computed, writers = 0, set()
+    path = str(store.path)
     bar = tqdm(total=n_pending, unit="design", desc=f"sweep {options['type']}",
                disable=not (progress and sys.stderr.isatty()), file=sys.stderr)
-    with bar:
-        for summary in summaries:
-            computed += summary["done"] + summary["failed"]
-            writers.add(summary["pid"])
+    summaries = []
+    with bar, ExitStack() as stack:
+        if scheduler is not None:
+            from .cluster import connect, map_unordered, total_threads
+
+            client = stack.enter_context(connect(scheduler))
+            tasks = plan_tasks(chunks, total_threads(client), store.chunk)
+            results = map_unordered(client, run_task, [(path, t, sp, options, evaluate) for t in tasks])
+        elif processes:
+            tasks = plan_tasks(chunks, workers, store.chunk)
+            results = map_local(run_task, [(path, t, sp, options, evaluate) for t in tasks],
+                                min(workers, len(tasks)), available_cores())
+        else:
+            tasks = plan_tasks(chunks, 1, store.chunk)
+            results = (run_task(path, t, sp, options, evaluate) for t in tasks)
+        for summary in results:
+            summaries.append(summary)
             bar.update(summary["done"] + summary["failed"])
-    return computed, writers
+    return summaries
 
 
 def _optimize(result: SweepResult, store: SweepStore, settings: dict, workers: int) -> None:

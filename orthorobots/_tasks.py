@@ -1,0 +1,166 @@
+"""The tasks of a sweep: which chunks of the store each task computes (the plan), and the task that a worker runs.
+
+A task is a few pending chunks of the store.  The worker opens the store once, analyses the pending designs of each
+chunk and writes that chunk as soon as it is done (values first, status last), so an interrupted task loses at most
+the chunk it was computing, and two tasks never write the same chunk.  Only a small summary of numbers goes back
+to the client.
+
+The plan is guided self-scheduling: a task takes about ``1 / (4 x workers)`` of the chunks still unplanned, at most
+:data:`TASK_DESIGNS` designs' worth, and at least one chunk.  Small chunks are thus grouped (fewer dispatches and
+store openings per design), while the last ``4 x workers`` tasks or so hold one chunk each and the workers, taking
+tasks in plan order as they become free, run out of work at nearly the same time.  The plan depends only on the
+pending chunks and the number of workers; no result depends on it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+
+from .space import ParameterSpace
+from .store import DONE, FAILED, MAX_ERROR, PENDING, SweepStore
+
+__all__ = ["GUIDED_FACTOR", "TASK_DESIGNS", "map_local", "plan_tasks", "run_task"]
+
+#: A task takes about ``1 / (GUIDED_FACTOR x workers)`` of the chunks left to plan.
+GUIDED_FACTOR = 4
+#: Designs a task may hold when it groups chunks (a single chunk may hold more).
+TASK_DESIGNS = 64
+
+
+def plan_tasks(chunks: Sequence[int], workers: int, chunk: int) -> list[tuple[int, ...]]:
+    """Group the pending ``chunks`` (store chunk indices, each at most ``chunk`` designs) into tasks.
+
+    Parameters
+    ----------
+    chunks : sequence of int
+        Distinct chunk indices, in the order they should be computed.
+    workers : int
+        Workers that take the tasks (>= 1).
+    chunk : int
+        Designs per chunk of the store.
+
+    Returns
+    -------
+    list of tuple of int
+        Every index of ``chunks`` exactly once, in order; task sizes never grow along the list.
+
+    Examples
+    --------
+    >>> [len(t) for t in plan_tasks(range(18), workers=2, chunk=8)]
+    [3, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1]
+    >>> plan_tasks(range(5), workers=2, chunk=128)
+    [(0,), (1,), (2,), (3,), (4,)]
+    """
+    if workers < 1 or chunk < 1:
+        raise ValueError(f"workers and chunk must be >= 1 (got {workers}, {chunk})")
+    chunks = [int(k) for k in chunks]
+    cap = max(1, TASK_DESIGNS // chunk)
+    tasks, i = [], 0
+    while i < len(chunks):
+        size = min(cap, max(1, math.ceil((len(chunks) - i) / (GUIDED_FACTOR * workers))))
+        tasks.append(tuple(chunks[i:i + size]))
+        i += size
+    return tasks
+
+
+_WATCHDOG: list[threading.Thread] = []
+
+
+def _watch_parent(client: int) -> None:
+    """In a local worker process (a child of the sweep's process ``client``): end this process when the client is
+    gone (killed, or ended by a signal that skipped the pool's clean-up), so that no worker outlives its sweep.
+
+    Chunk files are written whole under a temporary name, so ending at any moment loses nothing written."""
+    if _WATCHDOG or os.getpid() == client or os.getppid() != client:
+        return
+
+    def watch() -> None:
+        while os.getppid() == client:
+            time.sleep(0.5)
+        os._exit(1)
+
+    thread = threading.Thread(target=watch, name="orthorobots-parent-watchdog", daemon=True)
+    thread.start()
+    _WATCHDOG.append(thread)
+
+
+def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: dict, evaluate: Callable,
+             client: int | None = None) -> dict:
+    """Compute the pending designs of the store ``chunks`` and write each chunk when it is done; return a summary.
+
+    Runs in a worker (a loky process or a Dask worker) or, for one local worker, in the sweep's own process.  The
+    summary holds numbers only: ``chunks``, ``done`` and ``failed`` (designs computed here), ``pid``, ``start`` and
+    ``stop`` (``time.monotonic()`` of this process, comparable between processes of one Linux machine), and
+    ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and in store reads and writes).  ``client``
+    (the pid of the sweep's process) starts :func:`_watch_parent` in local worker processes.
+    """
+    start = time.monotonic()
+    if client is not None:
+        _watch_parent(client)
+    done = failed = 0
+    in_evaluate = 0.0
+    store = SweepStore.open(path, writable=True, check=False)  # the client checked it
+    for k in chunks:
+        values = store.read_chunk(k)
+        values["error"] = np.asarray(values["error"], dtype=object)
+        pending = np.flatnonzero(values["status"] == PENDING)
+        before = time.monotonic()
+        for j in pending:
+            x, y = values["points"][j]
+            try:
+                eta, ratio, center = evaluate(sp.design(x, y), options)
+                values["eta"][j], values["regular_ratio"][j] = float(eta), float(ratio)
+                values["rdw_center"][j] = [float(c) for c in center]
+                values["status"][j] = DONE
+                done += 1
+            except Exception as error:  # a failing point is recorded with its reason; the sweep goes on
+                values["status"][j] = FAILED
+                values["error"][j] = " ".join(f"{type(error).__name__}: {error}".split())[:MAX_ERROR]
+                failed += 1
+        in_evaluate += time.monotonic() - before
+        if len(pending):
+            store.write_chunk(k, values)
+    stop = time.monotonic()
+    return {"chunks": list(chunks), "done": done, "failed": failed, "pid": os.getpid(), "start": start,
+            "stop": stop, "evaluate_seconds": in_evaluate, "store_seconds": stop - start - in_evaluate}
+
+
+#: Thread-pool variables of numerical libraries, limited in local worker processes (as joblib does) so that
+#: ``workers`` processes use ``workers`` cores, not ``workers x cores`` threads.
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def map_local(function: Callable, argument_tuples: Sequence[tuple], workers: int, cores: int) -> Iterator[dict]:
+    """``function(*args, client=PID)`` for each tuple in a pool of ``workers`` local processes (loky's reusable
+    executor, shared with joblib), yielding the results as they finish.
+
+    Tasks start in the order given.  The processes stay for the next sweep of this process (they end after 300 s
+    idle, or with it).  If the caller stops early or an error (``KeyboardInterrupt`` included) stops it, the
+    pending tasks are cancelled and the processes killed, as joblib does: a chunk being written is lost whole or
+    kept whole.
+    """
+    from concurrent.futures import as_completed
+
+    from joblib.externals.loky import get_reusable_executor
+
+    threads = str(max(1, cores // workers))
+    env = {name: os.environ.get(name, threads) for name in _THREAD_VARIABLES}
+    executor = get_reusable_executor(max_workers=workers, timeout=300, env=env)
+    futures = [executor.submit(function, *args, client=os.getpid()) for args in argument_tuples]
+    finished = False
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+        finished = True
+    finally:
+        if not finished:
+            for future in futures:
+                future.cancel()
+            executor.shutdown(wait=True, kill_workers=True)
