@@ -14,6 +14,7 @@ pending chunks and the number of workers; no result depends on it.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import threading
@@ -141,26 +142,35 @@ def map_local(function: Callable, argument_tuples: Sequence[tuple], workers: int
     """``function(*args, client=PID)`` for each tuple in a pool of ``workers`` local processes (loky's reusable
     executor, shared with joblib), yielding the results as they finish.
 
-    Tasks start in the order given.  The processes stay for the next sweep of this process (they end after 300 s
-    idle, or with it).  If the caller stops early or an error (``KeyboardInterrupt`` included) stops it, the
-    pending tasks are cancelled and the processes killed, as joblib does: a chunk being written is lost whole or
-    kept whole.
+    Tasks start in the order given; ``workers + 1`` are submitted at a time (one more as each finishes), which keeps
+    every worker busy and nothing queued beyond what the pool holds.  The processes stay for the next sweep of this
+    process (they end after 300 s idle, or with it).  If the caller stops early or an error (``KeyboardInterrupt``
+    included) stops it, the processes are killed and the other tasks dropped, as joblib does: a chunk being written
+    is lost whole or kept whole.
     """
-    from concurrent.futures import as_completed
+    from concurrent.futures import FIRST_COMPLETED, wait
 
     from joblib.externals.loky import get_reusable_executor
 
     threads = str(max(1, cores // workers))
     env = {name: os.environ.get(name, threads) for name in _THREAD_VARIABLES}
     executor = get_reusable_executor(max_workers=workers, timeout=300, env=env)
-    futures = [executor.submit(function, *args, client=os.getpid()) for args in argument_tuples]
+    waiting = iter(argument_tuples)
+    running = set()
+
+    def submit(count: int) -> None:
+        for args in itertools.islice(waiting, count):
+            running.add(executor.submit(function, *args, client=os.getpid()))
+
     finished = False
     try:
-        for future in as_completed(futures):
-            yield future.result()
+        submit(workers + 1)
+        while running:
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            submit(len(done))
+            for future in done:
+                yield future.result()
         finished = True
     finally:
-        if not finished:
-            for future in futures:
-                future.cancel()
+        if not finished:  # no future.cancel() first: loky's shutdown fails the pending ones (and trips on cancelled)
             executor.shutdown(wait=True, kill_workers=True)

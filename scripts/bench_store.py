@@ -50,14 +50,15 @@ def _files_size(path: Path) -> int:
 
 
 def bench_new(grid: int, folder: Path) -> tuple[int, int, int, int, int]:
-    """``(points, bytes written, bytes on disk, tasks, designs per chunk)`` of a whole sweep into the zarr store."""
+    """``(points, bytes written, bytes on disk, tasks, designs per chunk)`` of a whole sweep into the zarr store
+    (a task writes one or more chunks)."""
     options = sweep_options("G", grid=grid)
     out = folder / "G.zarr"
     start = _written()
     result = run_sweep(options, out, jobs=1, progress=False, evaluate=fake_evaluate)
     written = _written() - start
     store = SweepStore.open(out)
-    return result.computed, written, _files_size(out), math.ceil(store.n / store.chunk), store.chunk
+    return result.computed, written, _files_size(out), len(result.tasks), store.chunk
 
 
 def bench_old(grid: int, folder: Path, saves: int) -> tuple[int, int, int]:
