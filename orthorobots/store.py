@@ -80,8 +80,17 @@ class SweepStore:
 
     def __init__(self, path: Path, group, mode: str) -> None:
         self.path, self._group, self.mode = path, group, mode
-        self.n = int(group["status"].shape[0])
-        self.chunk = int(group["status"].chunks[0])
+        self._arrays: dict = {}
+        status = self._array("status")
+        self.n = int(status.shape[0])
+        self.chunk = int(status.chunks[0])
+
+    def _array(self, name: str):
+        """The zarr array ``name``, opened once per store object (opening reads its metadata file, about 1 ms; the
+        arrays' shapes and chunks never change, their data is read from disk at every access)."""
+        if name not in self._arrays:
+            self._arrays[name] = self._group[name]
+        return self._arrays[name]
 
     # -- creating and opening ---------------------------------------------------------------------------------------
     @classmethod
@@ -178,7 +187,7 @@ class SweepStore:
     def read(self, name: str, sel=slice(None)) -> np.ndarray:
         """``array[sel]`` of array ``name`` (:class:`StoreError` if a chunk is damaged)."""
         try:
-            return np.asarray(self._group[name][sel])
+            return np.asarray(self._array(name)[sel])
         except Exception as error:
             raise StoreError(self.path, f"is damaged: array {name!r} cannot be read "
                              f"({type(error).__name__}: {str(error)[:120]})") from None
@@ -231,11 +240,11 @@ class SweepStore:
             raise StoreError(self.path, "was opened read-only")
         sel = slice(*self.chunk_range(k))
         for name in _VALUE_ARRAYS:
-            self._group[name][sel] = values[name]
+            self._array(name)[sel] = values[name]
         errors = np.asarray(values["error"], dtype=object)
         if any(errors):
-            self._group["error"][sel] = errors
-        self._group["status"][sel] = np.asarray(values["status"], dtype=np.int8)
+            self._array("error")[sel] = errors
+        self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
 
 
 @dataclass

@@ -17,7 +17,8 @@ the end).  Their sum beside the analysis is the overhead per design.
 
 The machine may be shared: the load average before the run is printed, and each row gives the CPU that processes
 other than this benchmark's used during it (``other``, in cores, from ``/proc/stat``; needs psutil).  Quote only
-rows where it is near 0.  BLAS/OpenMP threads are limited to one per process (as loky and Dask do in their workers).
+rows where it is near 0; ``--quiet SECONDS`` waits for a quiet machine before each timed run and repeats a
+disturbed one.  BLAS/OpenMP threads are limited to one per process (as loky and Dask do in their workers).
 
 ``--fake MS`` replaces the analysis by a busy loop of MS milliseconds per design (deterministic values): with a small
 MS it shows the sweep's own overhead, with 10 it is a sweep once the analysis takes 10 ms.
@@ -29,7 +30,7 @@ wall time and where it went.  Type C is scale-invariant: ``--map C --grid 100`` 
 
 Usage::
 
-    python scripts/bench_sweep.py [--type H] [--grid 12] [--resolution 64] [--repeat 3] [--fake MS]
+    python scripts/bench_sweep.py [--type H] [--grid 12] [--resolution 64] [--repeat 3] [--fake MS] [--quiet 120]
     python scripts/bench_sweep.py --map C --grid 100 [--jobs 2] [--fake 10]
     python scripts/bench_sweep.py --check     # small and quick, asserts identical results
 """
@@ -126,13 +127,43 @@ class Run:
         return 1e3 * seconds / self.n
 
 
+#: ``--quiet`` seconds: how long to wait for a quiet machine before a timed run (0: do not wait).
+QUIET = {"seconds": 0.0}
+_QUIET_CORES = 0.1  # a run during which other processes used more is "disturbed"
+
+
+def _busy_seconds() -> float:
+    with open("/proc/stat") as f:
+        ticks = [int(v) for v in f.readline().split()[1:9]]
+    return (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def _wait_quiet(seconds: float) -> None:
+    """Wait (at most ``seconds``) until the whole machine used less than 0.1 core over 2 s."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        start = _busy_seconds()
+        time.sleep(2.0)
+        if (_busy_seconds() - start) / 2.0 < _QUIET_CORES:
+            return
+
+
 def _sweep(options, out: Path, **kwargs) -> Run:
+    """One timed sweep.  With ``--quiet``: after waiting for a quiet machine, and run again (twice at most) if
+    other processes used more than 0.1 core during it; the least disturbed run is returned."""
     workers = kwargs.pop("workers")
-    with OtherLoad() as load:
-        start = time.perf_counter()
-        result = run_sweep(options, out, progress=False, **kwargs)
-        wall = time.perf_counter() - start
-    return Run(result, wall, load.cpu, workers)
+    runs = []
+    for attempt in range(3 if QUIET["seconds"] else 1):
+        if QUIET["seconds"]:
+            _wait_quiet(QUIET["seconds"])
+        with OtherLoad() as load:
+            start = time.perf_counter()
+            result = run_sweep(options, out.with_name(f"{out.stem}-{attempt}.zarr"), progress=False, **kwargs)
+            wall = time.perf_counter() - start
+        runs.append(Run(result, wall, load.cpu, workers))
+        if load.cpu is None or load.cpu / wall < _QUIET_CORES:
+            break
+    return min(runs, key=lambda r: (r.other or 0.0) / r.wall)
 
 
 def _warm(options, folder: Path, name: str, evaluate, workers: int, **kwargs) -> float:
@@ -235,8 +266,12 @@ def main() -> None:
     parser.add_argument("--map", choices=["B1", "C", "E", "G", "H"], default=None,
                         help="time one full sweep of this type instead (see the notes above)")
     parser.add_argument("--jobs", type=int, default=-1, help="local workers of --map (default all cores)")
+    parser.add_argument("--quiet", type=float, default=0.0, metavar="SECONDS",
+                        help="before each timed run wait up to SECONDS for a quiet machine, and run again if other "
+                             "processes used more than 0.1 core during it (default 0: no waiting)")
     parser.add_argument("--check", action="store_true", help="a 4 x 4 grid at resolution 24, with assertions")
     args = parser.parse_args()
+    QUIET["seconds"] = args.quiet
     evaluate = evaluate_design if args.fake is None else make_fake(args.fake)
     with tempfile.TemporaryDirectory() as tmp:
         if args.map:
