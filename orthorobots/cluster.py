@@ -7,10 +7,13 @@ system mounted at the same path).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 
 __all__ = ["connect", "dask_backend", "local_cluster", "map_unordered", "total_threads"]
+
+_TRIM = "MALLOC_TRIM_THRESHOLD_"
 
 
 @contextmanager
@@ -74,19 +77,33 @@ def map_unordered(client, func: Callable, argument_tuples: Iterable[tuple]) -> I
 
 
 @contextmanager
-def local_cluster(n_workers: int, profile: bool = False) -> Iterator[object]:
+def local_cluster(n_workers: int, profile: bool = False, trim_memory: bool = False) -> Iterator[object]:
     """A private ``distributed.LocalCluster`` of ``n_workers`` single-threaded processes on 127.0.0.1, with no
     dashboard; yields the cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``).
 
-    ``profile=False`` turns off the workers' statistical profiler (``distributed.worker.profile.enabled``), which
-    samples the running task's stack every 10 ms from the worker's event loop: it costs pure-Python tasks such as an
-    analysis CPU time in the worker (see ``docs/notes-sweep.md``), and nothing here reads its profiles.
+    Two Dask defaults that slow an analysis in a worker are off unless asked for (measured in
+    ``docs/notes-sweep.md``):
+
+    - ``trim_memory``: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``, so that glibc hands freed
+      memory back to the system at once; an analysis allocates and frees large numpy temporaries, which then fault
+      in again (about 9x the page faults and 6x the system time of an analysis).  Without it the workers start
+      without the variable, even if this process's environment has it;
+    - ``profile``: the workers' statistical profiler samples the running task's stack every 10 ms.
     """
     import dask
     from dask.distributed import LocalCluster
 
-    with dask.config.set({"distributed.worker.profile.enabled": bool(profile)}):  # read by the nannies when
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,  # they start
-                               host="127.0.0.1", dashboard_address=None, silence_logs=40)
+    settings = {"distributed.worker.profile.enabled": bool(profile)}
+    inherited = None
+    if not trim_memory:  # None unsets the variable (distributed.nanny._get_env_variables); a nanny also puts it
+        settings["distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"] = None  # in this process's
+        inherited = os.environ.pop(_TRIM, None)  # environment, where an earlier cluster may have left it
+    try:
+        with dask.config.set(settings):  # read by the nannies when they start
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=40)
+    finally:
+        if inherited is not None:
+            os.environ[_TRIM] = inherited
     with cluster:
         yield cluster
