@@ -7,10 +7,13 @@ system mounted at the same path).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 
-__all__ = ["connect", "dask_backend", "local_cluster", "map_unordered"]
+__all__ = ["connect", "dask_backend", "local_cluster", "map_unordered", "total_threads"]
+
+_TRIM = "MALLOC_TRIM_THRESHOLD_"
 
 
 @contextmanager
@@ -52,28 +55,55 @@ def dask_backend(address: str) -> Iterator[object]:
         yield client
 
 
-def map_unordered(address: str, func: Callable, argument_tuples: Iterable[tuple]) -> Iterator[object]:
-    """``func(*args)`` for every tuple on the cluster at ``address``, yielding results as they finish.
+def total_threads(client) -> int:
+    """Threads of all the workers of ``client``'s cluster now (at least 1): how many tasks run at once."""
+    return max(1, sum(client.nthreads().values()))
 
-    Tasks that have not finished when the caller stops iterating (or on an error) are cancelled.
+
+def map_unordered(client, func: Callable, argument_tuples: Iterable[tuple]) -> Iterator[object]:
+    """``func(*args)`` for every tuple on ``client``'s cluster, yielding results as they finish.
+
+    Tasks are submitted in order and, the scheduler queuing them until a worker is free, start roughly in that
+    order.  Tasks that have not finished when the caller stops iterating (or on an error) are cancelled.
     """
     from dask.distributed import as_completed
 
-    with connect(address) as client:
-        futures = [client.submit(func, *args, pure=False) for args in argument_tuples]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            client.cancel(futures)
+    futures = [client.submit(func, *args, pure=False) for args in argument_tuples]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.cancel(futures)
 
 
 @contextmanager
-def local_cluster(n_workers: int) -> Iterator[object]:
+def local_cluster(n_workers: int, profile: bool = False, trim_memory: bool = False) -> Iterator[object]:
     """A private ``distributed.LocalCluster`` of ``n_workers`` single-threaded processes on 127.0.0.1, with no
-    dashboard; yields the cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``)."""
+    dashboard; yields the cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``).
+
+    Two Dask defaults that slow an analysis in a worker are off unless asked for (measured in
+    ``docs/notes-sweep.md``):
+
+    - ``trim_memory``: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``, so that glibc hands freed
+      memory back to the system at once; an analysis allocates and frees large numpy temporaries, which then fault
+      in again (about 9x the page faults and 6x the system time of an analysis).  Without it the workers start
+      without the variable, even if this process's environment has it;
+    - ``profile``: the workers' statistical profiler samples the running task's stack every 10 ms.
+    """
+    import dask
     from dask.distributed import LocalCluster
 
-    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=40) as cluster:
+    settings = {"distributed.worker.profile.enabled": bool(profile)}
+    inherited = None
+    if not trim_memory:  # None unsets the variable (distributed.nanny._get_env_variables); a nanny also puts it
+        settings["distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"] = None  # in this process's
+        inherited = os.environ.pop(_TRIM, None)  # environment, where an earlier cluster may have left it
+    try:
+        with dask.config.set(settings):  # read by the nannies when they start
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=40)
+    finally:
+        if inherited is not None:
+            os.environ[_TRIM] = inherited
+    with cluster:
         yield cluster
