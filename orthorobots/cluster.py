@@ -78,11 +78,12 @@ def map_unordered(client, func: Callable, argument_tuples: Iterable[tuple]) -> I
 
 @contextmanager
 def local_cluster(n_workers: int, profile: bool = False, trim_memory: bool = False) -> Iterator[object]:
-    """A private ``distributed.LocalCluster`` of ``n_workers`` single-threaded processes on 127.0.0.1, with no
-    dashboard; yields the cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``).
+    """A private ``distributed.LocalCluster`` of ``n_workers`` single-threaded processes on 127.0.0.1; yields the
+    cluster (its ``scheduler_address`` goes to ``run_sweep(scheduler=...)``).  The scheduler's HTTP server (health and
+    metrics routes; no dashboard without bokeh) binds a free port of 127.0.0.1: Dask's default, 8787, fails when
+    another cluster holds it.
 
-    Two Dask defaults that slow an analysis in a worker are off unless asked for (measured in
-    ``docs/notes-sweep.md``):
+    Two Dask defaults that slow an analysis in a worker are off unless asked for (see the README's benchmarks):
 
     - ``trim_memory``: Dask's nannies start workers with ``MALLOC_TRIM_THRESHOLD_=65536``, so that glibc hands freed
       memory back to the system at once; an analysis allocates and frees large numpy temporaries, which then fault
@@ -101,7 +102,7 @@ def local_cluster(n_workers: int, profile: bool = False, trim_memory: bool = Fal
     try:
         with dask.config.set(settings):  # read by the nannies when they start
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=40)
+                                   dashboard_address="127.0.0.1:0", silence_logs=40)
     finally:
         if inherited is not None:
             os.environ[_TRIM] = inherited

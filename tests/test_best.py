@@ -125,7 +125,7 @@ def test_dask_scheduler_gives_the_local_answer():
     options = SearchOptions(seed=5, **TINY)
     local = optimize("E", options, cache_path=False, jobs=1, certify=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, silence_logs=40) as cluster:
+                                  dashboard_address="127.0.0.1:0", silence_logs=40) as cluster:
         remote = optimize("E", options, cache_path=False, scheduler=cluster.scheduler_address, certify=False)
     assert remote.families[0].design == local.families[0].design
     assert remote.families[0].eta == local.families[0].eta
