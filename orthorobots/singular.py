@@ -55,11 +55,6 @@ def _length(a, b):
     return np.sqrt(a * a + b * b)
 
 
-def _branches(design: Design, theta3: np.ndarray) -> np.ndarray:
-    """theta2 of the two branches at each theta3, shape (n, 2), NaN where det J has no root in theta2."""
-    return _sample(design, theta3)[0]
-
-
 def _sample(design: Design, theta3: np.ndarray):
     """theta2 of the two branches at each theta3 (``(n, 2)``, NaN where det J has no root in theta2) and their
     images ``rho, z`` (``(n, 2)``).
