@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 from pathlib import Path
@@ -869,6 +870,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except OrthorobotsError as error:
         print(f"orthorobots {args.command}: error: {error}", file=sys.stderr)
+        # The error is the one line: a read of a damaged zarr chunk stops zarr's other pending reads, which asyncio
+        # would otherwise report at exit ("Task was destroyed but it is pending!").
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
         return 2
     except BrokenPipeError:  # e.g. piped into head
         sys.stderr.close()

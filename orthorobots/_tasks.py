@@ -150,11 +150,13 @@ def map_local(function: Callable, argument_tuples: Sequence[tuple], workers: int
     """
     from concurrent.futures import FIRST_COMPLETED, wait
 
-    from joblib.externals.loky import get_reusable_executor
+    from joblib.executor import get_memmapping_executor
 
     threads = str(max(1, cores // workers))
     env = {name: os.environ.get(name, threads) for name in _THREAD_VARIABLES}
-    executor = get_reusable_executor(max_workers=workers, timeout=300, env=env)
+    # joblib's own factory of loky's reusable executor: a later joblib.Parallel in this process reuses or replaces
+    # it (a bare loky executor lacks what joblib sets on its own, and Parallel then fails).
+    executor = get_memmapping_executor(workers, timeout=300, env=env)
     waiting = iter(argument_tuples)
     running = set()
 

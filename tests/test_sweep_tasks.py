@@ -162,3 +162,14 @@ def test_bench_sweep_map_mode_times_a_sweep_with_a_fake_analysis():
     assert result.returncode == 0, result.stderr
     assert "map: type G, --grid 12: 144 designs" in result.stdout and "wall time" in result.stdout
     assert "within one minute: True" in result.stdout
+
+
+def test_joblib_parallel_works_after_a_sweep_in_the_same_process(tmp_path):
+    """The sweep's local pool is joblib's own reusable executor: a later joblib.Parallel (the optimiser's, the task
+    designer's) reuses it instead of failing on a bare loky executor (AttributeError: _temp_folder_manager)."""
+    from joblib import Parallel, delayed
+
+    from orthorobots.sweep import run_sweep, sweep_options
+
+    run_sweep(sweep_options("C", grid=2, resolution=16), tmp_path / "c.zarr", progress=False, jobs=2)
+    assert Parallel(n_jobs=2)(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]
