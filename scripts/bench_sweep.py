@@ -111,8 +111,9 @@ class OtherLoad:
 class Run:
     """One timed sweep: its wall time, the CPU others used meanwhile, and the task summaries."""
 
-    def __init__(self, result, wall: float, other: float | None, workers: int) -> None:
+    def __init__(self, result, wall: float, other: float | None, workers: int, started: float) -> None:
         self.result, self.wall, self.other, self.workers = result, wall, other, workers
+        self.started = started  # time.monotonic() when run_sweep was called
         self.n = result.computed
         tasks = result.tasks
         self.analysis = sum(t["evaluate_seconds"] for t in tasks)
@@ -157,10 +158,10 @@ def _sweep(options, out: Path, **kwargs) -> Run:
         if QUIET["seconds"]:
             _wait_quiet(QUIET["seconds"])
         with OtherLoad() as load:
-            start = time.perf_counter()
+            started, start = time.monotonic(), time.perf_counter()
             result = run_sweep(options, out.with_name(f"{out.stem}-{attempt}.zarr"), progress=False, **kwargs)
             wall = time.perf_counter() - start
-        runs.append(Run(result, wall, load.cpu, workers))
+        runs.append(Run(result, wall, load.cpu, workers, started))
         if load.cpu is None or load.cpu / wall < _QUIET_CORES:
             break
     return min(runs, key=lambda r: (r.other or 0.0) / r.wall)
@@ -213,7 +214,8 @@ def report_scaling(args, options, evaluate_name: str, runs: dict, load) -> bool:
     print(f"type {args.type}, {n} designs, resolution {options['resolution']}, evaluate {evaluate_name}, "
           f"best of {args.repeat}, identical results: {same}")
     print(f"load average before the run: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {cores} cores")
-    print("| scheduler | workers | designs / s (each run) | speed-up | tasks | analysis, ms / design "
+    print("| scheduler | workers | designs / s, best (each run) | speed-up, best (median) | tasks "
+          "| analysis, ms / design "
           "| overhead, ms / design (store + rest) | other load, cores | warm-up, s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for (kind, w), (best, warm, all_runs) in runs.items():
@@ -222,7 +224,11 @@ def report_scaling(args, options, evaluate_name: str, runs: dict, load) -> bool:
         other = "n/a" if best.other is None else f"{best.other / best.wall:.2f}"
         label = f"{w} (oversubscribed)" if w > cores else str(w)
         rates = "/".join(f"{r.rate:.1f}" for r in all_runs)
+        median = float(np.median([r.rate for r in all_runs]))
+        median_one = float(np.median([r.rate for r in runs.get(("loky" if kind == "in process" else kind, 1),
+                                                                runs[("in process", 1)])[2]]))
         print(f"| {kind} | {label} | {best.rate:.1f} ({rates}) | {best.rate / one.rate:.2f}x "
+              f"({median / median_one:.2f}x) "
               f"| {len(best.result.tasks)} | {best.per_design_ms(best.analysis):.1f} | {store + rest:.2f} "
               f"({store:.2f} + {rest:.2f}) | {other} | {warm:.2f} |")
     print("speed-up: loky and in process against 1 loky worker, dask against 1 dask worker.  Per design: analysis is "
@@ -237,8 +243,8 @@ def bench_map(args, options, evaluate, folder: Path) -> None:
     print(f"map: type {args.map}, --grid {args.grid}: {n} designs, resolution {options['resolution']}, "
           f"evaluate {evaluate.__qualname__}, {jobs} local worker{'s' if jobs > 1 else ''}")
     load = os.getloadavg()
-    start = time.monotonic()
     run = _sweep(options, folder / "map.zarr", evaluate=evaluate, workers=jobs, jobs=jobs, processes=jobs > 1)
+    start = run.started
     tasks = run.result.tasks
     first, last = min(t["start"] for t in tasks), max(t["stop"] for t in tasks)
     ends = sorted({t["pid"]: t["stop"] for t in sorted(tasks, key=lambda t: t["stop"])}.values())
@@ -246,7 +252,7 @@ def bench_map(args, options, evaluate, folder: Path) -> None:
     print(f"wall time {run.wall:.1f} s ({run.rate:.1f} designs/s); load average before {load[0]:.2f}, "
           f"other load during it {other}")
     print(f"  before the first task started (store, worker start-up and imports): {first - start:.2f} s")
-    print(f"  tasks: {len(tasks)}, analysis {run.analysis:.1f} s CPU-side in the workers "
+    print(f"  tasks: {len(tasks)}, analysis {run.analysis:.1f} s in the workers "
           f"({run.per_design_ms(run.analysis):.1f} ms / design), store {run.store:.2f} s")
     print(f"  idle tail (first worker done to last worker done): {ends[-1] - ends[0]:.2f} s; "
           f"after the last task (result, clean-up): {start + run.wall - last:.2f} s")
