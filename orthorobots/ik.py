@@ -18,8 +18,9 @@ import numpy as np
 
 from ._rows import row_count, valid_first
 from .design import Design
+from .engine import kernels
 from .kinematics import planar_position
-from .trigpoly import trig_roots
+from .trigpoly import _PROBES, SMALL, trig_roots
 
 __all__ = ["inverse_kinematics", "section_conditioning", "section_ik", "theta3_polynomial"]
 
@@ -131,9 +132,27 @@ def section_ik(design: Design, rho, z):
     size give the same solutions: the quartic's coefficients grow with the fourth power of the lengths.
     """
     design, rho, z = _unit(design, rho, z)
+    compiled = kernels()
+    if compiled is not None and len(rho) >= SMALL:
+        t2, t3, _, count = _compiled_conditioning(compiled, design, rho, z)
+        return t2, t3, count
     sol = _solve(design, rho, z)
     t2, t3 = valid_first(sol["valid"], sol["t2"], sol["t3"])
     return t2, t3, row_count(sol["valid"])
+
+
+_PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
+
+
+def _compiled_conditioning(compiled, design: Design, rho: np.ndarray, z: np.ndarray):
+    """The compiled kernel of :func:`section_conditioning` on a unit design; the rows it cannot certify (its
+    closed-form checks fail) are solved again by the reference."""
+    rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
+    t2, t3, kinv, count, bad = compiled.section_conditioning(*design.as_tuple(), float(design.length_scale), rho, z,
+                                                             _PROBES, _PROBE_COS, _PROBE_SIN)
+    if bad.any():
+        t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
+    return t2, t3, kinv, count
 
 
 def section_conditioning(design: Design, rho, z):
@@ -149,9 +168,17 @@ def section_conditioning(design: Design, rho, z):
         NaN-padded, valid solutions first.
     count : numpy.ndarray of int, shape (n,)
     """
+    design, rho, z = _unit(design, rho, z)
+    compiled = kernels()
+    if compiled is not None and len(rho) >= SMALL:
+        return _compiled_conditioning(compiled, design, rho, z)
+    return _reference_conditioning(design, rho, z)
+
+
+def _reference_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
+    """:func:`section_conditioning` of a unit design by array operations (the numpy engine)."""
     from .conditioning import gram_inverse_condition
 
-    design, rho, z = _unit(design, rho, z)
     d2, d3, r2, r3, d4 = design.as_tuple()
     sol = _solve(design, rho, z)
     c2, c3, s3, x, y, u = (sol[k] for k in ("c2", "c3", "s3", "x", "y", "u"))

@@ -10,8 +10,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+from .engine import kernels
 
 __all__ = [
     "Obstacles",
@@ -114,6 +117,16 @@ class Obstacles:
         self.points = np.asarray(points, dtype=float).reshape(-1, 2)
         self.wall = wall
         self._tree = None
+
+    @cached_property
+    def xs(self) -> np.ndarray:
+        """The obstacles' rho, contiguous (for the compiled kernels)."""
+        return np.ascontiguousarray(self.points[:, 0])
+
+    @cached_property
+    def zs(self) -> np.ndarray:
+        """The obstacles' z, contiguous."""
+        return np.ascontiguousarray(self.points[:, 1])
 
     def shell(self, center, inner: float, outer: float) -> Obstacles:
         """The obstacles at Chebyshev distance ``inner`` to ``outer`` from ``center`` (a cheaper set for a local
@@ -238,6 +251,11 @@ def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
     center : numpy.ndarray, shape (2,)
     half_edge : float
     """
+    compiled = kernels()
+    if compiled is not None:
+        r, z, value = compiled.pattern_search(obstacles.xs, obstacles.zs, obstacles.wall, *np.asarray(start, float),
+                                              float(step), float(tol), int(max_iter), _DIRECTIONS)
+        return np.array([r, z]), float(value)
     center = np.asarray(start, dtype=float)
     value = float(obstacles.distance(center[None])[0])
     local, anchor, built_step = None, center, 0.0
@@ -270,6 +288,15 @@ def pattern_search_many(obstacles: Obstacles, starts, step: float, tol: float,
     """
     centers = np.array(starts, dtype=float).reshape(-1, 2)
     k = len(centers)
+    compiled = kernels()
+    if compiled is not None:
+        values = np.empty(k)
+        for i in range(k):
+            r, z, values[i] = compiled.pattern_search(obstacles.xs, obstacles.zs, obstacles.wall, centers[i, 0],
+                                                      centers[i, 1], float(step), float(tol), int(max_iter),
+                                                      _DIRECTIONS)
+            centers[i] = r, z
+        return centers, values
     values = obstacles.distance(centers) if k else np.empty(0)
     steps = np.full(k, float(step))
     anchors, built = centers.copy(), np.full(k, -np.inf)  # -inf: no shell yet

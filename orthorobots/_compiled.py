@@ -1,0 +1,348 @@
+"""Compiled kernels (numba) of the hot loops; the only module that imports numba (see :mod:`orthorobots.engine`).
+
+Each kernel is the loop form of a numpy reference and is tested against it:
+
+- :func:`pattern_search` is :func:`orthorobots.squares.pattern_search` (the same shells, windows, probes and
+  comparisons, so bit-identical results);
+- :func:`section_conditioning` is :func:`orthorobots.ik.section_conditioning` for the closed-form DH backend (the
+  same closed forms, evaluated per point; rows whose checks fail are left to the reference, see its docstring).
+
+The kernels are compiled on first use and cached on disk next to this file (numba's ``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["pattern_search", "section_conditioning"]
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+# -- square search -------------------------------------------------------------------------------------------------
+@_jit
+def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
+    """Copy the points at Chebyshev distance in ``[inner, outer]`` from ``(cr, cz)`` into ``out``; their number."""
+    m = 0
+    for j in range(n):
+        d = max(abs(px[j] - cr), abs(pz[j] - cz))
+        if d >= inner and d <= outer:
+            out_r[m] = px[j]
+            out_z[m] = pz[j]
+            m += 1
+    return m
+
+
+@_jit
+def _distance(px, pz, n, cr, cz, wall):
+    best = np.inf
+    for j in range(n):
+        d = max(abs(cr - px[j]), abs(cz - pz[j]))
+        if d < best:
+            best = d
+    if wall:
+        best = min(best, max(cr, 0.0))
+    return best
+
+
+@_jit
+def pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions):
+    """:func:`orthorobots.squares.pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
+    n = len(px)
+    win_r, win_z = np.empty(n), np.empty(n)
+    loc_r, loc_z = np.empty(n), np.empty(n)
+    cr, cz = start_r, start_z
+    value = _distance(px, pz, n, cr, cz, wall)
+    have_local, m_loc = False, 0
+    anchor_r, anchor_z, built = cr, cz, 0.0
+    have_window, m_win = False, 0
+    win_anchor_r, win_anchor_z, win_step = 0.0, 0.0, 0.0
+    k_dir = directions.shape[0]
+    for _ in range(max_iter):
+        if step < tol:
+            break
+        if not have_local or max(abs(cr - anchor_r), abs(cz - anchor_z)) + step > built:
+            anchor_r, anchor_z, built = cr, cz, 1.5 * step
+            if not have_window or max(abs(cr - win_anchor_r), abs(cz - win_anchor_z)) > 4 * win_step:
+                win_anchor_r, win_anchor_z, win_step = cr, cz, step
+                m_win = _cut(px, pz, n, cr, cz, -np.inf, value + 12 * step, win_r, win_z)
+                have_window = True
+            m_loc = _cut(win_r, win_z, m_win, cr, cz, value - 1e-12, value + 3.5 * step, loc_r, loc_z)
+            have_local = True
+        best_k, best_v, best_r, best_z = 0, -np.inf, 0.0, 0.0
+        for k in range(k_dir):
+            qr = cr + step * directions[k, 0]
+            qz = cz + step * directions[k, 1]
+            v = _distance(loc_r, loc_z, m_loc, qr, qz, wall)
+            if v > best_v or k == 0:
+                best_k, best_v, best_r, best_z = k, v, qr, qz
+        if best_v > value and step < value:
+            cr, cz, value = best_r, best_z, best_v
+        else:
+            step /= 2.0
+    return cr, cz, value
+
+
+# -- closed-form IK and k^-1 (orthorobots.trigpoly, orthorobots.ik, orthorobots.conditioning, per point) ----------
+ZERO = 1e-13
+CIRCLE_TOL2 = 1e-6 ** 2
+CHECK_TOL = 1e-10
+FK_TOL = 1e-9
+TWO_PI = 2.0 * np.pi
+SQRT3 = math.sqrt(3.0)
+
+
+@_jit
+def _wrap(t):
+    y = t + np.pi
+    return y - TWO_PI * np.floor(y / TWO_PI) - np.pi
+
+
+@_jit
+def _value(a0, a1, b1, a2, b2, t):
+    c, s = np.cos(t), np.sin(t)
+    return a0 + a1 * c + b1 * s + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * s * c)
+
+
+@_jit
+def _slope(a1, b1, a2, b2, t):
+    c, s = np.cos(t), np.sin(t)
+    return -a1 * s + b1 * c - 2 * a2 * (2.0 * s * c) + 2 * b2 * (2.0 * c * c - 1.0)
+
+
+@_jit
+def _first_order(a0, a1, b1):
+    """trigpoly._first_order for one row: two roots (NaN when none), wrapped."""
+    amp = np.sqrt(a1 * a1 + b1 * b1)
+    ratio = -a0 / amp if amp > 0 else np.inf
+    if not abs(ratio) <= 1.0:
+        return np.nan, np.nan
+    phase = np.arctan2(b1, a1)
+    delta = np.arccos(min(max(ratio, -1.0), 1.0))
+    return _wrap(phase + delta), _wrap(phase - delta)
+
+
+@_jit
+def _cubic(a, b, c):
+    """trigpoly._largest_cubic_root for one row."""
+    p = b - a * a / 3.0
+    q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c
+    p3 = p / 3.0
+    h = q / 2.0
+    disc = h * h + p3 * p3 * p3
+    if disc > 0:
+        sq = np.sqrt(disc)
+        u = np.cbrt(-q / 2.0 - (sq if q >= 0 else -sq))
+        m = (u - (p / (3.0 * u) if u != 0 else 0.0)) - a / 3.0
+    else:
+        neg = min(p, 0.0)
+        amp = 2.0 * np.sqrt(-neg / 3.0)
+        arg = (3.0 * q / (2.0 * neg) if neg < 0 else 0.0) * np.sqrt(-3.0 / (neg if neg < 0 else -1.0))
+        m = amp * np.cos(np.arccos(min(max(arg, -1.0), 1.0)) / 3.0) - a / 3.0
+    for _ in range(2):
+        value = ((m + a) * m + b) * m + c
+        slope = (3.0 * m + 2.0 * a) * m + b
+        if abs(slope) > 1e-300:
+            m = m - value / slope
+    return m
+
+
+@_jit
+def _quadratic(b, c, tol, out, k):
+    """trigpoly._quadratic_roots for one row, into ``out[k], out[k + 1]``."""
+    disc = b * b - 4.0 * c
+    if disc < 0 and disc >= -tol:
+        disc = 0.0
+    sq = np.sqrt(disc) if disc >= 0 else np.nan
+    first = (-b - (sq if b >= 0 else -sq)) / 2.0
+    out[k] = first
+    out[k + 1] = c / first if first != 0 else -b / 2.0
+
+
+@_jit
+def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, t):
+    """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]``; True when the
+    row fails the checks (then the reference must solve it)."""
+    best, phi = -1.0, 0.0
+    for k in range(8):
+        c, s = probe_c[k], probe_s[k]
+        v = abs(a0 + a1 * c + b1 * s + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * s * c))
+        if v > best:
+            best, phi = v, probes[k]
+    phi = phi - np.pi
+    cp, sp, c2p, s2p = np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)
+    ra1, rb1 = a1 * cp + b1 * sp, b1 * cp - a1 * sp
+    ra2, rb2 = a2 * c2p + b2 * s2p, b2 * c2p - a2 * s2p
+    lead = a0 - ra1 + ra2
+    if lead == 0:
+        return True
+    e3, e2, e1, e0 = ((2 * rb1 - 4 * rb2) / lead, (2 * a0 - 6 * ra2) / lead, (2 * rb1 + 4 * rb2) / lead,
+                      (a0 + ra1 + ra2) / lead)
+    shift = e3 / 4.0
+    p = e2 - 6.0 * shift * shift
+    shift2 = shift * shift
+    q = e1 - 2.0 * e2 * shift + 8.0 * shift2 * shift
+    r = e0 - e1 * shift + e2 * shift2 - 3.0 * shift2 * shift2
+    m = _cubic(p, p * p / 4.0 - r, -q * q / 8.0)
+    if m < 0:
+        m = 0.0
+    if not np.isfinite(m):
+        return True
+    s = np.sqrt(2.0 * m)
+    q_s = q / s if s > 0 else 0.0
+    alpha, beta = p / 2.0 + m + q_s / 2.0, p / 2.0 + m - q_s / 2.0
+    size = 1.0 + abs(p) + abs(q) + abs(r)
+    w = abs(s) / 2.0 + abs(shift)
+    spread = 1.0 + w * w
+    near = CIRCLE_TOL2 * spread * spread
+    _quadratic(-s, alpha, near, t, 0)
+    _quadratic(s, beta, near, t, 2)
+    if abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) * (1.0 + m):
+        return True
+    for k in range(4):
+        t[k] = phi + 2.0 * np.arctan(t[k] - shift)
+        if abs(_value(a0, a1, b1, a2, b2, t[k])) > CHECK_TOL * 16:
+            return True
+    for k in range(4):  # one guarded Newton step
+        if np.isnan(t[k]):
+            continue
+        value = _value(a0, a1, b1, a2, b2, t[k])
+        slope = _slope(a1, b1, a2, b2, t[k])
+        step = value / slope if abs(slope) > 1e-300 else 0.0
+        moved = t[k] - min(max(step, -1e-3), 1e-3)
+        if abs(_value(a0, a1, b1, a2, b2, moved)) < abs(value):
+            t[k] = moved
+    return False
+
+
+@_jit
+def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, t):
+    """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last); True when the reference must solve it."""
+    for k in range(4):
+        t[k] = np.nan
+    scale = max(abs(g0), abs(g1), abs(g2), abs(g3), abs(g4))
+    if scale == 0:
+        return False
+    a0, a1, b1, a2, b2 = g0 / scale, g1 / scale, g2 / scale, g3 / scale, g4 / scale
+    deg2 = np.sqrt(a2 * a2 + b2 * b2) > ZERO
+    deg1 = np.sqrt(a1 * a1 + b1 * b1) > ZERO
+    if not deg2:
+        if not deg1 and abs(a0) <= ZERO:
+            return False  # identically zero: no isolated roots
+        t[0], t[1] = _first_order(a0, a1, b1)
+    elif not deg1:
+        h0, h1 = _first_order(a0, a2, b2)
+        t[0], t[1], t[2], t[3] = _wrap(h0 / 2.0), _wrap(h1 / 2.0), _wrap(h0 / 2.0 + np.pi), _wrap(h1 / 2.0 + np.pi)
+    else:
+        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, t):
+            return True
+        for k in range(4):
+            t[k] = _wrap(t[k])
+    for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):  # sort, NaN last
+        x = np.inf if np.isnan(t[i]) else t[i]
+        y = np.inf if np.isnan(t[j]) else t[j]
+        t[i], t[j] = min(x, y), max(x, y)
+    for k in range(4):
+        if np.isinf(t[k]):
+            t[k] = np.nan
+    return False
+
+
+@_jit
+def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
+    """conditioning.gram_inverse_condition for one matrix."""
+    q = (a11 + a22 + a33) / 3.0
+    p1 = a12 * a12 + a13 * a13 + a23 * a23
+    p2 = (a11 - q) * (a11 - q) + (a22 - q) * (a22 - q) + (a33 - q) * (a33 - q) + 2.0 * p1
+    p = np.sqrt(p2 / 6.0)
+    if p > 0:
+        b11, b22, b33 = (a11 - q) / p, (a22 - q) / p, (a33 - q) / p
+        b12, b13, b23 = a12 / p, a13 / p, a23 / p
+        det_b = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13)
+        phi = np.arccos(min(max(det_b / 2.0, -1.0), 1.0)) / 3.0
+        cos_phi = np.cos(phi)
+        sin_phi = np.sqrt(max(1.0 - cos_phi * cos_phi, 0.0))
+        lam1 = q + 2.0 * p * cos_phi
+        lam3_direct = q - p * (cos_phi + SQRT3 * sin_phi)
+    else:
+        lam1, lam3_direct = q, q
+    lam2 = max(3.0 * q - lam1 - lam3_direct, 0.0)
+    denom = lam1 * lam2
+    lam3 = det_j * det_j / denom if denom > 0 else max(lam3_direct, 0.0)
+    lam3 = min(lam3, lam2)
+    top = np.sqrt(max(lam1, 0.0))
+    return np.sqrt(lam3) / top if top > 0 else 0.0
+
+
+@_jit
+def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s):
+    """ik.section_conditioning of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``, about 1) at
+    the points ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count`` and ``bad`` (rows
+    the reference must solve: their other outputs are meaningless)."""
+    n = len(rho)
+    out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
+    count = np.zeros(n, dtype=np.int64)
+    bad = np.zeros(n, dtype=np.bool_)
+    roots = np.empty(4)
+    slot_t3, slot_x = np.empty(4), np.empty(4)
+    fk_tol = FK_TOL * max(scale, 1.0)
+    for i in range(n):
+        rr, zz = rho[i], z[i]
+        k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
+        if d2 == 0.0:
+            g = (k0, -2 * d4 * d3, -2 * d4 * r2, 0.0, 0.0)
+        else:
+            g = (k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3 - zz * zz),
+                 -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4,
+                 -4 * k0 * d4 * r2,
+                 2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4,
+                 4 * d4 * d4 * d3 * r2)
+        if _roots(g[0], g[1], g[2], g[3], g[4], probes, probe_c, probe_s, roots):
+            bad[i] = True
+            continue
+        if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
+            for k in range(2):
+                u = d3 + d4 * np.cos(roots[k])
+                radicand = u * u + r3 * r3 - zz * zz
+                root = np.sqrt(max(radicand, 0.0)) if radicand >= -1e-12 * scale * scale else np.nan
+                slot_t3[k], slot_t3[k + 2] = roots[k], roots[k]
+                slot_x[k], slot_x[k + 2] = root, -root
+        else:
+            for k in range(4):
+                slot_t3[k] = roots[k]
+        m = 0
+        for k in range(4):
+            t3 = slot_t3[k]
+            c3, s3 = np.cos(t3), np.sin(t3)
+            u = d3 + d4 * c3
+            if d2 == 0.0:
+                big_x = slot_x[k]
+            else:
+                big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
+            norm = u * u + r3 * r3
+            good = norm > 1e-24 * scale * scale
+            safe = norm if good else 1.0
+            c2 = (u * big_x + r3 * zz) / safe
+            s2 = (r3 * big_x - u * zz) / safe
+            t2 = np.arctan2(s2, c2) if good else np.nan
+            length = np.sqrt(c2 * c2 + s2 * s2)
+            if not length > 0:
+                length = 1.0
+            c2, s2 = c2 / length, s2 / length
+            x = d2 + c2 * u + r3 * s2
+            y = r2 + d4 * s3
+            zc = r3 * c2 - s2 * u
+            dr, dz = np.sqrt(x * x + y * y) - rr, zc - zz
+            miss = np.sqrt(dr * dr + dz * dz)
+            if not (np.isfinite(t2) and np.isfinite(t3) and miss <= fk_tol):
+                continue
+            det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
+            out_t2[i, m], out_t3[i, m] = t2, t3
+            out_k[i, m] = _inverse_condition(x * x + y * y, u * u + r3 * r3, d4 * d4, -y * zz,
+                                             d4 * (y * c2 * s3 + x * c3), -d4 * r3 * s3, det)
+            m += 1
+        count[i] = m
+    return out_t2, out_t3, out_k, count, bad

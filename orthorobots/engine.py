@@ -1,0 +1,111 @@
+"""Which implementation runs the hot loops: the numpy reference or the compiled kernels (numba).
+
+Two engines compute the same numbers:
+
+``"numpy"``
+    Pure array functions (:mod:`orthorobots.squares`, :mod:`orthorobots.ik`): the reference, no compilation, the
+    fastest start.
+``"numba"``
+    The same algorithms as loops compiled by numba (:mod:`orthorobots._compiled`, the only module that imports it).
+    The square searches give bit-identical results (they only compare and subtract); the closed-form IK and ``k^-1``
+    agree with the reference to round-off (the tests compare both on random designs).  Loading the compiled kernels
+    costs about 0.3 s per process (importing numba and reading its cache; compiling them the first time takes about
+    20 s and is cached on disk), so it pays for many designs, not for one.
+
+``"auto"`` (the default) is ``"numba"`` inside batches (:func:`batch`: sweeps, design searches, reproduction) when
+numba is importable, ``"numpy"`` otherwise.  The environment variable ``ORTHOROBOTS_ENGINE`` overrides it for the
+whole process, and :func:`use` for a block.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+
+from .exceptions import InvalidParameter
+
+__all__ = ["ENGINES", "batch", "current", "kernels", "resolve", "use"]
+
+ENGINES = ("auto", "numpy", "numba")
+#: The engine chosen by :func:`use` (None: the environment's or "auto").
+_chosen: str | None = None
+#: True inside :func:`batch`.
+_batch = False
+_available: bool | None = None
+
+
+def _check(name: str) -> str:
+    if name not in ENGINES:
+        raise InvalidParameter("engine", name, f"one of {', '.join(ENGINES)}")
+    return name
+
+
+def requested() -> str:
+    """The engine asked for: :func:`use`'s, else ``ORTHOROBOTS_ENGINE``, else ``"auto"``."""
+    if _chosen is not None:
+        return _chosen
+    return _check(os.environ.get("ORTHOROBOTS_ENGINE", "auto").strip() or "auto")
+
+
+def available() -> bool:
+    """True when numba can be imported (checked once per process, without importing it)."""
+    global _available
+    if _available is None:
+        import importlib.util
+
+        _available = importlib.util.find_spec("numba") is not None
+    return _available
+
+
+def resolve(name: str) -> str:
+    """The engine that ``name`` runs: ``"numpy"`` or ``"numba"``.
+
+    Raises
+    ------
+    InvalidParameter
+        For an unknown name, or ``"numba"`` when numba is not installed.
+    """
+    _check(name)
+    if name == "numba" and not available():
+        raise InvalidParameter("engine", name, "numpy or auto: numba is not installed (pip install numba)")
+    if name == "auto":
+        return "numba" if _batch and available() else "numpy"
+    return name
+
+
+def current() -> str:
+    """The engine that runs now: ``"numpy"`` or ``"numba"``."""
+    return resolve(requested())
+
+
+def kernels():
+    """The compiled kernels module when the current engine is numba, else None."""
+    if current() != "numba":
+        return None
+    from . import _compiled
+
+    return _compiled
+
+
+@contextlib.contextmanager
+def use(name: str) -> Iterator[str]:
+    """Run a block with engine ``name`` (``"auto"``, ``"numpy"`` or ``"numba"``); yields the engine that runs."""
+    global _chosen
+    resolved = resolve(name)
+    previous, _chosen = _chosen, name
+    try:
+        yield resolved
+    finally:
+        _chosen = previous
+
+
+@contextlib.contextmanager
+def batch() -> Iterator[str]:
+    """Mark a block as a batch of many analyses: ``"auto"`` then means numba when it is installed."""
+    global _batch
+    previous, _batch = _batch, True
+    try:
+        yield current()
+    finally:
+        _batch = previous
