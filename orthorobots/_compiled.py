@@ -346,3 +346,132 @@ def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pro
             m += 1
         count[i] = m
     return out_t2, out_t3, out_k, count, bad
+
+
+# -- singular curves (orthorobots.singular._refine, depth first) ---------------------------------------------------
+@_jit
+def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
+    """singular._sample at one theta3, into row ``k`` of the outputs."""
+    c3, s3 = np.cos(t3), np.sin(t3)
+    u = d3 + d4 * c3
+    lead = c3 * r2 - d3 * s3
+    a, b, c = lead * u, lead * r3, -d2 * s3 * u
+    amp = np.sqrt(a * a + b * b)
+    good = amp > small
+    ratio = -c / amp if good else np.inf
+    if not abs(ratio) <= 1.0:
+        for j in range(2):
+            t2_out[k, j], rho_out[k, j], z_out[k, j] = np.nan, np.nan, np.nan
+        return
+    cd = min(max(ratio, -1.0), 1.0)
+    sd = np.sqrt(max(1.0 - cd * cd, 0.0))
+    safe = amp if good else 1.0
+    cp, sp = a / safe, b / safe
+    phase = np.arctan2(b, a)
+    delta = np.arccos(cd)
+    y = r2 + d4 * s3
+    for j in range(2):
+        t2_out[k, j] = phase + delta if j == 0 else phase - delta
+        c2 = cp * cd - sp * sd if j == 0 else cp * cd + sp * sd
+        s2 = sp * cd + cp * sd if j == 0 else sp * cd - cp * sd
+        x = d2 + c2 * u + r3 * s2
+        rho_out[k, j] = np.sqrt(x * x + y * y)
+        z_out[k, j] = r3 * c2 - s2 * u
+
+
+@_jit
+def _nan_min(a, b):
+    """np.minimum (NaN propagates)."""
+    if np.isnan(a) or np.isnan(b):
+        return np.nan
+    return min(a, b)
+
+
+@_jit
+def _grow2(a, size):
+    out = np.empty((size, a.shape[1]))
+    out[:a.shape[0]] = a
+    return out
+
+
+@_jit
+def _grow1(a, size):
+    out = np.empty(size, dtype=a.dtype)
+    out[:a.shape[0]] = a
+    return out
+
+
+@_jit
+def singular_refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels):
+    """singular._refine: every sample ``(theta3, theta2 (n, 2), rho, z)``, unsorted (the caller sorts by theta3).
+
+    The reference refines level by level; every interval is split on its two end samples alone, so refining each
+    one depth first (to depth ``max_levels``) yields the same samples."""
+    n0 = len(t3_initial)
+    cap = max(4 * n0, 1024)
+    t3 = np.empty(cap)
+    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
+    for k in range(n0):
+        t3[k] = t3_initial[k]
+        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
+    n = n0
+    stack_cap = max(2 * n0, 1024)
+    s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
+    top = 0
+    for k in range(n0 - 1, 0, -1):
+        s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
+        top += 1
+    half = spacing / 2
+    while top > 0:
+        top -= 1
+        lo, hi, depth = s_lo[top], s_hi[top], s_depth[top]
+        if depth >= max_levels:
+            continue
+        # _pair_checks
+        size, size_nan = 0.0, False
+        flip = False
+        for c in range(2):
+            has_lo, has_hi = np.isfinite(t2[lo, c]), np.isfinite(t2[hi, c])
+            dr, dz = rho[hi, c] - rho[lo, c], z[hi, c] - z[lo, c]
+            gap = np.sqrt(dr * dr + dz * dz)
+            dr, dz = rho[hi, 1 - c] - rho[lo, c], z[hi, 1 - c] - z[lo, c]
+            cross = np.sqrt(dr * dr + dz * dz)
+            v = _nan_min(gap, cross) if (has_lo and has_hi) else 0.0
+            if np.isnan(v):
+                size_nan = True
+            elif v > size:
+                size = v
+            if has_lo != has_hi:
+                flip = True
+        turning = False
+        if flip:
+            across = 0.0
+            for e in (lo, hi):
+                if np.isfinite(t2[e, 0]) and np.isfinite(t2[e, 1]):
+                    dr, dz = rho[e, 0] - rho[e, 1], z[e, 0] - z[e, 1]
+                    across = max(across, np.sqrt(dr * dr + dz * dz))
+            turning = across > half
+        big = (not size_nan) and size > spacing
+        if not ((big or turning) and t3[hi] - t3[lo] > 1e-12):
+            continue
+        counts = 16 if turning else int(min(max(np.ceil(1.25 * size / spacing), 2.0), 256.0))
+        if n + counts > cap:
+            cap = max(2 * cap, n + counts)
+            t3 = _grow1(t3, cap)
+            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
+        if top + counts > stack_cap:
+            stack_cap = max(2 * stack_cap, top + counts)
+            s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
+        a, b = t3[lo], t3[hi]
+        first = n
+        for j in range(1, counts):
+            t3[n] = a + (b - a) * (j / counts)
+            _singular_sample(d2, d3, r2, r3, d4, small, t3[n], t2, rho, z, n)
+            n += 1
+        previous = lo
+        for j in range(1, counts + 1):
+            node = first + j - 1 if j < counts else hi
+            s_lo[top], s_hi[top], s_depth[top] = previous, node, depth + 1
+            top += 1
+            previous = node
+    return t3[:n].copy(), t2[:n].copy(), rho[:n].copy(), z[:n].copy()
