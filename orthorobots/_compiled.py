@@ -17,9 +17,10 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["pattern_search", "section_conditioning"]
+__all__ = ["chessboard_distance", "pattern_search", "section_conditioning", "singular_refine"]
 
-_jit = numba.njit(cache=True, nogil=True)
+#: numpy's floating-point error model (a division by zero gives inf or NaN, as in the reference), no fast-math.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 # -- square search -------------------------------------------------------------------------------------------------
@@ -84,6 +85,46 @@ def pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directio
         else:
             step /= 2.0
     return cr, cz, value
+
+
+@_jit
+def chessboard_distance(mask):
+    """squares.chessboard_distance: two raster passes of the 8-neighbour distance transform (the grid's outside
+    counts as blocked)."""
+    rows, cols = mask.shape
+    big = rows + cols + 2
+    dist = np.zeros((rows, cols), dtype=np.int64)
+    for i in range(rows):
+        for j in range(cols):
+            if not mask[i, j]:
+                continue
+            d = big
+            if i == 0 or j == 0 or i == rows - 1 or j == cols - 1:
+                d = 1
+            if i > 0:
+                d = min(d, dist[i - 1, j] + 1)
+                if j > 0:
+                    d = min(d, dist[i - 1, j - 1] + 1)
+                if j < cols - 1:
+                    d = min(d, dist[i - 1, j + 1] + 1)
+            if j > 0:
+                d = min(d, dist[i, j - 1] + 1)
+            dist[i, j] = d
+    for i in range(rows - 1, -1, -1):
+        for j in range(cols - 1, -1, -1):
+            d = dist[i, j]
+            if d == 0:
+                continue
+            if i < rows - 1:
+                d = min(d, dist[i + 1, j] + 1)
+                if j > 0:
+                    d = min(d, dist[i + 1, j - 1] + 1)
+                if j < cols - 1:
+                    d = min(d, dist[i + 1, j + 1] + 1)
+            if j < cols - 1:
+                d = min(d, dist[i, j + 1] + 1)
+            dist[i, j] = d
+    return dist
 
 
 # -- closed-form IK and k^-1 (orthorobots.trigpoly, orthorobots.ik, orthorobots.conditioning, per point) ----------
@@ -163,17 +204,17 @@ def _quadratic(b, c, tol, out, k):
 
 
 @_jit
-def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, t):
+def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, t):
     """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]``; True when the
     row fails the checks (then the reference must solve it)."""
-    best, phi = -1.0, 0.0
+    best, index = -1.0, 0
     for k in range(8):
         c, s = probe_c[k], probe_s[k]
         v = abs(a0 + a1 * c + b1 * s + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * s * c))
         if v > best:
-            best, phi = v, probes[k]
-    phi = phi - np.pi
-    cp, sp, c2p, s2p = np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)
+            best, index = v, k
+    phi = probes[index] - np.pi
+    cp, sp, c2p, s2p = phases[index, 0], phases[index, 1], phases[index, 2], phases[index, 3]
     ra1, rb1 = a1 * cp + b1 * sp, b1 * cp - a1 * sp
     ra2, rb2 = a2 * c2p + b2 * s2p, b2 * c2p - a2 * s2p
     lead = a0 - ra1 + ra2
@@ -219,7 +260,7 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, t):
 
 
 @_jit
-def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, t):
+def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, t):
     """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last); True when the reference must solve it."""
     for k in range(4):
         t[k] = np.nan
@@ -237,7 +278,7 @@ def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, t):
         h0, h1 = _first_order(a0, a2, b2)
         t[0], t[1], t[2], t[3] = _wrap(h0 / 2.0), _wrap(h1 / 2.0), _wrap(h0 / 2.0 + np.pi), _wrap(h1 / 2.0 + np.pi)
     else:
-        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, t):
+        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, t):
             return True
         for k in range(4):
             t[k] = _wrap(t[k])
@@ -278,7 +319,7 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
 
 
 @_jit
-def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s):
+def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases):
     """ik.section_conditioning of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``, about 1) at
     the points ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count`` and ``bad`` (rows
     the reference must solve: their other outputs are meaningless)."""
@@ -300,7 +341,7 @@ def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pro
                  -4 * k0 * d4 * r2,
                  2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4,
                  4 * d4 * d4 * d3 * r2)
-        if _roots(g[0], g[1], g[2], g[3], g[4], probes, probe_c, probe_s, roots):
+        if _roots(g[0], g[1], g[2], g[3], g[4], probes, probe_c, probe_s, phases, roots):
             bad[i] = True
             continue
         if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]

@@ -142,6 +142,10 @@ def section_ik(design: Design, rho, z):
 
 
 _PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
+#: cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``, as numpy computes them (the kernel's phases
+#: are then those of the reference).
+_PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
+                           np.sin(2 * (_PROBES - np.pi))])
 
 
 def _compiled_conditioning(compiled, design: Design, rho: np.ndarray, z: np.ndarray):
@@ -149,7 +153,7 @@ def _compiled_conditioning(compiled, design: Design, rho: np.ndarray, z: np.ndar
     closed-form checks fail) are solved again by the reference."""
     rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
     t2, t3, kinv, count, bad = compiled.section_conditioning(*design.as_tuple(), float(design.length_scale), rho, z,
-                                                             _PROBES, _PROBE_COS, _PROBE_SIN)
+                                                             _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES)
     if bad.any():
         t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
     return t2, t3, kinv, count

@@ -62,11 +62,24 @@ def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
 def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np.ndarray, float]:
     """Every k-th singular point along each traced branch (ends kept), about a quarter grid step apart."""
     k = max(1, int(section.spacing / 4 / max(singular.spacing, 1e-300)))
-    keep = np.zeros(len(singular.rho), dtype=bool)
-    for b in np.unique(singular.branch):
-        idx = np.flatnonzero(singular.branch == b)
-        keep[idx[::k]] = True
-        keep[idx[-1]] = True
+    branch = singular.branch
+    n = len(branch)
+    if n == 0:
+        return singular.points, k * singular.spacing
+    steps = np.diff(branch)
+    if (steps < 0).any():  # labels out of order: a branch may come in several runs
+        keep = np.zeros(n, dtype=bool)
+        for b in np.unique(branch):
+            idx = np.flatnonzero(branch == b)
+            keep[idx[::k]] = True
+            keep[idx[-1]] = True
+        return singular.points[keep], k * singular.spacing
+    # Sorted labels (as the tracers make them): each branch is one contiguous run.
+    new = np.flatnonzero(steps != 0) + 1
+    starts = np.r_[0, new]
+    run_start = np.repeat(starts, np.diff(np.r_[starts, n]))
+    keep = (np.arange(n) - run_start) % k == 0
+    keep[np.r_[new - 1, n - 1]] = True
     return singular.points[keep], k * singular.spacing
 
 

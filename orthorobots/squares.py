@@ -162,6 +162,9 @@ def chessboard_distance(mask: np.ndarray) -> np.ndarray:
     A cell is at distance greater than ``k`` exactly when it survives ``k`` erosions by the 3 x 3 square, so the
     distance is one plus the number of erosions it survives (a few dozen array operations; no scipy import).
     """
+    compiled = kernels()
+    if compiled is not None:
+        return compiled.chessboard_distance(np.ascontiguousarray(mask, dtype=bool))
     dist = np.zeros(mask.shape, dtype=np.int64)
     alive = np.asarray(mask, dtype=bool)
     while alive.any():
