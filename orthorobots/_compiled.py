@@ -17,7 +17,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["chessboard_distance", "pattern_search", "section_conditioning", "singular_refine"]
+__all__ = ["chessboard_distance", "pattern_search", "section_conditioning", "singular_branches", "singular_refine"]
 
 #: numpy's floating-point error model (a division by zero gives inf or NaN, as in the reference), no fast-math.
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -516,3 +516,52 @@ def singular_refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels):
             top += 1
             previous = node
     return t3[:n].copy(), t2[:n].copy(), rho[:n].copy(), z[:n].copy()
+
+
+@_jit
+def singular_branches(t3, t2, rho, z):
+    """The branch labelling of singular.singular_curves (samples sorted by theta3): the columns swapped after every
+    sample where crossing over is closer, then each continuous run of a column (column 0 first) one branch.
+
+    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch`` (concatenated runs) and the number of
+    branches."""
+    n = len(t3)
+    t2_in, rho_in, z_in = t2, rho, z  # the comparisons are made on the samples as given
+    t2, rho, z = t2.copy(), rho.copy(), z.copy()
+    parity = False
+    for i in range(1, n):
+        direct, crossed = 0.0, 0.0
+        for c in range(2):
+            dr, dz = rho_in[i, c] - rho_in[i - 1, c], z_in[i, c] - z_in[i - 1, c]
+            v = np.sqrt(dr * dr + dz * dz)
+            direct += 0.0 if np.isnan(v) else v
+            dr, dz = rho_in[i, 1 - c] - rho_in[i - 1, c], z_in[i, 1 - c] - z_in[i - 1, c]
+            v = np.sqrt(dr * dr + dz * dz)
+            crossed += 0.0 if np.isnan(v) else v
+        if crossed < direct:
+            parity = not parity
+        if parity:
+            t2[i, 0], t2[i, 1] = t2_in[i, 1], t2_in[i, 0]
+            rho[i, 0], rho[i, 1] = rho_in[i, 1], rho_in[i, 0]
+            z[i, 0], z[i, 1] = z_in[i, 1], z_in[i, 0]
+    size = 0
+    for c in range(2):
+        for i in range(n):
+            if np.isfinite(t2[i, c]):
+                size += 1
+    out_t2, out_t3, out_rho, out_z = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    branch = np.empty(size, dtype=np.int64)
+    label, m = -1, 0
+    for c in range(2):
+        previous = False
+        for i in range(n):
+            here = np.isfinite(t2[i, c])
+            if not here:
+                previous = False
+                continue
+            if not previous:
+                label += 1
+            previous = True
+            out_t2[m], out_t3[m], out_rho[m], out_z[m], branch[m] = _wrap(t2[i, c]), t3[i], rho[i, c], z[i, c], label
+            m += 1
+    return out_t2, out_t3, out_rho, out_z, branch, label + 1

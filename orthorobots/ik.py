@@ -20,7 +20,7 @@ from ._rows import row_count, valid_first
 from .design import Design
 from .engine import kernels
 from .kinematics import planar_position
-from .trigpoly import _PROBES, SMALL, trig_roots
+from .trigpoly import _PROBES, trig_roots
 
 __all__ = ["inverse_kinematics", "section_conditioning", "section_ik", "theta3_polynomial"]
 
@@ -133,7 +133,7 @@ def section_ik(design: Design, rho, z):
     """
     design, rho, z = _unit(design, rho, z)
     compiled = kernels()
-    if compiled is not None and len(rho) >= SMALL:
+    if compiled is not None and len(rho):
         t2, t3, _, count = _compiled_conditioning(compiled, design, rho, z)
         return t2, t3, count
     sol = _solve(design, rho, z)
@@ -174,7 +174,7 @@ def section_conditioning(design: Design, rho, z):
     """
     design, rho, z = _unit(design, rho, z)
     compiled = kernels()
-    if compiled is not None and len(rho) >= SMALL:
+    if compiled is not None and len(rho):
         return _compiled_conditioning(compiled, design, rho, z)
     return _reference_conditioning(design, rho, z)
 

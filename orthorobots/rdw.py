@@ -83,6 +83,22 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
     return singular.points[keep], k * singular.spacing
 
 
+#: The last section and curves :func:`_blocked` saw, and what it computed from them (the regular workspace and the
+#: RDW of one analysis share them).  One tuple, replaced whole: safe to read from several threads.
+_last_blocked: tuple = (None, None, None)
+
+
+def _blocked(section: HalfSection, singular: SingularCurves) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(singular mask, coarse singular points, their gap)`` of a section and its curves, computed once."""
+    global _last_blocked
+    seen_section, seen_singular, value = _last_blocked
+    if seen_section is section and seen_singular is singular:
+        return value
+    value = (_singular_mask(section, singular), *_coarse_singular(section, singular))
+    _last_blocked = (section, singular, value)
+    return value
+
+
 def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Obstacles, coarse_gap: float,
              tol: float) -> Square:
     """Refine every grid candidate on the coarse obstacle set, then polish the promising ones on the fine set.
@@ -112,8 +128,8 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
 
 def regular_global(section: HalfSection, singular: SingularCurves, tol: float) -> Square:
     """Largest singularity-free square inside the workspace, over the whole half-section."""
-    mask = (section.count > 0) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
-    coarse, gap = _coarse_singular(section, singular)
+    singular_mask, coarse, gap = _blocked(section, singular)
+    mask = (section.count > 0) & ~singular_mask & (section.rho[None, :] > 0)
     return _largest(mask, section, Obstacles(coarse), Obstacles(singular.points), gap, tol)
 
 
@@ -125,10 +141,10 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
     e.g. the ``k^-1`` of one IK branch (:mod:`orthorobots.posture`).
     """
     field = section.kinv if field is None else field
-    mask = (field > kmin) & ~_singular_mask(section, singular) & (section.rho[None, :] > 0)
+    singular_mask, coarse, gap = _blocked(section, singular)
+    mask = (field > kmin) & ~singular_mask & (section.rho[None, :] > 0)
     if not mask.any():
         return EMPTY
-    coarse, gap = _coarse_singular(section, singular)
     level = kinv_level_curve(section, kmin, field)
     coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
     fine = Obstacles(np.concatenate([singular.points, _points(level, section.spacing / 16)]))

@@ -238,6 +238,32 @@ def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.nda
     return size, turning
 
 
+def _branches(t3, t2, rho, z):
+    """Split the sorted samples into continuous branches: lists of theta2, theta3, labels and images, and the
+    number of branches."""
+    # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
+    direct = np.nan_to_num(_length(np.diff(rho, axis=0), np.diff(z, axis=0)))
+    crossed = np.nan_to_num(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]))
+    direct, crossed = direct[:, 0] + direct[:, 1], crossed[:, 0] + crossed[:, 1]
+    parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
+    t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
+    # Each continuous run of a column (no missing root between consecutive samples) is one branch.
+    theta2, theta3, branch, images = [], [], [], []
+    label = 0
+    for column in (0, 1):
+        finite = np.isfinite(t2[:, column])
+        starts = np.flatnonzero(finite & ~np.concatenate([[False], finite[:-1]]))
+        ends = np.flatnonzero(finite & ~np.concatenate([finite[1:], [False]])) + 1
+        for a, b in zip(starts, ends, strict=True):
+            theta2.append(t2[a:b, column])
+            theta3.append(t3[a:b])
+            images.append((rho[a:b, column], z[a:b, column]))
+            branch.append(np.full(b - a, label))
+            label += 1
+    theta2 = [wrap_angle(t) for t in theta2]
+    return theta2, theta3, branch, images, label
+
+
 def singular_curves(design: Design, spacing: float, initial: int = 1024, max_levels: int = 40) -> SingularCurves:
     """Trace the singular curves of ``design`` with points at most ``spacing`` apart in the half-section.
 
@@ -262,32 +288,21 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
     t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
     t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
-    # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
-    direct = np.nan_to_num(_length(np.diff(rho, axis=0), np.diff(z, axis=0)))
-    crossed = np.nan_to_num(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]))
-    direct, crossed = direct[:, 0] + direct[:, 1], crossed[:, 0] + crossed[:, 1]
-    parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
-    t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
-    # Each continuous run of a column (no missing root between consecutive samples) is one branch.
-    theta2, theta3, branch, images = [], [], [], []
-    label = 0
-    for column in (0, 1):
-        finite = np.isfinite(t2[:, column])
-        starts = np.flatnonzero(finite & ~np.concatenate([[False], finite[:-1]]))
-        ends = np.flatnonzero(finite & ~np.concatenate([finite[1:], [False]])) + 1
-        for a, b in zip(starts, ends, strict=True):
-            theta2.append(t2[a:b, column])
-            theta3.append(t3[a:b])
-            images.append((rho[a:b, column], z[a:b, column]))
-            branch.append(np.full(b - a, label))
-            label += 1
+    compiled = kernels()
+    if compiled is not None:
+        *traced, label = compiled.singular_branches(t3, t2, rho, z)
+        label = int(label)
+        theta2, theta3, branch, images = ([traced[0]], [traced[1]], [traced[4]], [(traced[2], traced[3])]) if label \
+            else ([], [], [], [])
+    else:
+        theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
     lines = []
     # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing.
     for t in _line_theta3(design):
         speed = np.hypot(design.d3 + design.d4 * np.cos(t), design.r3)  # |dP/dtheta2| along the line
         n_line = int(np.ceil(2 * np.pi * speed / spacing)) + 2
         line = np.linspace(-np.pi, np.pi, n_line)
-        theta2.append(line)
+        theta2.append(wrap_angle(line))
         theta3.append(np.full(n_line, t))
         images.append(_image(design, line, theta3[-1]))
         branch.append(np.full(n_line, label))
@@ -298,7 +313,6 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
         return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
     theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
     rho, z = (np.concatenate(v) for v in zip(*images, strict=True))
-    theta2 = wrap_angle(theta2)
     steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
