@@ -243,15 +243,19 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, t):
     _quadratic(s, beta, near, t, 2)
     if abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) * (1.0 + m):
         return True
-    for k in range(4):
+    values, slopes = np.empty(4), np.empty(4)
+    for k in range(4):  # the residual check; cos and sin of each root computed once, for it and for Newton's step
         t[k] = phi + 2.0 * np.arctan(t[k] - shift)
-        if abs(_value(a0, a1, b1, a2, b2, t[k])) > CHECK_TOL * 16:
+        c, sn = np.cos(t[k]), np.sin(t[k])
+        c2, s2 = 2.0 * c * c - 1.0, 2.0 * sn * c
+        values[k] = a0 + a1 * c + b1 * sn + a2 * c2 + b2 * s2
+        slopes[k] = -a1 * sn + b1 * c - 2 * a2 * s2 + 2 * b2 * c2
+        if abs(values[k]) > CHECK_TOL * 16:
             return True
     for k in range(4):  # one guarded Newton step
         if np.isnan(t[k]):
             continue
-        value = _value(a0, a1, b1, a2, b2, t[k])
-        slope = _slope(a1, b1, a2, b2, t[k])
+        value, slope = values[k], slopes[k]
         step = value / slope if abs(slope) > 1e-300 else 0.0
         moved = t[k] - min(max(step, -1e-3), 1e-3)
         if abs(_value(a0, a1, b1, a2, b2, moved)) < abs(value):
@@ -444,10 +448,11 @@ def _grow1(a, size):
 
 @_jit
 def singular_refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels):
-    """singular._refine: every sample ``(theta3, theta2 (n, 2), rho, z)``, unsorted (the caller sorts by theta3).
+    """singular._refine: every sample ``(theta3, theta2 (n, 2), rho, z)``, sorted by theta3 (``t3_initial`` is).
 
-    The reference refines level by level; every interval is split on its two end samples alone, so refining each
-    one depth first (to depth ``max_levels``) yields the same samples."""
+    The reference refines level by level and sorts at the end; every interval is split on its two end samples
+    alone, so refining each one depth first (to depth ``max_levels``) yields the same samples, and visiting them in
+    order (left part, new node, right part) yields them sorted."""
     n0 = len(t3_initial)
     cap = max(4 * n0, 1024)
     t3 = np.empty(cap)
@@ -456,16 +461,26 @@ def singular_refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels):
         t3[k] = t3_initial[k]
         _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
     n = n0
-    stack_cap = max(2 * n0, 1024)
+    order = np.empty(cap, np.int64)
+    emitted = 0
+    # The stack holds intervals to refine (lo, hi, depth >= 0) and nodes to emit (node, -, -1), popped in order.
+    stack_cap = max(4 * n0, 1024)
     s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
     top = 0
+    s_lo[top], s_hi[top], s_depth[top] = n0 - 1, 0, -1
+    top += 1
     for k in range(n0 - 1, 0, -1):
         s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
-        top += 1
+        s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
+        top += 2
     half = spacing / 2
     while top > 0:
         top -= 1
         lo, hi, depth = s_lo[top], s_hi[top], s_depth[top]
+        if depth < 0:
+            order[emitted] = lo
+            emitted += 1
+            continue
         if depth >= max_levels:
             continue
         # _pair_checks
@@ -498,10 +513,10 @@ def singular_refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels):
         counts = 16 if turning else int(min(max(np.ceil(1.25 * size / spacing), 2.0), 256.0))
         if n + counts > cap:
             cap = max(2 * cap, n + counts)
-            t3 = _grow1(t3, cap)
+            t3, order = _grow1(t3, cap), _grow1(order, cap)
             t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
-        if top + counts > stack_cap:
-            stack_cap = max(2 * stack_cap, top + counts)
+        if top + 2 * counts > stack_cap:
+            stack_cap = max(2 * stack_cap, top + 2 * counts)
             s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
         a, b = t3[lo], t3[hi]
         first = n
@@ -509,13 +524,18 @@ def singular_refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels):
             t3[n] = a + (b - a) * (j / counts)
             _singular_sample(d2, d3, r2, r3, d4, small, t3[n], t2, rho, z, n)
             n += 1
-        previous = lo
-        for j in range(1, counts + 1):
-            node = first + j - 1 if j < counts else hi
-            s_lo[top], s_hi[top], s_depth[top] = previous, node, depth + 1
-            top += 1
-            previous = node
-    return t3[:n].copy(), t2[:n].copy(), rho[:n].copy(), z[:n].copy()
+        # [lo .. p1], p1, [p1 .. p2], ..., p_{c-1}, [p_{c-1} .. hi], pushed last first
+        right = hi
+        for j in range(counts - 1, 0, -1):
+            node = first + j - 1
+            s_lo[top], s_hi[top], s_depth[top] = node, right, depth + 1
+            s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = node, 0, -1
+            top += 2
+            right = node
+        s_lo[top], s_hi[top], s_depth[top] = lo, right, depth + 1
+        top += 1
+    order = order[:emitted]
+    return t3[order], t2[order], rho[order], z[order]
 
 
 @_jit

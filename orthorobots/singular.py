@@ -174,15 +174,12 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
     turning point is cut into 16 (the branches meet with a square-root behaviour, so locating it takes several
     levels).  Only the intervals that still fail
     are examined again, and the samples are sorted once at the end.  The compiled engine refines each interval depth
-    first (the same samples: an interval's split depends on its two end samples only).
+    first and in order (the same samples, sorted: an interval's split depends on its two end samples only).
     """
     compiled = kernels()
     if compiled is not None:
-        t3, t2, rho, z = compiled.singular_refine(*design.as_tuple(), 1e-14 * design.length_scale ** 2,
-                                                  np.ascontiguousarray(t3, dtype=float), float(spacing),
-                                                  int(max_levels))
-        order = np.argsort(t3, kind="stable")
-        return t3[order], t2[order], rho[order], z[order]
+        return compiled.singular_refine(*design.as_tuple(), 1e-14 * design.length_scale ** 2,
+                                        np.ascontiguousarray(t3, dtype=float), float(spacing), int(max_levels))
     t2, rho, z = _sample(design, t3)
     found = [(t3, t2, rho, z)]
     nodes = (t3, t2, rho, z)  # a chain of samples; its pending intervals are the consecutive pairs
