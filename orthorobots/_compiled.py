@@ -17,10 +17,12 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["chessboard_distance", "pattern_search", "section_conditioning", "singular_branches", "singular_refine"]
+__all__ = ["chessboard_distance", "pattern_search", "section_best", "section_conditioning", "singular_branches", "singular_refine"]
 
 #: numpy's floating-point error model (a division by zero gives inf or NaN, as in the reference), no fast-math.
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: The same, inlined into its callers (the per-point solvers: a call per point is measurable).
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # -- square search -------------------------------------------------------------------------------------------------
@@ -322,6 +324,74 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
     return np.sqrt(lam3) / top if top > 0 else 0.0
 
 
+@_inline
+def _point(d2, d3, r2, r3, d4, scale, rr, zz, probes, probe_c, probe_s, phases, angles, roots, slot_t3, slot_x,
+           t2_out, t3_out, k_out, i):
+    """ik.section_conditioning at one point into row ``i`` of ``t2_out, t3_out, k_out`` (valid solutions first;
+    the angles only when ``angles``): the number of solutions, or -1 when the reference must solve the point."""
+    k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
+    if d2 == 0.0:
+        bad = _roots(k0, -2 * d4 * d3, -2 * d4 * r2, 0.0, 0.0, probes, probe_c, probe_s, phases, roots)
+    else:
+        bad = _roots(k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3
+                                                                                  - zz * zz),
+                     -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4,
+                     -4 * k0 * d4 * r2,
+                     2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4,
+                     4 * d4 * d4 * d3 * r2, probes, probe_c, probe_s, phases, roots)
+    if bad:
+        return -1
+    if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
+        for k in range(2):
+            u = d3 + d4 * np.cos(roots[k])
+            radicand = u * u + r3 * r3 - zz * zz
+            root = np.sqrt(max(radicand, 0.0)) if radicand >= -1e-12 * scale * scale else np.nan
+            slot_t3[k], slot_t3[k + 2] = roots[k], roots[k]
+            slot_x[k], slot_x[k + 2] = root, -root
+    else:
+        for k in range(4):
+            slot_t3[k] = roots[k]
+    fk_tol = FK_TOL * max(scale, 1.0)
+    m = 0
+    for k in range(4):
+        t3 = slot_t3[k]
+        if not np.isfinite(t3):  # an empty slot: not a solution
+            continue
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        if d2 == 0.0:
+            big_x = slot_x[k]
+        else:
+            big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
+        norm = u * u + r3 * r3
+        good = norm > 1e-24 * scale * scale
+        safe = norm if good else 1.0
+        c2 = (u * big_x + r3 * zz) / safe
+        s2 = (r3 * big_x - u * zz) / safe
+        # theta2 = arctan2(s2, c2) is finite exactly when neither is NaN (the reference's validity test)
+        if not good or np.isnan(c2) or np.isnan(s2):
+            continue
+        t2 = np.arctan2(s2, c2) if angles else 0.0
+        length = np.sqrt(c2 * c2 + s2 * s2)
+        if not length > 0:
+            length = 1.0
+        c2, s2 = c2 / length, s2 / length
+        x = d2 + c2 * u + r3 * s2
+        y = r2 + d4 * s3
+        zc = r3 * c2 - s2 * u
+        dr, dz = np.sqrt(x * x + y * y) - rr, zc - zz
+        miss = np.sqrt(dr * dr + dz * dz)
+        if not miss <= fk_tol:
+            continue
+        det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
+        if angles:
+            t2_out[i, m], t3_out[i, m] = t2, t3
+        k_out[i, m] = _inverse_condition(x * x + y * y, u * u + r3 * r3, d4 * d4, -y * zz, d4 * (y * c2 * s3 + x * c3),
+                                      -d4 * r3 * s3, det)
+        m += 1
+    return m
+
+
 @_jit
 def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases):
     """ik.section_conditioning of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``, about 1) at
@@ -331,66 +401,43 @@ def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pro
     out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
     count = np.zeros(n, dtype=np.int64)
     bad = np.zeros(n, dtype=np.bool_)
-    roots = np.empty(4)
-    slot_t3, slot_x = np.empty(4), np.empty(4)
-    fk_tol = FK_TOL * max(scale, 1.0)
+    roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
     for i in range(n):
-        rr, zz = rho[i], z[i]
-        k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-        if d2 == 0.0:
-            g = (k0, -2 * d4 * d3, -2 * d4 * r2, 0.0, 0.0)
+        m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, True, roots, slot_t3,
+                   slot_x, out_t2, out_t3, out_k, i)
+        if m < 0:
+            bad[i] = True
         else:
-            g = (k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3 - zz * zz),
-                 -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4,
-                 -4 * k0 * d4 * r2,
-                 2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4,
-                 4 * d4 * d4 * d3 * r2)
-        if _roots(g[0], g[1], g[2], g[3], g[4], probes, probe_c, probe_s, phases, roots):
+            count[i] = m
+    return out_t2, out_t3, out_k, count, bad
+
+
+@_jit
+def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases):
+    """The largest and smallest ``k^-1`` over each point's solutions (0 where there is none) and their number:
+    ``best, worst, count, bad`` (see :func:`section_conditioning`), without the joint angles."""
+    n = len(rho)
+    best, worst = np.zeros(n), np.zeros(n)
+    count = np.zeros(n, dtype=np.int64)
+    bad = np.zeros(n, dtype=np.bool_)
+    roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
+    scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
+    for i in range(n):
+        m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, False, roots, slot_t3,
+                   slot_x, scratch, scratch, k_row, 0)
+        if m < 0:
             bad[i] = True
             continue
-        if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
-            for k in range(2):
-                u = d3 + d4 * np.cos(roots[k])
-                radicand = u * u + r3 * r3 - zz * zz
-                root = np.sqrt(max(radicand, 0.0)) if radicand >= -1e-12 * scale * scale else np.nan
-                slot_t3[k], slot_t3[k + 2] = roots[k], roots[k]
-                slot_x[k], slot_x[k + 2] = root, -root
-        else:
-            for k in range(4):
-                slot_t3[k] = roots[k]
-        m = 0
-        for k in range(4):
-            t3 = slot_t3[k]
-            c3, s3 = np.cos(t3), np.sin(t3)
-            u = d3 + d4 * c3
-            if d2 == 0.0:
-                big_x = slot_x[k]
-            else:
-                big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
-            norm = u * u + r3 * r3
-            good = norm > 1e-24 * scale * scale
-            safe = norm if good else 1.0
-            c2 = (u * big_x + r3 * zz) / safe
-            s2 = (r3 * big_x - u * zz) / safe
-            t2 = np.arctan2(s2, c2) if good else np.nan
-            length = np.sqrt(c2 * c2 + s2 * s2)
-            if not length > 0:
-                length = 1.0
-            c2, s2 = c2 / length, s2 / length
-            x = d2 + c2 * u + r3 * s2
-            y = r2 + d4 * s3
-            zc = r3 * c2 - s2 * u
-            dr, dz = np.sqrt(x * x + y * y) - rr, zc - zz
-            miss = np.sqrt(dr * dr + dz * dz)
-            if not (np.isfinite(t2) and np.isfinite(t3) and miss <= fk_tol):
-                continue
-            det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
-            out_t2[i, m], out_t3[i, m] = t2, t3
-            out_k[i, m] = _inverse_condition(x * x + y * y, u * u + r3 * r3, d4 * d4, -y * zz,
-                                             d4 * (y * c2 * s3 + x * c3), -d4 * r3 * s3, det)
-            m += 1
         count[i] = m
-    return out_t2, out_t3, out_k, count, bad
+        if m:  # np.fmax / np.fmin over the solutions: NaN values are skipped unless all are NaN
+            hi, lo = np.nan, np.nan
+            for k in range(m):
+                v = k_row[0, k]
+                if not np.isnan(v):
+                    hi = v if np.isnan(hi) or v > hi else hi
+                    lo = v if np.isnan(lo) or v < lo else lo
+            best[i], worst[i] = hi, lo
+    return best, worst, count, bad
 
 
 # -- singular curves (orthorobots.singular._refine, depth first) ---------------------------------------------------

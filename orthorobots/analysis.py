@@ -307,7 +307,7 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
     only, and may not: see the README's differences from the paper); eta and ``a_regular / rho_max`` are in ``[0, 1]``.
     ``unit_workspace`` is ``result.workspace.normalized()`` when the caller has it.
     """
-    from .section import point_conditioning
+    from .section import point_extremes
 
     height = result.z_max - result.z_min
     slack = 1e-9 * result.rho_max
@@ -325,10 +325,10 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
         if unit_workspace is None:
             unit_workspace = result.workspace.normalized()
         unit = result.workspace.length_scale
-        cond = point_conditioning(unit_workspace, [c[0] / unit for _, c in centres], [c[1] / unit for _, c in centres])
-        best = cond.best
+        best, _, count = point_extremes(unit_workspace, [c[0] / unit for _, c in centres],
+                                        [c[1] / unit for _, c in centres])
         for k, (name, center) in enumerate(centres):
-            if cond.count[k] == 0:
+            if count[k] == 0:
                 raise InvariantError(f"{name} centre {center} is not reachable")
             if name == "rdw" and result.method == "global" and not best[k] > result.kmin:
                 raise InvariantError(f"RDW centre has k^-1 = {best[k]:.6g} <= kmin = {result.kmin:g}")

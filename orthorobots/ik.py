@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._rows import row_count, valid_first
+from ._rows import row_count, row_nanmax, row_nanmin, valid_first
 from .design import Design
 from .engine import kernels
 from .kinematics import planar_position
 from .trigpoly import _PROBES, trig_roots
 
-__all__ = ["inverse_kinematics", "section_conditioning", "section_ik", "theta3_polynomial"]
+__all__ = ["inverse_kinematics", "section_best", "section_conditioning", "section_ik", "theta3_polynomial"]
 
 #: Tolerance of the forward-kinematics check, relative to the design's length scale.
 FK_TOL = 1e-9
@@ -192,6 +192,31 @@ def _reference_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
                                   d4 * (y * c2 * s3 + x * c3), -d4 * r3 * s3, det)
     t2, t3, kinv = valid_first(sol["valid"], sol["t2"], sol["t3"], kinv)
     return t2, t3, kinv, row_count(sol["valid"])
+
+
+def section_best(design: Design, rho, z):
+    """The largest and smallest ``k^-1`` over each point's IK solutions (0 where there is none) and their number:
+    the reductions of :func:`section_conditioning` without the joint angles (the compiled engine skips them).
+
+    Returns
+    -------
+    best, worst : numpy.ndarray, shape (n,)
+    count : numpy.ndarray of int, shape (n,)
+    """
+    design, rho, z = _unit(design, rho, z)
+    compiled = kernels()
+    if compiled is not None and len(rho):
+        rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
+        best, worst, count, bad = compiled.section_best(*design.as_tuple(), float(design.length_scale), rho, z,
+                                                        _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES)
+        if bad.any():
+            _, _, kinv, n = _reference_conditioning(design, rho[bad], z[bad])
+            best[bad] = np.where(n > 0, row_nanmax(kinv), 0.0)
+            worst[bad] = np.where(n > 0, row_nanmin(kinv), 0.0)
+            count[bad] = n
+        return best, worst, count
+    _, _, kinv, count = _reference_conditioning(design, rho, z)
+    return np.where(count > 0, row_nanmax(kinv), 0.0), np.where(count > 0, row_nanmin(kinv), 0.0), count
 
 
 def inverse_kinematics(design: Design, points):

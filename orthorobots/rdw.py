@@ -22,7 +22,7 @@ from __future__ import annotations
 import contourpy
 import numpy as np
 
-from .section import HalfSection, point_conditioning
+from .section import HalfSection, point_conditioning, point_extremes
 from .singular import SingularCurves
 from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search, pattern_search_many
 
@@ -244,7 +244,7 @@ def rdw_paper(workspace, regular: Square, kmin: float, scan: int) -> Square:
         return EMPTY
     eps = regular.edge / scan
     points = regular.samples(scan + 1)
-    good = point_conditioning(workspace, points[:, 0], points[:, 1]).best > kmin
+    good = point_extremes(workspace, points[:, 0], points[:, 1])[0] > kmin
     bad = Obstacles(points[~good], wall=False)
     middle = np.asarray(regular.center)
 
@@ -284,7 +284,7 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     """
     if score is None:
         def score(rho, z):
-            return point_conditioning(workspace, rho, z).best
+            return point_extremes(workspace, rho, z)[0]
 
     if square.edge <= 0:
         return square

@@ -15,7 +15,7 @@ from ._rows import row_nanmax, row_nanmin
 from .conditioning import inverse_condition
 from .design import Design
 
-__all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "reach"]
+__all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "point_extremes", "reach"]
 
 
 def reach(design: Design) -> tuple[float, float]:
@@ -116,6 +116,24 @@ def point_conditioning(workspace, rho, z) -> PointConditioning:
     return PointConditioning(count=count, kinv=kinv, theta2=t2, theta3=t3)
 
 
+def point_extremes(workspace, rho, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(best, worst, count)``: :attr:`PointConditioning.best`, :attr:`PointConditioning.worst` and the number of
+    solutions of each point, without the joint angles when the workspace has a one-pass route for them (a
+    ``section_best`` attribute that is not None: the closed-form DH backend)."""
+    rho = np.ravel(np.asarray(rho, dtype=float))
+    z = np.ravel(np.asarray(z, dtype=float))
+    direct = getattr(workspace, "section_best", None)
+    if direct is None:
+        cond = point_conditioning(workspace, rho, z)
+        return cond.best, cond.worst, cond.count
+    parts = [direct(rho[start:start + FUSED_CHUNK], z[start:start + FUSED_CHUNK])
+             for start in range(0, max(len(rho), 1), FUSED_CHUNK)]
+    if len(parts) == 1:
+        return parts[0]
+    best, worst, count = (np.concatenate(p) for p in zip(*parts, strict=True))
+    return best, worst, count
+
+
 @dataclass(frozen=True)
 class HalfSection:
     """The half-section sampled on a square grid.
@@ -198,10 +216,14 @@ def half_section(workspace, resolution: int = 64, keep_solutions: bool = False) 
     else:
         z = np.arange(int(np.floor(z_min / h)), int(np.ceil(z_max / h)) + 1) * h
     rr, zz = np.meshgrid(rho, z)
-    cond = point_conditioning(workspace, rr, zz)
     shape = rr.shape
-    best, worst = cond.best.reshape(shape), cond.worst.reshape(shape)
-    count = cond.count.reshape(shape)
+    if keep_solutions:
+        cond = point_conditioning(workspace, rr, zz)
+        best, worst, count = cond.best, cond.worst, cond.count
+    else:
+        cond = None
+        best, worst, count = point_extremes(workspace, rr, zz)
+    best, worst, count = best.reshape(shape), worst.reshape(shape), count.reshape(shape)
     return HalfSection(design=workspace.design, rho=rho, z=z, spacing=h, count=count, kinv=best,
                        kinv_spread=np.where(count > 0, best - worst, 0.0), rho_max=rho_max,
-                       z_max=max(abs(z_min), abs(z_max)), z_min=z_min, solutions=cond if keep_solutions else None)
+                       z_max=max(abs(z_min), abs(z_max)), z_min=z_min, solutions=cond)

@@ -96,6 +96,9 @@ class DHWorkspace:
         #: IK and ``k^-1`` of every solution in one pass, ``(theta2, theta3, kinv, count)``, for the closed-form
         #: backend (:func:`orthorobots.ik.section_conditioning`); None for Pinocchio's Jacobians.
         self.section_conditioning = self._fused if backend == "closed-form" else None
+        #: The best and worst ``k^-1`` and the number of solutions of each point, ``(best, worst, count)``, in one
+        #: pass for the closed-form backend (:func:`orthorobots.ik.section_best`); None otherwise.
+        self.section_best = self._best if backend == "closed-form" else None
         lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
         if design.type:
             self.label = f"type {design.type}: {lengths}"
@@ -146,6 +149,11 @@ class DHWorkspace:
         from .ik import section_conditioning
 
         return section_conditioning(self.design, rho, z)
+
+    def _best(self, rho, z):
+        from .ik import section_best
+
+        return section_best(self.design, rho, z)
 
     def singular_curves(self, spacing: float):
         from .singular import singular_curves
