@@ -6,9 +6,11 @@ Bad values give a one-line message on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -477,6 +479,9 @@ class _CommandParser(argparse.ArgumentParser):
         add_options, self._add_options = self._add_options, None
         if add_options is not None:
             add_options(self)
+            self.add_argument("--engine", choices=("auto", "numpy", "numba"), default=None,
+                              help="hot loops in numpy or compiled by numba (default auto: numba for sweeps and "
+                                   "searches, numpy for one design; or $ORTHOROBOTS_ENGINE)")
 
     def parse_known_args(self, args=None, namespace=None):
         self._populate()
@@ -859,12 +864,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _engine(name: str | None):
+    """Run a command with ``--engine`` (also in its worker processes, through ``ORTHOROBOTS_ENGINE``)."""
+    from . import engine
+
+    if name is None:
+        engine.requested()  # a bad ORTHOROBOTS_ENGINE is an error of its own
+        yield
+        return
+    engine.resolve(name)
+    previous = os.environ.get("ORTHOROBOTS_ENGINE")
+    os.environ["ORTHOROBOTS_ENGINE"] = name
+    try:
+        with engine.use(name):
+            yield
+    finally:
+        if previous is None:
+            os.environ.pop("ORTHOROBOTS_ENGINE", None)
+        else:
+            os.environ["ORTHOROBOTS_ENGINE"] = previous
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``orthorobots`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args, args.parser) or 0)
+        with _engine(getattr(args, "engine", None)):
+            return int(args.func(args, args.parser) or 0)
     except InvariantError as error:
         print(f"orthorobots {args.command}: internal check failed (please report): {error}", file=sys.stderr)
         return 1

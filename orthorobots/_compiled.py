@@ -17,7 +17,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["chessboard_distance", "pattern_search", "section_best", "section_conditioning", "singular_branches", "singular_refine"]
+__all__ = ["chessboard_distance", "pattern_search", "section_best", "section_conditioning", "singular_branches",
+           "singular_refine"]
 
 #: numpy's floating-point error model (a division by zero gives inf or NaN, as in the reference), no fast-math.
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -75,13 +76,13 @@ def pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directio
                 have_window = True
             m_loc = _cut(win_r, win_z, m_win, cr, cz, value - 1e-12, value + 3.5 * step, loc_r, loc_z)
             have_local = True
-        best_k, best_v, best_r, best_z = 0, -np.inf, 0.0, 0.0
+        best_v, best_r, best_z = -np.inf, 0.0, 0.0
         for k in range(k_dir):
             qr = cr + step * directions[k, 0]
             qz = cz + step * directions[k, 1]
             v = _distance(loc_r, loc_z, m_loc, qr, qz, wall)
-            if v > best_v or k == 0:
-                best_k, best_v, best_r, best_z = k, v, qr, qz
+            if v > best_v or k == 0:  # the first of equal maxima, as np.argmax
+                best_v, best_r, best_z = v, qr, qz
         if best_v > value and step < value:
             cr, cz, value = best_r, best_z, best_v
         else:

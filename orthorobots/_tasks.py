@@ -92,18 +92,30 @@ def _watch_parent(client: int) -> None:
 
 
 def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: dict, evaluate: Callable,
-             client: int | None = None) -> dict:
+             engine: str = "auto", client: int | None = None) -> dict:
     """Compute the pending designs of the store ``chunks`` and write each chunk when it is done; return a summary.
 
     Runs in a worker (a loky process or a Dask worker) or, for one local worker, in the sweep's own process.  The
     summary holds numbers only: ``chunks``, ``done`` and ``failed`` (designs computed here), ``pid``, ``start`` and
     ``stop`` (``time.monotonic()`` of this process, comparable between processes of one Linux machine), and
     ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and in store reads and writes).  ``client``
-    (the pid of the sweep's process) starts :func:`_watch_parent` in local worker processes.
+    (the pid of the sweep's process) starts :func:`_watch_parent` in local worker processes.  The designs are
+    analysed as a batch with ``engine`` (:mod:`orthorobots.engine`: ``"auto"`` is the compiled one when numba is
+    installed).
     """
+    from . import engine as engines
+
     start = time.monotonic()
     if client is not None:
         _watch_parent(client)
+    with engines.use(engine), engines.batch():
+        summary = _run_chunks(path, chunks, sp, options, evaluate)
+    stop = time.monotonic()
+    return {"chunks": list(chunks), "pid": os.getpid(), "start": start, "stop": stop, **summary,
+            "store_seconds": stop - start - summary["evaluate_seconds"]}
+
+
+def _run_chunks(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
     done = failed = 0
     in_evaluate = 0.0
     store = SweepStore.open(path, writable=True, check=False)  # the client checked it
@@ -127,9 +139,7 @@ def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: di
         in_evaluate += time.monotonic() - before
         if len(pending):
             store.write_chunk(k, values)
-    stop = time.monotonic()
-    return {"chunks": list(chunks), "done": done, "failed": failed, "pid": os.getpid(), "start": start,
-            "stop": stop, "evaluate_seconds": in_evaluate, "store_seconds": stop - start - in_evaluate}
+    return {"done": done, "failed": failed, "evaluate_seconds": in_evaluate}
 
 
 #: Thread-pool variables of numerical libraries, limited in local worker processes (as joblib does) so that

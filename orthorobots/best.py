@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ._evalcache import EvaluationCache
+from .engine import batched
 from .exceptions import InvalidParameter, OrthorobotsError
 from .families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
 
@@ -119,6 +120,7 @@ def _point_key(family: Family, log_ratios) -> str:
     return family.name + "|" + ",".join(f"{float(v):.12g}" for v in log_ratios)
 
 
+@batched
 def evaluate_point(family: Family, log_ratios, options: SearchOptions) -> dict:
     """Analyse one point of a family's search space (``log10`` ratios): eta, both postures' inputs, topology.
 

@@ -20,12 +20,13 @@ whole process, and :func:`use` for a block.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from .exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "batch", "current", "kernels", "resolve", "use"]
+__all__ = ["ENGINES", "available", "batch", "batched", "current", "kernels", "requested", "resolve", "use"]
 
 ENGINES = ("auto", "numpy", "numba")
 #: The engine chosen by :func:`use` (None: the environment's or "auto").
@@ -45,7 +46,10 @@ def requested() -> str:
     """The engine asked for: :func:`use`'s, else ``ORTHOROBOTS_ENGINE``, else ``"auto"``."""
     if _chosen is not None:
         return _chosen
-    return _check(os.environ.get("ORTHOROBOTS_ENGINE", "auto").strip() or "auto")
+    name = os.environ.get("ORTHOROBOTS_ENGINE", "auto").strip() or "auto"
+    if name not in ENGINES:
+        raise InvalidParameter("ORTHOROBOTS_ENGINE", name, f"one of {', '.join(ENGINES)} (or unset)")
+    return name
 
 
 def available() -> bool:
@@ -109,3 +113,15 @@ def batch() -> Iterator[str]:
         yield current()
     finally:
         _batch = previous
+
+
+def batched(function: Callable) -> Callable:
+    """Decorator: run ``function`` inside :func:`batch` (for the per-design functions that workers of a search call;
+    in a worker process the engine asked for is ``ORTHOROBOTS_ENGINE``, which the CLI's ``--engine`` sets)."""
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        with batch():
+            return function(*args, **kwargs)
+
+    return wrapper

@@ -22,7 +22,7 @@ from __future__ import annotations
 import contourpy
 import numpy as np
 
-from .section import HalfSection, point_conditioning, point_extremes
+from .section import HalfSection, point_extremes
 from .singular import SingularCurves
 from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search, pattern_search_many
 

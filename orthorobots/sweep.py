@@ -321,7 +321,7 @@ def _open_or_create(path: Path, sp: ParameterSpace, options: dict, provenance: d
 
 def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, scheduler: str | None = None,
               progress: bool = True, chunk: int | None = None, evaluate: Callable = evaluate_design,
-              optimize: bool | dict = False, processes: bool | None = None) -> SweepResult:
+              optimize: bool | dict = False, processes: bool | None = None, engine: str | None = None) -> SweepResult:
     """Evaluate every pending point of a sweep; each task writes its chunk of the store at ``out``.
 
     Parameters
@@ -363,13 +363,18 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
     OrthorobotsError
         Another sweep holds the store's lock.
     """
+    from . import engine as engines
+
+    engine = engines.requested() if engine is None else engine
+    with engines.batch():
+        engines.resolve(engine)  # an unknown name, or numba when it is not installed: InvalidParameter
     sp = space(options["type"])
     workers = check_resources(options, jobs, scheduler)
     provenance = _provenance(sp, options, evaluate)
     if out is None:
         with tempfile.TemporaryDirectory(prefix="orthorobots-sweep-") as tmp:
             result = run_sweep(options, Path(tmp) / "sweep.zarr", jobs, scheduler, progress, chunk, evaluate,
-                               optimize, processes)
+                               optimize, processes, engine)
             result.data  # noqa: B018 - read into memory before the store goes
             result.path = None
             return result
@@ -386,18 +391,19 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
         tasks = []
         if len(chunks):
             tasks = _compute(store, chunks, len(pending), sp, options, evaluate, workers, scheduler, progress,
-                             workers > 1 if processes is None else bool(processes))
+                             workers > 1 if processes is None else bool(processes), engine)
         result = SweepResult(space=sp, path=path, provenance=store.provenance,
                              computed=sum(t["done"] + t["failed"] for t in tasks),
                              writers=frozenset(t["pid"] for t in tasks), tasks=tuple(tasks))
         if optimize:
-            _optimize(result, store, optimize if isinstance(optimize, dict) else {}, workers)
+            with engines.use(engine), engines.batch():
+                _optimize(result, store, optimize if isinstance(optimize, dict) else {}, workers)
         return result
 
 
 def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, sp: ParameterSpace, options: dict,
              evaluate: Callable, workers: int, scheduler: str | None, progress: bool,
-             processes: bool) -> list[dict]:
+             processes: bool, engine: str) -> list[dict]:
     """Run the tasks of the pending ``chunks`` (planned by :func:`~orthorobots._tasks.plan_tasks`); return their
     summaries."""
     from tqdm.auto import tqdm
@@ -412,14 +418,14 @@ def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, sp: Paramete
 
             client = stack.enter_context(connect(scheduler))
             tasks = plan_tasks(chunks, total_threads(client), store.chunk)
-            results = map_unordered(client, run_task, [(path, t, sp, options, evaluate) for t in tasks])
+            results = map_unordered(client, run_task, [(path, t, sp, options, evaluate, engine) for t in tasks])
         elif processes:
             tasks = plan_tasks(chunks, workers, store.chunk)
-            results = map_local(run_task, [(path, t, sp, options, evaluate) for t in tasks],
+            results = map_local(run_task, [(path, t, sp, options, evaluate, engine) for t in tasks],
                                 min(workers, len(tasks)), available_cores())
         else:
             tasks = plan_tasks(chunks, 1, store.chunk)
-            results = (run_task(path, t, sp, options, evaluate) for t in tasks)
+            results = (run_task(path, t, sp, options, evaluate, engine) for t in tasks)
         for summary in results:
             summaries.append(summary)
             bar.update(summary["done"] + summary["failed"])

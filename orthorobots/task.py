@@ -20,6 +20,7 @@ import numpy as np
 
 from .containment import DEFAULT_KINV_MARGIN, ShapeProbe, Task, dense_check, smallest_scale
 from .containment import growth as rectangle_growth
+from .engine import batched
 from .exceptions import InvalidParameter
 from .families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
 
@@ -29,6 +30,7 @@ __all__ = ["Task", "TaskDesign", "TaskResult", "design_for_task"]
 def _finite(x) -> bool:
     return isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool) and math.isfinite(x)
 
+@batched
 def _shape_value(family: Family, log_ratios, task: Task, kmin: float, posture: str, kinv_margin: float) -> dict:
     """One shape of the outer search: the reach of its smallest containing design, or its nearest miss."""
     ratios = [float(10.0 ** v) for v in log_ratios]
