@@ -98,7 +98,8 @@ def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: di
     Runs in a worker (a loky process or a Dask worker) or, for one local worker, in the sweep's own process.  The
     summary holds numbers only: ``chunks``, ``done`` and ``failed`` (designs computed here), ``pid``, ``start`` and
     ``stop`` (``time.monotonic()`` of this process, comparable between processes of one Linux machine), and
-    ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and in store reads and writes).  ``client``
+    ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and in store reads and writes), and ``engine``
+    (the engine that ran).  ``client``
     (the pid of the sweep's process) starts :func:`_watch_parent` in local worker processes.  The designs are
     analysed as a batch with ``engine`` (:mod:`orthorobots.engine`: ``"auto"`` is the compiled one when numba is
     installed).
@@ -108,11 +109,11 @@ def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: di
     start = time.monotonic()
     if client is not None:
         _watch_parent(client)
-    with engines.use(engine), engines.batch():
+    with engines.use(engine), engines.batch() as ran:
         summary = _run_chunks(path, chunks, sp, options, evaluate)
     stop = time.monotonic()
     return {"chunks": list(chunks), "pid": os.getpid(), "start": start, "stop": stop, **summary,
-            "store_seconds": stop - start - summary["evaluate_seconds"]}
+            "store_seconds": stop - start - summary["evaluate_seconds"], "engine": ran}
 
 
 def _run_chunks(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:

@@ -10,6 +10,7 @@ from scipy.optimize import differential_evolution
 
 from .analysis import Analysis, analyze
 from .certificate import Certificate, certify
+from .engine import batched
 from .space import ParameterSpace
 
 __all__ = ["BestDesign", "best_design"]
@@ -69,6 +70,7 @@ class _Objective:
             return radius * math.cos(v[0]), radius * math.sin(v[0])
         return float(v[0]), float(v[1])
 
+    @batched
     def __call__(self, v) -> float:
         x, y = self.point(v)
         if not bool(self.sp.allowed(x, y)):

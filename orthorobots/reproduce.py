@@ -9,6 +9,7 @@ from . import __version__
 from .analysis import analyze
 from .certificate import certify
 from .design import PRESETS
+from .engine import batched
 from .figures_common import PAPER_CLAIMS
 from .optimize import BestDesign, best_design
 from .plotting import plot_fig12, plot_map, plot_section, save_figure
@@ -44,6 +45,7 @@ def _fmt_point(sp, point) -> str:
     return text + f" ({sp.axes[0]}/{sp.axes[1]} = {x / y:.3f})"
 
 
+@batched
 def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int = 64, jobs: int = -1,
               progress: bool = True, scenes: bool = True, optimizer_iterations: int = 30) -> Path:
     """Regenerate the paper's Figures 4-12 and write ``out/report.md``.

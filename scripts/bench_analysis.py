@@ -5,8 +5,10 @@ runs in its own fresh Python process with one BLAS thread (one core): the previo
 ``--previous`` (default: the commit before the speed work of issue 11) unpacked into a temporary folder, this one
 from the working tree.  The two processes run one after the other twice, alternating, and every figure is the best
 of the medians, so that a load change during the run does not favour one side.  Every figure is also printed as a
-ratio: the previous implementation against this one, and the other configurations of this implementation (the
-Pinocchio backend, the paper's method, a 4x finer grid) against its global closed-form analysis.
+ratio: the previous implementation against this one, and the other configurations of this implementation (its
+numpy engine, the Pinocchio backend, the paper's method, a 4x finer grid) against its global closed-form analysis.
+"This" is the compiled engine (numba), the one sweeps and design searches use; "numpy engine" is the same analysis
+with the numpy reference, the one a single ``orthorobots analyze`` uses.
 
 Usage::
 
@@ -32,21 +34,28 @@ PREVIOUS = "044bbf7"
 
 #: Run inside each implementation's process: times every (design, configuration) and prints JSON.
 WORKER = r"""
-import json, statistics, sys, time
+import contextlib, json, statistics, sys, time
 from orthorobots.analysis import analyze
 from orthorobots.design import Design
+try:
+    from orthorobots import engine
+except ImportError:  # an implementation before the engines: numpy only
+    engine = None
 job = json.load(sys.stdin)
 out = []
 for d in job["designs"]:
     design = Design(**d)
     row = []
     for options in job["configs"]:
-        analyze(design, **options)  # warm-up
-        times, eta = [], 0.0
-        for _ in range(job["repeat"]):
-            start = time.perf_counter()
-            eta = analyze(design, **options).eta
-            times.append(time.perf_counter() - start)
+        options = dict(options)
+        name = options.pop("engine", None)
+        with engine.use(name) if engine and name else contextlib.nullcontext():
+            analyze(design, **options)  # warm-up (and, the first time, the kernels' compilation or cache load)
+            times, eta = [], 0.0
+            for _ in range(job["repeat"]):
+                start = time.perf_counter()
+                eta = analyze(design, **options).eta
+                times.append(time.perf_counter() - start)
         row.append({"time": statistics.median(times), "eta": eta})
     out.append(row)
 print(json.dumps(out))
@@ -117,14 +126,16 @@ def main() -> None:
     repeat = 1 if args.check else args.repeat
     res = DEFAULT_RESOLUTION
     base = {"method": "global", "backend": "closed-form", "resolution": res}
+    compiled = {**base, "engine": "numba"}
     configs = [
-        ("global, closed-form", base),
-        ("global, pinocchio", {**base, "backend": "pinocchio"}),
-        ("paper, closed-form", {**base, "method": "paper"}),
-        (f"global, closed-form, 4x finer ({4 * res})", {**base, "resolution": 4 * res}),
+        ("global, closed-form", compiled),
+        ("numpy engine", {**base, "engine": "numpy"}),
+        ("global, pinocchio", {**compiled, "backend": "pinocchio"}),
+        ("paper, closed-form", {**compiled, "method": "paper"}),
+        (f"global, closed-form, 4x finer ({4 * res})", {**compiled, "resolution": 4 * res}),
     ]
     if args.check:
-        configs = configs[:2]
+        configs = configs[:3]
     names, values = list(designs), list(designs.values())
     with tempfile.TemporaryDirectory() as tmp:
         old_source = previous_tree(args.previous, Path(tmp))

@@ -15,11 +15,11 @@ import pytest
 #: Never imported by ``import orthorobots.__main__``, by building the command line's parsers or by the analysis
 #: module: each costs from tens of milliseconds (joblib) to a third of a second (scipy.optimize, yourdfpy) at start-up.
 HEAVY = ("pinocchio", "matplotlib", "zarr", "dask", "joblib", "meshcat", "yourdfpy", "trimesh", "scipy.optimize",
-         "scipy.spatial", "scipy.ndimage", "tqdm", "filelock", "psutil")
+         "scipy.spatial", "scipy.ndimage", "tqdm", "filelock", "psutil", "numba", "llvmlite")
 #: Never imported by ``orthorobots analyze --backend closed-form``, the analysis included (its reach, square search
 #: and aspects are numpy: scipy alone would cost a third of a second).
 NOT_FOR_CLOSED_FORM = ("pinocchio", "matplotlib", "zarr", "dask", "joblib", "meshcat", "yourdfpy", "trimesh", "tqdm",
-                       "filelock", "scipy")
+                       "filelock", "scipy", "numba", "llvmlite")
 _MARK = "MODULES:"
 
 
@@ -74,3 +74,11 @@ def test_analyze_default_backend_does_import_pinocchio():
     """The check above sees a lazy import: the default backend is Pinocchio, and that run does import it."""
     modules = modules_after(run_cli("analyze", "--r2", "1", "--d4", "1.5", "--resolution", "16"))
     assert among(modules, ("pinocchio", "matplotlib", "zarr")) == ["pinocchio"]
+
+
+def test_analyze_with_the_compiled_engine_does_import_numba():
+    """One design runs in numpy by default (loading the compiled kernels costs more than the analysis); asked for,
+    the compiled engine is what runs, and the check above would see it."""
+    modules = modules_after(run_cli("analyze", "--r2", "1", "--d4", "1.5", "--resolution", "16",
+                                    "--backend", "closed-form", "--engine", "numba"))
+    assert "numba" in among(modules, ("numba", "pinocchio"))

@@ -1,0 +1,213 @@
+"""The compiled engine (numba kernels) against the numpy reference, and how the engine is chosen.
+
+Square searches and the chessboard distance only compare and subtract: the kernels must give exactly the
+reference's numbers.  The IK and ``k^-1`` kernels evaluate the same closed forms per point (libm's functions
+instead of numpy's): the same solutions to 1e-11.  The analyses of the presets and of seeded random designs must
+agree to 1e-9 of the reach (they agree exactly on this machine).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from orthorobots import _compiled, engine, ik
+from orthorobots.analysis import analyze
+from orthorobots.design import PRESETS, Design
+from orthorobots.exceptions import InvalidParameter
+from orthorobots.singular import singular_curves
+from orthorobots.squares import Obstacles, chessboard_distance, pattern_search, pattern_search_many
+
+from .conftest import designs
+
+#: Seeded general designs (every length non-zero), as in scripts/bench_analysis.py.
+_RNG = np.random.default_rng(2026)
+RANDOM = [Design(**dict(zip(("d2", "d3", "r2", "r3"), _RNG.uniform(0.1, 2.0, 4).tolist(), strict=True)),
+                 d4=float(_RNG.uniform(0.5, 2.0))) for _ in range(8)]
+
+
+def both(function, *args, **kwargs):
+    """``function(*args, **kwargs)`` with the numpy engine, then with the compiled one."""
+    with engine.use("numpy"):
+        reference = function(*args, **kwargs)
+    with engine.use("numba"):
+        compiled = function(*args, **kwargs)
+    return reference, compiled
+
+
+# -- choosing the engine ------------------------------------------------------------------------------------------
+def test_auto_is_numpy_for_one_design_and_numba_in_a_batch(monkeypatch):
+    monkeypatch.delenv("ORTHOROBOTS_ENGINE", raising=False)
+    assert engine.requested() == "auto" and engine.current() == "numpy" and engine.kernels() is None
+    with engine.batch() as ran:
+        assert ran == "numba" and engine.kernels() is _compiled
+        with engine.use("numpy") as inner:
+            assert inner == "numpy" and engine.kernels() is None
+        assert engine.current() == "numba"
+    assert engine.current() == "numpy"
+    monkeypatch.setenv("ORTHOROBOTS_ENGINE", "numba")
+    assert engine.current() == "numba"
+    with engine.use("auto"):
+        assert engine.current() == "numpy"  # use() overrides the environment
+
+
+def test_bad_engine_names_are_refused(monkeypatch):
+    with pytest.raises(InvalidParameter, match="engine"):
+        engine.resolve("fortran")
+    with pytest.raises(InvalidParameter, match="engine"), engine.use("gpu"):
+        pass
+    monkeypatch.setenv("ORTHOROBOTS_ENGINE", "fast")
+    with pytest.raises(InvalidParameter, match="ORTHOROBOTS_ENGINE"):
+        engine.current()
+
+
+def test_numba_refused_with_a_clear_error_when_it_is_missing(monkeypatch):
+    monkeypatch.setattr(engine, "_available", False)
+    with pytest.raises(InvalidParameter, match="numba is not installed"):
+        engine.resolve("numba")
+    with engine.batch() as ran:
+        assert ran == "numpy"  # auto falls back
+
+
+def test_batched_functions_run_in_a_batch():
+    @engine.batched
+    def which():
+        return engine.current()
+
+    assert which() == "numba" and engine.current() == "numpy"
+
+
+# -- square searches: exactly the reference -----------------------------------------------------------------------
+@settings(max_examples=40)
+@given(seed=st.integers(0, 2**32 - 1), wall=st.booleans(), size=st.integers(0, 3000))
+def test_pattern_search_kernel_is_the_reference(seed, wall, size):
+    rng = np.random.default_rng(seed)
+    obstacles = Obstacles(rng.uniform(0, 1, (size, 2)), wall=wall)
+    starts = rng.uniform(0, 1, (5, 2))
+    (ref_c, ref_h), (new_c, new_h) = both(pattern_search_many, obstacles, starts, 0.05, 1e-6)
+    assert np.array_equal(ref_c, new_c) and np.array_equal(ref_h, new_h)
+    (ref_c, ref_h), (new_c, new_h) = both(pattern_search, obstacles, starts[0], 0.05, 1e-7)
+    assert np.array_equal(ref_c, new_c) and ref_h == new_h
+
+
+@settings(max_examples=40)
+@given(seed=st.integers(0, 2**32 - 1), rows=st.integers(1, 60), cols=st.integers(1, 60),
+       density=st.floats(0.0, 1.0))
+def test_chessboard_kernel_is_the_reference(seed, rows, cols, density):
+    mask = np.random.default_rng(seed).uniform(size=(rows, cols)) < density
+    reference, compiled = both(chessboard_distance, mask)
+    assert np.array_equal(reference, compiled)
+
+
+# -- IK and k^-1: the same solutions to round-off -----------------------------------------------------------------
+def _points(design: Design, seed: int, n: int = 600):
+    rng = np.random.default_rng(seed)
+    scale = design.length_scale
+    return rng.uniform(0, 1.2 * scale, n), rng.uniform(-1.2 * scale, 1.2 * scale, n)
+
+
+def _close(a, b, tol):
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    assert np.nanmax(np.abs(a - b), initial=0.0) <= tol
+
+
+@settings(max_examples=60)
+@given(design=designs(), seed=st.integers(0, 2**32 - 1))
+def test_ik_kernels_agree_with_the_reference(design, seed):
+    rho, z = _points(design, seed)
+    ref, new = both(ik.section_conditioning, design, rho, z)
+    assert np.array_equal(ref[3], new[3])  # the number of solutions of every point
+    for a, b in zip(ref[:3], new[:3], strict=True):
+        _close(a, b, 1e-11)
+    ref_best, new_best = both(ik.section_best, design, rho, z)
+    assert np.array_equal(ref_best[2], new_best[2])
+    _close(ref_best[0], new_best[0], 1e-11)
+    _close(ref_best[1], new_best[1], 1e-11)
+    # section_best is section_conditioning's reductions
+    with engine.use("numba"):
+        _, _, kinv, count = ik.section_conditioning(design, rho, z)
+    best = np.where(count > 0, np.fmax.reduce(kinv, axis=1), 0.0)
+    assert np.array_equal(best, new_best[0])
+
+
+def test_points_the_kernel_cannot_certify_are_solved_by_the_reference(monkeypatch):
+    """Rows the kernel flags (its closed-form checks failed) are replaced by the reference's: corrupt every third
+    row of the kernel's answer and flag it, and the result is still the reference's."""
+    real = _compiled.section_conditioning
+
+    def flaky(*args):
+        t2, t3, kinv, count, bad = real(*args)
+        bad[::3] = True
+        t2[::3], kinv[::3], count[::3] = 99.0, -1.0, 7
+        return t2, t3, kinv, count, bad
+
+    design = PRESETS["fig12-G"]
+    rho, z = _points(design, 3)
+    with engine.use("numpy"):
+        reference = ik.section_conditioning(design, rho, z)
+    monkeypatch.setattr(_compiled, "section_conditioning", flaky)
+    with engine.use("numba"):
+        got = ik.section_conditioning(design, rho, z)
+    assert np.array_equal(got[3], reference[3])
+    for a, b in zip(got[:3], reference[:3], strict=True):
+        _close(a, b, 1e-11)
+
+
+# -- singular curves: the same samples ----------------------------------------------------------------------------
+@pytest.mark.parametrize("design", [*PRESETS.values(), *RANDOM[:4], Design(d2=1, d4=1), Design(d3=1, d4=1),
+                                    Design(r2=0.5, d4=1, r3=0.5)], ids=str)
+def test_singular_curve_kernels_are_the_reference(design):
+    ref, new = both(singular_curves, design, 5e-4 * design.length_scale)
+    for name in ("theta3", "rho", "z", "branch"):
+        assert np.array_equal(getattr(ref, name), getattr(new, name), equal_nan=True), name
+    assert np.abs(ref.theta2 - new.theta2).max(initial=0.0) <= 1e-14
+    assert ref.spacing == new.spacing and ref.line_branches == new.line_branches
+
+
+# -- whole analyses -------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("design", [*PRESETS.values(), *RANDOM], ids=str)
+def test_analyses_agree_between_engines(design):
+    ref, new = both(analyze, design, backend="closed-form", posture="any")
+    tol = 1e-9 * ref.rho_max
+    assert abs(ref.rdw.edge - new.rdw.edge) <= tol and abs(ref.regular.edge - new.regular.edge) <= tol
+    assert np.abs(np.subtract(ref.rdw.center, new.rdw.center)).max() <= tol
+    assert np.array_equal(ref.section.count, new.section.count)
+    assert np.abs(ref.section.kinv - new.section.kinv).max() <= 1e-11
+
+
+def test_fixed_posture_and_pinocchio_backend_agree_between_engines():
+    design = PRESETS["fig12-H"]
+    ref, new = both(analyze, design, backend="closed-form", posture="fixed")
+    assert abs(ref.eta - new.eta) <= 1e-9
+    ref, new = both(analyze, design, backend="pinocchio", resolution=32)
+    assert abs(ref.eta - new.eta) <= 1e-9
+
+
+# -- the command line ---------------------------------------------------------------------------------------------
+def test_cli_engines_print_the_same_numbers():
+    import json
+
+    def run(*extra):
+        out = subprocess.run([sys.executable, "-m", "orthorobots", "analyze", "--preset", "fig12-E", "--backend",
+                              "closed-form", "--json", *extra], capture_output=True, text=True, timeout=600,
+                             env={**os.environ, "ORTHOROBOTS_ENGINE": "auto"})
+        assert out.returncode == 0, out.stderr
+        return json.loads(out.stdout)
+
+    numpy_run, numba_run = run("--engine", "numpy"), run("--engine", "numba")
+    assert numpy_run["eta"] == pytest.approx(numba_run["eta"], abs=1e-9)
+    assert numpy_run["regular"]["edge"] == pytest.approx(numba_run["regular"]["edge"], abs=1e-9)
+
+
+def test_cli_bad_engine_environment_is_one_line_and_exit_2():
+    out = subprocess.run([sys.executable, "-m", "orthorobots", "analyze", "--preset", "fig4-C"], capture_output=True,
+                         text=True, timeout=600, env={**os.environ, "ORTHOROBOTS_ENGINE": "turbo"})
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "orthorobots analyze: error: ORTHOROBOTS_ENGINE='turbo' is not allowed: one of auto, numpy, numba (or unset)"]
