@@ -633,3 +633,70 @@ def singular_branches(t3, t2, rho, z):
             out_t2[m], out_t3[m], out_rho[m], out_z[m], branch[m] = _wrap(t2[i, c]), t3[i], rho[i, c], z[i, c], label
             m += 1
     return out_t2, out_t3, out_rho, out_z, branch, label + 1
+
+
+# -- grid helpers of the square searches (orthorobots.squares.grid_candidates, orthorobots.rdw) ----------------------
+@_jit
+def grid_candidates(mask, slack, most):
+    """squares.grid_candidates: ``(rows, cols, dists)`` of the chosen local maxima of the chessboard distance, best
+    first (ties by row, then column), each more than 2 nodes from those chosen before, at most ``most``."""
+    dist = chessboard_distance(mask)
+    rows, cols = mask.shape
+    best = 0
+    for i in range(rows):
+        for j in range(cols):
+            best = max(best, dist[i, j])
+    out_r, out_c, out_d = np.empty(most, np.int64), np.empty(most, np.int64), np.empty(most, np.int64)
+    m = 0
+    level = best
+    while level >= best - slack and level > 0 and m < most:
+        for i in range(rows):
+            for j in range(cols):
+                if dist[i, j] != level or not mask[i, j]:
+                    continue
+                peak = True  # dist equals the largest over its 3 x 3 neighbourhood inside the grid
+                for a in range(max(i - 1, 0), min(i + 2, rows)):
+                    for b in range(max(j - 1, 0), min(j + 2, cols)):
+                        if dist[a, b] > level:
+                            peak = False
+                if not peak:
+                    continue
+                far = True
+                for k in range(m):
+                    if max(abs(i - out_r[k]), abs(j - out_c[k])) <= 2:
+                        far = False
+                        break
+                if far and m < most:
+                    out_r[m], out_c[m], out_d[m] = i, j, level
+                    m += 1
+        level -= 1
+    return out_r[:m].copy(), out_c[:m].copy(), out_d[:m].copy()
+
+
+@_jit
+def singular_mask(rho, z, rho0, z0, h, nz, nr):
+    """rdw._singular_mask: the grid nodes whose cell holds one of the points."""
+    mask = np.zeros((nz, nr), dtype=np.bool_)
+    for k in range(len(rho)):
+        col = np.rint((rho[k] - rho0) / h)
+        row = np.rint((z[k] - z0) / h)
+        if col >= 0 and col < nr and row >= 0 and row < nz:
+            mask[int(row), int(col)] = True
+    return mask
+
+
+@_jit
+def coarse_keep(branch, k):
+    """rdw._coarse_singular for sorted labels: every ``k``-th point of each branch's run and its last point."""
+    n = len(branch)
+    keep = np.zeros(n, dtype=np.bool_)
+    start = 0
+    for i in range(n):
+        if i > 0 and branch[i] != branch[i - 1]:
+            start = i
+            keep[i - 1] = True
+        if (i - start) % k == 0:
+            keep[i] = True
+    if n:
+        keep[n - 1] = True
+    return keep

@@ -22,6 +22,7 @@ from __future__ import annotations
 import contourpy
 import numpy as np
 
+from .engine import kernels
 from .section import HalfSection, point_extremes
 from .singular import SingularCurves
 from .squares import Obstacles, Square, densify, grid_candidates, hooke_jeeves, pattern_search, pattern_search_many
@@ -37,6 +38,11 @@ POLISH_MARGIN = 1e-4
 
 def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
     """Grid nodes whose cell holds a singular point."""
+    compiled = kernels()
+    if compiled is not None:
+        return compiled.singular_mask(np.ascontiguousarray(singular.rho, dtype=float),
+                                      np.ascontiguousarray(singular.z, dtype=float), float(section.rho[0]),
+                                      float(section.z[0]), float(section.spacing), len(section.z), len(section.rho))
     h = section.spacing
     col = np.rint((singular.rho - section.rho[0]) / h).astype(int)
     row = np.rint((singular.z - section.z[0]) / h).astype(int)
@@ -75,6 +81,9 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
             keep[idx[-1]] = True
         return singular.points[keep], k * singular.spacing
     # Sorted labels (as the tracers make them): each branch is one contiguous run.
+    compiled = kernels()
+    if compiled is not None:
+        return singular.points[compiled.coarse_keep(np.ascontiguousarray(branch), k)], k * singular.spacing
     new = np.flatnonzero(steps != 0) + 1
     starts = np.r_[0, new]
     run_start = np.repeat(starts, np.diff(np.r_[starts, n]))

@@ -196,6 +196,10 @@ def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list
     """
     if not mask.any():
         return []
+    compiled = kernels()
+    if compiled is not None:
+        rows, cols, dists = compiled.grid_candidates(np.ascontiguousarray(mask, dtype=bool), float(slack), int(most))
+        return [(int(r), int(c), int(d)) for r, c, d in zip(rows, cols, dists, strict=True)]
     dist = chessboard_distance(mask).astype(float)
     best = dist.max()
     peaks = (dist == _max3x3(dist)) & (dist >= best - slack) & mask

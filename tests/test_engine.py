@@ -211,3 +211,29 @@ def test_cli_bad_engine_environment_is_one_line_and_exit_2():
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [
         "orthorobots analyze: error: ORTHOROBOTS_ENGINE='turbo' is not allowed: one of auto, numpy, numba (or unset)"]
+
+
+@settings(max_examples=60)
+@given(seed=st.integers(0, 2**32 - 1), rows=st.integers(1, 50), cols=st.integers(1, 50),
+       density=st.floats(0.3, 1.0), most=st.integers(1, 10), slack=st.sampled_from([0.0, 1.0, 1.5, 3.0]))
+def test_grid_candidates_kernel_is_the_reference(seed, rows, cols, density, most, slack):
+    from orthorobots.squares import grid_candidates
+
+    mask = np.random.default_rng(seed).uniform(size=(rows, cols)) < density
+    reference, compiled = both(grid_candidates, mask, slack, most)
+    assert reference == compiled
+
+
+@pytest.mark.parametrize("design", [*PRESETS.values(), *RANDOM[:3]], ids=str)
+def test_singular_mask_and_coarse_set_kernels_are_the_reference(design):
+    from orthorobots.rdw import _coarse_singular, _singular_mask
+    from orthorobots.section import half_section
+    from orthorobots.workspace import DHWorkspace
+
+    workspace = DHWorkspace(design, "closed-form")
+    section = half_section(workspace, 48)
+    singular = workspace.singular_curves(section.spacing / 8)
+    reference, compiled = both(_singular_mask, section, singular)
+    assert np.array_equal(reference, compiled) and reference.any()
+    (ref_points, ref_gap), (new_points, new_gap) = both(_coarse_singular, section, singular)
+    assert np.array_equal(ref_points, new_points) and ref_gap == new_gap
