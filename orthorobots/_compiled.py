@@ -414,9 +414,13 @@ def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pro
 
 
 @_jit
-def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases):
+def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, beyond):
     """The largest and smallest ``k^-1`` over each point's solutions (0 where there is none) and their number:
-    ``best, worst, count, bad`` (see :func:`section_conditioning`), without the joint angles."""
+    ``best, worst, count, bad`` (see :func:`section_conditioning`), without the joint angles.
+
+    Points with ``rho^2 + z^2 > beyond`` are not solved: the caller passes a bound beyond the reach by far more than
+    the IK's forward-kinematics tolerance, where the reference finds no solution (no configuration comes within that
+    tolerance of the point)."""
     n = len(rho)
     best, worst = np.zeros(n), np.zeros(n)
     count = np.zeros(n, dtype=np.int64)
@@ -424,6 +428,8 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
     roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
     scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
     for i in range(n):
+        if rho[i] * rho[i] + z[i] * z[i] > beyond:
+            continue
         m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, False, roots, slot_t3,
                    slot_x, scratch, scratch, k_row, 0)
         if m < 0:

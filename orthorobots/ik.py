@@ -14,6 +14,8 @@ if it misses the point by more than ``1e-9`` times the design's length scale.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ._rows import row_count, row_nanmax, row_nanmin, valid_first
@@ -64,9 +66,15 @@ def _unit(design: Design, rho, z):
     rho, z = np.broadcast_arrays(rho, z)
     scale = design.length_scale
     if scale != 1.0:
-        design = Design(**{k: v / scale for k, v in design.as_dict().items()})
+        design = _unit_design(design)
         rho, z = rho / scale, z / scale
     return design, rho, z
+
+
+@functools.lru_cache(maxsize=1024)
+def _unit_design(design: Design) -> Design:
+    scale = design.length_scale
+    return Design(**{k: v / scale for k, v in design.as_dict().items()})
 
 
 def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
@@ -203,12 +211,17 @@ def section_best(design: Design, rho, z):
     best, worst : numpy.ndarray, shape (n,)
     count : numpy.ndarray of int, shape (n,)
     """
+    from .section import reach
+
     design, rho, z = _unit(design, rho, z)
     compiled = kernels()
     if compiled is not None and len(rho):
         rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
+        # Beyond the reach by a millionth (a thousand times the forward-kinematics tolerance) no point has a
+        # solution: the kernel skips those points.
+        beyond = (reach(design)[0] * (1.0 + 1e-6) + 1e3 * FK_TOL) ** 2
         best, worst, count, bad = compiled.section_best(*design.as_tuple(), float(design.length_scale), rho, z,
-                                                        _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES)
+                                                        _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, beyond)
         if bad.any():
             _, _, kinv, n = _reference_conditioning(design, rho[bad], z[bad])
             best[bad] = np.where(n > 0, row_nanmax(kinv), 0.0)

@@ -6,6 +6,7 @@ computed through the :class:`~orthorobots.workspace.Workspace` protocol, so DH d
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -18,6 +19,7 @@ from .design import Design
 __all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "point_extremes", "reach"]
 
 
+@functools.lru_cache(maxsize=1024)
 def reach(design: Design) -> tuple[float, float]:
     """``(rho_max, z_max)``: the largest distance from the first axis and the largest ``|z|`` in the workspace.
 

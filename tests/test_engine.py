@@ -237,3 +237,18 @@ def test_singular_mask_and_coarse_set_kernels_are_the_reference(design):
     assert np.array_equal(reference, compiled) and reference.any()
     (ref_points, ref_gap), (new_points, new_gap) = both(_coarse_singular, section, singular)
     assert np.array_equal(ref_points, new_points) and ref_gap == new_gap
+
+
+def test_points_beyond_the_reach_have_no_solution_in_either_engine():
+    """The compiled section skips points beyond the reach by a millionth; the reference finds none there either,
+    and just inside the reach both find the same solutions."""
+    from orthorobots.section import reach
+
+    design = RANDOM[0]
+    rho_max = reach(design)[0]
+    angle = np.linspace(-np.pi / 2, np.pi / 2, 301)
+    for radius, some in ((rho_max * (1 + 2e-6), False), (rho_max * (1 - 1e-3), True)):
+        rho, z = radius * np.cos(angle), radius * np.sin(angle)
+        ref, new = both(ik.section_best, design, rho, z)
+        assert np.array_equal(ref[2], new[2]) and (ref[2] > 0).any() == some
+        _close(ref[0], new[0], 1e-11)
