@@ -76,12 +76,24 @@ def pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directio
                 have_window = True
             m_loc = _cut(win_r, win_z, m_win, cr, cz, value - 1e-12, value + 3.5 * step, loc_r, loc_z)
             have_local = True
+        # The reference takes the first probe of largest distance and moves there if that distance exceeds
+        # value.  A probe with a point within max(value, best so far) can neither be that probe nor make the move,
+        # so its scan stops there; the probe that is taken is scanned whole, so its distance is the reference's.
         best_v, best_r, best_z = -np.inf, 0.0, 0.0
         for k in range(k_dir):
             qr = cr + step * directions[k, 0]
             qz = cz + step * directions[k, 1]
-            v = _distance(loc_r, loc_z, m_loc, qr, qz, wall)
-            if v > best_v or k == 0:  # the first of equal maxima, as np.argmax
+            bound = max(value, best_v)
+            v = min(np.inf, max(qr, 0.0)) if wall else np.inf
+            if v <= bound:
+                continue
+            for j in range(m_loc):
+                d = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                if d < v:
+                    v = d
+                    if v <= bound:
+                        break
+            if v > bound:
                 best_v, best_r, best_z = v, qr, qz
         if best_v > value and step < value:
             cr, cz, value = best_r, best_z, best_v
