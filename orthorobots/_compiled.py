@@ -164,12 +164,6 @@ def _value(a0, a1, b1, a2, b2, t):
 
 
 @_jit
-def _slope(a1, b1, a2, b2, t):
-    c, s = np.cos(t), np.sin(t)
-    return -a1 * s + b1 * c - 2 * a2 * (2.0 * s * c) + 2 * b2 * (2.0 * c * c - 1.0)
-
-
-@_jit
 def _first_order(a0, a1, b1):
     """trigpoly._first_order for one row: two roots (NaN when none), wrapped."""
     amp = np.sqrt(a1 * a1 + b1 * b1)
