@@ -20,6 +20,7 @@ whole process, and :func:`use` for a block.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import functools
 import os
 from collections.abc import Callable, Iterator
@@ -29,10 +30,10 @@ from .exceptions import InvalidParameter
 __all__ = ["ENGINES", "available", "batch", "batched", "current", "kernels", "requested", "resolve", "use"]
 
 ENGINES = ("auto", "numpy", "numba")
-#: The engine chosen by :func:`use` (None: the environment's or "auto").
-_chosen: str | None = None
-#: True inside :func:`batch`.
-_batch = False
+#: The engine chosen by :func:`use` (None: the environment's or "auto"), and whether this is inside :func:`batch`.
+#: Context variables: each thread (e.g. of a Dask worker) has its own.
+_chosen: contextvars.ContextVar[str | None] = contextvars.ContextVar("orthorobots_engine", default=None)
+_batch: contextvars.ContextVar[bool] = contextvars.ContextVar("orthorobots_batch", default=False)
 _available: bool | None = None
 
 
@@ -44,8 +45,9 @@ def _check(name: str) -> str:
 
 def requested() -> str:
     """The engine asked for: :func:`use`'s, else ``ORTHOROBOTS_ENGINE``, else ``"auto"``."""
-    if _chosen is not None:
-        return _chosen
+    chosen = _chosen.get()
+    if chosen is not None:
+        return chosen
     name = os.environ.get("ORTHOROBOTS_ENGINE", "auto").strip() or "auto"
     if name not in ENGINES:
         raise InvalidParameter("ORTHOROBOTS_ENGINE", name, f"one of {', '.join(ENGINES)} (or unset)")
@@ -74,7 +76,7 @@ def resolve(name: str) -> str:
     if name == "numba" and not available():
         raise InvalidParameter("engine", name, "numpy or auto: numba is not installed (pip install numba)")
     if name == "auto":
-        return "numba" if _batch and available() else "numpy"
+        return "numba" if _batch.get() and available() else "numpy"
     return name
 
 
@@ -94,25 +96,24 @@ def kernels():
 
 @contextlib.contextmanager
 def use(name: str) -> Iterator[str]:
-    """Run a block with engine ``name`` (``"auto"``, ``"numpy"`` or ``"numba"``); yields the engine that runs."""
-    global _chosen
+    """Run a block with engine ``name`` (``"auto"``, ``"numpy"`` or ``"numba"``); yields the engine that runs.
+    The choice holds in this thread (or asyncio task) only."""
     resolved = resolve(name)
-    previous, _chosen = _chosen, name
+    token = _chosen.set(name)
     try:
         yield resolved
     finally:
-        _chosen = previous
+        _chosen.reset(token)
 
 
 @contextlib.contextmanager
 def batch() -> Iterator[str]:
-    """Mark a block as a batch of many analyses: ``"auto"`` then means numba when it is installed."""
-    global _batch
-    previous, _batch = _batch, True
+    """Mark a block as a batch of many analyses: ``"auto"`` then means numba when it is installed (in this thread)."""
+    token = _batch.set(True)
     try:
         yield current()
     finally:
-        _batch = previous
+        _batch.reset(token)
 
 
 def batched(function: Callable) -> Callable:

@@ -252,3 +252,25 @@ def test_points_beyond_the_reach_have_no_solution_in_either_engine():
         ref, new = both(ik.section_best, design, rho, z)
         assert np.array_equal(ref[2], new[2]) and (ref[2] > 0).any() == some
         _close(ref[0], new[0], 1e-11)
+
+
+def test_the_engine_choice_is_per_thread():
+    """Dask workers run tasks in threads: one thread's batch or choice does not leak into another's."""
+    import threading
+
+    seen = {}
+    inside, leave = threading.Event(), threading.Event()
+
+    def worker():
+        with engine.batch():
+            inside.set()
+            leave.wait(10)
+            seen["worker"] = engine.current()
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    inside.wait(10)
+    seen["main"] = engine.current()
+    leave.set()
+    thread.join(10)
+    assert seen == {"main": "numpy", "worker": "numba"}
