@@ -35,6 +35,7 @@ ENGINES = ("auto", "numpy", "numba")
 _chosen: contextvars.ContextVar[str | None] = contextvars.ContextVar("orthorobots_engine", default=None)
 _batch: contextvars.ContextVar[bool] = contextvars.ContextVar("orthorobots_batch", default=False)
 _available: bool | None = None
+_unavailable_reason = "numba is not installed (pip install numba)"
 
 
 def _check(name: str) -> str:
@@ -55,12 +56,17 @@ def requested() -> str:
 
 
 def available() -> bool:
-    """True when numba can be imported (checked once per process, without importing it)."""
-    global _available
+    """True when numba can be imported (tried once per process, and only when a batch or ``"numba"`` asks: one design
+    in ``"auto"`` never imports it).  A numba that fails to import (e.g. built for another numpy) counts as missing:
+    ``"auto"`` then runs numpy, and ``"numba"`` is refused with the reason."""
+    global _available, _unavailable_reason
     if _available is None:
-        import importlib.util
-
-        _available = importlib.util.find_spec("numba") is not None
+        try:
+            import numba  # noqa: F401
+        except Exception as error:  # ImportError, or numba's own check of the numpy version
+            _available, _unavailable_reason = False, f"{type(error).__name__}: {error}"
+        else:
+            _available = True
     return _available
 
 
@@ -74,7 +80,7 @@ def resolve(name: str) -> str:
     """
     _check(name)
     if name == "numba" and not available():
-        raise InvalidParameter("engine", name, "numpy or auto: numba is not installed (pip install numba)")
+        raise InvalidParameter("engine", name, f"numpy or auto: numba cannot be imported ({_unavailable_reason})")
     if name == "auto":
         return "numba" if _batch.get() and available() else "numpy"
     return name

@@ -69,7 +69,7 @@ def test_bad_engine_names_are_refused(monkeypatch):
 
 def test_numba_refused_with_a_clear_error_when_it_is_missing(monkeypatch):
     monkeypatch.setattr(engine, "_available", False)
-    with pytest.raises(InvalidParameter, match="numba is not installed"):
+    with pytest.raises(InvalidParameter, match="numba cannot be imported"):
         engine.resolve("numba")
     with engine.batch() as ran:
         assert ran == "numpy"  # auto falls back
@@ -274,3 +274,12 @@ def test_the_engine_choice_is_per_thread():
     leave.set()
     thread.join(10)
     assert seen == {"main": "numpy", "worker": "numba"}
+
+
+def test_a_numba_that_fails_to_import_counts_as_missing(monkeypatch):
+    monkeypatch.setattr(engine, "_available", None)
+    monkeypatch.setitem(sys.modules, "numba", None)  # "import numba" now raises ImportError
+    with engine.batch() as ran:
+        assert ran == "numpy"
+    with pytest.raises(InvalidParameter, match="numba cannot be imported"):
+        engine.resolve("numba")
