@@ -7,10 +7,11 @@ Two engines compute the same numbers:
     fastest start.
 ``"numba"``
     The same algorithms as loops compiled by numba (:mod:`orthorobots._compiled`, the only module that imports it).
-    The square searches give bit-identical results (they only compare and subtract); the closed-form IK and ``k^-1``
-    agree with the reference to round-off (the tests compare both on random designs).  Loading the compiled kernels
-    costs about 0.3 s per process (importing numba and reading its cache; compiling them the first time takes about
-    20 s and is cached on disk), so it pays for many designs, not for one.
+    The square searches and the curve refinement give bit-identical results (they compare, subtract and call the
+    same libm functions); the closed-form IK and ``k^-1`` agree with the reference to round-off (the tests compare
+    both on random designs).  Loading the compiled kernels costs about 0.5 s per process (importing numba and
+    reading its cache; compiling them the first time takes about 12 s and is cached on disk), so it pays for many
+    designs, not for one.
 
 ``"auto"`` (the default) is ``"numba"`` inside batches (:func:`batch`: sweeps, design searches, reproduction) when
 numba is importable, ``"numpy"`` otherwise.  The environment variable ``ORTHOROBOTS_ENGINE`` overrides it for the
