@@ -5,9 +5,9 @@ chunk and writes that chunk as soon as it is done (values first, status last), s
 the chunk it was computing, and two tasks never write the same chunk.  Only a small summary of numbers goes back
 to the client.
 
-The plan is guided self-scheduling: a task takes about ``1 / (4 x workers)`` of the chunks still unplanned, at most
+The plan is guided self-scheduling: a task takes about ``1 / (2 x workers)`` of the chunks still unplanned, at most
 :data:`TASK_DESIGNS` designs' worth, and at least one chunk.  Small chunks are thus grouped (fewer dispatches and
-store openings per design), while the last ``4 x workers`` tasks or so hold one chunk each and the workers, taking
+store openings per design), while the last ``2 x workers`` tasks or so hold one chunk each and the workers, taking
 tasks in plan order as they become free, run out of work at nearly the same time.  The plan depends only on the
 pending chunks and the number of workers; no result depends on it.
 """
@@ -28,8 +28,10 @@ from .store import DONE, FAILED, MAX_ERROR, PENDING, SweepStore
 
 __all__ = ["GUIDED_FACTOR", "TASK_DESIGNS", "map_local", "plan_tasks", "run_task"]
 
-#: A task takes about ``1 / (GUIDED_FACTOR x workers)`` of the chunks left to plan.
-GUIDED_FACTOR = 4
+#: A task takes about ``1 / (GUIDED_FACTOR x workers)`` of the chunks left to plan (2: fewer tasks than with 4, and
+#: with 7 ms analyses each task's dispatch and store opening count; ``scripts/bench_sweep.py``, type H 12 x 12, two
+#: Dask workers: 196 designs/s with 4, 219 with 2).
+GUIDED_FACTOR = 2
 #: Designs a task may hold when it groups chunks (a single chunk may hold more).
 TASK_DESIGNS = 64
 
@@ -54,7 +56,7 @@ def plan_tasks(chunks: Sequence[int], workers: int, chunk: int) -> list[tuple[in
     Examples
     --------
     >>> [len(t) for t in plan_tasks(range(18), workers=2, chunk=8)]
-    [3, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1]
+    [5, 4, 3, 2, 1, 1, 1, 1]
     >>> plan_tasks(range(5), workers=2, chunk=128)
     [(0,), (1,), (2,), (3,), (4,)]
     """

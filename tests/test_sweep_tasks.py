@@ -42,8 +42,8 @@ def test_the_plan_covers_every_chunk_exactly_once_in_order_with_shrinking_tasks(
 
 
 @pytest.mark.parametrize(("n_chunks", "workers", "chunk", "sizes"), [
-    (18, 2, 8, [3, 2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 1]),  # H 12 x 12
-    (13, 2, 8, [2, 2, 2, 1, 1, 1, 1, 1, 1, 1]),  # C --grid 100
+    (18, 2, 8, [5, 4, 3, 2, 1, 1, 1, 1]),  # H 12 x 12
+    (13, 2, 8, [4, 3, 2, 1, 1, 1, 1]),  # C --grid 100
     (79, 2, 128, [1] * 79),  # H 100 x 100: a chunk is already more than TASK_DESIGNS
     (3, 4, 8, [1, 1, 1]),
     (0, 2, 8, []),
