@@ -366,8 +366,8 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
     from . import engine as engines
 
     engine = engines.requested() if engine is None else engine
-    with engines.batch():
-        engines.resolve(engine)  # an unknown name, or numba when it is not installed: InvalidParameter
+    engines.resolve(engine)  # an unknown name, or numba when it cannot be imported: InvalidParameter (for "auto" the
+    # workers decide; the client need not import numba)
     sp = space(options["type"])
     workers = check_resources(options, jobs, scheduler)
     provenance = _provenance(sp, options, evaluate)
