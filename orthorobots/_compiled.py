@@ -2,9 +2,9 @@
 
 Each kernel is the loop form of a numpy reference and is tested against it:
 
-- :func:`pattern_search` is :func:`orthorobots.squares.pattern_search` (the same shells, windows, probes and
+- :func:`pattern_search` is :func:`orthorobots.analysis.squares.pattern_search` (the same shells, windows, probes and
   comparisons, so bit-identical results);
-- :func:`section_conditioning` is :func:`orthorobots.ik.section_conditioning` for the closed-form DH backend (the
+- :func:`section_conditioning` is :func:`orthorobots.robot.ik.section_conditioning` for the closed-form DH backend (the
   same closed forms, evaluated per point; rows whose checks fail are left to the reference, see its docstring).
 
 The kernels are compiled on first use and cached on disk next to this file (numba's ``cache=True``).
@@ -54,7 +54,8 @@ def _distance(px, pz, n, cr, cz, wall):
 
 @_jit
 def pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions):
-    """:func:`orthorobots.squares.pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
+    """:func:`orthorobots.analysis.squares.pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z,
+    half_edge)``."""
     n = len(px)
     win_r, win_z = np.empty(n), np.empty(n)
     loc_r, loc_z = np.empty(n), np.empty(n)
@@ -142,7 +143,7 @@ def chessboard_distance(mask):
     return dist
 
 
-# -- closed-form IK and k^-1 (orthorobots.trigpoly, orthorobots.ik, orthorobots.conditioning, per point) ----------
+# -- closed-form IK and k^-1 (orthorobots.robot.trigpoly, orthorobots.robot.ik, orthorobots.robot.conditioning, per  --
 ZERO = 1e-13
 CIRCLE_TOL2 = 1e-6 ** 2
 CHECK_TOL = 1e-10
@@ -453,7 +454,7 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
     return best, worst, count, bad
 
 
-# -- singular curves (orthorobots.singular._refine, depth first) ---------------------------------------------------
+# -- singular curves (orthorobots.analysis.singular._refine, depth first) --
 @_jit
 def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
     """singular._sample at one theta3, into row ``k`` of the outputs."""
@@ -647,7 +648,7 @@ def singular_branches(t3, t2, rho, z):
     return out_t2, out_t3, out_rho, out_z, branch, label + 1
 
 
-# -- grid helpers of the square searches (orthorobots.squares.grid_candidates, orthorobots.rdw) ----------------------
+# -- grid helpers of the square searches (orthorobots.analysis.squares.grid_candidates, orthorobots.analysis.rdw) --
 @_jit
 def grid_candidates(mask, slack, most):
     """squares.grid_candidates: ``(rows, cols, dists)`` of the chosen local maxima of the chessboard distance, best

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .exceptions import InvalidParameter
+from orthorobots.exceptions import InvalidParameter
 
 __all__ = ["check_output_folder", "check_output_path"]
 

@@ -27,7 +27,7 @@ def connect(address: str) -> Iterator[object]:
     InvalidParameter
         (``--scheduler``) if no scheduler answers at ``address`` within 10 s.
     """
-    from .exceptions import InvalidParameter, OrthorobotsError
+    from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 
     try:
         from dask.distributed import Client
@@ -47,7 +47,8 @@ def connect(address: str) -> Iterator[object]:
 @contextmanager
 def dask_backend(address: str) -> Iterator[object]:
     """Route joblib's work to the Dask scheduler at ``address`` for the duration (``joblib.parallel_config``);
-    yields the ``distributed.Client`` (used by the design searches of :mod:`orthorobots.best`, :mod:`orthorobots.task`).
+    yields the ``distributed.Client`` (used by the design searches of :mod:`orthorobots.search.optimize`,
+    :mod:`orthorobots.search.task`).
     """
     import joblib
 

@@ -3,7 +3,8 @@
 Two engines compute the same numbers:
 
 ``"numpy"``
-    Pure array functions (:mod:`orthorobots.squares`, :mod:`orthorobots.ik`): the reference, no compilation, the
+    Pure array functions (:mod:`orthorobots.analysis.squares`, :mod:`orthorobots.robot.ik`): the reference, no
+    compilation, the
     fastest start.
 ``"numba"``
     The same algorithms as loops compiled by numba (:mod:`orthorobots._compiled`, the only module that imports it).
@@ -26,7 +27,7 @@ import functools
 import os
 from collections.abc import Callable, Iterator
 
-from .exceptions import InvalidParameter
+from orthorobots.exceptions import InvalidParameter
 
 __all__ = ["ENGINES", "available", "batch", "batched", "current", "kernels", "requested", "resolve", "use"]
 
@@ -96,7 +97,7 @@ def kernels():
     """The compiled kernels module when the current engine is numba, else None."""
     if current() != "numba":
         return None
-    from . import _compiled
+    from orthorobots import _compiled
 
     return _compiled
 

@@ -5,16 +5,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from . import __version__
-from .analysis import analyze
-from .certificate import certify
-from .design import PRESETS
-from .engine import batched
-from .figures_common import PAPER_CLAIMS
-from .optimize import BestDesign, best_design
-from .plotting import plot_fig12, plot_map, plot_section, save_figure
-from .space import SPACES
-from .sweep import SweepResult, run_sweep, sweep_options
+from orthorobots import __version__
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.engine import batched
+from orthorobots.figures.common import PAPER_CLAIMS
+from orthorobots.figures.plotting import plot_fig12, plot_map, plot_section, save_figure
+from orthorobots.proof.certificate import certify
+from orthorobots.robot.design import PRESETS
+from orthorobots.robot.space import SPACES
+from orthorobots.search.type_optimum import BestDesign, best_design
+from orthorobots.sweep.run import SweepResult, run_sweep, sweep_options
 
 __all__ = ["PAPER_CLAIMS", "reproduce"]
 
@@ -98,7 +98,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         save_figure(plot_section(analysis), out / name)
         page = None
         if scenes:
-            from .scene import write_html
+            from orthorobots.scene.scene import write_html
 
             page = f"fig12-{kind}-scene.html"
             write_html(analysis, out / page)

@@ -35,8 +35,8 @@ PREVIOUS = "044bbf7"
 #: Run inside each implementation's process: times every (design, configuration) and prints JSON.
 WORKER = r"""
 import contextlib, json, statistics, sys, time
-from orthorobots.analysis import analyze
-from orthorobots.design import Design
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.robot.design import Design
 try:
     from orthorobots import engine
 except ImportError:  # an implementation before the engines: numpy only
@@ -117,7 +117,7 @@ def main() -> None:
     parser.add_argument("--check", action="store_true", help="two designs, one repeat, both implementations")
     args = parser.parse_args()
     from orthorobots import PRESETS
-    from orthorobots.analysis import DEFAULT_RESOLUTION
+    from orthorobots.analysis.pipeline import DEFAULT_RESOLUTION
 
     designs = {name: d.as_dict() for name, d in PRESETS.items()}
     designs.update(random_designs(args.random))

@@ -1,7 +1,7 @@
 """Benchmark: interval-arithmetic proofs of the analysis's squares on the presets.
 
 For every preset, the analysis (closed-form backend, kmin 0.25) gives a regular square and an RDW square; each is
-handed to :mod:`orthorobots.proof` (``prove_regular`` and ``prove_rdw`` with posture "any"). The table gives the
+handed to :mod:`orthorobots.proof.prove` (``prove_regular`` and ``prove_rdw`` with posture "any"). The table gives the
 status, the number of joint-space boxes evaluated, the smallest box (radians) and the seconds of the proof alone.
 
 Usage::
@@ -15,9 +15,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from orthorobots.analysis import analyze
-from orthorobots.design import PRESETS
-from orthorobots.proof import geometry_from_design, prove_rdw, prove_regular
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.proof.prove import geometry_from_design, prove_rdw, prove_regular
+from orthorobots.robot.design import PRESETS
 
 
 def rows(names: list[str], kmin: float, max_boxes: int) -> list[tuple[str, str, object]]:

@@ -5,7 +5,8 @@ that a change of load on the machine touches them all alike), wall time and CPU 
 OpenBLAS's threads make it exceed the wall time of an import of numpy):
 
 (a) ``python -c pass`` (the baseline every wall time is divided by), (b) ``python -c "import numpy"``,
-(c) ``python -c "import orthorobots.analysis"``, (d) the imports the numerics do when they first run on a DH design
+(c) ``python -c "import orthorobots.analysis.pipeline"``, (d) the imports the numerics do when they first run on a DH
+design
 (scipy.optimize and scipy.ndimage) and (e) those of the Pinocchio backend (pinocchio, yourdfpy), (f) ``orthorobots
 --help``, (g) ``orthorobots analyze ... --backend closed-form --resolution 16``, (h) the same with the default backend
 (Pinocchio), and, in a fresh process each, the time of that analysis itself (``analyze()`` of the same design with
@@ -40,8 +41,8 @@ RESOLUTION = 16
 _IN_PROCESS = """
 import json, statistics, sys, time
 from orthorobots import Design
-from orthorobots.analysis import AnalysisOptions, analyze
-from orthorobots.__main__ import _options_from, build_parser
+from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+from orthorobots.cli.main import _options_from, build_parser
 
 backend, argv = sys.argv[1], sys.argv[2:]
 options = AnalysisOptions(resolution={resolution}, both_postures=True, **({{"backend": backend}} if backend else {{}}))
@@ -71,7 +72,7 @@ def commands() -> dict[str, list[str]]:
     return {
         "python -c pass": [py, "-c", "pass"],
         "python -c 'import numpy'": [py, "-c", "import numpy"],
-        "python -c 'import orthorobots.analysis'": [py, "-c", "import orthorobots.analysis"],
+        "python -c 'import orthorobots.analysis.pipeline'": [py, "-c", "import orthorobots.analysis.pipeline"],
         "python -c 'import scipy.optimize, scipy.ndimage'": [py, "-c", "import scipy.optimize, scipy.ndimage"],
         "python -c 'import pinocchio, yourdfpy'": [py, "-c", "import pinocchio, yourdfpy"],
         "orthorobots --help": [*orthorobots, "--help"],

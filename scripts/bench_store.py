@@ -1,12 +1,12 @@
 """Benchmark: bytes written per computed point, the old ``.npz`` store against the zarr store.
 
 A type-G ``N x N`` grid (type C is scale-invariant: its sweep is a ratio curve, not a grid) is driven through the
-real :func:`orthorobots.sweep.run_sweep` with a fast fake evaluate function (eta and the RDW centre are smooth
+real :func:`orthorobots.sweep.run.run_sweep` with a fast fake evaluate function (eta and the RDW centre are smooth
 functions of the design, so the compressed chunks look like real data), one process (``jobs=1``), so that every
 byte is written by this process.  Bytes are ``psutil.Process().io_counters().write_chars`` (bytes passed to
 ``write``), and also the sizes of the files in the store at the end.
 
-The old store (:mod:`orthorobots._npz_store`, the previous sweep writer) rewrote the whole ``.npz`` after every
+The old store (:mod:`orthorobots.sweep._npz_store`, the previous sweep writer) rewrote the whole ``.npz`` after every
 task of 4 designs.  Its file has a fixed size for a given n (``np.savez`` does not compress), so its bytes per
 point are measured on ``--old-saves`` saves and scaled, instead of the ~22,500 saves (~1.7 TB) of a 300 x 300
 sweep.
@@ -26,10 +26,10 @@ from pathlib import Path
 
 import psutil
 
-from orthorobots._npz_store import SweepFile as OldSweepFile
-from orthorobots.space import space
-from orthorobots.store import SweepStore
-from orthorobots.sweep import _provenance, run_sweep, sweep_options
+from orthorobots.robot.space import space
+from orthorobots.sweep._npz_store import SweepFile as OldSweepFile
+from orthorobots.sweep.run import _provenance, run_sweep, sweep_options
+from orthorobots.sweep.store import SweepStore
 
 OLD_CHUNK = 4  # designs per task (and per rewrite) of the old sweep
 

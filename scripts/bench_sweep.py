@@ -51,8 +51,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from orthorobots.cluster import local_cluster  # noqa: E402
-from orthorobots.space import space  # noqa: E402
-from orthorobots.sweep import available_cores, evaluate_design, run_sweep, sweep_options  # noqa: E402
+from orthorobots.robot.space import space  # noqa: E402
+from orthorobots.sweep.run import available_cores, evaluate_design, run_sweep, sweep_options  # noqa: E402
 
 
 def make_fake(ms: float):

@@ -12,8 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from orthorobots.design import PRESETS
-from orthorobots.urdf import urdf_string
+from orthorobots.robot.design import PRESETS
+from orthorobots.robot.urdf import urdf_string
 
 ROOT = Path(__file__).resolve().parent.parent / "urdf"
 

@@ -6,11 +6,11 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 
 from orthorobots import PRESETS, Design, InvalidParameter, InvariantError
-from orthorobots.analysis import AnalysisOptions, analyze, check_invariants
-from orthorobots.certificate import quick_check
-from orthorobots.kinematics import det_jacobian
-from orthorobots.singular import singular_curves
-from orthorobots.squares import Square
+from orthorobots.analysis.pipeline import AnalysisOptions, analyze, check_invariants
+from orthorobots.analysis.singular import singular_curves
+from orthorobots.analysis.squares import Square
+from orthorobots.proof.certificate import quick_check
+from orthorobots.robot.kinematics import det_jacobian
 
 from .conftest import TYPE_DESIGNS, designs, type_design
 
@@ -190,8 +190,8 @@ def test_quick_checks_pass_on_random_designs(design):
 def test_step1_segment_against_the_solution_counts_on_the_axis(design):
     """Step 1 on general designs: [A, B] is reachable, the IK count is constant inside it, and the count changes
     (or a traced singular curve crosses z = 0) at both ends, unless an end is rho = 0 or rho_max."""
-    from orthorobots.ik import section_ik
-    from orthorobots.rdw import z_axis_segment
+    from orthorobots.analysis.rdw import z_axis_segment
+    from orthorobots.robot.ik import section_ik
 
     result = analyze(design, resolution=48, backend="closed-form")
     a, b = z_axis_segment(result.section, result.singular)

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from orthorobots.__main__ import main
-from orthorobots.analysis import AnalysisOptions, analyze
-from orthorobots.best import EvaluationCache, SearchOptions, optimize, optimize_family, score
-from orthorobots.design import PARAMETERS, Design
+from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+from orthorobots.analysis.topology import classify
+from orthorobots.cli.main import main
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.families import FAMILIES, family, select_families
-from orthorobots.topology import classify
+from orthorobots.robot.design import PARAMETERS, Design
+from orthorobots.robot.families import FAMILIES, family, select_families
+from orthorobots.search.optimize import EvaluationCache, SearchOptions, optimize, optimize_family, score
 
 TINY = {"generations": 2, "popsize": 4, "polish": 1, "polish_steps": 1}
 

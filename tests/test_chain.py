@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from orthorobots import Design, InvalidParameter, preset
-from orthorobots.analysis import analyze
-from orthorobots.chain import chain_from_robot, chain_from_urdf, chain_section_ik
-from orthorobots.ik import section_ik
-from orthorobots.report import format_analysis
-from orthorobots.urdf import urdf_string
+from orthorobots.analysis.chain import chain_from_robot, chain_from_urdf, chain_section_ik
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.analysis.report import format_analysis
+from orthorobots.robot.ik import section_ik
+from orthorobots.robot.urdf import urdf_string
 
 UR5_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint")
 JSON_KEYS = {"robot", "joints", "tip", "kmin", "method", "rho_max", "regular", "rdw", "eta", "regular_ratio"}
@@ -147,7 +147,7 @@ def test_limits_are_used_when_narrower_than_a_turn():
 ])
 def test_bad_chains_are_invalid_parameters(ur5_chain, joints, tip):
     with pytest.raises(InvalidParameter):
-        from orthorobots.chain import chain_from_model
+        from orthorobots.analysis.chain import chain_from_model
 
         chain_from_model(ur5_chain.model, joints, tip)
 
@@ -201,7 +201,7 @@ def test_degenerate_chains_are_refused_quickly(tmp_path, args, message):
 
 def test_chain_results_satisfy_the_invariants(ur5):
     """Edges below the reach and the height, centres reachable, the RDW centre well conditioned."""
-    from orthorobots.analysis import check_invariants
+    from orthorobots.analysis.pipeline import check_invariants
 
     check_invariants(ur5)
     assert ur5.regular.edge <= min(ur5.rho_max, ur5.z_max - ur5.z_min)

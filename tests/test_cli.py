@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from orthorobots.__main__ import main
+from orthorobots.cli.main import main
 
 CLI = [sys.executable, "-m", "orthorobots"]
 

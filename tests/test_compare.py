@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from orthorobots import InvalidParameter, preset
-from orthorobots.compare import DEFAULT_ITEMS, TYPE_PRESETS, compare
+from orthorobots.search.compare import DEFAULT_ITEMS, TYPE_PRESETS, compare
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,10 @@ def test_table_and_figure(comparison, tmp_path):
     assert len(table) == 2 + len(comparison.rows)
     assert "| ur5 |" in comparison.table_markdown()
     json.dumps(comparison.to_dict())
-    path = comparison.plot(tmp_path / "compare.png")
+    from orthorobots.figures.common import save_figure
+    from orthorobots.figures.compare import plot_comparison
+
+    path = save_figure(plot_comparison(comparison), tmp_path / "compare.png")
     from matplotlib.image import imread
 
     image = imread(path)

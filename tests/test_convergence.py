@@ -3,7 +3,7 @@
 import pytest
 
 from orthorobots import PRESETS, Design
-from orthorobots.analysis import DEFAULT_RESOLUTION, analyze
+from orthorobots.analysis.pipeline import DEFAULT_RESOLUTION, analyze
 
 CASES = {**PRESETS, "general": Design(d2=0.6, d3=1.4, r2=0.5, r3=0.3, d4=1.7)}
 

@@ -17,12 +17,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orthorobots import _compiled, engine, ik
-from orthorobots.analysis import analyze
-from orthorobots.design import PRESETS, Design
+from orthorobots import _compiled, engine
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.analysis.singular import singular_curves
+from orthorobots.analysis.squares import Obstacles, chessboard_distance, pattern_search, pattern_search_many
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.singular import singular_curves
-from orthorobots.squares import Obstacles, chessboard_distance, pattern_search, pattern_search_many
+from orthorobots.robot import ik
+from orthorobots.robot.design import PRESETS, Design
 
 from .conftest import designs
 
@@ -217,7 +218,7 @@ def test_cli_bad_engine_environment_is_one_line_and_exit_2():
 @given(seed=st.integers(0, 2**32 - 1), rows=st.integers(1, 50), cols=st.integers(1, 50),
        density=st.floats(0.3, 1.0), most=st.integers(1, 10), slack=st.sampled_from([0.0, 1.0, 1.5, 3.0]))
 def test_grid_candidates_kernel_is_the_reference(seed, rows, cols, density, most, slack):
-    from orthorobots.squares import grid_candidates
+    from orthorobots.analysis.squares import grid_candidates
 
     mask = np.random.default_rng(seed).uniform(size=(rows, cols)) < density
     reference, compiled = both(grid_candidates, mask, slack, most)
@@ -226,9 +227,9 @@ def test_grid_candidates_kernel_is_the_reference(seed, rows, cols, density, most
 
 @pytest.mark.parametrize("design", [*PRESETS.values(), *RANDOM[:3]], ids=str)
 def test_singular_mask_and_coarse_set_kernels_are_the_reference(design):
-    from orthorobots.rdw import _coarse_singular, _singular_mask
-    from orthorobots.section import half_section
-    from orthorobots.workspace import DHWorkspace
+    from orthorobots.analysis.rdw import _coarse_singular, _singular_mask
+    from orthorobots.analysis.section import half_section
+    from orthorobots.analysis.workspace import DHWorkspace
 
     workspace = DHWorkspace(design, "closed-form")
     section = half_section(workspace, 48)
@@ -242,7 +243,7 @@ def test_singular_mask_and_coarse_set_kernels_are_the_reference(design):
 def test_points_beyond_the_reach_have_no_solution_in_either_engine():
     """The compiled section skips points beyond the reach by a millionth; the reference finds none there either,
     and just inside the reach both find the same solutions."""
-    from orthorobots.section import reach
+    from orthorobots.robot.kinematics import reach
 
     design = RANDOM[0]
     rho_max = reach(design)[0]

@@ -4,10 +4,10 @@ from hypothesis import assume, given, settings
 from scipy.ndimage import maximum_filter, minimum_filter
 
 from orthorobots import PRESETS, Design, make_kinematics
-from orthorobots.ik import inverse_kinematics, section_ik
-from orthorobots.kinematics import tip_position
-from orthorobots.section import half_section
-from orthorobots.workspace import DHWorkspace
+from orthorobots.analysis.section import half_section
+from orthorobots.analysis.workspace import DHWorkspace
+from orthorobots.robot.ik import inverse_kinematics, section_ik
+from orthorobots.robot.kinematics import tip_position
 
 from .conftest import designs
 
@@ -90,8 +90,8 @@ def test_always_singular_design_is_reported_not_solved():
 def test_fused_conditioning_equals_the_jacobians_route(design):
     """section_conditioning (IK and k^-1 from the closed-form Gram entries, no Jacobian built) against section_ik and
     k^-1 of the built Jacobians, closed form and Pinocchio: same solutions, k^-1 within 1e-10."""
-    from orthorobots.conditioning import inverse_condition
-    from orthorobots.ik import section_conditioning
+    from orthorobots.robot.conditioning import inverse_condition
+    from orthorobots.robot.ik import section_conditioning
 
     assume(not design.always_singular)
     rng = np.random.default_rng(14)

@@ -5,9 +5,9 @@ import pytest
 from hypothesis import given, settings
 
 from orthorobots import Design, make_kinematics
-from orthorobots.conditioning import inverse_condition, singular_values
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.kinematics import det_jacobian, tip_jacobian, tip_position
+from orthorobots.robot.conditioning import inverse_condition, singular_values
+from orthorobots.robot.kinematics import det_jacobian, tip_jacobian, tip_position
 
 from .conftest import designs
 

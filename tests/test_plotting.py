@@ -12,15 +12,22 @@ from PIL import Image
 from scipy.spatial import cKDTree
 
 from orthorobots import InvalidParameter, colors, preset
-from orthorobots.__main__ import build_parser
-from orthorobots.analysis import analyze
-from orthorobots.compare import compare
-from orthorobots.figures_map import ETA_LEVELS, map_field
-from orthorobots.figures_section import COUNT_CELLS, home_pose_points, isolated_singular_points
-from orthorobots.kinematics import tip_position
-from orthorobots.plotting import FIGURE_SUFFIXES, plot_fig12, plot_map, plot_section, save_figure
-from orthorobots.rdw import z_axis_segment
-from orthorobots.sweep import run_sweep, sweep_options
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.analysis.rdw import z_axis_segment
+from orthorobots.cli.main import build_parser
+from orthorobots.figures.map import ETA_LEVELS, map_field
+from orthorobots.figures.plotting import (
+    FIGURE_SUFFIXES,
+    plot_comparison,
+    plot_fig12,
+    plot_map,
+    plot_section,
+    save_figure,
+)
+from orthorobots.figures.section import COUNT_CELLS, home_pose_points, isolated_singular_points
+from orthorobots.robot.kinematics import tip_position
+from orthorobots.search.compare import compare
+from orthorobots.sweep.run import run_sweep, sweep_options
 
 MAGIC = {".png": b"\x89PNG\r\n\x1a\n", ".pdf": b"%PDF-"}
 
@@ -270,7 +277,7 @@ def test_two_point_and_all_failed_maps_do_not_crash(tmp_path, kind):
 # -- compare --------------------------------------------------------------------------------------------------------
 def test_comparison_figure_labels_values_and_title():
     comparison = compare(["fig12-C", "fig12-H"], resolution=24)
-    fig = comparison.figure()
+    fig = plot_comparison(comparison)
     bars = fig.axes[0]
     assert bars.get_ylabel() and "best" not in bars.get_title().lower()
     assert bars.get_title().startswith("The paper's Fig. 12 designs")

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from orthorobots import Design, InvalidParameter, preset
-from orthorobots.analysis import AnalysisOptions, analyze
-from orthorobots.ik import section_ik
-from orthorobots.kinematics import planar_jacobian
+from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+from orthorobots.robot.ik import section_ik
+from orthorobots.robot.kinematics import planar_jacobian
 
 H_EXAMPLE = Design(r2=2.5, r3=1.0, d4=1.8)  # the example of issue 12
 
@@ -90,7 +90,7 @@ def test_components_equal_scipy_labels_joined_across_the_wrap():
     different aspects)."""
     from scipy.ndimage import label
 
-    from orthorobots.posture import _components
+    from orthorobots.analysis.posture import _components
 
     rng = np.random.default_rng(61)
     for trial in range(40):

@@ -15,11 +15,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orthorobots import _interval as iv
-from orthorobots.analysis import analyze
-from orthorobots.design import PRESETS, Design
+from orthorobots.analysis.pipeline import analyze
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.proof import (
+from orthorobots.proof import interval as iv
+from orthorobots.proof.prove import (
     ChainGeometry,
     _Covering,
     _Evaluator,
@@ -28,7 +27,8 @@ from orthorobots.proof import (
     prove_rdw,
     prove_regular,
 )
-from orthorobots.urdf import urdf_string
+from orthorobots.robot.design import PRESETS, Design
+from orthorobots.robot.urdf import urdf_string
 
 from .conftest import designs
 

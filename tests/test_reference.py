@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from orthorobots import Design
-from orthorobots.analysis import analyze
+from orthorobots.analysis.pipeline import analyze
 
 REFERENCE = json.loads((Path(__file__).with_name("reference_crosscheck.json")).read_text())["designs"]
 

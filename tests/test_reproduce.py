@@ -3,10 +3,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orthorobots.analysis import analyze
-from orthorobots.design import PRESETS
+from orthorobots.analysis.pipeline import analyze
 from orthorobots.reproduce import PAPER_CLAIMS, reproduce
-from orthorobots.store import DONE, SweepFile
+from orthorobots.robot.design import PRESETS
+from orthorobots.sweep.store import DONE, SweepFile
 
 
 @pytest.mark.slow

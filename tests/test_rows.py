@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from orthorobots._rows import (
+from orthorobots.robot._rows import (
     row_argmax,
     row_count,
     row_max,

@@ -17,15 +17,16 @@ import pytest
 import umsgpack
 from PIL import Image
 
-from orthorobots import camera as camera_mod
-from orthorobots import colors, meshes, preset
-from orthorobots import motion as motion_mod
-from orthorobots import scene as scene_mod
-from orthorobots.analysis import analyze
-from orthorobots.design import Design
+from orthorobots import colors, preset
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.analysis.squares import Square
 from orthorobots.exceptions import OrthorobotsError
-from orthorobots.squares import Square
-from orthorobots.urdf import LINK_COLORS, TIP_FRAME
+from orthorobots.robot.design import Design
+from orthorobots.robot.urdf import LINK_COLORS, TIP_FRAME
+from orthorobots.scene import camera as camera_mod
+from orthorobots.scene import meshes
+from orthorobots.scene import motion as motion_mod
+from orthorobots.scene import scene as scene_mod
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "test-artifacts"
@@ -448,7 +449,7 @@ def test_headless_chromium_renders_the_page_with_its_panel(scene, html, analysis
         assert np.abs(pixels[y, x] - rgb).max() <= 3, (swatch, pixels[y, x])  # and it is what the screen shows
 
     # The 3D view (right of the panel) shows the RDW ring in its colour and the robot's orange links.
-    from orthorobots._page import PANEL_WIDTH
+    from orthorobots.scene.page import PANEL_WIDTH
 
     view = pixels[:, PANEL_WIDTH + 2:] / 255.0
     assert view.std() > 0.05, "blank 3D view"

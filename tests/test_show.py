@@ -15,11 +15,11 @@ from pathlib import Path
 import psutil
 import pytest
 
-from orthorobots import _server
-from orthorobots import scene as scene_mod
-from orthorobots.__main__ import main
 from orthorobots._paths import check_output_path
+from orthorobots.cli.main import main
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.scene import scene as scene_mod
+from orthorobots.scene import server as _server
 
 SHOW = [sys.executable, "-m", "orthorobots", "show", "--preset", "fig4-C", "--no-browser", "--backend",
         "closed-form", "--resolution", "32"]
@@ -167,7 +167,7 @@ def test_server_refuses_foreign_host_headers_and_stops_when_closed():
 def test_server_dies_when_its_parent_is_killed(tmp_path):
     """The child of a Python process that holds a MeshcatServer outlives neither SIGKILL nor SIGTERM of it."""
     script = tmp_path / "parent.py"
-    script.write_text("import sys, time\nfrom orthorobots._server import MeshcatServer\n"
+    script.write_text("import sys, time\nfrom orthorobots.scene.server import MeshcatServer\n"
                       "server = MeshcatServer()\nprint(server.pid, flush=True)\ntime.sleep(600)\n")
     for sig in (signal.SIGKILL, signal.SIGTERM):
         parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
@@ -184,7 +184,7 @@ def test_server_dies_when_its_parent_is_killed(tmp_path):
 
 def test_server_child_watchdog_exits_at_the_end_of_its_pipe_or_without_its_parent():
     """The child's own guards, without the parent dying: end of the stdin pipe, and a parent pid that is not its."""
-    args = [sys.executable, "-m", "orthorobots._server", "--parent-pid"]
+    args = [sys.executable, "-m", "orthorobots.scene.server", "--parent-pid"]
     child = subprocess.Popen([*args, str(os.getpid())], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                              stderr=subprocess.DEVNULL)
     try:
@@ -288,8 +288,9 @@ def test_only_the_scene_modules_import_meshcat():
     users = {p.name for p in root.glob("*.py")
              if any(line.startswith(("import meshcat", "from meshcat")) for line in
                     (raw.strip() for raw in p.read_text(encoding="utf-8").splitlines()))}
-    assert users == {"scene.py", "_page.py", "_server.py"}
-    code = ("import sys, orthorobots.meshes, orthorobots.motion, orthorobots.browser, orthorobots._paths; "
+    assert users == {"scene.py", "page.py", "server.py"}
+    code = ("import sys, orthorobots.scene.meshes, orthorobots.scene.motion, orthorobots.scene.browser, "
+            "orthorobots._paths; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('meshcat', 'tornado', 'zmq')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
     assert out.stdout.strip() == "[]"

@@ -4,8 +4,8 @@ results."""
 import numpy as np
 import pytest
 
-import orthorobots.squares as squares
-from orthorobots.squares import Obstacles, pattern_search, pattern_search_many
+import orthorobots.analysis.squares as squares
+from orthorobots.analysis.squares import Obstacles, pattern_search, pattern_search_many
 
 
 def _cases(seed: int, count: int):
@@ -62,7 +62,7 @@ def test_batched_search_with_few_starts(count):
 def test_chessboard_distance_and_peak_filter_equal_scipy():
     from scipy.ndimage import distance_transform_cdt, maximum_filter
 
-    from orthorobots.squares import _max3x3, chessboard_distance
+    from orthorobots.analysis.squares import _max3x3, chessboard_distance
 
     rng = np.random.default_rng(46)
     for trial in range(30):
@@ -79,8 +79,8 @@ def test_reach_equals_a_bounded_scalar_search():
     """section.reach's golden-section refinement against scipy's bounded search (the previous implementation)."""
     from scipy.optimize import minimize_scalar
 
-    from orthorobots.design import Design
-    from orthorobots.section import reach
+    from orthorobots.robot.design import Design
+    from orthorobots.robot.kinematics import reach
 
     rng = np.random.default_rng(47)
     for _ in range(30):

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from orthorobots import InvalidParameter
-from orthorobots._npz_store import SweepFile as OldSweepFile
-from orthorobots.space import SPACES, space
-from orthorobots.store import DONE, FAILED, PENDING, StoreError, SweepFile, SweepStore, default_chunk
-from orthorobots.sweep import check_resources, evaluate_design, failed_points, run_sweep, sweep_options
+from orthorobots.robot.space import SPACES, space
+from orthorobots.sweep._npz_store import SweepFile as OldSweepFile
+from orthorobots.sweep.run import check_resources, evaluate_design, failed_points, run_sweep, sweep_options
+from orthorobots.sweep.store import DONE, FAILED, PENDING, StoreError, SweepFile, SweepStore, default_chunk
 
 SMALL = {"resolution": 24}
 CLI = [sys.executable, "-m", "orthorobots", "sweep"]
@@ -352,7 +352,7 @@ def test_plot_of_an_all_failed_or_all_zero_sweep_is_one_line(tmp_path):
 
 
 def test_finished_sweep_rerun_reuses_the_optimiser(tmp_path, monkeypatch):
-    import orthorobots.optimize as optimize
+    import orthorobots.search.type_optimum as optimize
 
     searches = []
     real = optimize.best_design

@@ -1,4 +1,5 @@
-"""The tasks of a sweep (orthorobots._tasks): the plan covers every pending chunk once, shrinks towards its end, and
+"""The tasks of a sweep (orthorobots.sweep.tasks): the plan covers every pending chunk once, shrinks towards its end,
+and
 how the tasks run (in process, one or two worker processes, interrupted and resumed) changes no result."""
 
 import math
@@ -14,9 +15,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from orthorobots._tasks import GUIDED_FACTOR, TASK_DESIGNS, plan_tasks
-from orthorobots.store import DONE, PENDING, SweepFile, SweepStore
-from orthorobots.sweep import run_sweep, sweep_options
+from orthorobots.sweep.run import run_sweep, sweep_options
+from orthorobots.sweep.store import DONE, PENDING, SweepFile, SweepStore
+from orthorobots.sweep.tasks import GUIDED_FACTOR, TASK_DESIGNS, plan_tasks
 
 SMALL = {"resolution": 24}
 CLI = [sys.executable, "-m", "orthorobots", "sweep"]
@@ -169,7 +170,7 @@ def test_joblib_parallel_works_after_a_sweep_in_the_same_process(tmp_path):
     designer's) reuses it instead of failing on a bare loky executor (AttributeError: _temp_folder_manager)."""
     from joblib import Parallel, delayed
 
-    from orthorobots.sweep import run_sweep, sweep_options
+    from orthorobots.sweep.run import run_sweep, sweep_options
 
     run_sweep(sweep_options("C", grid=2, resolution=16), tmp_path / "c.zarr", progress=False, jobs=2)
     assert Parallel(n_jobs=2)(delayed(abs)(-i) for i in range(4)) == [0, 1, 2, 3]

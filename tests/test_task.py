@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from orthorobots.__main__ import main
+from orthorobots.cli.main import main
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.task import Task, design_for_task
+from orthorobots.search.task import Task, design_for_task
 
 KMIN = 0.25
 TASK = Task(rho=(1.0, 1.6), z=(-0.3, 0.3))
@@ -88,7 +88,7 @@ def independent_check(design, task: Task, kmin: float, n: int = 25) -> tuple[boo
 
 def test_independent_checker_knows_the_paper_lune():
     """Type C r2 = 1, d4 = 1.5 (Fig. 4): four solutions inside the lune, none beyond rho = 2.5."""
-    from orthorobots.design import Design
+    from orthorobots.robot.design import Design
 
     design = Design(r2=1.0, d4=1.5)
     assert len(_solutions(design.as_tuple(), 1.5, 0.0)) == 4
@@ -128,7 +128,7 @@ def test_cli_design_writes_urdf_plot_and_json(tmp_path, capsys):
     payload = json.loads(capsys.readouterr().out)
     assert payload["feasible"] and payload["overall"]["certificate"]["passed"]
     assert "<robot" in urdf.read_text() and png.stat().st_size > 10_000
-    from orthorobots.design import Design
+    from orthorobots.robot.design import Design
 
     design = Design(**payload["overall"]["design"])
     assert independent_check(design, TASK, KMIN)[0]
@@ -148,7 +148,7 @@ def test_points_are_revolved_into_their_bounding_rectangle(tmp_path, capsys):
     assert code == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["task"]["source"].startswith("bounding rectangle of 40 points")
-    from orthorobots.design import Design
+    from orthorobots.robot.design import Design
 
     assert independent_check(Design(**payload["overall"]["design"]), task, KMIN)[0]
 

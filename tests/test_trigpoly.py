@@ -5,10 +5,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orthorobots import trigpoly
-from orthorobots.ik import theta3_polynomial
-from orthorobots.trigpoly import trig_eval, trig_roots
-from orthorobots.workspace import DHWorkspace
+from orthorobots.analysis.workspace import DHWorkspace
+from orthorobots.robot import trigpoly
+from orthorobots.robot.ik import theta3_polynomial
+from orthorobots.robot.trigpoly import trig_eval, trig_roots
 
 from .conftest import designs
 

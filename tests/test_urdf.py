@@ -11,9 +11,9 @@ import yourdfpy
 from hypothesis import given, settings
 
 from orthorobots import PRESETS, Design, InvalidParameter
-from orthorobots.kinematics import tip_position
-from orthorobots.model import build_model
-from orthorobots.urdf import JOINT_LIMIT, JOINT_NAMES, urdf_string
+from orthorobots.robot.kinematics import tip_position
+from orthorobots.robot.model import build_model
+from orthorobots.robot.urdf import JOINT_LIMIT, JOINT_NAMES, urdf_string
 
 from .conftest import designs
 

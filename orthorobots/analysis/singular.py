@@ -1,0 +1,316 @@
+"""Singular curves: ``det J = 0`` in joint space ``(theta2, theta3)`` and their images in the half-section.
+
+For fixed theta3, ``det J / (-d4) = A c2 + B s2 + C`` with ``A = (c3 r2 - d3 s3) u``, ``B = (c3 r2 - d3 s3) r3``,
+``C = -d2 s3 u`` and ``u = d3 + d4 c3``: each theta3 gives its theta2 in closed form (two branches).  The theta3
+samples are refined adaptively until consecutive points of a branch are closer than ``spacing`` in the section, and
+turning points (where the two branches meet) are located by bisection.  Values of theta3 at which det J vanishes for
+every theta2 (whole lines of singular configurations) are found analytically and sampled along theta2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from orthorobots.engine import kernels
+from orthorobots.robot._rows import clip, row_max, safe_divide, wrap_angle
+from orthorobots.robot.design import Design
+from orthorobots.robot.kinematics import planar_position
+
+__all__ = ["SingularCurves", "det_gradient", "det_theta2_coefficients", "project_onto_singular", "singular_curves"]
+
+
+def det_gradient(det, theta2, theta3, h: float = 1e-6):
+    """Central finite differences ``(d det / d theta2, d det / d theta3)`` of a function ``det(theta2, theta3)``."""
+    return ((det(theta2 + h, theta3) - det(theta2 - h, theta3)) / (2 * h),
+            (det(theta2, theta3 + h) - det(theta2, theta3 - h)) / (2 * h))
+
+
+def project_onto_singular(det, theta2, theta3, steps: int = 8, most: float = 0.05):
+    """Newton steps along the gradient of ``det(theta2, theta3)`` onto ``det = 0`` (quadratic at simple zeros,
+    halving at double zeros); each step is at most ``most`` radians.  Used for designs and robot chains alike."""
+    for _ in range(steps):
+        f = det(theta2, theta3)
+        g2, g3 = det_gradient(det, theta2, theta3)
+        n2 = g2 * g2 + g3 * g3
+        step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
+        limit = most / np.sqrt(np.maximum(n2, 1e-300))
+        step = np.clip(step, -limit, limit)
+        theta2, theta3 = theta2 - step * g2, theta3 - step * g3
+    return theta2, theta3
+
+
+def det_theta2_coefficients(design: Design, theta3):
+    """``(A, B, C)`` with ``det J = -d4 (A cos theta2 + B sin theta2 + C)`` at the given theta3."""
+    c3, s3 = np.cos(theta3), np.sin(theta3)
+    u = design.d3 + design.d4 * c3
+    lead = c3 * design.r2 - design.d3 * s3
+    return lead * u, lead * design.r3, -design.d2 * s3 * u
+
+
+def _length(a, b):
+    """``hypot(a, b)`` for unit-scale values (several times faster than ``np.hypot``; the curves are traced on the
+    normalised design, so nothing overflows)."""
+    return np.sqrt(a * a + b * b)
+
+
+def _sample(design: Design, theta3: np.ndarray):
+    """theta2 of the two branches at each theta3 (``(n, 2)``, NaN where det J has no root in theta2) and their
+    images ``rho, z`` (``(n, 2)``).
+
+    ``theta2 = phase +- delta`` with ``cos(phase), sin(phase) = (A, B) / |(A, B)|`` and ``cos(delta) = -C / |(A, B)|``,
+    so the cosines and sines of theta2 are algebraic: only theta3 needs trigonometric functions (numpy's cos and
+    sin cost several times an arithmetic operation).
+    """
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    c3, s3 = np.cos(theta3), np.sin(theta3)
+    u = d3 + d4 * c3
+    lead = c3 * r2 - d3 * s3
+    a, b, c = lead * u, lead * r3, -d2 * s3 * u
+    amp = _length(a, b)
+    good = amp > 1e-14 * design.length_scale ** 2
+    ratio = safe_divide(-c, amp, good, np.inf)
+    ok = np.abs(ratio) <= 1.0
+    cd = clip(ratio, -1.0, 1.0)
+    sd = np.sqrt(np.maximum(1.0 - cd * cd, 0.0))
+    safe = np.where(good, amp, 1.0)
+    cp, sp = a / safe, b / safe
+    phase = np.arctan2(b, a)
+    delta = np.arccos(cd)
+    t2 = np.stack([phase + delta, phase - delta], axis=1)
+    t2[~ok] = np.nan
+    c2 = np.stack([cp * cd - sp * sd, cp * cd + sp * sd], axis=1)  # cos(phase +- delta)
+    s2 = np.stack([sp * cd + cp * sd, sp * cd - cp * sd], axis=1)  # sin(phase +- delta)
+    uu = u[:, None]
+    x = d2 + c2 * uu + r3 * s2
+    y = (r2 + d4 * s3)[:, None]
+    rho = np.where(ok[:, None], _length(x, y), np.nan)
+    z = np.where(ok[:, None], r3 * c2 - s2 * uu, np.nan)
+    return t2, rho, z
+
+
+def _image(design: Design, theta2, theta3):
+    x, y, z = planar_position(design, theta2, theta3)
+    return _length(x, y), z
+
+
+def _line_theta3(design: Design) -> list[float]:
+    """theta3 values where det J = 0 for every theta2 (A = B = C = 0)."""
+    _d2, d3, r2, _r3, d4 = design.as_tuple()
+    candidates = [0.0, np.pi]  # s3 = 0
+    if r2 or d3:
+        base = np.arctan2(r2, d3)  # c3 r2 - d3 s3 = 0
+        candidates += [base, base + np.pi]
+    if d3 <= d4:
+        base = np.arccos(-d3 / d4)  # u = 0
+        candidates += [base, -base]
+    lines = []
+    for t in candidates:
+        t = float(np.mod(t + np.pi, 2 * np.pi) - np.pi)
+        a, b, c = det_theta2_coefficients(design, t)
+        if max(abs(a), abs(b), abs(c)) <= 1e-12 * design.length_scale ** 2:
+            lines.append(t)
+    return sorted(set(np.round(lines, 14).tolist()))
+
+
+@dataclass(frozen=True)
+class SingularCurves:
+    """Points on the singular curves, in joint space and in the half-section.
+
+    Attributes
+    ----------
+    theta2, theta3 : numpy.ndarray, shape (n,)
+        Singular configurations (``|det J|`` at round-off level).
+    rho, z : numpy.ndarray, shape (n,)
+        Their images in the half-section.
+    branch : numpy.ndarray of int, shape (n,)
+        Which traced curve each point belongs to; points of one branch are in tracing order and continuous (a branch
+        ends where the curve has no point, e.g. at a turning point in theta3).
+    spacing : float
+        Largest gap between consecutive points of a branch in the section (except across a wrap), the accuracy of
+        distances measured to this point set.
+    line_branches : tuple of int
+        Labels of the branches that are whole lines of singular configurations (theta3 fixed, every theta2).
+    """
+
+    theta2: np.ndarray
+    theta3: np.ndarray
+    rho: np.ndarray
+    z: np.ndarray
+    branch: np.ndarray
+    spacing: float
+    line_branches: tuple = ()
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """``(n, 2)`` array of ``(rho, z)`` (built once: the searches and the polish use it several times)."""
+        return np.column_stack([self.rho, self.z])
+
+    def scaled(self, factor: float) -> SingularCurves:
+        """The same curves with lengths multiplied by ``factor`` (angles unchanged)."""
+        return SingularCurves(theta2=self.theta2, theta3=self.theta3, rho=self.rho * factor, z=self.z * factor,
+                              branch=self.branch, spacing=self.spacing * factor, line_branches=self.line_branches)
+
+    def polylines(self, gap: float | None = None) -> list[np.ndarray]:
+        """The curves as ``(m, 2)`` polylines in the section, split wherever consecutive points are far apart."""
+        gap = 3 * self.spacing if gap is None else gap
+        lines = []
+        for b in np.unique(self.branch):
+            pts = self.points[self.branch == b]
+            if len(pts) == 0:
+                continue
+            step = np.abs(np.diff(pts, axis=0))
+            cut = np.flatnonzero(np.maximum(step[:, 0], step[:, 1]) > gap) + 1
+            lines += [p for p in np.split(pts, cut) if len(p) > 1]
+        return lines
+
+
+def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
+    """Refine the theta3 samples until no interval fails :func:`_pair_checks`.
+
+    An interval whose points are ``g`` apart is cut into about ``1.25 g / spacing`` equal parts at once; one with a
+    turning point is cut into 16 (the branches meet with a square-root behaviour, so locating it takes several
+    levels).  Only the intervals that still fail
+    are examined again, and the samples are sorted once at the end.  The compiled engine refines each interval depth
+    first and in order (the same samples, sorted: an interval's split depends on its two end samples only).
+    """
+    compiled = kernels()
+    if compiled is not None:
+        return compiled.singular_refine(*design.as_tuple(), 1e-14 * design.length_scale ** 2,
+                                        np.ascontiguousarray(t3, dtype=float), float(spacing), int(max_levels))
+    t2, rho, z = _sample(design, t3)
+    found = [(t3, t2, rho, z)]
+    nodes = (t3, t2, rho, z)  # a chain of samples; its pending intervals are the consecutive pairs
+    pairs = np.arange(len(t3) - 1)  # index of each pending interval's left node
+    for _ in range(max_levels):
+        t3, t2, rho, z = nodes
+        lo, hi = pairs, pairs + 1
+        size, turning = _pair_checks(t2, rho, z, lo, hi, spacing)
+        split = ((size > spacing) | turning) & (t3[hi] - t3[lo] > 1e-12)
+        if not split.any():
+            break
+        lo, hi = lo[split], hi[split]
+        counts = np.where(turning[split], 16, np.clip(np.ceil(1.25 * size[split] / spacing), 2, 256)).astype(int)
+        # New chains [left end, counts - 1 new samples, right end], one per split interval.
+        length = counts + 1
+        start = np.r_[0, np.cumsum(length)[:-1]]
+        owner = np.repeat(np.arange(len(counts)), length)
+        j = np.arange(length.sum()) - start[owner]  # position in the chain
+        inner = (j > 0) & (j < counts[owner])
+        frac = j / counts[owner]
+        chain_t3 = t3[lo][owner] + (t3[hi] - t3[lo])[owner] * frac
+        chain_t3[j == 0] = t3[lo]
+        chain_t3[j == counts[owner]] = t3[hi]
+        mid = chain_t3[inner]
+        mid_t2, mid_rho, mid_z = _sample(design, mid)
+        found.append((mid, mid_t2, mid_rho, mid_z))
+        chain = []
+        for values, new in zip((t3, t2, rho, z), (mid, mid_t2, mid_rho, mid_z), strict=True):
+            out = np.empty((len(owner), *values.shape[1:]))
+            out[j == 0] = values[lo]
+            out[j == counts[owner]] = values[hi]
+            out[inner] = new
+            chain.append(out)
+        nodes = tuple(chain)
+        pairs = np.flatnonzero(j < counts[owner])
+    t3, t2, rho, z = (np.concatenate(v) for v in zip(*found, strict=True))
+    order = np.argsort(t3, kind="stable")
+    return t3[order], t2[order], rho[order], z[order]
+
+
+def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the intervals between samples ``lo`` and ``hi`` (rows): the largest gap of a branch (the smaller of the
+    direct and the crossed pairing: the branches may swap labels), and whether a turning point (where the two
+    branches meet) lies inside and is not yet located within ``spacing / 2``."""
+    has_lo, has_hi = np.isfinite(t2[lo]), np.isfinite(t2[hi])
+    gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
+    cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
+    size = row_max(np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0))
+    has = np.isfinite(t2)
+    across = np.where(has[:, 0] & has[:, 1], _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
+    flip = has_lo ^ has_hi
+    turning = (flip[:, 0] | flip[:, 1]) & (np.maximum(across[lo], across[hi]) > spacing / 2)
+    return size, turning
+
+
+def _branches(t3, t2, rho, z):
+    """Split the sorted samples into continuous branches: lists of theta2, theta3, labels and images, and the
+    number of branches."""
+    # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
+    direct = np.nan_to_num(_length(np.diff(rho, axis=0), np.diff(z, axis=0)))
+    crossed = np.nan_to_num(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]))
+    direct, crossed = direct[:, 0] + direct[:, 1], crossed[:, 0] + crossed[:, 1]
+    parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
+    t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
+    # Each continuous run of a column (no missing root between consecutive samples) is one branch.
+    theta2, theta3, branch, images = [], [], [], []
+    label = 0
+    for column in (0, 1):
+        finite = np.isfinite(t2[:, column])
+        starts = np.flatnonzero(finite & ~np.concatenate([[False], finite[:-1]]))
+        ends = np.flatnonzero(finite & ~np.concatenate([finite[1:], [False]])) + 1
+        for a, b in zip(starts, ends, strict=True):
+            theta2.append(t2[a:b, column])
+            theta3.append(t3[a:b])
+            images.append((rho[a:b, column], z[a:b, column]))
+            branch.append(np.full(b - a, label))
+            label += 1
+    theta2 = [wrap_angle(t) for t in theta2]
+    return theta2, theta3, branch, images, label
+
+
+def singular_curves(design: Design, spacing: float, initial: int = 1024, max_levels: int = 40) -> SingularCurves:
+    """Trace the singular curves of ``design`` with points at most ``spacing`` apart in the half-section.
+
+    Parameters
+    ----------
+    design : Design
+    spacing : float
+        Target largest gap between consecutive points (length units).
+    initial : int
+        Number of uniform theta3 samples before refinement.
+    max_levels : int
+        Refinement levels (each may halve every interval that is still too coarse).
+
+    Returns
+    -------
+    SingularCurves
+    """
+    scale = design.length_scale
+    if abs(scale - 1.0) > 1e-12:  # trace the normalised design (any size traces the same curves) and scale back
+        unit = Design(**{k: v / scale for k, v in design.as_dict().items()})
+        return singular_curves(unit, spacing / scale, initial, max_levels).scaled(scale)
+    # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
+    t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
+    t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
+    compiled = kernels()
+    if compiled is not None:
+        *traced, label = compiled.singular_branches(t3, t2, rho, z)
+        label = int(label)
+        theta2, theta3, branch, images = ([traced[0]], [traced[1]], [traced[4]], [(traced[2], traced[3])]) if label \
+            else ([], [], [], [])
+    else:
+        theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
+    lines = []
+    # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing.
+    for t in _line_theta3(design):
+        speed = np.hypot(design.d3 + design.d4 * np.cos(t), design.r3)  # |dP/dtheta2| along the line
+        n_line = int(np.ceil(2 * np.pi * speed / spacing)) + 2
+        line = np.linspace(-np.pi, np.pi, n_line)
+        theta2.append(wrap_angle(line))
+        theta3.append(np.full(n_line, t))
+        images.append(_image(design, line, theta3[-1]))
+        branch.append(np.full(n_line, label))
+        lines.append(label)
+        label += 1
+    if not theta2:
+        empty = np.empty(0)
+        return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
+    theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
+    rho, z = (np.concatenate(v) for v in zip(*images, strict=True))
+    steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
+    achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
+    return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
+                          line_branches=tuple(lines))

@@ -1,0 +1,85 @@
+"""What every figure shares: the output formats, the titles, the paper's claims, colours as matplotlib takes them.
+
+No matplotlib import here: :func:`save_figure` only calls ``fig.savefig``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orthorobots import colors
+from orthorobots.exceptions import InvalidParameter
+
+__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "check_figure_path", "hex_color",
+           "save_figure"]
+
+#: The formats ``--plot`` and :func:`save_figure` write, by file suffix.
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+#: Resolution of the PNG files.
+PNG_DPI = 200
+
+#: What the paper states about each type's iso-eta map (k^-1 min = 0.25), its Section IV. ``ratio`` is the
+#: ratio y/x of the plane's axes (``d4/d3`` or ``d4/r2``) on which the paper places its best designs.
+PAPER_CLAIMS = {
+    "B1": {"figure": 7, "eta": 0.50, "where": "d3 ≈ 1.5 d4", "ratio": 1 / 1.5},
+    "C": {"figure": 8, "eta": 0.55, "where": "r2 ≈ d4 (the bisector)", "ratio": 1.0},
+    "E": {"figure": 9, "eta": 0.40, "where": "not stated", "ratio": None},
+    "G": {"figure": 10, "eta": 0.50, "where": "d3 ≈ 1.5 d4 (r3 = 1)", "ratio": 1 / 1.5},
+    "H": {"figure": 11, "eta": 0.55, "where": "r2 ≈ d4 (r3 = 1)", "ratio": 1.0},
+}
+
+
+def hex_color(name: str) -> str:
+    """``"#rrggbb"`` of the named colour of :mod:`orthorobots.colors` (``"RDW"``, ``"SINGULAR"``, ...)."""
+    return colors.to_hex(getattr(colors, name))
+
+
+def check_figure_path(path: str | Path) -> Path:
+    """The path as a :class:`~pathlib.Path` if its suffix is one of :data:`FIGURE_SUFFIXES`.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``--plot`` and the allowed suffixes, for any other suffix (or none).
+
+    Examples
+    --------
+    >>> check_figure_path("map.svg").suffix
+    '.svg'
+    """
+    path = Path(path)
+    if path.suffix.lower() not in FIGURE_SUFFIXES:
+        raise InvalidParameter("--plot", str(path), "a file name ending in " + ", ".join(FIGURE_SUFFIXES))
+    return path
+
+
+def save_figure(fig, path: str | Path, dpi: int = PNG_DPI) -> Path:
+    """Write ``fig`` to ``path`` in the format of its suffix (PNG at ``dpi``, SVG or PDF) and return the path.
+
+    The parent folder is created. The path returned is the file written, so a caller can print it.
+
+    Raises
+    ------
+    InvalidParameter
+        When the suffix is not one of :data:`FIGURE_SUFFIXES` (nothing is written).
+    """
+    path = check_figure_path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower())
+    return path
+
+
+def analysis_label(analysis) -> str:
+    """A short name of what an analysis is of: its ``label`` if it has one, else the design's type and non-zero
+    lengths, else the robot chain's name, else ``"design"``."""
+    label = getattr(analysis, "label", None)
+    if label:
+        return str(label)
+    design = getattr(analysis, "design", None)
+    if design is not None:
+        params = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
+        return f"type {design.type}: {params}" if design.type else params
+    chain = getattr(analysis, "chain", None)
+    if chain is not None:
+        return str(getattr(chain, "robot", None) or "robot chain")
+    return "design"

@@ -1,0 +1,262 @@
+"""All inverse-kinematic solutions of a 3R orthogonal manipulator, in closed form and vectorised.
+
+For a point of the half-section ``(rho, z)`` write ``u = d3 + d4 c3``, ``y = r2 + d4 s3`` and
+``X = c2 u + r3 s2`` (so that ``x = d2 + X``).  Then ``X^2 + z^2 = u^2 + r3^2`` and
+``2 d2 X = R(theta3) = rho^2 + z^2 - d2^2 - r2^2 - r3^2 - d3^2 - d4^2 - 2 d4 (d3 c3 + r2 s3)``.
+
+- ``d2 != 0``: eliminating X gives ``R^2 = 4 d2^2 (u^2 + r3^2 - z^2)``, a degree-2 trigonometric polynomial in
+  theta3 (the classical quartic); each real root gives one X and one theta2: up to four solutions.
+- ``d2 = 0``: ``R(theta3) = 0`` is of degree 1 (two roots) and ``X = +-sqrt(u^2 + r3^2 - z^2)``: up to four.
+
+theta2 follows from ``(X, z) = Rot(-theta2) (u, r3)``.  Every solution is checked by forward kinematics and dropped
+if it misses the point by more than ``1e-9`` times the design's length scale.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from orthorobots.engine import kernels
+from orthorobots.robot._rows import row_count, row_nanmax, row_nanmin, valid_first
+from orthorobots.robot.design import Design
+from orthorobots.robot.kinematics import planar_position
+from orthorobots.robot.trigpoly import _PROBES, trig_roots
+
+__all__ = ["inverse_kinematics", "section_best", "section_conditioning", "section_ik", "theta3_polynomial"]
+
+#: Tolerance of the forward-kinematics check, relative to the design's length scale.
+FK_TOL = 1e-9
+
+
+def theta3_polynomial(design: Design, rho, z) -> np.ndarray:
+    """Coefficient rows ``(a0, a1, b1, a2, b2)`` of the trigonometric polynomial in theta3 whose real roots are the
+    theta3 of the IK solutions of each ``(rho, z)`` (see the module notes): ``(n, 5)``.
+
+    For ``d2 != 0`` it is the classical quartic; for ``d2 = 0`` it is of degree 1.
+    """
+    rho = np.atleast_1d(np.asarray(rho, dtype=float))
+    z = np.atleast_1d(np.asarray(z, dtype=float))
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    k0 = rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
+    one = np.ones_like(k0)
+    if d2 == 0.0:
+        coeffs = np.stack([k0, -2 * d4 * d3 * one, -2 * d4 * r2 * one, 0 * one, 0 * one], axis=1)
+    else:
+        coeffs = np.stack([
+            k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3 - z * z),
+            -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4,
+            -4 * k0 * d4 * r2,
+            (2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4) * one,
+            4 * d4 * d4 * d3 * r2 * one,
+        ], axis=1)
+    return coeffs
+
+
+def _theta3_roots(design: Design, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
+    roots, _ = trig_roots(theta3_polynomial(design, rho, z))
+    return roots
+
+
+def _unit(design: Design, rho, z):
+    """The design and the points divided by the design's length scale (see :func:`section_ik`)."""
+    rho = np.atleast_1d(np.asarray(rho, dtype=float))
+    z = np.atleast_1d(np.asarray(z, dtype=float))
+    rho, z = np.broadcast_arrays(rho, z)
+    scale = design.length_scale
+    if scale != 1.0:
+        design = _unit_design(design)
+        rho, z = rho / scale, z / scale
+    return design, rho, z
+
+
+@functools.lru_cache(maxsize=1024)
+def _unit_design(design: Design) -> Design:
+    scale = design.length_scale
+    return Design(**{k: v / scale for k, v in design.as_dict().items()})
+
+
+def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
+    """Every candidate solution of each point (four slots, unsorted) with the quantities the Jacobian reuses:
+    ``t2, t3, valid`` and ``c2, s2, c3, s3, x, y, u`` (tip at theta1 = 0: ``x, y``; ``u = d3 + d4 c3``)."""
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    t3 = _theta3_roots(design, rho, z)
+    zz = z[:, None]
+    if d2 == 0.0:  # two roots in theta3 (degree 1), each with two X of opposite signs
+        t3 = t3[:, :2]
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        radicand = u * u + r3 * r3 - zz * zz
+        root = np.sqrt(np.maximum(radicand, 0.0))
+        root = np.where(radicand >= -1e-12 * design.length_scale ** 2, root, np.nan)
+        # Slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1], built as (n, 2, 2) (a reshape, no copy).
+        n = len(rho)
+        big_x = np.stack([root, -root], axis=1).reshape(n, 4)
+        t3, c3, s3, u = (np.broadcast_to(v[:, None, :], (n, 2, 2)).reshape(n, 4) for v in (t3, c3, s3, u))
+    else:
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        k0 = (rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2)[:, None]
+        big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
+    norm = u * u + r3 * r3
+    good_norm = norm > 1e-24 * design.length_scale ** 2
+    safe = np.where(good_norm, norm, 1.0)
+    c2 = (u * big_x + r3 * zz) / safe
+    s2 = (r3 * big_x - u * zz) / safe
+    t2 = np.where(good_norm, np.arctan2(s2, c2), np.nan)
+    # Forward kinematics of the solution (cos and sin of its theta2 are c2, s2 normalised).
+    length = np.sqrt(c2 * c2 + s2 * s2)  # unit lengths: no overflow (np.hypot is several times slower)
+    length = np.where(length > 0, length, 1.0)  # c2 = s2 = 0 where u = r3 = 0: theta2 is NaN there
+    c2, s2 = c2 / length, s2 / length
+    x = d2 + c2 * u + r3 * s2
+    y = r2 + d4 * s3
+    zc = r3 * c2 - s2 * u
+    dr, dz = np.sqrt(x * x + y * y) - rho[:, None], zc - zz
+    miss = np.sqrt(dr * dr + dz * dz)
+    valid = np.isfinite(t2) & np.isfinite(t3) & (miss <= FK_TOL * max(design.length_scale, 1.0))
+    return {"t2": t2, "t3": t3, "valid": valid, "c2": c2, "s2": s2, "c3": c3, "s3": s3, "x": x, "y": y, "u": u}
+
+
+def section_ik(design: Design, rho, z):
+    """All ``(theta2, theta3)`` that put the tip at distance ``rho`` from the first axis and height ``z``.
+
+    Parameters
+    ----------
+    design : Design
+    rho, z : array_like, shape (n,)
+        Points of the half-section (rho >= 0).
+
+    Returns
+    -------
+    theta2, theta3 : numpy.ndarray, shape (n, 4)
+        Solutions, NaN-padded; valid ones first in each row.
+    count : numpy.ndarray of int, shape (n,)
+        Number of solutions of each point (0, 2 or 4 away from singular curves).
+
+    Notes
+    -----
+    Lengths are divided by the design's length scale first (the angles do not depend on it), so that designs of any
+    size give the same solutions: the quartic's coefficients grow with the fourth power of the lengths.
+    """
+    design, rho, z = _unit(design, rho, z)
+    compiled = kernels()
+    if compiled is not None and len(rho):
+        t2, t3, _, count = _compiled_conditioning(compiled, design, rho, z)
+        return t2, t3, count
+    sol = _solve(design, rho, z)
+    t2, t3 = valid_first(sol["valid"], sol["t2"], sol["t3"])
+    return t2, t3, row_count(sol["valid"])
+
+
+_PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
+#: cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``, as numpy computes them (the kernel's phases
+#: are then those of the reference).
+_PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
+                           np.sin(2 * (_PROBES - np.pi))])
+
+
+def _compiled_conditioning(compiled, design: Design, rho: np.ndarray, z: np.ndarray):
+    """The compiled kernel of :func:`section_conditioning` on a unit design; the rows it cannot certify (its
+    closed-form checks fail) are solved again by the reference."""
+    rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
+    t2, t3, kinv, count, bad = compiled.section_conditioning(*design.as_tuple(), float(design.length_scale), rho, z,
+                                                             _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES)
+    if bad.any():
+        t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
+    return t2, t3, kinv, count
+
+
+def section_conditioning(design: Design, rho, z):
+    """:func:`section_ik` and the conditioning index ``k^-1`` of every solution, in one pass (closed form).
+
+    The Gram matrix ``J^T J`` of the positional Jacobian has closed-form entries in the quantities the IK computes
+    (``x^2 + y^2``, ``u^2 + r3^2``, ``d4^2``, ``-y z``, ``d4 (y c2 s3 + x c3)``, ``-d4 r3 s3``), so no Jacobian is
+    built; :func:`orthorobots.robot.conditioning.gram_inverse_condition` gives ``k^-1`` from them and ``det J``.
+
+    Returns
+    -------
+    theta2, theta3, kinv : numpy.ndarray, shape (n, 4)
+        NaN-padded, valid solutions first.
+    count : numpy.ndarray of int, shape (n,)
+    """
+    design, rho, z = _unit(design, rho, z)
+    compiled = kernels()
+    if compiled is not None and len(rho):
+        return _compiled_conditioning(compiled, design, rho, z)
+    return _reference_conditioning(design, rho, z)
+
+
+def _reference_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
+    """:func:`section_conditioning` of a unit design by array operations (the numpy engine)."""
+    from orthorobots.robot.conditioning import gram_inverse_condition
+
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    sol = _solve(design, rho, z)
+    c2, c3, s3, x, y, u = (sol[k] for k in ("c2", "c3", "s3", "x", "y", "u"))
+    zz = z[:, None]
+    det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
+    kinv = gram_inverse_condition(x * x + y * y, u * u + r3 * r3, np.full_like(x, d4 * d4), -y * zz,
+                                  d4 * (y * c2 * s3 + x * c3), -d4 * r3 * s3, det)
+    t2, t3, kinv = valid_first(sol["valid"], sol["t2"], sol["t3"], kinv)
+    return t2, t3, kinv, row_count(sol["valid"])
+
+
+def section_best(design: Design, rho, z):
+    """The largest and smallest ``k^-1`` over each point's IK solutions (0 where there is none) and their number:
+    the reductions of :func:`section_conditioning` without the joint angles (the compiled engine skips them).
+
+    Returns
+    -------
+    best, worst : numpy.ndarray, shape (n,)
+    count : numpy.ndarray of int, shape (n,)
+    """
+    from orthorobots.robot.kinematics import reach
+
+    design, rho, z = _unit(design, rho, z)
+    compiled = kernels()
+    if compiled is not None and len(rho):
+        rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
+        # Beyond the reach by a millionth (a thousand times the forward-kinematics tolerance) no point has a
+        # solution: the kernel skips those points.
+        beyond = (reach(design)[0] * (1.0 + 1e-6) + 1e3 * FK_TOL) ** 2
+        best, worst, count, bad = compiled.section_best(*design.as_tuple(), float(design.length_scale), rho, z,
+                                                        _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, beyond)
+        if bad.any():
+            _, _, kinv, n = _reference_conditioning(design, rho[bad], z[bad])
+            best[bad] = np.where(n > 0, row_nanmax(kinv), 0.0)
+            worst[bad] = np.where(n > 0, row_nanmin(kinv), 0.0)
+            count[bad] = n
+        return best, worst, count
+    _, _, kinv, count = _reference_conditioning(design, rho, z)
+    return np.where(count > 0, row_nanmax(kinv), 0.0), np.where(count > 0, row_nanmin(kinv), 0.0), count
+
+
+def inverse_kinematics(design: Design, points):
+    """All joint configurations reaching each 3D point.
+
+    Parameters
+    ----------
+    design : Design
+    points : array_like, shape (n, 3)
+
+    Returns
+    -------
+    q : numpy.ndarray, shape (n, 4, 3)
+        ``(theta1, theta2, theta3)`` of each solution, angles in ``[-pi, pi]``, NaN-padded.
+    count : numpy.ndarray of int, shape (n,)
+
+    Examples
+    --------
+    >>> from orthorobots.robot.design import Design
+    >>> q, n = inverse_kinematics(Design(r2=1, d4=1.5), [[1.5, 0.0, 0.0]])
+    >>> int(n[0])
+    4
+    """
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    rho = np.hypot(points[:, 0], points[:, 1])
+    t2, t3, count = section_ik(design, rho, points[:, 2])
+    x, y, _ = planar_position(design, t2, t3)
+    t1 = np.arctan2(points[:, 1, None], points[:, 0, None]) - np.arctan2(y, x)
+    t1 = np.mod(t1 + np.pi, 2 * np.pi) - np.pi
+    return np.stack([t1, t2, t3], axis=-1), count

@@ -1,0 +1,226 @@
+"""Real roots of trigonometric polynomials of degree 2, vectorised: the algebra under the IK and the singular curves.
+
+``f(t) = a0 + a1 cos t + b1 sin t + a2 cos 2t + b2 sin 2t``.  Degree-1 and double-angle polynomials are solved in
+closed form.  The general case is a quartic: with the half-angle substitution ``t = phi + 2 atan(x)`` it is a real
+quartic in x, solved by Ferrari's closed form in real arithmetic; each row's factorisation and roots are checked
+(backward error at round-off level) and a row that fails is solved again from the companion matrix of the quartic
+in ``w = exp(i t)`` (whose roots on the unit circle are the real roots).  The companion route is also available for
+every row (``method="companion"``): it is the reference the tests compare with, about five times slower.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orthorobots.robot._rows import clip, row_argmax, row_max, row_nanmax, safe_divide, sort_rows, wrap_angle
+
+__all__ = ["METHODS", "trig_eval", "trig_roots"]
+
+#: Relative size under which a coefficient group counts as zero.
+ZERO = 1e-13
+#: How far from the unit circle (relative) a root of the quartic may be and still count as real before polishing.
+CIRCLE_TOL = 1e-6
+#: Largest relative backward error of a closed-form factorisation or root accepted without the companion fallback.
+CHECK_TOL = 1e-10
+METHODS = ("closed-form", "companion")
+#: Below this many general rows the companion route is the faster one (fewer array operations), and it is used.
+SMALL = 16
+#: Eight equally spaced angles: the half-angle substitution is centred away from the largest of |f| at these.
+_PROBES = np.arange(8) * np.pi / 4
+
+
+def trig_eval(coeffs: np.ndarray, t: np.ndarray, derivative: bool = False):
+    """Evaluate ``f`` (and optionally ``f'``) for coefficient rows ``coeffs[..., 5]`` at angles ``t[..., k]``."""
+    a0, a1, b1, a2, b2 = (coeffs[..., i, None] for i in range(5))
+    c, s = np.cos(t), np.sin(t)
+    c2, s2 = 2.0 * c * c - 1.0, 2.0 * s * c
+    value = a0 + a1 * c + b1 * s + a2 * c2 + b2 * s2
+    if not derivative:
+        return value
+    return value, -a1 * s + b1 * c - 2 * a2 * s2 + 2 * b2 * c2
+
+
+def _first_order(a0, a1, b1, period: float = 2 * np.pi):
+    """Roots of ``a0 + a1 cos t + b1 sin t`` (two columns, NaN where none)."""
+    amp = np.sqrt(a1 * a1 + b1 * b1)
+    ratio = safe_divide(-a0, amp, amp > 0, np.inf)
+    ok = np.abs(ratio) <= 1.0
+    phase = np.arctan2(b1, a1)
+    delta = np.arccos(clip(ratio, -1.0, 1.0))
+    roots = np.stack([phase + delta, phase - delta], axis=-1)
+    roots[~ok] = np.nan
+    return wrap_angle(roots) if period == 2 * np.pi else np.mod(roots + np.pi, period) - np.pi
+
+
+def _polish(g: np.ndarray, t: np.ndarray, steps: int) -> np.ndarray:
+    """Newton steps on ``f(t) = 0`` (each at most 1e-3 rad), NaN roots left alone."""
+    for _ in range(steps):
+        value, slope = trig_eval(g, t, derivative=True)
+        step = safe_divide(value, slope, np.abs(slope) > 1e-300)
+        t = t - clip(step, -1e-3, 1e-3)
+    return t
+
+
+def _guarded_newton(g: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """One Newton step on ``f(t) = 0``, kept only where it lowers ``|f|`` (at a double root the step is
+    meaningless: ``f'`` vanishes with ``f``)."""
+    value, slope = trig_eval(g, t, derivative=True)
+    step = safe_divide(value, slope, np.abs(slope) > 1e-300)
+    moved = t - clip(step, -1e-3, 1e-3)
+    return np.where(np.abs(trig_eval(g, moved)) < np.abs(value), moved, t)
+
+
+def _companion_roots(g: np.ndarray) -> np.ndarray:
+    """Real roots (NaN for the others) from the eigenvalues of the companion matrix of the quartic in
+    ``w = exp(i t)``: the reference route."""
+    lead = (g[:, 3] - 1j * g[:, 4]) / 2.0
+    poly = np.stack([(g[:, 1] - 1j * g[:, 2]) / 2.0, g[:, 0] + 0j, (g[:, 1] + 1j * g[:, 2]) / 2.0,
+                     (g[:, 3] + 1j * g[:, 4]) / 2.0], axis=1) / lead[:, None]
+    companion = np.zeros((len(g), 4, 4), dtype=complex)
+    companion[:, 0, :] = -poly
+    companion[:, 1, 0] = companion[:, 2, 1] = companion[:, 3, 2] = 1.0
+    w = np.linalg.eigvals(companion)
+    on_circle = np.abs(np.abs(w) - 1.0) <= CIRCLE_TOL
+    return np.where(on_circle, np.angle(w), np.nan)
+
+
+def _largest_cubic_root(a, b, c):
+    """Largest real root of ``m^3 + a m^2 + b m + c`` (real coefficients; Cardano or the trigonometric form)."""
+    p = b - a * a / 3.0
+    q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c  # no ** 3: numpy's pow is a hundred times slower here
+    p3 = p / 3.0
+    disc = (q / 2.0) ** 2 + p3 * p3 * p3
+    one = disc > 0
+    sq = np.sqrt(np.where(one, disc, 0.0))
+    u = np.cbrt(-q / 2.0 - np.where(q >= 0, sq, -sq))
+    single = u - safe_divide(p, 3.0 * u, u != 0)
+    neg = np.minimum(p, 0.0)
+    amp = 2.0 * np.sqrt(-neg / 3.0)
+    arg = safe_divide(3.0 * q, 2.0 * neg, neg < 0) * np.sqrt(-3.0 / np.where(neg < 0, neg,
+                                                                                                        -1.0))
+    three = amp * np.cos(np.arccos(clip(arg, -1.0, 1.0)) / 3.0)
+    m = np.where(one, single, three) - a / 3.0
+    for _ in range(2):  # Newton steps against the rounding of the closed form
+        value = ((m + a) * m + b) * m + c
+        slope = (3.0 * m + 2.0 * a) * m + b
+        m = m - safe_divide(value, slope, np.abs(slope) > 1e-300)
+    return m
+
+
+def _quadratic_roots(b, c, tol):
+    """Real roots of ``y^2 + b y + c`` (stable form), a double root where the discriminant is negative by less than
+    ``tol``; NaN for complex roots.  Shape ``(n, 2)``."""
+    disc = b * b - 4.0 * c
+    disc = np.where((disc < 0) & (disc >= -tol), 0.0, disc)
+    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    first = (-b - np.where(b >= 0, sq, -sq)) / 2.0
+    second = safe_divide(c, first, first != 0, -b / 2.0)
+    return np.stack([first, second], axis=1)
+
+
+def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real roots through the half-angle substitution ``t = phi + 2 atan(x)`` and Ferrari's closed form of the real
+    quartic in x; ``phi + pi`` is where |f| is largest among eight angles, so no root runs to ``x = inf``.
+
+    Returns the roots ``(n, 4)`` (NaN-padded) and the rows that fail the checks (backward error of the
+    factorisation into two quadratics and of each root above :data:`CHECK_TOL`): those must be solved again.
+    """
+    values = trig_eval(g, _PROBES[None, :])
+    phi = _PROBES[row_argmax(np.abs(values))] - np.pi
+    cp, sp, c2p, s2p = np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)
+    a0, a1, b1, a2, b2 = g.T
+    ra1, rb1 = a1 * cp + b1 * sp, b1 * cp - a1 * sp
+    ra2, rb2 = a2 * c2p + b2 * s2p, b2 * c2p - a2 * s2p
+    lead = a0 - ra1 + ra2  # f(phi + pi)
+    e3, e2, e1, e0 = ((2 * rb1 - 4 * rb2) / lead, (2 * a0 - 6 * ra2) / lead, (2 * rb1 + 4 * rb2) / lead,
+                      (a0 + ra1 + ra2) / lead)
+    shift = e3 / 4.0
+    p = e2 - 6.0 * shift * shift
+    shift2 = shift * shift
+    q = e1 - 2.0 * e2 * shift + 8.0 * shift2 * shift
+    r = e0 - e1 * shift + e2 * shift2 - 3.0 * shift2 * shift2
+    m = np.maximum(_largest_cubic_root(p, p * p / 4.0 - r, -q * q / 8.0), 0.0)
+    s = np.sqrt(2.0 * m)
+    q_s = safe_divide(q, s, s > 0)
+    alpha, beta = p / 2.0 + m + q_s / 2.0, p / 2.0 + m - q_s / 2.0
+    size = 1.0 + np.abs(p) + np.abs(q) + np.abs(r)
+    # A conjugate pair whose half-angles are within CIRCLE_TOL of real counts as a double real root, as in the
+    # companion route (|w| within CIRCLE_TOL of 1): |Im y| <= CIRCLE_TOL (1 + x^2) / 2.
+    spread = 1.0 + (np.abs(s) / 2.0 + np.abs(shift)) ** 2
+    near = CIRCLE_TOL ** 2 * spread * spread
+    y = np.concatenate([_quadratic_roots(-s, alpha, near), _quadratic_roots(s, beta, near)], axis=1)
+    x = y - shift[:, None]
+    t = phi[:, None] + 2.0 * np.arctan(x)
+    bad = np.abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) ** 2
+    bad |= ~np.isfinite(m) | (lead == 0)
+    residual = np.abs(trig_eval(g, t))
+    bad |= row_nanmax(residual) > CHECK_TOL * 16
+    return t, bad
+
+
+def _general_roots(g: np.ndarray, polish: int, method: str) -> np.ndarray:
+    """Real roots of rows with both a degree-1 and a degree-2 part (``g`` scaled to a largest coefficient of 1)."""
+    if method == "companion" or len(g) < SMALL:
+        return _polish(g, _companion_roots(g), polish)
+    with np.errstate(all="ignore"):
+        t, bad = _closed_form_roots(g)
+    if polish:
+        t = _guarded_newton(g, t)  # the closed form is at round-off level already: one step
+    if bad.any():
+        t[bad] = _polish(g[bad], _companion_roots(g[bad]), polish)
+    return t
+
+
+def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
+    """All real roots in ``[-pi, pi)`` of degree-2 trigonometric polynomials.
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (n, 5)
+        Rows ``(a0, a1, b1, a2, b2)``.
+    polish : int
+        Newton steps applied to roots found through the quartic.
+    method : {"closed-form", "companion"}
+        How the quartic is solved: Ferrari's closed form, checked, with the companion matrix as fallback (the
+        default; calls with fewer than :data:`SMALL` general rows use the companion matrix, which is then faster),
+        or the companion matrix's eigenvalues for every row (the reference the tests compare with).
+
+    Returns
+    -------
+    roots : numpy.ndarray, shape (n, 4)
+        Roots, NaN-padded, sorted ascending within a row (NaN last).
+    identically_zero : numpy.ndarray of bool, shape (n,)
+        Rows whose polynomial vanishes for every t (their roots are NaN).
+
+    Examples
+    --------
+    >>> r, z = trig_roots([[0.0, 0.0, 0.0, 1.0, 0.0]])      # cos 2t = 0
+    >>> np.round(r, 6).tolist()
+    [[-2.356194, -0.785398, 0.785398, 2.356194]]
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+    coeffs = np.atleast_2d(np.asarray(coeffs, dtype=float))
+    n = len(coeffs)
+    scale = row_max(np.abs(coeffs))
+    unit = coeffs / np.where(scale > 0, scale, 1.0)[:, None]
+    a0, a1, b1, a2, b2 = unit.T
+    roots = np.full((n, 4), np.nan)
+    zero = scale == 0
+    deg2 = np.sqrt(a2 * a2 + b2 * b2) > ZERO  # unit coefficients: no overflow
+    deg1 = np.sqrt(a1 * a1 + b1 * b1) > ZERO
+    zero |= ~deg2 & ~deg1 & (np.abs(a0) <= ZERO)
+
+    first = ~zero & ~deg2
+    roots[first, :2] = _first_order(a0[first], a1[first], b1[first])
+
+    double = deg2 & ~deg1  # a function of 2t: solve for 2t, then halve
+    if double.any():
+        half = _first_order(a0[double], a2[double], b2[double]) / 2.0
+        roots[double] = np.concatenate([half, half + np.pi], axis=1)
+
+    general = deg2 & deg1
+    if general.any():
+        roots[general] = _general_roots(unit[general], polish, method)
+    roots = sort_rows(wrap_angle(roots))
+    return roots, zero

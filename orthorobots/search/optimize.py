@@ -1,0 +1,458 @@
+"""The best orthogonal 3R: the largest eta per family under a designer's constraints (``orthorobots optimize``).
+
+Each family (:mod:`orthorobots.robot.families`) is searched over ``log10`` of its free ratios (``d4 = 1``) by scipy's
+differential evolution (deterministic for a seed, population updated once per generation so that the answer does not
+depend on the number of workers), then the best few feasible points are polished by a parallel compass search.
+Every point is analysed at the search resolution (default 32); the constraints (``non-cuspidal``,
+``well-connected``, ``fully-4-solution``) are decided by :func:`orthorobots.analysis.topology.classify` at the search's
+classify resolution (default 64).  An infeasible point scores the sum over its broken constraints of ``1 + distance``
+(distance in [0, 1]: the 2-solution share of the workspace, the number of cusps / 10; any feasible point scores
+``-eta <= 0``), a failed analysis ``+12``.
+
+The answer of a family is verified: the best feasible point is analysed again at the final resolution (default 64,
+both posture rules), classified at 128, and certified (:func:`orthorobots.proof._certify.certify_analysis`); if it
+breaks a
+constraint there, the next best feasible point is tried.
+
+Resumable: every evaluated point is stored in a JSON cache named after a hash of the options that change its value
+(kmin, posture, constraints, resolutions); a rerun with the same seed replays the same points from the cache, and
+evaluates only what is missing (e.g. after an interruption or with a larger budget).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from orthorobots.engine import batched
+from orthorobots.exceptions import InvalidParameter, OrthorobotsError
+from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
+from orthorobots.search._evalcache import EvaluationCache
+
+__all__ = ["REQUIREMENTS", "EvaluationCache", "FamilyBest", "OptimizeResult", "SearchOptions", "evaluate_point",
+           "optimize", "optimize_family"]
+
+#: The constraints a designer may require, and the Topology property each one reads.
+REQUIREMENTS = {"non-cuspidal": ("cuspidal", False), "well-connected": ("well_connected", True),
+                "fully-4-solution": ("fully_4_solution", True)}
+_FAILED = 4.0
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """Options of :func:`optimize`, checked once.
+
+    Parameters
+    ----------
+    kmin : float
+        Bound on ``k^-1`` in the RDW (0 < kmin < 1).
+    posture : {"any", "fixed"}
+        Rule of the RDW whose eta is maximised.
+    requires : tuple of str
+        Constraints, from :data:`REQUIREMENTS`.
+    ratio_range : (float, float)
+        Range of every free ratio, ``0 < lo < hi``.
+    resolution : int
+        Section resolution of the search (16 to 4096).
+    final_resolution : int
+        Section resolution of the verified answer.
+    classify_resolution : int
+        Resolution of ``classify`` during the search (the answer is classified at 128).
+    seed : int
+        Seed of differential evolution.
+    generations : int
+        Differential-evolution generations (``maxiter``).
+    popsize : int
+        Population per free ratio.
+    polish : int
+        Number of best feasible points polished by compass search.
+    polish_steps : int
+        Compass-search iterations per polished point.
+    """
+
+    kmin: float = 0.25
+    posture: str = "any"
+    requires: tuple[str, ...] = ()
+    ratio_range: tuple[float, float] = DEFAULT_RATIO_RANGE
+    resolution: int = 32
+    final_resolution: int = 64
+    classify_resolution: int = 64
+    seed: int = 0
+    generations: int = 6
+    popsize: int = 5
+    polish: int = 2
+    polish_steps: int = 3
+
+    def __post_init__(self) -> None:
+        from orthorobots.analysis.pipeline import AnalysisOptions
+
+        AnalysisOptions(kmin=self.kmin, resolution=self.resolution, posture=self.posture)
+        AnalysisOptions(kmin=self.kmin, resolution=self.final_resolution, posture=self.posture)
+        for name in self.requires:
+            if name not in REQUIREMENTS:
+                raise InvalidParameter("require", name, f"one of {', '.join(REQUIREMENTS)}")
+        object.__setattr__(self, "requires", tuple(sorted(set(self.requires))))
+        lo, hi = (float(v) for v in self.ratio_range)
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+            raise InvalidParameter("ratio_range", self.ratio_range, "LO:HI with 0 < LO < HI")
+        object.__setattr__(self, "ratio_range", (lo, hi))
+        for name, low, high in (("classify_resolution", 16, 4096), ("seed", 0, 2**32 - 1), ("generations", 1, 10000),
+                                ("popsize", 2, 1000), ("polish", 0, 100), ("polish_steps", 0, 100)):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and low <= value <= high):
+                raise InvalidParameter(name, value, f"an integer from {low} to {high}")
+
+    def cache_key(self) -> str:
+        """Hash of the options that change the value of a point (not the budget, not the seed)."""
+        keep = {k: v for k, v in asdict(self).items() if k in ("kmin", "posture", "requires", "resolution",
+                                                               "classify_resolution")}
+        keep["record_format"] = 2
+        text = json.dumps(keep, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _point_key(family: Family, log_ratios) -> str:
+    return family.name + "|" + ",".join(f"{float(v):.12g}" for v in log_ratios)
+
+
+@batched
+def evaluate_point(family: Family, log_ratios, options: SearchOptions) -> dict:
+    """Analyse one point of a family's search space (``log10`` ratios): eta, both postures' inputs, topology.
+
+    Returns a JSON-ready record ``{"eta", "regular_ratio", "rho_max", "flags", "broken", "error"}``; ``flags`` holds
+    the topology properties read by the required constraints (classify runs only when some are required).
+    """
+    from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+
+    record = {"ratios": [float(10.0 ** v) for v in log_ratios], "eta": 0.0, "regular_ratio": 0.0, "rho_max": None,
+              "flags": {}, "broken": [], "violation": 0.0, "error": None}
+    try:
+        design = family.design(record["ratios"])
+        result = analyze(design, options=AnalysisOptions(kmin=options.kmin, resolution=options.resolution,
+                                                         backend="closed-form", posture=options.posture))
+        record.update(eta=float(result.eta), regular_ratio=float(result.regular_ratio), rho_max=float(result.rho_max))
+        if options.requires:
+            from orthorobots.analysis.topology import classify
+
+            topo = classify(design, options.classify_resolution)
+            for name in options.requires:
+                prop, wanted = REQUIREMENTS[name]
+                record["flags"][prop] = bool(getattr(topo, prop))
+                if bool(getattr(topo, prop)) != wanted:
+                    record["broken"].append(name)
+                    record["violation"] += 1.0 + _distance(name, topo)
+    except OrthorobotsError as error:  # an analysis that fails is an infeasible point, recorded with its reason
+        record["error"] = f"{type(error).__name__}: {error}"
+    return record
+
+
+def _distance(name: str, topo) -> float:
+    """How far a design is from meeting a constraint it breaks, in [0, 1] (a slope for the search)."""
+    share = min(float(topo.two_solution_ratio), 1.0)
+    if name == "non-cuspidal":
+        return min(len(topo.cusps), 10) / 10.0
+    if name == "fully-4-solution":
+        return share
+    return min(share + 0.5 * (topo.toroidal_voids > 0) + 0.5 * (not topo.t_connected), 1.0)
+
+
+def score(record: dict) -> float:
+    """The minimised objective: ``-eta`` of a feasible point; for an infeasible one, the sum over the broken
+    constraints of ``1 + distance`` (the 2-solution share of the workspace, the number of cusps / 10, ...)."""
+    if record["error"] is not None:
+        return _FAILED * len(REQUIREMENTS)
+    if record["broken"]:
+        return float(record.get("violation") or len(record["broken"]))
+    return -float(record["eta"])
+
+
+def _evaluate_many(family: Family, points: list, options: SearchOptions, jobs: int) -> list[dict]:
+    if jobs == 1 or len(points) <= 1:
+        return [evaluate_point(family, p, options) for p in points]
+    from joblib import Parallel, delayed
+
+    return Parallel(n_jobs=jobs)(delayed(evaluate_point)(family, p, options) for p in points)
+
+
+class _Evaluator:
+    """The cached, parallel objective of one family (the map given to differential evolution)."""
+
+    def __init__(self, family: Family, options: SearchOptions, cache: EvaluationCache, jobs: int, bar) -> None:
+        self.family, self.options, self.cache, self.jobs, self.bar = family, options, cache, jobs, bar
+        self.evaluated = 0
+        self.seen: dict[str, None] = {}  # keys of this run, in order (the answer depends on them, not on the cache)
+
+    def records(self, points) -> list[dict]:
+        points = [np.asarray(p, dtype=float) for p in points]
+        keys = [_point_key(self.family, p) for p in points]
+        self.seen.update(dict.fromkeys(keys))
+        missing = {}
+        for k, p in zip(keys, points, strict=True):
+            if k in self.cache:
+                self.cache.reused += 1
+            else:
+                missing.setdefault(k, p)
+        if missing:
+            for k, record in zip(missing, _evaluate_many(self.family, list(missing.values()), self.options,
+                                                         self.jobs), strict=True):
+                self.cache.put(k, record)
+            self.cache.save()
+        self.evaluated += len(points)
+        if self.bar is not None:
+            self.bar.update(len(points))
+        return [self.cache.get(k) for k in keys]
+
+    def __call__(self, x) -> float:  # the serial objective; scores come from the cache filled by map()
+        return score(self.records([x])[0])
+
+    def map(self, func, iterable):
+        points = list(iterable)
+        self.records(points)
+        return [func(p) for p in points]
+
+
+@dataclass(frozen=True)
+class FamilyBest:
+    """The verified best design of one family (``design`` is None when no feasible point was found)."""
+
+    family: Family
+    design: object
+    eta: float
+    eta_by_posture: dict
+    regular_ratio: float
+    topology: dict
+    certificate: dict
+    search_eta: float
+    evaluations: int
+    feasible: int
+    failed: int
+    seconds: float
+    note: str = ""
+    analysis: object = field(default=None, repr=False, compare=False)
+
+    def to_dict(self) -> dict:
+        out = {"family": self.family.name, "type_selected": self.family.kind, "free": list(self.family.free),
+               "design": None if self.design is None else self.design.as_dict(),
+               "design_type": None if self.design is None else self.design.type,
+               "eta": self.eta, "eta_by_posture": self.eta_by_posture, "regular_ratio": self.regular_ratio,
+               "topology": self.topology, "certificate": self.certificate, "search_eta": self.search_eta,
+               "evaluations": self.evaluations, "feasible_evaluations": self.feasible,
+               "failed_evaluations": self.failed, "seconds": self.seconds}
+        if self.note:
+            out["note"] = self.note
+        return out
+
+
+def _compass(evaluator: _Evaluator, starts: list[np.ndarray], bounds, steps: int) -> None:
+    """Parallel compass search from each start (``log10`` space): all poll points of a round in one map call."""
+    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+    current = [np.asarray(s, dtype=float) for s in starts]
+    values = [score(r) for r in evaluator.records(current)]
+    step = [0.05 * (hi - lo).max()] * len(current)
+    for _ in range(steps):
+        polls, owner = [], []
+        for i, x in enumerate(current):
+            for j in range(len(x)):
+                for sign in (1.0, -1.0):
+                    p = x.copy()
+                    p[j] = np.clip(p[j] + sign * step[i], lo[j], hi[j])
+                    polls.append(p)
+                    owner.append(i)
+        scores = [score(r) for r in evaluator.records(polls)]
+        for i in range(len(current)):
+            mine = [(s, k) for k, (s, o) in enumerate(zip(scores, owner, strict=True)) if o == i]
+            s, k = min(mine)
+            if s < values[i]:
+                current[i], values[i] = polls[k], s
+            else:
+                step[i] /= 2
+
+
+def _verify(family: Family, ratios, options: SearchOptions, certify: bool, max_boxes: int | None):
+    """Analysis at the final resolution (both postures), classify at 128, the certificate; None when infeasible."""
+    from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+    from orthorobots.analysis.topology import classify
+    from orthorobots.proof._certify import certify_analysis
+
+    design = family.design(ratios)
+    result = analyze(design, options=AnalysisOptions(kmin=options.kmin, resolution=options.final_resolution,
+                                                     posture=options.posture, both_postures=True))
+    topo = classify(design, 128)
+    for name in options.requires:
+        prop, wanted = REQUIREMENTS[name]
+        if bool(getattr(topo, prop)) != wanted:
+            return None
+    topology = {"cuspidal": bool(topo.cuspidal), "well_connected": bool(topo.well_connected),
+                "fully_4_solution": bool(topo.fully_4_solution)}
+    certificate = certify_analysis(result, max_boxes) if certify else {"method": "none", "status": "not run",
+                                                                         "passed": False}
+    return result, topology, certificate
+
+
+def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCache | None = None, jobs: int = 1,
+                    progress: bool = False, certify: bool = True, max_boxes: int | None = None) -> FamilyBest:
+    """Search one family (see the module notes) and verify its answer.
+
+    Parameters
+    ----------
+    family : Family
+    options : SearchOptions
+    cache : EvaluationCache, optional
+        Evaluated points (in memory when omitted).
+    jobs : int
+        joblib workers (-1: all cores); under a Dask ``parallel_config`` they run on the cluster.
+    progress : bool
+        A tqdm bar of the evaluations.
+    certify : bool
+        Certify the answer (:func:`orthorobots.proof._certify.certify_analysis`).
+    max_boxes : int, optional
+        Box budget of the proof.
+
+    Returns
+    -------
+    FamilyBest
+    """
+    from scipy.optimize import differential_evolution
+    from tqdm.auto import tqdm
+
+    started = time.perf_counter()
+    cache = cache if cache is not None else EvaluationCache(None, options.cache_key())
+    bounds = log_bounds(family.bounds(options.ratio_range))
+    dim = family.dimension
+    total = options.popsize * dim * (options.generations + 1) + options.polish * (options.polish_steps + 1) * 2 * dim
+    bar = tqdm(total=total, desc=family.label, unit="pt", disable=not progress, leave=False)
+    evaluator = _Evaluator(family, options, cache, jobs, bar)
+    try:
+        differential_evolution(evaluator, bounds, seed=options.seed, maxiter=options.generations,
+                               popsize=options.popsize, tol=0.0, polish=False, updating="deferred",
+                               workers=evaluator.map, init="latinhypercube")
+        ranked = sorted((score(cache.get(k)), k) for k in evaluator.seen)
+        starts = [np.array([float(v) for v in k.split("|")[1].split(",")]) for s, k in ranked[:options.polish] if s < 0]
+        if starts and options.polish_steps:
+            _compass(evaluator, starts, bounds, options.polish_steps)
+    finally:
+        bar.close()
+    mine = [cache.get(k) for k in evaluator.seen]
+    feasible = sorted((r for r in mine if r["error"] is None and not r["broken"]), key=lambda r: -r["eta"])
+    failed = sum(r["error"] is not None for r in mine)
+    common = {"evaluations": evaluator.evaluated, "feasible": len(feasible), "failed": failed}
+    for record in feasible[:5]:
+        verified = _verify(family, record["ratios"], options, certify, max_boxes)
+        if verified is None:
+            continue
+        result, topology, certificate = verified
+        return FamilyBest(family=family, design=result.design, eta=float(result.eta),
+                          eta_by_posture={k: float(v.edge / result.rho_max) for k, v in
+                                          result.rdw_by_posture.items()},
+                          regular_ratio=float(result.regular_ratio), topology=topology, certificate=certificate,
+                          search_eta=float(record["eta"]), seconds=time.perf_counter() - started, analysis=result,
+                          **common)
+    note = ("no feasible point found" if not feasible else
+            "the best feasible points broke a constraint when classified at resolution 128")
+    return FamilyBest(family=family, design=None, eta=0.0, eta_by_posture={}, regular_ratio=0.0, topology={},
+                      certificate={"method": "none", "status": "not run", "passed": False}, search_eta=0.0,
+                      seconds=time.perf_counter() - started, note=note, **common)
+
+
+@dataclass(frozen=True)
+class OptimizeResult:
+    """:func:`optimize`'s answer: the best per family, and overall."""
+
+    options: SearchOptions
+    families: list[FamilyBest]
+    seconds: float
+    cache_path: str | None = None
+    reused: int = 0
+
+    @property
+    def best(self) -> FamilyBest | None:
+        """The family answer with the largest verified eta (None when no family has a feasible design)."""
+        found = [f for f in self.families if f.design is not None]
+        return max(found, key=lambda f: f.eta) if found else None
+
+    def to_dict(self) -> dict:
+        best = self.best
+        return {"options": {**asdict(self.options), "requires": list(self.options.requires)},
+                "families": [f.to_dict() for f in self.families],
+                "overall": None if best is None else best.to_dict(), "seconds": self.seconds,
+                "cache": self.cache_path, "cached_evaluations_reused": self.reused}
+
+    def table(self) -> str:
+        """A Markdown table, one row per family."""
+        other = "fixed" if self.options.posture == "any" else "any"
+        lines = [f"| family | design (d4 = 1) | eta ({self.options.posture}) | eta ({other}) | a_reg/rho_max | "
+                 "cuspidal | well-connected | certificate |", "|---|---|---|---|---|---|---|---|"]
+        for f in self.families:
+            if f.design is None:
+                lines.append(f"| {f.family.label} | {f.note} | | | | | | |")
+                continue
+            lengths = ", ".join(f"{k}={v:.4g}" for k, v in f.design.as_dict().items() if v)
+            lines.append(f"| {f.family.label} | {lengths} | {f.eta:.3f} | {f.eta_by_posture.get(other, math.nan):.3f} "
+                         f"| {f.regular_ratio:.3f} | {f.topology['cuspidal']} | {f.topology['well_connected']} | "
+                         f"{f.certificate['method']}: {f.certificate['status']} |")
+        best = self.best
+        if best is not None:
+            lines.append(f"\noverall: {best.family.label}, eta = {best.eta:.3f} ({self.seconds:.0f} s)")
+        return "\n".join(lines)
+
+
+def default_cache_path(options: SearchOptions) -> Path:
+    """``runs/optimize-<key>.json``: the default cache of an option set."""
+    return Path("runs") / f"optimize-{options.cache_key()}.json"
+
+
+def optimize(selector: str = "all", options: SearchOptions | None = None, cache_path=None, jobs: int = 1,
+             scheduler: str | None = None, progress: bool = False, certify: bool = True,
+             max_boxes: int | None = None) -> OptimizeResult:
+    """The best design of each selected family under the constraints, and the best overall.
+
+    Parameters
+    ----------
+    selector : str
+        ``"all"``, ``"types"``, a family (``"d3,d4"``, ``"general"``) or a type (``"H"``).
+    options : SearchOptions, optional
+    cache_path : str or Path, optional
+        The JSON cache of evaluated points (default :func:`default_cache_path`); ``False`` for none.
+    jobs : int
+        joblib workers (-1: all cores).
+    scheduler : str, optional
+        Address of a Dask scheduler: the evaluations run on its workers.
+    progress : bool
+        A tqdm bar per family.
+    certify : bool
+        Certify each family's answer.
+    max_boxes : int, optional
+        Box budget of the proof.
+
+    Returns
+    -------
+    OptimizeResult
+    """
+    from contextlib import nullcontext
+
+    options = options or SearchOptions()
+    families = select_families(selector)
+    if cache_path is None:
+        cache_path = default_cache_path(options)
+    cache = EvaluationCache(cache_path or None, options.cache_key())
+    started = time.perf_counter()
+    if scheduler:
+        from orthorobots.cluster import dask_backend
+
+        context = dask_backend(scheduler)
+        jobs = -1  # every evaluation goes through joblib, routed to the cluster
+    else:
+        context = nullcontext()
+    out = []
+    with context:
+        for fam in families:
+            out.append(optimize_family(fam, options, cache, jobs=jobs, progress=progress, certify=certify,
+                                       max_boxes=max_boxes))
+    return OptimizeResult(options=options, families=out, seconds=time.perf_counter() - started,
+                          cache_path=None if not cache_path else str(cache_path), reused=cache.reused)
