@@ -52,11 +52,17 @@ def test_search_result_is_a_free_square_and_locally_best():
             assert obstacles.distance(nearby).max() <= half + 2e-3
 
 
-@pytest.mark.parametrize("count", [0, 1])
+@pytest.mark.parametrize("count", [0, 1, 2])
 def test_batched_search_with_few_starts(count):
+    """Zero, one and two starts: the batch gives each start's own search result (the batch's edge cases)."""
     obstacles = Obstacles(np.random.default_rng(45).uniform(0, 1, (50, 2)))
-    centers, halves = pattern_search_many(obstacles, np.full((count, 2), 0.5), 0.05, 1e-5)
+    starts = np.random.default_rng(46).uniform(0.2, 0.8, (count, 2))
+    centers, halves = pattern_search_many(obstacles, starts, 0.05, 1e-5)
     assert centers.shape == (count, 2) and halves.shape == (count,)
+    for start, center, half in zip(starts, centers, halves, strict=True):
+        one_center, one_half = pattern_search(obstacles, start, 0.05, 1e-5)
+        assert np.array_equal(center, one_center) and half == one_half
+        assert half > 0 and half == pytest.approx(obstacles.distance(center[None])[0], abs=1e-15)
 
 
 def test_chessboard_distance_and_peak_filter_equal_scipy():
@@ -75,25 +81,33 @@ def test_chessboard_distance_and_peak_filter_equal_scipy():
         assert np.array_equal(_max3x3(values), maximum_filter(values, size=3))
 
 
-def test_reach_equals_a_bounded_scalar_search():
-    """section.reach's golden-section refinement against scipy's bounded search (the previous implementation)."""
-    from scipy.optimize import minimize_scalar
+def test_reach_is_the_largest_distance_of_the_forward_kinematics():
+    """``reach`` (a 1-D closed form in theta3) against an independent route: the largest ``rho`` of the DH forward
+    kinematics over joint space, found by a dense grid in (theta2, theta3) refined by Nelder-Mead (to 1e-12)."""
+    from scipy.optimize import minimize
 
     from orthorobots.robot.design import Design
-    from orthorobots.robot.kinematics import reach
+    from orthorobots.robot.kinematics import make_kinematics, reach
 
     rng = np.random.default_rng(47)
-    for _ in range(30):
+    grid = np.linspace(-np.pi, np.pi, 361)
+    t2, t3 = (a.ravel() for a in np.meshgrid(grid, grid))
+    for _ in range(12):
         d2, d3, r2, r3 = rng.uniform(0, 2, 4)
-        d4 = rng.uniform(0.2, 2)
-        design = Design(d2=d2, d3=d3, r2=r2, r3=r3, d4=d4)
+        design = Design(d2=d2, d3=d3, r2=r2, r3=r3, d4=rng.uniform(0.2, 2))
+        kin = make_kinematics(design, "closed-form")
 
-        def rho2(t3, d2=d2, d3=d3, r2=r2, r3=r3, d4=d4):
-            return (d2 + np.hypot(d3 + d4 * np.cos(t3), r3)) ** 2 + (r2 + d4 * np.sin(t3)) ** 2
+        def rho(q2, q3, kin=kin):
+            q = np.stack([np.zeros_like(np.atleast_1d(q2)), np.atleast_1d(q2), np.atleast_1d(q3)], axis=-1)
+            p = kin.positions(q)
+            return np.hypot(p[:, 0], p[:, 1])
 
-        grid = np.linspace(-np.pi, np.pi, 4097)
-        i = int(np.argmax(rho2(grid)))
-        best = minimize_scalar(lambda t: -rho2(t), bounds=(grid[max(i - 1, 0)], grid[min(i + 1, 4096)]),
-                               method="bounded", options={"xatol": 1e-12})
-        expected = float(np.sqrt(max(rho2(best.x), rho2(grid[i]))))
-        assert reach(design)[0] == pytest.approx(expected, rel=1e-14)
+        values = rho(t2, t3)
+        k = int(np.argmax(values))
+        best = minimize(lambda q, rho=rho: -rho(q[0], q[1])[0], [t2[k], t3[k]], method="Nelder-Mead",
+                        options={"xatol": 1e-12, "fatol": 1e-15, "maxiter": 4000})
+        rho_max, z_max = reach(design)
+        assert values.max() <= rho_max * (1 + 1e-12)
+        assert rho_max == pytest.approx(-best.fun, rel=1e-10)
+        z = kin.positions(np.stack([np.zeros_like(t2), t2, t3], axis=-1))[:, 2]
+        assert np.abs(z).max() <= z_max * (1 + 1e-12) and np.abs(z).max() == pytest.approx(z_max, rel=1e-3)
