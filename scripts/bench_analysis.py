@@ -35,8 +35,11 @@ PREVIOUS = "044bbf7"
 #: Run inside each implementation's process: times every (design, configuration) and prints JSON.
 WORKER = r"""
 import contextlib, json, statistics, sys, time
-from orthorobots.analysis.pipeline import analyze
-from orthorobots.robot.design import Design
+try:  # the package's layout since the subpackages, then the flat layout of earlier commits
+    from orthorobots.analysis.pipeline import analyze
+except ImportError:
+    from orthorobots.analysis import analyze
+from orthorobots import Design
 try:
     from orthorobots import engine
 except ImportError:  # an implementation before the engines: numpy only

@@ -297,8 +297,10 @@ def main() -> None:
         n = len(runs[("in process", 1)][0].result.data.points)
         assert same, "parallel runs differ"
         assert all(best.result.computed == n for best, _, _ in runs.values())
-        assert all(len(best.result.writers) == min(w, len(best.result.tasks)) for (_, w), (best, _, _)
-                   in runs.items()), "every worker writes its own chunks"
+        # Each chunk is written by the worker that computed it: at most one writer per worker (a loaded machine may
+        # hand every task to the worker that started first, so fewer writers than workers is allowed).
+        assert all(1 <= len(best.result.writers) <= min(w, len(best.result.tasks)) for (_, w), (best, _, _)
+                   in runs.items()), "the chunks are written by the workers"
         assert os.getpid() not in runs[("loky", 1)][0].result.writers  # one worker, in a worker process
 
 
