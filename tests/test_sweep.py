@@ -53,7 +53,8 @@ def test_spaces_cover_fig12_and_respect_b1():
 
 
 def test_scale_invariance_of_eta():
-    """The property the ratio-curve maps rely on (KINEMATICS.md)."""
+    """eta is scale invariant (a_RDW and rho_max both scale with the lengths): the property the ratio-curve maps
+    rely on."""
     sp = space("C")
     opts = sweep_options("C", **SMALL)
     a = evaluate_design(sp.design(1.0, 1.3), opts)[0]
