@@ -1,22 +1,40 @@
 """Which implementation runs the hot loops: the numpy reference or the compiled kernels (numba).
 
-Two engines compute the same numbers:
+This module only decides which engine runs (:func:`compiled`, :func:`use`, :func:`batch`, :func:`batched`); it
+imports no kernel.  Two engines compute the same numbers:
 
 ``"numpy"``
-    Pure array functions (:mod:`orthorobots.analysis.squares`, :mod:`orthorobots.robot.ik`): the reference, no
-    compilation, the
-    fastest start.
+    Pure array functions (:mod:`orthorobots.analysis.squares`, :mod:`orthorobots.analysis.singular`,
+    :mod:`orthorobots.robot.ik`): the reference, no compilation, the fastest start.
 ``"numba"``
-    The same algorithms as loops compiled by numba (:mod:`orthorobots._compiled`, the only module that imports it).
-    The square searches and the curve refinement give bit-identical results (they compare, subtract and call the
-    same libm functions); the closed-form IK and ``k^-1`` agree with the reference to round-off (the tests compare
-    both on random designs).  Loading the compiled kernels costs about 0.5 s per process (importing numba and
-    reading its cache; compiling them the first time takes about 12 s and is cached on disk), so it pays for many
-    designs, not for one.
+    The same algorithms as loops compiled by numba, in kernel modules beside the reference they speed up:
+    :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point),
+    :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves) and
+    :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, singular
+    mask, coarse set).  The square searches and the curve refinement give bit-identical results (they compare,
+    subtract and call the same libm functions); the closed-form IK and ``k^-1`` agree with the reference to
+    round-off.  Loading the compiled kernels costs about 0.5 s per process (importing numba and reading its cache;
+    compiling them the first time takes about 12 s and is cached on disk), so it pays for many designs, not for one.
 
 ``"auto"`` (the default) is ``"numba"`` inside batches (:func:`batch`: sweeps, design searches, reproduction) when
 numba is importable, ``"numpy"`` otherwise.  The environment variable ``ORTHOROBOTS_ENGINE`` overrides it for the
 whole process, and :func:`use` for a block.
+
+Notes
+-----
+The rule of the kernels:
+
+- **The numpy code is the truth.**  A kernel is the loop form of one reference function and matches it: exactly
+  where the reference only compares and subtracts, to round-off where it evaluates closed forms; rows a kernel
+  cannot certify are flagged and solved by the reference.  ``tests/test_engine.py`` ties every kernel to its
+  reference (on random inputs and on the presets); a change to either side that breaks the match fails there.
+- **A kernel imports its reference's constants**, never retypes them, and receives them as arguments: numba's
+  on-disk cache (``cache=True``, see :data:`JIT_OPTIONS`) freezes global values and watches only the kernel's own
+  file, so a tolerance read as a global would keep its old value after an edit of the reference.  For the same
+  reason a kernel calls no compiled function of another file.
+- **Only kernel modules import numba** (``_*_kernels.py``, each beside its reference), and only lazily: the
+  reference imports its kernel module inside the function, after :func:`compiled` said yes, so one design in
+  ``"auto"`` never loads numba.  (:func:`available` tries ``import numba`` to answer, without compiling anything.)
 """
 
 from __future__ import annotations
@@ -29,9 +47,13 @@ from collections.abc import Callable, Iterator
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "available", "batch", "batched", "current", "kernels", "requested", "resolve", "use"]
+__all__ = ["ENGINES", "JIT_OPTIONS", "available", "batch", "batched", "compiled", "current", "requested", "resolve",
+           "use"]
 
 ENGINES = ("auto", "numpy", "numba")
+#: The options of every kernel's ``numba.njit``: cached on disk next to its module, callable without the GIL, and
+#: numpy's floating-point error model (a division by zero gives inf or NaN, as in the reference), no fast-math.
+JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: The engine chosen by :func:`use` (None: the environment's or "auto"), and whether this is inside :func:`batch`.
 #: Context variables: each thread (e.g. of a Dask worker) has its own.
 _chosen: contextvars.ContextVar[str | None] = contextvars.ContextVar("orthorobots_engine", default=None)
@@ -93,13 +115,9 @@ def current() -> str:
     return resolve(requested())
 
 
-def kernels():
-    """The compiled kernels module when the current engine is numba, else None."""
-    if current() != "numba":
-        return None
-    from orthorobots import _compiled
-
-    return _compiled
+def compiled() -> bool:
+    """True when the current engine is numba: the caller then imports its kernel module and runs it."""
+    return current() == "numba"
 
 
 @contextlib.contextmanager

@@ -17,12 +17,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orthorobots import _compiled, engine
+from orthorobots import engine
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.analysis.singular import singular_curves
 from orthorobots.analysis.squares import Obstacles, chessboard_distance, pattern_search, pattern_search_many
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.robot import ik
+from orthorobots.robot import _ik_kernels, ik
 from orthorobots.robot.design import PRESETS, Design
 
 from .conftest import designs
@@ -45,11 +45,11 @@ def both(function, *args, **kwargs):
 # -- choosing the engine ------------------------------------------------------------------------------------------
 def test_auto_is_numpy_for_one_design_and_numba_in_a_batch(monkeypatch):
     monkeypatch.delenv("ORTHOROBOTS_ENGINE", raising=False)
-    assert engine.requested() == "auto" and engine.current() == "numpy" and engine.kernels() is None
+    assert engine.requested() == "auto" and engine.current() == "numpy" and not engine.compiled()
     with engine.batch() as ran:
-        assert ran == "numba" and engine.kernels() is _compiled
+        assert ran == "numba" and engine.compiled()
         with engine.use("numpy") as inner:
-            assert inner == "numpy" and engine.kernels() is None
+            assert inner == "numpy" and not engine.compiled()
         assert engine.current() == "numba"
     assert engine.current() == "numpy"
     monkeypatch.setenv("ORTHOROBOTS_ENGINE", "numba")
@@ -140,7 +140,7 @@ def test_ik_kernels_agree_with_the_reference(design, seed):
 def test_points_the_kernel_cannot_certify_are_solved_by_the_reference(monkeypatch):
     """Rows the kernel flags (its closed-form checks failed) are replaced by the reference's: corrupt every third
     row of the kernel's answer and flag it, and the result is still the reference's."""
-    real = _compiled.section_conditioning
+    real = _ik_kernels.section_conditioning
 
     def flaky(*args):
         t2, t3, kinv, count, bad = real(*args)
@@ -152,7 +152,7 @@ def test_points_the_kernel_cannot_certify_are_solved_by_the_reference(monkeypatc
     rho, z = _points(design, 3)
     with engine.use("numpy"):
         reference = ik.section_conditioning(design, rho, z)
-    monkeypatch.setattr(_compiled, "section_conditioning", flaky)
+    monkeypatch.setattr(_ik_kernels, "section_conditioning", flaky)
     with engine.use("numba"):
         got = ik.section_conditioning(design, rho, z)
     assert np.array_equal(got[3], reference[3])

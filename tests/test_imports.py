@@ -6,9 +6,11 @@ imported when it exits.  Nothing is timed: ``scripts/bench_startup.py`` measures
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -82,3 +84,93 @@ def test_analyze_with_the_compiled_engine_does_import_numba():
     modules = modules_after(run_cli("analyze", "--r2", "1", "--d4", "1.5", "--resolution", "16",
                                     "--backend", "closed-form", "--engine", "numba"))
     assert "numba" in among(modules, ("numba", "pinocchio"))
+
+
+# -- the compiled kernels: numba in kernel modules only, loaded lazily, cached on disk -----------------------------
+PACKAGE = Path(__file__).resolve().parents[1] / "orthorobots"
+#: The kernel modules: ``_<reference>_kernels.py`` beside the numpy reference they speed up.
+KERNELS = sorted(PACKAGE.rglob("_*_kernels.py"))
+
+
+def _module(path: Path) -> str:
+    return ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+
+
+def _imports(path: Path) -> list[tuple[str, bool]]:
+    """Every module ``path`` imports, and whether the import is at the module's top level (not in a function)."""
+    tree = ast.parse(path.read_text(), str(path))
+    nested = {id(node) for fn in ast.walk(tree) if isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef)
+              for node in ast.walk(fn)}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(alias.name, id(node) not in nested) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found += [(node.module, id(node) not in nested)]
+            found += [(f"{node.module}.{alias.name}", id(node) not in nested) for alias in node.names]
+    return found
+
+
+def test_numba_is_imported_by_the_kernel_modules_only():
+    """Each kernel module imports numba at its top; no other module does, except the engine's availability probe
+    (``import numba`` inside :func:`orthorobots.engine.available`, which compiles nothing)."""
+    assert [_module(p) for p in KERNELS] == ["orthorobots.analysis._singular_kernels",
+                                             "orthorobots.analysis._squares_kernels", "orthorobots.robot._ik_kernels"]
+    importers = {}
+    for path in PACKAGE.rglob("*.py"):
+        tops = {top for name, top in _imports(path) if name == "numba" or name.startswith("numba.")}
+        if tops:
+            importers[_module(path)] = tops
+    assert importers == {**{_module(p): {True} for p in KERNELS}, "orthorobots.engine": {False}}
+
+
+def test_kernel_modules_are_imported_lazily_by_their_references_only():
+    """A kernel module is imported inside a function (after ``engine.compiled()``), never at a module's top, and
+    only by modules of its own subpackage (its reference's)."""
+    kernels = {_module(p) for p in KERNELS}
+    for path in PACKAGE.rglob("*.py"):
+        for name, top in _imports(path):
+            if name in kernels:
+                assert not top, f"{_module(path)} imports {name} at its top"
+                assert name.rsplit(".", 1)[0] == _module(path).rsplit(".", 1)[0], (_module(path), name)
+
+
+def test_every_kernel_is_cached_on_disk():
+    """Every compiled function of the kernel modules has numba's on-disk cache (``cache=True``), so a process loads
+    the kernels instead of compiling them (about 12 s)."""
+    import importlib
+
+    from numba.core.caching import NullCache
+    from numba.core.registry import CPUDispatcher
+
+    for path in KERNELS:
+        module = importlib.import_module(_module(path))
+        dispatchers = [f for f in vars(module).values() if isinstance(f, CPUDispatcher)
+                       and f.py_func.__module__ == module.__name__]
+        assert dispatchers, module.__name__
+        for function in dispatchers:
+            assert not isinstance(function._cache, NullCache), f"{module.__name__}.{function.__name__}"
+
+
+@pytest.mark.slow
+def test_a_second_process_loads_the_kernels_from_the_cache():
+    """Run one compiled analysis in two fresh interpreters: the second compiles nothing (every kernel it calls is a
+    hit of the on-disk cache)."""
+    code = ("from numba.core.registry import CPUDispatcher\n"
+            "from orthorobots import engine\n"
+            "from orthorobots.analysis.pipeline import analyze\n"
+            "from orthorobots.robot.design import PRESETS\n"
+            "with engine.use('numba'):\n"
+            "    analyze(PRESETS['fig12-E'], backend='closed-form', resolution=32)\n"
+            "from orthorobots.analysis import _singular_kernels, _squares_kernels\n"
+            "from orthorobots.robot import _ik_kernels\n"
+            "stats = [f.stats for m in (_ik_kernels, _singular_kernels, _squares_kernels) for f in vars(m).values()\n"
+            "         if isinstance(f, CPUDispatcher)]\n"
+            "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats),\n"
+            "                  sum(sum(s.cache_misses.values()) for s in stats)]))\n")
+    for _ in range(2):
+        result = subprocess.run([sys.executable, "-c", "import json\n" + code], capture_output=True, text=True,
+                                timeout=600)
+        assert result.returncode == 0, result.stderr
+        hits, misses = json.loads(result.stdout.splitlines()[-1])
+    assert hits > 0 and misses == 0

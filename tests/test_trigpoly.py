@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from orthorobots.analysis.workspace import DHWorkspace
+from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot import trigpoly
 from orthorobots.robot.ik import theta3_polynomial
 from orthorobots.robot.trigpoly import trig_eval, trig_roots
@@ -81,5 +82,5 @@ def test_a_wrong_closed_form_is_caught_and_solved_again(monkeypatch):
 
 
 def test_unknown_method_is_refused():
-    with pytest.raises(ValueError, match="method"):
+    with pytest.raises(InvalidParameter, match=r"method='eig' is not allowed: one of closed-form, companion"):
         trig_roots([[1.0, 0, 0, 0, 0]], method="eig")

@@ -22,6 +22,8 @@ from __future__ import annotations
 import contourpy
 import numpy as np
 
+from orthorobots import engine
+from orthorobots._tolerances import TINY
 from orthorobots.analysis.section import HalfSection, point_extremes
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import (
@@ -33,7 +35,6 @@ from orthorobots.analysis.squares import (
     pattern_search,
     pattern_search_many,
 )
-from orthorobots.engine import kernels
 
 __all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "kinv_level_curve", "polish_rdw",
            "rdw_global", "rdw_paper", "regular_global", "regular_paper", "z_axis_segment"]
@@ -46,11 +47,10 @@ POLISH_MARGIN = 1e-4
 
 def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
     """Grid nodes whose cell holds a singular point."""
-    compiled = kernels()
-    if compiled is not None:
-        return compiled.singular_mask(np.ascontiguousarray(singular.rho, dtype=float),
-                                      np.ascontiguousarray(singular.z, dtype=float), float(section.rho[0]),
-                                      float(section.z[0]), float(section.spacing), len(section.z), len(section.rho))
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return _squares_kernels.singular_mask(section, singular)
     h = section.spacing
     col = np.rint((singular.rho - section.rho[0]) / h).astype(int)
     row = np.rint((singular.z - section.z[0]) / h).astype(int)
@@ -75,7 +75,7 @@ def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
 
 def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np.ndarray, float]:
     """Every k-th singular point along each traced branch (ends kept), about a quarter grid step apart."""
-    k = max(1, int(section.spacing / 4 / max(singular.spacing, 1e-300)))
+    k = max(1, int(section.spacing / 4 / max(singular.spacing, TINY)))
     branch = singular.branch
     n = len(branch)
     if n == 0:
@@ -89,9 +89,10 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
             keep[idx[-1]] = True
         return singular.points[keep], k * singular.spacing
     # Sorted labels (as the tracers make them): each branch is one contiguous run.
-    compiled = kernels()
-    if compiled is not None:
-        return singular.points[compiled.coarse_keep(np.ascontiguousarray(branch), k)], k * singular.spacing
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return singular.points[_squares_kernels.coarse_keep(branch, k)], k * singular.spacing
     new = np.flatnonzero(steps != 0) + 1
     starts = np.r_[0, new]
     run_start = np.repeat(starts, np.diff(np.r_[starts, n]))

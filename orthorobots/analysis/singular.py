@@ -14,12 +14,27 @@ from functools import cached_property
 
 import numpy as np
 
-from orthorobots.engine import kernels
+from orthorobots import engine
+from orthorobots._tolerances import TINY
 from orthorobots.robot._rows import clip, row_max, safe_divide, wrap_angle
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
 
 __all__ = ["SingularCurves", "det_gradient", "det_theta2_coefficients", "project_onto_singular", "singular_curves"]
+
+#: Below this ``|(A, B)|`` (relative to the squared length scale) det J does not depend on theta2 at that theta3.
+DEGENERATE = 1e-14
+#: ``|A|, |B|, |C|`` below this (relative to the squared length scale): det J vanishes for every theta2, a whole line
+#: of singular configurations.
+LINE_TOL = 1e-12
+#: Intervals of theta3 narrower than this (radians) are not split again.
+MIN_INTERVAL = 1e-12
+#: An interval with a turning point is cut into this many parts (locating it takes several levels).
+TURNING_SPLIT = 16
+#: An interval whose points are ``g`` apart is cut into about ``SPLIT_DENSITY g / spacing`` parts, within
+#: :data:`SPLIT_RANGE`.
+SPLIT_DENSITY = 1.25
+SPLIT_RANGE = (2, 256)
 
 
 def det_gradient(det, theta2, theta3, h: float = 1e-6):
@@ -36,7 +51,7 @@ def project_onto_singular(det, theta2, theta3, steps: int = 8, most: float = 0.0
         g2, g3 = det_gradient(det, theta2, theta3)
         n2 = g2 * g2 + g3 * g3
         step = np.divide(f, n2, out=np.zeros_like(f), where=n2 > 0)
-        limit = most / np.sqrt(np.maximum(n2, 1e-300))
+        limit = most / np.sqrt(np.maximum(n2, TINY))
         step = np.clip(step, -limit, limit)
         theta2, theta3 = theta2 - step * g2, theta3 - step * g3
     return theta2, theta3
@@ -70,7 +85,7 @@ def _sample(design: Design, theta3: np.ndarray):
     lead = c3 * r2 - d3 * s3
     a, b, c = lead * u, lead * r3, -d2 * s3 * u
     amp = _length(a, b)
-    good = amp > 1e-14 * design.length_scale ** 2
+    good = amp > DEGENERATE * design.length_scale ** 2
     ratio = safe_divide(-c, amp, good, np.inf)
     ok = np.abs(ratio) <= 1.0
     cd = clip(ratio, -1.0, 1.0)
@@ -110,7 +125,7 @@ def _line_theta3(design: Design) -> list[float]:
     for t in candidates:
         t = float(np.mod(t + np.pi, 2 * np.pi) - np.pi)
         a, b, c = det_theta2_coefficients(design, t)
-        if max(abs(a), abs(b), abs(c)) <= 1e-12 * design.length_scale ** 2:
+        if max(abs(a), abs(b), abs(c)) <= LINE_TOL * design.length_scale ** 2:
             lines.append(t)
     return sorted(set(np.round(lines, 14).tolist()))
 
@@ -170,16 +185,16 @@ class SingularCurves:
 def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
     """Refine the theta3 samples until no interval fails :func:`_pair_checks`.
 
-    An interval whose points are ``g`` apart is cut into about ``1.25 g / spacing`` equal parts at once; one with a
-    turning point is cut into 16 (the branches meet with a square-root behaviour, so locating it takes several
-    levels).  Only the intervals that still fail
+    An interval whose points are ``g`` apart is cut into about ``SPLIT_DENSITY g / spacing`` equal parts at once; one
+    with a turning point is cut into :data:`TURNING_SPLIT` (the branches meet with a square-root behaviour, so
+    locating it takes several levels).  Only the intervals that still fail
     are examined again, and the samples are sorted once at the end.  The compiled engine refines each interval depth
     first and in order (the same samples, sorted: an interval's split depends on its two end samples only).
     """
-    compiled = kernels()
-    if compiled is not None:
-        return compiled.singular_refine(*design.as_tuple(), 1e-14 * design.length_scale ** 2,
-                                        np.ascontiguousarray(t3, dtype=float), float(spacing), int(max_levels))
+    if engine.compiled():
+        from orthorobots.analysis import _singular_kernels
+
+        return _singular_kernels.refine(design, t3, spacing, max_levels)
     t2, rho, z = _sample(design, t3)
     found = [(t3, t2, rho, z)]
     nodes = (t3, t2, rho, z)  # a chain of samples; its pending intervals are the consecutive pairs
@@ -188,11 +203,12 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
         t3, t2, rho, z = nodes
         lo, hi = pairs, pairs + 1
         size, turning = _pair_checks(t2, rho, z, lo, hi, spacing)
-        split = ((size > spacing) | turning) & (t3[hi] - t3[lo] > 1e-12)
+        split = ((size > spacing) | turning) & (t3[hi] - t3[lo] > MIN_INTERVAL)
         if not split.any():
             break
         lo, hi = lo[split], hi[split]
-        counts = np.where(turning[split], 16, np.clip(np.ceil(1.25 * size[split] / spacing), 2, 256)).astype(int)
+        counts = np.where(turning[split], TURNING_SPLIT,
+                          np.clip(np.ceil(SPLIT_DENSITY * size[split] / spacing), *SPLIT_RANGE)).astype(int)
         # New chains [left end, counts - 1 new samples, right end], one per split interval.
         length = counts + 1
         start = np.r_[0, np.cumsum(length)[:-1]]
@@ -285,10 +301,10 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
     t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
     t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
-    compiled = kernels()
-    if compiled is not None:
-        *traced, label = compiled.singular_branches(t3, t2, rho, z)
-        label = int(label)
+    if engine.compiled():
+        from orthorobots.analysis import _singular_kernels
+
+        *traced, label = _singular_kernels.branches(t3, t2, rho, z)
         theta2, theta3, branch, images = ([traced[0]], [traced[1]], [traced[4]], [(traced[2], traced[3])]) if label \
             else ([], [], [], [])
     else:

@@ -14,18 +14,19 @@ from functools import cached_property
 
 import numpy as np
 
-from orthorobots.engine import kernels
+from orthorobots import engine
 
-__all__ = [
-    "Obstacles",
-    "Square",
-    "chessboard_distance",
-    "densify",
-    "grid_candidates",
-    "hooke_jeeves",
-    "pattern_search",
-    "pattern_search_many",
-]
+__all__ = ["Obstacles", "Square", "chessboard_distance", "densify", "grid_candidates", "hooke_jeeves", "pattern_search",
+           "pattern_search_many"]
+
+#: Grid candidates are more than this many nodes apart (Chebyshev) from the better ones chosen before them.
+CANDIDATE_APART = 2
+#: The compass search's shells (see :func:`pattern_search` and :class:`_Window`), in steps ``s`` of the search around
+#: a centre of free half-edge ``v``: a shell holds the obstacles from ``v - SHELL_MARGIN`` to ``v + SHELL_REACH s``
+#: and serves probes within ``SHELL_VALID s`` of where it was cut; a window holds those within ``v + WINDOW_REACH s``
+#: and serves centres within ``WINDOW_MOVED s`` of its anchor.
+SHELL_MARGIN, SHELL_REACH, SHELL_VALID = 1e-12, 3.5, 1.5
+WINDOW_REACH, WINDOW_MOVED = 12, 4
 
 
 @dataclass(frozen=True)
@@ -162,9 +163,10 @@ def chessboard_distance(mask: np.ndarray) -> np.ndarray:
     A cell is at distance greater than ``k`` exactly when it survives ``k`` erosions by the 3 x 3 square, so the
     distance is one plus the number of erosions it survives (a few dozen array operations; no scipy import).
     """
-    compiled = kernels()
-    if compiled is not None:
-        return compiled.chessboard_distance(np.ascontiguousarray(mask, dtype=bool))
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return _squares_kernels.chessboard_distance(mask)
     dist = np.zeros(mask.shape, dtype=np.int64)
     alive = np.asarray(mask, dtype=bool)
     while alive.any():
@@ -196,10 +198,10 @@ def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list
     """
     if not mask.any():
         return []
-    compiled = kernels()
-    if compiled is not None:
-        rows, cols, dists = compiled.grid_candidates(np.ascontiguousarray(mask, dtype=bool), float(slack), int(most))
-        return [(int(r), int(c), int(d)) for r, c, d in zip(rows, cols, dists, strict=True)]
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return _squares_kernels.grid_candidates(mask, slack, most)
     dist = chessboard_distance(mask).astype(float)
     best = dist.max()
     peaks = (dist == _max3x3(dist)) & (dist >= best - slack) & mask
@@ -208,7 +210,7 @@ def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list
     chosen: list[tuple[int, int, int]] = []
     for i in order:
         node = (int(rows[i]), int(cols[i]), int(dist[rows[i], cols[i]]))
-        if all(max(abs(node[0] - a), abs(node[1] - b)) > 2 for a, b, _ in chosen):
+        if all(max(abs(node[0] - a), abs(node[1] - b)) > CANDIDATE_APART for a, b, _ in chosen):
             chosen.append(node)
         if len(chosen) == most:
             break
@@ -225,20 +227,20 @@ _DIRECTIONS[np.abs(_DIRECTIONS) < 1e-15] = 0.0
 class _Window:
     """The obstacles near a moving search, cut from the whole set once and again only when the search has moved.
 
-    Cut around an anchor ``a`` (free half-edge ``v_a``, step ``s``) to Chebyshev distance ``v_a + 12 s``, the window
-    holds every obstacle of every shell :func:`pattern_search` builds while its centre stays within ``4 s`` of ``a``
-    (steps only shrink; a centre ``c`` there has ``v_c <= v_a + 4 s`` and a shell reaches ``v_c + 3.5 s`` from it,
-    which is within ``v_a + 11.5 s`` of ``a``).  So the searches give exactly the results of shells cut from the whole
-    set, at the cost of the window's points."""
+    Cut around an anchor ``a`` (free half-edge ``v_a``, step ``s``) to Chebyshev distance ``v_a + 12 s``
+    (:data:`WINDOW_REACH`), the window holds every obstacle of every shell :func:`pattern_search` builds while its
+    centre stays within ``4 s`` of ``a`` (:data:`WINDOW_MOVED`; steps only shrink; a centre ``c`` there has
+    ``v_c <= v_a + 4 s`` and a shell reaches ``v_c + 3.5 s`` from it, which is within ``v_a + 11.5 s`` of ``a``).
+    So the searches give exactly the results of shells cut from the whole set, at the cost of the window's points."""
 
     def __init__(self, obstacles: Obstacles) -> None:
         self.obstacles = obstacles
         self.anchor, self.step, self.subset = None, 0.0, obstacles
 
     def near(self, center: np.ndarray, value: float, step: float) -> Obstacles:
-        if self.anchor is None or np.abs(center - self.anchor).max() > 4 * self.step:
+        if self.anchor is None or np.abs(center - self.anchor).max() > WINDOW_MOVED * self.step:
             self.anchor, self.step = np.array(center, dtype=float), float(step)
-            self.subset = self.obstacles.shell(center, -np.inf, value + 12 * step)
+            self.subset = self.obstacles.shell(center, -np.inf, value + WINDOW_REACH * step)
         return self.subset
 
 
@@ -258,10 +260,10 @@ def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
     center : numpy.ndarray, shape (2,)
     half_edge : float
     """
-    compiled = kernels()
-    if compiled is not None:
-        r, z, value = compiled.pattern_search(obstacles.xs, obstacles.zs, obstacles.wall, *np.asarray(start, float),
-                                              float(step), float(tol), int(max_iter), _DIRECTIONS)
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        r, z, value = _squares_kernels.pattern_search(obstacles, *np.asarray(start, float), step, tol, max_iter)
         return np.array([r, z]), float(value)
     center = np.asarray(start, dtype=float)
     value = float(obstacles.distance(center[None])[0])
@@ -271,8 +273,8 @@ def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
         if step < tol:
             break
         if local is None or np.abs(center - anchor).max() + step > built_step:
-            anchor, built_step = center, 1.5 * step  # valid for probes within 1.5 step of the anchor
-            local = window.near(center, value, step).shell(center, value - 1e-12, value + 3.5 * step)
+            anchor, built_step = center, SHELL_VALID * step  # valid for probes within 1.5 step of the anchor
+            local = window.near(center, value, step).shell(center, value - SHELL_MARGIN, value + SHELL_REACH * step)
         probes = center + step * _DIRECTIONS
         values = local.distance(probes)
         k = int(np.argmax(values))
@@ -295,15 +297,10 @@ def pattern_search_many(obstacles: Obstacles, starts, step: float, tol: float,
     """
     centers = np.array(starts, dtype=float).reshape(-1, 2)
     k = len(centers)
-    compiled = kernels()
-    if compiled is not None:
-        values = np.empty(k)
-        for i in range(k):
-            r, z, values[i] = compiled.pattern_search(obstacles.xs, obstacles.zs, obstacles.wall, centers[i, 0],
-                                                      centers[i, 1], float(step), float(tol), int(max_iter),
-                                                      _DIRECTIONS)
-            centers[i] = r, z
-        return centers, values
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return _squares_kernels.pattern_search_many(obstacles, centers, step, tol, max_iter)
     values = obstacles.distance(centers) if k else np.empty(0)
     steps = np.full(k, float(step))
     anchors, built = centers.copy(), np.full(k, -np.inf)  # -inf: no shell yet
@@ -316,9 +313,9 @@ def pattern_search_many(obstacles: Obstacles, starts, step: float, tol: float,
         stale = active[np.maximum(np.abs(centers[active, 0] - anchors[active, 0]),
                                   np.abs(centers[active, 1] - anchors[active, 1])) + steps[active] > built[active]]
         for i in stale:
-            anchors[i], built[i] = centers[i], 1.5 * steps[i]
+            anchors[i], built[i] = centers[i], SHELL_VALID * steps[i]
             near = windows[i].near(centers[i], values[i], steps[i])
-            shell = near.shell(centers[i], values[i] - 1e-12, values[i] + 3.5 * steps[i]).points
+            shell = near.shell(centers[i], values[i] - SHELL_MARGIN, values[i] + SHELL_REACH * steps[i]).points
             if len(shell) > local.shape[1]:
                 local = np.concatenate([local, np.full((k, len(shell) - local.shape[1], 2), np.inf)], axis=1)
             local[i] = np.inf

@@ -18,16 +18,25 @@ import functools
 
 import numpy as np
 
-from orthorobots.engine import kernels
+from orthorobots import engine
 from orthorobots.robot._rows import row_count, row_nanmax, row_nanmin, valid_first
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
-from orthorobots.robot.trigpoly import _PROBES, trig_roots
+from orthorobots.robot.trigpoly import trig_roots
 
 __all__ = ["inverse_kinematics", "section_best", "section_conditioning", "section_ik", "theta3_polynomial"]
 
 #: Tolerance of the forward-kinematics check, relative to the design's length scale.
 FK_TOL = 1e-9
+#: How negative ``u^2 + r3^2 - z^2`` (``d2 = 0``) may be, relative to the squared length scale, and still count as
+#: zero (a tangent point: X = 0).
+RADICAND_TOL = 1e-12
+#: Below this ``u^2 + r3^2`` (relative to the squared length scale) theta2 is undefined: the point is on the axis of
+#: the second joint's circle.
+NORM_TOL = 1e-24
+#: Beyond the reach by this fraction (and by a thousand times :data:`FK_TOL`) no point has an IK solution: the
+#: compiled :func:`section_best` skips those points.
+BEYOND_REACH = 1e-6
 
 
 def theta3_polynomial(design: Design, rho, z) -> np.ndarray:
@@ -89,7 +98,7 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
         u = d3 + d4 * c3
         radicand = u * u + r3 * r3 - zz * zz
         root = np.sqrt(np.maximum(radicand, 0.0))
-        root = np.where(radicand >= -1e-12 * design.length_scale ** 2, root, np.nan)
+        root = np.where(radicand >= -RADICAND_TOL * design.length_scale ** 2, root, np.nan)
         # Slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1], built as (n, 2, 2) (a reshape, no copy).
         n = len(rho)
         big_x = np.stack([root, -root], axis=1).reshape(n, 4)
@@ -100,7 +109,7 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
         k0 = (rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2)[:, None]
         big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
     norm = u * u + r3 * r3
-    good_norm = norm > 1e-24 * design.length_scale ** 2
+    good_norm = norm > NORM_TOL * design.length_scale ** 2
     safe = np.where(good_norm, norm, 1.0)
     c2 = (u * big_x + r3 * zz) / safe
     s2 = (r3 * big_x - u * zz) / safe
@@ -140,28 +149,20 @@ def section_ik(design: Design, rho, z):
     size give the same solutions: the quartic's coefficients grow with the fourth power of the lengths.
     """
     design, rho, z = _unit(design, rho, z)
-    compiled = kernels()
-    if compiled is not None and len(rho):
-        t2, t3, _, count = _compiled_conditioning(compiled, design, rho, z)
+    if engine.compiled() and len(rho):
+        t2, t3, _, count = _compiled_conditioning(design, rho, z)
         return t2, t3, count
     sol = _solve(design, rho, z)
     t2, t3 = valid_first(sol["valid"], sol["t2"], sol["t3"])
     return t2, t3, row_count(sol["valid"])
 
 
-_PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
-#: cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``, as numpy computes them (the kernel's phases
-#: are then those of the reference).
-_PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
-                           np.sin(2 * (_PROBES - np.pi))])
-
-
-def _compiled_conditioning(compiled, design: Design, rho: np.ndarray, z: np.ndarray):
+def _compiled_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
     """The compiled kernel of :func:`section_conditioning` on a unit design; the rows it cannot certify (its
     closed-form checks fail) are solved again by the reference."""
-    rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
-    t2, t3, kinv, count, bad = compiled.section_conditioning(*design.as_tuple(), float(design.length_scale), rho, z,
-                                                             _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES)
+    from orthorobots.robot import _ik_kernels
+
+    t2, t3, kinv, count, bad = _ik_kernels.section_conditioning(design, rho, z)
     if bad.any():
         t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
     return t2, t3, kinv, count
@@ -181,9 +182,8 @@ def section_conditioning(design: Design, rho, z):
     count : numpy.ndarray of int, shape (n,)
     """
     design, rho, z = _unit(design, rho, z)
-    compiled = kernels()
-    if compiled is not None and len(rho):
-        return _compiled_conditioning(compiled, design, rho, z)
+    if engine.compiled() and len(rho):
+        return _compiled_conditioning(design, rho, z)
     return _reference_conditioning(design, rho, z)
 
 
@@ -214,14 +214,13 @@ def section_best(design: Design, rho, z):
     from orthorobots.robot.kinematics import reach
 
     design, rho, z = _unit(design, rho, z)
-    compiled = kernels()
-    if compiled is not None and len(rho):
-        rho, z = np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float)
+    if engine.compiled() and len(rho):
+        from orthorobots.robot import _ik_kernels
+
         # Beyond the reach by a millionth (a thousand times the forward-kinematics tolerance) no point has a
         # solution: the kernel skips those points.
-        beyond = (reach(design)[0] * (1.0 + 1e-6) + 1e3 * FK_TOL) ** 2
-        best, worst, count, bad = compiled.section_best(*design.as_tuple(), float(design.length_scale), rho, z,
-                                                        _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, beyond)
+        beyond = (reach(design)[0] * (1.0 + BEYOND_REACH) + 1e3 * FK_TOL) ** 2
+        best, worst, count, bad = _ik_kernels.section_best(design, rho, z, beyond)
         if bad.any():
             _, _, kinv, n = _reference_conditioning(design, rho[bad], z[bad])
             best[bad] = np.where(n > 0, row_nanmax(kinv), 0.0)

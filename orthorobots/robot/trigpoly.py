@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from orthorobots._tolerances import TINY
+from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot._rows import clip, row_argmax, row_max, row_nanmax, safe_divide, sort_rows, wrap_angle
 
 __all__ = ["METHODS", "trig_eval", "trig_roots"]
@@ -22,6 +24,10 @@ ZERO = 1e-13
 CIRCLE_TOL = 1e-6
 #: Largest relative backward error of a closed-form factorisation or root accepted without the companion fallback.
 CHECK_TOL = 1e-10
+#: Largest residual ``|f(t)|`` (of the unit-scaled polynomial) of a closed-form root accepted without the fallback.
+RESIDUAL_TOL = CHECK_TOL * 16
+#: Largest Newton step on a root (radians): a polish, never a jump to another root.
+NEWTON_STEP = 1e-3
 METHODS = ("closed-form", "companion")
 #: Below this many general rows the companion route is the faster one (fewer array operations), and it is used.
 SMALL = 16
@@ -53,11 +59,11 @@ def _first_order(a0, a1, b1, period: float = 2 * np.pi):
 
 
 def _polish(g: np.ndarray, t: np.ndarray, steps: int) -> np.ndarray:
-    """Newton steps on ``f(t) = 0`` (each at most 1e-3 rad), NaN roots left alone."""
+    """Newton steps on ``f(t) = 0`` (each at most :data:`NEWTON_STEP`), NaN roots left alone."""
     for _ in range(steps):
         value, slope = trig_eval(g, t, derivative=True)
-        step = safe_divide(value, slope, np.abs(slope) > 1e-300)
-        t = t - clip(step, -1e-3, 1e-3)
+        step = safe_divide(value, slope, np.abs(slope) > TINY)
+        t = t - clip(step, -NEWTON_STEP, NEWTON_STEP)
     return t
 
 
@@ -65,8 +71,8 @@ def _guarded_newton(g: np.ndarray, t: np.ndarray) -> np.ndarray:
     """One Newton step on ``f(t) = 0``, kept only where it lowers ``|f|`` (at a double root the step is
     meaningless: ``f'`` vanishes with ``f``)."""
     value, slope = trig_eval(g, t, derivative=True)
-    step = safe_divide(value, slope, np.abs(slope) > 1e-300)
-    moved = t - clip(step, -1e-3, 1e-3)
+    step = safe_divide(value, slope, np.abs(slope) > TINY)
+    moved = t - clip(step, -NEWTON_STEP, NEWTON_STEP)
     return np.where(np.abs(trig_eval(g, moved)) < np.abs(value), moved, t)
 
 
@@ -103,7 +109,7 @@ def _largest_cubic_root(a, b, c):
     for _ in range(2):  # Newton steps against the rounding of the closed form
         value = ((m + a) * m + b) * m + c
         slope = (3.0 * m + 2.0 * a) * m + b
-        m = m - safe_divide(value, slope, np.abs(slope) > 1e-300)
+        m = m - safe_divide(value, slope, np.abs(slope) > TINY)
     return m
 
 
@@ -154,7 +160,7 @@ def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     bad = np.abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) ** 2
     bad |= ~np.isfinite(m) | (lead == 0)
     residual = np.abs(trig_eval(g, t))
-    bad |= row_nanmax(residual) > CHECK_TOL * 16
+    bad |= row_nanmax(residual) > RESIDUAL_TOL
     return t, bad
 
 
@@ -199,7 +205,7 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
     [[-2.356194, -0.785398, 0.785398, 2.356194]]
     """
     if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+        raise InvalidParameter("method", method, f"one of {', '.join(METHODS)}")
     coeffs = np.atleast_2d(np.asarray(coeffs, dtype=float))
     n = len(coeffs)
     scale = row_max(np.abs(coeffs))

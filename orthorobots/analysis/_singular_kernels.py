@@ -1,0 +1,247 @@
+"""Compiled kernels (numba) of the singular curves: the loop form of the refinement of the theta3 samples and of the
+branch labelling in :mod:`orthorobots.analysis.singular`.
+
+The numpy functions are the truth: these kernels give the same samples and the same labels, bit for bit (they
+compare, subtract and call the same libm functions; ``tests/test_engine.py`` compares both).  The refinement's
+parameters are the reference's own (:data:`SPLIT`, imported, passed to the kernel as an argument: see
+:mod:`orthorobots.engine`).  Imported only by :mod:`orthorobots.analysis.singular`, when the numba engine runs.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from orthorobots.analysis.singular import DEGENERATE, MIN_INTERVAL, SPLIT_DENSITY, SPLIT_RANGE, TURNING_SPLIT
+from orthorobots.engine import JIT_OPTIONS
+from orthorobots.robot._rows import wrap_angle
+
+__all__ = ["SPLIT", "Split", "branches", "refine"]
+
+_jit = numba.njit(**JIT_OPTIONS)
+
+
+class Split(NamedTuple):
+    """How :func:`orthorobots.analysis.singular._refine` splits an interval of theta3 (its constants)."""
+
+    min_interval: float
+    turning: int
+    density: float
+    fewest: float
+    most: float
+
+
+#: The reference's parameters.
+SPLIT = Split(min_interval=MIN_INTERVAL, turning=TURNING_SPLIT, density=SPLIT_DENSITY, fewest=float(SPLIT_RANGE[0]),
+              most=float(SPLIT_RANGE[1]))
+
+
+@_jit
+def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
+    """:func:`orthorobots.analysis.singular._sample` at one theta3, into row ``k`` of the outputs."""
+    c3, s3 = np.cos(t3), np.sin(t3)
+    u = d3 + d4 * c3
+    lead = c3 * r2 - d3 * s3
+    a, b, c = lead * u, lead * r3, -d2 * s3 * u
+    amp = np.sqrt(a * a + b * b)
+    good = amp > small
+    ratio = -c / amp if good else np.inf
+    if not abs(ratio) <= 1.0:
+        for j in range(2):
+            t2_out[k, j], rho_out[k, j], z_out[k, j] = np.nan, np.nan, np.nan
+        return
+    cd = min(max(ratio, -1.0), 1.0)
+    sd = np.sqrt(max(1.0 - cd * cd, 0.0))
+    safe = amp if good else 1.0
+    cp, sp = a / safe, b / safe
+    phase = np.arctan2(b, a)
+    delta = np.arccos(cd)
+    y = r2 + d4 * s3
+    for j in range(2):
+        t2_out[k, j] = phase + delta if j == 0 else phase - delta
+        c2 = cp * cd - sp * sd if j == 0 else cp * cd + sp * sd
+        s2 = sp * cd + cp * sd if j == 0 else sp * cd - cp * sd
+        x = d2 + c2 * u + r3 * s2
+        rho_out[k, j] = np.sqrt(x * x + y * y)
+        z_out[k, j] = r3 * c2 - s2 * u
+
+
+@_jit
+def _nan_min(a, b):
+    """np.minimum (NaN propagates)."""
+    if np.isnan(a) or np.isnan(b):
+        return np.nan
+    return min(a, b)
+
+
+@_jit
+def _grow2(a, size):
+    out = np.empty((size, a.shape[1]))
+    out[:a.shape[0]] = a
+    return out
+
+
+@_jit
+def _grow1(a, size):
+    out = np.empty(size, dtype=a.dtype)
+    out[:a.shape[0]] = a
+    return out
+
+
+@_jit
+def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
+    """:func:`refine` of the unit design ``(d2, d3, r2, r3, d4)``, depth first (``small``: the degenerate
+    ``|(A, B)|``)."""
+    n0 = len(t3_initial)
+    cap = max(4 * n0, 1024)
+    t3 = np.empty(cap)
+    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
+    for k in range(n0):
+        t3[k] = t3_initial[k]
+        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
+    n = n0
+    order = np.empty(cap, np.int64)
+    emitted = 0
+    # The stack holds intervals to refine (lo, hi, depth >= 0) and nodes to emit (node, -, -1), popped in order.
+    stack_cap = max(4 * n0, 1024)
+    s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
+    top = 0
+    s_lo[top], s_hi[top], s_depth[top] = n0 - 1, 0, -1
+    top += 1
+    for k in range(n0 - 1, 0, -1):
+        s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
+        s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
+        top += 2
+    half = spacing / 2
+    while top > 0:
+        top -= 1
+        lo, hi, depth = s_lo[top], s_hi[top], s_depth[top]
+        if depth < 0:
+            order[emitted] = lo
+            emitted += 1
+            continue
+        if depth >= max_levels:
+            continue
+        # singular._pair_checks
+        size, size_nan = 0.0, False
+        flip = False
+        for c in range(2):
+            has_lo, has_hi = np.isfinite(t2[lo, c]), np.isfinite(t2[hi, c])
+            dr, dz = rho[hi, c] - rho[lo, c], z[hi, c] - z[lo, c]
+            gap = np.sqrt(dr * dr + dz * dz)
+            dr, dz = rho[hi, 1 - c] - rho[lo, c], z[hi, 1 - c] - z[lo, c]
+            cross = np.sqrt(dr * dr + dz * dz)
+            v = _nan_min(gap, cross) if (has_lo and has_hi) else 0.0
+            if np.isnan(v):
+                size_nan = True
+            elif v > size:
+                size = v
+            if has_lo != has_hi:
+                flip = True
+        turning = False
+        if flip:
+            across = 0.0
+            for e in (lo, hi):
+                if np.isfinite(t2[e, 0]) and np.isfinite(t2[e, 1]):
+                    dr, dz = rho[e, 0] - rho[e, 1], z[e, 0] - z[e, 1]
+                    across = max(across, np.sqrt(dr * dr + dz * dz))
+            turning = across > half
+        big = (not size_nan) and size > spacing
+        if not ((big or turning) and t3[hi] - t3[lo] > split.min_interval):
+            continue
+        counts = split.turning if turning else int(min(max(np.ceil(split.density * size / spacing), split.fewest),
+                                                            split.most))
+        if n + counts > cap:
+            cap = max(2 * cap, n + counts)
+            t3, order = _grow1(t3, cap), _grow1(order, cap)
+            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
+        if top + 2 * counts > stack_cap:
+            stack_cap = max(2 * stack_cap, top + 2 * counts)
+            s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
+        a, b = t3[lo], t3[hi]
+        first = n
+        for j in range(1, counts):
+            t3[n] = a + (b - a) * (j / counts)
+            _singular_sample(d2, d3, r2, r3, d4, small, t3[n], t2, rho, z, n)
+            n += 1
+        # [lo .. p1], p1, [p1 .. p2], ..., p_{c-1}, [p_{c-1} .. hi], pushed last first
+        right = hi
+        for j in range(counts - 1, 0, -1):
+            node = first + j - 1
+            s_lo[top], s_hi[top], s_depth[top] = node, right, depth + 1
+            s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = node, 0, -1
+            top += 2
+            right = node
+        s_lo[top], s_hi[top], s_depth[top] = lo, right, depth + 1
+        top += 1
+    order = order[:emitted]
+    return t3[order], t2[order], rho[order], z[order]
+
+
+@_jit
+def _branches(t3, t2, rho, z):
+    """:func:`branches`, ``theta2`` not wrapped."""
+    n = len(t3)
+    t2_in, rho_in, z_in = t2, rho, z  # the comparisons are made on the samples as given
+    t2, rho, z = t2.copy(), rho.copy(), z.copy()
+    parity = False
+    for i in range(1, n):
+        direct, crossed = 0.0, 0.0
+        for c in range(2):
+            dr, dz = rho_in[i, c] - rho_in[i - 1, c], z_in[i, c] - z_in[i - 1, c]
+            v = np.sqrt(dr * dr + dz * dz)
+            direct += 0.0 if np.isnan(v) else v
+            dr, dz = rho_in[i, 1 - c] - rho_in[i - 1, c], z_in[i, 1 - c] - z_in[i - 1, c]
+            v = np.sqrt(dr * dr + dz * dz)
+            crossed += 0.0 if np.isnan(v) else v
+        if crossed < direct:
+            parity = not parity
+        if parity:
+            t2[i, 0], t2[i, 1] = t2_in[i, 1], t2_in[i, 0]
+            rho[i, 0], rho[i, 1] = rho_in[i, 1], rho_in[i, 0]
+            z[i, 0], z[i, 1] = z_in[i, 1], z_in[i, 0]
+    size = 0
+    for c in range(2):
+        for i in range(n):
+            if np.isfinite(t2[i, c]):
+                size += 1
+    out_t2, out_t3, out_rho, out_z = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    branch = np.empty(size, dtype=np.int64)
+    label, m = -1, 0
+    for c in range(2):
+        previous = False
+        for i in range(n):
+            here = np.isfinite(t2[i, c])
+            if not here:
+                previous = False
+                continue
+            if not previous:
+                label += 1
+            previous = True
+            out_t2[m], out_t3[m], out_rho[m], out_z[m], branch[m] = t2[i, c], t3[i], rho[i, c], z[i, c], label
+            m += 1
+    return out_t2, out_t3, out_rho, out_z, branch, label + 1
+
+
+def refine(design, t3, spacing: float, max_levels: int):
+    """:func:`orthorobots.analysis.singular._refine` of a unit design: every sample ``(theta3, theta2 (n, 2), rho,
+    z)``, sorted by theta3 (``t3`` is).
+
+    The reference refines level by level and sorts at the end; every interval is split on its two end samples
+    alone, so refining each one depth first (to depth ``max_levels``) yields the same samples, and visiting them in
+    order (left part, new node, right part) yields them sorted."""
+    return _refine(*design.as_tuple(), DEGENERATE * design.length_scale ** 2, np.ascontiguousarray(t3, dtype=float),
+                   float(spacing), int(max_levels), SPLIT)
+
+
+def branches(t3, t2, rho, z):
+    """The branch labelling of :func:`orthorobots.analysis.singular._branches` (samples sorted by theta3): the
+    columns swapped after every sample where crossing over is closer, then each continuous run of a column (column 0
+    first) one branch.
+
+    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch`` (the runs concatenated) and the number of
+    branches."""
+    t2_out, t3_out, rho_out, z_out, branch, count = _branches(t3, t2, rho, z)
+    return wrap_angle(t2_out), t3_out, rho_out, z_out, branch, int(count)

@@ -1,0 +1,273 @@
+"""Compiled kernels (numba) of the square searches: the loop form of the compass search, the grid candidates and the
+chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask and the coarse singular set of
+:mod:`orthorobots.analysis.rdw`.
+
+The numpy functions are the truth: these kernels only compare and subtract, and give exactly the reference's
+numbers (``tests/test_engine.py`` compares both).  The search's shells and the candidates' spacing are the
+reference's own (:data:`SHELLS`, :data:`~orthorobots.analysis.squares.CANDIDATE_APART`, imported, passed to the
+kernels as arguments: see :mod:`orthorobots.engine`).  Imported only by :mod:`orthorobots.analysis.squares` and
+:mod:`orthorobots.analysis.rdw`, when the numba engine runs.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from orthorobots.analysis.squares import (
+    _DIRECTIONS,
+    CANDIDATE_APART,
+    SHELL_MARGIN,
+    SHELL_REACH,
+    SHELL_VALID,
+    WINDOW_MOVED,
+    WINDOW_REACH,
+)
+from orthorobots.engine import JIT_OPTIONS
+
+__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_keep", "grid_candidates", "pattern_search",
+           "pattern_search_many", "singular_mask"]
+
+_jit = numba.njit(**JIT_OPTIONS)
+
+
+class Shells(NamedTuple):
+    """The shells and windows of :func:`orthorobots.analysis.squares.pattern_search` (its constants)."""
+
+    margin: float
+    reach: float
+    valid: float
+    window: float
+    moved: float
+
+
+#: The reference's parameters.
+SHELLS = Shells(margin=SHELL_MARGIN, reach=SHELL_REACH, valid=SHELL_VALID, window=WINDOW_REACH, moved=WINDOW_MOVED)
+
+
+@_jit
+def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
+    """Copy the points at Chebyshev distance in ``[inner, outer]`` from ``(cr, cz)`` into ``out``; their number."""
+    m = 0
+    for j in range(n):
+        d = max(abs(px[j] - cr), abs(pz[j] - cz))
+        if d >= inner and d <= outer:
+            out_r[m] = px[j]
+            out_z[m] = pz[j]
+            m += 1
+    return m
+
+
+@_jit
+def _distance(px, pz, n, cr, cz, wall):
+    best = np.inf
+    for j in range(n):
+        d = max(abs(cr - px[j]), abs(cz - pz[j]))
+        if d < best:
+            best = d
+    if wall:
+        best = min(best, max(cr, 0.0))
+    return best
+
+
+@_jit
+def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells):
+    """:func:`pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
+    n = len(px)
+    win_r, win_z = np.empty(n), np.empty(n)
+    loc_r, loc_z = np.empty(n), np.empty(n)
+    cr, cz = start_r, start_z
+    value = _distance(px, pz, n, cr, cz, wall)
+    have_local, m_loc = False, 0
+    anchor_r, anchor_z, built = cr, cz, 0.0
+    have_window, m_win = False, 0
+    win_anchor_r, win_anchor_z, win_step = 0.0, 0.0, 0.0
+    k_dir = directions.shape[0]
+    for _ in range(max_iter):
+        if step < tol:
+            break
+        if not have_local or max(abs(cr - anchor_r), abs(cz - anchor_z)) + step > built:
+            anchor_r, anchor_z, built = cr, cz, shells.valid * step
+            if not have_window or max(abs(cr - win_anchor_r), abs(cz - win_anchor_z)) > shells.moved * win_step:
+                win_anchor_r, win_anchor_z, win_step = cr, cz, step
+                m_win = _cut(px, pz, n, cr, cz, -np.inf, value + shells.window * step, win_r, win_z)
+                have_window = True
+            m_loc = _cut(win_r, win_z, m_win, cr, cz, value - shells.margin, value + shells.reach * step, loc_r, loc_z)
+            have_local = True
+        # The reference takes the first probe of largest distance and moves there if that distance exceeds
+        # value.  A probe with a point within max(value, best so far) can neither be that probe nor make the move,
+        # so its scan stops there; the probe that is taken is scanned whole, so its distance is the reference's.
+        best_v, best_r, best_z = -np.inf, 0.0, 0.0
+        for k in range(k_dir):
+            qr = cr + step * directions[k, 0]
+            qz = cz + step * directions[k, 1]
+            bound = max(value, best_v)
+            v = min(np.inf, max(qr, 0.0)) if wall else np.inf
+            if v <= bound:
+                continue
+            for j in range(m_loc):
+                d = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                if d < v:
+                    v = d
+                    if v <= bound:
+                        break
+            if v > bound:
+                best_v, best_r, best_z = v, qr, qz
+        if best_v > value and step < value:
+            cr, cz, value = best_r, best_z, best_v
+        else:
+            step /= 2.0
+    return cr, cz, value
+
+
+@_jit
+def _chessboard_distance(mask):
+    """:func:`chessboard_distance`: two raster passes of the 8-neighbour distance transform (the grid's outside
+    counts as blocked)."""
+    rows, cols = mask.shape
+    big = rows + cols + 2
+    dist = np.zeros((rows, cols), dtype=np.int64)
+    for i in range(rows):
+        for j in range(cols):
+            if not mask[i, j]:
+                continue
+            d = big
+            if i == 0 or j == 0 or i == rows - 1 or j == cols - 1:
+                d = 1
+            if i > 0:
+                d = min(d, dist[i - 1, j] + 1)
+                if j > 0:
+                    d = min(d, dist[i - 1, j - 1] + 1)
+                if j < cols - 1:
+                    d = min(d, dist[i - 1, j + 1] + 1)
+            if j > 0:
+                d = min(d, dist[i, j - 1] + 1)
+            dist[i, j] = d
+    for i in range(rows - 1, -1, -1):
+        for j in range(cols - 1, -1, -1):
+            d = dist[i, j]
+            if d == 0:
+                continue
+            if i < rows - 1:
+                d = min(d, dist[i + 1, j] + 1)
+                if j > 0:
+                    d = min(d, dist[i + 1, j - 1] + 1)
+                if j < cols - 1:
+                    d = min(d, dist[i + 1, j + 1] + 1)
+            if j < cols - 1:
+                d = min(d, dist[i, j + 1] + 1)
+            dist[i, j] = d
+    return dist
+
+
+@_jit
+def _grid_candidates(mask, slack, most, apart):
+    """:func:`grid_candidates`: ``(rows, cols, dists)`` of the chosen local maxima of the chessboard distance, best
+    first (ties by row, then column), each more than ``apart`` nodes from those chosen before, at most ``most``."""
+    dist = _chessboard_distance(mask)
+    rows, cols = mask.shape
+    best = 0
+    for i in range(rows):
+        for j in range(cols):
+            best = max(best, dist[i, j])
+    out_r, out_c, out_d = np.empty(most, np.int64), np.empty(most, np.int64), np.empty(most, np.int64)
+    m = 0
+    level = best
+    while level >= best - slack and level > 0 and m < most:
+        for i in range(rows):
+            for j in range(cols):
+                if dist[i, j] != level or not mask[i, j]:
+                    continue
+                peak = True  # dist equals the largest over its 3 x 3 neighbourhood inside the grid
+                for a in range(max(i - 1, 0), min(i + 2, rows)):
+                    for b in range(max(j - 1, 0), min(j + 2, cols)):
+                        if dist[a, b] > level:
+                            peak = False
+                if not peak:
+                    continue
+                far = True
+                for k in range(m):
+                    if max(abs(i - out_r[k]), abs(j - out_c[k])) <= apart:
+                        far = False
+                        break
+                if far and m < most:
+                    out_r[m], out_c[m], out_d[m] = i, j, level
+                    m += 1
+        level -= 1
+    return out_r[:m].copy(), out_c[:m].copy(), out_d[:m].copy()
+
+
+@_jit
+def _singular_mask(rho, z, rho0, z0, h, nz, nr):
+    """:func:`singular_mask` on the points ``(rho, z)`` and the grid ``(rho0, z0, h, nz, nr)``."""
+    mask = np.zeros((nz, nr), dtype=np.bool_)
+    for k in range(len(rho)):
+        col = np.rint((rho[k] - rho0) / h)
+        row = np.rint((z[k] - z0) / h)
+        if col >= 0 and col < nr and row >= 0 and row < nz:
+            mask[int(row), int(col)] = True
+    return mask
+
+
+@_jit
+def _coarse_keep(branch, k):
+    """:func:`coarse_keep`."""
+    n = len(branch)
+    keep = np.zeros(n, dtype=np.bool_)
+    start = 0
+    for i in range(n):
+        if i > 0 and branch[i] != branch[i - 1]:
+            start = i
+            keep[i - 1] = True
+        if (i - start) % k == 0:
+            keep[i] = True
+    if n:
+        keep[n - 1] = True
+    return keep
+
+
+def pattern_search(obstacles, start_r: float, start_z: float, step: float, tol: float,
+                   max_iter: int) -> tuple[float, float, float]:
+    """:func:`orthorobots.analysis.squares.pattern_search` from ``(start_r, start_z)``: ``(rho, z, half_edge)``."""
+    return _pattern_search(obstacles.xs, obstacles.zs, obstacles.wall, float(start_r), float(start_z), float(step),
+                           float(tol), int(max_iter), _DIRECTIONS, SHELLS)
+
+
+def pattern_search_many(obstacles, centers: np.ndarray, step: float, tol: float,
+                        max_iter: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`orthorobots.analysis.squares.pattern_search_many`: :func:`pattern_search` from each row of ``centers``
+    (``(k, 2)``, overwritten by the results), and the half-edges."""
+    values = np.empty(len(centers))
+    for i in range(len(centers)):
+        r, z, values[i] = pattern_search(obstacles, centers[i, 0], centers[i, 1], step, tol, max_iter)
+        centers[i] = r, z
+    return centers, values
+
+
+def chessboard_distance(mask) -> np.ndarray:
+    """:func:`orthorobots.analysis.squares.chessboard_distance`: two raster passes of the 8-neighbour distance
+    transform (the grid's outside counts as blocked)."""
+    return _chessboard_distance(np.ascontiguousarray(mask, dtype=bool))
+
+
+def grid_candidates(mask, slack: float, most: int) -> list[tuple[int, int, int]]:
+    """:func:`orthorobots.analysis.squares.grid_candidates`: the chosen local maxima of the chessboard distance,
+    best first (ties by row, then column), as ``(row, column, distance)``."""
+    rows, cols, dists = _grid_candidates(np.ascontiguousarray(mask, dtype=bool), float(slack), int(most),
+                                         int(CANDIDATE_APART))
+    return [(int(r), int(c), int(d)) for r, c, d in zip(rows, cols, dists, strict=True)]
+
+
+def singular_mask(section, singular) -> np.ndarray:
+    """:func:`orthorobots.analysis.rdw._singular_mask`: the grid nodes whose cell holds a singular point."""
+    rho, z = np.ascontiguousarray(singular.rho, dtype=float), np.ascontiguousarray(singular.z, dtype=float)
+    return _singular_mask(rho, z, float(section.rho[0]), float(section.z[0]), float(section.spacing), len(section.z),
+                          len(section.rho))
+
+
+def coarse_keep(branch, k: int) -> np.ndarray:
+    """The mask of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels: every ``k``-th point of each
+    branch's run and its last point."""
+    return _coarse_keep(np.ascontiguousarray(branch), int(k))

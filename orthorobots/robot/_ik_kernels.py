@@ -1,0 +1,373 @@
+"""Compiled kernels (numba) of the closed-form IK and ``k^-1``, per point: the loop form of
+:func:`orthorobots.robot.ik.section_conditioning` and :func:`orthorobots.robot.ik.section_best` for the closed-form
+DH backend (the roots of :func:`orthorobots.robot.trigpoly.trig_roots` with the checks of its closed form, and
+:func:`orthorobots.robot.conditioning.gram_inverse_condition`, evaluated per point).
+
+The numpy functions are the truth: these kernels evaluate the same closed forms (libm's functions instead of
+numpy's) and agree with them to round-off; a row whose closed-form checks fail is flagged ``bad`` and the caller
+solves it with the reference (``tests/test_engine.py`` compares both).  The tolerances are the reference's own
+(:data:`TOLERANCES`, imported, passed to the kernels as an argument: see :mod:`orthorobots.engine`).  Imported only
+by :mod:`orthorobots.robot.ik`, when the numba engine runs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from orthorobots._tolerances import TINY
+from orthorobots.engine import JIT_OPTIONS
+from orthorobots.robot._rows import TWO_PI
+from orthorobots.robot.ik import FK_TOL, NORM_TOL, RADICAND_TOL
+from orthorobots.robot.trigpoly import _PROBES, CHECK_TOL, CIRCLE_TOL, NEWTON_STEP, RESIDUAL_TOL, ZERO
+
+__all__ = ["TOLERANCES", "Tolerances", "section_best", "section_conditioning"]
+
+_jit = numba.njit(**JIT_OPTIONS)
+#: The same, inlined into its callers (the per-point solver: a call per point is measurable).
+_inline = numba.njit(**JIT_OPTIONS, inline="always")
+SQRT3 = math.sqrt(3.0)
+
+
+class Tolerances(NamedTuple):
+    """The tolerances of :mod:`orthorobots.robot.trigpoly` and :mod:`orthorobots.robot.ik` that the kernels use."""
+
+    zero: float
+    circle2: float
+    check: float
+    residual: float
+    tiny: float
+    newton: float
+    fk: float
+    radicand: float
+    norm: float
+
+
+#: The reference's tolerances (``circle2`` is :data:`~orthorobots.robot.trigpoly.CIRCLE_TOL` squared, as there).
+TOLERANCES = Tolerances(zero=ZERO, circle2=CIRCLE_TOL ** 2, check=CHECK_TOL, residual=RESIDUAL_TOL, tiny=TINY,
+                        newton=NEWTON_STEP, fk=FK_TOL, radicand=RADICAND_TOL, norm=NORM_TOL)
+_PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
+#: cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``, as numpy computes them (the kernel's phases
+#: are then those of the reference).
+_PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
+                           np.sin(2 * (_PROBES - np.pi))])
+
+
+@_jit
+def _wrap(t):
+    y = t + np.pi
+    return y - TWO_PI * np.floor(y / TWO_PI) - np.pi
+
+
+@_jit
+def _value(a0, a1, b1, a2, b2, t):
+    c, s = np.cos(t), np.sin(t)
+    return a0 + a1 * c + b1 * s + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * s * c)
+
+
+@_jit
+def _first_order(a0, a1, b1):
+    """trigpoly._first_order for one row: two roots (NaN when none), wrapped."""
+    amp = np.sqrt(a1 * a1 + b1 * b1)
+    ratio = -a0 / amp if amp > 0 else np.inf
+    if not abs(ratio) <= 1.0:
+        return np.nan, np.nan
+    phase = np.arctan2(b1, a1)
+    delta = np.arccos(min(max(ratio, -1.0), 1.0))
+    return _wrap(phase + delta), _wrap(phase - delta)
+
+
+@_jit
+def _cubic(a, b, c, tiny):
+    """trigpoly._largest_cubic_root for one row."""
+    p = b - a * a / 3.0
+    q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c
+    p3 = p / 3.0
+    h = q / 2.0
+    disc = h * h + p3 * p3 * p3
+    if disc > 0:
+        sq = np.sqrt(disc)
+        u = np.cbrt(-q / 2.0 - (sq if q >= 0 else -sq))
+        m = (u - (p / (3.0 * u) if u != 0 else 0.0)) - a / 3.0
+    else:
+        neg = min(p, 0.0)
+        amp = 2.0 * np.sqrt(-neg / 3.0)
+        arg = (3.0 * q / (2.0 * neg) if neg < 0 else 0.0) * np.sqrt(-3.0 / (neg if neg < 0 else -1.0))
+        m = amp * np.cos(np.arccos(min(max(arg, -1.0), 1.0)) / 3.0) - a / 3.0
+    for _ in range(2):
+        value = ((m + a) * m + b) * m + c
+        slope = (3.0 * m + 2.0 * a) * m + b
+        if abs(slope) > tiny:
+            m = m - value / slope
+    return m
+
+
+@_jit
+def _quadratic(b, c, tol, out, k):
+    """trigpoly._quadratic_roots for one row, into ``out[k], out[k + 1]``."""
+    disc = b * b - 4.0 * c
+    if disc < 0 and disc >= -tol:
+        disc = 0.0
+    sq = np.sqrt(disc) if disc >= 0 else np.nan
+    first = (-b - (sq if b >= 0 else -sq)) / 2.0
+    out[k] = first
+    out[k + 1] = c / first if first != 0 else -b / 2.0
+
+
+@_jit
+def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
+    """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]``; True when the
+    row fails the checks (then the reference must solve it)."""
+    best, index = -1.0, 0
+    for k in range(8):
+        c, s = probe_c[k], probe_s[k]
+        v = abs(a0 + a1 * c + b1 * s + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * s * c))
+        if v > best:
+            best, index = v, k
+    phi = probes[index] - np.pi
+    cp, sp, c2p, s2p = phases[index, 0], phases[index, 1], phases[index, 2], phases[index, 3]
+    ra1, rb1 = a1 * cp + b1 * sp, b1 * cp - a1 * sp
+    ra2, rb2 = a2 * c2p + b2 * s2p, b2 * c2p - a2 * s2p
+    lead = a0 - ra1 + ra2
+    if lead == 0:
+        return True
+    e3, e2, e1, e0 = ((2 * rb1 - 4 * rb2) / lead, (2 * a0 - 6 * ra2) / lead, (2 * rb1 + 4 * rb2) / lead,
+                      (a0 + ra1 + ra2) / lead)
+    shift = e3 / 4.0
+    p = e2 - 6.0 * shift * shift
+    shift2 = shift * shift
+    q = e1 - 2.0 * e2 * shift + 8.0 * shift2 * shift
+    r = e0 - e1 * shift + e2 * shift2 - 3.0 * shift2 * shift2
+    m = _cubic(p, p * p / 4.0 - r, -q * q / 8.0, tol.tiny)
+    if m < 0:
+        m = 0.0
+    if not np.isfinite(m):
+        return True
+    s = np.sqrt(2.0 * m)
+    q_s = q / s if s > 0 else 0.0
+    alpha, beta = p / 2.0 + m + q_s / 2.0, p / 2.0 + m - q_s / 2.0
+    size = 1.0 + abs(p) + abs(q) + abs(r)
+    w = abs(s) / 2.0 + abs(shift)
+    spread = 1.0 + w * w
+    near = tol.circle2 * spread * spread
+    _quadratic(-s, alpha, near, t, 0)
+    _quadratic(s, beta, near, t, 2)
+    if abs(alpha * beta - r) > tol.check * size * (1.0 + m) * (1.0 + m):
+        return True
+    values, slopes = np.empty(4), np.empty(4)
+    for k in range(4):  # the residual check; cos and sin of each root computed once, for it and for Newton's step
+        t[k] = phi + 2.0 * np.arctan(t[k] - shift)
+        c, sn = np.cos(t[k]), np.sin(t[k])
+        c2, s2 = 2.0 * c * c - 1.0, 2.0 * sn * c
+        values[k] = a0 + a1 * c + b1 * sn + a2 * c2 + b2 * s2
+        slopes[k] = -a1 * sn + b1 * c - 2 * a2 * s2 + 2 * b2 * c2
+        if abs(values[k]) > tol.residual:
+            return True
+    for k in range(4):  # one guarded Newton step
+        if np.isnan(t[k]):
+            continue
+        value, slope = values[k], slopes[k]
+        step = value / slope if abs(slope) > tol.tiny else 0.0
+        moved = t[k] - min(max(step, -tol.newton), tol.newton)
+        if abs(_value(a0, a1, b1, a2, b2, moved)) < abs(value):
+            t[k] = moved
+    return False
+
+
+@_jit
+def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
+    """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last); True when the reference must solve it."""
+    for k in range(4):
+        t[k] = np.nan
+    scale = max(abs(g0), abs(g1), abs(g2), abs(g3), abs(g4))
+    if scale == 0:
+        return False
+    a0, a1, b1, a2, b2 = g0 / scale, g1 / scale, g2 / scale, g3 / scale, g4 / scale
+    deg2 = np.sqrt(a2 * a2 + b2 * b2) > tol.zero
+    deg1 = np.sqrt(a1 * a1 + b1 * b1) > tol.zero
+    if not deg2:
+        if not deg1 and abs(a0) <= tol.zero:
+            return False  # identically zero: no isolated roots
+        t[0], t[1] = _first_order(a0, a1, b1)
+    elif not deg1:
+        h0, h1 = _first_order(a0, a2, b2)
+        t[0], t[1], t[2], t[3] = _wrap(h0 / 2.0), _wrap(h1 / 2.0), _wrap(h0 / 2.0 + np.pi), _wrap(h1 / 2.0 + np.pi)
+    else:
+        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
+            return True
+        for k in range(4):
+            t[k] = _wrap(t[k])
+    for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):  # sort, NaN last
+        x = np.inf if np.isnan(t[i]) else t[i]
+        y = np.inf if np.isnan(t[j]) else t[j]
+        t[i], t[j] = min(x, y), max(x, y)
+    for k in range(4):
+        if np.isinf(t[k]):
+            t[k] = np.nan
+    return False
+
+
+@_jit
+def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
+    """conditioning.gram_inverse_condition for one matrix."""
+    q = (a11 + a22 + a33) / 3.0
+    p1 = a12 * a12 + a13 * a13 + a23 * a23
+    p2 = (a11 - q) * (a11 - q) + (a22 - q) * (a22 - q) + (a33 - q) * (a33 - q) + 2.0 * p1
+    p = np.sqrt(p2 / 6.0)
+    if p > 0:
+        b11, b22, b33 = (a11 - q) / p, (a22 - q) / p, (a33 - q) / p
+        b12, b13, b23 = a12 / p, a13 / p, a23 / p
+        det_b = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13)
+        phi = np.arccos(min(max(det_b / 2.0, -1.0), 1.0)) / 3.0
+        cos_phi = np.cos(phi)
+        sin_phi = np.sqrt(max(1.0 - cos_phi * cos_phi, 0.0))
+        lam1 = q + 2.0 * p * cos_phi
+        lam3_direct = q - p * (cos_phi + SQRT3 * sin_phi)
+    else:
+        lam1, lam3_direct = q, q
+    lam2 = max(3.0 * q - lam1 - lam3_direct, 0.0)
+    denom = lam1 * lam2
+    lam3 = det_j * det_j / denom if denom > 0 else max(lam3_direct, 0.0)
+    lam3 = min(lam3, lam2)
+    top = np.sqrt(max(lam1, 0.0))
+    return np.sqrt(lam3) / top if top > 0 else 0.0
+
+
+@_inline
+def _point(d2, d3, r2, r3, d4, scale, rr, zz, probes, probe_c, probe_s, phases, tol, angles, roots, slot_t3, slot_x,
+           t2_out, t3_out, k_out, i):
+    """ik.section_conditioning at one point into row ``i`` of ``t2_out, t3_out, k_out`` (valid solutions first;
+    the angles only when ``angles``): the number of solutions, or -1 when the reference must solve the point."""
+    k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
+    if d2 == 0.0:
+        bad = _roots(k0, -2 * d4 * d3, -2 * d4 * r2, 0.0, 0.0, probes, probe_c, probe_s, phases, tol, roots)
+    else:
+        bad = _roots(k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3
+                                                                                  - zz * zz),
+                     -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4,
+                     -4 * k0 * d4 * r2,
+                     2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4,
+                     4 * d4 * d4 * d3 * r2, probes, probe_c, probe_s, phases, tol, roots)
+    if bad:
+        return -1
+    if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
+        for k in range(2):
+            u = d3 + d4 * np.cos(roots[k])
+            radicand = u * u + r3 * r3 - zz * zz
+            root = np.sqrt(max(radicand, 0.0)) if radicand >= -tol.radicand * scale * scale else np.nan
+            slot_t3[k], slot_t3[k + 2] = roots[k], roots[k]
+            slot_x[k], slot_x[k + 2] = root, -root
+    else:
+        for k in range(4):
+            slot_t3[k] = roots[k]
+    fk_tol = tol.fk * max(scale, 1.0)
+    m = 0
+    for k in range(4):
+        t3 = slot_t3[k]
+        if not np.isfinite(t3):  # an empty slot: not a solution
+            continue
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        if d2 == 0.0:
+            big_x = slot_x[k]
+        else:
+            big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
+        norm = u * u + r3 * r3
+        good = norm > tol.norm * scale * scale
+        safe = norm if good else 1.0
+        c2 = (u * big_x + r3 * zz) / safe
+        s2 = (r3 * big_x - u * zz) / safe
+        # theta2 = arctan2(s2, c2) is finite exactly when neither is NaN (the reference's validity test)
+        if not good or np.isnan(c2) or np.isnan(s2):
+            continue
+        t2 = np.arctan2(s2, c2) if angles else 0.0
+        length = np.sqrt(c2 * c2 + s2 * s2)
+        if not length > 0:
+            length = 1.0
+        c2, s2 = c2 / length, s2 / length
+        x = d2 + c2 * u + r3 * s2
+        y = r2 + d4 * s3
+        zc = r3 * c2 - s2 * u
+        dr, dz = np.sqrt(x * x + y * y) - rr, zc - zz
+        miss = np.sqrt(dr * dr + dz * dz)
+        if not miss <= fk_tol:
+            continue
+        det = -d4 * ((c3 * r2 - d3 * s3) * (x - d2) - d2 * s3 * u)
+        if angles:
+            t2_out[i, m], t3_out[i, m] = t2, t3
+        k_out[i, m] = _inverse_condition(x * x + y * y, u * u + r3 * r3, d4 * d4, -y * zz, d4 * (y * c2 * s3 + x * c3),
+                                      -d4 * r3 * s3, det)
+        m += 1
+    return m
+
+
+@_jit
+def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol):
+    """:func:`section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``)."""
+    n = len(rho)
+    out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
+    count = np.zeros(n, dtype=np.int64)
+    bad = np.zeros(n, dtype=np.bool_)
+    roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
+    for i in range(n):
+        m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, tol, True, roots,
+                   slot_t3, slot_x, out_t2, out_t3, out_k, i)
+        if m < 0:
+            bad[i] = True
+        else:
+            count[i] = m
+    return out_t2, out_t3, out_k, count, bad
+
+
+@_jit
+def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond):
+    """:func:`section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``)."""
+    n = len(rho)
+    best, worst = np.zeros(n), np.zeros(n)
+    count = np.zeros(n, dtype=np.int64)
+    bad = np.zeros(n, dtype=np.bool_)
+    roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
+    scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
+    for i in range(n):
+        if rho[i] * rho[i] + z[i] * z[i] > beyond:
+            continue
+        m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, tol, False, roots,
+                   slot_t3, slot_x, scratch, scratch, k_row, 0)
+        if m < 0:
+            bad[i] = True
+            continue
+        count[i] = m
+        if m:  # np.fmax / np.fmin over the solutions: NaN values are skipped unless all are NaN
+            hi, lo = np.nan, np.nan
+            for k in range(m):
+                v = k_row[0, k]
+                if not np.isnan(v):
+                    hi = v if np.isnan(hi) or v > hi else hi
+                    lo = v if np.isnan(lo) or v < lo else lo
+            best[i], worst[i] = hi, lo
+    return best, worst, count, bad
+
+
+def _arguments(design, rho, z) -> tuple:
+    return (*design.as_tuple(), float(design.length_scale), np.ascontiguousarray(rho, dtype=float),
+            np.ascontiguousarray(z, dtype=float), _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, TOLERANCES)
+
+
+def section_conditioning(design, rho, z):
+    """:func:`orthorobots.robot.ik.section_conditioning` of a unit design (length scale about 1) at the points
+    ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count`` and ``bad`` (rows the
+    reference must solve: their other outputs are meaningless)."""
+    return _section_conditioning(*_arguments(design, rho, z))
+
+
+def section_best(design, rho, z, beyond: float):
+    """The largest and smallest ``k^-1`` over each point's solutions (0 where there is none) and their number:
+    ``best, worst, count, bad`` (see :func:`section_conditioning`), without the joint angles.
+
+    Points with ``rho^2 + z^2 > beyond`` are not solved: the caller passes a bound beyond the reach by far more than
+    the IK's forward-kinematics tolerance, where the reference finds no solution (no configuration comes within that
+    tolerance of the point)."""
+    return _section_best(*_arguments(design, rho, z), float(beyond))
