@@ -43,6 +43,26 @@ class UnknownPreset(OrthorobotsError, KeyError):
         return self.args[0]
 
 
+class StoreError(OrthorobotsError):
+    """A sweep store or results file that is damaged, foreign or cannot be written; says which and why.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The store or file.
+    why : str
+        What is wrong with it, as a phrase that follows the path (``"does not exist"``).
+    """
+
+    def __init__(self, path, why: str) -> None:
+        self.path, self.why = str(path), why
+        super().__init__(f"{path}: {why}")
+
+
+class ServerError(OrthorobotsError, RuntimeError):
+    """The meshcat server could not start (e.g. the address cannot be listened on) or stopped answering."""
+
+
 class InvariantError(OrthorobotsError, RuntimeError):
     """A result broke an invariant that every correct answer satisfies (a defect, not bad input).
 

@@ -127,6 +127,12 @@ def test_section_legend_names_every_artist_and_uses_the_shared_colours(fig4):
     assert m0.get_markerfacecolor() == "none" and m0.get_zorder() < m_rdw.get_zorder()
 
 
+def test_unknown_layers_are_refused_with_the_allowed_ones(fig4):
+    with pytest.raises(InvalidParameter, match=r"layers=\['grid'\] is not allowed: any of regions, singular, kinv, "
+                                               r"segment, m0, regular, rdw"):
+        plot_section(fig4, layers=("regions", "grid"))
+
+
 def test_fill_meets_the_singular_curves_without_a_halo(fig4):
     ax = plot_section(fig4, layers=("regions",)).axes[0]
     assert len(ax.collections) == 1  # one region: 4 solutions

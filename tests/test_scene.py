@@ -20,7 +20,7 @@ from PIL import Image
 from orthorobots import colors, preset
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.analysis.squares import Square
-from orthorobots.exceptions import OrthorobotsError
+from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import Design
 from orthorobots.robot.urdf import LINK_COLORS, TIP_FRAME
 from orthorobots.scene import camera as camera_mod
@@ -112,6 +112,12 @@ def test_grid_segments_are_round_and_in_length_units():
     ticks = np.unique(np.round(np.concatenate([segments[0::4, 0], segments[2::4, 1]]), 9))
     assert np.allclose(ticks, np.arange(-8, 9, 2.0))
     assert meshes.nice_step(8.0) == 2.0 and meshes.nice_step(0.3) == 0.1 and meshes.nice_step(40.0) == 10.0
+
+
+@pytest.mark.parametrize("length", [0.0, -1.0, float("nan"), float("inf")])
+def test_nice_step_refuses_a_length_that_is_not_finite_and_positive(length):
+    with pytest.raises(InvalidParameter, match=r"length=.* is not allowed: a finite number > 0"):
+        meshes.nice_step(length)
 
 
 def test_in_plane_puts_points_at_their_azimuth():

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 
 from orthorobots import InvalidParameter
+from orthorobots.exceptions import StoreError
 from orthorobots.robot.space import SPACES, space
 from orthorobots.sweep._npz_store import SweepFile as OldSweepFile
 from orthorobots.sweep.run import check_resources, evaluate_design, failed_points, run_sweep, sweep_options
-from orthorobots.sweep.store import DONE, FAILED, PENDING, StoreError, SweepFile, SweepStore, default_chunk
+from orthorobots.sweep.store import DONE, FAILED, PENDING, SweepFile, SweepStore, default_chunk
 
 SMALL = {"resolution": 24}
 CLI = [sys.executable, "-m", "orthorobots", "sweep"]

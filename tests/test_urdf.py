@@ -10,7 +10,7 @@ import pytest
 import yourdfpy
 from hypothesis import given, settings
 
-from orthorobots import PRESETS, Design, InvalidParameter
+from orthorobots import PRESETS, Design, InvalidParameter, InvariantError
 from orthorobots.robot.kinematics import tip_position
 from orthorobots.robot.model import build_model
 from orthorobots.robot.urdf import JOINT_LIMIT, JOINT_NAMES, urdf_string
@@ -89,6 +89,16 @@ def test_random_designs_pass_check_urdf_and_yourdfpy(design):
     result = subprocess.run([str(CHECK_URDF), "/dev/stdin"], input=xml, capture_output=True, text=True)
     assert result.returncode == 0 and "Successfully Parsed XML" in result.stdout, result.stderr
     assert build_model(design).model.nq == 3
+
+
+def test_a_model_with_other_joints_is_an_invariant_error(monkeypatch):
+    """build_model checks what Pinocchio built from the URDF: a generator that named the joints otherwise fails."""
+    from orthorobots.robot import model as model_mod
+
+    monkeypatch.setattr(model_mod, "urdf_string", lambda design: urdf_string(design).replace("joint1", "jointA"))
+    with pytest.raises(InvariantError, match=r"has joints \['jointA', 'joint2', 'joint3'\] and nq=3; a model of "
+                                             r"this package has joints \['joint1', 'joint2', 'joint3'\]"):
+        build_model(PRESETS["fig4-C"])
 
 
 @pytest.mark.parametrize("scale", [1e-150, 1e150, 1e199])

@@ -18,6 +18,7 @@ from matplotlib.patches import Patch, Rectangle
 from orthorobots.analysis.rdw import z_axis_segment
 from orthorobots.analysis.section import point_conditioning
 from orthorobots.analysis.workspace import DHWorkspace
+from orthorobots.exceptions import InvalidParameter
 from orthorobots.figures.common import analysis_label, hex_color
 from orthorobots.robot.ik import section_ik
 
@@ -123,7 +124,7 @@ def draw_section(ax, analysis, layers=DEFAULT_LAYERS, scale: float = 1.0, kinv_l
     layers = set(layers)
     unknown = layers - set(ALL_LAYERS)
     if unknown:
-        raise ValueError(f"unknown layers {sorted(unknown)}; choose from {ALL_LAYERS}")
+        raise InvalidParameter("layers", sorted(unknown), f"any of {', '.join(ALL_LAYERS)}")
     sec = analysis.section
     fine = fine_section(analysis) if fine is None else fine
     handles: dict = {}

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import pinocchio as pin
 
+from orthorobots.exceptions import InvariantError
 from orthorobots.robot.design import Design
 from orthorobots.robot.urdf import JOINT_NAMES, TIP_FRAME, urdf_string
 
@@ -44,6 +45,7 @@ def build_model(design: Design) -> RobotModel:
     xml = urdf_string(design)
     model = pin.buildModelFromXML(xml)
     names = [model.names[i] for i in range(1, model.njoints)]
-    if tuple(names) != JOINT_NAMES or model.nq != 3:  # pragma: no cover - guards the generator
-        raise RuntimeError(f"unexpected Pinocchio model: joints {names}, nq={model.nq}")
+    if tuple(names) != JOINT_NAMES or model.nq != 3:  # guards the generator
+        raise InvariantError(f"the Pinocchio model of {design} has joints {names} and nq={model.nq}; "
+                             f"a model of this package has joints {list(JOINT_NAMES)} and nq=3")
     return RobotModel(design=design, urdf=xml, model=model, tip_frame=model.getFrameId(TIP_FRAME))

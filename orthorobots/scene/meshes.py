@@ -17,7 +17,7 @@ import numpy as np
 
 from orthorobots.analysis.section import HalfSection
 from orthorobots.analysis.squares import Square
-from orthorobots.exceptions import OrthorobotsError
+from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.ik import section_ik
 
 __all__ = [
@@ -274,7 +274,7 @@ def nice_step(length: float, divisions: int = 4) -> float:
     (2.0, 0.5, 0.01)
     """
     if not (math.isfinite(length) and length > 0):
-        raise ValueError(f"length must be a finite number > 0, not {length!r}")
+        raise InvalidParameter("length", length, "a finite number > 0")
     raw = length / divisions
     power = 10.0 ** math.floor(math.log10(raw))
     candidates = [f * power for f in (1.0, 2.0, 5.0, 10.0)]

@@ -37,9 +37,9 @@ import warnings
 
 import zmq
 
-from orthorobots.exceptions import OrthorobotsError
+from orthorobots.exceptions import ServerError
 
-__all__ = ["MeshcatServer", "ServerError", "is_loopback", "url_host"]
+__all__ = ["MeshcatServer", "is_loopback", "url_host"]
 
 #: First port tried for the web server (meshcat's default); the next ones are tried when it is taken.
 DEFAULT_PORT = 7000
@@ -61,10 +61,6 @@ def is_loopback(host: str) -> bool:
     except OSError:
         return False
     return bool(infos) and all(ipaddress.ip_address(info[4][0].split("%")[0]).is_loopback for info in infos)
-
-
-class ServerError(OrthorobotsError, RuntimeError):
-    """The meshcat server could not start (e.g. the address cannot be listened on) or stopped answering."""
 
 
 def _is_unspecified(host: str) -> bool:

@@ -37,10 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from orthorobots.exceptions import OrthorobotsError
+from orthorobots.exceptions import StoreError
 
-__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "StoreError", "SweepFile", "SweepStore", "convert_npz",
-           "default_chunk"]
+__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "SweepFile", "SweepStore", "convert_npz", "default_chunk"]
 
 PENDING, DONE, FAILED = 0, 1, 2
 FORMAT, FORMAT_VERSION = "orthorobots-sweep", 1
@@ -49,14 +48,6 @@ MAX_ERROR = 300
 _VALUE_ARRAYS = {"eta": ((), "float64"), "regular_ratio": ((), "float64"), "rdw_center": ((2,), "float64")}
 _ARRAYS = {"points": ((2,), "float64"), **_VALUE_ARRAYS, "status": ((), "int8"), "error": ((), "str")}
 _POINTS_CHUNK = 65536  # points are written once: few, large chunks
-
-
-class StoreError(OrthorobotsError):
-    """A sweep store or results file that is damaged, foreign or cannot be written; says which and why."""
-
-    def __init__(self, path: str | Path, why: str) -> None:
-        self.path, self.why = str(path), why
-        super().__init__(f"{path}: {why}")
 
 
 def default_chunk(n: int) -> int:
