@@ -18,6 +18,7 @@ import pytest
 from orthorobots._paths import check_output_path
 from orthorobots.cli.main import main
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.scene import live as live_mod
 from orthorobots.scene import scene as scene_mod
 from orthorobots.scene import server as _server
 
@@ -274,7 +275,7 @@ def test_loopback_detection_and_the_warning_for_other_hosts(monkeypatch, capsys)
         def alive(self):
             return False
 
-    monkeypatch.setattr(scene_mod, "serve", lambda *args, **kwargs: Stopped())
+    monkeypatch.setattr(live_mod, "serve", lambda *args, **kwargs: Stopped())
     assert main(["show", "--preset", "fig4-C", "--backend", "closed-form", "--resolution", "32", "--no-browser",
                  "--host", "0.0.0.0"]) == 1
     err = capsys.readouterr().err
@@ -288,7 +289,7 @@ def test_only_the_scene_modules_import_meshcat():
     users = {p.name for p in root.glob("*.py")
              if any(line.startswith(("import meshcat", "from meshcat")) for line in
                     (raw.strip() for raw in p.read_text(encoding="utf-8").splitlines()))}
-    assert users == {"scene.py", "page.py", "server.py"}
+    assert users == {"scene.py", "drawing.py", "page.py", "server.py"}
     code = ("import sys, orthorobots.scene.meshes, orthorobots.scene.motion, orthorobots.scene.browser, "
             "orthorobots._paths; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('meshcat', 'tornado', 'zmq')))")

@@ -122,7 +122,7 @@ def test_to_dict_is_json_and_checks_resolution(cuspidal):
 def test_reversals_that_are_not_triple_roots_are_not_cusps():
     """Two singular loops of this design end 2.49 degrees apart in theta3; joined by a threshold they made a false
     pair of cusps near (0.850, 0). Branches are now joined by continuity, and each cusp is a verified triple root."""
-    from orthorobots.analysis.topology import is_triple_root
+    from orthorobots.analysis.singular_points import is_triple_root
 
     design = Design(d2=1.922, d3=1.032, r2=2.002, r3=1.081, d4=2.171)
     topo = classify(design)
@@ -135,7 +135,7 @@ def test_reversals_that_are_not_triple_roots_are_not_cusps():
 @settings(max_examples=15)
 @given(designs(zero_probability=0.2))
 def test_cusps_and_nodes_are_symmetric_about_z0(design):
-    from orthorobots.analysis.topology import is_triple_root
+    from orthorobots.analysis.singular_points import is_triple_root
 
     topo = classify(design, resolution=48)
     tol = 1e-6 * topo.rho_max

@@ -424,7 +424,7 @@ def _serve_until_stopped(result, args, host: str, loopback: bool, task=None) -> 
     import signal
     import time
 
-    from orthorobots.scene.scene import serve, stop_servers
+    from orthorobots.scene.live import serve, stop_servers
 
     def stop(signum, frame):
         raise SystemExit(128 + signum)

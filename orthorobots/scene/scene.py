@@ -1,10 +1,11 @@
 """A meshcat scene of one analysis: the robot, its workspace, the regular workspace, the RDW, the plane of the motion
 and a motion, with a page that explains itself.
 
-The scene modules are the only ones of orthorobots that import :mod:`meshcat` (this one, :mod:`orthorobots.scene.page`
-and :mod:`orthorobots.scene.server`); the geometry is in :mod:`orthorobots.scene.meshes`, the motion in
-:mod:`orthorobots.scene.motion`, the camera's framing in :mod:`orthorobots.scene.camera` and the panel's text in
-:mod:`orthorobots.scene.panel` (none of which imports meshcat).
+The scene modules are the only ones of orthorobots that import :mod:`meshcat` (this one, its drawing primitives
+:mod:`orthorobots.scene.drawing`, :mod:`orthorobots.scene.page` and :mod:`orthorobots.scene.server`); the geometry is
+in :mod:`orthorobots.scene.meshes`, the motion in :mod:`orthorobots.scene.motion`, the camera's framing in
+:mod:`orthorobots.scene.camera` and the panel's text in :mod:`orthorobots.scene.panel` (none of which imports
+meshcat).
 
 The scene tree, under the visualizer's root (``/meshcat``), holds one node per object so that each can be toggled in
 the viewer's "Scene" menu (paths in :data:`PATHS`): the robot (Pinocchio's ``MeshcatVisualizer`` of the URDF
@@ -21,9 +22,8 @@ a_RDW, a_regular, rho_max, the grid's step, a legend whose swatches are the scen
 Play/Pause button).
 
 :func:`scene_html` and :func:`write_html` give a self-contained page (meshcat bundles its viewer; no network and no
-server: the scene is recorded in memory); :func:`show` serves it live from
-:class:`orthorobots.scene.server.MeshcatServer`,
-on 127.0.0.1 unless another host is asked for.
+server: the scene is recorded in memory); :func:`orthorobots.scene.live.show` serves it live from
+:class:`orthorobots.scene.server.MeshcatServer`, on 127.0.0.1 unless another host is asked for.
 """
 
 from __future__ import annotations
@@ -33,13 +33,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from orthorobots import colors
 from orthorobots.analysis.pipeline import Analysis
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.model import RobotModel, build_model
-from orthorobots.scene.camera import VIEW_RADIUS, fit_view
+from orthorobots.scene import drawing
 from orthorobots.scene.meshes import (
     AZIMUTH_STEPS,
     CUTAWAY,
@@ -53,35 +52,17 @@ from orthorobots.scene.meshes import (
     workspace_boundary,
 )
 from orthorobots.scene.motion import DEFAULT_FRAMES, home_configuration, motion
-from orthorobots.scene.page import Recorder, page_html
+from orthorobots.scene.page import Recorder
 from orthorobots.scene.panel import panel_html, panel_info
 
 with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.ioloop
     warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"zmq(\..*)?")
     import meshcat
     import meshcat.animation
-    import meshcat.geometry as mg
     from pinocchio.visualize import MeshcatVisualizer
-    from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
-__all__ = [
-    "DEFAULT_FRAMES",
-    "FPS",
-    "OPACITY",
-    "PATHS",
-    "RDW_COLOR",
-    "REGULAR_COLOR",
-    "ROOT",
-    "WORKSPACE_COLOR",
-    "Scene",
-    "build_scene",
-    "panel_info",
-    "scene_html",
-    "serve",
-    "show",
-    "stop_servers",
-    "write_html",
-]
+__all__ = ["DEFAULT_FRAMES", "FPS", "OPACITY", "PATHS", "RDW_COLOR", "REGULAR_COLOR", "ROOT", "WORKSPACE_COLOR",
+           "Scene", "build_scene", "panel_info", "scene_html", "write_html"]
 
 #: Name of the scene-tree folder that holds every object of the scene.
 ROOT = "orthorobots"
@@ -108,15 +89,6 @@ WORKSPACE_COLOR = colors.WORKSPACE
 OPACITY = {"workspace": 0.14, "regular": 0.3, "rdw": 0.85, "section": 0.22, "task": 0.9}
 #: Frame rate of the animation.
 FPS = 30
-_BACKGROUND = ((0.97, 0.97, 0.98), (0.80, 0.82, 0.86))
-#: Servers started by :func:`serve`, kept until :func:`stop_servers`.
-_LIVE: list = []
-
-
-def _pinocchio_int(rgb) -> int:
-    """``0xRRGGBB`` as Pinocchio's ``MeshcatVisualizer`` writes a URDF colour (it truncates ``c * 255``)."""
-    r, g, b = (int(float(c) * 255) for c in rgb[:3])
-    return (r << 16) + (g << 8) + b
 
 
 @dataclass
@@ -173,78 +145,6 @@ class Scene:
     def html(self) -> str:
         """The self-contained page of the scene (requires the default, recording visualizer)."""
         return self.vis.static_html()
-
-
-# --------------------------------------------------------------------------------------------------------- drawing
-
-
-def _surface(vis, path: str, vertices, faces, color, opacity: float, depth_write: bool = True) -> int:
-    value = colors.to_int(color)
-    material = mg.MeshLambertMaterial(color=value, opacity=opacity, transparent=opacity < 1.0,
-                                      depthWrite=depth_write)
-    vis[path].set_object(mg.TriangularMeshGeometry(np.asarray(vertices, dtype=float), np.asarray(faces)), material)
-    return value
-
-
-def _lines(vis, path: str, polylines, color, offset: float) -> int:
-    """Draw ``(rho, z)`` polylines in the plane of the motion, ``offset`` towards the camera, as line segments."""
-    segments = []
-    for line in polylines:
-        pts = in_plane(line, 0.0, offset)
-        if len(pts) < 2:
-            continue
-        segments.append(np.repeat(pts, 2, axis=0)[1:-1])
-    value = colors.to_int(color)
-    if segments:
-        data = np.concatenate(segments).T.astype(np.float32)
-        vis[path].set_object(mg.LineSegments(mg.PointsGeometry(data), mg.LineBasicMaterial(color=value)))
-    return value
-
-
-def _lines_3d(vis, path: str, segments: np.ndarray, color) -> int:
-    value = colors.to_int(color)
-    vis[path].set_object(mg.LineSegments(mg.PointsGeometry(segments.T.astype(np.float32)),
-                                         mg.LineBasicMaterial(color=value)))
-    return value
-
-
-def _place(viewer: MeshcatVisualizer, q: np.ndarray, frame) -> None:
-    """Write the placements of every robot geometry at ``q`` into an animation frame."""
-    pin.forwardKinematics(viewer.model, viewer.data, q)
-    for gtype, gmodel, gdata in ((pin.GeometryType.VISUAL, viewer.visual_model, viewer.visual_data),
-                                 (pin.GeometryType.COLLISION, viewer.collision_model, viewer.collision_data)):
-        if gmodel is None:
-            continue
-        pin.updateGeometryPlacements(viewer.model, viewer.data, gmodel, gdata)
-        for k, obj in enumerate(gmodel.geometryObjects):
-            T = applyScalingOnHomegeneousTransform(gdata.oMg[k].homogeneous, obj.meshScale)
-            frame[viewer.getViewerNodeName(obj, gtype)].set_transform(T)
-
-
-def _robot_points(robot: RobotModel, viewer: MeshcatVisualizer, configurations: np.ndarray) -> np.ndarray:
-    """Centres and axis end points of the robot's visuals over ``configurations`` (design coordinates)."""
-    model, data = robot.model, viewer.data
-    gmodel, gdata = viewer.visual_model, viewer.visual_data
-    out = []
-    for q in configurations:
-        pin.forwardKinematics(model, data, q)
-        pin.updateGeometryPlacements(model, data, gmodel, gdata)
-        for k, obj in enumerate(gmodel.geometryObjects):
-            M = gdata.oMg[k]
-            half = float(getattr(obj.geometry, "halfLength", 0.0))
-            out += [M.translation + s * half * M.rotation[:, 2] for s in (-1.0, 0.0, 1.0)]
-    return np.asarray(out).reshape(-1, 3)
-
-
-def _set_camera(vis, position: np.ndarray) -> None:
-    """Put meshcat's default camera at ``position`` (world coordinates), looking at the origin.
-
-    The camera node is rotated by +90 deg about x (three.js is y-up): a world offset ``(x, y, z)`` is the local
-    position ``(x, z, -y)``.
-    """
-    vis["/Cameras/default"].set_transform(np.eye(4))
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(position[0]), float(position[2]),
-                                                                       float(-position[1])])
 
 
 #: Reaches the 3D viewer can draw: meshcat's vertices are float32 (largest about 3.4e38), with room to spare.
@@ -328,21 +228,22 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
     vertices, faces = revolve_curve(boundary, start + 2 * layer, stop - 2 * layer, steps,
                                     closed=not design.always_singular)
     note("workspace", "workspace envelope",
-         _surface(vis, PATHS["workspace"], vertices, faces, colors.WORKSPACE, OPACITY["workspace"],
+         drawing.surface(vis, PATHS["workspace"], vertices, faces, colors.WORKSPACE, OPACITY["workspace"],
                   depth_write=False))
     if regular.edge > 0:
         vertices, faces = ring_mesh(regular, start + layer, stop - layer, steps)
         note("regular", "regular workspace (ring)",
-             _surface(vis, PATHS["regular"], vertices, faces, colors.REGULAR, OPACITY["regular"], depth_write=False))
+             drawing.surface(vis, PATHS["regular"], vertices, faces, colors.REGULAR, OPACITY["regular"],
+                             depth_write=False))
     if rdw.edge > 0:
         vertices, faces = ring_mesh(rdw, start, stop, steps)
         note("rdw", "RDW (ring)",
-             _surface(vis, PATHS["rdw"], vertices, faces, colors.RDW, OPACITY["rdw"]))
+             drawing.surface(vis, PATHS["rdw"], vertices, faces, colors.RDW, OPACITY["rdw"]))
     if task is not None:
-        rect = _Rectangle(*map(float, (*task[0], *task[1])))
+        rect = drawing.Rectangle(*map(float, (*task[0], *task[1])))
         vertices, faces = ring_mesh(rect, start - layer, stop + layer, steps)
         note("task", "task region (ring)",
-             _surface(vis, PATHS["task"], vertices, faces, colors.TASK, OPACITY["task"]))
+             drawing.surface(vis, PATHS["task"], vertices, faces, colors.TASK, OPACITY["task"]))
 
     # The plane of the motion (azimuth 0): a translucent half-plane behind the lines drawn in it.
     zmin, zmax = float(boundary[:, 1].min()), float(boundary[:, 1].max())
@@ -350,34 +251,34 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
     eps = 2e-3 * scale
     plane = in_plane([[0.0, zmin], [reach, zmin], [reach, zmax], [0.0, zmax]], 0.0, -eps)
     note("section", "plane of the motion",
-         _surface(vis, PATHS["section"], plane, np.array([[0, 1, 2], [0, 2, 3]]), colors.SECTION_PLANE,
+         drawing.surface(vis, PATHS["section"], plane, np.array([[0, 1, 2], [0, 2, 3]]), colors.SECTION_PLANE,
                   OPACITY["section"], depth_write=False))
     closed = boundary if design.always_singular else np.concatenate([boundary, boundary[:1]])
-    note("boundary", "workspace boundary", _lines(vis, PATHS["boundary"], [closed],
+    note("boundary", "workspace boundary", drawing.lines(vis, PATHS["boundary"], [closed],
                                                                 colors.WORKSPACE_EDGE, eps), "line")
     singular = analysis.singular.polylines()
     if singular:
-        note("singular", "singular curves (det J = 0)", _lines(vis, PATHS["singular"], singular, colors.SINGULAR,
+        note("singular", "singular curves (det J = 0)", drawing.lines(vis, PATHS["singular"], singular, colors.SINGULAR,
                                                                  2 * eps), "line")
     if regular.edge > 0:
         note("regular_outline", "regular square",
-             _lines(vis, PATHS["regular_outline"], [square_outline(regular)], colors.REGULAR, 3 * eps), "line")
+             drawing.lines(vis, PATHS["regular_outline"], [square_outline(regular)], colors.REGULAR, 3 * eps), "line")
     if rdw.edge > 0:
         note("rdw_path", "RDW square: the tip's path",
-             _lines(vis, PATHS["rdw_path"], [square_outline(rdw)], colors.RDW_EDGE, 3 * eps), "line")
+             drawing.lines(vis, PATHS["rdw_path"], [square_outline(rdw)], colors.RDW_EDGE, 3 * eps), "line")
     if task is not None:
         note("task_outline", "task rectangle",
-             _lines(vis, PATHS["task_outline"], [square_outline(rect)], colors.TASK, 4 * eps), "line")
+             drawing.lines(vis, PATHS["task_outline"], [square_outline(rect)], colors.TASK, 4 * eps), "line")
 
     # A floor grid in length units, under the workspace.
     grid_step = nice_step(reach, 4)
-    note("grid", f"grid ({grid_step:g} length units)", _lines_3d(vis, PATHS["grid"],
+    note("grid", f"grid ({grid_step:g} length units)", drawing.lines_3d(vis, PATHS["grid"],
                                                                            grid_segments(1.05 * reach, grid_step, zmin),
                                                                            colors.GRID), "line")
     for role, label in (("link", "robot: links"), ("axis", "robot: joint axes"), ("tip", "robot: operation point P"),
                         ("base", "robot: pedestal")):
-        legend.append({"key": f"robot_{role}", "label": label, "color": _pinocchio_int(getattr(colors, role.upper())),
-                       "kind": "surface"})
+        color = drawing.pinocchio_int(getattr(colors, role.upper()))
+        legend.append({"key": f"robot_{role}", "label": label, "color": color, "kind": "surface"})
 
     viewer.display(home)
     animation = None
@@ -385,30 +286,14 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
         animation = meshcat.animation.Animation(default_framerate=FPS)
         for i, q in enumerate(configurations):
             with animation.at_frame(vis, i) as frame:
-                _place(viewer, q, frame)
+                drawing.place_robot(viewer, q, frame)
         vis.set_animation(animation, play=play, repetitions=100000)
         viewer.display(home)  # leave the model's data at the displayed pose
 
     # Scale and centre the scene for meshcat's camera; frame it from inside the cut-away quarter.
-    rims = []
-    phi = np.linspace(0.0, 2 * np.pi, 73)
-    for z in (zmin, zmax):
-        rims.append(np.column_stack([reach * np.cos(phi), reach * np.sin(phi), np.full(len(phi), z)]))
-    robot_points = _robot_points(robot, viewer, np.concatenate([home[None], configurations]))
-    grid = grid_segments(1.05 * reach, grid_step, zmin)
-    points = np.concatenate([*rims, robot_points, grid])
-    sigma = VIEW_RADIUS / scale
-    centre = np.array([0.0, 0.0, (zmin + zmax) / 2])
-    shift, position = fit_view(sigma * (points - centre))
-    transform = np.eye(4)
-    transform[:3, :3] *= sigma
-    transform[:3, 3] = shift - sigma * centre
-    vis[ROOT].set_transform(transform)
-    vis["/Background"].set_property("top_color", list(_BACKGROUND[0]))
-    vis["/Background"].set_property("bottom_color", list(_BACKGROUND[1]))
-    vis["/Grid"].set_property("visible", False)
-    vis["/Axes"].set_property("visible", False)
-    _set_camera(vis, position)
+    robot_points = drawing.robot_points_at(robot, viewer, np.concatenate([home[None], configurations]))
+    transform, position = drawing.frame_scene(vis, ROOT, [robot_points, grid_segments(1.05 * reach, grid_step, zmin)],
+                                      reach, zmin, zmax, scale)
 
     info = panel_info(analysis, name)
     title = f"orthorobots — {info['label']}"
@@ -424,20 +309,6 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
 
 
 # --------------------------------------------------------------------------------------------------------- output
-
-
-@dataclass(frozen=True)
-class _Rectangle:
-    """An axis-aligned rectangle of the half-section, with the ``bounds`` a ring needs."""
-
-    rho0: float
-    rho1: float
-    z0: float
-    z1: float
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        return self.rho0, self.rho1, self.z0, self.z1
 
 
 def scene_html(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True, name: str | None = None,
@@ -467,63 +338,3 @@ def write_html(analysis: Analysis, path: str | Path, frames: int = DEFAULT_FRAME
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page, encoding="utf-8")
     return path
-
-
-def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True, name: str | None = None,
-          host: str = "127.0.0.1", port: int | None = None, task=None):
-    """Serve the scene of ``analysis`` live and return the server (:class:`orthorobots.scene.server.MeshcatServer`).
-
-    The scene is built in memory, then sent to a new server child process with the live page (title and panel).
-    The server runs until :func:`stop_servers`, the end of the Python process, or that process's death.
-
-    Parameters
-    ----------
-    analysis : Analysis
-    frames, cutaway, name
-        See :func:`build_scene`.
-    host : str
-        Address the web server binds; the ZMQ socket is always on 127.0.0.1.
-    port : int, optional
-        Web server port (default: the first free one from 7000).
-    """
-    from orthorobots.scene.server import MeshcatServer
-
-    scene = build_scene(analysis, frames=frames, cutaway=cutaway, name=name, task=task)
-    server = MeshcatServer(host=host, port=port)
-    try:
-        server.send_commands(scene.vis.window.commands())
-        server.set_page(page_html(scene.title, scene.panel, live=True))
-    except BaseException:
-        server.close()
-        raise
-    _LIVE.append(server)
-    return server
-
-
-def show(analysis: Analysis, open_browser: bool = True, frames: int = DEFAULT_FRAMES, cutaway: bool = True,
-         name: str | None = None, host: str = "127.0.0.1") -> str:
-    """Serve the scene of ``analysis`` live (see :func:`serve`) and return the viewer's URL.
-
-    With ``open_browser`` a browser tab is opened when a graphical browser is available
-    (:func:`orthorobots.scene.browser.open_browser`); having none is not an error.
-
-    Returns
-    -------
-    str
-        The URL, e.g. ``http://127.0.0.1:7000/static/``.
-    """
-    from orthorobots.scene.browser import open_browser as _open
-
-    url = serve(analysis, frames=frames, cutaway=cutaway, name=name, host=host).web_url
-    if open_browser:
-        _open(url)
-    return url
-
-
-def stop_servers() -> int:
-    """Stop the servers started by :func:`serve` and :func:`show`; return how many were stopped."""
-    n = 0
-    while _LIVE:
-        _LIVE.pop().close()
-        n += 1
-    return n
