@@ -1,4 +1,3 @@
-import math
 
 import numpy as np
 import pytest
@@ -7,33 +6,9 @@ from hypothesis import given, settings
 from orthorobots import Design, make_kinematics
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.conditioning import inverse_condition, singular_values
-from orthorobots.robot.kinematics import det_jacobian, tip_jacobian, tip_position
+from orthorobots.robot.kinematics import det_jacobian, dh_chain, tip_jacobian, tip_position
 
 from .conftest import designs
-
-
-def dh_product(design: Design, q: np.ndarray) -> np.ndarray:
-    """The tip by multiplying the modified-DH matrices (a third route, written from the convention alone)."""
-
-    def rot_x(a):
-        c, s = math.cos(a), math.sin(a)
-        return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
-
-    def rot_z(a):
-        c, s = math.cos(a), math.sin(a)
-        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-
-    def trans(x=0.0, z=0.0):
-        m = np.eye(4)
-        m[0, 3], m[2, 3] = x, z
-        return m
-
-    table = design.dh_table()
-    m = np.eye(4)
-    for j in range(3):
-        alpha, d, r = table[j]
-        m = m @ rot_x(alpha) @ trans(x=d) @ rot_z(q[j]) @ trans(z=r)
-    return (m @ trans(x=design.d4))[:3, 3]
 
 
 @settings(max_examples=60)
@@ -46,7 +21,7 @@ def test_pinocchio_matches_closed_form_and_dh_product(design):
     np.testing.assert_allclose(pin_k.positions(q), cf_k.positions(q), atol=1e-10, rtol=0)
     np.testing.assert_allclose(pin_k.jacobians(q), cf_k.jacobians(q), atol=1e-10, rtol=0)
     for qi, p in zip(q[:5], pin_k.positions(q[:5]), strict=True):
-        np.testing.assert_allclose(p, dh_product(design, qi), atol=1e-10)
+        np.testing.assert_allclose(p, dh_chain(design, qi)[0][-1], atol=1e-10)
 
 
 @settings(max_examples=30)

@@ -24,8 +24,8 @@ from orthorobots.figures.plotting import (
     plot_section,
     save_figure,
 )
-from orthorobots.figures.section import COUNT_CELLS, home_pose_points, isolated_singular_points
-from orthorobots.robot.kinematics import tip_position
+from orthorobots.figures.section import COUNT_CELLS, isolated_singular_points
+from orthorobots.robot.kinematics import dh_chain, tip_position
 from orthorobots.search.compare import compare
 from orthorobots.sweep.run import run_sweep, sweep_options
 
@@ -202,7 +202,7 @@ def test_fig12_panel_has_equal_sections_and_a_sketch_per_design():
 @pytest.mark.parametrize("name", ["fig12-B1", "fig12-E", "fig12-G", "fig12-H"])
 def test_morphology_sketch_is_the_dh_chain_at_home(name):
     design = preset(name)
-    path, _, axes = home_pose_points(design)
+    path, _, axes = dh_chain(design)
     np.testing.assert_allclose(path[-1], tip_position(design, np.zeros(3)), atol=1e-12)
     np.testing.assert_allclose(axes[0], [0, 0, 1], atol=1e-12)
     # orthogonal manipulator: adjacent joint axes are orthogonal (alpha2 = -90°, alpha3 = +90°)

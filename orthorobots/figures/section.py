@@ -21,8 +21,9 @@ from orthorobots.analysis.workspace import DHWorkspace
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.figures.common import analysis_label, hex_color
 from orthorobots.robot.ik import section_ik
+from orthorobots.robot.kinematics import dh_chain
 
-__all__ = ["ALL_LAYERS", "FineSection", "draw_morphology", "draw_section", "fine_section", "home_pose_points",
+__all__ = ["ALL_LAYERS", "FineSection", "draw_morphology", "draw_section", "fine_section",
            "isolated_singular_points", "plot_fig12", "plot_section"]
 
 #: Every layer :func:`draw_section` can draw.
@@ -262,51 +263,9 @@ def plot_section(analysis, title: str | None = None, layers=DEFAULT_LAYERS, kinv
     return fig
 
 
-def home_pose_points(design, q=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The links of ``design`` at joint angles ``q`` as a polyline, by products of modified-DH transforms.
-
-    Returns
-    -------
-    path : numpy.ndarray, shape (m, 3)
-        Base, then for each joint the foot of its common normal and the joint origin, then the tip.
-    origins : numpy.ndarray, shape (3, 3)
-        Joint origins.
-    axes : numpy.ndarray, shape (3, 3)
-        Unit joint axes (the z of each joint frame).
-    """
-
-    def rot_x(a):
-        c, s = np.cos(a), np.sin(a)
-        return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
-
-    def rot_z(t):
-        c, s = np.cos(t), np.sin(t)
-        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-
-    def trans(x=0.0, z=0.0):
-        m = np.eye(4)
-        m[0, 3], m[2, 3] = x, z
-        return m
-
-    table = design.dh_table()
-    frame = np.eye(4)
-    path, origins, axes = [frame[:3, 3].copy()], [], []
-    for (alpha, d, r), theta in zip(table[:3], q, strict=True):
-        frame = frame @ rot_x(alpha) @ trans(x=d)
-        path.append(frame[:3, 3].copy())
-        frame = frame @ rot_z(theta) @ trans(z=r)
-        path.append(frame[:3, 3].copy())
-        origins.append(frame[:3, 3].copy())
-        axes.append(frame[:3, 2].copy())
-    alpha, d, _ = table[3]
-    frame = frame @ rot_x(alpha) @ trans(x=d)
-    path.append(frame[:3, 3].copy())
-    return np.array(path), np.array(origins), np.array(axes)
-
-
 def draw_morphology(ax, design) -> None:
     """A 3D line drawing of ``design`` at the home pose into a ``projection="3d"`` axes: links, joint axes, tip."""
-    path, origins, axes = home_pose_points(design)
+    path, origins, axes = dh_chain(design)
     size = max(np.ptp(path, axis=0).max(), design.d4)
     base = np.array([[0, 0, -0.35 * size], [0, 0, 0]])
     ax.plot(*base.T, color=hex_color("BASE"), linewidth=4, solid_capstyle="butt")

@@ -23,6 +23,7 @@ __all__ = [
     "Kinematics",
     "PinocchioKinematics",
     "det_jacobian",
+    "dh_chain",
     "make_kinematics",
     "planar_jacobian",
     "planar_position",
@@ -94,6 +95,56 @@ def tip_jacobian(design: Design, q) -> np.ndarray:
     if not np.any(q[..., 0]):  # theta1 = 0 everywhere: the half-section's case
         return planar
     return _rotate_z(q[..., 0], planar)
+
+
+def dh_chain(design: Design, q=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The links of ``design`` at joint angles ``q`` (one configuration) as a polyline, by products of the
+    modified-DH transforms of :meth:`~orthorobots.robot.design.Design.dh_table` (a third route to the tip, besides
+    the closed forms and Pinocchio; the morphology sketch draws it).
+
+    Returns
+    -------
+    path : numpy.ndarray, shape (8, 3)
+        Base, then for each joint the foot of its common normal and the joint origin, then the tip.
+    origins : numpy.ndarray, shape (3, 3)
+        Joint origins.
+    axes : numpy.ndarray, shape (3, 3)
+        Unit joint axes (the z of each joint frame).
+
+    Examples
+    --------
+    >>> path, _, _ = dh_chain(Design(r2=1, d4=1.5))
+    >>> path[-1].round(12).tolist()
+    [1.5, 1.0, 0.0]
+    """
+
+    def rot_x(a):
+        c, s = math.cos(a), math.sin(a)
+        return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+    def rot_z(t):
+        c, s = math.cos(t), math.sin(t)
+        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+    def trans(x=0.0, z=0.0):
+        m = np.eye(4)
+        m[0, 3], m[2, 3] = x, z
+        return m
+
+    table = design.dh_table()
+    frame = np.eye(4)
+    path, origins, axes = [frame[:3, 3].copy()], [], []
+    for (alpha, d, r), theta in zip(table[:3], q, strict=True):
+        frame = frame @ rot_x(alpha) @ trans(x=d)
+        path.append(frame[:3, 3].copy())
+        frame = frame @ rot_z(float(theta)) @ trans(z=r)
+        path.append(frame[:3, 3].copy())
+        origins.append(frame[:3, 3].copy())
+        axes.append(frame[:3, 2].copy())
+    alpha, d, _ = table[3]
+    frame = frame @ rot_x(alpha) @ trans(x=d)
+    path.append(frame[:3, 3].copy())
+    return np.array(path), np.array(origins), np.array(axes)
 
 
 # -- the interface -------------------------------------------------------------------------------------------------
