@@ -30,7 +30,7 @@ from orthorobots.analysis.rdw import (
     regular_paper,
     z_axis_segment,
 )
-from orthorobots.analysis.section import HalfSection, half_section
+from orthorobots.analysis.section import DEFAULT_RESOLUTION, MAX_RESOLUTION, MIN_RESOLUTION, HalfSection, half_section
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import Square
 from orthorobots.analysis.workspace import Workspace, as_workspace
@@ -41,11 +41,9 @@ from orthorobots.robot.kinematics import BACKENDS
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "Analysis", "AnalysisOptions", "analyze",
            "check_invariants"]
 
+#: The paper's bound on ``k^-1`` in the RDW.
 DEFAULT_KMIN = 0.25
-DEFAULT_RESOLUTION = 64
 DEFAULT_SCAN = 100
-#: Largest resolution: a 4096 section has about 33 million nodes (minutes of IK, about 1 GB of result arrays).
-MAX_RESOLUTION = 4096
 
 
 def _is_int(value) -> bool:
@@ -63,7 +61,8 @@ class AnalysisOptions:
     method : {"global", "paper"}
         Square search (see :mod:`orthorobots.analysis.rdw`).
     resolution : int
-        Grid steps across the reach of the half-section, 16 to 4096.
+        Grid steps across the reach of the half-section, :data:`~orthorobots.analysis.section.MIN_RESOLUTION` (16) to
+        :data:`~orthorobots.analysis.section.MAX_RESOLUTION` (4096).
     backend : {"pinocchio", "closed-form"}
         Source of the Jacobians of a DH design (a robot chain always uses its own).
     scan : int
@@ -95,8 +94,9 @@ class AnalysisOptions:
             raise InvalidParameter("kmin", kmin, "a number with 0 < kmin < 1")
         if self.method not in METHODS:
             raise InvalidParameter("method", self.method, f"one of {', '.join(METHODS)}")
-        if not (_is_int(self.resolution) and 16 <= self.resolution <= MAX_RESOLUTION):
-            raise InvalidParameter("resolution", self.resolution, f"an integer from 16 to {MAX_RESOLUTION}")
+        if not (_is_int(self.resolution) and MIN_RESOLUTION <= self.resolution <= MAX_RESOLUTION):
+            raise InvalidParameter("resolution", self.resolution,
+                                   f"an integer from {MIN_RESOLUTION} to {MAX_RESOLUTION}")
         if self.backend not in BACKENDS:
             raise InvalidParameter("backend", self.backend, f"one of {', '.join(BACKENDS)}")
         if not (_is_int(self.scan) and 4 <= self.scan <= 2000):

@@ -43,6 +43,10 @@ METHODS = ("global", "paper")
 EMPTY = Square(center=(float("nan"), float("nan")), edge=0.0)
 #: Margin in k^-1 kept by the conservative polish of the global RDW (every sampled point has k^-1 > kmin + margin).
 POLISH_MARGIN = 1e-4
+#: A refined candidate replaces the best square only when its edge is longer by more than this (ties keep the first).
+EDGE_GAIN = 1e-12
+#: A point of a singular curve with ``|z|`` below this (relative to rho_max) lies on the axis ``z = 0``.
+ON_AXIS = 1e-12
 
 
 def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
@@ -140,7 +144,7 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
             continue  # its coarse search ended where a polished candidate's did
         polished.append(centers[i])
         center, half = pattern_search(fine, centers[i], max(coarse_gap, 2 * tol), tol)
-        if 2 * half > best.edge + 1e-12:
+        if 2 * half > best.edge + EDGE_GAIN:
             best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))
     return best
 
@@ -214,10 +218,10 @@ def z_axis_segment(section: HalfSection, singular: SingularCurves, workspace=Non
     """
     workspace = _workspace_of(section, workspace)
     crossings = [0.0, section.rho_max, *_count_changes(workspace, section.rho_max)]
-    near = max(singular.spacing, 1e-12 * section.rho_max)
+    near = max(singular.spacing, ON_AXIS * section.rho_max)
     for line in singular.polylines():
         z = line[:, 1]
-        on = np.flatnonzero(np.abs(z) <= 1e-12 * section.rho_max)
+        on = np.flatnonzero(np.abs(z) <= ON_AXIS * section.rho_max)
         crossings += line[on, 0].tolist()
         ends = [k for k in (0, len(z) - 1) if abs(z[k]) <= near]
         crossings += line[ends, 0].tolist()

@@ -16,7 +16,8 @@ from orthorobots.robot.conditioning import inverse_condition
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import reach
 
-__all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "point_extremes", "reach"]
+__all__ = ["DEFAULT_RESOLUTION", "MAX_RESOLUTION", "MIN_RESOLUTION", "HalfSection", "PointConditioning", "half_section",
+           "point_conditioning", "point_extremes", "reach"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,10 @@ class PointConditioning:
         return np.where(self.count > 0, row_nanmin(self.kinv), 0.0)
 
 
+#: Grid steps across the reach of a half-section: the default, and the range an analysis accepts (a 4096 section has
+#: about 33 million nodes: minutes of IK, about 1 GB of result arrays).
+DEFAULT_RESOLUTION = 64
+MIN_RESOLUTION, MAX_RESOLUTION = 16, 4096
 #: Points solved per call of the IK (bounds the memory of a fine section: a few hundred bytes per point).
 CHUNK = 1 << 15
 #: Points per call of a fused closed-form pass (its temporaries stay within a few MB; from 2048 to 16384 the time of a
@@ -161,7 +166,7 @@ class HalfSection:
                            solutions=self.solutions)
 
 
-def half_section(workspace, resolution: int = 64, keep_solutions: bool = False) -> HalfSection:
+def half_section(workspace, resolution: int = DEFAULT_RESOLUTION, keep_solutions: bool = False) -> HalfSection:
     """Sample the half-section of ``workspace`` with ``resolution`` grid steps along ``[0, rho_max]``.
 
     Parameters

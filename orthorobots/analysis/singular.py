@@ -27,6 +27,8 @@ DEGENERATE = 1e-14
 #: ``|A|, |B|, |C|`` below this (relative to the squared length scale): det J vanishes for every theta2, a whole line
 #: of singular configurations.
 LINE_TOL = 1e-12
+#: A design whose length scale is 1 within this is traced as it is (others are traced normalised, then scaled).
+UNIT_SCALE_TOL = 1e-12
 #: Intervals of theta3 narrower than this (radians) are not split again.
 MIN_INTERVAL = 1e-12
 #: An interval with a turning point is cut into this many parts (locating it takes several levels).
@@ -295,7 +297,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     SingularCurves
     """
     scale = design.length_scale
-    if abs(scale - 1.0) > 1e-12:  # trace the normalised design (any size traces the same curves) and scale back
+    if abs(scale - 1.0) > UNIT_SCALE_TOL:  # trace the normalised design (any size traces the same curves), scale back
         unit = Design(**{k: v / scale for k, v in design.as_dict().items()})
         return singular_curves(unit, spacing / scale, initial, max_levels).scaled(scale)
     # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.

@@ -27,7 +27,7 @@ import numpy as np
 from scipy.ndimage import label
 
 from orthorobots._tolerances import TINY
-from orthorobots.analysis.section import HalfSection, half_section
+from orthorobots.analysis.section import MAX_RESOLUTION, MIN_RESOLUTION, HalfSection, half_section
 from orthorobots.analysis.singular import SingularCurves, singular_curves
 from orthorobots.analysis.singular_points import find_cusps, find_nodes, runs
 from orthorobots.analysis.workspace import DHWorkspace
@@ -35,7 +35,8 @@ from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design
 from orthorobots.robot.ik import section_ik
 
-__all__ = ["CURVE_SPACING", "FOUR_SOLUTION_TOL", "MIN_CELLS", "PROBE", "Topology", "classify", "format_topology"]
+__all__ = ["CLASSIFY_RESOLUTION", "CURVE_SPACING", "FOUR_SOLUTION_TOL", "MIN_CELLS", "PROBE", "Topology", "classify",
+           "format_topology"]
 
 #: Largest 2-solution area, relative to the workspace area, still called "fully 4-solution" (grid nodes next to a
 #: fold may be counted on either side).
@@ -44,6 +45,8 @@ FOUR_SOLUTION_TOL = 2e-3
 PROBE = 2e-3
 #: Smallest connected component of a region, in grid cells, that counts (single nodes on a fold are noise).
 MIN_CELLS = 4
+#: Grid steps across the reach of :func:`classify`'s section (finer than an analysis': voids and regions).
+CLASSIFY_RESOLUTION = 128
 #: Spacing of the traced singular curves, relative to rho_max.
 CURVE_SPACING = 2e-3
 
@@ -198,7 +201,7 @@ class Topology:
         }
 
 
-def classify(design: Design, resolution: int = 128) -> Topology:
+def classify(design: Design, resolution: int = CLASSIFY_RESOLUTION) -> Topology:
     """The workspace topology of ``design`` (see the module notes for every criterion).
 
     Parameters
@@ -218,8 +221,8 @@ def classify(design: Design, resolution: int = 128) -> Topology:
     >>> t.cuspidal, len(t.nodes), t.fully_4_solution
     (False, 0, True)
     """
-    if not (isinstance(resolution, int) and 16 <= resolution <= 4096):
-        raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
+    if not (isinstance(resolution, int) and MIN_RESOLUTION <= resolution <= MAX_RESOLUTION):
+        raise InvalidParameter("resolution", resolution, f"an integer from {MIN_RESOLUTION} to {MAX_RESOLUTION}")
     section = half_section(DHWorkspace(design, "closed-form"), resolution)
     curves = singular_curves(design, CURVE_SPACING * section.rho_max)
     cusps = find_cusps(design, curves)

@@ -33,6 +33,8 @@ __all__ = [
 ]
 
 BACKENDS = ("pinocchio", "closed-form")
+#: The golden-section search of :func:`reach` stops when its bracket in theta3 is narrower than this (radians).
+REACH_TOL = 1e-12
 
 
 # -- closed forms: pure functions of (design, angles) --------------------------------------------------------------
@@ -240,11 +242,11 @@ def reach(design: Design) -> tuple[float, float]:
     grid = np.linspace(-np.pi, np.pi, 4097)
     i = int(np.argmax(rho2(grid)))
     lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)])
-    # Golden-section search for the maximum inside the bracket (rho2 is unimodal there), to 1e-12 rad.
+    # Golden-section search for the maximum inside the bracket (rho2 is unimodal there), to REACH_TOL.
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
     fa, fb = rho2_scalar(a), rho2_scalar(b)
-    while hi - lo > 1e-12:
+    while hi - lo > REACH_TOL:
         if fa >= fb:
             hi, b, fb = b, a, fa
             a = hi - ratio * (hi - lo)

@@ -40,6 +40,8 @@ CUTAWAY = (0.0, math.pi / 2)
 #: Extra angle (radians) by which each outer layer (regular ring, then envelope) is cut back beyond the inner one, so
 #: that their cut faces are not coplanar.
 LAYER_STEP = math.radians(6.0)
+#: A revolution this close to a full turn (radians) is closed.
+FULL_TURN_TOL = 1e-12
 
 
 def _simplify(points: np.ndarray, tolerance: float) -> np.ndarray:
@@ -145,7 +147,7 @@ def workspace_boundary(section: HalfSection, refine: int = 4) -> np.ndarray:
 
 def _azimuths(start: float, stop: float, steps: int) -> tuple[np.ndarray, bool]:
     """Azimuths of a revolution from ``start`` to ``stop`` and whether it is a full (closed) turn."""
-    if stop - start >= 2 * np.pi - 1e-12:
+    if stop - start >= 2 * np.pi - FULL_TURN_TOL:
         return start + np.arange(steps) * (2 * np.pi / steps), True
     n = max(math.ceil(steps * (stop - start) / (2 * np.pi)), 2) + 1
     return np.linspace(start, stop, n), False
