@@ -24,8 +24,8 @@ from orthorobots.figures.plotting import (
     plot_section,
     save_figure,
 )
-from orthorobots.figures.section import COUNT_CELLS, home_pose_points, isolated_singular_points
-from orthorobots.robot.kinematics import tip_position
+from orthorobots.figures.section import COUNT_CELLS, isolated_singular_points
+from orthorobots.robot.kinematics import dh_chain, tip_position
 from orthorobots.search.compare import compare
 from orthorobots.sweep.run import run_sweep, sweep_options
 
@@ -127,6 +127,12 @@ def test_section_legend_names_every_artist_and_uses_the_shared_colours(fig4):
     assert m0.get_markerfacecolor() == "none" and m0.get_zorder() < m_rdw.get_zorder()
 
 
+def test_unknown_layers_are_refused_with_the_allowed_ones(fig4):
+    with pytest.raises(InvalidParameter, match=r"layers=\['grid'\] is not allowed: any of regions, singular, kinv, "
+                                               r"segment, m0, regular, rdw"):
+        plot_section(fig4, layers=("regions", "grid"))
+
+
 def test_fill_meets_the_singular_curves_without_a_halo(fig4):
     ax = plot_section(fig4, layers=("regions",)).axes[0]
     assert len(ax.collections) == 1  # one region: 4 solutions
@@ -196,7 +202,7 @@ def test_fig12_panel_has_equal_sections_and_a_sketch_per_design():
 @pytest.mark.parametrize("name", ["fig12-B1", "fig12-E", "fig12-G", "fig12-H"])
 def test_morphology_sketch_is_the_dh_chain_at_home(name):
     design = preset(name)
-    path, _, axes = home_pose_points(design)
+    path, _, axes = dh_chain(design)
     np.testing.assert_allclose(path[-1], tip_position(design, np.zeros(3)), atol=1e-12)
     np.testing.assert_allclose(axes[0], [0, 0, 1], atol=1e-12)
     # orthogonal manipulator: adjacent joint axes are orthogonal (alpha2 = -90°, alpha3 = +90°)

@@ -22,6 +22,8 @@ from __future__ import annotations
 import contourpy
 import numpy as np
 
+from orthorobots import engine
+from orthorobots._tolerances import TINY
 from orthorobots.analysis.section import HalfSection, point_extremes
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import (
@@ -33,7 +35,6 @@ from orthorobots.analysis.squares import (
     pattern_search,
     pattern_search_many,
 )
-from orthorobots.engine import kernels
 
 __all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "kinv_level_curve", "polish_rdw",
            "rdw_global", "rdw_paper", "regular_global", "regular_paper", "z_axis_segment"]
@@ -42,15 +43,18 @@ METHODS = ("global", "paper")
 EMPTY = Square(center=(float("nan"), float("nan")), edge=0.0)
 #: Margin in k^-1 kept by the conservative polish of the global RDW (every sampled point has k^-1 > kmin + margin).
 POLISH_MARGIN = 1e-4
+#: A refined candidate replaces the best square only when its edge is longer by more than this (ties keep the first).
+EDGE_GAIN = 1e-12
+#: A point of a singular curve with ``|z|`` below this (relative to rho_max) lies on the axis ``z = 0``.
+ON_AXIS = 1e-12
 
 
 def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
     """Grid nodes whose cell holds a singular point."""
-    compiled = kernels()
-    if compiled is not None:
-        return compiled.singular_mask(np.ascontiguousarray(singular.rho, dtype=float),
-                                      np.ascontiguousarray(singular.z, dtype=float), float(section.rho[0]),
-                                      float(section.z[0]), float(section.spacing), len(section.z), len(section.rho))
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return _squares_kernels.singular_mask(section, singular)
     h = section.spacing
     col = np.rint((singular.rho - section.rho[0]) / h).astype(int)
     row = np.rint((singular.z - section.z[0]) / h).astype(int)
@@ -75,7 +79,7 @@ def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
 
 def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np.ndarray, float]:
     """Every k-th singular point along each traced branch (ends kept), about a quarter grid step apart."""
-    k = max(1, int(section.spacing / 4 / max(singular.spacing, 1e-300)))
+    k = max(1, int(section.spacing / 4 / max(singular.spacing, TINY)))
     branch = singular.branch
     n = len(branch)
     if n == 0:
@@ -89,9 +93,10 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
             keep[idx[-1]] = True
         return singular.points[keep], k * singular.spacing
     # Sorted labels (as the tracers make them): each branch is one contiguous run.
-    compiled = kernels()
-    if compiled is not None:
-        return singular.points[compiled.coarse_keep(np.ascontiguousarray(branch), k)], k * singular.spacing
+    if engine.compiled():
+        from orthorobots.analysis import _squares_kernels
+
+        return singular.points[_squares_kernels.coarse_keep(branch, k)], k * singular.spacing
     new = np.flatnonzero(steps != 0) + 1
     starts = np.r_[0, new]
     run_start = np.repeat(starts, np.diff(np.r_[starts, n]))
@@ -139,7 +144,7 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
             continue  # its coarse search ended where a polished candidate's did
         polished.append(centers[i])
         center, half = pattern_search(fine, centers[i], max(coarse_gap, 2 * tol), tol)
-        if 2 * half > best.edge + 1e-12:
+        if 2 * half > best.edge + EDGE_GAIN:
             best = Square(center=(float(center[0]), float(center[1])), edge=float(2 * half))
     return best
 
@@ -213,10 +218,10 @@ def z_axis_segment(section: HalfSection, singular: SingularCurves, workspace=Non
     """
     workspace = _workspace_of(section, workspace)
     crossings = [0.0, section.rho_max, *_count_changes(workspace, section.rho_max)]
-    near = max(singular.spacing, 1e-12 * section.rho_max)
+    near = max(singular.spacing, ON_AXIS * section.rho_max)
     for line in singular.polylines():
         z = line[:, 1]
-        on = np.flatnonzero(np.abs(z) <= 1e-12 * section.rho_max)
+        on = np.flatnonzero(np.abs(z) <= ON_AXIS * section.rho_max)
         crossings += line[on, 0].tolist()
         ends = [k for k in (0, len(z) - 1) if abs(z[k]) <= near]
         crossings += line[ends, 0].tolist()
