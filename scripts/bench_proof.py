@@ -16,7 +16,8 @@ import argparse
 import sys
 
 from orthorobots.analysis.pipeline import analyze
-from orthorobots.proof.prove import geometry_from_design, prove_rdw, prove_regular
+from orthorobots.proof.prove import prove_rdw, prove_regular
+from orthorobots.robot.chain_geometry import geometry_from_design
 from orthorobots.robot.design import PRESETS
 
 

@@ -1,16 +1,17 @@
-"""The interval-arithmetic certificate: geometry, enclosures, box adjacency, proofs and refutations."""
+"""The interval-arithmetic proof: enclosures, box adjacency, proofs and refutations, both parts of the RDW claim."""
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
 import example_robot_data
 import numpy as np
-import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -18,17 +19,11 @@ from hypothesis import strategies as st
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.proof import interval as iv
-from orthorobots.proof.prove import (
-    ChainGeometry,
-    _Covering,
-    _Evaluator,
-    geometry_from_design,
-    geometry_from_model,
-    prove_rdw,
-    prove_regular,
-)
+from orthorobots.proof.covering import Covering
+from orthorobots.proof.enclosures import Evaluator
+from orthorobots.proof.prove import STATUSES, prove_rdw, prove_regular
+from orthorobots.robot.chain_geometry import geometry_from_design, geometry_from_model
 from orthorobots.robot.design import PRESETS, Design
-from orthorobots.robot.urdf import urdf_string
 
 from .conftest import designs
 
@@ -66,80 +61,6 @@ def analysis(cache, name):
     if name not in cache:
         cache[name] = analyze(PRESETS[name], backend="closed-form")
     return cache[name]
-
-
-# -- geometry against Pinocchio ------------------------------------------------------------------------------------
-def check_against_pinocchio(model: pin.Model, joints, tip, seed: int) -> None:
-    geometry = geometry_from_model(model, joints, tip)
-    data = model.createData()
-    frame = model.getFrameId(tip)
-    ids = [model.getJointId(name) for name in joints]
-    rng = np.random.default_rng(seed)
-    for _ in range(20):
-        q = pin.neutral(model)
-        angles = rng.uniform(-math.pi, math.pi, 3)
-        for jid, angle, limits in zip(ids, angles, (None, geometry.limits2, geometry.limits3), strict=True):
-            if limits is not None:
-                angle = rng.uniform(*limits)
-            q[model.joints[jid].idx_q] = angle
-        pin.framesForwardKinematics(model, data, q)
-        world = np.array(data.oMf[frame].translation)
-        jac = pin.computeFrameJacobian(model, data, q, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-        jac = jac[:, [model.joints[j].idx_v for j in ids]]
-        t1, t2, t3 = (q[model.joints[j].idx_q] for j in ids)
-        c, s = math.cos(t1), math.sin(t1)
-        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # theta1 rotates about F's z axis
-        ours = geometry.frame_origin + geometry.frame_rotation @ rz @ geometry.position(t2, t3)[0]
-        ours_jac = geometry.frame_rotation @ rz @ geometry.jacobian(t2, t3)[0]
-        tol = 1e-12 * geometry.scale
-        np.testing.assert_allclose(ours, world, rtol=0, atol=tol)
-        np.testing.assert_allclose(ours_jac, jac, rtol=0, atol=tol)
-
-
-@pytest.mark.parametrize("name", sorted(PRESETS))
-def test_geometry_matches_pinocchio_on_our_urdfs(name):
-    model = pin.buildModelFromXML(urdf_string(PRESETS[name]))
-    check_against_pinocchio(model, ("joint1", "joint2", "joint3"), "tip", seed=1)
-
-
-@settings(max_examples=15)
-@given(design=designs())
-def test_geometry_matches_pinocchio_on_random_designs(design):
-    model = pin.buildModelFromXML(urdf_string(design))
-    check_against_pinocchio(model, ("joint1", "joint2", "joint3"), "tip", seed=2)
-
-
-def test_geometry_matches_pinocchio_on_ur5_and_panda(ur5, panda):
-    check_against_pinocchio(ur5, *UR5, seed=3)
-    check_against_pinocchio(panda, *PANDA, seed=4)
-    geometry = geometry_from_model(panda, *PANDA)
-    assert geometry.limits2 == pytest.approx((-1.7628, 1.7628))
-    assert geometry.limits3 == pytest.approx((-3.0718, -0.0698))
-    ur5_geometry = geometry_from_model(ur5, *UR5)
-    assert ur5_geometry.limits2 is None and ur5_geometry.limits3 is None  # limits span 2 pi or more
-
-
-def test_geometry_from_design_is_scale_free():
-    base = geometry_from_design(PRESETS["fig12-C"])
-    for factor in (1e-150, 1e150):
-        other = geometry_from_design(PRESETS["fig12-C"].scaled(factor))
-        assert other.scale == pytest.approx(base.scale * factor, rel=1e-12)
-        np.testing.assert_allclose(other.coefficients, base.coefficients, rtol=0, atol=1e-14)
-
-
-def test_geometry_rejects_degenerate_chains(panda, ur5):
-    with pytest.raises(InvalidParameter, match="joints"):
-        geometry_from_model(ur5, ("shoulder_pan_joint", "shoulder_pan_joint", "elbow_joint"), "wrist_1_link")
-    with pytest.raises(InvalidParameter, match="joints"):
-        geometry_from_model(ur5, ("shoulder_pan_joint", "nope", "elbow_joint"), "wrist_1_link")
-    with pytest.raises(InvalidParameter, match="joints"):  # not in series
-        geometry_from_model(ur5, ("elbow_joint", "shoulder_lift_joint", "wrist_1_joint"), "wrist_2_link")
-    with pytest.raises(InvalidParameter, match="joints"):  # a prismatic joint
-        geometry_from_model(panda, ("panda_joint1", "panda_joint2", "panda_finger_joint1"), "panda_leftfinger")
-    with pytest.raises(InvalidParameter, match="tip"):
-        geometry_from_model(ur5, UR5[0], "no_such_frame")
-    with pytest.raises(InvalidParameter, match="tip"):  # a frame before joint 3
-        geometry_from_model(ur5, UR5[0], "shoulder_link")
 
 
 # -- interval arithmetic and enclosures ----------------------------------------------------------------------------
@@ -182,17 +103,17 @@ def test_interval_operations_contain_sampled_results():
 @settings(max_examples=25)
 @given(design=designs(), log_radius=st.floats(-6, -0.5), seed=st.integers(0, 1000))
 def test_enclosures_contain_the_true_values(design, log_radius, seed):
-    geometry = geometry_from_design(design)
+    geometry = geometry_from_design(design).normalized()
     rng = np.random.default_rng(seed)
     n, k = 40, 60
     c2, c3 = rng.uniform(0, 2 * math.pi, n), rng.uniform(0, 2 * math.pi, n)
     r2 = 10.0**log_radius * rng.uniform(0.5, 1.0, n)
     r3 = 10.0**log_radius * rng.uniform(0.5, 1.0, n)
-    enc = _Evaluator(geometry)(c2, r2, c3, r3)
+    enc = Evaluator(geometry)(c2, r2, c3, r3)
     t2 = (c2[None] + r2[None] * rng.uniform(-1, 1, (k, n))).ravel()
     t3 = (c3[None] + r3[None] * rng.uniform(-1, 1, (k, n))).ravel()
-    p = geometry.position(t2, t3) / geometry.scale
-    jac = geometry.jacobian(t2, t3) / geometry.scale
+    p = geometry.position(t2, t3)
+    jac = geometry.jacobian(t2, t3)
     sigma = np.linalg.svd(jac, compute_uv=False)
     kinv = (sigma[:, 2] / sigma[:, 0]).reshape(k, n)
     det = np.linalg.det(jac).reshape(k, n)
@@ -209,11 +130,11 @@ def test_enclosures_contain_the_true_values(design, log_radius, seed):
 
 
 def test_det_sign_at_a_point_is_the_float_sign():
-    geometry = geometry_from_design(PRESETS["fig12-H"])
+    geometry = geometry_from_design(PRESETS["fig12-H"]).normalized()
     rng = np.random.default_rng(6)
     t2, t3 = rng.uniform(0, 2 * math.pi, 2000), rng.uniform(0, 2 * math.pi, 2000)
     zero = np.zeros_like(t2)
-    enc = _Evaluator(geometry)(t2, zero, t3, zero)
+    enc = Evaluator(geometry)(t2, zero, t3, zero)
     det = np.linalg.det(geometry.jacobian(t2, t3))
     proven = enc.det_sign != 0
     assert proven.mean() > 0.99
@@ -221,7 +142,7 @@ def test_det_sign_at_a_point_is_the_float_sign():
 
 
 # -- box adjacency -------------------------------------------------------------------------------------------------
-def brute_force_edges(cov: _Covering, torus: tuple[bool, bool]) -> set[tuple[int, int]]:
+def brute_force_edges(cov: Covering, torus: tuple[bool, bool]) -> set[tuple[int, int]]:
     top = int(cov.level.max())
     size = 2 ** (top - cov.level)
     lo_i, lo_j = cov.i * size, cov.j * size
@@ -242,10 +163,8 @@ def brute_force_edges(cov: _Covering, torus: tuple[bool, bool]) -> set[tuple[int
 
 @pytest.mark.parametrize("limits", [(None, None), ((-1.0, 2.0), None), ((-1.0, 2.0), (0.5, 3.0))])
 def test_box_adjacency_with_mixed_sizes_and_wrap(limits):
-    base = geometry_from_design(PRESETS["fig4-C"])
-    geometry = ChainGeometry(o2=base.o2, r2=base.r2, a2=base.a2, t23=base.t23, r23=base.r23, a3=base.a3,
-                             p3=base.p3, limits2=limits[0], limits3=limits[1], scale=base.scale)
-    cov = _Covering(geometry, 10**6, progress=False)
+    geometry = replace(geometry_from_design(PRESETS["fig4-C"]).normalized(), limits=(None, *limits))
+    cov = Covering(geometry, 10**6, progress=False)
     rng = np.random.default_rng(7)
     for _ in range(3):  # refine random boxes, including ones on the wrap and the faces
         mask = rng.uniform(size=len(cov)) < 0.15
@@ -414,3 +333,99 @@ def test_bench_check_mode():
                             capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert result.stdout.count("| proved |") == 2
+
+
+# -- the RDW claim has two parts (issue 19) ------------------------------------------------------------------------
+#: A general design whose RDW lies far from its regular square (the regular square sits near z = -2.7, the RDW near
+#: z = 0): nothing about the regular square says the RDW is singularity-free.
+OUTSIDE = Design(d2=0.6, d3=2.7, r2=0.76, r3=0.46, d4=1.08)
+
+
+def test_rdw_is_proved_only_with_both_parts():
+    from orthorobots.robot.ik import section_ik
+
+    result = analyze(OUTSIDE, backend="closed-form")
+    assert result.rdw.edge > 0 and not result.regular.contains(result.rdw)
+    geometry = geometry_from_design(OUTSIDE)
+    proof = prove_rdw(geometry, result.rdw, KMIN)
+    assert proof.status == "proved" and set(proof.parts) == {"singularity_free", "conditioning"}
+    assert all(part.proved for part in proof.parts.values())
+    assert proof.boxes == sum(part.boxes for part in proof.parts.values())
+    # 0.2 % larger, across a singular curve: every point still has a good IK solution (the conditioning part alone,
+    # the whole claim before issue 19, is proved), but a singular configuration maps into the square.
+    big = scaled(result.rdw, 1.002)
+    wrong = prove_rdw(geometry, big, KMIN)
+    singular = wrong.parts["singularity_free"]
+    assert wrong.parts["conditioning"].status == "proved"
+    assert singular.status == "refuted" and "det J" in singular.explanation
+    assert wrong.status == "refuted" and wrong.witness == singular.witness
+    rho, z = wrong.witness
+    assert abs(rho - big.center[0]) <= big.edge / 2 and abs(z - big.center[1]) <= big.edge / 2
+    # Independently (closed-form IK): the number of IK solutions changes inside the larger square, not in the RDW.
+    counts = [section_ik(OUTSIDE, *sq_points(sq, 81).T)[2] for sq in (result.rdw, big)]
+    assert counts[0].min() == counts[0].max() and counts[1].min() != counts[1].max()
+    fixed = prove_rdw(geometry, big, KMIN, posture="fixed")
+    assert fixed.status == "refuted" and fixed.parts["singularity_free"].status == "refuted"
+
+
+def sq_points(sq, n):
+    """An n x n grid of the closed square ``sq``."""
+    r, z = sq.center
+    h = sq.edge / 2
+    rr, zz = np.meshgrid(np.linspace(r - h, r + h, n), np.linspace(z - h, z + h, n))
+    return np.column_stack([rr.ravel(), zz.ravel()])
+
+
+def test_certificate_reports_both_parts_of_the_rdw():
+    from orthorobots.proof.certificate import certify, certify_analysis
+
+    result = analyze(OUTSIDE, backend="closed-form")
+    cert = certify(result)
+    data = json.loads(json.dumps(cert.to_dict()))
+    rdw = data["squares"]["rdw"]
+    assert data["status"] == rdw["status"] == "proved"
+    for part in ("singularity_free", "conditioning"):
+        assert {"status", "claim", "witness", "explanation", "boxes", "smallest_box", "seconds"} <= set(rdw[part])
+        assert rdw[part]["status"] == "proved"
+    assert "no singular configuration" in rdw["singularity_free"]["claim"]
+    assert "k^-1 > 0.25" in rdw["conditioning"]["claim"]
+    assert "singularity_free" not in data["squares"]["regular"]
+    assert "singularity-free PROVED" in cert.summary() and "conditioning     PROVED" in cert.summary()
+    recorded = certify_analysis(result, max_boxes=100_000)
+    assert recorded["method"] == "proof" and recorded["passed"] and recorded["detail"]["max_boxes"] == 100_000
+
+
+# -- crashes of the prover (issue 19) ------------------------------------------------------------------------------
+def test_boxes_without_a_touching_pair_have_no_edges():
+    geometry = geometry_from_design(PRESETS["fig12-C"]).normalized()
+    cov = Covering(geometry, 10**6, progress=False)
+    subset = np.zeros(len(cov), dtype=bool)
+    subset[[0, 2 * 16 + 5]] = True  # boxes (0, 0) and (2, 5) of the 16 x 16 start: far apart
+    u, v = cov.edges(subset)
+    assert len(u) == len(v) == 0 and u.dtype == np.int64
+    subset[[1]] = True  # (0, 1) touches (0, 0)
+    u, v = cov.edges(subset)
+    assert list(zip(u.tolist(), v.tolist(), strict=True)) == [(0, 1)]
+    # The square of the report: an edges() call on such a subset raised IndexError.
+    proof = prove_rdw(geometry_from_design(PRESETS["fig12-C"]), ((3.999, 4.001), (0.299, 0.301)), kmin=KMIN)
+    assert proof.status == "proved", proof.explanation
+
+
+@settings(max_examples=30)
+@given(name=st.sampled_from(sorted(PRESETS)), rho=st.floats(0.0, 1.1), z=st.floats(-1.0, 1.0),
+       log_edge=st.floats(-6.0, -1.0), aspect=st.sampled_from([1.0, 1e-3, 1e3]))
+def test_tiny_and_thin_squares_anywhere(name, rho, z, log_edge, aspect):
+    """Tiny squares and thin rectangles at random places (relative to the reach): a status, never an exception."""
+    design = PRESETS[name]
+    geometry = geometry_from_design(design)
+    reach = design.length_scale
+    w = 10.0**log_edge * reach
+    r0, z0 = rho * reach, z * reach
+    bounds = ((r0, r0 + w * min(aspect, 1.0)), (z0, z0 + w / max(aspect, 1.0)))
+    regular = prove_regular(geometry, bounds, max_boxes=20_000)
+    rdw = prove_rdw(geometry, bounds, KMIN, max_boxes=20_000)
+    assert regular.status in STATUSES and rdw.status in STATUSES
+    assert {part.status for part in rdw.parts.values()} <= set(STATUSES)
+    assert regular.boxes <= 20_000 and rdw.boxes <= 20_000
+    if rdw.status == "proved":  # the whole RDW claim implies the regular claim on the same square
+        assert regular.status != "refuted"

@@ -1,13 +1,16 @@
 """Certificates of an analysis's squares.
 
-:func:`certify` is a proof: interval arithmetic over a box covering of the joint torus (:mod:`orthorobots.proof.prove`),
-built from the Pinocchio model of the manipulator (the generated URDF for a design, the robot's own model for a
-chain) and sharing no code with the square search.  Each square is ``proved``, ``refuted`` (with a witness point) or
-``undecided`` (box budget used up).  What is proved:
+:func:`certify` is a proof: interval arithmetic over a box covering of the joint domain (:mod:`orthorobots.proof.prove`)
+of the chain's geometry (:class:`~orthorobots.robot.chain_geometry.ChainGeometry`: read from the generated URDF's
+Pinocchio model for a design, the chain's own for a robot chain), sharing no code with the square search. Each square
+is ``proved``, ``refuted`` (with a witness point) or ``undecided`` (box budget used up). What is proved:
 
 - regular square: no singular configuration maps into it, and it lies inside the workspace;
-- RDW square (the paper's rule, ``posture="any"``): every point of it has an IK solution with ``k^-1 > kmin``;
-  with ``posture="fixed"``, one IK branch (a connected set of configurations) covers it with ``k^-1 > kmin``.
+- RDW square, both parts of its definition: *singularity-free* (the regular square's claim, for the RDW square) and
+  *conditioning* (the paper's rule, ``posture="any"``: every point of it has an IK solution with ``k^-1 > kmin``;
+  with ``posture="fixed"``, one IK branch covers it with ``k^-1 > kmin``). It is "proved" only when both parts are.
+
+:func:`certify_analysis` is the certificate as the design searches record it (a JSON-ready dict).
 
 :func:`quick_check` is the older sampled check, kept under that name: dense samples of each square solved by the
 analysis's own IK, FK(IK(p)) = p with Pinocchio, ``k^-1`` from numpy's SVD of Pinocchio's Jacobians, a constant
@@ -24,11 +27,13 @@ import numpy as np
 
 from orthorobots.analysis.posture import POSTURES
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.proof.prove import DEFAULT_MAX_BOXES, prove_rdw, prove_regular
 
-__all__ = ["DEFAULT_MAX_BOXES", "POSTURES", "Certificate", "QuickCheck", "certify", "quick_check"]
+__all__ = ["DEFAULT_MAX_BOXES", "POSTURES", "Certificate", "QuickCheck", "certify", "certify_analysis",
+           "quick_check"]
 
-#: Default box budget per square.
-DEFAULT_MAX_BOXES = 400_000
+#: The two parts of the RDW claim, in the order they are proved and reported.
+RDW_PARTS = ("singularity_free", "conditioning")
 
 
 @dataclass(frozen=True)
@@ -41,12 +46,18 @@ class Certificate:
         ``"proved"`` (every non-empty square proved), ``"refuted"`` (some square refuted), ``"undecided"``, or
         ``"empty"`` (both squares empty: nothing is claimed).
     squares : dict
-        Per square (``"regular"``, ``"rdw"``): ``{"status", "claim", "witness", "boxes", "smallest_box",
-        "seconds"}``, or ``{"status": "empty"}``.
+        Per square (``"regular"``, ``"rdw"``): ``{"status", "claim", "witness", "explanation", "boxes",
+        "smallest_box", "seconds", "components"}`` (:meth:`orthorobots.proof.prove.SquareProof.to_dict`), the RDW's
+        with its two parts under ``"singularity_free"`` and ``"conditioning"`` (the same keys each); or
+        ``{"status": "empty"}``.
     seconds : float
         Wall time of the whole certificate.
     posture : str
         Rule of the RDW proof.
+    max_boxes : int
+        Box budget per square.
+    proofs : dict of str to SquareProof
+        The proofs themselves.
     """
 
     status: str
@@ -62,42 +73,39 @@ class Certificate:
         return self.status == "proved"
 
     def to_dict(self) -> dict:
-        return {"method": "interval arithmetic (orthorobots.proof.prove)", "status": self.status,
+        return {"method": "interval arithmetic (orthorobots.proof)", "status": self.status,
                 "posture": self.posture, "max_boxes": self.max_boxes, "seconds": self.seconds,
                 "squares": self.squares}
 
     def summary(self) -> str:
-        """One line per square."""
+        """One line per square (and per part of the RDW claim)."""
         lines = []
         for name, info in self.squares.items():
             if info["status"] == "empty":
                 lines.append(f"{name:8s} empty (nothing claimed)")
                 continue
-            text = f"{name:8s} {info['status'].upper()}: {info['claim']}"
-            text += f"  [{info['boxes']} boxes, smallest {info['smallest_box']:.2g} rad, {info['seconds']:.2f} s]"
-            if info.get("witness") is not None:
-                text += f"\n         witness (rho, z) = ({info['witness'][0]:.6g}, {info['witness'][1]:.6g})"
-            if info["status"] != "proved" and info.get("explanation"):
-                text += f"\n         {info['explanation']}"
-            lines.append(text)
+            lines.append(f"{name:8s} {info['status'].upper()}" + ("" if name == "rdw" else f": {_line(info)}"))
+            for part in RDW_PARTS if name == "rdw" else ():
+                lines.append(f"  {part.replace('_', '-'):16s} {info[part]['status'].upper()}: {_line(info[part])}")
         return "\n".join(lines)
 
 
+def _line(info: dict) -> str:
+    text = f"{info['claim']}  [{info['boxes']} boxes, smallest {info['smallest_box']:.2g} rad, {info['seconds']:.2f} s]"
+    if info.get("witness") is not None:
+        text += f"\n         witness (rho, z) = ({info['witness'][0]:.6g}, {info['witness'][1]:.6g})"
+    if info["status"] != "proved" and info.get("explanation"):
+        text += f"\n         {info['explanation']}"
+    return text
+
+
 def _geometry(analysis):
-    from orthorobots.proof import prove as proof
-
+    """The chain geometry of an analysis: a design's URDF model read once here, a robot chain's own."""
     if analysis.design is not None:
-        return proof.geometry_from_design(analysis.design)
-    chain = analysis.workspace
-    return proof.geometry_from_model(chain.model, chain.joints, chain.tip)
+        from orthorobots.robot.chain_geometry import geometry_from_design
 
-
-def _proof_dict(result) -> dict:
-    """JSON-ready fields of a :class:`orthorobots.proof.prove.SquareProof`."""
-    witness = None if result.witness is None else [float(v) for v in result.witness]
-    return {"status": result.status, "claim": result.claim, "witness": witness, "explanation": result.explanation,
-            "boxes": int(result.boxes), "smallest_box": float(result.smallest_box), "seconds": float(result.seconds),
-            "components": [dict(c) for c in result.components]}
+        return geometry_from_design(analysis.design)
+    return analysis.workspace.geometry
 
 
 def _overall(statuses: list[str]) -> str:
@@ -118,7 +126,7 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = 
     ----------
     analysis : Analysis
     max_boxes : int
-        Box budget per square (at least 1).
+        Box budget per square (at least 1); the RDW's two parts share it.
     posture : {"any", "fixed"}, optional
         Rule of the RDW: some IK solution at every point (the paper's), or one IK branch over the whole square;
         default: the rule the analysis used (``analysis.posture``).
@@ -129,8 +137,6 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = 
     -------
     Certificate
     """
-    from orthorobots.proof import prove as proof
-
     posture = getattr(analysis, "posture", "any") if posture is None else posture
     if posture not in POSTURES:
         raise InvalidParameter("posture", posture, f"one of {', '.join(POSTURES)}")
@@ -144,14 +150,36 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = 
             squares[name] = {"status": "empty"}
             continue
         if name == "regular":
-            result = proof.prove_regular(geometry, square, max_boxes=max_boxes, progress=progress)
+            result = prove_regular(geometry, square, max_boxes=max_boxes, progress=progress)
         else:
-            result = proof.prove_rdw(geometry, square, analysis.kmin, posture=posture, max_boxes=max_boxes,
-                                     progress=progress)
+            result = prove_rdw(geometry, square, analysis.kmin, posture=posture, max_boxes=max_boxes,
+                               progress=progress)
         proofs[name] = result
-        squares[name] = _proof_dict(result)
+        squares[name] = result.to_dict()
     return Certificate(status=_overall([s["status"] for s in squares.values()]), squares=squares,
                        seconds=time.perf_counter() - started, posture=posture, max_boxes=max_boxes, proofs=proofs)
+
+
+def certify_analysis(result, max_boxes: int | None = None) -> dict:
+    """The certificate of both squares of ``result`` (an :class:`~orthorobots.analysis.pipeline.Analysis`) as a dict.
+
+    Always the proof (:func:`certify`): the sampled check is never substituted for it.
+
+    Parameters
+    ----------
+    result : Analysis
+    max_boxes : int, optional
+        Box budget per square (default :data:`DEFAULT_MAX_BOXES`).
+
+    Returns
+    -------
+    dict
+        ``{"method": "proof", "status": ..., "passed": bool, "detail": Certificate.to_dict()}``; ``passed`` when the
+        status is ``"proved"`` or ``"empty"``.
+    """
+    cert = certify(result, max_boxes=DEFAULT_MAX_BOXES if max_boxes is None else int(max_boxes))
+    return {"method": "proof", "status": cert.status, "passed": cert.status in ("proved", "empty"),
+            "detail": cert.to_dict()}
 
 
 # -- the sampled check -----------------------------------------------------------------------------------------------

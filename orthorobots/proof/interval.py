@@ -64,13 +64,6 @@ class Interval:
         x = np.asarray(x, dtype=float)
         return cls(x, x.copy())
 
-    @classmethod
-    def around(cls, x: np.ndarray, radius: np.ndarray) -> Interval:
-        """``[x - radius, x + radius]`` rounded outward (radius >= 0)."""
-        x = np.asarray(x, dtype=float)
-        radius = np.asarray(radius, dtype=float)
-        return cls(_down(x - radius), _up(x + radius))
-
     # -- views ----------------------------------------------------------------------------------------------------
     @property
     def mag(self) -> np.ndarray:

@@ -10,7 +10,7 @@ classify resolution (default 64).  An infeasible point scores the sum over its b
 ``-eta <= 0``), a failed analysis ``+12``.
 
 The answer of a family is verified: the best feasible point is analysed again at the final resolution (default 64,
-both posture rules), classified at 128, and certified (:func:`orthorobots.proof._certify.certify_analysis`); if it
+both posture rules), classified at 128, and certified (:func:`orthorobots.proof.certificate.certify_analysis`); if it
 breaks a
 constraint there, the next best feasible point is tried.
 
@@ -278,7 +278,7 @@ def _verify(family: Family, ratios, options: SearchOptions, certify: bool, max_b
     """Analysis at the final resolution (both postures), classify at 128, the certificate; None when infeasible."""
     from orthorobots.analysis.pipeline import AnalysisOptions, analyze
     from orthorobots.analysis.topology import classify
-    from orthorobots.proof._certify import certify_analysis
+    from orthorobots.proof.certificate import certify_analysis
 
     design = family.design(ratios)
     result = analyze(design, options=AnalysisOptions(kmin=options.kmin, resolution=options.final_resolution,
@@ -310,7 +310,7 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
     progress : bool
         A tqdm bar of the evaluations.
     certify : bool
-        Certify the answer (:func:`orthorobots.proof._certify.certify_analysis`).
+        Certify the answer (:func:`orthorobots.proof.certificate.certify_analysis`).
     max_boxes : int, optional
         Box budget of the proof.
 

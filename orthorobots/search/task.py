@@ -5,10 +5,9 @@ ratios (``d4 = 1``) by seeded differential evolution (population updated once pe
 :mod:`orthorobots.search.optimize`), where ``s`` is the smallest scale whose dextrous region holds the rectangle
 (:func:`orthorobots.search.containment.smallest_scale`).  The answer of a family is checked again, independently of the
 search (:func:`orthorobots.search.containment.dense_check`: 4 times denser samples, Pinocchio's Jacobians, the
-design's own
-scale), its squares are certified (:func:`orthorobots.proof._certify.certify_analysis`), and the growth of the rectangle
-that still fits is measured.  An infeasible task gets the nearest miss: the largest ``min k^-1 - kmin`` over every
-shape and scale tried.
+design's own scale), its squares are certified (:func:`orthorobots.proof.certificate.certify_analysis`), and the growth
+of the rectangle that still fits is measured.  An infeasible task gets the nearest miss: the largest
+``min k^-1 - kmin`` over every shape and scale tried.
 """
 
 from __future__ import annotations
@@ -154,7 +153,7 @@ def _search_family(family: Family, task: Task, kmin: float, posture: str, seed: 
     from scipy.optimize import differential_evolution
 
     from orthorobots.analysis.pipeline import AnalysisOptions, analyze
-    from orthorobots.proof._certify import certify_analysis
+    from orthorobots.proof.certificate import certify_analysis
 
     started = time.perf_counter()
     records: dict[tuple, dict] = {}
@@ -234,7 +233,7 @@ def design_for_task(task: Task, kmin: float = 0.25, selector: str = "types", pos
     progress : bool
         A tqdm bar.
     certify : bool
-        Certify the squares of each answer (:func:`orthorobots.proof._certify.certify_analysis`).
+        Certify the squares of each answer (:func:`orthorobots.proof.certificate.certify_analysis`).
 
     Returns
     -------

@@ -1,0 +1,172 @@
+"""The conditioning argument: every point of a square has an IK solution with ``k^-1 > kmin`` (posture ``any``), or
+one connected IK branch with ``k^-1 > kmin`` covers it (posture ``fixed``).
+
+A box is *good* when it is proven nonsingular with a ``k^-1`` lower bound above ``kmin``. For a (sub-)square s, let
+``G_s`` be the good boxes whose FK enclosure meets s; a connected component C of ``G_s`` (boxes touching by an edge or
+a corner, across the circle's wrap) is accepted when no box of C touches a non-good box whose enclosure meets s or a
+joint-limit face, and some box of C has its enclosure inside s. Then FK(C) contains s: FK is a local diffeomorphism on
+C, the boundary of FK(C) lies in FK(boundary of C), which misses s, and s is connected. With ``posture="any"`` the
+square may be split into sub-squares, each with its own component; ``posture="fixed"`` needs one component for the
+whole square (one connected IK branch with ``k^-1 > kmin``).
+
+Refuted by a point of the square contained in no FK enclosure of a box that is not proven bad (``k^-1`` upper bound
+< kmin): every IK solution of that point, if any, has ``k^-1 < kmin``.
+
+This argument says nothing about the *other* preimages of the square: a singular configuration may still map into it.
+:func:`orthorobots.proof.prove.prove_rdw` adds the singularity-free argument (:mod:`orthorobots.proof.singularity`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orthorobots.proof.covering import Covering, components
+from orthorobots.proof.singularity import Square
+from orthorobots.robot.chain_geometry import ChainGeometry
+
+__all__ = ["conditioning", "conditioning_claim"]
+
+_MIN_SUBSQUARE = 2.0**-10  # smallest sub-square edge, relative to the square
+_SPLIT = 16  # split a sub-square when violations inside it are this many times smaller than it
+
+
+def conditioning_claim(kmin: float, posture: str) -> str:
+    """What "proved" means for the conditioning argument, in words."""
+    if posture == "any":
+        return f"every point of the square has an IK solution with k^-1 > {kmin:g}"
+    return f"one connected set of configurations with k^-1 > {kmin:g} (one IK branch) covers the square"
+
+
+def _as_pair(s: Square, unit: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``((rho0, rho1), (z0, z1))`` in model lengths."""
+    return (float(s[0]) * unit, float(s[1]) * unit), (float(s[2]) * unit, float(s[3]) * unit)
+
+
+def _suspects(cov: Covering, good: np.ndarray, bad: np.ndarray, counts: np.ndarray, rg: np.ndarray,
+              zg: np.ndarray, limit: int = 16) -> np.ndarray:
+    """Boxes to refine in search of a refutation: the boxes not proven bad whose enclosures contain one of the
+    grid points of the square (at most ``limit``, the least covered ones) that no good box's enclosure contains."""
+    nongood_counts = counts  # coverage by boxes not proven bad
+    good_counts, _, _ = cov.coverage(good, (rg[0], rg[-1], zg[0], zg[-1]))
+    points = np.argwhere(good_counts == 0)
+    mask = np.zeros(len(cov), dtype=bool)
+    if len(points) == 0:
+        return mask
+    order = np.argsort(nongood_counts[points[:, 0], points[:, 1]], kind="stable")[:limit]
+    e = cov.enc
+    for a, b in points[order]:
+        r, z = rg[a], zg[b]
+        mask |= ~bad & (e["rho_lo"] <= r) & (e["rho_hi"] >= r) & (e["z_lo"] <= z) & (e["z_hi"] >= z)
+    return mask
+
+
+def _children(s: Square) -> list[Square]:
+    r0, r1, z0, z1 = s
+    rm, zm = 0.5 * r0 + 0.5 * r1, 0.5 * z0 + 0.5 * z1
+    return [(r0, rm, z0, zm), (r0, rm, zm, z1), (rm, r1, z0, zm), (rm, r1, zm, z1)]
+
+
+def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Square, start: int, budget: int,
+                 kmin: float, posture: str) -> tuple[str, tuple[float, float] | None, str, tuple[dict, ...]]:
+    """Refine ``cov`` until the claim of :func:`conditioning_claim` is proved or refuted on the square.
+
+    Parameters
+    ----------
+    cov : Covering
+        Of ``geometry`` (normalized); refined in place.
+    geometry : ChainGeometry
+    s_out, s_in : Square
+        The square in the units of ``geometry``, rounded outward (for the proof) and inward (for witnesses).
+    start, budget : int
+        Stop ("undecided") before ``cov.evaluated - start`` would exceed ``budget``.
+    kmin : float
+    posture : {"any", "fixed"}
+
+    Returns
+    -------
+    status, witness, explanation, components
+        ``components``: per proved sub-square, ``subsquare`` (model lengths), ``det_sign`` and ``configuration``.
+    """
+    unit = geometry.unit
+    pending = [s_out]
+    done: list[dict] = []
+    min_edge = _MIN_SUBSQUARE * max(s_out[1] - s_out[0], s_out[3] - s_out[2])
+
+    while True:
+        e = cov.enc
+        n = len(cov)
+        good = e["nonsingular"] & (e["kinv_lo"] > kmin)
+        bad = e["kinv_hi"] < kmin
+        face = cov.on_face()
+        u, v = cov.edges(cov.meets(s_out))
+        diameter = cov.diameter()
+        refine = np.zeros(n, dtype=bool)
+        still = []
+        for s in pending:
+            ms = cov.meets(s)
+            inside = cov.inside(s)
+            gs, ngs = good & ms, ~good & ms
+            a, b = gs[u] & ngs[v], gs[v] & ngs[u]
+            tainted = gs & face
+            tainted[u[a]] = True
+            tainted[v[b]] = True
+            partners = np.zeros(n, dtype=bool)
+            partners[v[a]] = True
+            partners[u[b]] = True
+            labels = components(gs, u, v, n)
+            ncomp = int(labels.max()) + 1
+            has_inside = np.zeros(ncomp, dtype=bool)
+            has_taint = np.zeros(ncomp, dtype=bool)
+            has_inside[labels[gs & inside]] = True
+            has_taint[labels[tainted]] = True
+            accepted = np.flatnonzero(has_inside & ~has_taint)
+            if len(accepted):
+                k = np.flatnonzero((labels == accepted[0]) & inside)[0]
+                done.append({"subsquare": _as_pair(s, unit),
+                             "det_sign": int(e["det_sign"][k]),
+                             "configuration": (float(e["c2"][k]), float(e["c3"][k]))})
+                continue
+            violation = tainted | partners
+            cand = violation | (~good & ~bad & ms)
+            tainted_comp = np.zeros(n, dtype=bool)
+            tainted_comp[gs] = has_taint[labels[gs]]
+            edge = max(s[1] - s[0], s[3] - s[2])
+            # No clean component reaches inside s: shrink the enclosures of the clean components, or of all the
+            # boxes meeting s when no component reaches inside s either.
+            pool = np.zeros(n, dtype=bool)
+            if (gs & ~tainted_comp).any():
+                pool = gs & ~tainted_comp
+            elif not has_inside.any():
+                pool = gs if gs.any() else ms
+            if pool.any():
+                large = pool & (diameter > edge / 2)
+                cand |= large if large.any() else pool & (cov.level == cov.level[pool].min())
+            if violation.any():  # good boxes straddling s in tainted components, much coarser than the taint
+                finest = int(cov.level[violation].max())
+                cand |= tainted_comp & ~inside & (cov.level < finest - 3)
+            refine |= cand
+            # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
+            crossing = violation & inside & (diameter < edge / _SPLIT)
+            if posture == "any" and crossing.any() and edge / 2 >= min_edge:
+                still.extend(_children(s))
+            else:
+                still.append(s)
+        pending = still
+        if not pending:
+            return ("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of good boxes",
+                    tuple(done))
+        counts, rg, zg = cov.coverage(~bad, s_in)
+        holes = np.argwhere(counts == 0)
+        if len(holes):
+            a_, b_ = holes[0]
+            point = (float(rg[a_] * unit), float(zg[b_] * unit))
+            reach, _, _ = cov.coverage(np.ones(n, dtype=bool), s_in)
+            what = "no configuration reaches it" if reach[a_, b_] == 0 else \
+                f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
+            return "refuted", point, what, tuple(done)
+        refine |= _suspects(cov, good, bad, counts, rg, zg)
+        refine = cov.can_split(refine)
+        if not refine.any() or cov.evaluated - start + 4 * int(refine.sum()) > budget:
+            return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes), "
+                    f"{len(pending)} sub-square(s) unproven, the first {_as_pair(pending[0], unit)}", tuple(done))
+        cov.split(refine)
