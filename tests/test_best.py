@@ -68,7 +68,9 @@ def test_answer_is_reanalysed_and_certified(c_best):
     result = analyze(d, options=AnalysisOptions(resolution=64))
     assert c_best.eta == pytest.approx(result.eta, abs=1e-12)
     assert set(c_best.eta_by_posture) == {"any", "fixed"}
-    assert c_best.certificate["passed"] and c_best.certificate["method"] in ("proof", "sampled")
+    assert c_best.certificate["passed"] and c_best.certificate["method"] == "proof"  # the proof, never a sample
+    rdw = c_best.certificate["detail"]["squares"]["rdw"]
+    assert rdw["singularity_free"]["status"] == rdw["conditioning"]["status"] == "proved"
     # the paper's type C: the best ratio r2/d4 lies near 1 (its Fig. 8); a tiny budget still gets within 0.1
     assert 0.45 < c_best.eta < 0.6 and 0.5 < d.r2 < 1.6
 
