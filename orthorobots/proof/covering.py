@@ -7,9 +7,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from tqdm import tqdm
 
 from orthorobots.proof.enclosures import Evaluator
 from orthorobots.robot.chain_geometry import ChainGeometry
@@ -46,6 +43,8 @@ class Covering:
     """
 
     def __init__(self, geometry: ChainGeometry, max_boxes: int, progress: bool) -> None:
+        from tqdm import tqdm  # here: the CLI's parsers import this module's package for its defaults
+
         self.evaluate = Evaluator(geometry)
         (self.lo2, self.w2), (self.lo3, self.w3) = domain(geometry, 2), domain(geometry, 3)
         self.torus2, self.torus3 = geometry.limits[1] is None, geometry.limits[2] is None
@@ -195,6 +194,9 @@ class Covering:
 
 def components(gs: np.ndarray, u: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:
     """Connected-component labels (-1 outside ``gs``) of the boxes of ``gs`` joined by the edges (u, v)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     labels = np.full(n, -1, dtype=np.int64)
     idx = np.flatnonzero(gs)
     if len(idx) == 0:
