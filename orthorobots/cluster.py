@@ -1,4 +1,5 @@
-"""Dask distributed: run a sweep's chunk tasks on a cluster.  The only module that imports dask.
+"""Where the work runs: the cores of this machine (:func:`available_cores`, :func:`check_jobs`), and Dask distributed
+for a sweep's chunk tasks on a cluster.  The only module that imports dask.
 
 Each task runs on a worker, computes its designs and writes them into the sweep store itself; only a small summary
 comes back to the client.  The workers therefore need to reach the store's path (one machine, or a shared file
@@ -11,9 +12,45 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 
-__all__ = ["connect", "dask_backend", "local_cluster", "map_unordered", "total_threads"]
+__all__ = ["available_cores", "check_jobs", "connect", "dask_backend", "local_cluster", "map_unordered",
+           "total_threads"]
 
 _TRIM = "MALLOC_TRIM_THRESHOLD_"
+
+
+def available_cores() -> int:
+    """Cores this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` where that does not exist)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def check_jobs(jobs, name: str = "jobs") -> int:
+    """The number of local workers ``jobs`` asks for: ``-1`` for all of :func:`available_cores`, else ``jobs``.
+
+    More workers than cores is refused, not capped: on a shared machine it only adds processes and memory.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``name`` (``"--jobs"`` on the command line), when ``jobs`` is not -1 or a count from 1 to the cores.
+
+    Examples
+    --------
+    >>> check_jobs(1)
+    1
+    >>> check_jobs(-1) == available_cores()
+    True
+    """
+    from orthorobots.exceptions import InvalidParameter
+
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
+        raise InvalidParameter(name, jobs, "-1 (all cores) or a count >= 1")
+    cores = available_cores()
+    if jobs > cores:
+        raise InvalidParameter(name, jobs, f"at most the {cores} cores this process may use (or -1 for all)")
+    return cores if jobs == -1 else jobs
 
 
 @contextmanager

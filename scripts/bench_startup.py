@@ -42,11 +42,12 @@ _IN_PROCESS = """
 import json, statistics, sys, time
 from orthorobots import Design
 from orthorobots.analysis.pipeline import AnalysisOptions, analyze
-from orthorobots.cli.main import _options_from, build_parser
+from orthorobots.cli import build_parser
+from orthorobots.cli._args import analysis_options
 
 backend, argv = sys.argv[1], sys.argv[2:]
 options = AnalysisOptions(resolution={resolution}, both_postures=True, **({{"backend": backend}} if backend else {{}}))
-if _options_from(build_parser().parse_args(argv), both_postures=True) != options:  # the command's own options
+if analysis_options(build_parser().parse_args(argv), both_postures=True) != options:  # the command's own options
     raise SystemExit(f"the options differ from those of orthorobots {{' '.join(argv)}}")
 design = Design(r2=1.0, d4=1.5)
 times = []

@@ -9,7 +9,7 @@ import pytest
 
 from orthorobots.analysis.pipeline import AnalysisOptions, analyze
 from orthorobots.analysis.topology import classify
-from orthorobots.cli.main import main
+from orthorobots.cli import main
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import PARAMETERS, Design
 from orthorobots.robot.families import FAMILIES, family, select_families

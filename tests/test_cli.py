@@ -1,10 +1,14 @@
+import importlib
 import json
+import re
 import subprocess
 import sys
 
 import pytest
+from matplotlib.backend_bases import FigureCanvasBase
 
-from orthorobots.cli.main import main
+from orthorobots._paths import FIGURE_SUFFIXES, check_output_path
+from orthorobots.cli import main
 
 CLI = [sys.executable, "-m", "orthorobots"]
 
@@ -106,7 +110,7 @@ def test_chain_options_bad_input(args, message):
 @pytest.mark.parametrize(("args", "message"), [
     (["urdf", "--d4", "1", "-o", "{file}/x.urdf"], "is a file, not a folder"),
     (["urdf", "--d4", "1", "-o", "{dir}"], "not a folder"),
-    (["urdf", "--d4", "1", "-o", "{dir}/missing/x.urdf"], "does not exist"),
+    (["urdf", "--d4", "1", "-o", "{file}/missing/x.urdf"], "is a file, not a folder"),
     (["urdf", "--d4", "1", "-o", "{dir}/x.txt"], "ending in .urdf, .xml"),
     (["analyze", "--preset", "fig4-C", "--plot", "{dir}/x.xyz"], "ending in .png, .svg, .pdf"),
     (["analyze", "--preset", "fig4-C", "--plot", "{dir}/noext"], "ending in .png, .svg, .pdf"),
@@ -134,3 +138,55 @@ def test_scale_sweep_of_the_fig4_design(scale):
     assert json.loads(result.stdout)["eta"] == pytest.approx(0.4516, abs=0.003)
     tiny = run("analyze", "--r2", "1e-320", "--d4", "1.5e-320")
     assert tiny.returncode == 2 and "r2=" in tiny.stderr and "Traceback" not in tiny.stderr
+
+
+# -- every --plot is checked by one validator, before any work ------------------------------------------------------
+#: Where each command that draws a figure starts its work (replaced by a function that fails the test if called).
+WORK = {"analyze": ("orthorobots.analysis.pipeline", "analyze"), "compare": ("orthorobots.search.compare", "compare"),
+        "sweep": ("orthorobots.sweep.run", "run_sweep"), "design": ("orthorobots.search.task", "design_for_task")}
+#: A valid command line of each, without its --plot.
+PLOTTING = {"analyze": ["analyze", "--preset", "fig4-C"], "compare": ["compare", "--preset", "fig4-C"],
+            "sweep": ["sweep", "--type", "C", "--grid", "3", "--out", "{d}/C.zarr", "--no-optimize"],
+            "design": ["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--type", "C", "--quick"]}
+BAD_PLOTS = {"jpg": ("{d}/map.jpg", "ending in"), "no suffix": ("{d}/map", "ending in"),
+             "folder": ("{d}", "not a folder"), "under a file": ("{f}/sub/map.png", "is a file, not a folder"),
+             "empty": ("", "it is empty"), "dangling link": ("{d}/link.png", "symbolic link to nothing"),
+             "long name": ("{d}/" + "m" * 252 + ".png", "at most 255 bytes")}
+
+
+def _no_work(command):
+    def refuse(*args, **kwargs):
+        raise AssertionError(f"{command} started its work before checking --plot")
+
+    return refuse
+
+
+@pytest.mark.parametrize("bad", list(BAD_PLOTS))
+@pytest.mark.parametrize("command", list(PLOTTING))
+def test_a_bad_plot_is_one_line_and_exit_2_before_any_work(tmp_path, monkeypatch, capsys, command, bad):
+    """The bug of issue 18: ``sweep --plot map.jpg`` computed the whole sweep, then refused the suffix."""
+    module, name = WORK[command]
+    monkeypatch.setattr(importlib.import_module(module), name, _no_work(command))
+    (tmp_path / "f").write_text("x")
+    (tmp_path / "link.png").symlink_to(tmp_path / "nowhere" / "map.png")
+    places = {"d": tmp_path, "f": tmp_path / "f"}
+    plot, message = BAD_PLOTS[bad]
+    argv = [a.format(**places) for a in PLOTTING[command]] + ["--plot", plot.format(**places)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"orthorobots {command}: error: --plot=") and message in err[0], err
+    if message == "ending in":  # the list of the error is exactly the suffixes that are accepted
+        listed = tuple(re.search(r"ending in (.*)$", err[0]).group(1).split(", "))
+        assert listed == FIGURE_SUFFIXES
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "link.png"]  # nothing made
+
+
+@pytest.mark.parametrize("suffix", sorted(FigureCanvasBase.get_supported_filetypes()))
+def test_the_plot_suffixes_accepted_are_exactly_those_listed(tmp_path, suffix):
+    """Of all the formats matplotlib writes, --plot takes exactly FIGURE_SUFFIXES (in any case), no other."""
+    path = tmp_path / f"fig.{suffix.upper()}"
+    if f".{suffix}" in FIGURE_SUFFIXES:
+        assert check_output_path(path, "--plot", suffixes=FIGURE_SUFFIXES) == path
+    else:
+        with pytest.raises(ValueError, match=r"ending in \.png, \.svg, \.pdf$"):
+            check_output_path(path, "--plot", suffixes=FIGURE_SUFFIXES)

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-#: Never imported by ``import orthorobots.cli.main``, by building the command line's parsers or by the analysis
+#: Never imported by ``import orthorobots.cli``, by building the command line's parsers or by the analysis
 #: module: each costs from tens of milliseconds (joblib) to a third of a second (scipy.optimize, yourdfpy) at start-up.
 HEAVY = ("pinocchio", "matplotlib", "zarr", "dask", "joblib", "meshcat", "yourdfpy", "trimesh", "scipy.optimize",
          "scipy.spatial", "scipy.ndimage", "tqdm", "filelock", "psutil", "numba", "llvmlite")
@@ -46,9 +46,9 @@ def run_cli(*args: str) -> str:
 
 
 @pytest.mark.parametrize("code", [
-    "import orthorobots.cli.main",
+    "import orthorobots.cli",
     "import orthorobots.analysis.pipeline",
-    "from orthorobots.cli.main import build_parser; build_parser().parse_args(['analyze', '--d4', '1.5'])",
+    "from orthorobots.cli import build_parser; build_parser().parse_args(['analyze', '--d4', '1.5'])",
 ])
 def test_cli_module_and_analysis_import_no_heavy_library(code):
     assert among(modules_after(code), HEAVY) == []
@@ -57,7 +57,7 @@ def test_cli_module_and_analysis_import_no_heavy_library(code):
 def test_every_command_parser_imports_no_heavy_library_and_the_top_level_help_no_numpy():
     top = modules_after(run_cli("--help"))
     assert among(top, ("numpy", *HEAVY)) == []
-    every = modules_after("from orthorobots.cli.main import build_parser\n"
+    every = modules_after("from orthorobots.cli import build_parser\n"
                           "for sub in build_parser()._subparsers._group_actions[0].choices.values():\n"
                           "    assert 'example:' in sub.format_help()\n")
     assert among(every, HEAVY) == []

@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 from orthorobots import InvalidParameter, colors, preset
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.analysis.rdw import z_axis_segment
-from orthorobots.cli.main import build_parser
+from orthorobots.cli import build_parser
 from orthorobots.figures.map import ETA_LEVELS, map_field
 from orthorobots.figures.plotting import (
     FIGURE_SUFFIXES,
@@ -73,10 +73,10 @@ def test_every_suffix_writes_a_real_file_of_its_format(fig4, tmp_path, suffix):
 
 
 @pytest.mark.parametrize("name", ["noext", "fig.jpg", "fig.png.txt"])
-def test_a_bad_suffix_is_refused_naming_plot_and_nothing_is_written(fig4, tmp_path, name):
-    with pytest.raises(InvalidParameter, match=r"--plot.*\.png, \.svg, \.pdf") as info:
+def test_a_bad_suffix_is_refused_naming_the_path_and_nothing_is_written(fig4, tmp_path, name):
+    with pytest.raises(InvalidParameter, match=r"path=.*ending in \.png, \.svg, \.pdf$") as info:
         save_figure(plot_section(fig4), tmp_path / name)
-    assert info.value.name == "--plot"
+    assert info.value.name == "path"
     assert list(tmp_path.iterdir()) == []
 
 

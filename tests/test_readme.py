@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from orthorobots.cli.main import build_parser
+from orthorobots.cli import build_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text(encoding="utf-8")

@@ -16,7 +16,7 @@ import psutil
 import pytest
 
 from orthorobots._paths import check_output_path
-from orthorobots.cli.main import main
+from orthorobots.cli import main
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.scene import scene as scene_mod
 from orthorobots.scene import server as _server
@@ -248,8 +248,8 @@ def test_check_output_path_is_general(tmp_path):
     assert check_output_path(str(tmp_path / "A.PNG"), "--plot", suffixes=(".png",)).name == "A.PNG"
     with pytest.raises(InvalidParameter, match=r"--plot=.*ending in \.png, \.svg"):
         check_output_path(tmp_path / "noext", "--plot", suffixes=(".png", ".svg"))
-    with pytest.raises(InvalidParameter, match="does not exist"):
-        check_output_path(tmp_path / "new" / "deep" / "x.npz", "--out")
+    assert check_output_path(tmp_path / "new" / "deep" / "x.npz", "--out").name == "x.npz"  # folders can be made
+    assert not (tmp_path / "new").exists()  # but are not, by a check
     made = check_output_path(tmp_path / "new" / "deep" / "x.npz", "--out", create_parents=True)
     assert made.parent.is_dir()
     with pytest.raises(InvalidParameter, match="not a folder"):

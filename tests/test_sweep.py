@@ -422,9 +422,9 @@ def test_sweep_cli_bad_input(args, message):
 
 @pytest.mark.parametrize(("where", "message"), [
     ({"--out": "{f}/x.zarr"}, "is a file"), ({"--out": "{d}"}, "ending in .zarr"),
-    ({"--out": "{d}/missing/x.zarr"}, "does not exist"), ({"--out": ""}, "--out"),
-    ({"--plot": "{d}/x.xyz"}, ".pdf, .pgf, .png"), ({"--plot": "{d}/noext"}, "--plot"), ({"--plot": ""}, "--plot"),
-    ({"--plot": "{d}/missing/x.png"}, "does not exist"), ({"--plot": "{f}/x.png"}, "is a file"),
+    ({"--out": "{f}/missing/x.zarr"}, "is a file"), ({"--out": ""}, "--out"),
+    ({"--plot": "{d}/x.jpg"}, "ending in .png, .svg, .pdf"), ({"--plot": "{d}/noext"}, "--plot"),
+    ({"--plot": ""}, "--plot"), ({"--plot": "{f}/missing/x.png"}, "is a file"), ({"--plot": "{f}/x.png"}, "is a file"),
     ({"--plot": "{d}/dir.png"}, "not a folder"),
 ])
 def test_sweep_output_paths_are_checked_before_computing(tmp_path, where, message):

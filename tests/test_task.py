@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from orthorobots.cli.main import main
+from orthorobots.cli import main
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.search.task import Task, design_for_task
 

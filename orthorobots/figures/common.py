@@ -8,13 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from orthorobots import colors
-from orthorobots.exceptions import InvalidParameter
+from orthorobots._paths import FIGURE_SUFFIXES, check_output_path
 
-__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "check_figure_path", "hex_color",
-           "save_figure"]
+__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "hex_color", "save_figure"]
 
-#: The formats ``--plot`` and :func:`save_figure` write, by file suffix.
-FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 #: Resolution of the PNG files.
 PNG_DPI = 200
 
@@ -34,37 +31,18 @@ def hex_color(name: str) -> str:
     return colors.to_hex(getattr(colors, name))
 
 
-def check_figure_path(path: str | Path) -> Path:
-    """The path as a :class:`~pathlib.Path` if its suffix is one of :data:`FIGURE_SUFFIXES`.
-
-    Raises
-    ------
-    InvalidParameter
-        Naming ``--plot`` and the allowed suffixes, for any other suffix (or none).
-
-    Examples
-    --------
-    >>> check_figure_path("map.svg").suffix
-    '.svg'
-    """
-    path = Path(path)
-    if path.suffix.lower() not in FIGURE_SUFFIXES:
-        raise InvalidParameter("--plot", str(path), "a file name ending in " + ", ".join(FIGURE_SUFFIXES))
-    return path
-
-
 def save_figure(fig, path: str | Path, dpi: int = PNG_DPI) -> Path:
     """Write ``fig`` to ``path`` in the format of its suffix (PNG at ``dpi``, SVG or PDF) and return the path.
 
-    The parent folder is created. The path returned is the file written, so a caller can print it.
+    Missing parent folders are created. The path returned is the file written, so a caller can print it.
 
     Raises
     ------
     InvalidParameter
-        When the suffix is not one of :data:`FIGURE_SUFFIXES` (nothing is written).
+        Naming ``path``, when the suffix is not one of :data:`~orthorobots._paths.FIGURE_SUFFIXES` or the path cannot
+        be written (:func:`~orthorobots._paths.check_output_path`; nothing is written).
     """
-    path = check_figure_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = check_output_path(path, "path", suffixes=FIGURE_SUFFIXES, create_parents=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower())
     return path
 

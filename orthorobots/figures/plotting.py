@@ -8,10 +8,10 @@ or PDF by the file's suffix.
 
 from __future__ import annotations
 
-from orthorobots.figures.common import FIGURE_SUFFIXES, PNG_DPI, analysis_label, check_figure_path, save_figure
+from orthorobots.figures.common import FIGURE_SUFFIXES, PNG_DPI, analysis_label, save_figure
 from orthorobots.figures.compare import plot_comparison
 from orthorobots.figures.map import plot_map
 from orthorobots.figures.section import plot_fig12, plot_section
 
-__all__ = ["FIGURE_SUFFIXES", "PNG_DPI", "analysis_label", "check_figure_path", "plot_comparison", "plot_fig12",
-           "plot_map", "plot_section", "save_figure"]
+__all__ = ["FIGURE_SUFFIXES", "PNG_DPI", "analysis_label", "plot_comparison", "plot_fig12", "plot_map",
+           "plot_section", "save_figure"]

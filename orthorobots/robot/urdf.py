@@ -19,6 +19,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
+from orthorobots._paths import check_output_path
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design
 
@@ -162,7 +163,13 @@ def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
 
 
 def write_urdf(design: Design, path: str | Path, name: str = "orthogonal_3r") -> Path:
-    """Write the URDF of ``design`` to ``path`` and return the path."""
-    path = Path(path)
+    """Write the URDF of ``design`` to ``path`` (missing parent folders are made) and return the path.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``path``, when it cannot be written (:func:`~orthorobots._paths.check_output_path`).
+    """
+    path = check_output_path(path, "path", create_parents=True)
     path.write_text(urdf_string(design, name), encoding="utf-8")
     return path

@@ -23,15 +23,17 @@ from pathlib import Path
 import numpy as np
 
 from orthorobots import __version__
+from orthorobots._paths import check_output_folder
 from orthorobots.analysis.pipeline import DEFAULT_KMIN, DEFAULT_RESOLUTION, AnalysisOptions, analyze
+from orthorobots.cluster import available_cores, check_jobs
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import Design
 from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
 from orthorobots.sweep.store import DONE, FAILED, PENDING, SweepFile, SweepStore
 from orthorobots.sweep.tasks import map_local, plan_tasks, run_task
 
-__all__ = ["SweepResult", "available_cores", "check_out_path", "check_plot_path", "check_resources",
-           "evaluate_design", "failed_points", "run_sweep", "sweep_options"]
+__all__ = ["SweepResult", "available_cores", "check_out_path", "check_resources", "evaluate_design",
+           "failed_points", "run_sweep", "sweep_options"]
 
 DEFAULT_GRID = 50
 #: Fraction of the machine's physical memory a sweep may plan to use.
@@ -163,15 +165,7 @@ def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE
     return options
 
 
-# -- limits of the machine ------------------------------------------------------------------------------------------
-def available_cores() -> int:
-    """Cores this process may run on (``os.sched_getaffinity``)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
+# -- limits of the machine (the cores: orthorobots.cluster.available_cores) ------------------------------------------
 def _physical_memory() -> int:
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
@@ -191,12 +185,7 @@ def check_resources(options: dict, jobs: int, scheduler: str | None = None) -> i
     InvalidParameter
         ``jobs``, ``grid`` or ``resolution``, with the limit.
     """
-    cores = available_cores()
-    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
-        raise InvalidParameter("jobs", jobs, "-1 (all cores) or a count >= 1")
-    if jobs > cores:
-        raise InvalidParameter("jobs", jobs, f"at most the {cores} cores this process may use (or -1 for all)")
-    workers = cores if jobs == -1 else jobs
+    workers = check_jobs(jobs)
     local_workers = 0 if scheduler is not None else workers
     grid, resolution = options["grid"], options["resolution"]
     n = grid if space(options["type"]).scale_invariant else grid * grid
@@ -217,50 +206,23 @@ def check_resources(options: dict, jobs: int, scheduler: str | None = None) -> i
 
 
 # -- output paths ---------------------------------------------------------------------------------------------------
-def _check_parent(name: str, path: Path) -> None:
-    for parent in path.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise InvalidParameter(name, str(path), f"a path in a folder ({parent} is a file)")
-            break
-    if not path.parent.is_dir():
-        raise InvalidParameter(name, str(path), f"a path in an existing folder ({path.parent} does not exist)")
-    if not os.access(path.parent, os.W_OK):
-        raise InvalidParameter(name, str(path), f"a path in a folder you may write ({path.parent} is not)")
+def check_out_path(out: str | Path, name: str = "--out") -> Path:
+    """Check a sweep store's path before computing: a ``.zarr`` folder that can be made (missing parent folders
+    too: nothing is made here), or an existing sweep store (checked by :meth:`SweepStore.open`).
 
-
-def check_out_path(out: str | Path) -> Path:
-    """Check ``sweep --out`` before computing: a ``.zarr`` store to create in an existing folder, or an existing
-    sweep store (checked by :meth:`SweepStore.open`).  Raises :class:`InvalidParameter` / :class:`StoreError`."""
-    if str(out) == "":
-        raise InvalidParameter("--out", "", "a path ending in .zarr")
-    path = Path(out)
-    if path.suffix == ".npz" and path.is_file():
-        raise InvalidParameter("--out", str(path), "a .zarr store; convert this old .npz results file first with "
-                               f"orthorobots sweep --convert {path} {path.with_suffix('.zarr')}")
-    if path.suffix != ".zarr":
-        raise InvalidParameter("--out", str(path), "a path ending in .zarr (a zarr directory store)")
-    _check_parent("--out", path)
+    Raises
+    ------
+    InvalidParameter
+        Naming ``name``, for a path :func:`orthorobots._paths.check_output_folder` refuses or an old ``.npz`` file.
+    StoreError
+        An existing folder that is not a sound sweep store.
+    """
+    if Path(out).suffix == ".npz":
+        raise InvalidParameter(name, str(out), "a .zarr store (an old .npz results file converts with "
+                               f"orthorobots sweep --convert {out} {Path(out).with_suffix('.zarr')})")
+    path = check_output_folder(out, name, suffixes=(".zarr",))
     if os.path.lexists(path):
-        SweepStore.open(path)  # refuses a file, an empty or foreign folder, a damaged store
-    return path
-
-
-def check_plot_path(plot: str | Path) -> Path:
-    """Check ``--plot`` before computing: a file name with an image suffix matplotlib writes, in an existing
-    folder, not a folder itself."""
-    from matplotlib.backend_bases import FigureCanvasBase
-
-    formats = sorted(FigureCanvasBase.get_supported_filetypes())
-    if str(plot) == "":
-        raise InvalidParameter("--plot", "", "a file name such as map.png")
-    path = Path(plot)
-    suffix = path.suffix.lower().lstrip(".")
-    if suffix not in formats:
-        raise InvalidParameter("--plot", str(path), f"a file name ending in one of .{', .'.join(formats)}")
-    if path.is_dir():
-        raise InvalidParameter("--plot", str(path), "a file name, not a folder")
-    _check_parent("--plot", path)
+        SweepStore.open(path)  # refuses an empty or foreign folder, a damaged store
     return path
 
 
@@ -379,10 +341,7 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
             result.data  # noqa: B018 - read into memory before the store goes
             result.path = None
             return result
-    path = Path(out).absolute()
-    if path.suffix == ".npz":
-        raise InvalidParameter("out", str(out), "a .zarr store (old .npz files: convert them with "
-                               "orthorobots sweep --convert OLD.npz NEW.zarr)")
+    path = check_out_path(out, "out").absolute()
     path.parent.mkdir(parents=True, exist_ok=True)
     with _locked(path):
         store = _open_or_create(path, sp, options, provenance, chunk)

@@ -1,0 +1,74 @@
+"""What the parsed options build: the design (``--d2..--d4``, ``--preset``), the robot chain (``--urdf``,
+``--robot``), the analysis options; and the one writer of standard output that refuses a closed one."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from orthorobots.exceptions import InvalidParameter, OrthorobotsError
+from orthorobots.robot.design import PARAMETERS, Design, preset
+
+__all__ = ["analysis_options", "chain_from", "design_from", "target_from", "write_stdout"]
+
+
+def design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Design:
+    """The design of ``--preset`` or of the DH lengths (``--d4`` required)."""
+    given = {name: getattr(args, name) for name in PARAMETERS if getattr(args, name) is not None}
+    if args.preset is not None:
+        if given:
+            parser.error(f"--preset cannot be combined with --{', --'.join(given)}")
+        return preset(args.preset)
+    if "d4" not in given:
+        parser.error("--d4 is required (d4 > 0), or give --preset NAME")
+    return Design(**given)
+
+
+def chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The chain of ``--urdf`` or ``--robot``, or None when neither is given (a DH design then)."""
+    if args.urdf is None and args.robot is None:
+        for name in ("joints", "tip"):
+            if getattr(args, name) is not None:
+                parser.error(f"--{name} needs --urdf PATH or --robot NAME")
+        return None
+    from orthorobots.analysis.chain import chain_from_robot, chain_from_urdf
+
+    given = [f"--{name}" for name in PARAMETERS if getattr(args, name) is not None]
+    if args.preset is not None:
+        given.append("--preset")
+    if given:
+        parser.error(f"--urdf/--robot cannot be combined with {', '.join(given)}")
+    if args.urdf is not None and args.robot is not None:
+        parser.error("give either --urdf PATH or --robot NAME, not both")
+    joints = None
+    if args.joints is not None:
+        joints = [j.strip() for j in args.joints.split(",") if j.strip()]
+        if len(joints) != 3:
+            raise InvalidParameter("--joints", args.joints, "three joint names separated by commas, base to tip")
+    if args.urdf is not None:
+        if joints is None or args.tip is None:
+            parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
+        return chain_from_urdf(args.urdf, joints, args.tip)
+    return chain_from_robot(args.robot, joints, args.tip)
+
+
+def target_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    """The robot chain of ``--urdf``/``--robot``, or the design of the DH options."""
+    chain = chain_from(args, parser)
+    return chain if chain is not None else design_from(args, parser)
+
+
+def analysis_options(args: argparse.Namespace, both_postures: bool = False):
+    """The :class:`~orthorobots.analysis.pipeline.AnalysisOptions` of the analysis options of a command."""
+    from orthorobots.analysis.pipeline import AnalysisOptions
+
+    return AnalysisOptions(kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
+                           scan=args.scan, posture=args.posture,
+                           both_postures=both_postures and args.method == "global")
+
+
+def write_stdout(text: str, instead: str) -> None:
+    """Write ``text`` to standard output; a closed one is an error that says what to do ``instead``."""
+    if sys.stdout is None:  # started with stdout closed (``>&-``)
+        raise OrthorobotsError(f"standard output is closed; {instead}")
+    sys.stdout.write(text)

@@ -1,0 +1,99 @@
+"""``show``: the 3D scene of a design in meshcat, served live on 127.0.0.1 or written as an offline page; and the
+serving loop that ``design --show`` shares."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from orthorobots.cli._args import analysis_options, design_from
+from orthorobots.cli._options import Command, add, add_analysis_options, add_design_options
+from orthorobots.exceptions import InvalidParameter
+
+__all__ = ["COMMANDS", "serve_until_stopped"]
+
+
+def _show_options(p: argparse.ArgumentParser) -> None:
+    add_design_options(p)
+    add_analysis_options(p)
+    add(p, "--html", help="write a self-contained offline page (.html) and exit; no server is started")
+    add(p, "--no-browser")
+    p.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
+                   help="address the live viewer listens on (default 127.0.0.1; another one is reachable from "
+                        "other machines and gets a warning)")
+
+
+def _show(args, parser) -> int:
+    design = design_from(args, parser)  # --html was checked before (an empty one is an error, not "no page")
+    from orthorobots.scene.server import is_loopback
+
+    host = args.host
+    if not host or any(c.isspace() or ord(c) < 32 for c in host):
+        raise InvalidParameter("--host", host, "an IP address or host name of this machine (default 127.0.0.1)")
+    if args.html is None:
+        import socket
+
+        try:
+            socket.getaddrinfo(host, None)
+        except OSError:
+            raise InvalidParameter("--host", host, "an IP address or a host name that resolves") from None
+    from orthorobots.analysis.pipeline import analyze
+
+    result = analyze(design, options=analysis_options(args))
+    if args.html is not None:
+        from orthorobots.scene.scene import write_html
+
+        path = write_html(result, args.html, name=args.preset)
+        print(f"wrote {path} (self-contained page, works offline)")
+        return 0
+    return serve_until_stopped(result, args.preset, args.no_browser, host, is_loopback(host))
+
+
+def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, loopback: bool, task=None) -> int:
+    """Serve the scene of ``result`` until Ctrl-C, SIGTERM or SIGHUP; the server child never outlives this process.
+
+    ``name`` labels the scene (a preset's name, or None), ``task`` is the task rectangle of ``design --show``.
+    """
+    import signal
+    import time
+
+    from orthorobots.scene.scene import serve, stop_servers
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    # Ctrl-C stops the server even when this process was started with SIGINT ignored (a background job of a
+    # non-interactive shell inherits SIG_IGN, and Python then installs no KeyboardInterrupt handler).
+    previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        server = serve(result, name=name, host=host, task=task)
+        if not no_browser:
+            from orthorobots.scene.browser import open_browser
+
+            open_browser(server.web_url)
+        label = name or result.design.describe_type()
+        print(f"meshcat scene of {label}, eta = {result.eta:.3f}: {server.web_url}", flush=True)
+        if loopback:
+            print(f"serving on {host} only (loopback); press Ctrl-C to stop", file=sys.stderr, flush=True)
+        else:
+            print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
+                  "it can open the scene; press Ctrl-C to stop", file=sys.stderr, flush=True)
+        while server.alive():
+            time.sleep(0.5)
+        print("orthorobots show: error: the meshcat server stopped", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        stop_servers()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+COMMANDS = (
+    Command("show", "3D scene in meshcat: the robot, its workspace, the revolved RDW",
+            "Open the 3D scene of a design in meshcat (server on 127.0.0.1 only), or write it as a\n"
+            "self-contained offline page with --html.",
+            "orthorobots show --preset fig12-C --html scene.html", _show_options, _show),
+)
