@@ -6,7 +6,9 @@ import time
 from pathlib import Path
 
 from orthorobots import __version__
+from orthorobots._paths import check_output_folder
 from orthorobots.analysis.pipeline import analyze
+from orthorobots.cluster import check_jobs
 from orthorobots.engine import batched
 from orthorobots.figures.common import PAPER_CLAIMS
 from orthorobots.figures.plotting import plot_fig12, plot_map, plot_section, save_figure
@@ -61,7 +63,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
     resolution : int
         Section resolution of every analysis.
     jobs : int
-        joblib workers (-1: all cores).
+        joblib workers (-1: all cores; at most the cores).
     scenes : bool
         Also write the meshcat pages of the Fig. 12 designs.
     optimizer_iterations : int
@@ -71,8 +73,14 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
     -------
     pathlib.Path
         The report.
+
+    Raises
+    ------
+    InvalidParameter
+        ``out`` or ``jobs``, before anything is computed or written.
     """
-    out = Path(out)
+    out = check_output_folder(out, "out")
+    check_jobs(jobs)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     figures = _fig4to6(out, resolution)

@@ -1,4 +1,5 @@
-"""The README's promises: its two set-up commands are what CI runs, and its CLI examples parse."""
+"""The README's promises: its two set-up commands are what CI runs, and its CLI examples parse and pass the checks
+before work."""
 
 import re
 import shlex
@@ -7,6 +8,8 @@ from pathlib import Path
 import pytest
 
 from orthorobots.cli import build_parser
+from orthorobots.cli._options import preflight
+from orthorobots.cli._parser import COMMANDS
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -32,9 +35,17 @@ def cli_examples():
 
 
 @pytest.mark.parametrize("line", list(cli_examples()))
-def test_readme_cli_examples_parse(line):
+def test_readme_cli_examples_parse_and_pass_the_checks_before_work(line, tmp_path, monkeypatch):
+    """Each example is one of the commands, and its output paths (and --jobs, on a machine of 64 cores) pass the
+    checks its command runs before any work, in a fresh folder (missing folders such as runs/ are made on writing)."""
+    import orthorobots.cluster
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(orthorobots.cluster, "available_cores", lambda: 64)
     args = build_parser().parse_args(shlex.split(line)[1:])
-    assert callable(args.func)
+    assert args.func is {command.name: command.run for command in COMMANDS}[args.command]
+    preflight(args)
+    assert list(tmp_path.iterdir()) == []  # the checks make nothing
 
 
 def test_no_placeholders_left():

@@ -225,7 +225,7 @@ def test_html_page_starts_no_server_and_leaves_nothing(tmp_path):
     (lambda tmp: "", "it is empty"),
     (lambda tmp: str(tmp), "not a folder"),
     (lambda tmp: str(tmp / "file.txt" / "scene.html"), "is a file, not a folder"),
-    (lambda tmp: str(tmp / "missing" / "scene.html"), "does not exist"),
+    (lambda tmp: str(tmp / "missing" / ("s" * 300 + ".html")), "names of at most 255 bytes"),
     (lambda tmp: str(tmp / "scene.png"), "ending in .html"),
 ])
 def test_show_html_bad_paths_give_one_line_and_exit_2(tmp_path, capsys, make, message):

@@ -71,4 +71,9 @@ def write_stdout(text: str, instead: str) -> None:
     """Write ``text`` to standard output; a closed one is an error that says what to do ``instead``."""
     if sys.stdout is None:  # started with stdout closed (``>&-``)
         raise OrthorobotsError(f"standard output is closed; {instead}")
-    sys.stdout.write(text)
+    try:
+        sys.stdout.write(text)
+    except BrokenPipeError:
+        raise
+    except OSError as error:  # e.g. /dev/full: named, for the one line of the error
+        raise OSError(error.errno, error.strerror, "standard output") from None

@@ -235,7 +235,7 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({
     "--scheduler": Option(("--scheduler",), {"default": None, "metavar": "ADDRESS",
                                              "help": "run on a Dask cluster (tcp://host:port)"}),
     "--engine": Option(("--engine",), {
-        "choices": ("auto", "numpy", "numba"), "default": None,
+        "choices": Deferred("orthorobots.engine", "ENGINES"), "default": None,
         "help": "hot loops in numpy or compiled by numba (default auto: numba for sweeps and searches, numpy for "
                 "one design; or $ORTHOROBOTS_ENGINE)"}),
     "--plot": Option(("--plot",), {"default": None, "metavar": "FILE", "help": PLOT_HELP},
