@@ -5,7 +5,7 @@ and nothing written where the command refused.
 - item 8: ``reproduce --jobs 1000`` is refused before it writes anything;
 - item 10: outputs in folders that do not exist yet are written, the folders made (as the default ``--out`` does);
 - item 6: ``urdf -o`` onto a symbolic link to nothing or with a name too long, standard output on ``/dev/full`` or
-  closed.
+  closed, ``optimize --cache`` on a folder.
 """
 
 from __future__ import annotations
@@ -131,3 +131,13 @@ def test_urdf_to_a_closed_standard_output_is_one_line():
     assert result.returncode == 2
     assert one_line(result.stderr) == ("orthorobots urdf: error: standard output is closed; write the URDF to a file "
                                        "with -o PATH")
+
+
+@pytest.mark.parametrize(("cache", "message"), [("{d}", "a file path, not a folder"),
+                                                ("{d}/f/cache.json", "is a file, not a folder")])
+def test_optimize_cache_on_a_folder_is_refused_before_any_work(tmp_path, monkeypatch, capsys, cache, message):
+    _forbid_work(monkeypatch, "optimize")
+    (tmp_path / "f").write_text("x")
+    assert main(["optimize", "--family", "E", "--quick", "--cache", cache.format(d=tmp_path)]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert line.startswith("orthorobots optimize: error: --cache=") and message in line
