@@ -12,7 +12,7 @@ import os
 import sys
 
 from orthorobots.cli._options import preflight
-from orthorobots.cli._parser import _parser
+from orthorobots.cli._parser import make_parser
 from orthorobots.exceptions import InvariantError, OrthorobotsError
 
 __all__ = ["main"]
@@ -55,7 +55,7 @@ def _flush_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``orthorobots`` console script and of ``python -m orthorobots``; returns the exit code."""
-    parser = _parser(lazy=True)
+    parser = make_parser(lazy=True)
     args = parser.parse_args(argv)
     name = f"orthorobots {args.command}"
     try:

@@ -14,7 +14,7 @@ from orthorobots import __version__
 from orthorobots.cli import analyze, design, show, sweep
 from orthorobots.cli._options import Command, add
 
-__all__ = ["COMMANDS", "build_parser"]
+__all__ = ["COMMANDS", "build_parser", "make_parser"]
 
 #: The subcommands, in the order of ``orthorobots --help``.
 COMMANDS: tuple[Command, ...] = (*analyze.COMMANDS, *show.COMMANDS, *sweep.COMMANDS, *design.COMMANDS)
@@ -63,7 +63,8 @@ class _CommandParser(argparse.ArgumentParser):
         return super().format_help()
 
 
-def _parser(lazy: bool) -> argparse.ArgumentParser:
+def make_parser(lazy: bool) -> argparse.ArgumentParser:
+    """The parser of :data:`COMMANDS`; with ``lazy``, each command's options are added when it is first used."""
     parser = argparse.ArgumentParser(prog="orthorobots", description=_DESCRIPTION, epilog=_EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
@@ -90,4 +91,4 @@ def build_parser() -> argparse.ArgumentParser:
     >>> args.command, args.json, args.resolution
     ('analyze', True, 64)
     """
-    return _parser(lazy=False)
+    return make_parser(lazy=False)
