@@ -93,6 +93,20 @@ def test_options_are_checked_once():
     assert analyze(PRESETS["fig4-C"], options=AnalysisOptions(resolution=32)).resolution == 32
 
 
+def test_options_and_a_conflicting_keyword_are_refused_naming_both():
+    """Issue 18: ``analyze(design, kmin=0.5, options=AnalysisOptions())`` used to drop the explicit kmin (0.25)."""
+    design = PRESETS["fig4-C"]
+    with pytest.raises(InvalidParameter, match=r"^kmin=0\.5 .*options=.*kmin = 0\.25"):
+        analyze(design, kmin=0.5, options=AnalysisOptions())
+    with pytest.raises(InvalidParameter, match=r"^resolution=32 .*options="):
+        analyze(design, resolution=32, options=AnalysisOptions(resolution=40))
+    agreeing = analyze(design, kmin=0.5, resolution=32, options=AnalysisOptions(kmin=0.5, resolution=32))
+    assert agreeing.kmin == 0.5 and agreeing.resolution == 32  # a keyword equal to the options' value is no conflict
+    assert analyze(design, kmin=0.5, resolution=32).kmin == 0.5
+    with pytest.raises(InvalidParameter, match=r"^options="):
+        analyze(design, options={"kmin": 0.5})
+
+
 @pytest.mark.parametrize("name", sorted(PRESETS))
 def test_backends_agree(name):
     """Jacobians agree to 1e-10; the searches may then break ties differently, within their tolerance."""

@@ -3,8 +3,8 @@
 :func:`analyze` is the single entry point, for a DH design and for a robot chain alike (both are
 :class:`~orthorobots.analysis.workspace.Workspace` implementations); :class:`Analysis` is the one result object whose
 numbers
-the CLI, the sweeps, the comparisons and the report print; :class:`AnalysisOptions` is the one place where the
-options are checked.
+the CLI, the sweeps, the comparisons and the report print; :class:`AnalysisOptions`
+(:mod:`orthorobots.analysis.options`) is the one place where the options are checked.
 
 The pipeline runs on the normalised workspace (lengths divided by the length scale) and scales the squares, the
 section and the curves back, so the ratios do not depend on the unit.  Every result is checked against invariants
@@ -18,10 +18,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orthorobots.analysis.options import (
+    DEFAULT_KMIN,
+    DEFAULT_RESOLUTION,
+    DEFAULT_SCAN,
+    MAX_RESOLUTION,
+    AnalysisOptions,
+    merge_options,
+)
 from orthorobots.analysis.posture import POSTURES
 from orthorobots.analysis.rdw import (
     EMPTY,
-    METHODS,
     conservative_regular,
     polish_rdw,
     rdw_global,
@@ -36,80 +43,9 @@ from orthorobots.analysis.squares import Square
 from orthorobots.analysis.workspace import Workspace, as_workspace
 from orthorobots.exceptions import InvalidParameter, InvariantError
 from orthorobots.robot.design import Design
-from orthorobots.robot.kinematics import BACKENDS
 
-__all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "Analysis", "AnalysisOptions", "analyze",
-           "check_invariants"]
-
-DEFAULT_KMIN = 0.25
-DEFAULT_RESOLUTION = 64
-DEFAULT_SCAN = 100
-#: Largest resolution: a 4096 section has about 33 million nodes (minutes of IK, about 1 GB of result arrays).
-MAX_RESOLUTION = 4096
-
-
-def _is_int(value) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
-@dataclass(frozen=True)
-class AnalysisOptions:
-    """The options of :func:`analyze`, checked once.
-
-    Parameters
-    ----------
-    kmin : float
-        Bound on ``k^-1`` inside the RDW, ``0 < kmin < 1`` (the paper uses 0.25).
-    method : {"global", "paper"}
-        Square search (see :mod:`orthorobots.analysis.rdw`).
-    resolution : int
-        Grid steps across the reach of the half-section, 16 to 4096.
-    backend : {"pinocchio", "closed-form"}
-        Source of the Jacobians of a DH design (a robot chain always uses its own).
-    scan : int
-        Scan steps across the regular square for the paper's Steps 4-5, 4 to 2000.
-    posture : {"any", "fixed"}
-        Rule of the RDW: some IK solution with ``k^-1 > kmin`` at every point (``"any"``, the paper's), or one IK
-        branch over the whole square (``"fixed"``, see :mod:`orthorobots.analysis.posture`; global method only).
-    both_postures : bool
-        Also compute the RDW under the other rule (``Analysis.rdw_other``).
-
-    Raises
-    ------
-    InvalidParameter
-        Naming the first option outside what is allowed.
-    """
-
-    kmin: float = DEFAULT_KMIN
-    method: str = "global"
-    resolution: int = DEFAULT_RESOLUTION
-    backend: str = "pinocchio"
-    scan: int = DEFAULT_SCAN
-    posture: str = "any"
-    both_postures: bool = False
-
-    def __post_init__(self) -> None:
-        kmin = self.kmin
-        if not (isinstance(kmin, (int, float, np.floating)) and not isinstance(kmin, bool)
-                and math.isfinite(kmin) and 0.0 < kmin < 1.0):
-            raise InvalidParameter("kmin", kmin, "a number with 0 < kmin < 1")
-        if self.method not in METHODS:
-            raise InvalidParameter("method", self.method, f"one of {', '.join(METHODS)}")
-        if not (_is_int(self.resolution) and 16 <= self.resolution <= MAX_RESOLUTION):
-            raise InvalidParameter("resolution", self.resolution, f"an integer from 16 to {MAX_RESOLUTION}")
-        if self.backend not in BACKENDS:
-            raise InvalidParameter("backend", self.backend, f"one of {', '.join(BACKENDS)}")
-        if not (_is_int(self.scan) and 4 <= self.scan <= 2000):
-            raise InvalidParameter("scan", self.scan, "an integer from 4 to 2000")
-        if self.posture not in POSTURES:
-            raise InvalidParameter("posture", self.posture, f"one of {', '.join(POSTURES)}")
-        if self.posture == "fixed" and self.method != "global":
-            raise InvalidParameter("posture", self.posture, "any with the paper's method (its Steps 4-5 use the "
-                                   "paper's rule); use the global method for a fixed posture")
-        object.__setattr__(self, "kmin", float(kmin))
-        object.__setattr__(self, "resolution", int(self.resolution))
-        object.__setattr__(self, "scan", int(self.scan))
-
+__all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "MAX_RESOLUTION", "Analysis", "AnalysisOptions",
+           "analyze", "check_invariants"]
 
 @dataclass(frozen=True)
 class Analysis:
@@ -338,8 +274,8 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
                              "outside [0, 1]")
 
 
-def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resolution: int = DEFAULT_RESOLUTION,
-            backend: str = "pinocchio", scan: int = DEFAULT_SCAN, posture: str = "any",
+def analyze(target, kmin: float | None = None, method: str | None = None, resolution: int | None = None,
+            backend: str | None = None, scan: int | None = None, posture: str | None = None,
             options: AnalysisOptions | None = None) -> Analysis:
     """Compute the half-section, singular curves, regular workspace, RDW and eta.
 
@@ -347,20 +283,25 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
     ----------
     target : Design or Workspace
         A DH design, or a robot chain (:func:`orthorobots.analysis.chain.chain_from_robot`, ``chain_from_urdf``).
-    kmin : float
-        Bound on ``k^-1`` (0 < kmin < 1); the paper uses 0.25.
-    method : {"global", "paper"}
-        See :mod:`orthorobots.analysis.rdw`.
-    resolution : int
+    kmin : float, optional
+        Bound on ``k^-1`` (0 < kmin < 1); default :data:`DEFAULT_KMIN`, the paper's 0.25.
+    method : {"global", "paper"}, optional
+        See :mod:`orthorobots.analysis.rdw` (default ``"global"``).
+    resolution : int, optional
         Grid steps across the reach for the half-section (default 64; see the convergence study).
-    backend : {"pinocchio", "closed-form"}
-        Source of the Jacobians of a design (identical to 1e-10; the closed form is faster).
-    scan : int
-        Scan steps across the regular square for the paper's Steps 4-5.
-    posture : {"any", "fixed"}
-        Rule of the RDW (see :class:`AnalysisOptions`).
+    backend : {"pinocchio", "closed-form"}, optional
+        Source of the Jacobians of a design (identical to 1e-10; the closed form is faster; default pinocchio).
+    scan : int, optional
+        Scan steps across the regular square for the paper's Steps 4-5 (default 100).
+    posture : {"any", "fixed"}, optional
+        Rule of the RDW (see :class:`AnalysisOptions`; default ``"any"``).
     options : AnalysisOptions, optional
-        All of the above at once (then the other keyword arguments are ignored).
+        All of the above at once; a keyword given beside it must agree with it.
+
+    Raises
+    ------
+    InvalidParameter
+        An option outside what is allowed, or a keyword that disagrees with ``options`` (naming both).
 
     Returns
     -------
@@ -373,9 +314,8 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
     >>> round(result.rho_max, 6), [round(c, 6) for c in result.m0]
     (2.5, [1.5, 0.0])
     """
-    if options is None:
-        options = AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, scan=scan,
-                                  posture=posture)
+    options = merge_options(options, AnalysisOptions, kmin=kmin, method=method, resolution=resolution,
+                            backend=backend, scan=scan, posture=posture)
     workspace = as_workspace(target, options.backend)
     scale = float(workspace.length_scale)
     if not (math.isfinite(scale) and scale > 0):
