@@ -81,7 +81,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         options = sweep_options(kind, grid=ratios if sp.scale_invariant else grid, resolution=resolution)
         result: SweepResult = run_sweep(options, out / "sweeps" / f"{kind}.zarr", jobs=jobs, progress=progress)
         point, grid_eta = result.best()
-        best: BestDesign = best_design(sp, options, x0=point, workers=1 if jobs == 1 else 2,
+        best: BestDesign = best_design(sp, options.analysis, options.range, x0=point, workers=1 if jobs == 1 else 2,
                                        maxiter=optimizer_iterations)
         bests[kind] = best
         paper_at_best = analyze(best.analysis.design, method="paper", resolution=resolution).eta
@@ -150,7 +150,7 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
             ratio = best.point[1] / best.point[0]
             note += (f"; best at {sp.axes[1]}/{sp.axes[0]} = {ratio:.3f} against the paper's "
                      f"{claim['ratio']:.3f} ({claim['where']})")
-        lo, hi = result.options["range"]
+        lo, hi = result.options.range
         if any(abs(v - hi) < 1e-3 * hi for v in best.point) and not sp.scale_invariant:
             note += f" (at the edge of the swept range {lo:g}-{hi:g}: η still grows towards larger lengths)"
         lines.append(note + ".")

@@ -6,10 +6,10 @@ functions of the design, so the compressed chunks look like real data), one proc
 byte is written by this process.  Bytes are ``psutil.Process().io_counters().write_chars`` (bytes passed to
 ``write``), and also the sizes of the files in the store at the end.
 
-The old store (:mod:`orthorobots.sweep._npz_store`, the previous sweep writer) rewrote the whole ``.npz`` after every
-task of 4 designs.  Its file has a fixed size for a given n (``np.savez`` does not compress), so its bytes per
-point are measured on ``--old-saves`` saves and scaled, instead of the ~22,500 saves (~1.7 TB) of a 300 x 300
-sweep.
+The old store (:class:`OldSweepFile` below, the previous sweep writer, kept here as the baseline; the package only
+reads and converts its files) rewrote the whole ``.npz`` after every task of 4 designs.  Its file has a fixed size
+for a given n (``np.savez`` does not compress), so its bytes per point are measured on ``--old-saves`` saves and
+scaled, instead of the ~22,500 saves (~1.7 TB) of a 300 x 300 sweep.
 
 Usage::
 
@@ -20,18 +20,71 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import psutil
 
-from orthorobots.robot.space import space
-from orthorobots.sweep._npz_store import SweepFile as OldSweepFile
 from orthorobots.sweep.run import _provenance, run_sweep, sweep_options
-from orthorobots.sweep.store import SweepStore
+from orthorobots.sweep.store import DONE, FAILED, SweepStore
 
 OLD_CHUNK = 4  # designs per task (and per rewrite) of the old sweep
+
+
+@dataclass
+class OldSweepFile:
+    """The previous results file of a sweep: a ``.npz`` rewritten whole, atomically, after every task.
+
+    Arrays ``points (n, 2)``, ``eta``, ``regular_ratio``, ``rdw_center (n, 2)``, ``status`` (0 pending, 1 done,
+    2 failed), ``error`` and ``provenance`` (a JSON string): the format that
+    :meth:`orthorobots.sweep.store.SweepFile.load` still reads and :func:`orthorobots.sweep.store.convert_npz`
+    converts.
+    """
+
+    points: np.ndarray
+    eta: np.ndarray
+    regular_ratio: np.ndarray
+    rdw_center: np.ndarray
+    status: np.ndarray
+    error: np.ndarray
+    provenance: dict
+
+    @classmethod
+    def new(cls, points: np.ndarray, provenance: dict) -> OldSweepFile:
+        n = len(points)
+        return cls(points=np.asarray(points, float), eta=np.full(n, np.nan), regular_ratio=np.full(n, np.nan),
+                   rdw_center=np.full((n, 2), np.nan), status=np.zeros(n, np.int8),
+                   error=np.array([""] * n, dtype="<U200"), provenance=dict(provenance))
+
+    def record(self, index: int, eta: float, regular_ratio: float, center, error: str | None) -> None:
+        if error is None:
+            self.eta[index], self.regular_ratio[index] = eta, regular_ratio
+            self.rdw_center[index] = center
+            self.status[index] = DONE
+        else:
+            self.status[index] = FAILED
+            self.error[index] = error[:200]
+
+    def save(self, path: Path) -> None:
+        """Write atomically (a temporary file in the same folder, then ``os.replace``), as the old sweep did."""
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez(handle, points=self.points, eta=self.eta, regular_ratio=self.regular_ratio,
+                         rdw_center=self.rdw_center, status=self.status, error=self.error,
+                         provenance=np.array(json.dumps(self.provenance, sort_keys=True)))
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
 
 
 def fake_evaluate(design, options):
@@ -64,10 +117,9 @@ def bench_new(grid: int, folder: Path) -> tuple[int, int, int, int, int]:
 def bench_old(grid: int, folder: Path, saves: int) -> tuple[int, int, int]:
     """``(points, bytes written per save, file size)`` of the old store: ``saves`` rewrites after 4 designs each."""
     options = sweep_options("G", grid=grid)
-    sp = space("G")
-    lo, hi = options["range"]
-    points = sp.grid_points(grid, lo, hi)
-    data = OldSweepFile.new(points, _provenance(sp, options, fake_evaluate))
+    sp = options.space
+    points = sp.grid_points(grid, *options.range)
+    data = OldSweepFile.new(points, _provenance(options, fake_evaluate))
     path = folder / "G.npz"
     written = 0
     for task in range(saves):

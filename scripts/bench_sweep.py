@@ -170,8 +170,7 @@ def _sweep(options, out: Path, **kwargs) -> Run:
 def _warm(options, folder: Path, name: str, evaluate, workers: int, **kwargs) -> float:
     """A 2 x 2 sweep in tasks of one design, repeated until every worker has computed one; its time."""
     start = time.perf_counter()
-    small = sweep_options(options["type"], grid=2 if options["type"] in ("G", "H") else 4,
-                          resolution=options["resolution"])
+    small = sweep_options(options.kind, grid=2 if options.kind in ("G", "H") else 4, resolution=options.resolution)
     for i in range(5):
         result = run_sweep(small, folder / f"{name}-warm-{i}.zarr", progress=False, chunk=1, evaluate=evaluate,
                            **kwargs)
@@ -211,7 +210,7 @@ def report_scaling(args, options, evaluate_name: str, runs: dict, load) -> bool:
                and np.array_equal(d.regular_ratio, reference.regular_ratio, equal_nan=True)
                and np.array_equal(d.rdw_center, reference.rdw_center, equal_nan=True) for d in data.values())
     n = len(reference.points)
-    print(f"type {args.type}, {n} designs, resolution {options['resolution']}, evaluate {evaluate_name}, "
+    print(f"type {args.type}, {n} designs, resolution {options.resolution}, evaluate {evaluate_name}, "
           f"best of {args.repeat}, identical results: {same}")
     print(f"load average before the run: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {cores} cores")
     print("| scheduler | workers | designs / s, best (each run) | speed-up, best (median) | tasks "
@@ -239,8 +238,8 @@ def report_scaling(args, options, evaluate_name: str, runs: dict, load) -> bool:
 
 def bench_map(args, options, evaluate, folder: Path) -> None:
     jobs = available_cores() if args.jobs == -1 else args.jobs
-    n = len(space(args.map).grid_points(args.grid, *options["range"]))
-    print(f"map: type {args.map}, --grid {args.grid}: {n} designs, resolution {options['resolution']}, "
+    n = len(space(args.map).grid_points(args.grid, *options.range))
+    print(f"map: type {args.map}, --grid {args.grid}: {n} designs, resolution {options.resolution}, "
           f"evaluate {evaluate.__qualname__}, {jobs} local worker{'s' if jobs > 1 else ''}")
     load = os.getloadavg()
     run = _sweep(options, folder / "map.zarr", evaluate=evaluate, workers=jobs, jobs=jobs, processes=jobs > 1)
@@ -282,7 +281,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if args.map:
             options = sweep_options(args.map, grid=args.grid or 100, resolution=args.resolution)
-            args.grid = options["grid"]
+            args.grid = options.grid
             bench_map(args, options, evaluate, Path(tmp))
             return
         if args.check:

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
 
+from orthorobots import engine as engines
 from orthorobots.analysis.pipeline import AnalysisOptions, analyze
 from orthorobots.analysis.topology import classify
 from orthorobots.cli.main import main
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import PARAMETERS, Design
 from orthorobots.robot.families import FAMILIES, family, select_families
+from orthorobots.search.evolution import Evaluations, evolve
 from orthorobots.search.optimize import EvaluationCache, SearchOptions, optimize, optimize_family, score
 
 TINY = {"generations": 2, "popsize": 4, "polish": 1, "polish_steps": 1}
@@ -68,7 +71,7 @@ def test_answer_is_reanalysed_and_certified(c_best):
     result = analyze(d, options=AnalysisOptions(resolution=64))
     assert c_best.eta == pytest.approx(result.eta, abs=1e-12)
     assert set(c_best.eta_by_posture) == {"any", "fixed"}
-    assert c_best.certificate["passed"] and c_best.certificate["method"] in ("proof", "sampled")
+    assert c_best.certificate.passed and c_best.certificate.status == "proved"  # the proof's own Certificate
     # the paper's type C: the best ratio r2/d4 lies near 1 (its Fig. 8); a tiny budget still gets within 0.1
     assert 0.45 < c_best.eta < 0.6 and 0.5 < d.r2 < 1.6
 
@@ -137,3 +140,36 @@ def test_fixed_posture_is_maximised_and_reported_beside_any():
     # one branch with k^-1 > kmin over a square also satisfies the paper's rule there (searches to 1e-3)
     assert best.eta_by_posture["fixed"] <= best.eta_by_posture["any"] + 1e-3
     assert best.analysis.posture == "fixed" and best.analysis.branch is not None
+
+
+@pytest.mark.parametrize("name", ["numpy", "auto", "numba"])
+def test_engine_use_reaches_the_search_workers(name):
+    """``with engine.use(...)`` reaches the joblib (loky) worker processes of a search, which never saw the caller's
+    context variable: the driver hands its engine to every evaluation.  ("numpy" and "auto" cannot both be what
+    the workers' environment says, so a worker that ignored the engine fails one of them.)"""
+    if name == "numba" and not engines.available():
+        pytest.skip("numba cannot be imported")
+    with engines.use(name):
+        evaluations = Evaluations(lambda p: (os.getpid(), engines.requested()), jobs=2)
+    records = evaluations.records([[float(i)] for i in range(6)])
+    assert {engine for _, engine in records} == {name}
+    assert os.getpid() not in {pid for pid, _ in records}  # computed in worker processes
+    assert SearchOptions(engine=name).engine == name
+    with pytest.raises(InvalidParameter, match=r"^engine="):
+        SearchOptions(engine="gpu")
+
+
+def test_the_driver_evaluates_each_point_once_and_counts_what_was_asked():
+    calls = []
+
+    def parabola(p):
+        calls.append(float(p[0]))
+        return float((p[0] - 0.3) ** 2)
+
+    evaluations = Evaluations(parabola)
+    result = evolve(evaluations, float, [(-1.0, 1.0)], seed=4, maxiter=20, popsize=6)
+    assert len(calls) == len(set(calls)) == len(evaluations.seen)  # a point asked for twice is analysed once
+    assert evaluations.evaluated == result.nfev  # each point scipy asked for, counted once
+    assert abs(result.x[0] - 0.3) < 0.05
+    again = Evaluations(parabola)
+    assert evolve(again, float, [(-1.0, 1.0)], seed=4, maxiter=20, popsize=6).x[0] == result.x[0]  # seeded

@@ -12,9 +12,16 @@ import numpy as np
 import pytest
 
 from orthorobots import InvalidParameter
+from orthorobots import engine as engines
 from orthorobots.robot.space import SPACES, space
-from orthorobots.sweep._npz_store import SweepFile as OldSweepFile
-from orthorobots.sweep.run import check_resources, evaluate_design, failed_points, run_sweep, sweep_options
+from orthorobots.sweep.run import (
+    SweepOptions,
+    check_resources,
+    evaluate_design,
+    failed_points,
+    run_sweep,
+    sweep_options,
+)
 from orthorobots.sweep.store import DONE, FAILED, PENDING, StoreError, SweepFile, SweepStore, default_chunk
 
 SMALL = {"resolution": 24}
@@ -77,7 +84,7 @@ def test_sweep_writes_provenance_and_resumes_without_recomputing(tmp_path):
     first = run_sweep(opts, out, jobs=1, progress=False, evaluate=counting)
     assert np.all(first.data.status == DONE) and len(CALLS) == 6 and first.computed == 6
     prov = SweepFile.load(out).provenance
-    assert prov["options"] == opts and prov["version"] and prov["package"] == "orthorobots"
+    assert SweepOptions.from_record(prov["options"]) == opts and prov["version"] and prov["package"] == "orthorobots"
     assert prov["evaluate"] == "test_sweep.counting" or prov["evaluate"].endswith(".counting")
     spied = []
 
@@ -100,6 +107,49 @@ def test_other_options_do_not_resume_a_store(tmp_path):
         run_sweep(sweep_options("C", grid=5, **SMALL), out, jobs=1, progress=False)
     result = cli("--type", "C", "--grid", 5, "--resolution", 24, "--out", out, "--no-optimize")
     assert_one_line_error(result, "same sweep options")
+
+
+def test_sweep_options_are_frozen_validated_and_recorded_without_the_engine():
+    opts = sweep_options("H", grid=np.int64(5), value_range=[0.5, 4], kmin=0.3, resolution=24, engine="numpy")
+    assert opts.grid == 5 and isinstance(opts.grid, int) and opts.range == (0.5, 4.0)
+    assert opts.analysis.kmin == 0.3 and opts.analysis.resolution == 24 and opts.analysis.backend == "closed-form"
+    record = opts.to_record()
+    assert "engine" not in record and "posture" not in record  # stores made before either option still resume
+    assert json.loads(json.dumps(record)) == record
+    assert SweepOptions.from_record(record) == opts.with_engine(None) and SweepOptions.from_record(record) != opts
+    assert sweep_options("H", posture="fixed").to_record()["posture"] == "fixed"
+    with pytest.raises(AttributeError):
+        opts.grid = 6
+    for bad, name in (({"grid": 1}, "grid"), ({"grid": True}, "grid"), ({"value_range": (3, 1)}, "range"),
+                      ({"kmin": 1.0}, "kmin"), ({"resolution": 8}, "resolution"), ({"engine": "gpu"}, "engine")):
+        with pytest.raises(InvalidParameter, match=rf"^{name}="):
+            sweep_options("H", **bad)
+    with pytest.raises(InvalidParameter, match=r"^type="):
+        sweep_options("A")
+
+
+def test_run_sweep_refuses_a_dict_and_an_engine_that_conflicts_with_its_options(tmp_path):
+    opts = sweep_options("C", grid=3, engine="numpy", **SMALL)
+    with pytest.raises(InvalidParameter, match=r"^engine='auto' .*options=.*'numpy'"):
+        run_sweep(opts, tmp_path / "C.zarr", jobs=1, progress=False, engine="auto")
+    with pytest.raises(InvalidParameter, match=r"^options="):
+        run_sweep(opts.to_record(), tmp_path / "C.zarr", jobs=1, progress=False)
+    assert not (tmp_path / "C.zarr").exists()
+    agreeing = run_sweep(opts, tmp_path / "C.zarr", jobs=1, progress=False, engine="numpy")
+    assert {t["engine"] for t in agreeing.tasks} == {"numpy"}
+
+
+@pytest.mark.parametrize("name", ["numpy", "numba"])
+def test_engine_use_reaches_the_sweep_workers(tmp_path, name):
+    """``with engine.use(...)`` in the caller reaches loky worker processes (which never saw its context variable)
+    through the options the sweep hands them."""
+    if name == "numba" and not engines.available():
+        pytest.skip("numba cannot be imported")
+    opts = sweep_options("H", grid=3, **SMALL)
+    with engines.use(name):
+        result = run_sweep(opts, tmp_path / "H.zarr", jobs=2, progress=False, chunk=1)
+    assert result.writers and os.getpid() not in result.writers
+    assert {t["engine"] for t in result.tasks} == {name}
 
 
 def test_store_layout_chunks_and_compact_errors(tmp_path):
@@ -304,15 +354,31 @@ def test_foreign_outputs_and_npz_are_refused(tmp_path, make):
     assert snapshot(out) == before
 
 
-def _old_npz(path: Path, opts: dict, fail_every: int = 0) -> OldSweepFile:
-    """An old-format results file (the previous writer) of a real sweep, some points failed."""
+class OldFile:
+    """An old-format ``.npz`` results file (the previous sweep's), written here with ``np.savez``."""
+
+    def __init__(self, points, provenance: dict) -> None:
+        n = len(points)
+        self.points, self.provenance = np.asarray(points, float), provenance
+        self.eta, self.regular_ratio = np.full(n, np.nan), np.full(n, np.nan)
+        self.rdw_center, self.status = np.full((n, 2), np.nan), np.zeros(n, np.int8)
+        self.error = np.array([""] * n, dtype="<U200")
+
+    def save(self, path: Path) -> None:
+        np.savez(path, points=self.points, eta=self.eta, regular_ratio=self.regular_ratio, rdw_center=self.rdw_center,
+                 status=self.status, error=self.error, provenance=np.array(json.dumps(self.provenance)))
+
+
+def _old_npz(path: Path, opts: SweepOptions, fail_every: int = 0) -> OldFile:
+    """An old-format results file of a real sweep, some points failed."""
     result = run_sweep(opts, None, jobs=1, progress=False)
-    old = OldSweepFile.new(result.data.points, result.provenance)
+    old = OldFile(result.data.points, result.provenance)
     for i in range(len(old.points)):
         if fail_every and i % fail_every == 0:
-            old.record(i, np.nan, np.nan, (np.nan, np.nan), "ValueError: deliberate")
+            old.status[i], old.error[i] = FAILED, "ValueError: deliberate"
         else:
-            old.record(i, result.data.eta[i], result.data.regular_ratio[i], result.data.rdw_center[i], None)
+            old.status[i], old.eta[i] = DONE, result.data.eta[i]
+            old.regular_ratio[i], old.rdw_center[i] = result.data.regular_ratio[i], result.data.rdw_center[i]
     old.save(path)
     return old
 
@@ -443,8 +509,8 @@ def test_a_2000_grid_is_allowed_without_gigabytes_up_front(tmp_path):
     sp = space("G")
     tracemalloc.start()
     try:
-        store = SweepStore.create(tmp_path / "big.zarr", sp.grid_points(2000, 0.25, 5.0), {"options": opts,
-                                                                                         "evaluate": "x"})
+        store = SweepStore.create(tmp_path / "big.zarr", sp.grid_points(2000, 0.25, 5.0),
+                                  {"options": opts.to_record(), "evaluate": "x"})
         status = store.status()
         peak = tracemalloc.get_traced_memory()[1]
     finally:

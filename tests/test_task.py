@@ -9,7 +9,7 @@ import pytest
 
 from orthorobots.cli.main import main
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.search.task import Task, design_for_task
+from orthorobots.search.task import Task, TaskOptions, design_for_task
 
 KMIN = 0.25
 TASK = Task(rho=(1.0, 1.6), z=(-0.3, 0.3))
@@ -105,7 +105,7 @@ def test_task_inside_the_design_by_an_independent_route(c_task):
     assert best is not None and best.design.type == "C"
     passed, worst = independent_check(best.design, TASK, KMIN)
     assert passed, f"smallest best k^-1 on the task {worst:.4f} <= kmin"
-    assert best.check["passed"]
+    assert best.check.passed and best.check.min_kinv_minus_kmin > 0
     assert best.rho_max == pytest.approx(best.analysis.rho_max, rel=1e-9)
 
 
@@ -186,3 +186,15 @@ def test_bad_task_values_name_the_parameter(tmp_path):
     bad.write_text("x,y,z\n1,2\n")
     with pytest.raises(InvalidParameter, match="--points"):
         Task.from_csv(bad)
+
+
+def test_task_options_and_a_conflicting_keyword_are_refused():
+    options = TaskOptions(kmin=0.3, seed=2)
+    with pytest.raises(InvalidParameter, match=r"^kmin=0\.25 .*options="):
+        design_for_task(TASK, options, kmin=0.25, selector="C")
+    with pytest.raises(InvalidParameter, match=r"^kinv_margin="):
+        TaskOptions(kmin=0.5, kinv_margin=0.5)
+    with pytest.raises(InvalidParameter, match=r"^seed="):
+        TaskOptions(seed=-1)
+    result = design_for_task(Task(rho=(0.0, 1.0), z=(0.0, 1.0)), options, kmin=0.3, seed=2, selector="C")
+    assert result.options is options and result.kmin == 0.3 and "rho = 0" in result.reason

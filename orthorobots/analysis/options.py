@@ -23,7 +23,7 @@ from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.kinematics import BACKENDS
 
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "MAX_RESOLUTION", "MIN_RESOLUTION",
-           "AnalysisOptions", "check_integer", "merge_options"]
+           "AnalysisOptions", "check_integer", "check_range", "merge_options"]
 
 #: The paper's bound on ``k^-1`` inside the RDW.
 DEFAULT_KMIN = 0.25
@@ -52,6 +52,24 @@ def check_integer(name: str, value, low: int, high: int | None = None) -> int:
         allowed = f"an integer from {low} to {high}" if high is not None else f"an integer >= {low}"
         raise InvalidParameter(name, value, allowed)
     return int(value)
+
+
+def check_range(name: str, value) -> tuple[float, float]:
+    """``value`` as ``(lo, hi)`` floats when it is two finite numbers with ``0 < lo < hi``; else
+    :class:`InvalidParameter` naming ``name``.
+
+    Examples
+    --------
+    >>> check_range("range", [1, 5])
+    (1.0, 5.0)
+    """
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InvalidParameter(name, value, "LO:HI, two numbers with 0 < LO < HI") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise InvalidParameter(name, f"{lo}:{hi}", "LO:HI with 0 < LO < HI")
+    return lo, hi
 
 
 def merge_options(options, cls: type, **given):

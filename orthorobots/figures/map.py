@@ -62,7 +62,7 @@ def map_field(result, cells: int = DRAW_CELLS):
     nodes); each is drawn where it exceeds 1/2, over ``eta``. See the module docstring.
     """
     sp = result.space
-    lo, hi = result.options["range"]
+    lo, hi = result.options.range
     values = np.linspace(lo, hi, cells)
     xx, yy = np.meshgrid(values, values)
     data = result.data
@@ -81,7 +81,7 @@ def map_field(result, cells: int = DRAW_CELLS):
         no_rdw = np.interp(at, phi, (~positive).astype(float))
         missing = np.zeros(xx.shape)
     else:
-        n = result.options["grid"]
+        n = result.options.grid
         coarse = np.linspace(lo, hi, n)
         step = (hi - lo) / (n - 1)
         grid_eta = np.full((n, n), np.nan)
@@ -143,7 +143,7 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
         and the optimiser's, the paper's claimed optimum; legend below the axes.
     """
     sp = result.space
-    lo, hi = result.options["range"]
+    lo, hi = result.options.range
     if claim is True:
         claim = PAPER_CLAIMS.get(sp.kind)
     xx, yy, eta, no_rdw, missing = map_field(result)
@@ -240,12 +240,12 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
         axis.set_label_text(f"{name} (any length unit)" if sp.scale_invariant else f"{name} / r3")
     o = result.options
     fixed = ", ".join(f"{k} = {v:g}" for k, v in sp.fixed.items())
-    title = f"Type {sp.kind}: iso-η for k⁻¹min = {o['kmin']:g}" + (f", {fixed}" if fixed else "")
+    title = f"Type {sp.kind}: iso-η for k⁻¹min = {o.kmin:g}" + (f", {fixed}" if fixed else "")
     if sp.scale_invariant:
-        title += (f"\nη depends on {sp.axes[1]}/{sp.axes[0]} only: map drawn from {o['grid']} computed ratios "
+        title += (f"\nη depends on {sp.axes[1]}/{sp.axes[0]} only: map drawn from {o.grid} computed ratios "
                   "(linear in the angle)")
     else:
-        title += f"\n{o['grid']} × {o['grid']} grid, drawn resampled (pchip); η = 0 edge smoothed"
+        title += f"\n{o.grid} × {o.grid} grid, drawn resampled (pchip); η = 0 edge smoothed"
     ax.set_title(title, fontsize=9)
     note = "markers of ratios are drawn on their ray (η is the same all along it)" if sp.scale_invariant else None
     fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center", fontsize=7.5, ncol=1,

@@ -63,7 +63,7 @@ class Certificate:
 
     def to_dict(self) -> dict:
         return {"method": "interval arithmetic (orthorobots.proof.prove)", "status": self.status,
-                "posture": self.posture, "max_boxes": self.max_boxes, "seconds": self.seconds,
+                "passed": self.passed, "posture": self.posture, "max_boxes": self.max_boxes, "seconds": self.seconds,
                 "squares": self.squares}
 
     def summary(self) -> str:

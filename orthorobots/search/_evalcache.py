@@ -1,4 +1,5 @@
-"""The JSON cache of evaluated points of :func:`orthorobots.search.optimize.optimize` (what makes a run resumable)."""
+"""The cache of evaluated points of a search (:class:`orthorobots.search.evolution.Evaluations`): in memory, or a JSON
+file that makes :func:`orthorobots.search.optimize.optimize` resumable."""
 
 from __future__ import annotations
 
@@ -12,14 +13,14 @@ __all__ = ["EvaluationCache"]
 
 
 class EvaluationCache:
-    """Evaluated points of one option set, kept in a JSON file (see the module notes).
+    """Evaluated points of one option set, kept in a JSON file or in memory (see the module notes).
 
     Parameters
     ----------
     path : str or Path or None
-        The file; None keeps the points in memory only.
+        The file (its point keys are strings); None keeps the points in memory only (any hashable keys).
     key : str
-        :meth:`SearchOptions.cache_key` of the options; a file written for other options is refused.
+        What the records depend on, e.g. :meth:`SearchOptions.cache_key`; a file written for another key is refused.
     """
 
     def __init__(self, path, key: str) -> None:

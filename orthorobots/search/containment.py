@@ -28,8 +28,8 @@ import numpy as np
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["DEFAULT_KINV_MARGIN", "ScaleSearch", "ShapeProbe", "Task", "dense_check", "growth", "rectangle_samples",
-           "smallest_scale"]
+__all__ = ["DEFAULT_KINV_MARGIN", "DenseCheck", "ScaleSearch", "ShapeProbe", "Task", "dense_check", "growth",
+           "rectangle_samples", "smallest_scale"]
 
 DEFAULT_KINV_MARGIN = 0.005
 _GRID, _SPAN, _RTOL = 48, 30.0, 1e-3
@@ -228,9 +228,35 @@ def smallest_scale(probe: ShapeProbe, task: Task, kinv_margin: float = DEFAULT_K
     return ScaleSearch(hi, best_margin, best_scale, branch, evaluations)
 
 
-def dense_check(design, task: Task, kmin: float, posture: str, branch: int | None = None) -> dict:
+@dataclass(frozen=True)
+class DenseCheck:
+    """Outcome of :func:`dense_check` (a sampled test, not a proof).
+
+    Attributes
+    ----------
+    samples : int
+        Points of the rectangle tested.
+    min_kinv_minus_kmin : float
+        Smallest ``k^-1 - kmin`` over them (``-kmin`` when a sample is unreachable, the solution count changes or a
+        singular point lies inside).
+    """
+
+    samples: int
+    min_kinv_minus_kmin: float
+
+    @property
+    def passed(self) -> bool:
+        """True when every sample has ``k^-1 > kmin``."""
+        return self.min_kinv_minus_kmin > 0
+
+    def to_dict(self) -> dict:
+        return {"method": "sampled IK (Pinocchio Jacobians), not a proof", "samples": self.samples,
+                "min_kinv_minus_kmin": self.min_kinv_minus_kmin, "passed": self.passed}
+
+
+def dense_check(design, task: Task, kmin: float, posture: str, branch: int | None = None) -> DenseCheck:
     """Independent of the search: the rectangle sampled 4 times finer with Pinocchio's Jacobians, at the design's
-    own scale; ``passed`` when every sample has ``k^-1 > kmin`` (the branch's for ``"fixed"``) with a constant
+    own scale; passed when every sample has ``k^-1 > kmin`` (the branch's for ``"fixed"``) with a constant
     solution count and no singular point inside."""
     probe = ShapeProbe(design, kmin, posture, backend="pinocchio", edge=4 * _EDGE, inner=4 * _INNER)
     if posture == "fixed" and branch is not None:
@@ -242,8 +268,7 @@ def dense_check(design, task: Task, kmin: float, posture: str, branch: int | Non
         margin = min(margin, float(values.min()) - kmin)  # the search's branch, not the best of all
     else:
         margin, _ = probe.margins([task.bounds])[0]
-    return {"method": "sampled IK (Pinocchio Jacobians), not a proof", "samples": 4 * probe.edge + probe.inner ** 2,
-            "min_kinv_minus_kmin": float(margin), "passed": bool(margin > 0)}
+    return DenseCheck(samples=4 * probe.edge + probe.inner ** 2, min_kinv_minus_kmin=float(margin))
 
 
 def growth(design, task: Task, kmin: float, posture: str, kinv_margin: float) -> float:

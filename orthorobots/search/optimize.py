@@ -1,8 +1,9 @@
 """The best orthogonal 3R: the largest eta per family under a designer's constraints (``orthorobots optimize``).
 
-Each family (:mod:`orthorobots.robot.families`) is searched over ``log10`` of its free ratios (``d4 = 1``) by scipy's
-differential evolution (deterministic for a seed, population updated once per generation so that the answer does not
-depend on the number of workers), then the best few feasible points are polished by a parallel compass search.
+Each family (:mod:`orthorobots.robot.families`) is searched over ``log10`` of its free ratios (``d4 = 1``) by the
+search driver :mod:`orthorobots.search.evolution` (scipy's differential evolution, deterministic for a seed,
+population updated once per generation so that the answer does not depend on the number of workers), then the best
+few feasible points are polished by its parallel compass search.
 Every point is analysed at the search resolution (default 32); the constraints (``non-cuspidal``,
 ``well-connected``, ``fully-4-solution``) are decided by :func:`orthorobots.analysis.topology.classify` at the search's
 classify resolution (default 64).  An infeasible point scores the sum over its broken constraints of ``1 + distance``
@@ -10,9 +11,8 @@ classify resolution (default 64).  An infeasible point scores the sum over its b
 ``-eta <= 0``), a failed analysis ``+12``.
 
 The answer of a family is verified: the best feasible point is analysed again at the final resolution (default 64,
-both posture rules), classified at 128, and certified (:func:`orthorobots.proof._certify.certify_analysis`); if it
-breaks a
-constraint there, the next best feasible point is tried.
+both posture rules), classified at 128, and certified (:func:`orthorobots.proof.certificate.certify`); if it breaks
+a constraint there, the next best feasible point is tried.
 
 Resumable: every evaluated point is stored in a JSON cache named after a hash of the options that change its value
 (kmin, posture, constraints, resolutions); a rerun with the same seed replays the same points from the cache, and
@@ -26,14 +26,18 @@ import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from orthorobots.engine import batched
+from orthorobots.analysis.options import DEFAULT_KMIN, AnalysisOptions, check_integer, check_range
+from orthorobots.engine import ENGINES
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
+from orthorobots.proof.certificate import Certificate
 from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
 from orthorobots.search._evalcache import EvaluationCache
+from orthorobots.search.evolution import Evaluations, certificate, compass, evolve, parallel, progress_bar
 
 __all__ = ["REQUIREMENTS", "EvaluationCache", "FamilyBest", "OptimizeResult", "SearchOptions", "evaluate_point",
            "optimize", "optimize_family"]
@@ -74,9 +78,12 @@ class SearchOptions:
         Number of best feasible points polished by compass search.
     polish_steps : int
         Compass-search iterations per polished point.
+    engine : {"auto", "numpy", "numba"}, optional
+        Engine of the evaluations, in every worker (default: :func:`orthorobots.engine.requested` when the search
+        starts).
     """
 
-    kmin: float = 0.25
+    kmin: float = DEFAULT_KMIN
     posture: str = "any"
     requires: tuple[str, ...] = ()
     ratio_range: tuple[float, float] = DEFAULT_RATIO_RANGE
@@ -88,25 +95,21 @@ class SearchOptions:
     popsize: int = 5
     polish: int = 2
     polish_steps: int = 3
+    engine: str | None = None
 
     def __post_init__(self) -> None:
-        from orthorobots.analysis.pipeline import AnalysisOptions
-
         AnalysisOptions(kmin=self.kmin, resolution=self.resolution, posture=self.posture)
         AnalysisOptions(kmin=self.kmin, resolution=self.final_resolution, posture=self.posture)
         for name in self.requires:
             if name not in REQUIREMENTS:
                 raise InvalidParameter("require", name, f"one of {', '.join(REQUIREMENTS)}")
         object.__setattr__(self, "requires", tuple(sorted(set(self.requires))))
-        lo, hi = (float(v) for v in self.ratio_range)
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-            raise InvalidParameter("ratio_range", self.ratio_range, "LO:HI with 0 < LO < HI")
-        object.__setattr__(self, "ratio_range", (lo, hi))
+        object.__setattr__(self, "ratio_range", check_range("ratio_range", self.ratio_range))
         for name, low, high in (("classify_resolution", 16, 4096), ("seed", 0, 2**32 - 1), ("generations", 1, 10000),
                                 ("popsize", 2, 1000), ("polish", 0, 100), ("polish_steps", 0, 100)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and low <= value <= high):
-                raise InvalidParameter(name, value, f"an integer from {low} to {high}")
+            check_integer(name, getattr(self, name), low, high)
+        if self.engine is not None and self.engine not in ENGINES:
+            raise InvalidParameter("engine", self.engine, f"one of {', '.join(ENGINES)} (or None)")
 
     def cache_key(self) -> str:
         """Hash of the options that change the value of a point (not the budget, not the seed)."""
@@ -118,17 +121,17 @@ class SearchOptions:
 
 
 def _point_key(family: Family, log_ratios) -> str:
+    """The key of a point in the JSON cache (12 significant digits of each ``log10`` ratio)."""
     return family.name + "|" + ",".join(f"{float(v):.12g}" for v in log_ratios)
 
 
-@batched
 def evaluate_point(family: Family, log_ratios, options: SearchOptions) -> dict:
     """Analyse one point of a family's search space (``log10`` ratios): eta, both postures' inputs, topology.
 
     Returns a JSON-ready record ``{"eta", "regular_ratio", "rho_max", "flags", "broken", "error"}``; ``flags`` holds
     the topology properties read by the required constraints (classify runs only when some are required).
     """
-    from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+    from orthorobots.analysis.pipeline import analyze
 
     record = {"ratios": [float(10.0 ** v) for v in log_ratios], "eta": 0.0, "regular_ratio": 0.0, "rho_max": None,
               "flags": {}, "broken": [], "violation": 0.0, "error": None}
@@ -172,54 +175,10 @@ def score(record: dict) -> float:
     return -float(record["eta"])
 
 
-def _evaluate_many(family: Family, points: list, options: SearchOptions, jobs: int) -> list[dict]:
-    if jobs == 1 or len(points) <= 1:
-        return [evaluate_point(family, p, options) for p in points]
-    from joblib import Parallel, delayed
-
-    return Parallel(n_jobs=jobs)(delayed(evaluate_point)(family, p, options) for p in points)
-
-
-class _Evaluator:
-    """The cached, parallel objective of one family (the map given to differential evolution)."""
-
-    def __init__(self, family: Family, options: SearchOptions, cache: EvaluationCache, jobs: int, bar) -> None:
-        self.family, self.options, self.cache, self.jobs, self.bar = family, options, cache, jobs, bar
-        self.evaluated = 0
-        self.seen: dict[str, None] = {}  # keys of this run, in order (the answer depends on them, not on the cache)
-
-    def records(self, points) -> list[dict]:
-        points = [np.asarray(p, dtype=float) for p in points]
-        keys = [_point_key(self.family, p) for p in points]
-        self.seen.update(dict.fromkeys(keys))
-        missing = {}
-        for k, p in zip(keys, points, strict=True):
-            if k in self.cache:
-                self.cache.reused += 1
-            else:
-                missing.setdefault(k, p)
-        if missing:
-            for k, record in zip(missing, _evaluate_many(self.family, list(missing.values()), self.options,
-                                                         self.jobs), strict=True):
-                self.cache.put(k, record)
-            self.cache.save()
-        self.evaluated += len(points)
-        if self.bar is not None:
-            self.bar.update(len(points))
-        return [self.cache.get(k) for k in keys]
-
-    def __call__(self, x) -> float:  # the serial objective; scores come from the cache filled by map()
-        return score(self.records([x])[0])
-
-    def map(self, func, iterable):
-        points = list(iterable)
-        self.records(points)
-        return [func(p) for p in points]
-
-
 @dataclass(frozen=True)
 class FamilyBest:
-    """The verified best design of one family (``design`` is None when no feasible point was found)."""
+    """The verified best design of one family (``design`` is None when no feasible point was found; ``certificate``
+    None when it was not asked for)."""
 
     family: Family
     design: object
@@ -227,7 +186,7 @@ class FamilyBest:
     eta_by_posture: dict
     regular_ratio: float
     topology: dict
-    certificate: dict
+    certificate: Certificate | None
     search_eta: float
     evaluations: int
     feasible: int
@@ -241,7 +200,8 @@ class FamilyBest:
                "design": None if self.design is None else self.design.as_dict(),
                "design_type": None if self.design is None else self.design.type,
                "eta": self.eta, "eta_by_posture": self.eta_by_posture, "regular_ratio": self.regular_ratio,
-               "topology": self.topology, "certificate": self.certificate, "search_eta": self.search_eta,
+               "topology": self.topology, "search_eta": self.search_eta,
+               "certificate": None if self.certificate is None else self.certificate.to_dict(),
                "evaluations": self.evaluations, "feasible_evaluations": self.feasible,
                "failed_evaluations": self.failed, "seconds": self.seconds}
         if self.note:
@@ -249,36 +209,10 @@ class FamilyBest:
         return out
 
 
-def _compass(evaluator: _Evaluator, starts: list[np.ndarray], bounds, steps: int) -> None:
-    """Parallel compass search from each start (``log10`` space): all poll points of a round in one map call."""
-    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
-    current = [np.asarray(s, dtype=float) for s in starts]
-    values = [score(r) for r in evaluator.records(current)]
-    step = [0.05 * (hi - lo).max()] * len(current)
-    for _ in range(steps):
-        polls, owner = [], []
-        for i, x in enumerate(current):
-            for j in range(len(x)):
-                for sign in (1.0, -1.0):
-                    p = x.copy()
-                    p[j] = np.clip(p[j] + sign * step[i], lo[j], hi[j])
-                    polls.append(p)
-                    owner.append(i)
-        scores = [score(r) for r in evaluator.records(polls)]
-        for i in range(len(current)):
-            mine = [(s, k) for k, (s, o) in enumerate(zip(scores, owner, strict=True)) if o == i]
-            s, k = min(mine)
-            if s < values[i]:
-                current[i], values[i] = polls[k], s
-            else:
-                step[i] /= 2
-
-
 def _verify(family: Family, ratios, options: SearchOptions, certify: bool, max_boxes: int | None):
     """Analysis at the final resolution (both postures), classify at 128, the certificate; None when infeasible."""
-    from orthorobots.analysis.pipeline import AnalysisOptions, analyze
+    from orthorobots.analysis.pipeline import analyze
     from orthorobots.analysis.topology import classify
-    from orthorobots.proof._certify import certify_analysis
 
     design = family.design(ratios)
     result = analyze(design, options=AnalysisOptions(kmin=options.kmin, resolution=options.final_resolution,
@@ -290,9 +224,7 @@ def _verify(family: Family, ratios, options: SearchOptions, certify: bool, max_b
             return None
     topology = {"cuspidal": bool(topo.cuspidal), "well_connected": bool(topo.well_connected),
                 "fully_4_solution": bool(topo.fully_4_solution)}
-    certificate = certify_analysis(result, max_boxes) if certify else {"method": "none", "status": "not run",
-                                                                         "passed": False}
-    return result, topology, certificate
+    return result, topology, certificate(result, certify, max_boxes)
 
 
 def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCache | None = None, jobs: int = 1,
@@ -310,7 +242,7 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
     progress : bool
         A tqdm bar of the evaluations.
     certify : bool
-        Certify the answer (:func:`orthorobots.proof._certify.certify_analysis`).
+        Certify the answer (:func:`orthorobots.proof.certificate.certify`).
     max_boxes : int, optional
         Box budget of the proof.
 
@@ -318,46 +250,42 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
     -------
     FamilyBest
     """
-    from scipy.optimize import differential_evolution
-    from tqdm.auto import tqdm
-
     started = time.perf_counter()
     cache = cache if cache is not None else EvaluationCache(None, options.cache_key())
     bounds = log_bounds(family.bounds(options.ratio_range))
     dim = family.dimension
-    total = options.popsize * dim * (options.generations + 1) + options.polish * (options.polish_steps + 1) * 2 * dim
-    bar = tqdm(total=total, desc=family.label, unit="pt", disable=not progress, leave=False)
-    evaluator = _Evaluator(family, options, cache, jobs, bar)
+    total = (max(5, options.popsize * dim) * (options.generations + 1)
+             + options.polish * (options.polish_steps * 2 * dim + 1))
+    bar = progress_bar(total, family.label, "pt", progress)
+    evaluations = Evaluations(partial(evaluate_point, family, options=options), jobs=jobs, engine=options.engine,
+                              cache=cache, key=partial(_point_key, family), bar=bar)
     try:
-        differential_evolution(evaluator, bounds, seed=options.seed, maxiter=options.generations,
-                               popsize=options.popsize, tol=0.0, polish=False, updating="deferred",
-                               workers=evaluator.map, init="latinhypercube")
-        ranked = sorted((score(cache.get(k)), k) for k in evaluator.seen)
+        evolve(evaluations, score, bounds, seed=options.seed, maxiter=options.generations, popsize=options.popsize)
+        ranked = sorted((score(cache.get(k)), k) for k in evaluations.seen)
         starts = [np.array([float(v) for v in k.split("|")[1].split(",")]) for s, k in ranked[:options.polish] if s < 0]
         if starts and options.polish_steps:
-            _compass(evaluator, starts, bounds, options.polish_steps)
+            compass(evaluations, score, starts, bounds, options.polish_steps)
     finally:
         bar.close()
-    mine = [cache.get(k) for k in evaluator.seen]
+    mine = evaluations.seen_records()
     feasible = sorted((r for r in mine if r["error"] is None and not r["broken"]), key=lambda r: -r["eta"])
     failed = sum(r["error"] is not None for r in mine)
-    common = {"evaluations": evaluator.evaluated, "feasible": len(feasible), "failed": failed}
+    common = {"evaluations": evaluations.evaluated, "feasible": len(feasible), "failed": failed}
     for record in feasible[:5]:
         verified = _verify(family, record["ratios"], options, certify, max_boxes)
         if verified is None:
             continue
-        result, topology, certificate = verified
+        result, topology, cert = verified
         return FamilyBest(family=family, design=result.design, eta=float(result.eta),
                           eta_by_posture={k: float(v.edge / result.rho_max) for k, v in
                                           result.rdw_by_posture.items()},
-                          regular_ratio=float(result.regular_ratio), topology=topology, certificate=certificate,
+                          regular_ratio=float(result.regular_ratio), topology=topology, certificate=cert,
                           search_eta=float(record["eta"]), seconds=time.perf_counter() - started, analysis=result,
                           **common)
     note = ("no feasible point found" if not feasible else
             "the best feasible points broke a constraint when classified at resolution 128")
     return FamilyBest(family=family, design=None, eta=0.0, eta_by_posture={}, regular_ratio=0.0, topology={},
-                      certificate={"method": "none", "status": "not run", "passed": False}, search_eta=0.0,
-                      seconds=time.perf_counter() - started, note=note, **common)
+                      certificate=None, search_eta=0.0, seconds=time.perf_counter() - started, note=note, **common)
 
 
 @dataclass(frozen=True)
@@ -395,7 +323,7 @@ class OptimizeResult:
             lengths = ", ".join(f"{k}={v:.4g}" for k, v in f.design.as_dict().items() if v)
             lines.append(f"| {f.family.label} | {lengths} | {f.eta:.3f} | {f.eta_by_posture.get(other, math.nan):.3f} "
                          f"| {f.regular_ratio:.3f} | {f.topology['cuspidal']} | {f.topology['well_connected']} | "
-                         f"{f.certificate['method']}: {f.certificate['status']} |")
+                         f"{'not run' if f.certificate is None else f.certificate.status} |")
         best = self.best
         if best is not None:
             lines.append(f"\noverall: {best.family.label}, eta = {best.eta:.3f} ({self.seconds:.0f} s)")
@@ -434,25 +362,14 @@ def optimize(selector: str = "all", options: SearchOptions | None = None, cache_
     -------
     OptimizeResult
     """
-    from contextlib import nullcontext
-
     options = options or SearchOptions()
     families = select_families(selector)
     if cache_path is None:
         cache_path = default_cache_path(options)
     cache = EvaluationCache(cache_path or None, options.cache_key())
     started = time.perf_counter()
-    if scheduler:
-        from orthorobots.cluster import dask_backend
-
-        context = dask_backend(scheduler)
-        jobs = -1  # every evaluation goes through joblib, routed to the cluster
-    else:
-        context = nullcontext()
-    out = []
-    with context:
-        for fam in families:
-            out.append(optimize_family(fam, options, cache, jobs=jobs, progress=progress, certify=certify,
-                                       max_boxes=max_boxes))
+    with parallel(jobs, scheduler) as n_jobs:
+        out = [optimize_family(fam, options, cache, jobs=n_jobs, progress=progress, certify=certify,
+                               max_boxes=max_boxes) for fam in families]
     return OptimizeResult(options=options, families=out, seconds=time.perf_counter() - started,
                           cache_path=None if not cache_path else str(cache_path), reused=cache.reused)

@@ -1,14 +1,13 @@
 """A design for a task: the smallest reach whose dextrous region contains a task rectangle (``orthorobots design``).
 
 For each family (:mod:`orthorobots.robot.families`) the outer search minimises ``rho_max = s * rho_max(shape)`` over the
-ratios (``d4 = 1``) by seeded differential evolution (population updated once per generation, as
-:mod:`orthorobots.search.optimize`), where ``s`` is the smallest scale whose dextrous region holds the rectangle
+ratios (``d4 = 1``) on the search driver :mod:`orthorobots.search.evolution` (seeded differential evolution,
+population updated once per generation), where ``s`` is the smallest scale whose dextrous region holds the rectangle
 (:func:`orthorobots.search.containment.smallest_scale`).  The answer of a family is checked again, independently of the
 search (:func:`orthorobots.search.containment.dense_check`: 4 times denser samples, Pinocchio's Jacobians, the
-design's own
-scale), its squares are certified (:func:`orthorobots.proof._certify.certify_analysis`), and the growth of the rectangle
-that still fits is measured.  An infeasible task gets the nearest miss: the largest ``min k^-1 - kmin`` over every
-shape and scale tried.
+design's own scale), its squares are certified (:func:`orthorobots.proof.certificate.certify`), and the growth of the
+rectangle that still fits is measured.  An infeasible task gets the nearest miss: the largest ``min k^-1 - kmin`` over
+every shape and scale tried.
 """
 
 from __future__ import annotations
@@ -16,33 +15,81 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import partial
 
-import numpy as np
-
-from orthorobots.engine import batched
+from orthorobots.analysis.options import DEFAULT_KMIN, AnalysisOptions, check_integer, check_range, merge_options
+from orthorobots.engine import ENGINES
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.proof.certificate import Certificate
 from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
-from orthorobots.search.containment import DEFAULT_KINV_MARGIN, ShapeProbe, Task, dense_check, smallest_scale
+from orthorobots.search.containment import (
+    DEFAULT_KINV_MARGIN,
+    DenseCheck,
+    ShapeProbe,
+    Task,
+    dense_check,
+    smallest_scale,
+)
 from orthorobots.search.containment import growth as rectangle_growth
+from orthorobots.search.evolution import Evaluations, certificate, evolve, parallel, progress_bar
 
-__all__ = ["Task", "TaskDesign", "TaskResult", "design_for_task"]
+__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "design_for_task"]
 
 
-def _finite(x) -> bool:
-    return isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool) and math.isfinite(x)
+@dataclass(frozen=True)
+class TaskOptions:
+    """Options of :func:`design_for_task`, checked once.
 
-@batched
-def _shape_value(family: Family, log_ratios, task: Task, kmin: float, posture: str, kinv_margin: float) -> dict:
+    Parameters
+    ----------
+    kmin : float
+        Bound on ``k^-1`` (0 < kmin < 1).
+    posture : {"any", "fixed"}
+        Rule of the dextrous region.
+    seed, generations, popsize : int
+        Differential evolution of the ratios (deterministic for a seed).
+    ratio_range : (float, float)
+        Range of every free ratio, ``0 < lo < hi``.
+    kinv_margin : float
+        Required excess of ``k^-1`` over kmin at every sample, from 0 to below ``1 - kmin``.
+    engine : {"auto", "numpy", "numba"}, optional
+        Engine of the evaluations, in every worker (default: :func:`orthorobots.engine.requested` at the start).
+    """
+
+    kmin: float = DEFAULT_KMIN
+    posture: str = "any"
+    seed: int = 0
+    generations: int = 8
+    popsize: int = 6
+    ratio_range: tuple[float, float] = DEFAULT_RATIO_RANGE
+    kinv_margin: float = DEFAULT_KINV_MARGIN
+    engine: str | None = None
+
+    def __post_init__(self) -> None:
+        AnalysisOptions(kmin=self.kmin, posture=self.posture)
+        object.__setattr__(self, "kmin", float(self.kmin))
+        margin = self.kinv_margin
+        if not (isinstance(margin, (int, float)) and not isinstance(margin, bool) and math.isfinite(margin)
+                and 0 <= margin < 1 - self.kmin):
+            raise InvalidParameter("kinv_margin", margin, f"a number from 0 to below 1 - kmin = {1 - self.kmin:g}")
+        for name, low in (("seed", 0), ("generations", 1), ("popsize", 2)):
+            check_integer(name, getattr(self, name), low)
+        object.__setattr__(self, "ratio_range", check_range("ratio_range", self.ratio_range))
+        if self.engine is not None and self.engine not in ENGINES:
+            raise InvalidParameter("engine", self.engine, f"one of {', '.join(ENGINES)} (or None)")
+
+
+def _shape_value(family: Family, task: Task, options: TaskOptions, log_ratios) -> dict:
     """One shape of the outer search: the reach of its smallest containing design, or its nearest miss."""
     ratios = [float(10.0 ** v) for v in log_ratios]
-    probe = ShapeProbe(family.design(ratios), kmin, posture)
-    found = smallest_scale(probe, task, kinv_margin)
+    probe = ShapeProbe(family.design(ratios), options.kmin, options.posture)
+    found = smallest_scale(probe, task, options.kinv_margin)
     reach = None if found.scale is None else float(found.scale * probe.rho_max)
     return {"ratios": ratios, "scale": found.scale, "rho_max": reach, "best_margin": float(found.best_margin),
             "best_scale": found.best_scale, "branch": found.branch}
 
 
-def _objective(record: dict, task: Task) -> float:
+def _objective(task: Task, record: dict) -> float:
     if record["rho_max"] is not None:
         return record["rho_max"]
     return 1e6 * task.rho[1] * (1.0 + max(0.0, -record["best_margin"]))
@@ -58,9 +105,9 @@ class TaskDesign:
     scale: float | None
     branch: int | None
     growth: float | None  # how far the rectangle could grow on every side (length units), by the search's test
-    check: dict  # independent dense sampling of the rectangle (Pinocchio Jacobians, finer samples)
+    check: DenseCheck | None  # independent dense sampling of the rectangle (Pinocchio Jacobians, finer samples)
     inside_rdw_square: bool | None
-    certificate: dict
+    certificate: Certificate | None  # None when not asked for (or no design)
     nearest_miss: dict
     evaluations: int
     seconds: float
@@ -73,8 +120,10 @@ class TaskDesign:
                 "rho_max": self.rho_max, "scale": self.scale, "fixed_branch_aspect": self.branch,
                 "growth": self.growth,
                 "growth_ratio": None if self.growth is None or not self.rho_max else self.growth / self.rho_max,
-                "dense_check": self.check, "inside_rdw_square": self.inside_rdw_square,
-                "certificate": self.certificate, "nearest_miss": self.nearest_miss,
+                "dense_check": None if self.check is None else self.check.to_dict(),
+                "inside_rdw_square": self.inside_rdw_square,
+                "certificate": None if self.certificate is None else self.certificate.to_dict(),
+                "nearest_miss": self.nearest_miss,
                 "evaluations": self.evaluations, "seconds": self.seconds}
 
 
@@ -83,12 +132,22 @@ class TaskResult:
     """:func:`design_for_task`'s answer: per family and overall."""
 
     task: Task
-    kmin: float
-    posture: str
+    options: TaskOptions
     families: list[TaskDesign]
     seconds: float
     reason: str = ""
-    kinv_margin: float = DEFAULT_KINV_MARGIN
+
+    @property
+    def kmin(self) -> float:
+        return self.options.kmin
+
+    @property
+    def posture(self) -> str:
+        return self.options.posture
+
+    @property
+    def kinv_margin(self) -> float:
+        return self.options.kinv_margin
 
     @property
     def best(self) -> TaskDesign | None:
@@ -134,9 +193,10 @@ class TaskResult:
                              f"{f.nearest_miss['best_margin']:.4g}) | | | | | |")
                 continue
             lengths = ", ".join(f"{k}={v:.5g}" for k, v in f.design.as_dict().items() if v)
+            proof = "not run" if f.certificate is None else f.certificate.status
             lines.append(f"| {f.family.label} | {lengths} | {f.rho_max:.5g} | {f.growth:.3g} | "
-                         f"{'passed' if f.check['passed'] else 'FAILED'} ({f.check['min_kinv_minus_kmin']:+.4f}) | "
-                         f"{f.inside_rdw_square} | {f.certificate.get('method')}: {f.certificate.get('status')} |")
+                         f"{'passed' if f.check.passed else 'FAILED'} ({f.check.min_kinv_minus_kmin:+.4f}) | "
+                         f"{f.inside_rdw_square} | {proof} |")
         lines += ["", self.statement() + f" ({self.seconds:.0f} s)"]
         return "\n".join(lines)
 
@@ -149,131 +209,85 @@ class TaskResult:
                 "seconds": self.seconds}
 
 
-def _search_family(family: Family, task: Task, kmin: float, posture: str, seed: int, generations: int,
-                   popsize: int, ratio_range, jobs: int, kinv_margin: float, bar, certify: bool) -> TaskDesign:
-    from scipy.optimize import differential_evolution
-
-    from orthorobots.analysis.pipeline import AnalysisOptions, analyze
-    from orthorobots.proof._certify import certify_analysis
+def _search_family(family: Family, task: Task, options: TaskOptions, jobs: int, bar, certify: bool) -> TaskDesign:
+    from orthorobots.analysis.pipeline import analyze
 
     started = time.perf_counter()
-    records: dict[tuple, dict] = {}
-
-    def evaluate(points):
-        points = [tuple(float(v) for v in p) for p in points]
-        missing = [p for p in dict.fromkeys(points) if p not in records]
-        if missing:
-            if jobs == 1 or len(missing) == 1:
-                values = [_shape_value(family, p, task, kmin, posture, kinv_margin) for p in missing]
-            else:
-                from joblib import Parallel, delayed
-
-                values = Parallel(n_jobs=jobs)(delayed(_shape_value)(family, p, task, kmin, posture, kinv_margin)
-                                               for p in missing)
-            records.update(zip(missing, values, strict=True))
-        if bar is not None:
-            bar.update(len(points))
-        return [records[p] for p in points]
-
-    def objective(x):
-        return _objective(evaluate([x])[0], task)
-
-    def mapper(func, iterable):
-        pts = list(iterable)
-        evaluate(pts)
-        return [func(p) for p in pts]
-
-    bounds = log_bounds(family.bounds(ratio_range))
-    differential_evolution(objective, bounds, seed=seed, maxiter=generations, popsize=popsize, tol=0.0,
-                           polish=False, updating="deferred", workers=mapper, init="latinhypercube")
-    feasible = sorted((r for r in records.values() if r["rho_max"] is not None), key=lambda r: r["rho_max"])
-    miss = max(records.values(), key=lambda r: r["best_margin"])
+    evaluations = Evaluations(partial(_shape_value, family, task, options), jobs=jobs, engine=options.engine, bar=bar)
+    evolve(evaluations, partial(_objective, task), log_bounds(family.bounds(options.ratio_range)), seed=options.seed,
+           maxiter=options.generations, popsize=options.popsize)
+    records = list(evaluations.cache.points.values())
+    feasible = sorted((r for r in records if r["rho_max"] is not None), key=lambda r: r["rho_max"])
+    miss = max(records, key=lambda r: r["best_margin"])
     nearest = {"family": family.label, "design": family.design(miss["ratios"]).scaled(miss["best_scale"]).as_dict(),
                "best_margin": miss["best_margin"]}
     if not feasible:
-        return TaskDesign(family=family, design=None, rho_max=None, scale=None, branch=None, growth=None, check={},
-                          inside_rdw_square=None, certificate={}, nearest_miss=nearest, evaluations=len(records),
+        return TaskDesign(family=family, design=None, rho_max=None, scale=None, branch=None, growth=None, check=None,
+                          inside_rdw_square=None, certificate=None, nearest_miss=nearest, evaluations=len(records),
                           seconds=time.perf_counter() - started)
-    top, nearest = feasible[0], {}
+    top, kmin, posture = feasible[0], options.kmin, options.posture
     design = family.design(top["ratios"]).scaled(top["scale"])
     check = dense_check(design, task, kmin, posture, top["branch"])
     result = analyze(design, options=AnalysisOptions(kmin=kmin, posture=posture))
     a, b, c, d = task.bounds
     r0, r1, z0, z1 = result.rdw.bounds
     inside = bool(result.rdw.edge > 0 and r0 <= a and b <= r1 and z0 <= c and d <= z1)
-    certificate = certify_analysis(result) if certify else {"method": "none", "status": "not run", "passed": False}
     return TaskDesign(family=family, design=design, rho_max=float(top["rho_max"]), scale=float(top["scale"]),
-                      branch=top["branch"], growth=rectangle_growth(design, task, kmin, posture, kinv_margin),
-                      check=check, inside_rdw_square=inside, certificate=certificate, nearest_miss=nearest,
-                      evaluations=len(records), seconds=time.perf_counter() - started, analysis=result)
+                      branch=top["branch"], growth=rectangle_growth(design, task, kmin, posture, options.kinv_margin),
+                      check=check, inside_rdw_square=inside, certificate=certificate(result, certify),
+                      nearest_miss={}, evaluations=len(records), seconds=time.perf_counter() - started,
+                      analysis=result)
 
 
-def design_for_task(task: Task, kmin: float = 0.25, selector: str = "types", posture: str = "any", seed: int = 0,
-                    generations: int = 8, popsize: int = 6, ratio_range=DEFAULT_RATIO_RANGE, jobs: int = 1,
-                    scheduler: str | None = None, kinv_margin: float = DEFAULT_KINV_MARGIN, progress: bool = False,
-                    certify: bool = True) -> TaskResult:
+def design_for_task(task: Task, options: TaskOptions | None = None, *, selector: str = "types", jobs: int = 1,
+                    scheduler: str | None = None, progress: bool = False, certify: bool = True,
+                    kmin: float | None = None, posture: str | None = None, seed: int | None = None,
+                    generations: int | None = None, popsize: int | None = None, ratio_range=None,
+                    kinv_margin: float | None = None, engine: str | None = None) -> TaskResult:
     """The design of smallest reach per family whose dextrous region contains ``task`` (see the module notes).
 
     Parameters
     ----------
     task : Task
-    kmin : float
-        Bound on ``k^-1`` (0 < kmin < 1).
+    options : TaskOptions, optional
+        The options of the search; or give them as the keywords ``kmin``, ``posture``, ``seed``, ``generations``,
+        ``popsize``, ``ratio_range``, ``kinv_margin``, ``engine`` (see :class:`TaskOptions`; a keyword given beside
+        ``options`` must agree with it).
     selector : str
         ``"types"`` (the paper's five, default), ``"all"``, a family or a type
         (:func:`~orthorobots.robot.families.family`).
-    posture : {"any", "fixed"}
-    seed, generations, popsize : int
-        Differential evolution of the ratios (deterministic for a seed).
-    ratio_range : (float, float)
-        Range of every free ratio.
     jobs : int
         joblib workers; ``scheduler`` routes them to a Dask cluster.
-    kinv_margin : float
-        Required excess of ``k^-1`` over kmin at every sample.
     progress : bool
         A tqdm bar.
     certify : bool
-        Certify the squares of each answer (:func:`orthorobots.proof._certify.certify_analysis`).
+        Certify the squares of each answer (:func:`orthorobots.proof.certificate.certify`).
 
     Returns
     -------
     TaskResult
+
+    Raises
+    ------
+    InvalidParameter
+        An option outside what is allowed, or a keyword that disagrees with ``options`` (naming both).
     """
-    from contextlib import nullcontext
-
-    from tqdm.auto import tqdm
-
-    from orthorobots.analysis.pipeline import AnalysisOptions
-
-    AnalysisOptions(kmin=kmin, posture=posture)
-    if not (_finite(kinv_margin) and 0 <= kinv_margin < 1 - kmin):
-        raise InvalidParameter("kinv_margin", kinv_margin, f"a number from 0 to below 1 - kmin = {1 - kmin:g}")
-    for name, value, low in (("seed", seed, 0), ("generations", generations, 1), ("popsize", popsize, 2)):
-        if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
-            raise InvalidParameter(name, value, f"an integer >= {low}")
+    options = merge_options(options, TaskOptions, kmin=kmin, posture=posture, seed=seed, generations=generations,
+                            popsize=popsize, ratio_range=ratio_range, kinv_margin=kinv_margin, engine=engine)
     families = select_families(selector)
     started = time.perf_counter()
     if task.rho[0] <= 0:
-        return TaskResult(task=task, kmin=kmin, posture=posture, families=[], seconds=0.0, kinv_margin=kinv_margin,
+        return TaskResult(task=task, options=options, families=[], seconds=0.0,
                           reason="the rectangle touches rho = 0, the first axis, where every design is singular "
                                  "(the first column of J is e_z x P)")
-    context = nullcontext()
-    if scheduler:
-        from orthorobots.cluster import dask_backend
-
-        context, jobs = dask_backend(scheduler), -1
-    total = sum(popsize * f.dimension * (generations + 1) for f in families)
-    bar = tqdm(total=total, desc="shapes", unit="shape", disable=not progress, leave=False)
-    out = []
+    total = sum(max(5, options.popsize * f.dimension) * (options.generations + 1) for f in families)
+    bar = progress_bar(total, "shapes", "shape", progress)
     try:
-        with context:
-            for fam in families:
-                out.append(_search_family(fam, task, kmin, posture, seed, generations, popsize, ratio_range, jobs,
-                                          kinv_margin, bar, certify))
+        with parallel(jobs, scheduler) as n_jobs:
+            out = [_search_family(fam, task, options, n_jobs, bar, certify) for fam in families]
     finally:
         bar.close()
     reason = "" if any(f.design is not None for f in out) else (
         "no shape in the searched ratio range holds the rectangle with k^-1 > kmin at every sample")
-    return TaskResult(task=task, kmin=kmin, posture=posture, families=out, seconds=time.perf_counter() - started,
-                      reason=reason, kinv_margin=kinv_margin)
+    return TaskResult(task=task, options=options, families=out, seconds=time.perf_counter() - started,
+                      reason=reason)

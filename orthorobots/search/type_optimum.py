@@ -1,17 +1,22 @@
-"""The best design of a type: eta maximised over its parameter space by differential evolution (scipy)."""
+"""The best design of a type: eta maximised over its parameter space by differential evolution (scipy).
+
+The search runs on the driver :mod:`orthorobots.search.evolution` (the one the other design searches use): seeded,
+each point analysed once, ``workers`` evaluations at a time in worker processes under the caller's engine.
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
+from orthorobots.analysis.options import AnalysisOptions, check_integer
 from orthorobots.analysis.pipeline import Analysis, analyze
-from orthorobots.engine import batched
-from orthorobots.proof.certificate import Certificate, certify
+from orthorobots.proof.certificate import Certificate
 from orthorobots.robot.space import ParameterSpace
+from orthorobots.search.evolution import Evaluations, certificate, evolve
 
 __all__ = ["BestDesign", "best_design"]
 
@@ -44,53 +49,64 @@ class BestDesign:
         return {"point": [float(v) for v in self.point], "eta": float(self.eta), "evaluations": self.evaluations}
 
     @classmethod
-    def from_record(cls, record: dict, sp: ParameterSpace, options: dict) -> BestDesign:
+    def from_record(cls, record: dict, sp: ParameterSpace, options: AnalysisOptions) -> BestDesign:
         """The answer rebuilt from :meth:`to_record`: one analysis of the stored point (not a new search)."""
         point = (float(record["point"][0]), float(record["point"][1]))
-        analysis = _analyze(sp, point, options)
-        return cls(point=point, analysis=analysis, certificate=certify(analysis),
+        analysis = analyze(sp.design(*point), options=options)
+        return cls(point=point, analysis=analysis, certificate=certificate(analysis),
                    evaluations=int(record["evaluations"]))
 
 
-def _analyze(sp: ParameterSpace, point, options: dict) -> Analysis:
-    o = options
-    return analyze(sp.design(*point), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
-                   backend=o["backend"], posture=o.get("posture", "any"))
+def _point(sp: ParameterSpace, radius: float, v) -> tuple[float, float]:
+    """The point of the type's plane of a search coordinate (an angle on the circle of ``radius`` for scale-invariant
+    types)."""
+    if sp.scale_invariant:
+        return radius * math.cos(v[0]), radius * math.sin(v[0])
+    return float(v[0]), float(v[1])
 
 
-class _Objective:
-    """Picklable ``-eta`` of a point of the search box (an angle for scale-invariant types)."""
-
-    def __init__(self, sp: ParameterSpace, options: dict) -> None:
-        self.sp, self.options = sp, options
-
-    def point(self, v) -> tuple[float, float]:
-        if self.sp.scale_invariant:
-            radius = self.options["range"][1]
-            return radius * math.cos(v[0]), radius * math.sin(v[0])
-        return float(v[0]), float(v[1])
-
-    @batched
-    def __call__(self, v) -> float:
-        x, y = self.point(v)
-        if not bool(self.sp.allowed(x, y)):
-            return 0.0
-        o = self.options
-        try:
-            return -analyze(self.sp.design(x, y), kmin=o["kmin"], method=o["method"], resolution=o["resolution"],
-                            backend=o["backend"], posture=o.get("posture", "any")).eta
-        except Exception:
-            return 0.0
+def _minus_eta(sp: ParameterSpace, radius: float, options: AnalysisOptions, v) -> float:
+    """``-eta`` of a search coordinate (0 where the type does not allow the point or the analysis fails)."""
+    x, y = _point(sp, radius, v)
+    if not bool(sp.allowed(x, y)):
+        return 0.0
+    try:
+        return -analyze(sp.design(x, y), options=options).eta
+    except Exception:  # a point that cannot be analysed is no optimum
+        return 0.0
 
 
-def best_design(sp: ParameterSpace, options: dict, seed: int = 0, maxiter: int = 30, popsize: int = 10,
-                workers: int = 1, x0=None) -> BestDesign:
-    """Maximise eta over the type's plane within the sweep's range with ``scipy.optimize.differential_evolution``.
+def best_design(sp: ParameterSpace, options: AnalysisOptions, value_range, seed: int = 0, maxiter: int = 30,
+                popsize: int = 10, workers: int = 1, x0=None, engine: str | None = None) -> BestDesign:
+    """Maximise eta over the type's plane within ``value_range`` with scipy's differential evolution.
 
-    Deterministic for a given ``seed``. ``x0`` (e.g. the best grid point) seeds the population.
+    Parameters
+    ----------
+    sp : ParameterSpace
+        The type.
+    options : AnalysisOptions
+        The options of every analysis (a sweep's ``SweepOptions.analysis``).
+    value_range : (float, float)
+        ``(LO, HI)``: the search box ``[LO, HI]^2`` (for scale-invariant types, the arc of the circle of radius HI).
+    seed, maxiter, popsize : int
+        Differential evolution (deterministic for a seed).
+    workers : int
+        1: one point at a time, the population updated at once; more (-1: all cores): a generation at a time in that
+        many joblib workers (the answer does not depend on their number, but differs from ``workers=1``).
+    x0 : (float, float), optional
+        A point of the plane put into the initial population (e.g. the best grid point).
+    engine : str, optional
+        Engine of the analyses in every worker (default: the one requested now).
+
+    Returns
+    -------
+    BestDesign
     """
-    lo, hi = options["range"]
-    objective = _Objective(sp, options)
+    lo, hi = (float(v) for v in value_range)
+    for name, value, low in (("seed", seed, 0), ("maxiter", maxiter, 1), ("popsize", popsize, 2)):
+        check_integer(name, value, low)
+    if workers != -1:
+        check_integer("workers", workers, 1)
     if sp.scale_invariant:
         a, b = sp.angle_range(lo, hi)
         eps = 1e-6 if sp.kind == "B1" else 0.0  # B1 is open at d3 = d4
@@ -98,9 +114,10 @@ def best_design(sp: ParameterSpace, options: dict, seed: int = 0, maxiter: int =
         x0 = None if x0 is None else [math.atan2(x0[1], x0[0])]
     else:
         bounds = [(lo, hi), (lo, hi)]
-    result = differential_evolution(objective, bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=1e-4,
-                                    polish=False, workers=workers, updating="deferred" if workers != 1 else "immediate",
-                                    x0=x0, init="sobol" if not sp.scale_invariant else "latinhypercube")
-    point = objective.point(np.atleast_1d(result.x))
-    analysis = _analyze(sp, point, options)
-    return BestDesign(point=point, analysis=analysis, certificate=certify(analysis), evaluations=int(result.nfev))
+    evaluations = Evaluations(partial(_minus_eta, sp, hi, options), jobs=workers, engine=engine)
+    result = evolve(evaluations, float, bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=1e-4, x0=x0,
+                    init="sobol" if not sp.scale_invariant else "latinhypercube", batched=workers != 1)
+    point = _point(sp, hi, np.atleast_1d(result.x))
+    analysis = analyze(sp.design(*point), options=options)
+    return BestDesign(point=point, analysis=analysis, certificate=certificate(analysis),
+                      evaluations=int(result.nfev))

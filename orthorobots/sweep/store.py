@@ -22,7 +22,8 @@ zarr writes every chunk file to a temporary name and renames it, so a run killed
 file either as it was or complete, and a point is marked done only after its values are on disk.  Nothing is
 chmod-ed: new files follow the umask.
 
-Old ``.npz`` results files (the previous store, :mod:`orthorobots.sweep._npz_store`) are still read by
+Old ``.npz`` results files (the previous store, rewritten whole after every task: arrays ``points``, ``eta``,
+``regular_ratio``, ``rdw_center``, ``status``, ``error`` and the JSON string ``provenance``) are still read by
 :meth:`SweepFile.load` and converted by :func:`convert_npz`.
 """
 

@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from orthorobots.robot.space import ParameterSpace
+from orthorobots.sweep.options import SweepOptions
 from orthorobots.sweep.store import DONE, FAILED, MAX_ERROR, PENDING, SweepStore
 
 __all__ = ["GUIDED_FACTOR", "TASK_DESIGNS", "map_local", "plan_tasks", "run_task"]
@@ -93,8 +93,8 @@ def _watch_parent(client: int) -> None:
     _WATCHDOG.append(thread)
 
 
-def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: dict, evaluate: Callable,
-             engine: str = "auto", client: int | None = None) -> dict:
+def run_task(path: str, chunks: tuple[int, ...], options: SweepOptions, evaluate: Callable,
+             client: int | None = None) -> dict:
     """Compute the pending designs of the store ``chunks`` and write each chunk when it is done; return a summary.
 
     Runs in a worker (a loky process or a Dask worker) or, for one local worker, in the sweep's own process.  The
@@ -103,22 +103,23 @@ def run_task(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: di
     ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and in store reads and writes), and ``engine``
     (the engine that ran).  ``client``
     (the pid of the sweep's process) starts :func:`_watch_parent` in local worker processes.  The designs are
-    analysed as a batch with ``engine`` (:mod:`orthorobots.engine`: ``"auto"`` is the compiled one when numba is
-    installed).
+    analysed as a batch with the options' engine (:mod:`orthorobots.engine`; ``"auto"`` when it is None: the compiled
+    one when numba is installed), whatever this process's environment says.
     """
     from orthorobots import engine as engines
 
     start = time.monotonic()
     if client is not None:
         _watch_parent(client)
-    with engines.use(engine), engines.batch() as ran:
-        summary = _run_chunks(path, chunks, sp, options, evaluate)
+    with engines.use(options.engine or "auto"), engines.batch() as ran:
+        summary = _run_chunks(path, chunks, options, evaluate)
     stop = time.monotonic()
     return {"chunks": list(chunks), "pid": os.getpid(), "start": start, "stop": stop, **summary,
             "store_seconds": stop - start - summary["evaluate_seconds"], "engine": ran}
 
 
-def _run_chunks(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
+def _run_chunks(path: str, chunks: tuple[int, ...], options: SweepOptions, evaluate: Callable) -> dict:
+    sp = options.space
     done = failed = 0
     in_evaluate = 0.0
     store = SweepStore.open(path, writable=True, check=False)  # the client checked it

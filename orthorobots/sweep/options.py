@@ -1,0 +1,184 @@
+"""The options of a sweep, checked once (:class:`SweepOptions`), and the limits of the machine it runs on.
+
+A sweep's options are what its store records as provenance (:meth:`SweepOptions.to_record`): a store made with other
+options is never resumed.  The engine (:mod:`orthorobots.engine`) is an option too, carried to every worker, but not
+part of the record: both engines compute the same numbers, so a store made with one resumes with the other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+
+from orthorobots.analysis.options import (
+    DEFAULT_KMIN,
+    DEFAULT_RESOLUTION,
+    AnalysisOptions,
+    check_integer,
+    check_range,
+)
+from orthorobots.engine import ENGINES
+from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
+
+__all__ = ["DEFAULT_GRID", "MAX_GRID", "MEMORY_FRACTION", "SweepOptions", "available_cores", "check_resources",
+           "sweep_options"]
+
+DEFAULT_GRID = 50
+#: Largest grid per axis.
+MAX_GRID = 2000
+#: Fraction of the machine's physical memory a sweep may plan to use.
+MEMORY_FRACTION = 0.75
+# Memory model (measured with the closed-form backend): the client holds about this many bytes per design (points,
+# status, pending indices, and the arrays and map grids of a figure), and one analysis needs a fixed part plus a part
+# per cell of the resolution x resolution section grid.
+_CLIENT_BYTES_PER_DESIGN = 200
+_ANALYSIS_FIXED_BYTES = 120e6
+_ANALYSIS_BYTES_PER_CELL = 1300
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """The options of a sweep (:func:`~orthorobots.sweep.run.run_sweep`), checked once.
+
+    Parameters
+    ----------
+    kind : str
+        The type whose parameter space is swept (``B1``, ``C``, ``E``, ``G``, ``H``; see
+        :mod:`orthorobots.robot.space`).
+    grid : int
+        Grid nodes per axis of ``[LO, HI]^2`` (ratios along the ratio curve of a scale-invariant type), 2 to 2000.
+    range : (float, float)
+        ``(LO, HI)``, ``0 < LO < HI``.
+    kmin, method, resolution, backend, posture
+        The options of every analysis (:class:`~orthorobots.analysis.options.AnalysisOptions`); the backend defaults
+        to the closed form here.
+    engine : {"auto", "numpy", "numba"}, optional
+        Engine of the analyses in every worker; None: :func:`orthorobots.engine.requested` when the sweep starts.
+
+    Attributes
+    ----------
+    analysis : AnalysisOptions
+        The options of each analysis of the sweep.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming the first option outside what is allowed.
+    """
+
+    kind: str
+    grid: int = DEFAULT_GRID
+    range: tuple[float, float] = DEFAULT_RANGE
+    kmin: float = DEFAULT_KMIN
+    method: str = "global"
+    resolution: int = DEFAULT_RESOLUTION
+    backend: str = "closed-form"
+    posture: str = "any"
+    engine: str | None = None
+    analysis: AnalysisOptions = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        space(self.kind)
+        analysis = AnalysisOptions(kmin=self.kmin, method=self.method, resolution=self.resolution,
+                                   backend=self.backend, posture=self.posture)
+        object.__setattr__(self, "grid", check_integer("grid", self.grid, 2, MAX_GRID))
+        object.__setattr__(self, "range", check_range("range", self.range))
+        if self.engine is not None and self.engine not in ENGINES:
+            raise InvalidParameter("engine", self.engine, f"one of {', '.join(ENGINES)} (or None)")
+        object.__setattr__(self, "kmin", analysis.kmin)
+        object.__setattr__(self, "resolution", analysis.resolution)
+        object.__setattr__(self, "analysis", analysis)
+
+    @property
+    def space(self) -> ParameterSpace:
+        """The parameter space of :attr:`kind`."""
+        return space(self.kind)
+
+    def to_record(self) -> dict:
+        """What the store's provenance keeps (JSON): every option but the engine, ``posture`` only when it is not
+        the paper's ``"any"`` (so that stores made before the option existed still resume)."""
+        record = {"type": self.kind, "grid": self.grid, "range": list(self.range), "kmin": self.kmin,
+                  "method": self.method, "resolution": self.resolution, "backend": self.backend}
+        if self.posture != "any":
+            record["posture"] = self.posture
+        return record
+
+    @classmethod
+    def from_record(cls, record: dict, engine: str | None = None) -> SweepOptions:
+        """The options of a store's provenance (:meth:`to_record`)."""
+        return cls(kind=record["type"], grid=record["grid"], range=tuple(record["range"]), kmin=record["kmin"],
+                   method=record["method"], resolution=record["resolution"], backend=record["backend"],
+                   posture=record.get("posture", "any"), engine=engine)
+
+    def with_engine(self, engine: str) -> SweepOptions:
+        """The same options with ``engine``."""
+        return dataclasses.replace(self, engine=engine)
+
+
+def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE, kmin: float = DEFAULT_KMIN,
+                  method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form",
+                  posture: str = "any", engine: str | None = None) -> SweepOptions:
+    """The :class:`SweepOptions` of a sweep of type ``kind`` (the keyword ``value_range`` is its ``range``).
+
+    Examples
+    --------
+    >>> sweep_options("H", grid=4).to_record()["grid"]
+    4
+    """
+    return SweepOptions(kind=kind, grid=grid, range=value_range, kmin=kmin, method=method, resolution=resolution,
+                        backend=backend, posture=posture, engine=engine)
+
+
+# -- limits of the machine ------------------------------------------------------------------------------------------
+def available_cores() -> int:
+    """Cores this process may run on (``os.sched_getaffinity``)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _physical_memory() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 0
+
+
+def check_resources(options: SweepOptions, jobs: int, scheduler: str | None = None) -> int:
+    """Refuse a sweep this machine cannot run; return the number of local workers.
+
+    ``jobs`` above :func:`available_cores` is refused (not capped); ``-1`` means all of them.  The memory the sweep
+    would need here (client arrays, plus one analysis at the sweep's resolution per local worker) is estimated and
+    refused above :data:`MEMORY_FRACTION` of the physical memory.
+
+    Raises
+    ------
+    InvalidParameter
+        ``jobs``, ``grid`` or ``resolution``, with the limit.
+    """
+    cores = available_cores()
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0 or jobs < -1:
+        raise InvalidParameter("jobs", jobs, "-1 (all cores) or a count >= 1")
+    if jobs > cores:
+        raise InvalidParameter("jobs", jobs, f"at most the {cores} cores this process may use (or -1 for all)")
+    workers = cores if jobs == -1 else jobs
+    local_workers = 0 if scheduler is not None else workers
+    grid, resolution = options.grid, options.resolution
+    n = grid if options.space.scale_invariant else grid * grid
+    client = n * _CLIENT_BYTES_PER_DESIGN
+    analysis = _ANALYSIS_FIXED_BYTES + _ANALYSIS_BYTES_PER_CELL * resolution**2
+    need = client + max(local_workers, 1) * analysis
+    memory = _physical_memory()
+    if memory and need > MEMORY_FRACTION * memory:
+        gib = 2.0**30
+        text = (f"the sweep would need about {need / gib:.1f} GiB here (estimate: {n} designs, "
+                f"{max(local_workers, 1)} analys{'is' if max(local_workers, 1) == 1 else 'es'} of "
+                f"{resolution}x{resolution} at once), more than "
+                f"{MEMORY_FRACTION:.0%} of this machine's {memory / gib:.1f} GiB")
+        if client > analysis * max(local_workers, 1):
+            raise InvalidParameter("grid", grid, text + "; use a smaller --grid")
+        raise InvalidParameter("resolution", resolution, text + "; use a lower --resolution or fewer --jobs")
+    return workers
