@@ -43,6 +43,14 @@ class UnknownPreset(OrthorobotsError, KeyError):
         return self.args[0]
 
 
+class StoreError(OrthorobotsError):
+    """A sweep store or results file that is damaged, foreign or cannot be written; says which (``path``) and why."""
+
+    def __init__(self, path, why: str) -> None:
+        self.path, self.why = str(path), why
+        super().__init__(f"{path}: {why}")
+
+
 class InvariantError(OrthorobotsError, RuntimeError):
     """A result broke an invariant that every correct answer satisfies (a defect, not bad input).
 

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orthorobots.exceptions import OrthorobotsError
+from orthorobots.exceptions import StoreError
 
 __all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "StoreError", "SweepFile", "SweepStore", "convert_npz",
            "default_chunk"]
@@ -50,14 +50,6 @@ MAX_ERROR = 300
 _VALUE_ARRAYS = {"eta": ((), "float64"), "regular_ratio": ((), "float64"), "rdw_center": ((2,), "float64")}
 _ARRAYS = {"points": ((2,), "float64"), **_VALUE_ARRAYS, "status": ((), "int8"), "error": ((), "str")}
 _POINTS_CHUNK = 65536  # points are written once: few, large chunks
-
-
-class StoreError(OrthorobotsError):
-    """A sweep store or results file that is damaged, foreign or cannot be written; says which and why."""
-
-    def __init__(self, path: str | Path, why: str) -> None:
-        self.path, self.why = str(path), why
-        super().__init__(f"{path}: {why}")
 
 
 def default_chunk(n: int) -> int:
