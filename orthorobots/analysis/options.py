@@ -19,11 +19,12 @@ import numpy as np
 
 from orthorobots.analysis.posture import POSTURES
 from orthorobots.analysis.rdw import METHODS
+from orthorobots.engine import ENGINES
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.kinematics import BACKENDS
 
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "MAX_RESOLUTION", "MIN_RESOLUTION",
-           "AnalysisOptions", "check_integer", "check_range", "merge_options"]
+           "AnalysisOptions", "check_engine", "check_integer", "check_range", "merge_options"]
 
 #: The paper's bound on ``k^-1`` inside the RDW.
 DEFAULT_KMIN = 0.25
@@ -52,6 +53,14 @@ def check_integer(name: str, value, low: int, high: int | None = None) -> int:
         allowed = f"an integer from {low} to {high}" if high is not None else f"an integer >= {low}"
         raise InvalidParameter(name, value, allowed)
     return int(value)
+
+
+def check_engine(value: str | None) -> str | None:
+    """``value`` when it is None (the engine requested when the work starts) or an engine name of
+    :mod:`orthorobots.engine`; else :class:`InvalidParameter` naming ``engine``."""
+    if value is not None and value not in ENGINES:
+        raise InvalidParameter("engine", value, f"one of {', '.join(ENGINES)} (or None)")
+    return value
 
 
 def check_range(name: str, value) -> tuple[float, float]:

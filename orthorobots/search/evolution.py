@@ -150,19 +150,14 @@ def evolve(evaluations: Evaluations, objective: Callable, bounds, *, seed: int, 
     """
     from scipy.optimize import differential_evolution
 
-    def scalar(x) -> float:
-        return objective(evaluations.records([x], count=not batch.running)[0])
+    def scalar(x) -> float:  # batched, scipy calls it only inside batch(), on records made (and counted) there
+        return objective(evaluations.records([x], count=not batched)[0])
 
     def batch(func, iterable) -> list:
         points = list(iterable)
         evaluations.records(points)
-        batch.running = True  # scipy's func then reads the records just made, without counting them again
-        try:
-            return [func(p) for p in points]
-        finally:
-            batch.running = False
+        return [func(p) for p in points]
 
-    batch.running = False
     return differential_evolution(scalar, bounds, seed=seed, maxiter=maxiter, popsize=popsize, tol=tol, polish=False,
                                   updating="deferred" if batched else "immediate", workers=batch if batched else 1,
                                   init=init, x0=x0)

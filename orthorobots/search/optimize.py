@@ -31,8 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orthorobots.analysis.options import DEFAULT_KMIN, AnalysisOptions, check_integer, check_range
-from orthorobots.engine import ENGINES
+from orthorobots.analysis.options import DEFAULT_KMIN, AnalysisOptions, check_engine, check_integer, check_range
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.proof.certificate import Certificate
 from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
@@ -108,8 +107,7 @@ class SearchOptions:
         for name, low, high in (("classify_resolution", 16, 4096), ("seed", 0, 2**32 - 1), ("generations", 1, 10000),
                                 ("popsize", 2, 1000), ("polish", 0, 100), ("polish_steps", 0, 100)):
             check_integer(name, getattr(self, name), low, high)
-        if self.engine is not None and self.engine not in ENGINES:
-            raise InvalidParameter("engine", self.engine, f"one of {', '.join(ENGINES)} (or None)")
+        check_engine(self.engine)
 
     def cache_key(self) -> str:
         """Hash of the options that change the value of a point (not the budget, not the seed)."""

@@ -17,8 +17,14 @@ import time
 from dataclasses import dataclass, field
 from functools import partial
 
-from orthorobots.analysis.options import DEFAULT_KMIN, AnalysisOptions, check_integer, check_range, merge_options
-from orthorobots.engine import ENGINES
+from orthorobots.analysis.options import (
+    DEFAULT_KMIN,
+    AnalysisOptions,
+    check_engine,
+    check_integer,
+    check_range,
+    merge_options,
+)
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.proof.certificate import Certificate
 from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
@@ -75,8 +81,7 @@ class TaskOptions:
         for name, low in (("seed", 0), ("generations", 1), ("popsize", 2)):
             check_integer(name, getattr(self, name), low)
         object.__setattr__(self, "ratio_range", check_range("ratio_range", self.ratio_range))
-        if self.engine is not None and self.engine not in ENGINES:
-            raise InvalidParameter("engine", self.engine, f"one of {', '.join(ENGINES)} (or None)")
+        check_engine(self.engine)
 
 
 def _shape_value(family: Family, task: Task, options: TaskOptions, log_ratios) -> dict:

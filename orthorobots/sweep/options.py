@@ -15,10 +15,10 @@ from orthorobots.analysis.options import (
     DEFAULT_KMIN,
     DEFAULT_RESOLUTION,
     AnalysisOptions,
+    check_engine,
     check_integer,
     check_range,
 )
-from orthorobots.engine import ENGINES
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
 
@@ -85,8 +85,7 @@ class SweepOptions:
                                    backend=self.backend, posture=self.posture)
         object.__setattr__(self, "grid", check_integer("grid", self.grid, 2, MAX_GRID))
         object.__setattr__(self, "range", check_range("range", self.range))
-        if self.engine is not None and self.engine not in ENGINES:
-            raise InvalidParameter("engine", self.engine, f"one of {', '.join(ENGINES)} (or None)")
+        check_engine(self.engine)
         object.__setattr__(self, "kmin", analysis.kmin)
         object.__setattr__(self, "resolution", analysis.resolution)
         object.__setattr__(self, "analysis", analysis)
