@@ -10,8 +10,6 @@ is ``proved``, ``refuted`` (with a witness point) or ``undecided`` (box budget u
   *conditioning* (the paper's rule, ``posture="any"``: every point of it has an IK solution with ``k^-1 > kmin``;
   with ``posture="fixed"``, one IK branch covers it with ``k^-1 > kmin``). It is "proved" only when both parts are.
 
-:func:`certify_analysis` is the certificate as the design searches record it (a JSON-ready dict).
-
 :func:`quick_check` is the older sampled check, kept under that name: dense samples of each square solved by the
 analysis's own IK, FK(IK(p)) = p with Pinocchio, ``k^-1`` from numpy's SVD of Pinocchio's Jacobians, a constant
 number of IK solutions, and no sign change of ``det J`` on a joint grid inside the regular square.  It is fast and
@@ -29,7 +27,7 @@ from orthorobots.analysis.posture import POSTURES
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.proof.prove import DEFAULT_MAX_BOXES, prove_rdw, prove_regular
 
-__all__ = ["DEFAULT_MAX_BOXES", "POSTURES", "Certificate", "QuickCheck", "certify", "certify_analysis",
+__all__ = ["DEFAULT_MAX_BOXES", "POSTURES", "Certificate", "QuickCheck", "certify",
            "quick_check"]
 
 #: The two parts of the RDW claim, in the order they are proved and reported.
@@ -74,7 +72,7 @@ class Certificate:
 
     def to_dict(self) -> dict:
         return {"method": "interval arithmetic (orthorobots.proof)", "status": self.status,
-                "posture": self.posture, "max_boxes": self.max_boxes, "seconds": self.seconds,
+                "passed": self.passed, "posture": self.posture, "max_boxes": self.max_boxes, "seconds": self.seconds,
                 "squares": self.squares}
 
     def summary(self) -> str:
@@ -158,28 +156,6 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = 
         squares[name] = result.to_dict()
     return Certificate(status=_overall([s["status"] for s in squares.values()]), squares=squares,
                        seconds=time.perf_counter() - started, posture=posture, max_boxes=max_boxes, proofs=proofs)
-
-
-def certify_analysis(result, max_boxes: int | None = None) -> dict:
-    """The certificate of both squares of ``result`` (an :class:`~orthorobots.analysis.pipeline.Analysis`) as a dict.
-
-    Always the proof (:func:`certify`): the sampled check is never substituted for it.
-
-    Parameters
-    ----------
-    result : Analysis
-    max_boxes : int, optional
-        Box budget per square (default :data:`DEFAULT_MAX_BOXES`).
-
-    Returns
-    -------
-    dict
-        ``{"method": "proof", "status": ..., "passed": bool, "detail": Certificate.to_dict()}``; ``passed`` when the
-        status is ``"proved"`` or ``"empty"``.
-    """
-    cert = certify(result, max_boxes=DEFAULT_MAX_BOXES if max_boxes is None else int(max_boxes))
-    return {"method": "proof", "status": cert.status, "passed": cert.status in ("proved", "empty"),
-            "detail": cert.to_dict()}
 
 
 # -- the sampled check -----------------------------------------------------------------------------------------------
