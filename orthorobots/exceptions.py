@@ -43,6 +43,25 @@ class UnknownPreset(OrthorobotsError, KeyError):
         return self.args[0]
 
 
+class StoreError(OrthorobotsError):
+    """A sweep store or results file that is damaged, foreign or cannot be written; says which and why.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The store.
+    why : str
+        What is wrong, and what to do about it, in one line.
+    """
+
+    def __init__(self, path, why: str) -> None:
+        self.path, self.why = str(path), why
+        super().__init__(f"{path}: {why}")
+
+    def __reduce__(self):  # raised in worker processes: travels back whole
+        return type(self), (self.path, self.why)
+
+
 class InvariantError(OrthorobotsError, RuntimeError):
     """A result broke an invariant that every correct answer satisfies (a defect, not bad input).
 

@@ -261,8 +261,8 @@ def _foreign_group(path):
 
 
 @pytest.mark.parametrize(("damage", "message"), [
-    (_truncate_chunk, "is damaged: array 'eta'"),
-    (_random_chunk, "is damaged: array 'status'"),
+    (_truncate_chunk, "unreadable chunks of array 'eta'"),
+    (_random_chunk, "unreadable chunks of array 'status'"),
     (lambda p: shutil.rmtree(p / "regular_ratio"), "array 'regular_ratio' is missing"),
     (lambda p: (p / "rdw_center" / "zarr.json").unlink(), "array 'rdw_center' is missing"),
     (_bad_provenance_json, "metadata cannot be read"),

@@ -30,7 +30,7 @@ from orthorobots.analysis.rdw import (
     regular_paper,
     z_axis_segment,
 )
-from orthorobots.analysis.section import HalfSection, half_section
+from orthorobots.analysis.section import HalfSection, half_section, json_area
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import Square
 from orthorobots.analysis.workspace import Workspace, as_workspace
@@ -242,7 +242,8 @@ class Analysis:
             "fixed_branch": self.branch,
             "regular_ratio": float(self.regular_ratio),
             "tolerance": self.tolerance,
-            "ik_region_areas": {str(k): v for k, v in areas.items()},
+            "ik_region_areas": {str(k): json_area(v) for k, v in areas.items()},
+            "ik_region_area_ratios": {str(k): v for k, v in self.section.area_ratios().items()},
             "kinv_spread_over_solutions": self.kinv_spread,
         }
 

@@ -7,6 +7,7 @@ it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +17,8 @@ from orthorobots.robot.conditioning import inverse_condition
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import reach
 
-__all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "point_extremes", "reach"]
+__all__ = ["HalfSection", "PointConditioning", "half_section", "json_area", "point_conditioning", "point_extremes",
+           "reach"]
 
 
 @dataclass(frozen=True)
@@ -144,14 +146,24 @@ class HalfSection:
         if self.z_min is None:
             object.__setattr__(self, "z_min", -self.z_max)
 
-    def areas(self) -> dict[int, float]:
-        """Area of the half-section covered by each number of IK solutions (nodes times cell area).
+    def area_ratios(self) -> dict[int, float]:
+        """Area covered by each number of IK solutions over ``rho_max ** 2``: unit-free, the same at any scale.
 
         Keys 0, 2 and 4 always; other counts (1 and 3 occur with joint limits) when present.
         """
-        cell = self.spacing ** 2
+        cell = (self.spacing / self.rho_max) ** 2 if self.rho_max > 0 else 0.0
         counts = sorted({0, 2, 4} | set(np.unique(self.count).tolist()))
-        return {int(n): float((self.count == n).sum() * cell) for n in counts}
+        return {int(n): float((self.count == n).sum()) * cell for n in counts}
+
+    def areas(self) -> dict[int, float]:
+        """Area of the half-section covered by each number of IK solutions (nodes times cell area).
+
+        Computed as :meth:`area_ratios` times ``rho_max`` twice, so an area is ``inf`` only when the true value
+        exceeds the float range (lengths above about 1e154) and 0 only when it is below it; see
+        :func:`json_area` for JSON.
+        """
+        rho_max = float(self.rho_max)
+        return {n: ratio * rho_max * rho_max for n, ratio in self.area_ratios().items()}
 
     def scaled(self, factor: float, design: Design | None = None) -> HalfSection:
         """The same section with lengths multiplied by ``factor`` (and the given design)."""
@@ -159,6 +171,12 @@ class HalfSection:
                            count=self.count, kinv=self.kinv, kinv_spread=self.kinv_spread,
                            rho_max=self.rho_max * factor, z_max=self.z_max * factor, z_min=self.z_min * factor,
                            solutions=self.solutions)
+
+
+def json_area(area: float) -> float | None:
+    """``area`` for JSON: None (null) when it overflowed the float range (the ratios to ``rho_max ** 2`` are given
+    beside it)."""
+    return float(area) if math.isfinite(area) else None
 
 
 def half_section(workspace, resolution: int = 64, keep_solutions: bool = False) -> HalfSection:

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.ndimage import label
 from scipy.spatial import cKDTree
 
-from orthorobots.analysis.section import HalfSection, half_section
+from orthorobots.analysis.section import HalfSection, half_section, json_area
 from orthorobots.analysis.singular import SingularCurves, det_gradient, project_onto_singular, singular_curves
 from orthorobots.analysis.workspace import DHWorkspace
 from orthorobots.exceptions import InvalidParameter
@@ -328,13 +328,18 @@ class Topology:
 
     @property
     def workspace_area(self) -> float:
-        """Area of the half-section with at least one IK solution."""
-        return float((self.section.count > 0).sum() * self.section.spacing ** 2)
+        """Area of the half-section with at least one IK solution (``inf`` only beyond the float range)."""
+        return self.workspace_ratio * self.rho_max * self.rho_max
+
+    @property
+    def workspace_ratio(self) -> float:
+        """:attr:`workspace_area` over ``rho_max ** 2`` (unit-free)."""
+        return float((self.section.count > 0).sum()) * (self.section.spacing / self.rho_max) ** 2
 
     @property
     def two_solution_ratio(self) -> float:
         """Area with exactly 2 solutions over the workspace area."""
-        return self.regions["2"]["area"] / max(self.workspace_area, 1e-300)
+        return float((self.section.count == 2).sum()) / max(float((self.section.count > 0).sum()), 1.0)
 
     @property
     def fully_4_solution(self) -> bool:
@@ -374,10 +379,12 @@ class Topology:
             "cusp_points": [[float(r), float(z)] for r, z in self.cusps[:, 2:4]],
             "nodes": len(self.nodes),
             "node_points": [[float(r), float(z)] for r, z in self.nodes],
-            "regions": self.regions,
-            "workspace_area": self.workspace_area,
+            "regions": {n: {**v, "area": json_area(v["area"])} for n, v in self.regions.items()},
+            "region_area_ratios": {str(n): v for n, v in self.section.area_ratios().items()},
+            "workspace_area": json_area(self.workspace_area),
+            "workspace_ratio": self.workspace_ratio,
             "two_solution_ratio": self.two_solution_ratio,
-            "voids": self.voids,
+            "voids": [{**v, "area": json_area(v["area"])} for v in self.voids],
             "fully_4_solution": self.fully_4_solution,
             "t_connected": self.t_connected,
             "interior_singular_points": len(self.interior_singular),
@@ -405,17 +412,28 @@ def classify(design: Design, resolution: int = 128) -> Topology:
     >>> t.cuspidal, len(t.nodes), t.fully_4_solution
     (False, 0, True)
     """
-    if not (isinstance(resolution, int) and 16 <= resolution <= 4096):
+    if not (isinstance(resolution, int) and not isinstance(resolution, bool) and 16 <= resolution <= 4096):
         raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
-    section = half_section(DHWorkspace(design, "closed-form"), resolution)
-    curves = singular_curves(design, 2e-3 * section.rho_max)
-    cusps = find_cusps(design, curves)
+    if not isinstance(design, Design):
+        raise InvalidParameter("design", design, "a Design (e.g. Design(r2=1, d4=1.5) or preset('fig4-C'))")
+    # Computed on the normalised design (lengths over their sum, as the analysis), scaled back for output.
+    scale = design.length_scale
+    unit = design.scaled(1.0 / scale)
+    section = half_section(DHWorkspace(unit, "closed-form"), resolution)
+    curves = singular_curves(unit, 2e-3 * section.rho_max)
+    cusps = find_cusps(unit, curves)
     nodes = find_nodes(curves, cusps, section.rho_max)
     regions, voids = _regions(section)
-    interior = _interior_singular(design, curves, section.rho_max)
-    return Topology(design=design, resolution=resolution, rho_max=section.rho_max, z_max=section.z_max, cusps=cusps,
-                    nodes=nodes, regions=regions, voids=voids, interior_singular=interior, section=section,
-                    singular=curves)
+    interior = _interior_singular(unit, curves, section.rho_max)
+    for v in [*regions.values(), *voids]:
+        v["area"] = v["area"] * scale * scale  # inf only when the true area exceeds the float range
+    for v in voids:
+        v["rho"], v["z"] = [x * scale for x in v["rho"]], [x * scale for x in v["z"]]
+    cusps[:, 2:4] *= scale
+    return Topology(design=design, resolution=resolution, rho_max=section.rho_max * scale,
+                    z_max=section.z_max * scale, cusps=cusps, nodes=nodes * scale, regions=regions, voids=voids,
+                    interior_singular=interior * scale, section=section.scaled(scale, design),
+                    singular=curves.scaled(scale))
 
 
 def format_topology(topology: Topology) -> str:
@@ -427,8 +445,8 @@ def format_topology(topology: Topology) -> str:
 
     regions = "  ".join(f"{n}: {v['area']:.4g}" + (f" ({v['components']} part{'s' if v['components'] != 1 else ''})"
                                                    if v["components"] is not None else "")
-                        for n, v in d["regions"].items())
-    voids = "  ".join(f"{v['kind']} area {v['area']:.4g}" for v in d["voids"]) or "none"
+                        for n, v in topology.regions.items())
+    voids = "  ".join(f"{v['kind']} area {v['area']:.4g}" for v in topology.voids) or "none"
     rows = [
         ("design", "  ".join(f"{k}={v:g}" for k, v in d["design"].items())),
         ("classification", d["classification"]),

@@ -110,6 +110,15 @@ def _overall(statuses: list[str]) -> str:
     return "proved"
 
 
+def _check_analysis(analysis) -> None:
+    """:class:`InvalidParameter` unless ``analysis`` is an :class:`~orthorobots.analysis.pipeline.Analysis`."""
+    from orthorobots.analysis.pipeline import Analysis
+
+    if not isinstance(analysis, Analysis):
+        shown = analysis if isinstance(analysis, (str, int, float)) else type(analysis).__name__
+        raise InvalidParameter("analysis", shown, "an Analysis, the result of orthorobots.analyze(design)")
+
+
 def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = None,
             progress: bool = False) -> Certificate:
     """Prove (or refute) both squares of ``analysis`` by interval arithmetic (see the module notes).
@@ -131,6 +140,7 @@ def certify(analysis, max_boxes: int = DEFAULT_MAX_BOXES, posture: str | None = 
     """
     from orthorobots.proof import prove as proof
 
+    _check_analysis(analysis)
     posture = getattr(analysis, "posture", "any") if posture is None else posture
     if posture not in POSTURES:
         raise InvalidParameter("posture", posture, f"one of {', '.join(POSTURES)}")
@@ -210,6 +220,7 @@ def quick_check(analysis, samples: int = 41, grid: int = 361) -> QuickCheck:
     -------
     QuickCheck
     """
+    _check_analysis(analysis)
     unit = analysis.workspace.length_scale  # work in normalised lengths (any scale; see orthorobots.analysis.workspace)
     workspace = analysis.workspace.normalized()
     checker = _PinocchioChecker(workspace)

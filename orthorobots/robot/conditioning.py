@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from orthorobots.exceptions import InvalidParameter
+
 __all__ = ["gram_inverse_condition", "gram_singular_values", "inverse_condition", "singular_values"]
 
 
@@ -31,7 +33,7 @@ def singular_values(jacobians: np.ndarray) -> np.ndarray:
     >>> singular_values(np.diag([3.0, 1.0, 2.0]))
     array([3., 2., 1.])
     """
-    jac = np.asarray(jacobians, dtype=float)
+    jac = _matrices(jacobians)
     c0, c1, c2 = jac[..., :, 0], jac[..., :, 1], jac[..., :, 2]
 
     def dot(u, v):
@@ -39,6 +41,18 @@ def singular_values(jacobians: np.ndarray) -> np.ndarray:
 
     det_j = np.linalg.det(jac) if jac.ndim == 2 else _det3(jac)
     return gram_singular_values(dot(c0, c0), dot(c1, c1), dot(c2, c2), dot(c0, c1), dot(c0, c2), dot(c1, c2), det_j)
+
+
+def _matrices(jacobians) -> np.ndarray:
+    """``jacobians`` as a float array of shape ``(..., 3, 3)``, else :class:`InvalidParameter`."""
+    try:
+        jac = np.asarray(jacobians, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameter("jacobians", type(jacobians).__name__, "an array of numbers of shape (..., 3, 3)") \
+            from None
+    if jac.ndim < 2 or jac.shape[-2:] != (3, 3):
+        raise InvalidParameter("jacobians", f"an array of shape {jac.shape}", "shape (..., 3, 3): 3x3 matrices")
+    return jac
 
 
 def gram_singular_values(a11, a22, a33, a12, a13, a23, det_j) -> np.ndarray:

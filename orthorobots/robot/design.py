@@ -16,6 +16,7 @@ tip     0          d4      0
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass
 
 from orthorobots.exceptions import InvalidParameter, UnknownPreset
@@ -68,8 +69,9 @@ class Design:
     Raises
     ------
     InvalidParameter
-        When a length is not a finite number, is negative, or ``d4`` is not positive; when a non-zero length is
-        outside :data:`LENGTH_RANGE` or below :data:`MIN_LENGTH_RATIO` times the largest length.
+        When a length is not a finite real number (text and booleans are refused), is negative, or ``d4`` is not
+        positive; when a non-zero length is outside :data:`LENGTH_RANGE` or below :data:`MIN_LENGTH_RATIO` times the
+        largest length.
 
     Examples
     --------
@@ -87,10 +89,10 @@ class Design:
     def __post_init__(self) -> None:
         for name in PARAMETERS:
             value = getattr(self, name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise InvalidParameter(name, value, "a finite number of length units") from None
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):  # no text, no True/False
+                raise InvalidParameter(name, value, "a finite number of length units (an int or a float, not "
+                                       f"{type(value).__name__})")
+            number = float(value)
             if not math.isfinite(number):
                 raise InvalidParameter(name, value, "a finite number of length units")
             if name == "d4":

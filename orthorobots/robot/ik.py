@@ -19,6 +19,7 @@ import functools
 import numpy as np
 
 from orthorobots.engine import kernels
+from orthorobots.robot._checks import as_design, as_rows
 from orthorobots.robot._rows import row_count, row_nanmax, row_nanmin, valid_first
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
@@ -238,13 +239,19 @@ def inverse_kinematics(design: Design, points):
     Parameters
     ----------
     design : Design
-    points : array_like, shape (n, 3)
+    points : array_like, shape (n, 3) or (3,)
+        Points ``(x, y, z)``, one per row (or a single point).
 
     Returns
     -------
     q : numpy.ndarray, shape (n, 4, 3)
         ``(theta1, theta2, theta3)`` of each solution, angles in ``[-pi, pi]``, NaN-padded.
     count : numpy.ndarray of int, shape (n,)
+
+    Raises
+    ------
+    InvalidParameter
+        If ``design`` is not a :class:`Design` or ``points`` has another shape.
 
     Examples
     --------
@@ -253,7 +260,8 @@ def inverse_kinematics(design: Design, points):
     >>> int(n[0])
     4
     """
-    points = np.atleast_2d(np.asarray(points, dtype=float))
+    design = as_design(design)
+    points = as_rows(points, "points", 3, "point (x, y, z)", single=True)
     rho = np.hypot(points[:, 0], points[:, 1])
     t2, t3, count = section_ik(design, rho, points[:, 2])
     x, y, _ = planar_position(design, t2, t3)

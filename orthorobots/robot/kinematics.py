@@ -110,6 +110,13 @@ class Kinematics(Protocol):
         """3x3 positional Jacobians in world axes, ``(n, 3, 3)`` for ``q`` of shape ``(n, 3)``."""
 
 
+def _configurations(q) -> np.ndarray:
+    """``q`` as an ``(n, 3)`` float array (:class:`InvalidParameter` for any other shape)."""
+    from orthorobots.robot._checks import as_rows
+
+    return as_rows(q, "q", 3, "configuration (theta1, theta2, theta3)")
+
+
 class ClosedFormKinematics:
     """Vectorised closed-form kinematics of a design (see the module notes)."""
 
@@ -119,10 +126,10 @@ class ClosedFormKinematics:
         self.design = design
 
     def positions(self, q) -> np.ndarray:
-        return tip_position(self.design, np.atleast_2d(q))
+        return tip_position(self.design, _configurations(q))
 
     def jacobians(self, q) -> np.ndarray:
-        return tip_jacobian(self.design, np.atleast_2d(q))
+        return tip_jacobian(self.design, _configurations(q))
 
 
 class PinocchioKinematics:
@@ -142,7 +149,7 @@ class PinocchioKinematics:
 
     def positions(self, q) -> np.ndarray:
         pin, model, data, frame = self._pin, self.robot.model, self._data, self.robot.tip_frame
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        q = _configurations(q)
         out = np.empty((len(q), 3))
         for i, qi in enumerate(q):
             pin.framesForwardKinematics(model, data, qi)
@@ -151,7 +158,7 @@ class PinocchioKinematics:
 
     def jacobians(self, q) -> np.ndarray:
         pin, model, data, frame = self._pin, self.robot.model, self._data, self.robot.tip_frame
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        q = _configurations(q)
         out = np.empty((len(q), 3, 3))
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for i, qi in enumerate(q):
@@ -160,9 +167,15 @@ class PinocchioKinematics:
 
 
 def make_kinematics(design: Design, backend: str = "pinocchio") -> Kinematics:
-    """The kinematics of ``design`` from ``backend`` (one of :data:`BACKENDS`)."""
-    from orthorobots.exceptions import InvalidParameter
+    """The kinematics of ``design`` from ``backend`` (one of :data:`BACKENDS`).
 
+    Its ``positions(q)`` and ``jacobians(q)`` take ``q`` of shape ``(n, 3)`` only (:class:`InvalidParameter`
+    otherwise).
+    """
+    from orthorobots.exceptions import InvalidParameter
+    from orthorobots.robot._checks import as_design
+
+    design = as_design(design)
     if backend == "pinocchio":
         return PinocchioKinematics(design)
     if backend == "closed-form":

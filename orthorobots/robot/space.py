@@ -101,5 +101,5 @@ def space(kind: str) -> ParameterSpace:
     """The parameter space of type ``kind`` (``B1``, ``C``, ``E``, ``G`` or ``H``)."""
     try:
         return SPACES[kind]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: an unhashable value
         raise InvalidParameter("type", kind, f"one of {', '.join(SPACES)}") from None

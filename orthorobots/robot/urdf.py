@@ -20,6 +20,7 @@ import yourdfpy
 from lxml import etree
 
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot._checks import as_design
 from orthorobots.robot.design import Design
 
 __all__ = ["JOINT_LIMIT", "JOINT_NAMES", "LINK_COLORS", "TIP_FRAME", "check_robot_name", "urdf_robot", "urdf_string",
@@ -119,6 +120,7 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) 
     yourdfpy.URDF
         A model whose joints ``joint1..3`` take the DH angles and whose link ``tip`` is the operation point.
     """
+    design = as_design(design)
     check_robot_name(name)
     table = design.dh_table()  # rows (alpha, d, r): joint1, joint2, joint3, tip
     scale = max(design.as_tuple())
@@ -152,6 +154,7 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) 
 
 def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
     """The URDF text of ``design``: deterministic, the same design always gives the same bytes."""
+    design = as_design(design)
     element = urdf_robot(design, name, scene=False).write_xml()
     comment = etree.Comment(
         " orthorobots: 3R orthogonal manipulator, modified DH (Khalil-Kleinfinger); "
@@ -162,7 +165,23 @@ def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
 
 
 def write_urdf(design: Design, path: str | Path, name: str = "orthogonal_3r") -> Path:
-    """Write the URDF of ``design`` to ``path`` and return the path."""
+    """Write the URDF of ``design`` to ``path`` and return the path.
+
+    Raises
+    ------
+    InvalidParameter
+        If ``design`` is not a :class:`Design`, or ``path`` is a folder or cannot be written (the reason named).
+    """
+    text = urdf_string(design, name)
+    if not isinstance(path, (str, Path)) or str(path) == "":
+        raise InvalidParameter("path", path, "a file name such as robot.urdf")
     path = Path(path)
-    path.write_text(urdf_string(design, name), encoding="utf-8")
+    if path.is_dir():
+        raise InvalidParameter("path", str(path), "a file name, not a folder (e.g. "
+                               f"{path / 'robot.urdf'})")
+    try:
+        path.write_text(text, encoding="utf-8")
+    except (OSError, ValueError) as error:  # ValueError: a NUL byte in the name
+        raise InvalidParameter("path", str(path), "a file that can be written "
+                               f"({getattr(error, 'strerror', None) or error})") from None
     return path

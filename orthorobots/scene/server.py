@@ -8,8 +8,8 @@ module replaces it:
   handlers and scene tree) but binds the web server with ``address=host`` and the ZMQ socket to ``127.0.0.1``
   always (the ZMQ socket only takes commands from this machine's parent process);
 - it serves the scene's page (title and information panel, see :mod:`orthorobots.scene.page`) at ``/static/``, answers
-  only requests whose ``Host`` header names the server (a guard against DNS rebinding), and sends the animations
-  after the objects they move;
+  only requests whose ``Host`` header names the server (a guard against DNS rebinding, kept on every interface: see
+  :func:`~orthorobots.scene._hosts.allowed_hosts`), and sends the animations after the objects they move;
 - it dies with its parent: ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` on Linux, and on every system a watchdog thread that
   exits when its standard input, a pipe whose other end only the parent holds, reaches end of file (which the kernel
   does when the parent dies, even by SIGKILL).
@@ -26,10 +26,8 @@ import atexit
 import contextlib
 import ctypes
 import errno
-import ipaddress
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -38,8 +36,9 @@ import warnings
 import zmq
 
 from orthorobots.exceptions import OrthorobotsError
+from orthorobots.scene._hosts import allowed_hosts, check_allow_hosts, is_loopback, url_host
 
-__all__ = ["MeshcatServer", "ServerError", "is_loopback", "url_host"]
+__all__ = ["MeshcatServer", "ServerError", "allowed_hosts", "check_allow_hosts", "is_loopback", "url_host"]
 
 #: First port tried for the web server (meshcat's default); the next ones are tried when it is taken.
 DEFAULT_PORT = 7000
@@ -50,33 +49,8 @@ STOP_TIMEOUT = 5.0
 _PR_SET_PDEATHSIG = 1
 
 
-def is_loopback(host: str) -> bool:
-    """True when every address ``host`` names is a loopback address (``127.0.0.0/8``, ``::1``, ``localhost``)."""
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        pass
-    try:
-        infos = socket.getaddrinfo(host, None)
-    except OSError:
-        return False
-    return bool(infos) and all(ipaddress.ip_address(info[4][0].split("%")[0]).is_loopback for info in infos)
-
-
 class ServerError(OrthorobotsError, RuntimeError):
     """The meshcat server could not start (e.g. the address cannot be listened on) or stopped answering."""
-
-
-def _is_unspecified(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_unspecified
-    except ValueError:
-        return False
-
-
-def url_host(host: str) -> str:
-    """``host`` as it is written in a URL (IPv6 addresses in brackets)."""
-    return f"[{host}]" if ":" in host and not host.startswith("[") else host
 
 
 # ------------------------------------------------------------------------------------------------ the child process
@@ -116,7 +90,7 @@ def _bridge_class():
         """Refuse requests whose Host header is not the server's own (DNS rebinding)."""
 
         def prepare(self):
-            if self.bridge_hosts is not None and self.request.host not in self.bridge_hosts:
+            if self.request.host.lower() not in self.bridge_hosts:
                 raise tornado.web.HTTPError(403, "unexpected Host header")
             return super().prepare()
 
@@ -158,7 +132,7 @@ def _bridge_class():
     class Bridge(zmqserver.ZMQWebSocketBridge):
         """meshcat's bridge with its sockets bound by us (its ``__init__`` is not called)."""
 
-        def __init__(self, host: str, port: int | None):
+        def __init__(self, host: str, port: int | None, allow_hosts=()):
             self.host = host
             self.page = None
             self.websocket_pool = set()
@@ -179,12 +153,7 @@ def _bridge_class():
                     if error.errno != errno.EADDRINUSE or candidate == candidates[-1]:
                         raise
             self.fileserver_port = sockets[0].getsockname()[1]
-            self.allowed_hosts = {f"{url_host(host)}:{self.fileserver_port}"}
-            if _is_unspecified(host):  # every interface: the names the page is reached by are not known
-                self.allowed_hosts = None
-            elif is_loopback(host):
-                self.allowed_hosts |= {f"{name}:{self.fileserver_port}" for name in ("localhost", "127.0.0.1",
-                                                                                     "[::1]")}
+            self.allowed_hosts = allowed_hosts(host, self.fileserver_port, allow_hosts)
             self.app = self.make_app()
             self.server = tornado.httpserver.HTTPServer(self.app)
             self.server.add_sockets(sockets)
@@ -227,11 +196,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=None)
     parser.add_argument("--parent-pid", type=int, required=True)
+    parser.add_argument("--allow-host", action="append", default=[])
     args = parser.parse_args(argv)
     _die_with_parent(args.parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop (Ctrl-C reaches it, not us)
     try:
-        bridge = _bridge_class()(args.host, args.port)
+        bridge = _bridge_class()(args.host, args.port, args.allow_host)
     except Exception as error:  # one line for the parent, then leave at once (the watchdog thread holds stdin)
         print(f"{type(error).__name__}: {error}", file=sys.stderr, flush=True)
         os._exit(2)
@@ -262,7 +232,9 @@ class MeshcatServer:
     host : str
         Address the web server binds (default ``127.0.0.1``); the ZMQ socket is always on ``127.0.0.1``.
     port : int, optional
-        Web server port; by default the first free one from 7000.
+        Web server port; by default the first free one from 7000 (0: any free one).
+    allow_hosts : sequence of str
+        More names the page may be reached by (``Host`` headers), besides those of :func:`allowed_hosts`.
 
     Attributes
     ----------
@@ -274,14 +246,18 @@ class MeshcatServer:
     ServerError
         If the child exits before it is ready (its last line of error is in the message), or prints nothing for
         :data:`START_TIMEOUT` seconds.
+    InvalidParameter
+        For an ``allow_hosts`` entry that is not a host name (see :func:`check_allow_hosts`).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int | None = None) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int | None = None, allow_hosts=()) -> None:
         self.host = host
         args = [sys.executable, "-u", "-m", "orthorobots.scene.server",
                 "--host", host, "--parent-pid", str(os.getpid())]
         if port is not None:
             args += ["--port", str(port)]
+        for name in check_allow_hosts(allow_hosts):
+            args += [f"--allow-host={name}"]
         # stdin is the watchdog's pipe: only this process holds its write end (close_fds keeps it out of others).
         self.process = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                         start_new_session=True, close_fds=True)

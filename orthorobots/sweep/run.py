@@ -15,8 +15,8 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from collections.abc import Callable
+from contextlib import ExitStack
 from functools import cached_property
 from pathlib import Path
 
@@ -24,10 +24,11 @@ import numpy as np
 
 from orthorobots import __version__
 from orthorobots.analysis.pipeline import DEFAULT_KMIN, DEFAULT_RESOLUTION, AnalysisOptions, analyze
-from orthorobots.exceptions import InvalidParameter, OrthorobotsError
+from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design
 from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
-from orthorobots.sweep.store import DONE, FAILED, PENDING, SweepFile, SweepStore
+from orthorobots.sweep._lock import locked
+from orthorobots.sweep.store import DONE, FAILED, PENDING, StoreError, SweepFile, SweepStore
 from orthorobots.sweep.tasks import map_local, plan_tasks, run_task
 
 __all__ = ["SweepResult", "available_cores", "check_out_path", "check_plot_path", "check_resources",
@@ -153,7 +154,10 @@ def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE
     AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, posture=posture)
     if not (isinstance(grid, int) and 2 <= grid <= 2000):
         raise InvalidParameter("grid", grid, "an integer from 2 to 2000")
-    lo, hi = (float(v) for v in value_range)
+    try:
+        lo, hi = (float(v) for v in value_range)
+    except (TypeError, ValueError):
+        raise InvalidParameter("range", value_range, "(LO, HI): two numbers with 0 < LO < HI") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
         raise InvalidParameter("range", f"{lo}:{hi}", "LO:HI with 0 < LO < HI")
     options = {"type": kind, "grid": grid, "range": [lo, hi], "kmin": float(kmin), "method": method,
@@ -161,6 +165,23 @@ def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE
     if posture != "any":
         options["posture"] = posture
     return options
+
+
+_OPTION_KEYS = ("type", "grid", "range", "kmin", "method", "resolution", "backend")
+
+
+def _checked_options(options) -> dict:
+    """``options`` checked again as :func:`sweep_options` checks them (:class:`InvalidParameter` for a dict that
+    did not come from it: a missing or unknown key, or a bad value)."""
+    keys = set(options) if isinstance(options, dict) else set()
+    if not isinstance(options, dict) or not keys >= set(_OPTION_KEYS) or keys - {*_OPTION_KEYS, "posture"}:
+        missing = [k for k in _OPTION_KEYS if k not in keys]
+        raise InvalidParameter("options", type(options).__name__ if not isinstance(options, dict) else
+                               f"a dict {'without ' + ', '.join(missing) if missing else 'with other keys'}",
+                               "the dict of sweep_options(type, grid=..., ...), keys " + ", ".join(_OPTION_KEYS)
+                               + " (and posture)")
+    return sweep_options(options["type"], options["grid"], options["range"], options["kmin"], options["method"],
+                         options["resolution"], options["backend"], options.get("posture", "any"))
 
 
 # -- limits of the machine ------------------------------------------------------------------------------------------
@@ -264,34 +285,6 @@ def check_plot_path(plot: str | Path) -> Path:
     return path
 
 
-# -- the lock -------------------------------------------------------------------------------------------------------
-@contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    """Hold ``PATH.lock`` (filelock) for the duration; refuse if another process holds it."""
-    from filelock import FileLock, Timeout
-
-    lock_path = Path(f"{path}.lock")
-    lock = FileLock(str(lock_path), timeout=0)
-    try:
-        lock.acquire()
-    except Timeout:
-        try:
-            owner = lock_path.read_text().strip()
-        except OSError:
-            owner = ""
-        who = f" (pid {owner})" if owner.isdigit() else ""
-        raise OrthorobotsError(f"{path} is being written by another sweep{who}; wait for it to finish or "
-                               "choose another --out") from None
-    try:
-        try:
-            lock_path.write_text(str(os.getpid()))
-        except OSError:
-            pass
-        yield
-    finally:
-        lock.release()
-
-
 def _provenance(sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
     return {"package": "orthorobots", "version": __version__, "options": options,
             "evaluate": f"{evaluate.__module__}.{evaluate.__qualname__}",
@@ -300,8 +293,9 @@ def _provenance(sp: ParameterSpace, options: dict, evaluate: Callable) -> dict:
 
 
 def _open_or_create(path: Path, sp: ParameterSpace, options: dict, provenance: dict,
-                    chunk: int | None) -> SweepStore:
-    """The store at ``path``, checked against ``provenance``; created (atomically, by a rename) if absent."""
+                    chunk: int | None, repair: bool = False) -> SweepStore:
+    """The store at ``path``, checked against ``provenance`` and verified (or repaired); created (atomically, by a
+    rename) if absent."""
     if os.path.lexists(path):
         store = SweepStore.open(path, writable=True)
         prov = store.provenance
@@ -309,20 +303,24 @@ def _open_or_create(path: Path, sp: ParameterSpace, options: dict, provenance: d
             raise InvalidParameter("out", str(path), "a results file of the same sweep options to resume "
                                    f"(this one was made with {prov.get('options')}, evaluate "
                                    f"{prov.get('evaluate')}); choose another --out or delete the store")
-        store.verify()
+        store.repair() if repair else store.verify()
         return store
     for stale in path.parent.glob(f".{path.name}.creating-*"):  # left by a run killed while creating (we hold
         shutil.rmtree(stale, ignore_errors=True)                # the lock, so nobody else is creating)
     lo, hi = options["range"]
     tmp = path.parent / f".{path.name}.creating-{os.getpid()}"
-    SweepStore.create(tmp, sp.grid_points(options["grid"], lo, hi), provenance, chunk=chunk)
+    try:
+        SweepStore.create(tmp, sp.grid_points(options["grid"], lo, hi), provenance, chunk=chunk)
+    except StoreError as error:  # named by the path asked for, not the temporary one
+        raise StoreError(path, error.why) from None
     os.rename(tmp, path)
     return SweepStore.open(path, writable=True)
 
 
 def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, scheduler: str | None = None,
               progress: bool = True, chunk: int | None = None, evaluate: Callable = evaluate_design,
-              optimize: bool | dict = False, processes: bool | None = None, engine: str | None = None) -> SweepResult:
+              optimize: bool | dict = False, processes: bool | None = None, engine: str | None = None,
+              repair: bool = False) -> SweepResult:
     """Evaluate every pending point of a sweep; each task writes its chunk of the store at ``out``.
 
     Parameters
@@ -354,13 +352,18 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
     processes : bool, optional
         Run the tasks in worker processes even for ``jobs=1`` (default: only for more than one worker).  One
         worker process is how a benchmark compares one worker with two on the same footing.
+    repair : bool
+        Compute again exactly the points of a damaged store (:meth:`~orthorobots.sweep.store.SweepStore.repair`:
+        unreadable chunks, values missing or not finite, bad statuses); without it a damaged store is a
+        :class:`StoreError`.
 
     Raises
     ------
     InvalidParameter
         Bad ``jobs``, a sweep too large for the machine, or a store of other options.
     StoreError
-        A damaged or foreign store (never written to).
+        A damaged or foreign store (never written to, unless ``repair``), or a store that cannot be written (a full
+        disk: the store resumes once there is space).
     OrthorobotsError
         Another sweep holds the store's lock.
     """
@@ -369,13 +372,14 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
     engine = engines.requested() if engine is None else engine
     engines.resolve(engine)  # an unknown name, or numba when it cannot be imported: InvalidParameter (for "auto" the
     # workers decide; the client need not import numba)
+    options = _checked_options(options)
     sp = space(options["type"])
     workers = check_resources(options, jobs, scheduler)
     provenance = _provenance(sp, options, evaluate)
     if out is None:
         with tempfile.TemporaryDirectory(prefix="orthorobots-sweep-") as tmp:
             result = run_sweep(options, Path(tmp) / "sweep.zarr", jobs, scheduler, progress, chunk, evaluate,
-                               optimize, processes, engine)
+                               optimize, processes, engine, repair)
             result.data  # noqa: B018 - read into memory before the store goes
             result.path = None
             return result
@@ -384,8 +388,8 @@ def run_sweep(options: dict, out: str | Path | None = None, jobs: int = -1, sche
         raise InvalidParameter("out", str(out), "a .zarr store (old .npz files: convert them with "
                                "orthorobots sweep --convert OLD.npz NEW.zarr)")
     path.parent.mkdir(parents=True, exist_ok=True)
-    with _locked(path):
-        store = _open_or_create(path, sp, options, provenance, chunk)
+    with locked(path):
+        store = _open_or_create(path, sp, options, provenance, chunk, repair)
         status = store.status()
         pending = np.flatnonzero(status == PENDING)
         chunks = np.unique(pending // store.chunk)

@@ -37,26 +37,29 @@ from pathlib import Path
 
 import numpy as np
 
-from orthorobots.exceptions import OrthorobotsError
+from orthorobots.exceptions import StoreError
+from orthorobots.sweep._integrity import (
+    DONE,
+    FAILED,
+    PENDING,
+    StoreDamage,
+    inspect_blocks,
+    read_block,
+    settle,
+    value_damage,
+    write_failure,
+)
 
-__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "StoreError", "SweepFile", "SweepStore", "convert_npz",
-           "default_chunk"]
+__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "StoreDamage", "StoreError", "SweepFile", "SweepStore",
+           "convert_npz", "default_chunk", "value_damage"]
 
-PENDING, DONE, FAILED = 0, 1, 2
 FORMAT, FORMAT_VERSION = "orthorobots-sweep", 1
 #: Longest error message kept for a failed point.
 MAX_ERROR = 300
 _VALUE_ARRAYS = {"eta": ((), "float64"), "regular_ratio": ((), "float64"), "rdw_center": ((2,), "float64")}
 _ARRAYS = {"points": ((2,), "float64"), **_VALUE_ARRAYS, "status": ((), "int8"), "error": ((), "str")}
+_PER_DESIGN = ("status", "eta", "regular_ratio", "rdw_center", "error")  # written by the tasks, checked by inspect
 _POINTS_CHUNK = 65536  # points are written once: few, large chunks
-
-
-class StoreError(OrthorobotsError):
-    """A sweep store or results file that is damaged, foreign or cannot be written; says which and why."""
-
-    def __init__(self, path: str | Path, why: str) -> None:
-        self.path, self.why = str(path), why
-        super().__init__(f"{path}: {why}")
 
 
 def default_chunk(n: int) -> int:
@@ -116,7 +119,7 @@ class SweepStore:
             group.attrs.update({"format": FORMAT, "format_version": FORMAT_VERSION,
                                 "provenance": json.loads(json.dumps(provenance))})
         except OSError as error:
-            raise StoreError(path, f"cannot be created ({error.strerror or error})") from None
+            raise write_failure(path, error, created=False) from None
         return cls(path, group, "r+")
 
     @classmethod
@@ -181,7 +184,10 @@ class SweepStore:
 
     def set_attr(self, name: str, value) -> None:
         """Set one attribute (JSON-serialisable); the group's metadata file is replaced whole."""
-        self._group.attrs[name] = json.loads(json.dumps(value))
+        try:
+            self._group.attrs[name] = json.loads(json.dumps(value))
+        except OSError as error:
+            raise write_failure(self.path, error) from None
 
     # -- reading ----------------------------------------------------------------------------------------------------
     def read(self, name: str, sel=slice(None)) -> np.ndarray:
@@ -189,6 +195,7 @@ class SweepStore:
         try:
             return np.asarray(self._array(name)[sel])
         except Exception as error:
+            settle()
             raise StoreError(self.path, f"is damaged: array {name!r} cannot be read "
                              f"({type(error).__name__}: {str(error)[:120]})") from None
 
@@ -196,12 +203,52 @@ class SweepStore:
         """The status of every design (n bytes)."""
         return self.read("status")
 
+    def _read_block(self, name: str, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """``array[start:stop]`` and a mask of the points whose chunk of it cannot be read (blank values there)."""
+        tail, dtype = _ARRAYS[name]
+        blank = (np.full(stop - start, "", dtype=object) if name == "error" else
+                 np.full((stop - start, *tail), PENDING if name == "status" else np.nan, dtype=dtype))
+        chunk = _POINTS_CHUNK if name == "points" else self.chunk
+        return read_block(self._array(name), start, stop, chunk, blank)
+
+    def inspect(self) -> StoreDamage:
+        """Read every chunk of every array once and find the points that cannot be trusted.
+
+        A point is damaged when a chunk of one of its arrays cannot be read, or its values cannot be right
+        (:func:`value_damage`: a deleted value chunk reads as NaN).  A missing ``status`` chunk is a chunk not
+        computed yet (pending), not damage.  Unreadable or non-finite grid ``points`` are :attr:`StoreDamage.fatal`.
+        """
+        return inspect_blocks(self._read_block, self.n, self.chunk * 1024, _POINTS_CHUNK, _PER_DESIGN)
+
     def verify(self) -> None:
-        """Read every chunk of every array once: :class:`StoreError` if any chunk is damaged."""
-        step = max(self.chunk, 1) * 1024
-        for name in _ARRAYS:
-            for start in range(0, self.n, step):
-                self.read(name, slice(start, start + step))
+        """Read every chunk of every array once: :class:`StoreError` (one line) if any point cannot be trusted
+        (see :meth:`inspect`); :meth:`repair` computes exactly those points again."""
+        damage = self.inspect()
+        if damage:
+            raise damage.error(self.path)
+
+    def repair(self) -> np.ndarray:
+        """Mark the damaged points (:meth:`inspect`) pending, so that the sweep computes them again; return them.
+
+        Each chunk holding one is rewritten whole from what can be read, every sound point kept.
+
+        Raises
+        ------
+        StoreError
+            For damage this cannot repair (the grid points), or a store opened read-only.
+        """
+        damage = self.inspect()
+        if damage.fatal:
+            raise damage.error(self.path)
+        for k in np.unique(damage.points // self.chunk):
+            lo, hi = self.chunk_range(int(k))
+            values = {name: self._read_block(name, lo, hi)[0] for name in _PER_DESIGN}
+            j = damage.points[(damage.points >= lo) & (damage.points < hi)] - lo
+            values["status"][j] = PENDING
+            values["eta"][j] = values["regular_ratio"][j] = values["rdw_center"][j] = np.nan
+            values["error"][j] = ""
+            self.write_chunk(int(k), values, errors=True)
+        return damage.points
 
     def chunk_range(self, k: int) -> tuple[int, int]:
         """``[start, stop)`` of chunk ``k``."""
@@ -218,33 +265,43 @@ class SweepStore:
                 "rdw_center": np.full((m, 2), np.nan), "status": status, "error": np.array([""] * m, dtype=object)}
 
     def load(self) -> SweepFile:
-        """The whole store in memory (for figures and analysis of a finished sweep)."""
+        """The whole store in memory (for figures and analysis of a finished sweep); :class:`StoreError` if a
+        recorded value cannot be right (:func:`value_damage`)."""
         status = self.status()
         failed = np.flatnonzero(status == FAILED)
         errors = {}
         if len(failed):
             messages = self.read("error")
             errors = {int(i): str(messages[i]) for i in failed}
-        return SweepFile(points=self.read("points"), eta=self.read("eta"),
+        data = SweepFile(points=self.read("points"), eta=self.read("eta"),
                          regular_ratio=self.read("regular_ratio"), rdw_center=self.read("rdw_center"),
                          status=status, errors=errors, provenance=self.provenance)
+        damage = StoreDamage.from_masks(value_damage(data.status, data.eta, data.regular_ratio, data.rdw_center))
+        if damage:
+            raise damage.error(self.path)
+        return data
 
     # -- writing ----------------------------------------------------------------------------------------------------
-    def write_chunk(self, k: int, values: dict[str, np.ndarray]) -> None:
+    def write_chunk(self, k: int, values: dict[str, np.ndarray], errors: bool = False) -> None:
         """Write chunk ``k`` whole: ``eta``, ``regular_ratio``, ``rdw_center`` and ``error`` first, ``status`` last.
 
         ``values`` holds the chunk's full slices (from :meth:`read_chunk`, updated).  The error chunk is written
-        only if a point of the chunk failed (or had failed before).
+        only if a point of the chunk failed (or had failed before), or ``errors``.  A write that fails (a full
+        disk) is a :class:`StoreError`; the chunk keeps its old status, so the sweep resumes.
         """
         if self.mode != "r+":
             raise StoreError(self.path, "was opened read-only")
         sel = slice(*self.chunk_range(k))
-        for name in _VALUE_ARRAYS:
-            self._array(name)[sel] = values[name]
-        errors = np.asarray(values["error"], dtype=object)
-        if any(errors):
-            self._array("error")[sel] = errors
-        self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
+        messages = np.asarray(values["error"], dtype=object)
+        try:
+            for name in _VALUE_ARRAYS:
+                self._array(name)[sel] = values[name]
+            if errors or any(messages):
+                self._array("error")[sel] = messages
+            self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
+        except OSError as error:
+            settle()
+            raise write_failure(self.path, error) from None
 
 
 @dataclass
