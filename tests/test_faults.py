@@ -28,7 +28,7 @@ import pytest
 from orthorobots import Design, InvalidParameter, OrthorobotsError, analyze, preset
 from orthorobots.analysis.topology import classify
 from orthorobots.sweep.run import run_sweep, sweep_options
-from orthorobots.sweep.store import DONE, StoreError, SweepFile, SweepStore
+from orthorobots.sweep.store import DONE, FAILED, StoreError, SweepFile, SweepStore
 
 PYTHON = [sys.executable, "-m", "orthorobots"]
 
@@ -260,6 +260,17 @@ def test_damaged_grid_points_cannot_be_repaired(finished_store, tmp_path):
     for repair in (False, True):
         with pytest.raises(StoreError, match="grid points cannot be read"):
             run_sweep(sweep_options("G", **STORE_OPTIONS), out, jobs=1, progress=False, repair=repair)
+
+
+def nan_eta(design, options):
+    return math.nan, 0.5, (1.0, 0.0)
+
+
+def test_a_non_finite_evaluation_is_recorded_as_a_failure_not_as_damage(tmp_path):
+    out = tmp_path / "C.zarr"
+    result = run_sweep(sweep_options("C", grid=3, resolution=16), out, jobs=1, progress=False, evaluate=nan_eta)
+    assert (result.status == FAILED).all() and "evaluate gave eta=nan" in result.data.errors[0]
+    SweepStore.open(out).verify()
 
 
 # -- 4: a full disk is one clear error, and the sweep resumes -----------------------------------------------------

@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from orthorobots.robot.space import ParameterSpace
+from orthorobots.sweep._integrity import value_damage
 from orthorobots.sweep.store import DONE, FAILED, MAX_ERROR, PENDING, SweepStore
 
 __all__ = ["GUIDED_FACTOR", "TASK_DESIGNS", "map_local", "plan_tasks", "run_task"]
@@ -131,6 +132,8 @@ def _run_chunks(path: str, chunks: tuple[int, ...], sp: ParameterSpace, options:
             x, y = values["points"][j]
             try:
                 eta, ratio, center = evaluate(sp.design(x, y), options)
+                if value_damage([DONE], [eta], [ratio], [center]):  # what a verified store refuses (NaN)
+                    raise ValueError(f"evaluate gave eta={eta}, regular_ratio={ratio}, rdw_center={center}")
                 values["eta"][j], values["regular_ratio"][j] = float(eta), float(ratio)
                 values["rdw_center"][j] = [float(c) for c in center]
                 values["status"][j] = DONE
