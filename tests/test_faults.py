@@ -422,6 +422,7 @@ def _misuse():
         "urdf_string(preset name)": (lambda tmp: urdf_string("fig4-C"), r"design='fig4-C'.*preset\('fig4-C'\)"),
         "inverse_kinematics(preset name)": (lambda tmp: inverse_kinematics("fig4-C", [[1.5, 0, 0]]),
                                             "design='fig4-C'"),
+        "classify(preset name)": (lambda tmp: classify("fig4-C"), r"design='fig4-C'.*preset\('fig4-C'\)"),
         "make_kinematics(preset name)": (lambda tmp: make_kinematics("fig4-C", "closed-form"), "design='fig4-C'"),
         "inverse_kinematics two columns": (lambda tmp: inverse_kinematics(d, [[1.5, 0]]),
                                            r"points=.*\(1, 2\).*shape \(n, 3\)"),

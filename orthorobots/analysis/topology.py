@@ -43,6 +43,7 @@ from orthorobots.analysis.section import HalfSection, half_section, json_area
 from orthorobots.analysis.singular import SingularCurves, det_gradient, project_onto_singular, singular_curves
 from orthorobots.analysis.workspace import DHWorkspace
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot._checks import as_design
 from orthorobots.robot.design import Design
 from orthorobots.robot.ik import section_ik, theta3_polynomial
 from orthorobots.robot.kinematics import det_jacobian, planar_jacobian, planar_position
@@ -414,8 +415,7 @@ def classify(design: Design, resolution: int = 128) -> Topology:
     """
     if not (isinstance(resolution, int) and not isinstance(resolution, bool) and 16 <= resolution <= 4096):
         raise InvalidParameter("resolution", resolution, "an integer from 16 to 4096")
-    if not isinstance(design, Design):
-        raise InvalidParameter("design", design, "a Design (e.g. Design(r2=1, d4=1.5) or preset('fig4-C'))")
+    design = as_design(design)
     # Computed on the normalised design (lengths over their sum, as the analysis), scaled back for output.
     scale = design.length_scale
     unit = design.scaled(1.0 / scale)
