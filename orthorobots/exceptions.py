@@ -58,6 +58,9 @@ class StoreError(OrthorobotsError):
         self.path, self.why = str(path), why
         super().__init__(f"{path}: {why}")
 
+    def __reduce__(self):  # raised in worker processes: travels back whole
+        return type(self), (self.path, self.why)
+
 
 class ServerError(OrthorobotsError, RuntimeError):
     """The meshcat server could not start (e.g. the address cannot be listened on) or stopped answering."""

@@ -21,6 +21,7 @@ from lxml import etree
 
 from orthorobots._paths import check_output_path
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot._checks import as_design
 from orthorobots.robot.design import Design
 
 __all__ = ["JOINT_LIMIT", "JOINT_NAMES", "LINK_COLORS", "TIP_FRAME", "check_robot_name", "urdf_robot", "urdf_string",
@@ -120,6 +121,7 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) 
     yourdfpy.URDF
         A model whose joints ``joint1..3`` take the DH angles and whose link ``tip`` is the operation point.
     """
+    design = as_design(design)
     check_robot_name(name)
     table = design.dh_table()  # rows (alpha, d, r): joint1, joint2, joint3, tip
     scale = max(design.as_tuple())
@@ -153,6 +155,7 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) 
 
 def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
     """The URDF text of ``design``: deterministic, the same design always gives the same bytes."""
+    design = as_design(design)
     element = urdf_robot(design, name, scene=False).write_xml()
     comment = etree.Comment(
         " orthorobots: 3R orthogonal manipulator, modified DH (Khalil-Kleinfinger); "

@@ -15,8 +15,8 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from collections.abc import Callable
+from contextlib import ExitStack
 from functools import cached_property
 from pathlib import Path
 
@@ -26,9 +26,10 @@ from orthorobots import __version__
 from orthorobots._paths import check_output_folder
 from orthorobots.analysis.options import merge_options
 from orthorobots.analysis.pipeline import analyze
-from orthorobots.exceptions import InvalidParameter, OrthorobotsError
+from orthorobots.exceptions import InvalidParameter, StoreError
 from orthorobots.robot.design import Design
 from orthorobots.robot.space import ParameterSpace
+from orthorobots.sweep._lock import locked
 from orthorobots.sweep.options import SweepOptions, available_cores, check_resources, sweep_options
 from orthorobots.sweep.store import DONE, FAILED, PENDING, SweepFile, SweepStore
 from orthorobots.sweep.tasks import map_local, plan_tasks, run_task
@@ -130,34 +131,6 @@ def check_out_path(out: str | Path, name: str = "--out") -> Path:
     return path
 
 
-# -- the lock -------------------------------------------------------------------------------------------------------
-@contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    """Hold ``PATH.lock`` (filelock) for the duration; refuse if another process holds it."""
-    from filelock import FileLock, Timeout
-
-    lock_path = Path(f"{path}.lock")
-    lock = FileLock(str(lock_path), timeout=0)
-    try:
-        lock.acquire()
-    except Timeout:
-        try:
-            owner = lock_path.read_text().strip()
-        except OSError:
-            owner = ""
-        who = f" (pid {owner})" if owner.isdigit() else ""
-        raise OrthorobotsError(f"{path} is being written by another sweep{who}; wait for it to finish or "
-                               "choose another --out") from None
-    try:
-        try:
-            lock_path.write_text(str(os.getpid()))
-        except OSError:
-            pass
-        yield
-    finally:
-        lock.release()
-
-
 def _provenance(options: SweepOptions, evaluate: Callable) -> dict:
     return {"package": "orthorobots", "version": __version__, "options": options.to_record(),
             "evaluate": f"{evaluate.__module__}.{evaluate.__qualname__}",
@@ -165,8 +138,10 @@ def _provenance(options: SweepOptions, evaluate: Callable) -> dict:
                      if options.space.scale_invariant else "grid nodes of [LO, HI]^2 allowed for the type")}
 
 
-def _open_or_create(path: Path, options: SweepOptions, provenance: dict, chunk: int | None) -> SweepStore:
-    """The store at ``path``, checked against ``provenance``; created (atomically, by a rename) if absent."""
+def _open_or_create(path: Path, options: SweepOptions, provenance: dict, chunk: int | None,
+                    repair: bool = False) -> SweepStore:
+    """The store at ``path``, checked against ``provenance`` and verified (or repaired); created (atomically, by a
+    rename) if absent."""
     if os.path.lexists(path):
         store = SweepStore.open(path, writable=True)
         prov = store.provenance
@@ -174,19 +149,23 @@ def _open_or_create(path: Path, options: SweepOptions, provenance: dict, chunk: 
             raise InvalidParameter("out", str(path), "a results file of the same sweep options to resume "
                                    f"(this one was made with {prov.get('options')}, evaluate "
                                    f"{prov.get('evaluate')}); choose another --out or delete the store")
-        store.verify()
+        store.repair() if repair else store.verify()
         return store
     for stale in path.parent.glob(f".{path.name}.creating-*"):  # left by a run killed while creating (we hold
         shutil.rmtree(stale, ignore_errors=True)                # the lock, so nobody else is creating)
     tmp = path.parent / f".{path.name}.creating-{os.getpid()}"
-    SweepStore.create(tmp, options.space.grid_points(options.grid, *options.range), provenance, chunk=chunk)
+    try:
+        SweepStore.create(tmp, options.space.grid_points(options.grid, *options.range), provenance, chunk=chunk)
+    except StoreError as error:  # named by the path asked for, not the temporary one
+        raise StoreError(path, error.why) from None
     os.rename(tmp, path)
     return SweepStore.open(path, writable=True)
 
 
 def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = -1, scheduler: str | None = None,
               progress: bool = True, chunk: int | None = None, evaluate: Callable = evaluate_design,
-              optimize: bool | dict = False, processes: bool | None = None, engine: str | None = None) -> SweepResult:
+              optimize: bool | dict = False, processes: bool | None = None, engine: str | None = None,
+              repair: bool = False) -> SweepResult:
     """Evaluate every pending point of a sweep; each task writes its chunk of the store at ``out``.
 
     Parameters
@@ -229,7 +208,8 @@ def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = 
         Options that are not a :class:`SweepOptions`, an ``engine`` that disagrees with them, bad ``jobs``, a sweep
         too large for the machine, or a store of other options.
     StoreError
-        A damaged or foreign store (never written to).
+        A damaged or foreign store (never written to, unless ``repair``), or a store that cannot be written (a full
+        disk: the store resumes once there is space).
     OrthorobotsError
         Another sweep holds the store's lock.
     """
@@ -247,14 +227,14 @@ def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = 
     if out is None:
         with tempfile.TemporaryDirectory(prefix="orthorobots-sweep-") as tmp:
             result = run_sweep(options, Path(tmp) / "sweep.zarr", jobs, scheduler, progress, chunk, evaluate,
-                               optimize, processes)
+                               optimize, processes, repair=repair)
             result.data  # noqa: B018 - read into memory before the store goes
             result.path = None
             return result
     path = check_out_path(out, "out").absolute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    with _locked(path):
-        store = _open_or_create(path, options, provenance, chunk)
+    with locked(path):
+        store = _open_or_create(path, options, provenance, chunk, repair)
         pending = np.flatnonzero(store.status() == PENDING)
         chunks = np.unique(pending // store.chunk)
         tasks = []
