@@ -229,14 +229,23 @@ def test_the_sweep_command_refuses_a_damaged_store_with_exit_2(finished_store, t
     assert "nothing to compute" not in result.stdout
 
 
+def test_the_sweep_command_repairs_with_repair(finished_store, tmp_path):
+    out, points, _ = _damaged(finished_store, tmp_path, "status 7")
+    result = run_cli(*SWEEP, out, "--repair")
+    assert result.returncode == 0, result.stderr
+    assert f"{len(points)} of" not in result.stdout or "nothing to compute" not in result.stdout
+    SweepStore.open(out).verify()
+    np.testing.assert_array_equal(SweepStore.open(out).load().status, SweepStore.open(finished_store).load().status)
+
+
 def test_a_junk_chunk_of_a_large_store_gives_one_line_not_event_loop_tracebacks(finished_store, tmp_path):
     """72 chunks: zarr reads many at once, and the reads left pending used to be reported at exit."""
     from orthorobots.robot.space import space
 
     options = sweep_options("G", grid=24, resolution=16)
-    provenance = {**SweepStore.open(finished_store).provenance, "options": options}
+    provenance = {**SweepStore.open(finished_store).provenance, "options": options.to_record()}
     out = tmp_path / "big.zarr"
-    store = SweepStore.create(out, space("G").grid_points(24, *options["range"]), provenance, chunk=8)
+    store = SweepStore.create(out, space("G").grid_points(24, *options.range), provenance, chunk=8)
     for k in range(math.ceil(store.n / store.chunk)):
         values = store.read_chunk(k)
         values["eta"][:], values["regular_ratio"][:], values["rdw_center"][:], values["status"][:] = 0.3, 0.5, 1.0, 1
@@ -320,7 +329,7 @@ def test_disk_full_is_one_store_error_and_the_sweep_resumes_to_the_same_result(t
 
 
 def test_disk_full_through_the_command_is_exit_2_and_one_line(tmp_path, monkeypatch, capsys):
-    from orthorobots.cli.main import main
+    from orthorobots.cli import main
 
     _disk_full_after(monkeypatch, 6)
     out = tmp_path / "G.zarr"
@@ -432,8 +441,7 @@ def _misuse():
         "run_sweep partial options": (lambda tmp: run_sweep({"type": "H"}, None, jobs=1, progress=False),
                                       "options=.*sweep_options"),
         "write_urdf onto a folder": (lambda tmp: _write_urdf(d, tmp), "path=.*not a folder"),
-        "write_urdf in a missing folder": (lambda tmp: _write_urdf(d, tmp / "no" / "r.urdf"),
-                                           "path=.*No such file or directory"),
+        "write_urdf under a file": (lambda tmp: _write_urdf(d, _a_file(tmp) / "r.urdf"), "path=.*"),
         "positions (3,)": (lambda tmp: _kinematics("closed-form").positions(np.zeros(3)), r"q=.*\(3,\).*\(n, 3\)"),
         "positions (2, 4)": (lambda tmp: _kinematics("closed-form").positions(np.zeros((2, 4))), r"q=.*\(2, 4\)"),
         "jacobians (2, 4)": (lambda tmp: _kinematics("closed-form").jacobians(np.zeros((2, 4))), r"q=.*\(2, 4\)"),
@@ -472,10 +480,16 @@ def test_the_valid_neighbours_of_the_misuse_cases_still_work(tmp_path):
 
 
 # -- 11: no lock file beside a store ------------------------------------------------------------------------------
+def _a_file(folder):
+    path = folder / "a-file"
+    path.write_text("x")
+    return path
+
+
 def test_a_refused_sweep_onto_a_regular_file_leaves_no_lock(tmp_path):
     target = tmp_path / "afile"
     target.write_text("not a store")
-    with pytest.raises(StoreError):
+    with pytest.raises(InvalidParameter, match=r"out=.*not an existing file"):
         run_sweep(sweep_options("C", grid=3, resolution=16), target, jobs=1, progress=False, evaluate=smooth)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 

@@ -141,3 +141,29 @@ def test_optimize_cache_on_a_folder_is_refused_before_any_work(tmp_path, monkeyp
     assert main(["optimize", "--family", "E", "--quick", "--cache", cache.format(d=tmp_path)]) == 2
     line = one_line(capsys.readouterr().err)
     assert line.startswith("orthorobots optimize: error: --cache=") and message in line
+
+
+def test_a_sweep_where_every_point_fails_is_an_error(tmp_path, monkeypatch, capsys):
+    """Item 8: "0 of 4 points computed" used to exit 0."""
+    import orthorobots.sweep.run as run_module
+
+    real = run_module.run_sweep
+
+    def failing(*args, **kwargs):
+        def evaluate(design, options):
+            raise RuntimeError("no analysis here")
+
+        return real(*args, **{**kwargs, "evaluate": evaluate})
+
+    monkeypatch.setattr(run_module, "run_sweep", failing)
+    code = main(["sweep", "--type", "C", "--grid", "4", "--resolution", "16", "--jobs", "1", "--no-optimize",
+                 "--no-progress", "--out", str(tmp_path / "C.zarr")])
+    err = capsys.readouterr().err
+    assert code == 2 and "every point of the sweep failed (4 of 4)" in one_line(err)
+
+
+@pytest.mark.parametrize("name", ["http://evil.example", "a b", ""])
+def test_a_bad_allow_host_is_one_line_naming_the_option(capsys, name):
+    """Item 7: ``show --allow-host`` takes host names only (the guard stays on for every interface)."""
+    assert main(["show", "--preset", "fig4-C", "--resolution", "16", "--allow-host", name, "--no-browser"]) == 2
+    assert "--allow-host" in one_line(capsys.readouterr().err)

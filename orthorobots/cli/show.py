@@ -21,11 +21,14 @@ def _show_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
                    help="address the live viewer listens on (default 127.0.0.1; another one is reachable from "
                         "other machines and gets a warning)")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME", dest="allow_host",
+                   help="a host name the page may also be opened by (repeatable); the address bound and this "
+                        "machine's own names are always allowed, any other Host header is refused")
 
 
 def _show(args, parser) -> int:
     design = design_from(args, parser)  # --html was checked before (an empty one is an error, not "no page")
-    from orthorobots.scene.server import is_loopback
+    from orthorobots.scene.server import check_allow_hosts, is_loopback
 
     host = args.host
     if not host or any(c.isspace() or ord(c) < 32 for c in host):
@@ -37,6 +40,10 @@ def _show(args, parser) -> int:
             socket.getaddrinfo(host, None)
         except OSError:
             raise InvalidParameter("--host", host, "an IP address or a host name that resolves") from None
+    try:
+        allow = check_allow_hosts(args.allow_host)
+    except InvalidParameter as error:  # name the option as the user spells it
+        raise InvalidParameter("--allow-host", error.value, error.allowed) from None
     from orthorobots.analysis.pipeline import analyze
 
     result = analyze(design, options=analysis_options(args))
@@ -46,10 +53,11 @@ def _show(args, parser) -> int:
         path = write_html(result, args.html, name=args.preset)
         print(f"wrote {path} (self-contained page, works offline)")
         return 0
-    return serve_until_stopped(result, args.preset, args.no_browser, host, is_loopback(host))
+    return serve_until_stopped(result, args.preset, args.no_browser, host, is_loopback(host), allow_hosts=allow)
 
 
-def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, loopback: bool, task=None) -> int:
+def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, loopback: bool, task=None,
+                        allow_hosts=()) -> int:
     """Serve the scene of ``result`` until Ctrl-C, SIGTERM or SIGHUP; the server child never outlives this process.
 
     ``name`` labels the scene (a preset's name, or None), ``task`` is the task rectangle of ``design --show``.
@@ -67,7 +75,7 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
     # non-interactive shell inherits SIG_IGN, and Python then installs no KeyboardInterrupt handler).
     previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        server = serve(result, name=name, host=host, task=task)
+        server = serve(result, name=name, host=host, task=task, allow_hosts=allow_hosts)
         if not no_browser:
             from orthorobots.scene.browser import open_browser
 

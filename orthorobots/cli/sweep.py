@@ -17,7 +17,7 @@ _FAILED_SHOWN = 20
 
 def _sweep_options(p: argparse.ArgumentParser) -> None:
     from orthorobots.robot.space import DEFAULT_RANGE, SPACES
-    from orthorobots.sweep.run import DEFAULT_GRID
+    from orthorobots.sweep.options import DEFAULT_GRID
 
     p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required unless --convert)")
     p.add_argument("--grid", type=int_range(2, 2000), default=DEFAULT_GRID,
@@ -32,6 +32,8 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     add(p, "--scheduler")
     p.add_argument("--no-optimize", action="store_true",
                    help="skip the differential-evolution search (its answer is otherwise kept in the store)")
+    p.add_argument("--repair", action="store_true",
+                   help="compute again exactly the damaged points of a store (without it, a damaged store is refused)")
     p.add_argument("--convert", nargs=2, default=None, metavar=("OLD.npz", "NEW.zarr"),
                    help="convert an old .npz results file into a zarr store and exit")
     add(p, "--no-progress")
@@ -67,7 +69,7 @@ def _sweep(args, parser) -> int:
         raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
     out = check_out_path(Path("runs") / f"{args.type}.zarr") if args.out is None else Path(args.out)
     result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress,
-                       optimize=not args.no_optimize)
+                       optimize=not args.no_optimize, repair=args.repair)
     sp, status = result.space, result.status
     total, done = len(status), int((status == 1).sum())
     if result.computed == 0:
@@ -83,6 +85,8 @@ def _sweep(args, parser) -> int:
     if len(failed) > _FAILED_SHOWN:
         print(f"... and {len(failed) - _FAILED_SHOWN} more failed points (their reasons are in the store's error "
               "array)")
+    if total and not done:
+        raise OrthorobotsError(f"every point of the sweep failed ({total} of {total}); the reasons are above")
     best = result.best_design
     if best is not None:
         how = "stored in the sweep, options unchanged" if result.optimizer_reused else f"{best.evaluations} analyses"

@@ -17,7 +17,7 @@ _LIVE: list = []
 
 
 def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True, name: str | None = None,
-          host: str = "127.0.0.1", port: int | None = None, task=None):
+          host: str = "127.0.0.1", port: int | None = None, task=None, allow_hosts=()):
     """Serve the scene of ``analysis`` live and return the server (:class:`orthorobots.scene.server.MeshcatServer`).
 
     The scene is built in memory, then sent to a new server child process with the live page (title and panel).
@@ -32,11 +32,14 @@ def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True
         Address the web server binds; the ZMQ socket is always on 127.0.0.1.
     port : int, optional
         Web server port (default: the first free one from 7000).
+    allow_hosts : sequence of str
+        Host names the page may be asked for beside the bound address's and this machine's own names (the Host
+        guard is on for every interface; see :func:`orthorobots.scene.server.allowed_hosts`).
     """
     from orthorobots.scene.server import MeshcatServer
 
     scene = build_scene(analysis, frames=frames, cutaway=cutaway, name=name, task=task)
-    server = MeshcatServer(host=host, port=port)
+    server = MeshcatServer(host=host, port=port, allow_hosts=allow_hosts)
     try:
         server.send_commands(scene.vis.window.commands())
         server.set_page(page_html(scene.title, scene.panel, live=True))
@@ -48,7 +51,7 @@ def serve(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool = True
 
 
 def show(analysis: Analysis, open_browser: bool = True, frames: int = DEFAULT_FRAMES, cutaway: bool = True,
-         name: str | None = None, host: str = "127.0.0.1") -> str:
+         name: str | None = None, host: str = "127.0.0.1", allow_hosts=()) -> str:
     """Serve the scene of ``analysis`` live (see :func:`serve`) and return the viewer's URL.
 
     With ``open_browser`` a browser tab is opened when a graphical browser is available
@@ -61,7 +64,7 @@ def show(analysis: Analysis, open_browser: bool = True, frames: int = DEFAULT_FR
     """
     from orthorobots.scene.browser import open_browser as _open
 
-    url = serve(analysis, frames=frames, cutaway=cutaway, name=name, host=host).web_url
+    url = serve(analysis, frames=frames, cutaway=cutaway, name=name, host=host, allow_hosts=allow_hosts).web_url
     if open_browser:
         _open(url)
     return url
