@@ -410,7 +410,7 @@ def test_plot_of_an_all_failed_or_all_zero_sweep_is_one_line(tmp_path):
     assert cli("--convert", tmp_path / "C.npz", tmp_path / "C.zarr").returncode == 0
     failed = cli("--type", "C", "--grid", 3, "--resolution", 24, "--out", tmp_path / "C.zarr", "--no-optimize",
                  "--plot", tmp_path / "C.png")
-    assert_one_line_error(failed, "no point of the sweep was computed")
+    assert_one_line_error(failed, "every point of the sweep failed (3 of 3)")
     two = cli("--type", "C", "--grid", 2, "--resolution", 24, "--out", tmp_path / "two.zarr", "--no-optimize",
               "--plot", tmp_path / "two.png")  # both ends of C's ratio curve have eta = 0
     assert_one_line_error(two, "eta = 0 at every computed point")
