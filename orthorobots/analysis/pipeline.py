@@ -150,6 +150,8 @@ class Analysis:
         that rule was computed.
     step1 : tuple of float or None
         M0 when it is known; see :attr:`m0`.
+    aspects : Aspects or None
+        The joint-space aspects the fixed-posture rule used (:mod:`orthorobots.analysis.posture`), when it ran.
     """
 
     design: Design | None
@@ -170,6 +172,7 @@ class Analysis:
     rdw_other: Square | None = None
     branch: dict | None = None
     step1: tuple[float, float] | None = field(default=None, repr=False, compare=False)
+    aspects: object | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.z_min is None:
@@ -248,11 +251,11 @@ class Analysis:
 
 
 def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCurves, kmin: float,
-               tol: float) -> tuple[Square, dict | None]:
-    """The RDW under the fixed-posture rule and its branch (see :mod:`orthorobots.analysis.posture`)."""
-    from orthorobots.analysis.posture import aspects, branch_at, branch_fields, branch_score, solution_aspects
+               tol: float) -> tuple[Square, dict | None, object]:
+    """The RDW under the fixed-posture rule, its branch and the aspects (see :mod:`orthorobots.analysis.posture`)."""
+    from orthorobots.analysis.posture import aspect_table, branch_at, branch_fields, branch_score, solution_aspects
 
-    table = aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
+    table = aspect_table(workspace, section)
     owner = solution_aspects(workspace, table, section.solutions)
     candidates = []
     for aspect, values in branch_fields(section, section.solutions, owner).items():
@@ -267,8 +270,8 @@ def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCur
         if polished.edge > best.edge:
             best, best_aspect = polished, aspect
     if best_aspect is None:
-        return best, None
-    return best, branch_at(workspace, table, best_aspect, *best.center)
+        return best, None, table
+    return best, branch_at(workspace, table, best_aspect, *best.center), table
 
 
 def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
@@ -281,14 +284,14 @@ def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
     singular = workspace.singular_curves(spacing)
     tol = 1e-4 * section.rho_max
     m0 = None  # the global search does not use Step 1: Analysis.m0 computes it when asked
-    squares, branch = {}, None
+    squares, branch, table = {}, None, None
     if global_method:
         regular = conservative_regular(regular_global(section, singular, tol), singular)
         if need_any:
             squares["any"] = polish_rdw(workspace, rdw_global(section, singular, options.kmin, tol), options.kmin,
                                         singular)
         if need_fixed:
-            squares["fixed"], branch = _fixed_rdw(workspace, section, singular, options.kmin, tol)
+            squares["fixed"], branch, table = _fixed_rdw(workspace, section, singular, options.kmin, tol)
         tolerance = float(tol + singular.spacing)
     else:
         regular, m0 = regular_paper(section, singular, tol, workspace)
@@ -297,7 +300,7 @@ def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
         tolerance = float(regular.edge / options.scan) if regular.edge > 0 else 0.0
     other = next((v for k, v in squares.items() if k != options.posture), None)
     return {"section": section, "singular": singular, "regular": regular, "rdw": squares[options.posture],
-            "rdw_other": other, "branch": branch, "m0": m0, "tolerance": tolerance}
+            "rdw_other": other, "branch": branch, "m0": m0, "tolerance": tolerance, "aspects": table}
 
 
 def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) -> None:
@@ -392,6 +395,6 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
                       section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
                       workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
                       rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),
-                      branch=unit["branch"])
+                      branch=unit["branch"], aspects=unit["aspects"])
     check_invariants(result, unit_workspace)
     return result

@@ -23,7 +23,7 @@ import numpy as np
 from orthorobots.analysis.section import HalfSection, PointConditioning
 from orthorobots.robot.conditioning import inverse_condition
 
-__all__ = ["POSTURES", "Aspects", "aspects", "branch_fields"]
+__all__ = ["POSTURES", "Aspects", "aspect_table", "aspects", "branch_fields"]
 
 POSTURES = ("any", "fixed")
 #: Irrational shift of the joint grid, so that no node sits on a special angle (a whole line of singularities).
@@ -141,6 +141,12 @@ def aspects(workspace, n: int = 256) -> Aspects:
         if len(where):
             signs[k] = int(sign.ravel()[where[0]])
     return Aspects(theta2=axes[0], theta3=axes[1], labels=labels, sign=signs, periodic=periodic)
+
+
+def aspect_table(workspace, section: HalfSection) -> Aspects:
+    """The aspects of ``workspace`` on the joint grid the fixed-posture RDW of ``section`` uses: four joint nodes per
+    section step across the reach, 128 to 1024 per axis."""
+    return aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
 
 
 def solution_aspects(workspace, table: Aspects, cond: PointConditioning) -> np.ndarray:
