@@ -13,9 +13,8 @@ import itertools
 import contourpy
 import numpy as np
 
-from orthorobots.analysis.squares import densify
-
-__all__ = ["chebyshev_to_segments", "classify_boundary", "refine_level", "region_polygons", "split_runs", "thin"]
+__all__ = ["chebyshev_to_segments", "classify_boundary", "grid_edges", "refine_level", "region_polygons", "simplify",
+           "split_runs", "thin"]
 
 
 #: Turning angle (radians) at a vertex above which :func:`thin` keeps it (the tips of cusps).
@@ -31,10 +30,44 @@ def thin(line: np.ndarray, spacing: float, step: float) -> np.ndarray:
     keep = np.zeros(len(line), dtype=bool)
     keep[::k] = True
     keep[-1] = True
-    seg = np.diff(line, axis=0)
-    heading = np.arctan2(seg[:, 1], seg[:, 0])
-    turn = np.abs(np.mod(np.diff(heading) + np.pi, 2 * np.pi) - np.pi)
-    keep[1:-1] |= turn > SHARP
+    dx, dz = np.diff(line[:, 0]), np.diff(line[:, 1])
+    dot = dx[:-1] * dx[1:] + dz[:-1] * dz[1:]
+    norms = np.sqrt((dx[:-1] ** 2 + dz[:-1] ** 2) * (dx[1:] ** 2 + dz[1:] ** 2))
+    keep[1:-1] |= dot < np.cos(SHARP) * norms  # the heading turns by more than SHARP
+    return line[keep]
+
+
+def simplify(line: np.ndarray, tolerance: float) -> np.ndarray:
+    """Ramer-Douglas-Peucker: the vertices of ``line`` that keep every dropped vertex within ``tolerance`` of the
+    simplified polyline (ends kept); all the pieces of one level of the recursion are split together."""
+    line = np.asarray(line, dtype=float)
+    n = len(line)
+    if n <= 2:
+        return line
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1]] = True
+    lo, hi = np.array([0]), np.array([n - 1])
+    while len(lo):
+        sizes = hi - lo - 1
+        wide = sizes > 0
+        lo, hi, sizes = lo[wide], hi[wide], sizes[wide]
+        if not len(lo):
+            break
+        first = np.cumsum(sizes) - sizes
+        owner = np.repeat(np.arange(len(lo)), sizes)
+        idx = np.arange(sizes.sum()) - first[owner] + lo[owner] + 1
+        a, ab = line[lo[owner]], line[hi[owner]] - line[lo[owner]]
+        ap = line[idx] - a
+        length = np.hypot(ab[:, 0], ab[:, 1])
+        cross = np.abs(ab[:, 0] * ap[:, 1] - ab[:, 1] * ap[:, 0])
+        dist = np.where(length > 0, cross / np.where(length > 0, length, 1.0), np.hypot(ap[:, 0], ap[:, 1]))
+        worst = np.maximum.reduceat(dist, first)  # the pieces are contiguous runs of ``owner``
+        at = np.full(len(lo), -1)
+        hit = dist == worst[owner]
+        at[owner[hit][::-1]] = idx[hit][::-1]  # the first vertex of each piece at its largest distance
+        split = worst > tolerance
+        keep[at[split]] = True
+        lo, hi = np.r_[lo[split], at[split]], np.r_[at[split], hi[split]]
     return line[keep]
 
 
@@ -94,58 +127,66 @@ def classify_boundary(lines: list[np.ndarray], count, delta: float) -> list[np.n
     return out
 
 
-def refine_level(lines: list[np.ndarray], score, level: float, step: float, iterations: int = 6) -> list[np.ndarray]:
-    """Move the vertices of the polylines of an interpolated level curve onto the exact level ``score = level``.
+def grid_edges(points: np.ndarray, rho: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The grid edge each marching-squares vertex lies on: node indices ``(r0, c0, r1, c1)`` (row along z, column
+    along rho) of its two ends, clipped to the grid.  A vertex whose rho is a grid abscissa lies on a vertical edge
+    (between two rows), any other on a horizontal one."""
+    h = float(rho[1] - rho[0])
+    col, row = (points[:, 0] - rho[0]) / h, (points[:, 1] - z[0]) / h
+    on_column = np.abs(col - np.rint(col)) < 1e-6
+    c0 = np.where(on_column, np.rint(col), np.floor(col)).astype(int)
+    r0 = np.where(on_column, np.floor(row), np.rint(row)).astype(int)
+    c1, r1 = np.where(on_column, c0, c0 + 1), np.where(on_column, r0 + 1, r0)
+    nz, nr = len(z) - 1, len(rho) - 1
+    return np.clip(r0, 0, nz), np.clip(c0, 0, nr), np.clip(r1, 0, nz), np.clip(c1, 0, nr)
 
-    The lines are first densified to vertices at most ``step / 2`` apart; each vertex is bracketed along its normal
-    within ``step / 2`` and located by false position (Illinois).  A vertex that cannot be bracketed stays where it
-    is.
+
+def refine_level(lines: list[np.ndarray], rho: np.ndarray, z: np.ndarray, field: np.ndarray, score, level: float,
+                 iterations: int = 5) -> list[np.ndarray]:
+    """Move the vertices of marching-squares level curves of ``field`` (on the grid ``rho``, ``z``) onto the exact
+    level ``score(rho, z) = level``.
+
+    Each vertex lies on a grid edge whose two nodes' values (``field``, the exact score at the nodes) bracket the
+    level; the marching-squares vertex is the first false-position step, and ``iterations`` more (Illinois) locate
+    the level along the edge.
     """
     if not lines:
         return []
-    dense = [densify(line, step / 2) for line in lines]
-    pts = np.concatenate(dense)
-    nrm = np.concatenate([normals(line) for line in dense])
-    reach = step / 2
-    f0 = score(pts[:, 0], pts[:, 1]) - level
-    fp = score(*(pts + reach * nrm).T) - level
-    fm = score(*(pts - reach * nrm).T) - level
-    # Bracket [a, b] (signed offsets along the normal) with f(a) > 0 >= f(b) or the reverse.
-    forward = np.sign(f0) != np.sign(fp)
-    backward = ~forward & (np.sign(f0) != np.sign(fm))
-    ok = forward | backward
-    a, fa = np.zeros(len(pts)), f0.copy()
-    b = np.where(forward, reach, -reach)
-    fb = np.where(forward, fp, fm)
-    exact = f0 == 0
+    pts = np.concatenate(lines)
+    r0, c0, r1, c1 = grid_edges(pts, rho, z)
+    start = np.column_stack([rho[c0], z[r0]])
+    stop = np.column_stack([rho[c1], z[r1]])
+    fa, fb = field[r0, c0] - level, field[r1, c1] - level
+    a, b = np.zeros(len(pts)), np.ones(len(pts))
+    ok = (np.sign(fa) != np.sign(fb)) & (fa != 0) & (fb != 0)
+    side = np.zeros(len(pts), dtype=int)
     for _ in range(iterations):
-        live = ok & ~exact
-        if not live.any():
+        if not ok.any():
             break
-        denom = np.where(fb - fa != 0, fb - fa, 1.0)
-        t = np.clip(a - fa * (b - a) / denom, np.minimum(a, b), np.maximum(a, b))
-        mid = (a + b) / 2
-        t = np.where(np.isfinite(t), t, mid)
-        ft = score(*(pts[live] + t[live, None] * nrm[live]).T) - level
-        ftl = np.zeros(len(pts))
-        ftl[live] = ft
-        same = live & (np.sign(ftl) == np.sign(fa))
-        other = live & ~same
-        a[same], fa[same] = t[same], ftl[same]
-        fb[same] /= 2  # Illinois: halve the stale end's value
-        b[other], fb[other] = t[other], ftl[other]
-        fa[other] /= 2
-        exact |= live & (ftl == 0)
-    offset = np.where(ok, np.where(np.abs(fa) <= np.abs(fb), a, b), 0.0)
-    moved = pts + offset[:, None] * nrm
-    out, start = [], 0
-    for line in dense:
-        out.append(moved[start:start + len(line)])
-        start += len(line)
+        t = np.clip(a - fa * (b - a) / np.where(fb != fa, fb - fa, 1.0), a, b)
+        probe = start[ok] + t[ok, None] * (stop[ok] - start[ok])
+        ft = np.zeros(len(pts))
+        ft[ok] = score(probe[:, 0], probe[:, 1]) - level
+        left = ok & (np.sign(ft) == np.sign(fa))
+        right = ok & ~left
+        a[left], fa[left] = t[left], ft[left]
+        fb[left & (side == 1)] /= 2  # Illinois: the same end kept twice in a row
+        b[right], fb[right] = t[right], ft[right]
+        fa[right & (side == -1)] /= 2
+        side = np.where(left, 1, np.where(right, -1, side))
+        ok &= ft != 0
+        a[~ok & (ft == 0)] = b[~ok & (ft == 0)] = t[~ok & (ft == 0)]
+    t = np.where(np.abs(fa) <= np.abs(fb), a, b)
+    moved = np.where((np.sign(field[r0, c0] - level) != np.sign(field[r1, c1] - level))[:, None],
+                     start + t[:, None] * (stop - start), pts)
+    out, k = [], 0
+    for line in lines:
+        out.append(moved[k:k + len(line)])
+        k += len(line)
     return out
 
 
-def region_polygons(rho: np.ndarray, z: np.ndarray, count: np.ndarray, count_at, steps: int = 6) -> dict:
+def region_polygons(rho: np.ndarray, z: np.ndarray, count: np.ndarray, count_at, steps: int = 5) -> dict:
     """Outlines of the regions of equal IK-solution count of a section grid, vertices moved onto the exact count
     change.
 
@@ -180,13 +221,7 @@ def region_polygons(rho: np.ndarray, z: np.ndarray, count: np.ndarray, count_at,
         return found
     pts = np.concatenate(rings)
     target = np.repeat(owners, [len(r) for r in rings])
-    col, row = (pts[:, 0] - rp[0]) / h, (pts[:, 1] - zp[0]) / h
-    on_column = np.abs(col - np.rint(col)) < 1e-6  # a vertical grid edge: between two rows
-    c0 = np.where(on_column, np.rint(col), np.floor(col)).astype(int)
-    r0 = np.where(on_column, np.floor(row), np.rint(row)).astype(int)
-    c1, r1 = np.where(on_column, c0, c0 + 1), np.where(on_column, r0 + 1, r0)
-    c0, c1 = np.clip(c0, 0, len(rp) - 1), np.clip(c1, 0, len(rp) - 1)
-    r0, r1 = np.clip(r0, 0, len(zp) - 1), np.clip(r1, 0, len(zp) - 1)
+    r0, c0, r1, c1 = grid_edges(pts, rp, zp)
     inside0 = padded[r0, c0] == target
     start = np.where(inside0[:, None], np.column_stack([rp[c0], zp[r0]]), np.column_stack([rp[c1], zp[r1]]))
     stop = np.where(inside0[:, None], np.column_stack([rp[c1], zp[r1]]), np.column_stack([rp[c0], zp[r0]]))

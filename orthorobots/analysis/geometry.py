@@ -37,6 +37,7 @@ from orthorobots.analysis._curves import (
     classify_boundary,
     refine_level,
     region_polygons,
+    simplify,
     split_runs,
     thin,
 )
@@ -44,7 +45,8 @@ from orthorobots.analysis.rdw import kinv_level_curve
 from orthorobots.analysis.section import point_extremes
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["CURVE_KINDS", "DRAW_STEPS", "FORMAT", "SectionGeometry", "SquareGeometry", "Touch", "section_geometry"]
+__all__ = ["CURVE_KINDS", "DRAW_STEPS", "FORMAT", "SectionGeometry", "SquareGeometry", "Touch", "section_geometry",
+           "simplify"]
 
 #: Name and version of the exported format.
 FORMAT = ("orthorobots.section-geometry", 1)
@@ -206,10 +208,10 @@ def _isolated(singular, rho_max: float) -> tuple[list[np.ndarray], np.ndarray]:
     for line in singular.polylines():
         extent = max(np.ptp(line[:, 0]), np.ptp(line[:, 1]))  # column by column: reductions along a length-2 axis
         (points if extent < tiny else lines).append(line)  # are slow
-    for b in np.unique(singular.branch):  # one-point branches are not polylines
-        pts = singular.points[singular.branch == b]
-        if len(pts) == 1:
-            points.append(pts)
+    if len(singular.branch):  # one-point branches are not polylines
+        sizes = np.bincount(singular.branch - singular.branch.min())
+        for b in np.flatnonzero(sizes == 1) + singular.branch.min():
+            points.append(singular.points[singular.branch == b])
     curve = np.concatenate(lines) if lines else np.empty((0, 2))
     near = 10 * max(singular.spacing, tiny)
     out: list[np.ndarray] = []
@@ -295,7 +297,7 @@ def section_geometry(analysis) -> SectionGeometry:
     section, rho_max = analysis.section, float(analysis.rho_max)
 
     def count(rho, z):
-        return unit_ws.section_ik(np.asarray(rho) / unit, np.asarray(z) / unit)[2]
+        return point_extremes(unit_ws, np.asarray(rho) / unit, np.asarray(z) / unit)[2]
 
     # Singular curves: thinned, each vertex on the boundary or not.
     lines, isolated = _isolated(analysis.singular, rho_max)
@@ -324,8 +326,10 @@ def section_geometry(analysis) -> SectionGeometry:
         def score(rho, z):
             return point_extremes(unit_ws, np.asarray(rho) / unit, np.asarray(z) / unit)[0]
 
-    level = kinv_level_curve(section, analysis.kmin, branch_kinv)
-    curves["kmin"] = [line for line in refine_level(level, score, analysis.kmin, section.spacing) if len(line) > 1]
+    field = section.kinv if branch_kinv is None else branch_kinv
+    level = kinv_level_curve(section, analysis.kmin, field)
+    curves["kmin"] = [line for line in refine_level(level, section.rho, section.z, field, score, analysis.kmin)
+                      if len(line) > 1]
 
     regions = region_polygons(section.rho, section.z, section.count, count)
     tol = float(analysis.tolerance + section.spacing / 8)

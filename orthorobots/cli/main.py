@@ -873,6 +873,10 @@ def build_parser() -> argparse.ArgumentParser:
                  "orthorobots design --rho 0.8:1.4 --z=-0.25:0.35 --kmin 0.25 -o robot.urdf --plot task.png",
                  _design_options)
     p.set_defaults(func=_cmd_design, parser=p)
+
+    from orthorobots.cli.studio import add_studio_command
+
+    add_studio_command(sub)
     return parser
 
 

@@ -1,0 +1,164 @@
+"""The studio's live 3D view: meshcat commands for the robot, the workspace envelope, the regular ring and the RDW
+ring of a design, and for the robot's pose at a clicked point.
+
+The page hosts meshcat's own viewer (its bundled ``main.min.js``, served by the studio) and applies these commands
+itself, so that a change of design replaces the scene at once and the page knows when it is drawn.  The objects are
+those of ``orthorobots show`` (:mod:`orthorobots.scene.scene`: the same paths, colours, opacities, cut-away quarter and
+revolved meshes from :mod:`orthorobots.scene.meshes`), drawn from the analysis's
+:class:`~orthorobots.analysis.geometry.SectionGeometry`: the envelope revolves the geometry's boundary curves.  The
+camera is set once (the scene is scaled to a fixed size), and there is no animation: a click poses the robot.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import warnings
+
+import numpy as np
+
+from orthorobots import colors
+from orthorobots.analysis.geometry import simplify
+from orthorobots.robot.ik import inverse_kinematics
+from orthorobots.robot.model import build_model
+from orthorobots.scene.camera import AZIMUTH, ELEVATION, FILL, FOV, VIEW_RADIUS
+from orthorobots.scene.meshes import CUTAWAY, LAYER_STEP, in_plane, revolve_curve, ring_mesh, square_outline
+from orthorobots.scene.page import Recorder
+from orthorobots.scene.scene import _BACKGROUND as BACKGROUND  # show's background gradient
+from orthorobots.scene.scene import OPACITY, PATHS, ROOT
+
+with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.ioloop
+    warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"zmq(\..*)?")
+    import meshcat
+    import meshcat.geometry as mg
+    from pinocchio.visualize import MeshcatVisualizer
+
+__all__ = ["STEPS", "LiveScene", "camera_commands", "camera_position", "frame_commands", "live_scene"]
+
+#: Azimuth steps of a full turn of the revolved surfaces (``show`` uses 96; half keeps the page's update quick).
+STEPS = 48
+#: The camera's distance, as a fraction of the distance at which the scene's bounding sphere fills the view (the
+#: sphere is mostly empty: the envelope's cut-away quarter and the floor are not drawn).
+ZOOM = 0.72
+#: Largest distance (fraction of rho_max) of the 3D view's curves from the geometry's (a pixel of a 1000-pixel view).
+SIMPLIFY = 1e-3
+
+
+def frame_commands(commands) -> bytes:
+    """Commands ``(type, path, msgpack bytes)`` as one body: each command's bytes after their length (4 bytes,
+    big-endian), the framing the page's viewer reads."""
+    return b"".join(struct.pack(">I", len(data)) + data for _, _, data in commands)
+
+
+def _surface(vis, path: str, vertices, faces, color, opacity: float, depth_write: bool = True) -> None:
+    material = mg.MeshLambertMaterial(color=colors.to_int(color), opacity=opacity, transparent=opacity < 1.0,
+                                      depthWrite=depth_write)
+    vis[path].set_object(mg.TriangularMeshGeometry(np.asarray(vertices, dtype=float), np.asarray(faces)), material)
+
+
+def _lines(vis, path: str, polylines, color, offset: float) -> None:
+    segments = [np.repeat(in_plane(line, 0.0, offset), 2, axis=0)[1:-1] for line in polylines if len(line) > 1]
+    if segments:
+        data = np.concatenate(segments).T.astype(np.float32)
+        vis[path].set_object(mg.LineSegments(mg.PointsGeometry(data), mg.LineBasicMaterial(
+            color=colors.to_int(color))))
+
+
+def camera_position() -> list[float]:
+    """Where meshcat's camera goes (world coordinates, looking at the origin) so that the scaled scene fills the
+    view (up to :data:`ZOOM`): the azimuth and elevation of ``show``'s camera (:mod:`orthorobots.scene.camera`)."""
+    distance = ZOOM * VIEW_RADIUS / math.sin(FOV / 2) / FILL
+    return [distance * math.cos(ELEVATION) * math.cos(AZIMUTH), distance * math.cos(ELEVATION) * math.sin(AZIMUTH),
+            distance * math.sin(ELEVATION)]
+
+
+def camera_commands() -> bytes:
+    """The framed commands that put meshcat's default camera at :func:`camera_position`, looking at the origin."""
+    recorder = Recorder()
+    vis = meshcat.Visualizer(window=recorder)
+    x, y, z = camera_position()
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])  # three.js is y-up
+    return frame_commands(recorder.commands())
+
+
+class LiveScene:
+    """The 3D scene of one analysis: its commands, and the robot's visualizer for poses."""
+
+    def __init__(self, computed) -> None:
+        analysis, geometry = computed.analysis, computed.geometry
+        recorder = Recorder()
+        vis = meshcat.Visualizer(window=recorder)
+        robot = build_model(analysis.design)
+        visual = robot.visual_model()
+        viewer = MeshcatVisualizer(robot.model, visual, visual)
+        viewer.initViewer(viewer=vis)
+        viewer.loadViewerModel(rootNodeName=PATHS["robot"])
+        start, stop = CUTAWAY[1], CUTAWAY[0] + 2 * np.pi
+        curves = [simplify(c, SIMPLIFY * analysis.rho_max) for c in geometry.curves["boundary"]]
+        reach = max(float(np.max(c[:, 0])) for c in curves) if curves else analysis.rho_max
+        top = max((float(np.max(np.abs(c[:, 1]))) for c in curves), default=analysis.z_max)
+        for k, curve in enumerate(curves):
+            closed = bool(np.allclose(curve[0], curve[-1]))
+            vertices, faces = revolve_curve(curve[:-1] if closed else curve, start + 2 * LAYER_STEP,
+                                            stop - 2 * LAYER_STEP, STEPS, closed=closed)
+            _surface(vis, f"{PATHS['workspace']}/{k}", vertices, faces, colors.WORKSPACE, OPACITY["workspace"],
+                     depth_write=False)
+        if analysis.regular.edge > 0:
+            vertices, faces = ring_mesh(analysis.regular, start + LAYER_STEP, stop - LAYER_STEP, STEPS)
+            _surface(vis, PATHS["regular"], vertices, faces, colors.REGULAR, OPACITY["regular"], depth_write=False)
+        if analysis.rdw.edge > 0:
+            vertices, faces = ring_mesh(analysis.rdw, start, stop, STEPS)
+            _surface(vis, PATHS["rdw"], vertices, faces, colors.RDW, OPACITY["rdw"])
+        scale = math.hypot(reach, top)
+        eps = 2e-3 * scale
+        _lines(vis, PATHS["boundary"], curves, colors.WORKSPACE_EDGE, eps)
+        _lines(vis, PATHS["singular"], [simplify(c, SIMPLIFY * analysis.rho_max) for c in geometry.curves["singular"]],
+               colors.SINGULAR, 2 * eps)
+        if analysis.regular.edge > 0:
+            _lines(vis, PATHS["regular_outline"], [square_outline(analysis.regular)], colors.REGULAR, 3 * eps)
+        if analysis.rdw.edge > 0:
+            _lines(vis, PATHS["rdw_path"], [square_outline(analysis.rdw)], colors.RDW_EDGE, 3 * eps)
+        self.home = self._home(analysis)
+        viewer.display(self.home)
+        sigma = VIEW_RADIUS / scale
+        transform = np.eye(4)
+        transform[:3, :3] *= sigma
+        transform[2, 3] = -sigma * (analysis.z_min + analysis.z_max) / 2
+        vis[ROOT].set_transform(transform)
+        vis["/Background"].set_property("top_color", list(BACKGROUND[0]))
+        vis["/Background"].set_property("bottom_color", list(BACKGROUND[1]))
+        vis["/Grid"].set_property("visible", False)
+        vis["/Axes"].set_property("visible", False)
+        self.viewer, self.vis, self.design = viewer, vis, analysis.design
+        self.commands = recorder.commands()
+
+    @staticmethod
+    def _home(analysis) -> np.ndarray:
+        """The displayed pose: the first IK solution at the RDW's centre, else the regular square's, else zeros."""
+        for square in (analysis.rdw, analysis.regular):
+            if square.edge > 0:
+                q, count = inverse_kinematics(analysis.design, [[square.center[0], 0.0, square.center[1]]])
+                if count[0] > 0:
+                    return q[0, 0].copy()
+        return np.zeros(3)
+
+    def body(self, camera: bool = False) -> bytes:
+        """The scene's commands, framed (:func:`frame_commands`); with ``camera`` first those that put meshcat's
+        camera where ``show`` puts it (the page asks once: later scenes keep the camera the user moved)."""
+        return (camera_commands() if camera else b"") + frame_commands(self.commands)
+
+    def pose(self, q) -> bytes:
+        """The framed ``set_transform`` commands that put the robot at joint angles ``q``."""
+        recorder = Recorder()
+        window, self.vis.window = self.vis.window, recorder
+        try:
+            self.viewer.display(np.asarray(q, dtype=float))
+        finally:
+            self.vis.window = window
+        return frame_commands(recorder.commands())
+
+
+def live_scene(computed) -> LiveScene:
+    """The :class:`LiveScene` of a :class:`~orthorobots.studio.compute.Computed` analysis."""
+    return LiveScene(computed)

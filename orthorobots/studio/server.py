@@ -1,0 +1,318 @@
+"""The studio's web server: the page, its files and its JSON/binary API, on tornado (which meshcat brings).
+
+It runs as a child process, ``python -m orthorobots.studio.server --host H --port P --parent-pid PID``, started by
+:class:`orthorobots.studio.launch.Studio`, with the process hygiene of the meshcat server
+(:mod:`orthorobots.scene.server`): it dies with its parent (``PR_SET_PDEATHSIG`` and a watchdog on its standard
+input), ends on SIGTERM, ignores SIGINT (the parent stops it), and binds only the address asked for (127.0.0.1 by
+default).  Every request must name the server in its ``Host`` header (DNS rebinding), and a request that carries an
+``Origin`` header (every script request and every POST) must come from the page's own origin; the page is served with
+a content-security policy that allows nothing from elsewhere (no CDN: it works offline).
+
+Requests are answered in three lanes (worker threads): the section and the hovered point, the 3D view, and the slow
+topology; in each lane the latest request of a page wins (an older one still waiting is answered ``superseded``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import errno
+import json
+import os
+import signal
+import socket
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from importlib import resources
+from pathlib import Path
+from urllib.parse import urlsplit
+
+from orthorobots.exceptions import OrthorobotsError
+from orthorobots.scene.server import _die_with_parent, is_loopback, url_host
+from orthorobots.studio.state import FAMILIES, RESOLUTIONS, StudioState, free_lengths
+
+__all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app"]
+
+#: First port tried (the next ones are tried when it is taken).
+DEFAULT_PORT = 7300
+_PORT_ATTEMPTS = 100
+#: Nothing from outside: scripts, styles and data from this server only (images also as data: and blob: URLs, which
+#: the page makes for the heat map and the PNG export); the page may be framed by a loopback page (Jupyter).
+CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+       "connect-src 'self'; frame-ancestors 'self' http://localhost:* http://127.0.0.1:*")
+STATIC = {"studio.js": "application/javascript", "studio.css": "text/css", "index.html": "text/html"}
+
+
+def allowed_hosts(host: str, port: int) -> set[str]:
+    """The ``Host`` headers that name this server: ``host:port`` and, for a loopback address, the loopback names;
+    for an unspecified address (``0.0.0.0``, ``::``) also this machine's name and the addresses it resolves to."""
+    names = {url_host(host)}
+    if host in ("0.0.0.0", "::", ""):
+        names = {"localhost", "127.0.0.1", "[::1]", socket.gethostname(), socket.getfqdn()}
+        try:
+            names |= {url_host(info[4][0]) for info in socket.getaddrinfo(socket.gethostname(), None)}
+        except OSError:
+            pass
+    elif is_loopback(host):
+        names |= {"localhost", "127.0.0.1", "[::1]"}
+    return {f"{name}:{port}" for name in names}
+
+
+def _viewer_script() -> Path:
+    return Path(str(resources.files("meshcat").joinpath("viewer", "dist", "main.min.js")))
+
+
+def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | None = None):
+    """The tornado application of the studio, answering only requests to one of ``hosts``; ``warm`` is analysed
+    and drawn at once (the first analysis of a process also loads the compiled kernels: about a second)."""
+    import tornado.web
+
+    from orthorobots import colors
+    from orthorobots.robot.design import PRESETS
+    from orthorobots.studio.compute import ProofJob, Workbench
+    from orthorobots.studio.scene3d import live_scene
+
+    workbench = Workbench()
+    lanes = {name: ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"studio-{name}")
+             for name in ("section", "scene", "slow")}
+    latest: dict = {}
+    scenes: dict = {}
+    jobs: dict = {}
+    proofs_started: list = []
+
+    class Guarded(tornado.web.RequestHandler):
+        def set_default_headers(self):
+            self.set_header("Content-Security-Policy", CSP)
+            self.set_header("X-Content-Type-Options", "nosniff")
+            self.set_header("Cache-Control", "no-store")
+
+        def prepare(self):
+            if self.request.host not in hosts:
+                raise tornado.web.HTTPError(403, "unexpected Host header")
+            origin = self.request.headers.get("Origin")
+            if origin is not None and not (urlsplit(origin).scheme == "http" and urlsplit(origin).netloc in hosts):
+                raise tornado.web.HTTPError(403, "cross-origin request")
+            if self.request.method == "POST" and origin is None:
+                raise tornado.web.HTTPError(403, "a POST must come from the page")
+
+        def query(self) -> dict:
+            return {k: self.get_argument(k) for k in self.request.arguments}
+
+        def fail(self, error: Exception, status: int = 422) -> None:
+            self.set_status(status)
+            self.set_header("Content-Type", "application/json")
+            self.finish(json.dumps({"ok": False, "error": str(error), "parameter": getattr(error, "name", None)}))
+
+        async def run(self, lane: str, function, *args):
+            """``function(*args)`` in a lane, or None when a newer request of this page's lane came in meanwhile."""
+            key = (self.get_argument("client", ""), lane, self.request.path)
+            ticket = latest[key] = latest.get(key, 0) + 1
+
+            def call():
+                return None if latest[key] != ticket else function(*args)
+
+            return await asyncio.get_running_loop().run_in_executor(lanes[lane], call)
+
+        def state(self, *extra: str) -> StudioState:
+            query = self.query()
+            for k in ("client", "field", *extra):
+                query.pop(k, None)
+            return StudioState.from_query(query)
+
+        def superseded(self) -> None:
+            self.set_header("Content-Type", "application/json")
+            self.finish(json.dumps({"ok": False, "superseded": True}))
+
+    class Page(Guarded):
+        def get(self, name=None):
+            name = name or "index.html"
+            path = _viewer_script() if name == "main.min.js" else Path(str(resources.files(__package__).joinpath(
+                "static", name)))
+            self.set_header("Content-Type", STATIC.get(name, "application/javascript") + "; charset=utf-8")
+            self.finish(path.read_bytes())
+
+    class Icon(Guarded):
+        def get(self):
+            self.set_status(204)
+
+    class Config(Guarded):
+        def get(self):
+            hexes = {k: colors.to_hex(getattr(colors, k)) for k in colors.__all__ if k.isupper()}
+            presets = {k: {"family": StudioState.from_design(d).family, "lengths": d.as_dict()}
+                       for k, d in PRESETS.items()}
+            self.finish({"families": {f: list(free_lengths(f)) for f in FAMILIES}, "presets": presets,
+                         "colors": hexes, "resolutions": list(RESOLUTIONS), "max_boxes": max_boxes})
+
+    class Section(Guarded):
+        async def get(self):
+            try:
+                state = self.state()
+                grid = self.get_argument("field", "") == "kinv"
+                out = await self.run("section", workbench.section, state, grid)
+            except OrthorobotsError as error:
+                return self.fail(error)
+            if out is None:
+                return self.superseded()
+            self.set_header("Content-Type", "application/json")
+            self.finish(json.dumps(out, allow_nan=False, separators=(",", ":")))
+
+    class Point(Guarded):
+        async def get(self):
+            try:
+                state = self.state("rho", "z")
+                rho, z = float(self.get_argument("rho")), float(self.get_argument("z"))
+                out = await self.run("section", workbench.point, state, rho, z)
+            except (OrthorobotsError, ValueError) as error:
+                return self.fail(error)
+            if out is None:
+                return self.superseded()
+            self.finish(out)
+
+    def _scene(state):
+        key = state.query()
+        if key not in scenes:
+            scenes[key] = live_scene(workbench.computed(state))
+            while len(scenes) > 4:
+                scenes.pop(next(iter(scenes)))
+        return scenes[key]
+
+    class Scene(Guarded):
+        async def get(self):
+            try:
+                state = self.state("q", "camera")
+                q = self.get_argument("q", None)
+                if q is None:
+                    camera = self.get_argument("camera", "") == "1"
+                    body = await self.run("scene", lambda s: _scene(s).body(camera), state)
+                else:
+                    angles = [float(v) for v in q.split(",")]
+                    if len(angles) != 3:
+                        raise ValueError(f"q={q!r} is not allowed: three joint angles t1,t2,t3")
+                    body = await self.run("scene", lambda s: _scene(s).pose(angles), state)
+            except (OrthorobotsError, ValueError) as error:
+                return self.fail(error)
+            if body is None:
+                return self.superseded()
+            self.set_header("Content-Type", "application/octet-stream")
+            self.finish(body)
+
+    class Topology(Guarded):
+        async def get(self):
+            try:
+                out = await self.run("slow", workbench.topology, self.state())
+            except OrthorobotsError as error:
+                return self.fail(error)
+            if out is None:
+                return self.superseded()
+            self.finish(out)
+
+    class Download(Guarded):
+        async def get(self, kind):
+            try:
+                state = self.state()
+                if kind == "urdf":
+                    text = await self.run("slow", workbench.urdf, state)
+                    name, mime = "orthorobots.urdf", "application/xml"
+                else:
+                    text = await self.run("section", lambda s: workbench.computed(s).geometry.to_json(indent=1), state)
+                    name, mime = "section.json", "application/json"
+            except OrthorobotsError as error:
+                return self.fail(error)
+            self.set_header("Content-Type", f"{mime}; charset=utf-8")
+            self.set_header("Content-Disposition", f'attachment; filename="{name}"')
+            self.finish(text)
+
+    class Prove(Guarded):
+        def post(self):
+            running = [j for j in jobs.values() if j.running]
+            if running:
+                self.set_status(409)
+                return self.finish({"ok": False, "error": "a proof is running; wait for it to end",
+                                    "job": id(running[0])})
+            try:
+                state = self.state()
+                state.design()
+            except OrthorobotsError as error:
+                return self.fail(error)
+            job = ProofJob(workbench, state, max_boxes)
+            jobs.clear()
+            key = f"{len(proofs_started)}"
+            proofs_started.append(key)
+            jobs[key] = job
+            self.finish({"ok": True, "job": key})
+
+        def get(self):
+            job = jobs.get(self.get_argument("job", ""))
+            if job is None:
+                self.set_status(404)
+                return self.finish({"ok": False, "error": "no such proof"})
+            self.finish({"ok": True, **job.status()})
+
+    if warm is not None:
+        lanes["section"].submit(workbench.section, warm)
+        lanes["scene"].submit(lambda: _scene(warm).body())
+    return tornado.web.Application([
+        (r"/", Page),
+        (r"/static/(studio\.js|studio\.css|main\.min\.js)", Page),
+        (r"/favicon\.ico", Icon),
+        (r"/api/config", Config),
+        (r"/api/section", Section),
+        (r"/api/point", Point),
+        (r"/api/scene", Scene),
+        (r"/api/topology", Topology),
+        (r"/api/(urdf|geometry)", Download),
+        (r"/api/prove", Prove),
+    ])
+
+
+def _bind(host: str, port: int | None):
+    import tornado.netutil
+
+    candidates = [port] if port is not None else [*range(DEFAULT_PORT, DEFAULT_PORT + _PORT_ATTEMPTS), 0]
+    for candidate in candidates:
+        try:
+            return tornado.netutil.bind_sockets(candidate, address=host)
+        except OSError as error:
+            if error.errno != errno.EADDRINUSE or candidate == candidates[-1]:
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the child process (see the module notes)."""
+    parser = argparse.ArgumentParser(prog="python -m orthorobots.studio.server", description=__doc__.splitlines()[0])
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=None)
+    parser.add_argument("--parent-pid", type=int, required=True)
+    parser.add_argument("--max-boxes", type=int, default=None)
+    parser.add_argument("--warm", default=None, help="URL query of the design to analyse at once")
+    args = parser.parse_args(argv)
+    _die_with_parent(args.parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop (Ctrl-C reaches it, not us)
+    import tornado.httpserver
+    import tornado.ioloop
+
+    try:
+        sockets = _bind(args.host, args.port)
+    except Exception as error:  # one line for the parent, then leave at once (the watchdog thread holds stdin)
+        print(f"{type(error).__name__}: {error}", file=sys.stderr, flush=True)
+        os._exit(2)
+    port = sockets[0].getsockname()[1]
+    from urllib.parse import parse_qsl
+
+    warm = StudioState.from_query(dict(parse_qsl(args.warm))) if args.warm else None
+    app = make_app(allowed_hosts(args.host, port), args.max_boxes, warm)
+    server = tornado.httpserver.HTTPServer(app)
+    server.add_sockets(sockets)
+    shown = "127.0.0.1" if args.host in ("0.0.0.0", "") else ("::1" if args.host == "::" else args.host)
+    print(f"url=http://{url_host(shown)}:{port}/", flush=True)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    log = os.environ.get("ORTHOROBOTS_SERVER_LOG")
+    os.dup2(os.open(log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600) if log else devnull, 2)
+    tornado.ioloop.IOLoop.current().start()
+    os._exit(0)
+
+
+if __name__ == "__main__":  # pragma: no cover - run as the child process
+    sys.exit(main())
