@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -48,6 +49,7 @@ def main(argv=None) -> int:
     length = args.length or next(p for p in ("d2", "d3", "r2", "r3") if getattr(design, p))
     base = getattr(design, length)
     values = base * (0.8 + 0.4 * (np.arange(args.warmup + args.moves) % 41) / 40)
+    load_avg = [round(v, 2) for v in os.getloadavg()]
     with Studio(preset=args.preset, port=0) as studio:
         driver = chromium()
         try:
@@ -63,6 +65,8 @@ def main(argv=None) -> int:
             n_measured = len(values) - args.warmup
             section, scene = lat["section"][-n_measured:], lat["scene"][-n_measured:]
             timings = driver.execute_script("return window.studio.timings")[-n_measured:]
+            steps = {k: driver.execute_script(f"return window.studio.{k}")[-n_measured:]
+                     for k in ("sectionSteps", "sceneSteps")}
             # A continuous drag: a move every 16 ms, not waiting for the page.
             sent0 = driver.execute_script("return Object.assign({}, window.studio.sent)")
             drag = 30 if args.check else 120
@@ -83,11 +87,23 @@ def main(argv=None) -> int:
         finally:
             close(driver)
     del first
+
+    def median_gap(records, a, b):
+        gaps = [r[b] - r[a] for r in records if r.get(a) is not None and r.get(b) is not None]
+        return float(np.median(gaps)) if gaps else float("nan")
+
+    breakdown = {"section": {"server": median_gap(steps["sectionSteps"], "input", "answered"),
+                             "draw": median_gap(steps["sectionSteps"], "answered", "drawn"),
+                             "paint": median_gap(steps["sectionSteps"], "drawn", "painted")},
+                 "scene": {"server": median_gap(steps["sceneSteps"], "sent", "answered"),
+                           "apply": median_gap(steps["sceneSteps"], "received", "applied"),
+                           "render": median_gap(steps["sceneSteps"], "applied", "rendered"),
+                           "paint": median_gap(steps["sceneSteps"], "rendered", "painted")}}
     out = {"preset": args.preset, "length": length, "page_load_s": load, "section_ms": _stats(section),
            "scene_ms": _stats(scene), "server_ms": {k: statistics.median(t[k] for t in timings) for k in timings[0]},
            "drag": {"moves": drag, "section_requests": sent["section"] - sent0.get("section", 0),
                     "scene_requests": sent["scene"] - sent0.get("scene", 0), "section_ms": _stats(drag_lat)},
-           "console_errors": len(errors)}
+           "breakdown_ms": breakdown, "console_errors": len(errors), "load_average": load_avg}
     if args.json:
         print(json.dumps(out, indent=2))
     else:
@@ -99,10 +115,13 @@ def main(argv=None) -> int:
             print(f"  {name:18s} p50 {s['p50']:6.1f} ms  p95 {s['p95']:6.1f} ms  max {s['max']:6.1f} ms  "
                   f"(goal p95 <= {goal:g} ms: {'met' if s['p95'] <= goal else 'NOT met'})")
         print("  server, median: " + ", ".join(f"{k} {v:.1f} ms" for k, v in out["server_ms"].items()))
+        for kind, parts in breakdown.items():
+            print(f"  {kind} steps, median: " + ", ".join(f"{k} {v:.1f} ms" for k, v in parts.items()))
         d = out["drag"]
         print(f"  drag: {d['moves']} moves at 60 Hz -> {d['section_requests']} section and {d['scene_requests']} 3D "
               f"requests (coalesced); section p95 {d['section_ms']['p95']:.1f} ms")
-        print(f"  console errors: {out['console_errors']}")
+        print(f"  console errors: {out['console_errors']}; load average before: {load_avg} "
+              f"({os.cpu_count()} cores, shared)")
     ok = out["console_errors"] == 0 and out["section_ms"]["n"] == args.moves and out["scene_ms"]["n"] == args.moves
     ok = ok and out["drag"]["section_requests"] < out["drag"]["moves"]
     return 0 if ok else 1

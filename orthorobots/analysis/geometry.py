@@ -46,7 +46,7 @@ from orthorobots.analysis.section import point_extremes
 from orthorobots.exceptions import InvalidParameter
 
 __all__ = ["CURVE_KINDS", "DRAW_STEPS", "FORMAT", "SectionGeometry", "SquareGeometry", "Touch", "section_geometry",
-           "simplify"]
+           "simplify", "thin"]
 
 #: Name and version of the exported format.
 FORMAT = ("orthorobots.section-geometry", 1)

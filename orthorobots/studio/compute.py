@@ -183,7 +183,8 @@ class ProofJob:
                 other = "rdw" if name == "regular" else "regular"
                 only = replace(analysis, **{other: EMPTY})  # certify proves the non-empty squares
                 with engine.batch():
-                    self.squares[name] = certify(only, max_boxes=self.max_boxes, progress=True).squares[name]
+                    result = certify(only, max_boxes=self.max_boxes, progress=True).squares[name]
+                self.squares[name] = {k: v for k, v in result.items() if k != "components"}  # the page shows no more
             self.phase = "done"
         except Exception as error:  # shown in the page, as the CLI would print it
             self.error, self.phase = f"{type(error).__name__}: {error}", "error"

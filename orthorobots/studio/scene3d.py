@@ -18,12 +18,11 @@ import warnings
 import numpy as np
 
 from orthorobots import colors
-from orthorobots.analysis.geometry import simplify
+from orthorobots.analysis.geometry import DRAW_STEPS, thin
 from orthorobots.robot.ik import inverse_kinematics
 from orthorobots.robot.model import build_model
 from orthorobots.scene.camera import AZIMUTH, ELEVATION, FILL, FOV, VIEW_RADIUS
 from orthorobots.scene.meshes import CUTAWAY, LAYER_STEP, in_plane, revolve_curve, ring_mesh, square_outline
-from orthorobots.scene.page import Recorder
 from orthorobots.scene.scene import _BACKGROUND as BACKGROUND  # show's background gradient
 from orthorobots.scene.scene import OPACITY, PATHS, ROOT
 
@@ -31,6 +30,7 @@ with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.
     warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"zmq(\..*)?")
     import meshcat
     import meshcat.geometry as mg
+    import umsgpack
     from pinocchio.visualize import MeshcatVisualizer
 
 __all__ = ["STEPS", "LiveScene", "camera_commands", "camera_position", "frame_commands", "live_scene"]
@@ -40,8 +40,39 @@ STEPS = 48
 #: The camera's distance, as a fraction of the distance at which the scene's bounding sphere fills the view (the
 #: sphere is mostly empty: the envelope's cut-away quarter and the floor are not drawn).
 ZOOM = 0.72
-#: Largest distance (fraction of rho_max) of the 3D view's curves from the geometry's (a pixel of a 1000-pixel view).
-SIMPLIFY = 1e-3
+#: Vertices per rho_max along the 3D view's curves (the geometry's, thinned; the tips of cusps kept).
+CURVE_STEPS = 130
+
+
+def _packer():
+    """``packb(data)``: msgpack's compiled packer when it is installed (several times faster), else meshcat's own
+    (``umsgpack``); the bytes decode the same in the viewer."""
+    try:
+        import msgpack
+    except ImportError:  # pragma: no cover - msgpack comes with dask
+        return umsgpack.packb
+
+    def ext(value):
+        if isinstance(value, umsgpack.Ext):
+            return msgpack.ExtType(value.type, value.data)
+        raise TypeError(f"cannot pack {type(value).__name__}")
+
+    packer = msgpack.Packer(default=ext, use_bin_type=True)
+    return packer.pack
+
+
+class Capture:
+    """A meshcat window that keeps the commands sent to it, packed, in order (``meshcat.Visualizer(window=...)``)."""
+
+    web_url = None
+
+    def __init__(self) -> None:
+        self.commands: list[tuple[str, str, bytes]] = []
+        self._pack = _packer()
+
+    def send(self, command) -> None:
+        data = command.lower()
+        self.commands.append((data["type"], data["path"], self._pack(data)))
 
 
 def frame_commands(commands) -> bytes:
@@ -74,12 +105,12 @@ def camera_position() -> list[float]:
 
 def camera_commands() -> bytes:
     """The framed commands that put meshcat's default camera at :func:`camera_position`, looking at the origin."""
-    recorder = Recorder()
+    recorder = Capture()
     vis = meshcat.Visualizer(window=recorder)
     x, y, z = camera_position()
     vis["/Cameras/default"].set_transform(np.eye(4))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])  # three.js is y-up
-    return frame_commands(recorder.commands())
+    return frame_commands(recorder.commands)
 
 
 class LiveScene:
@@ -87,7 +118,7 @@ class LiveScene:
 
     def __init__(self, computed) -> None:
         analysis, geometry = computed.analysis, computed.geometry
-        recorder = Recorder()
+        recorder = Capture()
         vis = meshcat.Visualizer(window=recorder)
         robot = build_model(analysis.design)
         visual = robot.visual_model()
@@ -95,7 +126,10 @@ class LiveScene:
         viewer.initViewer(viewer=vis)
         viewer.loadViewerModel(rootNodeName=PATHS["robot"])
         start, stop = CUTAWAY[1], CUTAWAY[0] + 2 * np.pi
-        curves = [simplify(c, SIMPLIFY * analysis.rho_max) for c in geometry.curves["boundary"]]
+        def coarse(lines):
+            return [thin(c, analysis.rho_max / DRAW_STEPS, analysis.rho_max / CURVE_STEPS) for c in lines]
+
+        curves = coarse(geometry.curves["boundary"])
         reach = max(float(np.max(c[:, 0])) for c in curves) if curves else analysis.rho_max
         top = max((float(np.max(np.abs(c[:, 1]))) for c in curves), default=analysis.z_max)
         for k, curve in enumerate(curves):
@@ -113,8 +147,7 @@ class LiveScene:
         scale = math.hypot(reach, top)
         eps = 2e-3 * scale
         _lines(vis, PATHS["boundary"], curves, colors.WORKSPACE_EDGE, eps)
-        _lines(vis, PATHS["singular"], [simplify(c, SIMPLIFY * analysis.rho_max) for c in geometry.curves["singular"]],
-               colors.SINGULAR, 2 * eps)
+        _lines(vis, PATHS["singular"], coarse(geometry.curves["singular"]), colors.SINGULAR, 2 * eps)
         if analysis.regular.edge > 0:
             _lines(vis, PATHS["regular_outline"], [square_outline(analysis.regular)], colors.REGULAR, 3 * eps)
         if analysis.rdw.edge > 0:
@@ -131,7 +164,7 @@ class LiveScene:
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
         self.viewer, self.vis, self.design = viewer, vis, analysis.design
-        self.commands = recorder.commands()
+        self.commands = recorder.commands
 
     @staticmethod
     def _home(analysis) -> np.ndarray:
@@ -150,13 +183,13 @@ class LiveScene:
 
     def pose(self, q) -> bytes:
         """The framed ``set_transform`` commands that put the robot at joint angles ``q``."""
-        recorder = Recorder()
+        recorder = Capture()
         window, self.vis.window = self.vis.window, recorder
         try:
             self.viewer.display(np.asarray(q, dtype=float))
         finally:
             self.vis.window = window
-        return frame_commands(recorder.commands())
+        return frame_commands(recorder.commands)
 
 
 def live_scene(computed) -> LiveScene:

@@ -98,8 +98,8 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
         def query(self) -> dict:
             return {k: self.get_argument(k) for k in self.request.arguments}
 
-        def fail(self, error: Exception, status: int = 422) -> None:
-            self.set_status(status)
+        def fail(self, error: Exception) -> None:
+            """The refusal, as the page shows it: a normal answer (200: the browser logs no error for it)."""
             self.set_header("Content-Type", "application/json")
             self.finish(json.dumps({"ok": False, "error": str(error), "parameter": getattr(error, "name", None)}))
 
@@ -207,7 +207,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             self.finish(out)
 
     class Download(Guarded):
-        async def get(self, kind):
+        async def get(self, kind):  # a refused design downloads the refusal's JSON
             try:
                 state = self.state()
                 if kind == "urdf":

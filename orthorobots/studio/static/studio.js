@@ -6,13 +6,14 @@
 
   const LENGTHS = ["d2", "d3", "r2", "r3", "d4"];
   const SVG = "http://www.w3.org/2000/svg";
+  const TOPOLOGY_DELAY = 400;  // ms without a change before the topology is asked for
   const client = Math.random().toString(36).slice(2);
   // What tests and the benchmark read: the state, the last answers, the latencies (ms) measured with performance
   // marks from an input event to the repainted section and readout ("section") and to the drawn 3D view ("scene").
   const S = window.studio = {
     state: null, config: null, result: null, error: null, point: null, topology: null, proof: null,
     seq: 0, inputs: {}, latencies: {section: [], scene: []}, drawn: {section: 0, scene: 0},
-    busy: {section: false, scene: false}, poseIndex: 0, sent: {}, timings: [],
+    busy: {section: false, scene: false}, poseIndex: 0, sent: {}, timings: [], sceneSteps: [], sectionSteps: [],
   };
   const $ = (id) => document.getElementById(id);
   let viewer = null;
@@ -59,6 +60,11 @@
     return response.json();
   }
 
+  function keep(list, item) {  // the last 1000 of a record
+    list.push(item);
+    if (list.length > 1000) { list.shift(); }
+  }
+
   function afterPaint(callback) {
     requestAnimationFrame(() => setTimeout(callback, 0));
   }
@@ -69,7 +75,7 @@
       const k = Number(key);
       if (k <= seq && k > S.drawn[kind]) {
         const t0 = S.inputs[key];
-        S.latencies[kind].push(now - t0);
+        keep(S.latencies[kind], now - t0);
         try { performance.measure(kind + "-" + k, {start: t0, end: now}); } catch (e) { /* old browsers */ }
       }
     }
@@ -90,26 +96,40 @@
     }
     S.error = null;
     S.result = out;
-    S.timings.push(out.timing_ms);
+    keep(S.timings, out.timing_ms);
     $("error").hidden = true;
+    const t = {input: S.inputs[job.seq], answered: performance.now()};
     drawSection(out.geometry, job.heat);
     showReadout(out.readout, out.cli);
-    afterPaint(() => settle("section", job.seq));
-    sceneLane({query: job.query, seq: job.seq});
-    topologyLane({query: job.query});
+    t.drawn = performance.now();
+    requestAnimationFrame(() => { t.frame = performance.now(); });
+    afterPaint(() => { t.painted = performance.now(); settle("section", job.seq); });
+    keep(S.sectionSteps, t);
+    // The topology (about half a second of the server's time) waits until the design stops changing.
+    clearTimeout(S.topologyTimer);
+    S.topologyTimer = setTimeout(() => topologyLane({query: job.query}), TOPOLOGY_DELAY);
   });
 
   const sceneLane = lane("scene", async (job) => {
     const camera = cameraSet ? "" : "&camera=1";
+    const t = {input: S.inputs[job.seq], sent: performance.now()};
     const response = await fetch("api/scene?" + job.query + camera + "&client=" + client);
-    if (!response.ok || response.headers.get("Content-Type").indexOf("octet-stream") < 0) { return; }
+    t.answered = performance.now();
+    if (!response.ok || response.headers.get("Content-Type").indexOf("octet-stream") < 0) {
+      settle("scene", job.seq);  // refused (the section shows why) or superseded
+      return;
+    }
     const buffer = await response.arrayBuffer();
     if (job.query !== query(S.state)) { settle("scene", job.seq); return; }  // a newer design is on its way
+    t.received = performance.now();
     viewer.handle_command({type: "delete", path: "/meshcat/orthorobots"});
     applyFrames(buffer);
     cameraSet = true;
+    t.applied = performance.now();
     viewer.render();
-    afterPaint(() => settle("scene", job.seq));
+    t.rendered = performance.now();
+    keep(S.sceneSteps, t);
+    afterPaint(() => { t.painted = performance.now(); settle("scene", job.seq); });
   });
 
   const topologyLane = lane("topology", async (job) => {
@@ -143,6 +163,7 @@
     performance.mark("input-" + S.seq);
     writeUrl();
     sectionLane({query: query(S.state), heat: S.state.heat, seq: S.seq});
+    sceneLane({query: query(S.state), seq: S.seq});  // in parallel: the server analyses the design once
   }
 
   // ------------------------------------------------------------------------------------------------ controls
@@ -318,10 +339,15 @@
       el("path", {d: d, fill: shades[region.count] || "#ccc", "fill-rule": "evenodd", class: "region",
         "data-count": region.count}, svg);
     }
-    if (heat && g.kinv) {
+    if (heat && g.kinv) {  // the k^-1 grid, smoothed, clipped to the workspace (the regions' union)
+      const clip = el("clipPath", {id: "reach"}, defs);
+      for (const region of g.regions) {
+        for (const rings of region.polygons) { el("path", {d: pathOf(rings, true), "clip-rule": "evenodd"}, clip); }
+      }
       const h = g.kinv.rho[1] - g.kinv.rho[0];
       el("image", {href: heatImage(g.kinv), x: g.kinv.rho[0] - h / 2, y: -(g.kinv.z[g.kinv.z.length - 1] + h / 2),
-        width: h * g.kinv.rho.length, height: h * g.kinv.z.length, preserveAspectRatio: "none", opacity: 0.9}, svg);
+        width: h * g.kinv.rho.length, height: h * g.kinv.z.length, preserveAspectRatio: "none", opacity: 0.9,
+        "clip-path": "url(#reach)"}, svg);
     }
     $("colorbar").hidden = !heat;
     // Axes: rho = 0 and z = 0, ticks in the design's units.
@@ -378,6 +404,7 @@
       el("circle", {cx: g.m0[0], cy: -g.m0[1], r: 1.4 * dot, fill: "none", stroke: col.M0, "stroke-width": 2,
         "vector-effect": "non-scaling-stroke", id: "m0"}, svg);
     }
+    drawWitnesses();
     S.cursor = el("circle", {r: 0.8 * dot, fill: "none", stroke: "#000", "stroke-width": 1,
       "vector-effect": "non-scaling-stroke", visibility: "hidden"}, svg);
     showLegend(g);
@@ -618,6 +645,38 @@
       html += '<div class="' + s.status + '" id="proof-' + name + '" title="' + (s.claim || "") + '">' + text + "</div>";
     }
     $("proof-squares").innerHTML = html;
+    drawWitnesses();
+  }
+
+  function drawWitnesses() {  // a refuted square's witness point, on the section of the design it refutes
+    const old = $("witnesses");
+    if (old) { old.remove(); }
+    const st = S.proof;
+    if (!st || !S.result || st.query !== S.result.query) { return; }
+    const R = S.result.geometry.summary.rho_max, r = R / 70;
+    const g = el("g", {id: "witnesses", stroke: S.config.colors.SINGULAR, "stroke-width": 2.4,
+      "vector-effect": "non-scaling-stroke"}, $("section"));
+    for (const name of ["regular", "rdw"]) {
+      const w = st.squares[name] && st.squares[name].witness;
+      if (!w) { continue; }
+      el("path", {d: "M" + (w[0] - r) + " " + (-w[1] - r) + "l" + 2 * r + " " + 2 * r + "M" + (w[0] - r) + " " +
+        (-w[1] + r) + "l" + 2 * r + " " + -2 * r, "vector-effect": "non-scaling-stroke", class: "witness"}, g);
+    }
+  }
+
+  // A WebGL renderer without shadows (the studio casts none), and without multisampling when WebGL runs in software
+  // (SwiftShader: headless browsers, machines without a GPU), where it costs a large part of every frame.
+  function renderer() {
+    let software = false;
+    try {
+      const gl = document.createElement("canvas").getContext("webgl");
+      const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+      software = !!info && /swiftshader|llvmpipe|software/i.test(gl.getParameter(info.UNMASKED_RENDERER_WEBGL));
+    } catch (e) { software = false; }
+    const r = new MeshCat.THREE.WebGLRenderer({antialias: !software, alpha: true});
+    $("viewer").appendChild(r.domElement);
+    S.softwareGL = software;
+    return r;
   }
 
   // ------------------------------------------------------------------------------------------------------ start
@@ -637,9 +696,10 @@
       Object.assign(state, c.presets["fig12-C"].lengths, {family: "C", preset: "fig12-C"});
     }
     S.state = state;
+    S.svgText = svgText;
     setupControls();
     syncControls();
-    viewer = new MeshCat.Viewer($("viewer"));
+    viewer = new MeshCat.Viewer($("viewer"), true, renderer());
     S.viewer = viewer;
     // meshcat sizes its canvas to the window's height: size it to its box instead, now and on every resize.
     const fit = () => viewer.set_3d_pane_size($("viewer").clientWidth, $("viewer").clientHeight);

@@ -1,0 +1,275 @@
+"""The design studio (issue 22): its state and URL, its server's guards and process hygiene, and its page driven in
+real headless Chromium (slider -> eta as analyze() computes it, hover -> inverse_kinematics, Prove -> proved, a
+refused design -> the refusal's message, no console error, nothing listening beyond loopback, nothing left)."""
+
+from __future__ import annotations
+
+import ipaddress
+import json
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import urllib.error
+import urllib.request
+
+import numpy as np
+import psutil
+import pytest
+
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.cli.main import main
+from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot.design import PRESETS, Design
+from orthorobots.robot.ik import inverse_kinematics
+from orthorobots.studio import Studio, StudioState
+from orthorobots.studio.compute import Workbench
+
+ETA_TOL = 1e-9
+
+
+# -------------------------------------------------------------------------------------------- state, CLI, server
+def test_state_round_trips_through_its_query_and_locks_the_family_zeros():
+    state = StudioState.from_query({"family": "H", "r2": "2.5", "r3": "1", "d4": "1.8", "d3": "7", "kmin": "0.3",
+                                    "posture": "fixed"})
+    assert state.lengths == {"d2": 0.0, "d3": 0.0, "r2": 2.5, "r3": 1.0, "d4": 1.8}  # H leaves d3 at 0
+    again = StudioState.from_query(dict(p.split("=") for p in state.query().split("&")))
+    assert again == state and again.options().posture == "fixed"
+    assert StudioState.from_query({"preset": "fig12-E"}).design() == PRESETS["fig12-E"]
+    edited = StudioState.from_query({"preset": "fig12-E", "family": "E", "d2": "4.5", "d4": "4"})
+    assert edited.preset is None  # no longer the preset
+    with pytest.raises(InvalidParameter, match="kmin"):
+        StudioState.from_query({"preset": "fig4-C", "kmin": "1.5"})
+    with pytest.raises(InvalidParameter, match="bogus"):
+        StudioState.from_query({"bogus": "1"})
+
+
+def test_the_cli_command_of_a_state_prints_the_pages_numbers(capsys):
+    state = StudioState.from_query({"family": "G", "d3": "3.5", "r3": "1", "d4": "2.2", "kmin": "0.3"})
+    page = Workbench().section(state)
+    assert main([*shlex.split(state.cli())[1:], "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["eta"] == page["readout"]["eta"] == page["geometry"]["summary"]["eta"]
+    assert printed["rdw"]["edge"] == page["readout"]["a_rdw"]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--d4", "0"], "d4 > 0"),
+    (["--preset", "fig4-C", "--d2", "1"], "--preset cannot be combined"),
+    (["--preset", "nope"], "unknown preset"),
+    (["--preset", "fig4-C", "--port", "70000"], "70000 is not allowed"),
+    (["--preset", "fig4-C", "--resolution", "9999"], "9999 is not allowed"),
+    (["--preset", "fig4-C", "--host", "no such host.invalid"], "--host"),
+])
+def test_bad_flags_are_one_line_and_exit_2(args, message):
+    result = subprocess.run([sys.executable, "-m", "orthorobots", "studio", "--no-browser", *args],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and message in result.stderr, result.stderr
+
+
+def _tree(pid: int) -> list[psutil.Process]:
+    root = psutil.Process(pid)
+    return [root, *root.children(recursive=True)]
+
+
+def _gone(processes, timeout: float = 15.0) -> bool:
+    _, alive = psutil.wait_procs(processes, timeout=timeout)
+    return not [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+
+
+@pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT", "SIGKILL-parent"])
+def test_the_cli_serves_on_loopback_and_leaves_nothing_after_a_signal(stop):
+    proc = subprocess.Popen([sys.executable, "-m", "orthorobots", "studio", "--preset", "fig4-C", "--no-browser",
+                             "--port", "0", "--resolution", "32"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line, (line, proc.poll())
+        url = line.split()[-1]
+        assert "family=C" in url and "preset=fig4-C" in url
+        with urllib.request.urlopen(url, timeout=30) as page:
+            assert "orthorobots studio" in page.read().decode()
+        tree = _tree(proc.pid)
+        listening = [c for p in tree for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN]
+        assert listening and all(ipaddress.ip_address(c.laddr.ip).is_loopback for c in listening)
+        if stop == "SIGKILL-parent":
+            proc.kill()
+        else:
+            proc.send_signal(getattr(signal, stop))
+            assert proc.wait(timeout=30) in (0, 128 + signal.SIGTERM)
+        assert _gone(tree)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate(timeout=30)
+
+
+@pytest.fixture(scope="module")
+def studio():
+    with Studio(preset="fig12-C", port=0) as running:
+        yield running
+    assert not running.alive()
+
+
+def _status(url: str, **headers) -> int:
+    request = urllib.request.Request(url, headers=headers, method=headers.pop("method", "GET"))
+    try:
+        with urllib.request.urlopen(request, timeout=60) as response:
+            return response.status
+    except urllib.error.HTTPError as error:
+        return error.code
+
+
+def test_host_and_origin_are_checked_and_nothing_comes_from_outside(studio):
+    base = studio.base_url
+    port = base.rsplit(":", 1)[1].strip("/")
+    assert _status(base + "api/config") == 200
+    assert _status(base + "api/config", Host=f"localhost:{port}") == 200
+    assert _status(base + "api/config", Host=f"attacker.example:{port}") == 403  # DNS rebinding
+    assert _status(base + "api/config", Origin="http://attacker.example") == 403
+    assert _status(base + "api/prove?" + studio.state.query(), method="POST") == 403  # a POST from no page
+    with urllib.request.urlopen(base, timeout=30) as page:
+        html = page.read().decode()
+        assert "default-src 'self'" in page.headers["Content-Security-Policy"]
+    assert "http" not in html.replace('xmlns="http://www.w3.org/2000/svg"', "")  # every file from this server
+
+
+def test_a_refused_design_answers_the_refusals_message(studio):
+    with pytest.raises(InvalidParameter) as refusal:
+        Design(r2=1e-13, d4=4.0)
+    with urllib.request.urlopen(studio.base_url + "api/section?family=C&r2=1e-13&d4=4", timeout=60) as response:
+        answer = json.loads(response.read())
+    assert answer == {"ok": False, "error": str(refusal.value), "parameter": "r2"}
+
+
+# -------------------------------------------------------------------------------------------- in headless Chromium
+def _browser():
+    missing = shutil.which("chromium") is None or shutil.which("chromedriver") is None
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        missing = True
+    if missing:
+        if os.environ.get("CI"):
+            pytest.fail("chromium, chromium-driver and selenium are needed: CI must install them")
+        pytest.skip("chromium, chromium-driver or selenium is not installed")
+    from orthorobots.studio import headless
+
+    return headless
+
+
+@pytest.fixture(scope="module")
+def page(studio):
+    headless = _browser()
+    driver = headless.chromium()
+    browser = _tree(driver.service.process.pid)
+    log: list = []
+    driver.console = log
+    try:
+        yield driver, headless
+    finally:
+        headless.close(driver)
+        assert _gone(browser), "the browser left processes running"
+
+
+def _console(driver) -> list:
+    driver.console += [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+    return driver.console
+
+
+def _value(driver, key: str) -> float:
+    return float(driver.find_element("id", f"r-{key}").get_attribute("data-value"))
+
+
+@pytest.mark.browser
+def test_moving_a_slider_gives_the_eta_of_analyze(studio, page):
+    driver, headless = page
+    headless.open_page(driver, studio.url)
+    assert _value(driver, "eta") == pytest.approx(analyze(PRESETS["fig12-C"], backend="closed-form").eta,
+                                                  abs=ETA_TOL)
+    headless.move_slider(driver, "r2", 3.37)
+    expected = analyze(Design(r2=3.37, d4=4.0), backend="closed-form")
+    assert abs(_value(driver, "eta") - expected.eta) <= ETA_TOL
+    assert abs(_value(driver, "a_rdw") - expected.rdw.edge) <= ETA_TOL * expected.rho_max
+    assert driver.find_element("id", "r2").get_attribute("value") == "3.37"
+    # The URL holds the state: a reload brings the same design back.
+    assert "r2=3.37" in driver.current_url and "preset" not in driver.current_url
+    headless.open_page(driver, driver.current_url)
+    assert abs(_value(driver, "eta") - expected.eta) <= ETA_TOL
+    assert driver.find_element("id", "r2").get_attribute("value") == "3.37"
+    assert _console(driver) == []
+
+
+@pytest.mark.browser
+def test_hover_shows_the_ik_solutions_and_a_click_poses_the_robot(studio, page):
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    driver, headless = page
+    headless.open_page(driver, studio.base_url + "?preset=fig12-G")
+    design = PRESETS["fig12-G"]
+    target = (3.1, 0.7)
+    svg = driver.find_element("id", "section")
+    offset = driver.execute_script(
+        "const svg = arguments[0], p = svg.createSVGPoint(); p.x = arguments[1]; p.y = -arguments[2];"
+        "const q = p.matrixTransform(svg.getScreenCTM()), r = svg.getBoundingClientRect();"
+        "return [q.x - (r.left + r.width / 2), q.y - (r.top + r.height / 2)];", svg, *target)
+    ActionChains(driver).move_to_element_with_offset(svg, round(offset[0]), round(offset[1])).perform()
+    point = headless.wait_for(driver, "return window.studio.point")
+    assert abs(point["rho"] - target[0]) < 0.05 and abs(point["z"] - target[1]) < 0.05  # within a pixel or two
+    q, count = inverse_kinematics(design, [[point["rho"], 0.0, point["z"]]])
+    assert point["count"] == int(count[0]) == 4
+    assert int(driver.find_element("id", "h-count").text) == point["count"]
+    shown = np.array([s["q"] for s in point["solutions"]])
+    expected = q[0, :int(count[0])]
+    for row in expected:  # the same set of solutions (to round-off: the page's server runs the compiled engine)
+        assert np.abs(np.angle(np.exp(1j * (shown - row)))).max(axis=1).min() < 1e-9
+    kinv = [float(c.text) for c in driver.find_elements("css selector", "#h-solutions .kinv")]
+    np.testing.assert_allclose(kinv, [s["kinv"] for s in point["solutions"]], atol=5e-5)
+    ActionChains(driver).click().perform()
+    posed = headless.wait_for(driver, "return window.studio.posed")
+    assert posed["index"] == 0 and np.allclose(posed["q"], point["solutions"][0]["q"])
+    ActionChains(driver).click().perform()
+    headless.wait_for(driver, "return window.studio.posed && window.studio.posed.index === 1")
+    assert _console(driver) == []
+
+
+@pytest.mark.browser
+def test_prove_reads_proved(studio, page):
+    driver, headless = page
+    headless.open_page(driver, studio.base_url + "?preset=fig12-B1")
+    driver.find_element("id", "prove").click()
+    headless.wait_for(driver, "const s = window.studio.proof; return s && !s.running", timeout=120, every=0.2)
+    assert driver.find_element("id", "proof-status").text == "proved"
+    for name in ("regular", "rdw"):
+        assert driver.find_element("id", f"proof-{name}").text.split(": ")[1].startswith("proved")
+    assert _console(driver) == []
+
+
+@pytest.mark.browser
+def test_a_refused_design_shows_its_message_and_no_stale_figure(studio, page):
+    driver, headless = page
+    headless.open_page(driver, studio.url)
+    driver.execute_script("const n = document.getElementById('r2'); n.value = '1e-13';"
+                          "n.dispatchEvent(new Event('change'));")
+    message = headless.wait_for(driver, "return window.studio.error")
+    with pytest.raises(InvalidParameter) as refusal:
+        Design(r2=1e-13, d4=4.0)
+    assert message == str(refusal.value) == driver.find_element("id", "error").text
+    assert driver.execute_script("return document.getElementById('section').childElementCount") == 0
+    assert _console(driver) == []
+
+
+@pytest.mark.browser
+def test_nothing_listens_beyond_loopback(studio, page):
+    driver, _ = page
+    processes = [*_tree(studio.pid), *_tree(driver.service.process.pid)]
+    listening = []
+    for proc in processes:
+        try:
+            listening += [c for c in proc.net_connections("inet") if c.status == psutil.CONN_LISTEN]
+        except psutil.NoSuchProcess:
+            pass
+    assert listening and all(ipaddress.ip_address(c.laddr.ip).is_loopback for c in listening), listening
