@@ -22,3 +22,20 @@ def test_crosscheck_script_parses_its_options():
     result = subprocess.run([sys.executable, str(SCRIPTS / "crosscheck_reference.py"), "--check", "nope"],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and "unknown design 'nope'" in result.stderr
+
+
+@pytest.mark.browser
+@pytest.mark.parametrize("script", ["bench_studio.py", "studio_screenshot.py"])
+def test_studio_scripts_check_mode_runs(script):
+    """The studio's latency benchmark and screenshot drive headless Chromium (which CI installs)."""
+    import os
+    import shutil
+
+    if shutil.which("chromium") is None or shutil.which("chromedriver") is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium and chromium-driver are needed: CI must install them")
+        pytest.skip("chromium or chromium-driver is not installed")
+    result = subprocess.run([sys.executable, str(SCRIPTS / script), "--check"], capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr

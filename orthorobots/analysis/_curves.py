@@ -13,8 +13,8 @@ import itertools
 import contourpy
 import numpy as np
 
-__all__ = ["chebyshev_to_segments", "classify_boundary", "grid_edges", "refine_level", "region_polygons", "simplify",
-           "split_runs", "thin"]
+__all__ = ["chebyshev_to_segments", "classify_boundary", "drop_repeats", "grid_edges", "refine_level",
+           "region_polygons", "simplify", "split_runs", "thin"]
 
 
 #: Turning angle (radians) at a vertex above which :func:`thin` keeps it (the tips of cusps).
@@ -69,6 +69,45 @@ def simplify(line: np.ndarray, tolerance: float) -> np.ndarray:
         keep[at[split]] = True
         lo, hi = np.r_[lo[split], at[split]], np.r_[at[split], hi[split]]
     return line[keep]
+
+
+def _distance_to_lines(points: np.ndarray, lines: list[np.ndarray]) -> np.ndarray:
+    """Euclidean distance from each point to the nearest segment of the polylines (through the segments at the
+    three nearest vertices: exact when those vertices are the nearest segments' ends, as on a finely sampled line)."""
+    from scipy.spatial import cKDTree
+
+    verts = np.concatenate(lines)
+    owner = np.concatenate([np.full(len(line), k) for k, line in enumerate(lines)])
+    _, near = cKDTree(verts).query(points, k=min(3, len(verts)))
+    near = near.reshape(len(points), -1)
+    best = np.full(len(points), np.inf)
+    for shift in (-1, 0):  # the segments (v-1, v) and (v, v+1) at each near vertex v
+        a, b = np.clip(near + shift, 0, len(verts) - 1), np.clip(near + shift + 1, 0, len(verts) - 1)
+        same = owner[a] == owner[b]
+        pa, ab = verts[a], verts[b] - verts[a]
+        rel = points[:, None, :] - pa
+        t = np.clip(np.einsum("ijk,ijk->ij", rel, ab) / np.maximum(np.einsum("ijk,ijk->ij", ab, ab), 1e-300), 0, 1)
+        d = np.hypot(*(rel - t[..., None] * ab).transpose(2, 0, 1))
+        best = np.minimum(best, np.where(same, d, np.hypot(rel[..., 0], rel[..., 1])).min(axis=1))
+    return best
+
+
+def drop_repeats(lines: list[np.ndarray], tolerance: float) -> list[np.ndarray]:
+    """The polylines without those that retrace an earlier one: every vertex within ``tolerance`` of it (two IK
+    branches often have the same image)."""
+    kept: list[np.ndarray] = []
+    boxes: list[np.ndarray] = []
+    for line in lines:
+        box = np.array([line[:, 0].min(), line[:, 0].max(), line[:, 1].min(), line[:, 1].max()])
+        inside = [k for k, b in enumerate(boxes) if b[0] - tolerance <= box[0] and box[1] <= b[1] + tolerance
+                  and b[2] - tolerance <= box[2] and box[3] <= b[3] + tolerance]
+        sample = line[np.linspace(0, len(line) - 1, min(len(line), 16)).astype(int)]
+        if inside and _distance_to_lines(sample, [kept[k] for k in inside]).max() <= tolerance \
+                and _distance_to_lines(line, [kept[k] for k in inside]).max() <= tolerance:
+            continue  # a cheap look at 16 of its vertices first, then all
+        kept.append(line)
+        boxes.append(box)
+    return kept
 
 
 def normals(line: np.ndarray) -> np.ndarray:

@@ -9,7 +9,8 @@ design's own length units; :meth:`SectionGeometry.to_dict` is JSON-ready and det
 
 How each piece is made:
 
-- the singular curves are the analysis's own points, thinned to about ``rho_max / 400`` apart; a vertex is on the
+- the singular curves are the analysis's own points, thinned to about ``rho_max / 400`` apart (a curve that
+  retraces another, the image of a second IK branch, once); a vertex is on the
   *boundary* when the exact IK has no solution on one side of the curve (``1e-5 rho_max`` along its normal), else it
   is on an interior singular curve (*singular*); branches whose image is a point are *isolated* singular points;
 - the *kmin* curve is the marching-squares level curve the RDW search avoids (on the fixed-posture branch's field
@@ -35,6 +36,7 @@ import numpy as np
 from orthorobots.analysis._curves import (
     chebyshev_to_segments,
     classify_boundary,
+    drop_repeats,
     refine_level,
     region_polygons,
     simplify,
@@ -54,6 +56,8 @@ FORMAT = ("orthorobots.section-geometry", 1)
 CURVE_KINDS = ("boundary", "singular", "kmin")
 #: Vertices per ``rho_max`` along the exported singular curves.
 DRAW_STEPS = 400
+#: Distance (fraction of rho_max) within which a singular polyline that retraces another is dropped.
+REPEAT = 2e-5
 #: Significant digits of the exported polylines, polygons and grid (relative to ``rho_max``).
 DIGITS = 12
 
@@ -301,7 +305,8 @@ def section_geometry(analysis) -> SectionGeometry:
 
     # Singular curves: thinned, each vertex on the boundary or not.
     lines, isolated = _isolated(analysis.singular, rho_max)
-    lines = [thin(line, analysis.singular.spacing, rho_max / DRAW_STEPS) for line in lines]
+    lines = drop_repeats([thin(line, analysis.singular.spacing, rho_max / DRAW_STEPS) for line in lines],
+                         REPEAT * rho_max)
     flags = classify_boundary(lines, count, 1e-5 * rho_max)
     curves: dict = {"boundary": [], "singular": []}
     for line, f in zip(lines, flags, strict=True):
