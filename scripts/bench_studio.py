@@ -29,6 +29,22 @@ def _stats(values) -> dict:
     return {"n": len(v), "p50": float(np.percentile(v, 50)), "p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
+def _baseline(design, runs: int = 15) -> float:
+    """Median milliseconds of the server's own work for one design (analysis and geometry) in this process, now: a
+    yardstick of how busy the machine is (about 45 ms for fig12-C on this machine when idle)."""
+    from orthorobots import engine
+    from orthorobots.analysis.geometry import section_geometry
+    from orthorobots.analysis.pipeline import analyze
+
+    times = []
+    with engine.batch():
+        for k in range(runs + 2):
+            start = time.perf_counter()
+            section_geometry(analyze(design.scaled(1.0 + 1e-3 * k), backend="closed-form"))
+            times.append(1e3 * (time.perf_counter() - start))
+    return float(np.median(times[2:]))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="fig12-C")
@@ -50,6 +66,7 @@ def main(argv=None) -> int:
     base = getattr(design, length)
     values = base * (0.8 + 0.4 * (np.arange(args.warmup + args.moves) % 41) / 40)
     load_avg = [round(v, 2) for v in os.getloadavg()]
+    baseline = _baseline(design)
     with Studio(preset=args.preset, port=0) as studio:
         driver = chromium()
         try:
@@ -103,7 +120,8 @@ def main(argv=None) -> int:
            "scene_ms": _stats(scene), "server_ms": {k: statistics.median(t[k] for t in timings) for k in timings[0]},
            "drag": {"moves": drag, "section_requests": sent["section"] - sent0.get("section", 0),
                     "scene_requests": sent["scene"] - sent0.get("scene", 0), "section_ms": _stats(drag_lat)},
-           "breakdown_ms": breakdown, "console_errors": len(errors), "load_average": load_avg}
+           "breakdown_ms": breakdown, "console_errors": len(errors), "load_average": load_avg,
+           "baseline_ms": baseline}
     if args.json:
         print(json.dumps(out, indent=2))
     else:
@@ -121,7 +139,7 @@ def main(argv=None) -> int:
         print(f"  drag: {d['moves']} moves at 60 Hz -> {d['section_requests']} section and {d['scene_requests']} 3D "
               f"requests (coalesced); section p95 {d['section_ms']['p95']:.1f} ms")
         print(f"  console errors: {out['console_errors']}; load average before: {load_avg} "
-              f"({os.cpu_count()} cores, shared)")
+              f"({os.cpu_count()} cores, shared); analysis + geometry alone in this process: {baseline:.1f} ms")
     ok = out["console_errors"] == 0 and out["section_ms"]["n"] == args.moves and out["scene_ms"]["n"] == args.moves
     ok = ok and out["drag"]["section_requests"] < out["drag"]["moves"]
     return 0 if ok else 1

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import urllib.error
 import urllib.request
+from xml.etree import ElementTree
 
 import numpy as np
 import psutil
@@ -137,6 +138,19 @@ def test_host_and_origin_are_checked_and_nothing_comes_from_outside(studio):
     assert "http" not in html.replace('xmlns="http://www.w3.org/2000/svg"', "")  # every file from this server
 
 
+def test_downloads_are_the_geometry_and_the_urdf_of_the_design(studio):
+    from orthorobots.analysis.geometry import section_geometry
+    from orthorobots.robot.urdf import urdf_string
+
+    query = studio.state.query()
+    with urllib.request.urlopen(studio.base_url + "api/geometry?" + query, timeout=60) as response:
+        assert "attachment" in response.headers["Content-Disposition"]
+        exported = response.read().decode()
+    assert exported == section_geometry(analyze(PRESETS["fig12-C"], backend="closed-form")).to_json(indent=1)
+    with urllib.request.urlopen(studio.base_url + "api/urdf?" + query, timeout=60) as response:
+        assert response.read().decode() == urdf_string(PRESETS["fig12-C"])
+
+
 def test_a_refused_design_answers_the_refusals_message(studio):
     with pytest.raises(InvalidParameter) as refusal:
         Design(r2=1e-13, d4=4.0)
@@ -233,6 +247,10 @@ def test_hover_shows_the_ik_solutions_and_a_click_poses_the_robot(studio, page):
     assert posed["index"] == 0 and np.allclose(posed["q"], point["solutions"][0]["q"])
     ActionChains(driver).click().perform()
     headless.wait_for(driver, "return window.studio.posed && window.studio.posed.index === 1")
+    # The SVG export is the section as drawn: well-formed, with both squares.
+    figure = ElementTree.fromstring(driver.execute_script("return window.studio.svgText()"))
+    ids = {e.get("id") for e in figure.iter()}
+    assert {"rdw-square", "regular-square", "kmin-curve", "boundary-curves"} <= ids
     assert _console(driver) == []
 
 

@@ -35,13 +35,13 @@ with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.
 
 __all__ = ["STEPS", "LiveScene", "camera_commands", "camera_position", "frame_commands", "live_scene"]
 
-#: Azimuth steps of a full turn of the revolved surfaces (``show`` uses 96; half keeps the page's update quick).
-STEPS = 48
+#: Azimuth steps of a full turn of the revolved surfaces (``show`` uses 96; fewer keep the page's update quick).
+STEPS = 40
 #: The camera's distance, as a fraction of the distance at which the scene's bounding sphere fills the view (the
 #: sphere is mostly empty: the envelope's cut-away quarter and the floor are not drawn).
 ZOOM = 0.72
 #: Vertices per rho_max along the 3D view's curves (the geometry's, thinned; the tips of cusps kept).
-CURVE_STEPS = 130
+CURVE_STEPS = 60
 
 
 def _packer():
@@ -103,13 +103,32 @@ def camera_position() -> list[float]:
             distance * math.sin(ELEVATION)]
 
 
+#: Scene-tree folder of the objects that keep the viewer's shader programs alive between two designs.
+KEEP = "/meshcat/studio_programs"
+
+
 def camera_commands() -> bytes:
-    """The framed commands that put meshcat's default camera at :func:`camera_position`, looking at the origin."""
+    """The framed commands of a page's first scene: meshcat's default camera at :func:`camera_position`, looking at
+    the origin, ``show``'s background, and one invisible (zero-area) object per kind of material the scene uses.
+
+    A new design replaces every object of the scene; without these, three.js would free the shader programs with
+    the last material that used them and compile them again for the new objects, which costs most of an update
+    where WebGL runs in software."""
     recorder = Capture()
     vis = meshcat.Visualizer(window=recorder)
     x, y, z = camera_position()
     vis["/Cameras/default"].set_transform(np.eye(4))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])  # three.js is y-up
+    vis["/Background"].set_property("top_color", list(BACKGROUND[0]))  # once: each call makes a new texture
+    vis["/Background"].set_property("bottom_color", list(BACKGROUND[1]))
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    point = mg.TriangularMeshGeometry(np.zeros((3, 3)), np.array([[0, 1, 2]]))
+    for name, material in (("lambert", mg.MeshLambertMaterial(opacity=0.5, transparent=True)),
+                           ("phong", mg.MeshPhongMaterial())):
+        vis[f"{KEEP}/{name}"].set_object(point, material)
+    vis[f"{KEEP}/line"].set_object(mg.LineSegments(mg.PointsGeometry(np.zeros((3, 2), dtype=np.float32)),
+                                                   mg.LineBasicMaterial()))
     return frame_commands(recorder.commands)
 
 
@@ -159,10 +178,6 @@ class LiveScene:
         transform[:3, :3] *= sigma
         transform[2, 3] = -sigma * (analysis.z_min + analysis.z_max) / 2
         vis[ROOT].set_transform(transform)
-        vis["/Background"].set_property("top_color", list(BACKGROUND[0]))
-        vis["/Background"].set_property("bottom_color", list(BACKGROUND[1]))
-        vis["/Grid"].set_property("visible", False)
-        vis["/Axes"].set_property("visible", False)
         self.viewer, self.vis, self.design = viewer, vis, analysis.design
         self.commands = recorder.commands
 
