@@ -93,7 +93,11 @@ def test_the_cli_serves_on_loopback_and_leaves_nothing_after_a_signal(stop):
         assert "family=C" in url and "preset=fig4-C" in url
         with urllib.request.urlopen(url, timeout=30) as page:
             assert "orthorobots studio" in page.read().decode()
+        topology = url.replace("/?", "/api/topology?")  # starts the server's worker process
+        with urllib.request.urlopen(topology, timeout=120) as answer:
+            assert json.loads(answer.read())["well_connected"] is True
         tree = _tree(proc.pid)
+        assert len(tree) >= 3, tree  # the command, its server and the server's worker
         listening = [c for p in tree for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN]
         assert listening and all(ipaddress.ip_address(c.laddr.ip).is_loopback for c in listening)
         if stop == "SIGKILL-parent":

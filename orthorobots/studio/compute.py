@@ -26,7 +26,7 @@ from orthorobots.robot.conditioning import inverse_condition
 from orthorobots.robot.ik import inverse_kinematics
 from orthorobots.studio.state import StudioState
 
-__all__ = ["Computed", "ProofJob", "Workbench"]
+__all__ = ["Computed", "ProofJob", "Workbench", "readout", "topology"]
 
 #: Analyses kept (most recent first out last).
 KEEP = 12
@@ -133,21 +133,23 @@ class Workbench:
         return {"rho": float(rho), "z": float(z), "count": n, "solutions": solutions,
                 "best_kinv": max((s["kinv"] for s in solutions), default=0.0)}
 
-    def topology(self, state: StudioState) -> dict:
-        """Cusps, well-connectedness and the 2-solution share of :func:`orthorobots.analysis.topology.classify`
-        (what ``orthorobots classify`` prints)."""
-        from orthorobots.analysis.topology import classify
-
-        with engine.batch():
-            topo = classify(state.design())
-        return {"cuspidal": topo.cuspidal, "cusps": len(topo.cusps), "nodes": len(topo.nodes),
-                "well_connected": topo.well_connected, "two_solution_ratio": topo.two_solution_ratio,
-                "t_connected": topo.t_connected, "voids": len(topo.voids), "resolution": topo.resolution}
-
     def urdf(self, state: StudioState) -> str:
         from orthorobots.robot.urdf import urdf_string
 
         return urdf_string(state.design())
+
+
+def topology(state: StudioState) -> dict:
+    """Cusps, well-connectedness and the 2-solution share of :func:`orthorobots.analysis.topology.classify` (what
+    ``orthorobots classify`` prints).  A module-level function: the server runs it in a worker process (it holds the
+    interpreter for about half a second, which a thread would take from the page's other requests)."""
+    from orthorobots.analysis.topology import classify
+
+    with engine.batch():
+        topo = classify(state.design())
+    return {"cuspidal": topo.cuspidal, "cusps": len(topo.cusps), "nodes": len(topo.nodes),
+            "well_connected": topo.well_connected, "two_solution_ratio": topo.two_solution_ratio,
+            "t_connected": topo.t_connected, "voids": len(topo.voids), "resolution": topo.resolution}
 
 
 class ProofJob:

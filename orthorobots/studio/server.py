@@ -8,21 +8,26 @@ default).  Every request must name the server in its ``Host`` header (DNS rebind
 ``Origin`` header (every script request and every POST) must come from the page's own origin; the page is served with
 a content-security policy that allows nothing from elsewhere (no CDN: it works offline).
 
-Requests are answered in three lanes (worker threads): the section and the hovered point, the 3D view, and the slow
-topology; in each lane the latest request of a page wins (an older one still waiting is answered ``superseded``).
+Requests are answered in lanes (worker threads): the section and the hovered point, the 3D view, and the downloads;
+in each lane the latest request of a page wins (an older one still waiting is answered ``superseded``).  The
+topology, which holds the interpreter for about half a second, runs in a worker process that dies with the server.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
+import ctypes
 import errno
 import json
+import multiprocessing
 import os
 import signal
 import socket
 import sys
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from importlib import resources
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -41,6 +46,18 @@ _PORT_ATTEMPTS = 100
 CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
        "connect-src 'self'; frame-ancestors 'self' http://localhost:* http://127.0.0.1:*")
 STATIC = {"studio.js": "application/javascript", "studio.css": "text/css", "index.html": "text/html"}
+
+
+def _worker_start(server_pid: int) -> None:
+    """A worker process of the server: SIGTERM when the server dies (Linux), and exit if it died already; elsewhere
+    the worker ends at the end of its task pipe, which the server's death closes.  (Not the server's own watchdog:
+    a worker's standard input is not a pipe from its parent.)"""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
+    if os.getppid() != server_pid:
+        os._exit(0)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def allowed_hosts(host: str, port: int) -> set[str]:
@@ -69,12 +86,18 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
 
     from orthorobots import colors
     from orthorobots.robot.design import PRESETS
-    from orthorobots.studio.compute import ProofJob, Workbench
+    from orthorobots.studio.compute import ProofJob, Workbench, topology
     from orthorobots.studio.scene3d import live_scene
 
     workbench = Workbench()
     lanes = {name: ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"studio-{name}")
              for name in ("section", "scene", "slow")}
+    # The topology holds the interpreter for about half a second: a worker process (that dies with this one).
+    def new_worker():
+        return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_start, initargs=(os.getpid(),))
+
+    worker = [new_worker()]
     latest: dict = {}
     scenes: dict = {}
     jobs: dict = {}
@@ -199,11 +222,14 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     class Topology(Guarded):
         async def get(self):
             try:
-                out = await self.run("slow", workbench.topology, self.state())
+                state = self.state()
+                state.design()
+                out = await asyncio.get_running_loop().run_in_executor(worker[0], topology, state)
             except OrthorobotsError as error:
                 return self.fail(error)
-            if out is None:
-                return self.superseded()
+            except BrokenProcessPool as error:  # the worker was killed: a new one for the next request
+                worker[0] = new_worker()
+                return self.fail(error)
             self.finish(out)
 
     class Download(Guarded):

@@ -6,7 +6,7 @@
 
   const LENGTHS = ["d2", "d3", "r2", "r3", "d4"];
   const SVG = "http://www.w3.org/2000/svg";
-  const TOPOLOGY_DELAY = 400;  // ms without a change before the topology is asked for
+  const TOPOLOGY_DELAY = 600;  // ms without a change before the topology is asked for
   const client = Math.random().toString(36).slice(2);
   // What tests and the benchmark read: the state, the last answers, the latencies (ms) measured with performance
   // marks from an input event to the repainted section and readout ("section") and to the drawn 3D view ("scene").
