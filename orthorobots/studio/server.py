@@ -26,6 +26,7 @@ import os
 import signal
 import socket
 import sys
+import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from importlib import resources
@@ -45,6 +46,8 @@ _PORT_ATTEMPTS = 100
 #: the page makes for the heat map and the PNG export); the page may be framed by a loopback page (Jupyter).
 CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
        "connect-src 'self'; frame-ancestors 'self' http://localhost:* http://127.0.0.1:*")
+#: Seconds the 3D view of a design waits for the section of that design to be encoded.
+SECTION_FIRST = 0.25
 STATIC = {"studio.js": "application/javascript", "studio.css": "text/css", "index.html": "text/html"}
 
 
@@ -102,6 +105,8 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     scenes: dict = {}
     jobs: dict = {}
     proofs_started: list = []
+    encoded: dict = {}
+    lock = threading.Lock()
 
     class Guarded(tornado.web.RequestHandler):
         def set_default_headers(self):
@@ -166,18 +171,33 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             self.finish({"families": {f: list(free_lengths(f)) for f in FAMILIES}, "presets": presets,
                          "colors": hexes, "resolutions": list(RESOLUTIONS), "max_boxes": max_boxes})
 
+    def answered(key: str) -> threading.Event:
+        """Set once the section of ``key`` is encoded (the 3D view waits for it: the section goes first)."""
+        with lock:
+            if key not in encoded:
+                encoded[key] = threading.Event()
+                while len(encoded) > 32:
+                    encoded.pop(next(iter(encoded)))
+            return encoded[key]
+
+    def section_body(state, grid: bool) -> bytes:
+        try:
+            return json.dumps(workbench.section(state, grid), allow_nan=False, separators=(",", ":")).encode()
+        finally:
+            answered(state.query()).set()
+
     class Section(Guarded):
         async def get(self):
             try:
                 state = self.state()
                 grid = self.get_argument("field", "") == "kinv"
-                out = await self.run("section", workbench.section, state, grid)
+                body = await self.run("section", section_body, state, grid)
             except OrthorobotsError as error:
                 return self.fail(error)
-            if out is None:
+            if body is None:
                 return self.superseded()
             self.set_header("Content-Type", "application/json")
-            self.finish(json.dumps(out, allow_nan=False, separators=(",", ":")))
+            self.finish(body)
 
     class Point(Guarded):
         async def get(self):
@@ -194,7 +214,9 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     def _scene(state):
         key = state.query()
         if key not in scenes:
-            scenes[key] = live_scene(workbench.computed(state))
+            computed = workbench.computed(state)
+            answered(key).wait(SECTION_FIRST)  # the section's encoding first (both hold the interpreter)
+            scenes[key] = live_scene(computed)
             while len(scenes) > 4:
                 scenes.pop(next(iter(scenes)))
         return scenes[key]
