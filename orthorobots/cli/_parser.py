@@ -11,13 +11,14 @@ from __future__ import annotations
 import argparse
 
 from orthorobots import __version__
-from orthorobots.cli import analyze, design, show, sweep
+from orthorobots.cli import analyze, design, show, studio, sweep
 from orthorobots.cli._options import Command, add
 
 __all__ = ["COMMANDS", "build_parser", "make_parser"]
 
 #: The subcommands, in the order of ``orthorobots --help``.
-COMMANDS: tuple[Command, ...] = (*analyze.COMMANDS, *show.COMMANDS, *sweep.COMMANDS, *design.COMMANDS)
+COMMANDS: tuple[Command, ...] = (*analyze.COMMANDS, *show.COMMANDS, *studio.COMMANDS, *sweep.COMMANDS,
+                                  *design.COMMANDS)
 
 _DESCRIPTION = """\
 orthorobots: regular dextrous workspace (RDW) and the index eta = a_RDW / rho_max of
