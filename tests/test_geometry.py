@@ -204,3 +204,25 @@ def test_lengths_are_in_the_designs_units():
                                rtol=1e-9)
     np.testing.assert_allclose(np.asarray(large["curves"]["boundary"][0]),
                                np.asarray(small["curves"]["boundary"][0]) * 1000, rtol=1e-9, atol=1e-6)
+
+
+def test_cli_export_writes_the_same_geometry_and_refuses_other_suffixes_before_any_work(tmp_path, capsys,
+                                                                                        monkeypatch):
+    from orthorobots.cli import main
+
+    out = tmp_path / "sub" / "section.json"
+    args = ["analyze", "--preset", "fig4-C", "--resolution", "32", "--backend", "closed-form"]
+    assert main([*args, "--export", str(out)]) == 0
+    from orthorobots.analysis.options import AnalysisOptions
+
+    options = AnalysisOptions(resolution=32, backend="closed-form", both_postures=True)
+    expected = section_geometry(analyze(PRESETS["fig4-C"], options=options))
+    assert json.loads(out.read_text()) == json.loads(expected.to_json())
+    capsys.readouterr()
+
+    import orthorobots.analysis.pipeline as pipeline
+
+    monkeypatch.setattr(pipeline, "analyze", lambda *a, **k: pytest.fail("analysed before refusing --export"))
+    assert main([*args, "--export", str(tmp_path / "section.txt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--export" in err[0] and ".json, .csv" in err[0]

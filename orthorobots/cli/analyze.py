@@ -61,6 +61,10 @@ def _analyze_options(p: argparse.ArgumentParser) -> None:
     add(p, "--plot", help="draw the half-section (paper Figs. 4-6); " + PLOT_HELP)
     p.add_argument("--certify", action="store_true",
                    help="prove both squares by interval arithmetic (see 'orthorobots certify')")
+    export = p.add_argument("--export", default=None, metavar="FILE",
+                            help="write the section's geometry (.json: boundary, singular and kmin curves, regions, "
+                                 "both squares and what limits each, the k^-1 grid; .csv: the curves)")
+    export.check = output_file((".json", ".csv"))
     add_chain_options(p)
 
 
@@ -88,6 +92,10 @@ def _analyze(args, parser) -> int:
         from orthorobots.figures.section import plot_section  # not .plotting: the maps' scipy is not needed here
 
         print(f"wrote {save_figure(plot_section(result), args.plot)}", file=sys.stderr)
+    if args.export:
+        from orthorobots.analysis.geometry import section_geometry
+
+        print(f"wrote {section_geometry(result).export(args.export)}", file=sys.stderr)
     return 0 if certificate is None or certificate.status in ("proved", "empty") else 1
 
 
