@@ -35,7 +35,15 @@ examples:
   orthorobots reproduce --out paper/"""
 
 
-class _CommandParser(argparse.ArgumentParser):
+class _OneLineParser(argparse.ArgumentParser):
+    """A bad command line is one line on stderr, ``orthorobots COMMAND: error: ...``, and exit code 2 (the usage is
+    what ``--help`` is for)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class _CommandParser(_OneLineParser):
     """The parser of one subcommand, whose options are added by ``add_options(parser)`` when it is first used (to
     parse, or to format its usage or help), or at once by :meth:`populate`."""
 
@@ -64,9 +72,10 @@ class _CommandParser(argparse.ArgumentParser):
         return super().format_help()
 
 
+
 def make_parser(lazy: bool) -> argparse.ArgumentParser:
     """The parser of :data:`COMMANDS`; with ``lazy``, each command's options are added when it is first used."""
-    parser = argparse.ArgumentParser(prog="orthorobots", description=_DESCRIPTION, epilog=_EPILOG,
+    parser = _OneLineParser(prog="orthorobots", description=_DESCRIPTION, epilog=_EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"orthorobots {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_CommandParser)

@@ -38,7 +38,7 @@ import zmq
 from orthorobots.exceptions import ServerError
 from orthorobots.scene._hosts import allowed_hosts, check_allow_hosts, is_loopback, url_host
 
-__all__ = ["MeshcatServer", "allowed_hosts", "check_allow_hosts", "is_loopback", "url_host"]
+__all__ = ["MeshcatServer", "allowed_hosts", "check_allow_hosts", "die_with_parent", "is_loopback", "url_host"]
 
 #: First port tried for the web server (meshcat's default); the next ones are tried when it is taken.
 DEFAULT_PORT = 7000
@@ -54,7 +54,7 @@ _PR_SET_PDEATHSIG = 1
 # ------------------------------------------------------------------------------------------------ the child process
 
 
-def _die_with_parent(parent_pid: int) -> None:
+def die_with_parent(parent_pid: int) -> None:
     """Exit when the parent dies: PR_SET_PDEATHSIG (Linux) and a watchdog on standard input (everywhere)."""
     if sys.platform.startswith("linux"):
         with contextlib.suppress(Exception):
@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--parent-pid", type=int, required=True)
     parser.add_argument("--allow-host", action="append", default=[])
     args = parser.parse_args(argv)
-    _die_with_parent(args.parent_pid)
+    die_with_parent(args.parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop (Ctrl-C reaches it, not us)
     try:
         bridge = _bridge_class()(args.host, args.port, args.allow_host)

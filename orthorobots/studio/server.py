@@ -34,7 +34,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from orthorobots.exceptions import OrthorobotsError
-from orthorobots.scene.server import _die_with_parent, is_loopback, url_host
+from orthorobots.scene.server import die_with_parent, is_loopback, url_host
 from orthorobots.studio.state import FAMILIES, RESOLUTIONS, StudioState, free_lengths
 
 __all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app"]
@@ -335,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-boxes", type=int, default=None)
     parser.add_argument("--warm", default=None, help="URL query of the design to analyse at once")
     args = parser.parse_args(argv)
-    _die_with_parent(args.parent_pid)
+    die_with_parent(args.parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop (Ctrl-C reaches it, not us)
     import tornado.httpserver
     import tornado.ioloop
