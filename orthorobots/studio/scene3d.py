@@ -22,8 +22,8 @@ from orthorobots.analysis.geometry import DRAW_STEPS, thin
 from orthorobots.robot.ik import inverse_kinematics
 from orthorobots.robot.model import build_model
 from orthorobots.scene.camera import AZIMUTH, ELEVATION, FILL, FOV, VIEW_RADIUS
-from orthorobots.scene.meshes import CUTAWAY, LAYER_STEP, in_plane, revolve_curve, ring_mesh, square_outline
 from orthorobots.scene.drawing import BACKGROUND  # show's background gradient
+from orthorobots.scene.meshes import CUTAWAY, LAYER_STEP, in_plane, revolve_curve, ring_mesh, square_outline
 from orthorobots.scene.scene import OPACITY, PATHS, ROOT
 
 with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.ioloop
