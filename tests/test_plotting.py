@@ -287,3 +287,41 @@ def test_comparison_figure_labels_values_and_title():
     assert len(bars.get_legend().get_texts()) == 2
     names = labels(fig)
     assert any(n.startswith("RDW") for n in names) and "singular curves" in names
+
+
+# -- palette --------------------------------------------------------------------------------------------------------
+CVD = ("deuteranomaly", "protanomaly", "tritanomaly")  # colorspacious's names; severity 100 is the full -anopia
+
+
+def test_every_pair_that_must_be_told_apart_reads_under_colour_vision_deficiencies():
+    """Simulated deuteranopia, protanopia and tritanopia (Machado et al. 2009, colorspacious): every pair of
+    :data:`colors.DISTINCT` stays more than :data:`colors.MIN_DISTANCE` apart in CAM02-UCS (about 15 times a just
+    noticeable difference), and with normal vision."""
+    from colorspacious import cspace_convert, deltaE
+
+    def seen(rgb, cvd):
+        if cvd is None:
+            return np.asarray(rgb, dtype=float)
+        return np.clip(cspace_convert(rgb, {"name": "sRGB1+CVD", "cvd_type": cvd, "severity": 100}, "sRGB1"), 0, 1)
+
+    assert colors.MIN_DISTANCE >= 15
+    worst = []
+    for cvd in (None, *CVD):
+        for a, b in colors.DISTINCT:
+            d = float(deltaE(seen(getattr(colors, a), cvd), seen(getattr(colors, b), cvd), input_space="sRGB1",
+                             uniform_space="CAM02-UCS"))
+            worst.append((d, a, b, cvd))
+    assert min(worst)[0] > colors.MIN_DISTANCE, sorted(worst)[:3]
+    # one meaning per colour: no two named colours of different meanings are the same colour
+    marks = ("M0", "TIP")  # marks, as MARK
+    assert all(getattr(colors, n) == colors.MARK for n in marks)
+    names = [n for n in colors.__all__ if n.isupper() and n not in ("DISTINCT", "MIN_DISTANCE", *marks)]
+    values = [colors.to_hex(getattr(colors, n)) for n in names]
+    assert len(set(values)) == len(values), sorted(zip(values, names, strict=True))
+
+
+def test_the_robot_materials_are_the_palette_colours():
+    from orthorobots.robot.urdf import LINK_COLORS
+
+    for role, rgba in LINK_COLORS.items():
+        assert rgba[:3] == pytest.approx(getattr(colors, role.upper())) and rgba[3] == 1.0

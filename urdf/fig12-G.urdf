@@ -13,7 +13,7 @@
       </geometry>
       <origin xyz="0.0 0.0 -0.42000000000000004" rpy="0.0 -0.0 0.0"/>
       <material name="base">
-        <color rgba="0.35 0.35 0.35 1.0"/>
+        <color rgba="0.55 0.55 0.55 1.0"/>
       </material>
     </visual>
   </link>
@@ -29,7 +29,7 @@
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="axis">
-        <color rgba="0.15 0.3 0.8 1.0"/>
+        <color rgba="0.3 0.3 0.3 1.0"/>
       </material>
     </visual>
   </link>
@@ -45,7 +45,7 @@
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="axis">
-        <color rgba="0.15 0.3 0.8 1.0"/>
+        <color rgba="0.3 0.3 0.3 1.0"/>
       </material>
     </visual>
     <visual name="link2_d">
@@ -79,7 +79,7 @@
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="axis">
-        <color rgba="0.15 0.3 0.8 1.0"/>
+        <color rgba="0.3 0.3 0.3 1.0"/>
       </material>
     </visual>
     <visual name="link3_d">
@@ -104,7 +104,7 @@
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="tip">
-        <color rgba="0.85 0.1 0.1 1.0"/>
+        <color rgba="0.0 0.0 0.0 1.0"/>
       </material>
     </visual>
   </link>
@@ -138,12 +138,12 @@
     <color rgba="0.95 0.55 0.1 1.0"/>
   </material>
   <material name="axis">
-    <color rgba="0.15 0.3 0.8 1.0"/>
+    <color rgba="0.3 0.3 0.3 1.0"/>
   </material>
   <material name="tip">
-    <color rgba="0.85 0.1 0.1 1.0"/>
+    <color rgba="0.0 0.0 0.0 1.0"/>
   </material>
   <material name="base">
-    <color rgba="0.35 0.35 0.35 1.0"/>
+    <color rgba="0.55 0.55 0.55 1.0"/>
   </material>
 </robot>

@@ -19,6 +19,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
+from orthorobots import colors
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design
 
@@ -32,13 +33,10 @@ JOINT_NAMES = ("joint1", "joint2", "joint3")
 TIP_FRAME = "tip"
 #: The joint limit used for "unlimited" joints (radians), see the module notes.
 JOINT_LIMIT = 2.0 * math.pi
-#: RGBA colours of the visuals, by role. The scene test looks for LINK_COLORS["link"] in screenshots.
-LINK_COLORS = {
-    "link": (0.95, 0.55, 0.10, 1.0),
-    "axis": (0.15, 0.30, 0.80, 1.0),
-    "tip": (0.85, 0.10, 0.10, 1.0),
-    "base": (0.35, 0.35, 0.35, 1.0),
-}
+#: RGBA colours of the visuals, by role: :mod:`orthorobots.colors` ``LINK``, ``AXIS``, ``TIP`` and ``BASE``. The scene
+#: test looks for LINK_COLORS["link"] in screenshots.
+LINK_COLORS = {role: (*(float(c) for c in getattr(colors, role.upper())), 1.0)
+               for role in ("link", "axis", "tip", "base")}
 
 
 def _origin(xyz=(0.0, 0.0, 0.0), roll=0.0, pitch=0.0) -> np.ndarray:
