@@ -250,12 +250,12 @@ class Analysis:
 def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCurves, kmin: float,
                tol: float) -> tuple[Square, dict | None]:
     """The RDW under the fixed-posture rule and its branch (see :mod:`orthorobots.analysis.posture`)."""
-    from orthorobots.analysis.posture import aspects, branch_at, branch_fields, branch_score, solution_aspects
+    from orthorobots.analysis import posture as pz
 
-    table = aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
-    owner = solution_aspects(workspace, table, section.solutions)
+    table = pz.aspects(workspace, n=pz.aspect_grid(section))
+    owner = pz.solution_aspects(workspace, table, section.solutions)
     candidates = []
-    for aspect, values in branch_fields(section, section.solutions, owner).items():
+    for aspect, values in pz.branch_fields(section, section.solutions, owner).items():
         square = rdw_global(section, singular, kmin, tol, field=values)
         if square.edge > 0:
             candidates.append((square.edge, aspect, square))
@@ -263,12 +263,12 @@ def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCur
     for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
         if edge <= best.edge:
             break
-        polished = polish_rdw(workspace, square, kmin, singular, score=branch_score(workspace, table, aspect))
+        polished = polish_rdw(workspace, square, kmin, singular, score=pz.branch_score(workspace, table, aspect))
         if polished.edge > best.edge:
             best, best_aspect = polished, aspect
     if best_aspect is None:
         return best, None
-    return best, branch_at(workspace, table, best_aspect, *best.center)
+    return best, pz.branch_at(workspace, table, best_aspect, *best.center)
 
 
 def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:

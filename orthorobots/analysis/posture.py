@@ -23,7 +23,7 @@ import numpy as np
 from orthorobots.analysis.section import HalfSection, PointConditioning
 from orthorobots.robot.conditioning import inverse_condition
 
-__all__ = ["POSTURES", "Aspects", "aspects", "branch_fields"]
+__all__ = ["POSTURES", "Aspects", "aspect_grid", "aspects", "branch_fields"]
 
 POSTURES = ("any", "fixed")
 #: Irrational shift of the joint grid, so that no node sits on a special angle (a whole line of singularities).
@@ -118,6 +118,12 @@ def _components(sign: np.ndarray, periodic: tuple[bool, bool]) -> np.ndarray:
         labels[cells] = inverse + 1 + count
         count += len(roots)
     return labels.reshape(sign.shape)
+
+
+def aspect_grid(section: HalfSection) -> int:
+    """Nodes per axis of the joint grid on which the fixed-posture RDW of ``section`` finds its aspects: four per
+    section step across the reach, 128 to 1024 (so that :func:`aspects` gives the same table to every caller)."""
+    return int(np.clip(4 * (len(section.rho) - 1), 128, 1024))
 
 
 def aspects(workspace, n: int = 256) -> Aspects:
