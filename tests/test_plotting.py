@@ -111,14 +111,17 @@ def test_section_legend_names_every_artist_and_uses_the_shared_colours(fig4):
     fig = plot_section(fig4)
     ax = fig.axes[0]
     names = labels(ax)
-    for start in ("4 IK solutions", "2 IK solutions", "k⁻¹ = k⁻¹min = 0.25", "singular curves", "regular square",
-                  "RDW (k⁻¹ > 0.25)", "M0 (Step 1)", "M: regular centre", "M_RDW: RDW centre"):
+    for start in ("4 IK solutions", "k⁻¹ = k⁻¹min = 0.25", "singular curves", "regular square",
+                  "RDW (k⁻¹ > 0.25)", "M0 (Step 1)", "M: regular centre", "M_RDW: RDW centre",
+                  "regular square touches the workspace boundary", "RDW touches k⁻¹ = 0.25"):
         assert any(n.startswith(start) for n in names), (start, names)
-    assert to_rgb(handle(ax, "RDW").get_facecolor()) == pytest.approx(colors.RDW, abs=1 / 255)
+    assert not any("none here" in n or n.startswith("2 IK") for n in names)  # fig4 has no 2-solution region
+    assert to_rgb(handle(ax, "RDW").get_edgecolor()) == pytest.approx(colors.RDW_EDGE, abs=1 / 255)
     assert to_rgb(handle(ax, "singular curves").get_color()) == pytest.approx(colors.SINGULAR, abs=1 / 255)
+    assert to_rgb(handle(ax, "k⁻¹ = k⁻¹min").get_color()) == pytest.approx(colors.KINV_LEVEL, abs=1 / 255)
     assert to_rgb(handle(ax, "4 IK").get_facecolor()) == pytest.approx(colors.FOUR_SOLUTIONS, abs=1 / 255)
-    assert handle(ax, "k⁻¹ = k⁻¹min").get_linestyle() == ":"
     assert f"η = a_RDW/ρmax = {fig4.eta:.3f}" in ax.get_title()
+    assert "length units" in ax.get_ylabel() and "length units" in ax.get_xlabel()
     # the legend sits outside the axes (right of them), so it covers nothing
     fig.canvas.draw()
     assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1

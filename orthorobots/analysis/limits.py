@@ -33,7 +33,7 @@ import numpy as np
 
 from orthorobots.analysis.section import point_conditioning, point_extremes
 
-__all__ = ["KINDS", "SIDES", "branch_kinv", "rule_kinv", "square_limits"]
+__all__ = ["KINDS", "SIDES", "branch_kinv", "branch_singular", "rule_kinv", "square_limits"]
 
 #: The kinds of limit, in the order a legend names them.
 KINDS = ("boundary", "singular", "kmin", "axis", "regular")
@@ -79,6 +79,37 @@ def branch_kinv(analysis):
         return np.where((owner == aspect) & np.isfinite(cond.kinv), cond.kinv, 0.0).max(axis=1)
 
     return kinv
+
+
+def branch_singular(analysis) -> np.ndarray | None:
+    """Which singular points belong to the fixed-posture RDW's branch: ``(n,)`` booleans over
+    ``analysis.singular.points``, True where a configuration of the branch is singular there (the branch's aspect
+    lies on one side of the singular configuration, or on both); None when the fixed-posture RDW was not computed.
+
+    The sides are probed one and a half and three joint-grid steps away (the farther probes for crossings of
+    singular curves), along the gradient of ``det J`` and along both joint axes (the gradient vanishes on a double
+    zero, e.g. ``cos^2 theta3`` of type C).
+    """
+    if not analysis.branch or "aspect" not in analysis.branch:
+        return None
+    from orthorobots.analysis.posture import aspect_grid, aspects
+    from orthorobots.analysis.singular import det_gradient
+
+    unit = _fast_workspace(analysis).normalized()
+    table = aspects(unit, n=aspect_grid(analysis.section))
+    sing = analysis.singular
+    t2, t3 = np.asarray(sing.theta2, dtype=float), np.asarray(sing.theta3, dtype=float)
+    g2, g3 = det_gradient(unit.det, t2, t3)
+    norm = np.hypot(g2, g3)
+    norm = np.where(norm > 0, norm, np.inf)
+    step = table.theta2[1] - table.theta2[0]
+    mine = np.zeros(len(t2), dtype=bool)
+    one, zero = np.ones_like(t2), np.zeros_like(t2)
+    for u2, u3 in ((g2 / norm, g3 / norm), (one, zero), (zero, one)):
+        for sign in (1.5, -1.5, 3.0, -3.0):
+            p2, p3 = t2 + sign * step * u2, t3 + sign * step * u3
+            mine |= table.lookup(p2, p3, np.sign(unit.det(p2, p3)).astype(int)) == int(analysis.branch["aspect"])
+    return mine
 
 
 def rule_kinv(analysis, rule: str):

@@ -10,8 +10,8 @@ from pathlib import Path
 from orthorobots import colors
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "check_figure_path", "hex_color",
-           "save_figure"]
+__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "check_figure_path", "design_lengths",
+           "hex_color", "save_figure"]
 
 #: The formats ``--plot`` and :func:`save_figure` write, by file suffix.
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -69,16 +69,32 @@ def save_figure(fig, path: str | Path, dpi: int = PNG_DPI) -> Path:
     return path
 
 
+def design_lengths(design) -> str:
+    """The non-zero lengths of a design as the figures write them: ``"r2 = 1, d4 = 1.5"``."""
+    return ", ".join(f"{k} = {v:g}" for k, v in design.as_dict().items() if v)
+
+
 def analysis_label(analysis) -> str:
-    """A short name of what an analysis is of: its ``label`` if it has one, else the design's type and non-zero
-    lengths, else the robot chain's name, else ``"design"``."""
+    """A short name of what an analysis is of, the same in every figure title: the design's type and non-zero
+    lengths (``"type C: r2 = 1, d4 = 1.5"``), else the analysis' ``label`` (a robot chain's), else ``"design"``.
+
+    Examples
+    --------
+    >>> from orthorobots import preset
+    >>> from types import SimpleNamespace
+    >>> analysis_label(SimpleNamespace(design=preset("fig12-G")))
+    'type G: d3 = 4, r3 = 1, d4 = 2.5'
+    """
+    design = getattr(analysis, "design", None)
+    if design is not None:
+        lengths = design_lengths(design)
+        if design.type:
+            return f"type {design.type}: {lengths}"
+        family = getattr(design, "family", None)
+        return f"family {family}: {lengths}" if family else f"general: {lengths}"
     label = getattr(analysis, "label", None)
     if label:
         return str(label)
-    design = getattr(analysis, "design", None)
-    if design is not None:
-        params = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
-        return f"type {design.type}: {params}" if design.type else params
     chain = getattr(analysis, "chain", None)
     if chain is not None:
         return str(getattr(chain, "robot", None) or "robot chain")
