@@ -207,6 +207,163 @@ def test_morphology_sketch_is_the_dh_chain_at_home(name):
     assert len(path) == 8
 
 
+def _artists_by_gid(ax, prefix):
+    return [a for a in [*ax.lines, *ax.patches] if (a.get_gid() or "").startswith(prefix)]
+
+
+def _contour_vertices(ax, color, linewidth):
+    """Vertices of the contour lines drawn in ``color`` with ``linewidth`` (the level curves of a section)."""
+    from matplotlib.contour import ContourSet
+
+    out = []
+    for c in ax.collections:
+        if isinstance(c, ContourSet) and not c.filled and \
+                to_rgb(c.get_edgecolor()[0]) == pytest.approx(to_rgb(color), abs=1 / 255) and \
+                c.get_linewidth()[0] == pytest.approx(linewidth):
+            out += [p.vertices for p in c.get_paths() if len(p.vertices)]
+    return np.concatenate(out) if out else np.empty((0, 2))
+
+
+def test_limiting_curves_are_drawn_on_top_and_every_contact_is_marked_and_named(fig12e):
+    """fig12-E: the RDW is limited by an inward dent of k^-1 = kmin, the regular square by the boundary and the
+    isolated singular point; the limiting curves lie above the squares' fills, thicker than the iso-lines, and the
+    marks are the contacts of :func:`square_limits`."""
+    from orthorobots.analysis.limits import square_limits
+    from orthorobots.figures._layers import LIMIT_WIDTH, THIN_WIDTH
+
+    ax = plot_section(fig12e).axes[0]
+    fills = [p for p in ax.patches if p.get_fill() and p.get_facecolor()[3] > 0]
+    top_fill = max(p.get_zorder() for p in fills)
+    level = [c for c in ax.collections if c.get_linewidth().size and c.get_linewidth()[0] == pytest.approx(LIMIT_WIDTH)]
+    assert level and all(c.get_zorder() > top_fill for c in level)
+    singular = [line for line in ax.lines if line.get_color() == colors.to_hex(colors.SINGULAR) and
+                line.get_linestyle() == "-"]
+    assert singular and all(line.get_zorder() > top_fill for line in singular)
+    assert LIMIT_WIDTH > 2 * THIN_WIDTH and all(line.get_linewidth() > THIN_WIDTH for line in singular)
+    limits = square_limits(fig12e)
+    names = labels(ax)
+    for square, kind, text in (("regular", "boundary", "regular square touches the workspace boundary"),
+                               ("regular", "singular", "regular square touches a singular curve inside"),
+                               ("rdw", "kmin", "RDW touches k⁻¹ = 0.25")):
+        assert any(n.startswith(text) for n in names), (text, names)
+        mark, = _artists_by_gid(ax, f"contact-{square}-{kind}")
+        drawn = np.column_stack([mark.get_xdata(), mark.get_ydata()])
+        expected = np.array([c["point"] for c in limits[square]["contacts"] if c["kind"] == kind])
+        np.testing.assert_allclose(drawn, expected)
+        assert mark.get_zorder() > top_fill
+    # the drawn level curve passes through the RDW's contacts (the fine contour, within a fine cell)
+    curve = _contour_vertices(ax, colors.to_hex(colors.KINV_LEVEL), LIMIT_WIDTH)
+    for c in limits["rdw"]["contacts"]:
+        assert np.abs(curve - c["point"]).max(axis=1).min() < 2 * fig12e.rho_max / 200
+    assert not any(p.get_hatch() for p in ax.patches)  # no hatching through the fills
+
+
+def test_fixed_posture_figure_draws_its_branch_and_names_it(tmp_path):
+    """analyze --r2 2.5 --r3 1 --d4 1.8 --posture fixed --plot: the title names the posture and the branch, the
+    drawn thick level curve is the branch's (the RDW touches it), the any-posture RDW is outlined."""
+    from orthorobots.analysis.limits import branch_kinv, square_limits
+    from orthorobots.analysis.pipeline import AnalysisOptions
+    from orthorobots.figures._layers import LIMIT_WIDTH
+    from orthorobots.robot.design import Design
+
+    a = analyze(Design(r2=2.5, r3=1, d4=1.8), options=AnalysisOptions(posture="fixed", both_postures=True,
+                                                                      backend="closed-form"))
+    sign = "<" if a.branch["det_sign"] < 0 else ">"
+    ax = plot_section(a).axes[0]
+    title = ax.get_title()
+    assert "fixed posture" in title and f"IK branch det J {sign} 0" in title
+    names = labels(ax)
+    assert any(n.startswith(f"RDW, fixed posture: IK branch det J {sign} 0") for n in names), names
+    assert any(n.startswith(f"k⁻¹ = k⁻¹min = 0.25 of the IK branch det J {sign} 0") for n in names)
+    assert any(n.startswith("RDW touches k⁻¹ = 0.25 of its IK branch") for n in names)
+    outline, = _artists_by_gid(ax, "rdw-any")
+    np.testing.assert_allclose(outline.get_xy(), a.rdw_other.bounds[::2])
+    assert outline.get_width() == pytest.approx(a.rdw_other.edge)
+    curve = _contour_vertices(ax, colors.to_hex(colors.KINV_LEVEL), LIMIT_WIDTH)
+    branch = branch_kinv(a)
+    np.testing.assert_allclose(branch(curve[::25, 0], curve[::25, 1]), a.kmin, atol=0.02)  # the branch's level
+    for c in square_limits(a)["rdw"]["contacts"]:
+        assert np.abs(curve - c["point"]).max(axis=1).min() < 2 * a.rho_max / 200
+    cli = [sys.executable, "-m", "orthorobots", "analyze", "--r2", "2.5", "--r3", "1", "--d4", "1.8", "--posture",
+           "fixed", "--resolution", "32", "--backend", "closed-form", "--plot", str(tmp_path / "h.png")]
+    assert subprocess.run(cli, capture_output=True, text=True).returncode == 0
+    assert (tmp_path / "h.png").stat().st_size > 10_000
+
+
+def test_kinv_heat_map_with_a_colour_bar_below(fig4):
+    fig = plot_section(fig4, field="kinv")
+    ax, bar = fig.axes
+    fig.canvas.draw()
+    assert bar.get_window_extent().y1 < ax.get_window_extent().y0  # under the section
+    assert "k⁻¹" in bar.get_xlabel()
+    from matplotlib.collections import QuadMesh
+
+    mesh = next(c for c in ax.collections if isinstance(c, QuadMesh))
+    assert mesh.norm.vmin == 0 and mesh.norm.vmax == 1 and mesh.get_zorder() < min(p.get_zorder() for p in ax.patches)
+    assert not any("IK solution" in n for n in labels(ax))  # the heat map replaces the regions
+    assert all(not p.get_fill() for p in ax.patches if p.get_gid() != "task")  # squares outlined: the map shows
+    with pytest.raises(InvalidParameter, match="field") as info:
+        plot_section(fig4, field="manipulability")
+    assert info.value.name == "field"
+
+
+def _text_box(ax, text):
+    return next(t for t in ax.texts if t.get_text() == text).get_window_extent()
+
+
+def test_centre_labels_do_not_overlap_and_b_stays_inside_the_frame(fig12e, fig4):
+    """fig12-E's M0 and M_RDW nearly coincide; fig4's B is at rho_max, on the frame's margin."""
+    ax = plot_section(fig12e).axes[0]
+    ax.figure.canvas.draw()
+    boxes = [_text_box(ax, t) for t in ("M0", "M", "M_RDW")]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert not boxes[i].overlaps(boxes[j]), (i, j)
+    ax = plot_section(fig4, layers=("regions", "singular", "segment", "m0")).axes[0]
+    ax.figure.canvas.draw()
+    frame = ax.get_window_extent()
+    for name in ("A", "B"):
+        box = _text_box(ax, name)
+        assert frame.x0 < box.x0 and box.x1 < frame.x1, name
+
+
+def test_titles_name_lengths_the_same_way():
+    from orthorobots.figures.common import analysis_label
+
+    a = analyze(preset("fig12-G"), resolution=24, backend="closed-form")
+    assert analysis_label(a) == "type G: d3 = 4, r3 = 1, d4 = 2.5"
+    assert plot_section(a).axes[0].get_title().startswith("Type G: d3 = 4, r3 = 1, d4 = 2.5\n")
+
+
+def test_task_figure_shades_the_criterion_region_and_explains_every_mark():
+    from matplotlib.contour import ContourSet
+
+    from orthorobots.figures._layers import lighten
+    from orthorobots.figures.task import task_figure
+    from orthorobots.search.task import Task, design_for_task
+
+    task = Task(rho=(1.0, 1.6), z=(-0.3, 0.3))
+    result = design_for_task(task, kmin=0.25, selector="C", seed=0, certify=False, generations=2, popsize=4)
+    best = result.best
+    ax = task_figure(result).axes[0]
+    rect = next(p for p in ax.patches if p.get_gid() == "task")
+    assert to_rgb(rect.get_edgecolor()) == pytest.approx(colors.TASK, abs=1 / 255)  # the palette's amber
+    names = labels(ax)
+    where = "inside" if best.inside_rdw_square else "not inside"
+    assert any(n.startswith("RDW") and n.endswith(f"(outline; the task is {where} it)") for n in names), names
+    assert any(n.startswith("dextrous region of the task criterion: k⁻¹ > 0.255") for n in names)
+    assert any(n.startswith("task ρ 1:1.6, z -0.3:0.3: inside the dextrous region") for n in names)
+    assert not any(p.get_fill() for p in ax.patches)  # the RDW square is outlined, not filled
+    # the shaded region is the criterion's: it holds the task rectangle (a sampled check passed on it)
+    shade = next(c for c in ax.collections if isinstance(c, ContourSet) and c.filled and
+                 to_rgb(c.get_facecolor()[0]) == pytest.approx(to_rgb(lighten("KINV_LEVEL", 0.78)), abs=1 / 255))
+    inset = [(1.0 + 1e-3, -0.3 + 1e-3), (1.6 - 1e-3, 0.3 - 1e-3), (1.3, 0.0)]
+    assert all(any(path.contains_point(p) for path in shade.get_paths()) for p in inset)
+    # every mark drawn is named: the lines with a marker and the patches all have a legend entry of their style
+    marked = [line for line in ax.lines if line.get_marker() not in ("None", "", None) and line.get_gid()]
+    assert {line.get_gid() for line in marked} <= {"M_RDW"} and any(n.startswith("M_RDW") for n in names)
+
+
 # -- maps -----------------------------------------------------------------------------------------------------------
 def fake_eta(design, options):
     """A smooth fake eta: 0 (no RDW) for small d4, largest at the corner (5, 5) for G and H."""
@@ -241,15 +398,16 @@ def test_map_one_colour_scale_no_rdw_colour_paper_claim_and_unclipped_markers():
     assert best and "on the range edge" in best[0]  # the fake optimum is the corner (5, 5)
     markers = [line for line in ax.lines if line.get_marker() == "o"]
     assert markers and not any(m.get_clip_on() for m in markers)
-    assert "pchip" in ax.get_title()
+    assert "linear between computed values" in ax.get_title() and "half-way" in ax.get_title()  # a fake sweep
 
 
 def test_map_keeps_the_computed_values_at_the_grid_nodes():
     result = fake_sweep("H", 5)
+    lo, hi = result.options["range"]
     _, _, eta, no_rdw, missing = map_field(result, cells=301)  # nodes every 75 cells
     data = result.data
     for (x, y), value in zip(data.points, data.eta, strict=True):
-        j, i = (np.rint((np.array([x, y]) - 0.25) / (4.75 / 300))).astype(int)
+        j, i = (np.rint((np.array([x, y]) - lo) / ((hi - lo) / 300))).astype(int)
         if value > 0:
             assert eta[i, j] == pytest.approx(value, abs=1e-12) and no_rdw[i, j] < 0.5
         else:
@@ -259,12 +417,96 @@ def test_map_keeps_the_computed_values_at_the_grid_nodes():
 
 def test_b1_map_fills_the_whole_b1_half_and_labels_b2():
     result = fake_sweep("B1", 6)
-    xx, yy, eta, _, _ = map_field(result)
+    xx, yy, eta, no_rdw, _ = map_field(result)
     b1 = xx > yy
-    assert np.isfinite(eta[b1]).all() and np.isnan(eta[~b1 & (yy > xx)]).all()
+    assert (np.isfinite(eta[b1]) | (no_rdw[b1] > 0.5)).all() and np.isnan(eta[~b1 & (yy > xx)]).all()
+    assert not (np.isfinite(eta) & (no_rdw > 0.5)).any()
     ax = plot_map(result).axes[0]
     assert any("B2" in t.get_text() for t in ax.texts)
     assert "B1/B2 transition d3 = d4" in labels(ax.figure)
+
+
+@pytest.fixture(scope="module")
+def real_g():
+    """A small G sweep with the default evaluation: its map bisects the eta = 0 edge and searches the crests."""
+    return run_sweep(sweep_options("G", grid=7, resolution=24), None, jobs=1, progress=False)
+
+
+def test_map_eta_zero_edge_is_bisected_on_the_exact_criterion(real_g):
+    from orthorobots.figures._mapfield import grid_field, peak_kinv
+
+    sp, kmin = real_g.space, real_g.options["kmin"]
+    field = grid_field(real_g)
+    assert field.exact
+    edge = field.kind == "boundary"
+    assert edge.sum() >= 4 and np.all(field.eta[edge] == 0)
+    lo, _ = real_g.options["range"]
+    for x, y in zip(field.x[edge], field.y[edge], strict=True):
+        assert abs(peak_kinv(sp.design(x, y)) - kmin) < 1e-5  # on the level peak k^-1 = kmin
+        on_line = np.isclose((np.array([x, y]) - lo) / field.step % 1, 0, atol=1e-9) | \
+            np.isclose((np.array([x, y]) - lo) / field.step % 1, 1, atol=1e-9)
+        assert on_line.any()  # on a grid line, between a node with an RDW and one without
+    # the criterion agrees with the analysis at every computed node: eta > 0 only where peak k^-1 > kmin
+    data = real_g.data
+    for (x, y), eta in zip(data.points, data.eta, strict=True):
+        if eta > 0:
+            assert peak_kinv(sp.design(x, y)) > kmin
+    # the drawn region with an RDW reaches every one of those points (they are corners of its triangles)
+    tri, _ = field.triangulation()
+    drawn = np.unique(tri.triangles[~tri.mask])
+    assert set(np.flatnonzero(edge)) <= set(drawn.tolist())
+    _, _, eta, no_rdw, _ = map_field(real_g, cells=121)
+    assert np.isfinite(eta).any() and (no_rdw > 0.5).any()
+
+
+def test_map_crests_are_computed_values_between_the_nodes(real_g):
+    from orthorobots.figures._mapfield import grid_field
+    from orthorobots.sweep.run import evaluate_design
+
+    field = grid_field(real_g)
+    crest = np.flatnonzero(field.kind == "crest")
+    assert len(crest)
+    node = field.kind == "node"
+    for k in crest:
+        x, y = field.x[k], field.y[k]
+        assert field.eta[k] == pytest.approx(evaluate_design(real_g.space.design(x, y), real_g.options)[0], abs=1e-12)
+        row = node & np.isclose(field.y, y)
+        assert field.eta[k] > field.eta[row].max() - 1e-12  # above the nodes of its row: the crest between them
+    ridge = field.kind == "ridge"
+    assert not ridge.any() or (field.eta[ridge] > 0).all()
+
+
+def test_b1_eta_zero_edge_is_one_straight_ray_at_the_bisected_angle():
+    from orthorobots.figures._mapfield import peak_kinv, ratio_field
+
+    result = run_sweep(sweep_options("B1", grid=8, resolution=24), None, jobs=1, progress=False)
+    field = ratio_field(result)
+    assert field.exact and len(field.boundary) == 1
+    (a,) = field.boundary
+    hi = result.options["range"][1]
+    assert abs(peak_kinv(result.space.design(hi * np.cos(a), hi * np.sin(a))) - 0.25) < 1e-5
+    assert field.zero_spans() == [(field.span[0], pytest.approx(a))]  # one wedge: no sawtooth
+    ax = plot_map(result).axes[0]
+    grey = [p for p in ax.patches if to_rgb(p.get_facecolor()) == pytest.approx(colors.NO_RDW, abs=1 / 255)]
+    assert len(grey) == 1
+
+
+def test_g_and_h_ranges_hold_what_the_module_says():
+    """H's optimum (about r2 = 5.9, d4 = 6.3) is inside its default range and beats the old edge optimum and the
+    new edge; G grows towards type B1 (no optimum at finite lengths), up to its range's edge."""
+    from orthorobots.robot.design import Design
+    from orthorobots.robot.space import SPACES
+
+    def eta(**lengths):
+        return analyze(Design(**lengths), resolution=48, backend="closed-form").eta
+
+    lo, hi = SPACES["H"].default_range
+    assert lo < 5.9 < hi and lo < 6.3 < hi
+    best = eta(r2=5.9, r3=1, d4=6.3)
+    assert best > eta(r2=4.88, r3=1, d4=5.0) and best > eta(r2=hi, r3=1, d4=hi)
+    assert SPACES["G"].default_range == (0.25, 10.0)
+    assert eta(d3=4, r3=1, d4=2.52) < eta(d3=10, r3=1, d4=6.3) < eta(d3=40, r3=1, d4=25.2)
+    assert sweep_options("H")["range"] == [lo, hi] and sweep_options("C")["range"] == [0.25, 5.0]
 
 
 @pytest.mark.parametrize("kind", ["G", "C"])
@@ -289,7 +531,17 @@ def test_comparison_figure_labels_values_and_title():
         assert f"{row.eta:.3f}" in texts and f"{row.regular_ratio:.3f}" in texts
     assert len(bars.get_legend().get_texts()) == 2
     names = labels(fig)
-    assert any(n.startswith("RDW") for n in names) and "singular curves" in names
+    assert any(n.startswith("RDW") for n in names) and any(n.startswith("singular curves") for n in names)
+    # the bars' legend covers no bar and no value
+    fig.canvas.draw()
+    legend = bars.get_legend().get_window_extent()
+    for artist in [*bars.patches, *bars.texts]:
+        assert not legend.overlaps(artist.get_window_extent()), artist
+    # each section fills its panel: C and H are half as high as wide, their frame follows their z range
+    for ax, result in zip(fig.axes[1:], comparison.results, strict=True):
+        z0, z1 = ax.get_ylim()
+        height = (result.z_max - result.z_min) / result.rho_max
+        assert height <= z1 - z0 <= 1.1 * height
 
 
 # -- palette --------------------------------------------------------------------------------------------------------

@@ -687,8 +687,9 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required unless --convert)")
     p.add_argument("--grid", type=_int_range(2, 2000), default=50,
                    help="G, H: points per axis; B1, C, E: ratios along the ratio curve (default 50)")
-    p.add_argument("--range", type=_range, default=(0.25, 5.0), metavar="LO:HI",
-                   help="range of both axes, in length units (G, H: multiples of r3 = 1); default 0.25:5")
+    p.add_argument("--range", type=_range, default=None, metavar="LO:HI",
+                   help="range of both axes, in length units (G, H: multiples of r3 = 1); default 0.25:5, "
+                        "G 0.25:10, H 0.25:8 (their optima lie beyond 5)")
     _add_analysis_options(p, backend="closed-form", scan=False)
     p.add_argument("--out", default=None, metavar="STORE.zarr",
                    help="results store (default runs/TYPE.zarr); resumed, locked while a sweep runs")

@@ -1,30 +1,29 @@
 """Iso-eta maps of a sweep (the paper's Figures 7-11) on one colour scale for every type.
 
-What is drawn, and how it relates to the computed numbers:
+What is drawn, and how it relates to the computed numbers (:mod:`orthorobots.figures._mapfield` holds the data):
 
-- G and H (a grid of the plane): the grid values are resampled for drawing on a finer mesh by monotone piecewise
-  cubic interpolation (scipy's ``PchipInterpolator`` along each axis; linear below 4 points per axis).
-  The values at the grid nodes are the computed ones; the nodes where no RDW exists (eta = 0) are drawn in their own
-  colour, bounded by the zero level of their signed distance, smoothed over one grid step wherever that keeps every
-  node on its side (so every eta = 0 node is in that colour and no other node is, and the cliff is drawn as a smooth
-  curve rather than the grid's staircase); the interpolation of eta does not use those nodes (so no false
-  0 < eta < 0.2 bands appear along the cliff).
-- B1, C and E (scale-invariant: eta depends on y/x only): the map is the ratio curve, linear in the angle between
-  the computed ratios and held at the end values out to the edges of the type's angle range, evaluated at every
-  point of a fine mesh, so the whole plane of the type is filled; iso-eta lines are rays through the origin.
+- G and H (a grid of the plane): the computed values at the grid nodes, the points of the eta = 0 boundary (located
+  by bisection of the exact criterion along the grid lines) and the crests of eta between nodes (searched along the
+  grid rows with the sweep's own evaluation), interpolated linearly on a Delaunay triangulation: filled iso-eta
+  bands and lines every 0.05. The designs without RDW are drawn in their own colour, bounded by the bisected
+  boundary; nodes not computed (or failed) are white.
+- B1, C and E (scale-invariant: eta depends on y/x only): the ratio curve, linear in the angle between the computed
+  ratios (and the bisected eta = 0 boundary), held at the end values out to the edges of the type's angle range;
+  bands are exact wedges and iso-eta lines rays through the origin.
 """
 
 from __future__ import annotations
 
-import contourpy
+import math
+
 import numpy as np
+from matplotlib.cm import ScalarMappable
 from matplotlib.colors import BoundaryNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch, Polygon
-from scipy.interpolate import PchipInterpolator
-from scipy.ndimage import distance_transform_edt, gaussian_filter
+from matplotlib.patches import Patch, Polygon, Rectangle
 
+from orthorobots.figures._mapfield import GridField, RatioField, grid_field, ratio_field
 from orthorobots.figures.common import PAPER_CLAIMS, hex_color
 from orthorobots.sweep.store import DONE
 
@@ -33,84 +32,49 @@ __all__ = ["ETA_LEVELS", "ETA_MAX", "map_field", "plot_map"]
 #: The one eta colour scale of every map: 0 to 0.6 in steps of 0.05.
 ETA_MAX = 0.6
 ETA_LEVELS = np.round(np.arange(0.0, ETA_MAX + 1e-9, 0.05), 10)
-#: Mesh nodes per axis of the drawn map.
+#: Mesh nodes per axis of :func:`map_field`.
 DRAW_CELLS = 301
+CMAP = "viridis"
 
 
-def _nearest_fill(values: np.ndarray, good: np.ndarray) -> np.ndarray:
-    """``values`` with every node outside ``good`` replaced by the value of the nearest ``good`` node."""
-    if good.all() or not good.any():
-        return values
-    _, (rows, cols) = distance_transform_edt(~good, return_indices=True)
-    return values[rows, cols]
+def _field(result, best=None):
+    return ratio_field(result, best) if result.space.scale_invariant else grid_field(result, best)
 
 
-def _resample(coarse: np.ndarray, values: np.ndarray, fine: np.ndarray) -> np.ndarray:
-    """``values`` on the ``coarse x coarse`` grid, resampled on ``fine x fine`` (rows: y, columns: x): monotone
-    piecewise cubic (pchip) along each axis in turn, linear below 4 nodes. Exact at the nodes."""
-    if len(coarse) >= 4:
-        return PchipInterpolator(coarse, PchipInterpolator(coarse, values, axis=1)(fine), axis=0)(fine)
-    rows = np.stack([np.interp(fine, coarse, row) for row in values])
-    return np.stack([np.interp(fine, coarse, col) for col in rows.T], axis=1)
+def map_field(result, cells: int = DRAW_CELLS, best=None):
+    """The map sampled on a ``cells x cells`` mesh of ``[LO, HI]^2``: ``(x, y, eta, no_rdw, missing)``.
 
-
-def map_field(result, cells: int = DRAW_CELLS):
-    """The map as drawn: ``(x, y, eta, no_rdw, missing)`` on a ``cells x cells`` mesh of ``[LO, HI]^2``.
-
-    ``eta`` is the interpolated positive eta (NaN outside the type); ``no_rdw`` and ``missing`` are fields above 1/2
-    exactly around the nodes whose computed eta is 0, or which are not computed or failed (boundary half-way between
-    nodes); each is drawn where it exceeds 1/2, over ``eta``. See the module docstring.
+    ``eta`` is the drawn (linearly interpolated) eta, NaN outside the type or where there is no RDW; ``no_rdw`` and
+    ``missing`` are 1 where the map shows no RDW, or a node not computed (within half a grid step), and 0 elsewhere.
     """
-    sp = result.space
+    from matplotlib.tri import LinearTriInterpolator
+
     lo, hi = result.options["range"]
     values = np.linspace(lo, hi, cells)
     xx, yy = np.meshgrid(values, values)
-    data = result.data
-    done = data.status == DONE
-    allowed = sp.allowed(xx, yy)
-    if not done.any():
-        return xx, yy, np.full(xx.shape, np.nan), np.zeros(xx.shape), np.ones(xx.shape)
-    if sp.scale_invariant:
-        phi = np.arctan2(data.points[done, 1], data.points[done, 0])
-        order = np.argsort(phi)
-        phi, eta = phi[order], data.eta[done][order]
-        positive = eta > 0
-        fill = np.interp(phi, phi[positive], eta[positive]) if positive.any() else eta
+    allowed = result.space.allowed(xx, yy)
+    if not (result.data.status == DONE).any():
+        return xx, yy, np.full(xx.shape, np.nan), np.zeros(xx.shape), allowed.astype(float)
+    field = _field(result, best)
+    if isinstance(field, RatioField):
         at = np.arctan2(yy, xx)
-        field = np.interp(at, phi, fill)  # held at the end values beyond the first and last ratio
-        no_rdw = np.interp(at, phi, (~positive).astype(float))
-        missing = np.zeros(xx.shape)
+        zero = np.zeros(xx.shape, dtype=bool)
+        for a, b in field.zero_spans():
+            zero |= (at >= a) & (at <= b)
+        eta = np.where(zero, np.nan, field.at(at))
+        missing = np.zeros(xx.shape, dtype=bool)
     else:
-        n = result.options["grid"]
-        coarse = np.linspace(lo, hi, n)
-        step = (hi - lo) / (n - 1)
-        grid_eta = np.full((n, n), np.nan)
-        cols = np.rint((data.points[done, 0] - lo) / step).astype(int)
-        rows = np.rint((data.points[done, 1] - lo) / step).astype(int)
-        grid_eta[rows, cols] = data.eta[done]
-        positive = np.isfinite(grid_eta) & (grid_eta > 0)
-        zero = np.isfinite(grid_eta) & (grid_eta <= 0)
-        filled = _nearest_fill(np.where(positive, grid_eta, 0.0), positive)
-        field = _resample(coarse, filled, values)
-        field = np.clip(field, filled.min(), filled.max())
-
-        def share(mask):
-            """A field above 1/2 exactly on the side of the ``mask`` nodes: the signed distance (grid steps) to the
-            boundary half-way between nodes, smoothed (Gaussian, one step) where that keeps every node's side, then
-            interpolated. So the boundary is a smooth curve instead of the grid's staircase."""
-            if not mask.any():
-                return np.zeros(xx.shape)
-            signed = np.where(mask, distance_transform_edt(mask) - 0.5, 0.5 - distance_transform_edt(~mask))
-            smooth = gaussian_filter(signed, sigma=1.0, mode="nearest")
-            kept = np.where(np.sign(smooth) == np.sign(signed), smooth, 0.05 * np.sign(signed))
-            return 0.5 + _resample(coarse, kept, values)
-
-        no_rdw = share(zero)
-        missing = share(~(positive | zero))
-        if not positive.any():
-            field = np.full(xx.shape, np.nan)
-    eta = np.where(allowed, field, np.nan)
-    return xx, yy, eta, np.where(allowed, no_rdw, 0.0), np.where(allowed, missing, 0.0)
+        missing = np.zeros(xx.shape, dtype=bool)
+        for x, y in field.missing:
+            missing |= (np.abs(xx - x) <= field.step / 2) & (np.abs(yy - y) <= field.step / 2)
+        if len(field.x) >= 3:
+            tri, data = field.triangulation()
+            eta = np.ma.filled(LinearTriInterpolator(tri, data)(xx, yy), np.nan)
+        else:
+            eta = np.full(xx.shape, np.nan)
+        zero = ~np.isfinite(eta) & ~missing
+    eta = np.where(allowed & ~missing, eta, np.nan)
+    return xx, yy, eta, (allowed & zero & ~missing).astype(float), (allowed & missing).astype(float)
 
 
 def _on_edge(point, lo: float, hi: float) -> bool:
@@ -124,7 +88,91 @@ def _on_ray(point, lo: float, hi: float) -> tuple[float, float]:
     return x * f, y * f
 
 
-def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
+def _wedge(a: float, b: float, radius: float) -> np.ndarray:
+    """The wedge of angles ``[a, b]`` from the origin out to ``radius`` (beyond the frame; the axes clip it)."""
+    t = np.linspace(a, b, max(2, int(np.ceil((b - a) / 0.02)) + 1))
+    return np.vstack([[0.0, 0.0], np.column_stack([radius * np.cos(t), radius * np.sin(t)])])
+
+
+def _band_colours(norm, cmap_name: str):
+    from matplotlib import colormaps
+
+    cmap = colormaps[cmap_name]
+    return [cmap(norm(low + 1e-9)) for low in ETA_LEVELS] + [cmap(norm(ETA_MAX + 1.0))]
+
+
+def _draw_ratio_map(ax, field: RatioField, norm, lo: float, hi: float, handles: dict) -> None:
+    radius = 3 * hi
+    colours = _band_colours(norm, CMAP)
+    bounds = [*ETA_LEVELS, np.inf]
+    for k in range(len(bounds) - 1):
+        for a, b in field.band(bounds[k], bounds[k + 1]):
+            ax.add_patch(Polygon(_wedge(a, b, radius), closed=True, facecolor=colours[k], edgecolor=colours[k],
+                                 linewidth=0.3, zorder=0))
+    for a, b in field.zero_spans():
+        ax.add_patch(Polygon(_wedge(a, b, radius), closed=True, facecolor=hex_color("NO_RDW"),
+                             edgecolor=hex_color("NO_RDW"), linewidth=0.3, zorder=2))
+    if field.zero_spans():
+        handles["η = 0: no RDW" + (" (boundary bisected)" if field.exact else "")] = Patch(
+            facecolor=hex_color("NO_RDW"))
+    for level in ETA_LEVELS[1:]:
+        for a in field.crossings(level):
+            ax.plot([0, radius * math.cos(a)], [0, radius * math.sin(a)], color="white", linewidth=0.5, zorder=1)
+            if abs(level * 10 - round(level * 10)) < 1e-9:  # every 0.1
+                end = 0.93 * hi / max(abs(math.cos(a)), abs(math.sin(a)))
+                x, y = end * math.cos(a), end * math.sin(a)
+                if lo < x < hi and lo < y < hi:
+                    ax.text(x, y, f"{level:.2f}", rotation=math.degrees(a), rotation_mode="anchor", ha="center",
+                            va="center", fontsize=7, color="white", zorder=3,
+                            bbox={"facecolor": "none", "edgecolor": "none"})
+
+
+def _draw_grid_map(ax, field: GridField, norm, lo: float, hi: float, handles: dict):
+    """Bands and lines of a G or H map; returns the filled contour set (None when there are too few points)."""
+    if len(field.zero):
+        ax.add_patch(Rectangle((lo, lo), hi - lo, hi - lo, facecolor=hex_color("NO_RDW"), edgecolor="none", zorder=0))
+        handles["η = 0: no RDW" + (" (boundary bisected)" if field.exact else "")] = Patch(
+            facecolor=hex_color("NO_RDW"))
+    filled = None
+    if len(field.x) >= 3:
+        tri, values = field.triangulation()
+        if (~tri.mask).any():
+            filled = ax.tricontourf(tri, values, levels=ETA_LEVELS, cmap=CMAP, norm=norm, extend="max", zorder=1)
+            lines = ax.tricontour(tri, values, levels=ETA_LEVELS[1:], colors="white", linewidths=0.5, zorder=2)
+            _label_lines(ax, lines, lo, hi)
+    for x, y in field.missing:
+        ax.add_patch(Rectangle((x - field.step / 2, y - field.step / 2), field.step, field.step, facecolor="white",
+                               edgecolor="none", zorder=3))
+    if len(field.missing):
+        handles["not computed or failed"] = Patch(facecolor="white", edgecolor="0.5")
+    crest = field.kind == "crest"
+    if crest.any():
+        h, = ax.plot(field.x[crest], field.y[crest], linestyle="none", marker="o", markersize=2.2,
+                     markerfacecolor="white", markeredgecolor="0.25", markeredgewidth=0.4, zorder=4)
+        handles["crest of η searched between grid nodes (dots)"] = h
+    return filled
+
+
+def _label_lines(ax, lines, lo: float, hi: float) -> None:
+    """One label per level every 0.1: at the middle of the level's longest line inside the frame."""
+    inner = lo + 0.05 * (hi - lo), hi - 0.08 * (hi - lo)
+    manual, kept = [], []
+    for level, path in zip(lines.levels, lines.get_paths(), strict=True):
+        if abs(level * 10 - round(level * 10)) > 1e-9:
+            continue
+        pieces = [p for p in path.to_polygons(closed_only=False) if len(p) > 1]
+        if not pieces:
+            continue
+        pts = max(pieces, key=lambda p: np.hypot(*np.diff(p, axis=0).T).sum())
+        ok = (pts > inner[0]).all(axis=1) & (pts < inner[1]).all(axis=1)
+        pts = pts[ok] if ok.any() else pts
+        manual.append(tuple(pts[len(pts) // 2]))
+        kept.append(level)
+    if kept:
+        ax.clabel(lines, levels=kept, fmt="%.2f", fontsize=7, manual=manual)
+
+
+def plot_map(result, best=None, claim: dict | bool | None = True, figure: int | None = None) -> Figure:
     """Iso-eta map of a sweep (the paper's Figs. 7-11) on the colour scale 0-0.6.
 
     Parameters
@@ -135,6 +183,8 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
     claim : dict, True or None
         The paper's statement ``{"eta", "where", "ratio"}`` drawn as a dashed ray; True (default) takes the type's
         entry of :data:`~orthorobots.figures.common.PAPER_CLAIMS`; None draws none.
+    figure : int, optional
+        The paper's figure number, put first in the title (``"Fig. 10: ..."``).
 
     Returns
     -------
@@ -146,72 +196,73 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
     lo, hi = result.options["range"]
     if claim is True:
         claim = PAPER_CLAIMS.get(sp.kind)
-    xx, yy, eta, no_rdw, missing = map_field(result)
     fig = Figure(figsize=(6.6, 7.4), layout="constrained")
     ax = fig.add_subplot()
     handles: dict = {}
     norm = BoundaryNorm(ETA_LEVELS, 256, extend="max")
-    finite = np.isfinite(eta)
-    if finite.any():
-        filled = ax.contourf(xx, yy, eta, levels=ETA_LEVELS, cmap="viridis", norm=norm, extend="max", zorder=0)
+    any_done = bool((result.data.status == DONE).any())
+    field = _field(result, best) if any_done else None
+    if isinstance(field, RatioField):
+        _draw_ratio_map(ax, field, norm, lo, hi, handles)
+    elif isinstance(field, GridField):
+        _draw_grid_map(ax, field, norm, lo, hi, handles)
     else:
-        from matplotlib.cm import ScalarMappable
-
-        filled = ScalarMappable(norm=norm, cmap="viridis")
         ax.text(0.5, 0.5, "no computed point", transform=ax.transAxes, ha="center", va="center")
-    fig.colorbar(filled, ax=ax, label="η = a_RDW / ρmax (one scale for every type)", ticks=ETA_LEVELS[::2],
-                 shrink=0.85)
-    if (no_rdw > 0.5).any():
-        ax.contourf(xx, yy, no_rdw, levels=[0.5, max(1.5, no_rdw.max() + 1)], colors=[hex_color("NO_RDW")], zorder=2)
-        handles["η = 0: no RDW"] = Patch(facecolor=hex_color("NO_RDW"))
-    visible = np.where((no_rdw > 0.5) | (missing > 0.5), np.nan, eta)  # no lines under the grey and white
-    if np.isfinite(visible).any():
-        lines = ax.contour(xx, yy, visible, levels=ETA_LEVELS[1:], colors="white", linewidths=0.5, zorder=1)
-        labelled = [v for v in ETA_LEVELS[2::2] if np.nanmin(visible) < v < np.nanmax(visible)]
-        # one label per labelled level: on a ray, towards the far corner; on a curve, the middle of its longest piece
-        gen = contourpy.contour_generator(x=xx[0], y=yy[:, 0], z=visible)
-        inner = lo + 0.05 * (hi - lo), hi - 0.08 * (hi - lo)
-        manual, kept = [], []
-        for v in labelled:
-            segs = [seg for seg in gen.lines(v) if len(seg) > 1]
-            if not segs:
-                continue
-            if sp.scale_invariant:
-                pts = np.concatenate(segs)
-            else:
-                pts = max(segs, key=lambda seg: np.hypot(*np.diff(seg, axis=0).T).sum())
-            ok = (pts > inner[0]).all(axis=1) & (pts < inner[1]).all(axis=1)
-            pts = pts[ok] if ok.any() else pts
-            manual.append(tuple(pts[np.argmax(pts.sum(axis=1))] if sp.scale_invariant else pts[len(pts) // 2]))
-            kept.append(v)
-        if kept:
-            ax.clabel(lines, levels=kept, fmt="%.2f", fontsize=7, manual=manual)
-    if (missing > 0.5).any():
-        ax.contourf(xx, yy, missing, levels=[0.5, max(1.5, missing.max() + 1)], colors=["white"], zorder=2)
-        handles["not computed or failed"] = Patch(facecolor="white", edgecolor="0.5")
+    fig.colorbar(ScalarMappable(norm=norm, cmap=CMAP), ax=ax, label="η = a_RDW / ρmax (one scale for every type)",
+                 ticks=ETA_LEVELS[::2], shrink=0.85, extend="max")
     if sp.kind == "B1":
         ax.add_patch(Polygon([(lo, lo), (hi, hi), (lo, hi)], closed=True, facecolor="0.94", edgecolor="none",
-                             zorder=2))
+                             zorder=5))
         ax.text(lo + 0.3 * (hi - lo), lo + 0.72 * (hi - lo), "type B2 (d3 < d4):\nnot type B1, not swept",
-                ha="center", va="center", fontsize=9, color="0.2", zorder=3)
-        h, = ax.plot([lo, hi], [lo, hi], color=hex_color("SINGULAR"), linewidth=1.2, zorder=3)
+                ha="center", va="center", fontsize=9, color="0.2", zorder=6)
+        h, = ax.plot([lo, hi], [lo, hi], color=hex_color("MARK"), linewidth=1.2, linestyle=(0, (1, 1.5)), zorder=6)
         handles["B1/B2 transition d3 = d4"] = h
     if claim is not None:
         if claim.get("ratio") is not None:
             ratio = claim["ratio"]
             x = np.array([lo, min(hi, hi / ratio)])
-            h, = ax.plot(x, ratio * x, color="black", linestyle=(0, (5, 3)), linewidth=1.3, zorder=4)
+            h, = ax.plot(x, ratio * x, color="black", linestyle=(0, (5, 3)), linewidth=1.3, zorder=7)
         else:
             h = Line2D([], [], linestyle="none")
         where = f"at {claim['where']}" if claim.get("ratio") is not None else f"(where: {claim['where']})"
         handles[f"paper: best η ≈ {claim['eta']:.2f} {where}"] = h
+    _mark_best(ax, result, best, handles, lo, hi)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal")
+    for axis, name in zip((ax.xaxis, ax.yaxis), sp.axes, strict=True):
+        axis.set_label_text(f"{name} (any length unit)" if sp.scale_invariant else f"{name} / r3")
+    ax.set_title(_title(result, field, figure), fontsize=9)
+    note = "markers of ratios are drawn on their ray (η is the same all along it)" if sp.scale_invariant else None
+    fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center", fontsize=7.5, ncol=1,
+               frameon=False, title=note, title_fontsize=7)
+    return fig
+
+
+def _title(result, field, figure: int | None) -> str:
+    sp, o = result.space, result.options
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in sp.fixed.items())
+    first = f"iso-η map of type {sp.kind} for k⁻¹min = {o['kmin']:g}" + (f", {fixed}" if fixed else "")
+    first = f"Fig. {figure}: {first}" if figure is not None else first[0].upper() + first[1:]
+    exact = getattr(field, "exact", False)
+    zero = "η = 0 edge bisected" if exact else "η = 0 edge half-way between computed points"
+    if sp.scale_invariant:
+        return (f"{first}\nη depends on {sp.axes[1]}/{sp.axes[0]} only: {o['grid']} computed ratios, linear in the "
+                f"angle; {zero}")
+    crest = ", crests searched" if exact else ""
+    return f"{first}\n{o['grid']} × {o['grid']} grid, linear between computed values; {zero}{crest}"
+
+
+def _mark_best(ax, result, best, handles: dict, lo: float, hi: float) -> None:
+    """The best grid design (white disc) and the optimiser's (star)."""
+    sp = result.space
     point, value = result.best()
     edge_note = " — on the range edge: η may grow beyond"
     if np.isfinite(value):
         if sp.scale_invariant:
             ratio = point[1] / point[0]
             ray = np.array([lo, min(hi, hi / ratio)])
-            ax.plot(ray, ray * ratio, color="white", linestyle=":", linewidth=1.4, zorder=4)
+            ax.plot(ray, ray * ratio, color="white", linestyle=":", linewidth=1.4, zorder=7)
             label = f"best grid ratio {sp.axes[1]}/{sp.axes[0]} = {ratio:.3f}: η = {value:.3f} (dotted ray)"
             shown = _on_ray(point, lo, hi)
         else:
@@ -233,22 +284,3 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
         h, = ax.plot(*shown, marker="*", markersize=14, color=hex_color("OPTIMUM"), markeredgecolor="black",
                      linestyle="none", clip_on=False, zorder=11)
         handles[label] = h
-    ax.set_xlim(lo, hi)
-    ax.set_ylim(lo, hi)
-    ax.set_aspect("equal")
-    for axis, name in zip((ax.xaxis, ax.yaxis), sp.axes, strict=True):
-        axis.set_label_text(f"{name} (any length unit)" if sp.scale_invariant else f"{name} / r3")
-    o = result.options
-    fixed = ", ".join(f"{k} = {v:g}" for k, v in sp.fixed.items())
-    title = f"Type {sp.kind}: iso-η for k⁻¹min = {o['kmin']:g}" + (f", {fixed}" if fixed else "")
-    if sp.scale_invariant:
-        title += (f"\nη depends on {sp.axes[1]}/{sp.axes[0]} only: map drawn from {o['grid']} computed ratios "
-                  "(linear in the angle)")
-    else:
-        title += f"\n{o['grid']} × {o['grid']} grid, drawn resampled (pchip); η = 0 edge smoothed"
-    ax.set_title(title, fontsize=9)
-    note = "markers of ratios are drawn on their ray (η is the same all along it)" if sp.scale_invariant else None
-    fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center", fontsize=7.5, ncol=1,
-               frameon=False, title=note, title_fontsize=7)
-    return fig
-

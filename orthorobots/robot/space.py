@@ -1,18 +1,24 @@
 """Parameter spaces of the paper's five types (its Section IV) and the designs of a sweep grid.
 
-============  ==========  ===========  =====================================================
-type          axes (x, y)  fixed        notes
-============  ==========  ===========  =====================================================
-B1            (d3, d4)    -            only d3 > d4 (the B1/B2 transition is d3 = d4)
-C             (r2, d4)    -
-E             (d2, d4)    -
-G             (d3, d4)    r3 = 1       normalised by r3
-H             (r2, d4)    r3 = 1       normalised by r3
-============  ==========  ===========  =====================================================
+============  ==========  ===========  =============  ==================================================
+type          axes (x, y)  fixed        default range  notes
+============  ==========  ===========  =============  ==================================================
+B1            (d3, d4)    -            0.25 to 5      only d3 > d4 (the B1/B2 transition is d3 = d4)
+C             (r2, d4)    -            0.25 to 5
+E             (d2, d4)    -            0.25 to 5
+G             (d3, d4)    r3 = 1       0.25 to 10     normalised by r3; eta grows towards type B1's best
+H             (r2, d4)    r3 = 1       0.25 to 8      normalised by r3; best near r2 = 5.9, d4 = 6.3
+============  ==========  ===========  =============  ==================================================
 
 eta is invariant under a uniform scaling of all lengths, so for B1, C and E (two non-zero lengths) it depends only on
 the angle ``phi = atan2(y, x)`` of a point of the plane: their sweeps compute eta along ``phi`` once (the *ratio
 curve*) and the map is the one that curve implies (iso-eta lines are rays through the origin).
+
+The default ranges of G and H go beyond the paper's designs (lengths up to 4) so that the optimum is inside: H's best
+eta (0.583 at resolution 64) is near ``r2 = 5.9, d4 = 6.3``, inside 0.25 to 8. G has no optimum at finite lengths:
+as ``d3`` and ``d4`` grow against ``r3 = 1`` it tends to type B1, whose best eta (0.567, at ``d4 / d3 = 0.63``) G
+approaches from below (0.559 at ``d3 = 5``, 0.561 at 10, 0.567 at 40); its range stops at 10, where the map shows
+that trend, and its optimum stays on the edge.
 """
 
 from __future__ import annotations
@@ -27,7 +33,8 @@ from orthorobots.robot.design import Design
 
 __all__ = ["DEFAULT_RANGE", "SPACES", "ParameterSpace", "space"]
 
-#: Default range of both axes: covers the designs of the paper's Fig. 12 (lengths up to 4).
+#: Default range of both axes: covers the designs of the paper's Fig. 12 (lengths up to 4). G and H have their own
+#: (:attr:`ParameterSpace.default_range`).
 DEFAULT_RANGE = (0.25, 5.0)
 
 
@@ -45,12 +52,15 @@ class ParameterSpace:
         Lengths held fixed (r3 = 1 for G and H).
     scale_invariant : bool
         True when eta depends only on ``y / x`` (two non-zero lengths).
+    default_range : tuple of float
+        The range of both axes a sweep takes when none is given (see the module notes for G and H).
     """
 
     kind: str
     axes: tuple[str, str]
     fixed: dict = field(default_factory=dict)
     scale_invariant: bool = False
+    default_range: tuple[float, float] = DEFAULT_RANGE
 
     def design(self, x: float, y: float) -> Design:
         """The design at ``(x, y)`` of the plane."""
@@ -92,8 +102,8 @@ SPACES = {
     "B1": ParameterSpace("B1", ("d3", "d4"), scale_invariant=True),
     "C": ParameterSpace("C", ("r2", "d4"), scale_invariant=True),
     "E": ParameterSpace("E", ("d2", "d4"), scale_invariant=True),
-    "G": ParameterSpace("G", ("d3", "d4"), fixed={"r3": 1.0}),
-    "H": ParameterSpace("H", ("r2", "d4"), fixed={"r3": 1.0}),
+    "G": ParameterSpace("G", ("d3", "d4"), fixed={"r3": 1.0}, default_range=(0.25, 10.0)),
+    "H": ParameterSpace("H", ("r2", "d4"), fixed={"r3": 1.0}, default_range=(0.25, 8.0)),
 }
 
 

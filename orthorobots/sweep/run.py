@@ -26,7 +26,7 @@ from orthorobots import __version__
 from orthorobots.analysis.pipeline import DEFAULT_KMIN, DEFAULT_RESOLUTION, AnalysisOptions, analyze
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import Design
-from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
+from orthorobots.robot.space import ParameterSpace, space
 from orthorobots.sweep.store import DONE, FAILED, PENDING, SweepFile, SweepStore
 from orthorobots.sweep.tasks import map_local, plan_tasks, run_task
 
@@ -144,12 +144,14 @@ class SweepResult:
         return xx, yy, eta
 
 
-def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE, kmin: float = DEFAULT_KMIN,
+def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=None, kmin: float = DEFAULT_KMIN,
                   method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form",
                   posture: str = "any") -> dict:
     """Validated options of a sweep (what its provenance records; ``posture`` only when it is not the paper's
-    ``"any"``, so that stores made before the option existed still resume)."""
-    space(kind)
+    ``"any"``, so that stores made before the option existed still resume); ``value_range`` None takes the type's
+    :attr:`~orthorobots.robot.space.ParameterSpace.default_range`."""
+    if value_range is None:
+        value_range = space(kind).default_range
     AnalysisOptions(kmin=kmin, method=method, resolution=resolution, backend=backend, posture=posture)
     if not (isinstance(grid, int) and 2 <= grid <= 2000):
         raise InvalidParameter("grid", grid, "an integer from 2 to 2000")
