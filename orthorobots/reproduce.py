@@ -8,7 +8,7 @@ from pathlib import Path
 from orthorobots import __version__
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.engine import batched
-from orthorobots.figures.common import PAPER_CLAIMS
+from orthorobots.figures.common import PAPER_CLAIMS, analysis_label, design_lengths
 from orthorobots.figures.plotting import plot_fig12, plot_map, plot_section, save_figure
 from orthorobots.proof.certificate import certify
 from orthorobots.robot.design import PRESETS
@@ -18,19 +18,24 @@ from orthorobots.sweep.run import SweepResult, run_sweep, sweep_options
 
 __all__ = ["PAPER_CLAIMS", "reproduce"]
 
+#: What a proof's status says in the report's tables.
+PROOF_WORDS = {"proved": "proved", "refuted": "REFUTED", "undecided": "undecided (box budget)", "empty": "empty"}
+
+
 def _fig4to6(out: Path, resolution: int) -> list[tuple[str, str]]:
     design = PRESETS["fig4-C"]
     result = analyze(design, resolution=resolution)
     paper = analyze(design, method="paper", resolution=resolution)
+    of = f"of type C ({design_lengths(design)})"
     stages = [
-        ("fig4-section.png", "Fig. 4: workspace section of the type C design r2 = 1, d4 = 1.5; Step 1: segment AB "
-         "of z = 0 and its middle M0", result, ("regions", "singular", "segment", "m0")),
-        ("fig5-regular.png", "Fig. 5: the largest singularity-free square", result,
-         ("regions", "singular", "m0", "regular")),
-        ("fig6-rdw.png", "Fig. 6: the RDW for k⁻¹min = 0.25", result,
-         ("regions", "singular", "kinv", "m0", "regular", "rdw")),
-        ("fig6-rdw-paper-method.png", "Fig. 6 with the paper's Steps 1-5", paper,
-         ("regions", "singular", "kinv", "m0", "regular", "rdw")),
+        ("fig4-section.png", f"Fig. 4: workspace section {of}; Step 1: segment AB of z = 0 and its middle M0",
+         result, ("regions", "singular", "segment", "m0")),
+        ("fig5-regular.png", f"Fig. 5: the largest singularity-free square {of}", result,
+         ("regions", "singular", "m0", "regular", "limits")),
+        ("fig6-rdw.png", f"Fig. 6: the RDW {of} for k⁻¹min = 0.25", result,
+         ("regions", "singular", "kinv", "m0", "regular", "rdw", "limits")),
+        ("fig6-rdw-paper-method.png", f"Fig. 6 with the paper's Steps 1-5: the RDW {of}", paper,
+         ("regions", "singular", "kinv", "m0", "regular", "rdw", "limits")),
     ]
     files = []
     for name, caption, analysis, layers in stages:
@@ -87,7 +92,7 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         paper_at_best = analyze(best.analysis.design, method="paper", resolution=resolution).eta
         claim = PAPER_CLAIMS[kind]
         name = f"fig{claim['figure']}-map-{kind}.png"
-        save_figure(plot_map(result, best, claim=claim), out / name)
+        save_figure(plot_map(result, best, claim=claim, figure=claim["figure"]), out / name)
         figures.append((name, f"Fig. {claim['figure']}: iso-η map of type {kind}"))
         rows.append((kind, claim, point, grid_eta, best, result, paper_at_best))
     fig12 = []
@@ -95,7 +100,8 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         preset_name = f"fig12-{kind}"
         analysis = analyze(PRESETS[preset_name], resolution=resolution)
         name = f"fig12-{kind}.png"
-        save_figure(plot_section(analysis), out / name)
+        label = analysis_label(analysis)
+        save_figure(plot_section(analysis, title=f"Fig. 12: the RDW of {label.replace(': ', ' (', 1)})"), out / name)
         page = None
         if scenes:
             from orthorobots.scene.scene import write_html
@@ -110,6 +116,22 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
     return report
 
 
+def _proof(cert) -> str:
+    """``"proved"`` when both squares are, else each square's status: what the interval-arithmetic proof said."""
+    if cert.status == "proved":
+        return "proved"
+    return " / ".join(f"{name}: {PROOF_WORDS.get(info['status'], info['status'])}"
+                      for name, info in cert.squares.items())
+
+
+#: What a "proved" in the report's tables means, said once.
+PROOF_NOTE = ("Each square is proved by interval arithmetic (orthorobots.proof: a box covering of the joint torus, "
+              "built from the Pinocchio model of the design's URDF, sharing no code with the square search): "
+              "\"proved\" means that no singular configuration maps into the regular square and that every point "
+              "of the RDW has an IK solution with k⁻¹ > k⁻¹min; \"undecided\" means the box budget ran out before "
+              "the proof closed (nothing is claimed); \"REFUTED\" comes with a witness point.")
+
+
 def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
     lines = [
         "# orthorobots: reproduction of Zein, Wenger & Chablat, RDW of 3R orthogonal manipulators",
@@ -121,27 +143,31 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
         "",
         "The paper reads its best values off iso-η contour levels drawn every 0.05, so its figures are lower bounds "
         "to within one level. Ours: the best grid point of the sweep, then scipy's differential evolution (seeded) "
-        "over the same range, certified independently with Pinocchio (dense samples of the RDW solved by IK, k⁻¹ "
-        "recomputed, no singular point in the regular square).",
+        "over the same range, and the optimum's squares proved. " + PROOF_NOTE,
         "",
         "| type | paper: best η | paper: where | ours: best grid η | ours: optimiser η | ours: where (optimiser) "
-        "| certificate | paper's Steps 1-5 at our optimum | ours − paper |",
+        "| proof of the optimum's squares | paper's Steps 1-5 at our optimum | ours − paper |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for kind, claim, _point, grid_eta, best, result, paper_eta in rows:
         sp = result.space
         lines.append(
             f"| {kind} | {claim['eta']:.2f} | {claim['where']} | {grid_eta:.3f} | {best.eta:.3f} | "
-            f"{_fmt_point(sp, best.point)} | {'pass' if best.certificate.passed else 'FAIL'} | {paper_eta:.3f} | "
+            f"{_fmt_point(sp, best.point)} | {_proof(best.certificate)} | {paper_eta:.3f} | "
             f"{best.eta - claim['eta']:+.3f} |")
     lines += ["", "## The designs of Fig. 12", "",
-              "| design | type | η (global) | a_RDW | RDW centre (ρ, z) | a_regular / ρmax | ρmax | certificate |",
-              "|---|---|---|---|---|---|---|---|"]
+              "The paper gives these designs (its Fig. 12 caption) as ones of the highest η of each type, read off its "
+              "iso-η maps (Figs. 7-11); it states no η per design, so its column is the type's best η.", "",
+              "| design | type | paper: lengths | paper: η (best of the type) | ours: η (global) | ours − paper "
+              "| a_RDW | RDW centre (ρ, z) | a_regular / ρmax | ρmax | proof |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, analysis, cert, _, _ in fig12:
         c = analysis.rdw.center
-        lines.append(f"| {name} | {analysis.design.type} | {analysis.eta:.3f} | {analysis.rdw.edge:.3f} | "
+        claim = PAPER_CLAIMS[analysis.design.type]
+        lines.append(f"| {name} | {analysis.design.type} | {design_lengths(analysis.design)} | {claim['eta']:.2f} | "
+                     f"{analysis.eta:.3f} | {analysis.eta - claim['eta']:+.3f} | {analysis.rdw.edge:.3f} | "
                      f"({c[0]:.3f}, {c[1]:.3f}) | {analysis.regular_ratio:.3f} | {analysis.rho_max:.3f} | "
-                     f"{'pass' if cert.passed else 'FAIL'} |")
+                     f"{_proof(cert)} |")
     lines += ["", "## Differences from the paper", ""]
     for kind, claim, _point, _grid_eta, best, result, _ in rows:
         sp = result.space
@@ -153,13 +179,18 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
         lo, hi = result.options["range"]
         if any(abs(v - hi) < 1e-3 * hi for v in best.point) and not sp.scale_invariant:
             note += f" (at the edge of the swept range {lo:g}-{hi:g}: η still grows towards larger lengths)"
+        if not sp.scale_invariant and (lo, hi) != (0.25, 5.0):
+            note += (f"; its map spans {lo:g}-{hi:g} (the paper's designs have lengths up to 4), so that the "
+                     "optimum can lie inside")
         lines.append(note + ".")
     lines += [
+        "- Type G has no optimum at finite lengths: as d3 and d4 grow against r3 = 1 it tends to type B1, whose best "
+        "η G approaches from below; its range stops at 10.",
         "- For types G and H the four IK solutions of a point do not share one k⁻¹ (the paper says they do); the "
         "largest over the solutions is used, as the paper's general rule says.",
         "- The paper's Steps 1-5 grow the RDW in steps of the scan and only test scan points: the squares they "
-        "return can hold points with k⁻¹ slightly below k⁻¹min (see the README); the global method certifies "
-        "every point.",
+        "return can hold points with k⁻¹ slightly below k⁻¹min (see the README); the global method's squares are "
+        "proved.",
         "",
         "## Figures",
         "",

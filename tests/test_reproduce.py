@@ -1,3 +1,4 @@
+import re
 from pathlib import Path
 
 import numpy as np
@@ -36,12 +37,26 @@ def test_reproduce_writes_every_figure_and_the_report(tmp_path, monkeypatch):
         names = [t.get_text() for legend in drawn[name].legends for t in legend.get_texts()]
         assert any(n.startswith(f"paper: best η ≈ {claim['eta']:.2f}") for n in names), names
         assert any(n.startswith("best grid") for n in names) and any(n.startswith("optimiser") for n in names)
-    # the Fig. 12 rows are the analyses of the presets, printed to the same digits
-    for kind in PAPER_CLAIMS:
+    # the Fig. 12 rows are the analyses of the presets, printed to the same digits, beside the paper's values
+    from orthorobots.figures.common import design_lengths
+    from orthorobots.proof.certificate import certify
+
+    for kind, claim in PAPER_CLAIMS.items():
         a = analyze(PRESETS[f"fig12-{kind}"], resolution=24)
         c = a.rdw.center
-        assert (f"| fig12-{kind} | {kind} | {a.eta:.3f} | {a.rdw.edge:.3f} | ({c[0]:.3f}, {c[1]:.3f}) | "
-                f"{a.regular_ratio:.3f} | {a.rho_max:.3f} | pass |") in text
+        proof = certify(a)
+        word = "proved" if proof.passed else proof.squares["rdw"]["status"]
+        row = (f"| fig12-{kind} | {kind} | {design_lengths(a.design)} | {claim['eta']:.2f} | {a.eta:.3f} | "
+               f"{a.eta - claim['eta']:+.3f} | {a.rdw.edge:.3f} | ({c[0]:.3f}, {c[1]:.3f}) | {a.regular_ratio:.3f} | "
+               f"{a.rho_max:.3f} | ")
+        assert row in text and word in text.split(row)[1].split("\n")[0]
+    # the report says what ran: the interval-arithmetic proof, not a sampled check called a certificate
+    assert "interval arithmetic" in text and "certified independently" not in text and "| pass |" not in text
+    # every figure is titled the same way: "Fig. N: ..."
+    for name, fig in drawn.items():
+        title = fig._suptitle.get_text() if fig._suptitle is not None else fig.axes[0].get_title()
+        assert title.startswith("Fig. "), (name, title)
+        assert re.search(r"\b[dr][234]=", title) is None, (name, title)  # lengths spaced "d3 = 4" everywhere
     for name in ("fig4-section.png", "fig5-regular.png", "fig6-rdw.png", "fig6-rdw-paper-method.png",
                  "fig12-panel.png"):
         assert (tmp_path / name).stat().st_size > 10_000
@@ -53,7 +68,7 @@ def test_reproduce_writes_every_figure_and_the_report(tmp_path, monkeypatch):
 
     assert any(n.startswith("Step 1: segment AB of z = 0, ρ from 0.500 to 2.500") for n in legend("fig4-section.png"))
     assert not any(n.startswith("RDW") for n in legend("fig4-section.png"))
-    regular = f"regular square (hatched), a = {fig4.regular.edge:.3f}"
+    regular = f"regular square (singularity-free), a = {fig4.regular.edge:.3f}"
     assert any(n.startswith(regular) for n in legend("fig5-regular.png"))
     assert any(n.startswith(f"RDW (k⁻¹ > 0.25), a_RDW = {fig4.rdw.edge:.3f}") for n in legend("fig6-rdw.png"))
     for name in ("fig5-regular.png", "fig6-rdw.png"):
