@@ -285,7 +285,8 @@ def test_fixed_posture_figure_draws_its_branch_and_names_it(tmp_path):
     for c in square_limits(a)["rdw"]["contacts"]:
         assert np.abs(curve - c["point"]).max(axis=1).min() < 2 * a.rho_max / 200
     cli = [sys.executable, "-m", "orthorobots", "analyze", "--r2", "2.5", "--r3", "1", "--d4", "1.8", "--posture",
-           "fixed", "--resolution", "32", "--backend", "closed-form", "--plot", str(tmp_path / "h.png")]
+           "fixed", "--resolution", "32", "--backend", "closed-form", "--field", "kinv", "--plot",
+           str(tmp_path / "h.png")]
     assert subprocess.run(cli, capture_output=True, text=True).returncode == 0
     assert (tmp_path / "h.png").stat().st_size > 10_000
 

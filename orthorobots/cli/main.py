@@ -183,7 +183,7 @@ def _cmd_analyze(args, parser) -> int:
             plot_section,  # not .plotting: the iso-eta maps' scipy is not needed here
         )
 
-        path = save_figure(plot_section(result), args.plot)
+        path = save_figure(plot_section(result, field=args.field), args.plot)
         print(f"wrote {path}", file=sys.stderr)
     return 0 if certificate is None or certificate.status in ("proved", "empty") else 1
 
@@ -633,6 +633,9 @@ def _analyze_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="draw the half-section (paper Figs. 4-6); " + _PLOT_HELP)
+    p.add_argument("--field", choices=("regions", "kinv"), default="regions",
+                   help="what --plot shades under the curves: the regions by number of IK solutions (default) or a "
+                        "k^-1 heat map with a colour bar")
     p.add_argument("--certify", action="store_true",
                    help="prove both squares by interval arithmetic (see 'orthorobots certify')")
     _add_chain_options(p)
