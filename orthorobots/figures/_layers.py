@@ -35,13 +35,15 @@ def lighten(name: str, amount: float) -> str:
     return colors.to_hex(rgb + (1.0 - rgb) * amount)
 
 
-def contact_label(square: str, kind: str, kmin: float, rule: str | None, count: int) -> str:
-    """The legend text of the contacts of one square with one kind of limit."""
+def contact_label(square: str, kind: str, kmin: float, rule: str | None, count: int, gap: float = 0.0) -> str:
+    """The legend text of the contacts of one square with one kind of limit; a negative least ``gap`` (the paper's
+    Steps 4-5 test scan points only) says the square crosses it, and by how much."""
     what = {"boundary": "the workspace boundary", "singular": "a singular curve inside the workspace",
             "kmin": f"k⁻¹ = {kmin:g}" + (" of its IK branch" if rule == "fixed" else ""), "axis": "the axis ρ = 0",
             "regular": "the regular square (paper's Steps 4-5)"}[kind]
     name = "regular square" if square == "regular" else "RDW"
-    return f"{name} touches {what}" + (f" ({count} points)" if count > 1 else "")
+    verb = f"crosses {what} by up to {-gap:.2g}" if gap < 0 else f"touches {what}"
+    return f"{name} {verb}" + (f" ({count} points)" if count > 1 else "")
 
 
 def draw_contacts(ax, limits: dict, scale: float, markersize: float, squares=("regular", "rdw")) -> dict:
@@ -54,11 +56,13 @@ def draw_contacts(ax, limits: dict, scale: float, markersize: float, squares=("r
             continue
         face = hex_color(SQUARE_EDGES[square])
         for kind in entry["limits"]:
-            pts = np.array([c["point"] for c in entry["contacts"] if c["kind"] == kind]) / scale
+            mine = [c for c in entry["contacts"] if c["kind"] == kind]
+            pts = np.array([c["point"] for c in mine]) / scale
             h, = ax.plot(pts[:, 0], pts[:, 1], linestyle="none", marker=CONTACT_MARKERS[kind],
                          markersize=markersize, markerfacecolor=face, markeredgecolor="white", markeredgewidth=0.9,
                          zorder=11, clip_on=False, gid=f"contact-{square}-{kind}")
-            handles[contact_label(square, kind, limits["kmin"], entry.get("rule"), len(pts))] = h
+            gap = min(c["gap"] for c in mine)
+            handles[contact_label(square, kind, limits["kmin"], entry.get("rule"), len(pts), gap)] = h
     return handles
 
 

@@ -7,7 +7,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from orthorobots.figures.common import hex_color
-from orthorobots.figures.fig12 import PANEL_LAYERS
+from orthorobots.figures.fig12 import PANEL_LAYERS, panel_legend_key
 from orthorobots.figures.section import draw_section
 
 __all__ = ["plot_comparison"]
@@ -56,7 +56,7 @@ def plot_comparison(comparison) -> Figure:
         handles = draw_section(ax, result, PANEL_LAYERS, scale=result.rho_max, kinv_levels=(), markersize=5,
                                numbers=False)
         for label, h in handles.items():
-            legend.setdefault(label.split(" (")[0] if label.endswith(" points)") else label, h)
+            legend.setdefault(panel_legend_key(label), h)
         z_lo, z_hi = result.z_min / result.rho_max, result.z_max / result.rho_max
         margin = 0.04 * max(z_hi - z_lo, 1.0)
         ax.set_xlim(-0.02, 1.05)

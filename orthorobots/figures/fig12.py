@@ -7,7 +7,7 @@ from matplotlib.figure import Figure
 from orthorobots.figures.common import analysis_label
 from orthorobots.figures.section import draw_morphology, draw_section, label_centres
 
-__all__ = ["PANEL_LAYERS", "plot_fig12"]
+__all__ = ["PANEL_LAYERS", "panel_legend_key", "plot_fig12"]
 
 #: What each section of the panel draws.
 PANEL_LAYERS = ("regions", "singular", "kinv", "regular", "rdw", "limits")
@@ -37,7 +37,7 @@ def plot_fig12(analyses, kinv_levels=(), title: str | None = None) -> Figure:
         handles = draw_section(ax, analysis, PANEL_LAYERS, scale=analysis.rho_max, kinv_levels=kinv_levels,
                                markersize=6, numbers=False)
         for text, h in handles.items():
-            legend.setdefault(_generic(text), h)
+            legend.setdefault(panel_legend_key(text), h)
         ax.set_aspect("equal")
         ax.set_xlim(-0.02, 1.04)
         ax.set_ylim(-z_top * 1.04, z_top * 1.04)
@@ -58,6 +58,6 @@ def plot_fig12(analyses, kinv_levels=(), title: str | None = None) -> Figure:
     return fig
 
 
-def _generic(text: str) -> str:
+def panel_legend_key(text: str) -> str:
     """One legend entry for the same mark in several panels: the point counts dropped."""
     return text.split(" (")[0] if text.endswith(" points)") else text
