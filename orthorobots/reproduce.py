@@ -177,7 +177,7 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
             note += (f"; best at {sp.axes[1]}/{sp.axes[0]} = {ratio:.3f} against the paper's "
                      f"{claim['ratio']:.3f} ({claim['where']})")
         lo, hi = result.options["range"]
-        if any(abs(v - hi) < 1e-3 * hi for v in best.point) and not sp.scale_invariant:
+        if any(abs(v - hi) <= 5e-3 * (hi - lo) for v in best.point) and not sp.scale_invariant:
             note += f" (at the edge of the swept range {lo:g}-{hi:g}: η still grows towards larger lengths)"
         if not sp.scale_invariant and (lo, hi) != (0.25, 5.0):
             note += (f"; its map spans {lo:g}-{hi:g} (the paper's designs have lengths up to 4), so that the "

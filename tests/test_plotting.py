@@ -143,12 +143,12 @@ def test_fill_meets_the_singular_curves_without_a_halo(fig4):
     assert any(p.contains_point(fig4.m0) for p in fill.get_paths())
 
 
-def test_kinv_labels_sit_above_the_hatching(fig12e):
+def test_kinv_labels_sit_above_the_squares(fig12e):
     ax = plot_section(fig12e).axes[0]
     texts = [t for t in ax.texts if t.get_text().startswith("k⁻¹=")]
     assert texts, "no iso-k^-1 label"
-    hatch = max(p.get_zorder() for p in ax.patches)
-    assert all(t.get_zorder() > hatch and t.get_bbox_patch() is not None for t in texts)
+    squares = max(p.get_zorder() for p in ax.patches)
+    assert all(t.get_zorder() > squares and t.get_bbox_patch() is not None for t in texts)
 
 
 def test_fig4_shows_step_1_segment_ab(fig4):

@@ -78,7 +78,8 @@ def map_field(result, cells: int = DRAW_CELLS, best=None):
 
 
 def _on_edge(point, lo: float, hi: float) -> bool:
-    return any(min(abs(v - lo), abs(v - hi)) <= 1e-3 * (hi - lo) for v in point)
+    """Within half a percent of the range from its edge (an optimiser's answer stops that close to it)."""
+    return any(min(abs(v - lo), abs(v - hi)) <= 5e-3 * (hi - lo) for v in point)
 
 
 def _on_ray(point, lo: float, hi: float) -> tuple[float, float]:
@@ -154,7 +155,8 @@ def _draw_grid_map(ax, field: GridField, norm, lo: float, hi: float, handles: di
 
 
 def _label_lines(ax, lines, lo: float, hi: float) -> None:
-    """One label per level every 0.1: at the middle of the level's longest line inside the frame."""
+    """One label per level every 0.1, on the level's longest line inside the frame: its middle for the first label,
+    then the point of the line farthest from the labels already placed (so steep, crowded levels stay legible)."""
     inner = lo + 0.05 * (hi - lo), hi - 0.08 * (hi - lo)
     manual, kept = [], []
     for level, path in zip(lines.levels, lines.get_paths(), strict=True):
@@ -166,7 +168,11 @@ def _label_lines(ax, lines, lo: float, hi: float) -> None:
         pts = max(pieces, key=lambda p: np.hypot(*np.diff(p, axis=0).T).sum())
         ok = (pts > inner[0]).all(axis=1) & (pts < inner[1]).all(axis=1)
         pts = pts[ok] if ok.any() else pts
-        manual.append(tuple(pts[len(pts) // 2]))
+        if manual:
+            room = np.abs(pts[:, None, :] - np.array(manual)[None]).max(axis=2).min(axis=1)
+            manual.append(tuple(pts[int(np.argmax(room))]))
+        else:
+            manual.append(tuple(pts[len(pts) // 2]))
         kept.append(level)
     if kept:
         ax.clabel(lines, levels=kept, fmt="%.2f", fontsize=7, manual=manual)
