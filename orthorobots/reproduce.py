@@ -177,11 +177,12 @@ def _report(figures, rows, fig12, elapsed: float, resolution: int) -> str:
             note += (f"; best at {sp.axes[1]}/{sp.axes[0]} = {ratio:.3f} against the paper's "
                      f"{claim['ratio']:.3f} ({claim['where']})")
         lo, hi = result.options["range"]
-        if any(abs(v - hi) <= 5e-3 * (hi - lo) for v in best.point) and not sp.scale_invariant:
+        on_edge = any(abs(v - hi) <= 5e-3 * (hi - lo) for v in best.point) and not sp.scale_invariant
+        if on_edge:
             note += f" (at the edge of the swept range {lo:g}-{hi:g}: η still grows towards larger lengths)"
         if not sp.scale_invariant and (lo, hi) != (0.25, 5.0):
-            note += (f"; its map spans {lo:g}-{hi:g} (the paper's designs have lengths up to 4), so that the "
-                     "optimum can lie inside")
+            note += (f"; its map spans {lo:g}-{hi:g}, beyond the paper's designs (lengths up to 4)"
+                     + ("" if on_edge else ", and the optimum lies inside"))
         lines.append(note + ".")
     lines += [
         "- Type G has no optimum at finite lengths: as d3 and d4 grow against r3 = 1 it tends to type B1, whose best "
