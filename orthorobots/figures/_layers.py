@@ -81,7 +81,7 @@ _OFFSETS = ((7, 4), (-7, 4), (7, -12), (-7, -12), (0, 9), (0, -17), (14, 10), (-
 def label_marks(ax, marks, fontsize: float = 7.5) -> list:
     """Write each ``(text, (x, y), colour)`` of ``marks`` beside its point, each at the first offset of
     :data:`_OFFSETS` whose drawn box (measured by the renderer, with a margin of 2 points) overlaps neither the
-    labels already placed nor any of the marks; call it once the axes' limits and aspect are set. Returns the text
+    labels already placed nor the other marks; call it once the axes' limits and aspect are set. Returns the text
     artists."""
     fig = ax.figure
     if not hasattr(fig.canvas, "get_renderer"):
@@ -94,7 +94,8 @@ def label_marks(ax, marks, fontsize: float = 7.5) -> list:
     centres = [ax.transData.transform(p) for _, p, _ in marks]
     blocked = [(c[0] - 3 * pad, c[1] - 3 * pad, c[0] + 3 * pad, c[1] + 3 * pad) for c in centres]
     placed, texts = [], []
-    for text, point, colour in marks:
+    for k, (text, point, colour) in enumerate(marks):
+        others = placed + blocked[:k] + blocked[k + 1:]  # its own mark is what the offset keeps it beside
         artist = ax.annotate(text, point, xytext=_OFFSETS[0], textcoords="offset points", va="bottom",
                              fontsize=fontsize, color=colour, fontweight="bold", zorder=13, annotation_clip=False,
                              bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.75, "pad": 0.6})
@@ -103,7 +104,7 @@ def label_marks(ax, marks, fontsize: float = 7.5) -> list:
             artist.xyann = (dx, dy)
             e = artist.get_window_extent(renderer)
             box = (e.x0 - pad, e.y0 - pad, e.x1 + pad, e.y1 + pad)
-            if not any(_overlap(box, other) for other in placed + blocked):
+            if not any(_overlap(box, other) for other in others):
                 break
         else:
             artist.set_horizontalalignment("left")
