@@ -49,7 +49,7 @@ def test_import_orthorobots_is_cheap():
 
 @pytest.mark.parametrize(("library", "home"), [
     ("matplotlib", "figures/"),
-    ("meshcat", "scene/"),
+    ("meshcat", ("scene/", "studio/")),  # the 3D scene, and the studio's live 3D view
     ("dask", "cluster.py"),
 ])
 def test_each_heavy_optional_library_is_touched_by_one_leaf(library, home):
