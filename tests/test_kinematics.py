@@ -72,7 +72,7 @@ def test_det_closed_form_matches_pinocchio(design):
 
 @pytest.mark.parametrize(
     ("design", "factor"),
-    [  # det J up to a constant factor, for the five types (KINEMATICS.md)
+    [  # det J up to a constant factor, for the five types (docs/method.md, "Families and types")
         (Design(d3=4, d4=2.2), lambda c2, s2, c3, s3, d: s3 * c2 * (d.d3 + c3 * d.d4)),
         (Design(r2=1, d4=1.5), lambda c2, s2, c3, s3, d: c2 * c3 ** 2),
         (Design(d2=4, d4=4), lambda c2, s2, c3, s3, d: s3 * c3),

@@ -373,7 +373,7 @@ def _chromium() -> str:
 
 
 def _chromium_args(exe: str, tmp_path: Path, *extra: str) -> list[str]:
-    """Chromium's command line of KINEMATICS.md section 3, with a fresh profile."""
+    """Headless Chromium's command line for a screenshot of a page, with a fresh profile."""
     profile = tmp_path / f"profile-{len(list(tmp_path.glob('profile-*')))}"
     return [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
             "--virtual-time-budget=8000", "--no-first-run", "--disable-background-networking",

@@ -53,7 +53,7 @@ def test_spaces_cover_fig12_and_respect_b1():
 
 
 def test_scale_invariance_of_eta():
-    """The property the ratio-curve maps rely on (KINEMATICS.md)."""
+    """The property the ratio-curve maps rely on (docs/method.md, "Families and types")."""
     sp = space("C")
     opts = sweep_options("C", **SMALL)
     a = evaluate_design(sp.design(1.0, 1.3), opts)[0]

@@ -49,7 +49,7 @@ __all__ = [
     "prove_regular",
 ]
 
-#: Relative padding of the floating-point singular values of J(c): |sigma_computed - sigma| <= SVD_PAD sigma_max.
+#: Relative padding of the floating-point singular values of J(c): ``|sigma_computed - sigma| <= SVD_PAD sigma_max``.
 #: LAPACK's SVD is backward stable with an error of a small multiple of u ||J|| (u = 1.1e-16) for a 3x3 matrix.
 SVD_PAD = 1e-12
 _TWO_PI = 2.0 * math.pi

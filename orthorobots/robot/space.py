@@ -1,14 +1,14 @@
 """Parameter spaces of the paper's five types (its Section IV) and the designs of a sweep grid.
 
-============  ==========  ===========  =====================================================
-type          axes (x, y)  fixed        notes
-============  ==========  ===========  =====================================================
-B1            (d3, d4)    -            only d3 > d4 (the B1/B2 transition is d3 = d4)
-C             (r2, d4)    -
-E             (d2, d4)    -
-G             (d3, d4)    r3 = 1       normalised by r3
-H             (r2, d4)    r3 = 1       normalised by r3
-============  ==========  ===========  =====================================================
+============  ===========  ==========  =====================================================
+type          axes (x, y)  fixed       notes
+============  ===========  ==========  =====================================================
+B1            (d3, d4)     -           only d3 > d4 (the B1/B2 transition is d3 = d4)
+C             (r2, d4)     -
+E             (d2, d4)     -
+G             (d3, d4)     r3 = 1      normalised by r3
+H             (r2, d4)     r3 = 1      normalised by r3
+============  ===========  ==========  =====================================================
 
 eta is invariant under a uniform scaling of all lengths, so for B1, C and E (two non-zero lengths) it depends only on
 the angle ``phi = atan2(y, x)`` of a point of the plane: their sweeps compute eta along ``phi`` once (the *ratio

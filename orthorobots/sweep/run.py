@@ -36,9 +36,9 @@ __all__ = ["SweepResult", "available_cores", "check_out_path", "check_plot_path"
 DEFAULT_GRID = 50
 #: Fraction of the machine's physical memory a sweep may plan to use.
 MEMORY_FRACTION = 0.75
-# Memory model (measured with the closed-form backend, see docs/notes-store.md): the client holds about this many
-# bytes per design (points, status, pending indices, and the arrays and map grids of a figure), and one analysis
-# needs a fixed part plus a part per cell of the resolution x resolution section grid.
+# Memory model (measured with the closed-form backend: one analysis peaks at about 160 MB at resolution 256 and
+# 400 MB at 512): the client holds about this many bytes per design (points, status, pending indices, and the arrays
+# and map grids of a figure), and one analysis needs a fixed part plus a part per cell of the section grid.
 _CLIENT_BYTES_PER_DESIGN = 200
 _ANALYSIS_FIXED_BYTES = 120e6
 _ANALYSIS_BYTES_PER_CELL = 1300
