@@ -25,6 +25,8 @@ extensions = [
     "sphinxarg.ext",
 ]
 
+# The CLI's help texts write options as --name: keep them, not en dashes.
+smartquotes = False
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 # _generated/ holds includes, not pages; the notes of the first releases are folded into the pages.
@@ -48,8 +50,11 @@ html_theme = "pydata_sphinx_theme"
 html_title = f"orthorobots {release}"
 html_theme_options = {
     "navigation_with_keys": False,
+    "header_links_before_dropdown": 6,
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
 }
-html_sidebars = {"**": ["sidebar-nav-bs"]}
+# The narrative pages have no sub-pages: no section navigation beside them (the API pages keep theirs).
+html_sidebars = {page: [] for page in ("index", "getting-started", "cli", "design-guide", "method", "verification",
+                                       "performance", "architecture")}
 html_static_path = []
