@@ -26,7 +26,9 @@ import re
 import subprocess
 import sys
 import tempfile
+import threading
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,35 +46,49 @@ BENCHES = {
     "store": ["scripts/bench_store.py"],
     "sweep": ["scripts/bench_sweep.py", "--type", "H", "--grid", "24", "--repeat", "3", "--dask-workers", "1,2"],
 }
+#: The sections that take longest, started first.
+SLOW_FIRST = ("optimize", "constrained", "task", "compare", "certify")
 OPTIMIZE = ("optimize", "--family", "all", "--json", "--no-progress", "--no-cache")
 REGION = re.compile(r"(<!-- doc_numbers: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /doc_numbers -->)", re.S)
 
 
 class Commands:
-    """Runs ``python -m orthorobots ARGS`` (each command once per run of this script) and parses its JSON."""
+    """Runs ``python -m orthorobots ARGS`` (each command once per run of this script, from any thread) and parses its
+    JSON."""
 
     def __init__(self, workdir: Path, optimize_json: Path | None = None) -> None:
         self.workdir = workdir
-        self._cache: dict[tuple[str, ...], str] = {}
+        self._lock = threading.Lock()
+        self._runs: dict[tuple[str, ...], Future] = {}
         if optimize_json is not None:
-            self._cache[OPTIMIZE] = optimize_json.read_text(encoding="utf-8")
+            self._runs[OPTIMIZE] = Future()
+            self._runs[OPTIMIZE].set_result(optimize_json.read_text(encoding="utf-8"))
 
     def json(self, *args: str, allowed: tuple[int, ...] = (0,)) -> dict:
         return json.loads(self.text(*args, allowed=allowed))
 
     def text(self, *args: str, allowed: tuple[int, ...] = (0,)) -> str:
-        """What ``orthorobots ARGS`` prints on standard output."""
+        """What ``orthorobots ARGS`` prints on standard output (a command another thread runs is waited for)."""
         key = tuple(args)
-        if key not in self._cache:
-            print("  orthorobots " + " ".join(args), file=sys.stderr, flush=True)
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-            done = subprocess.run([sys.executable, "-m", "orthorobots", *args], cwd=self.workdir, env=env,
-                                  capture_output=True, text=True, check=False)
-            if done.returncode not in allowed:
-                raise SystemExit(f"doc_numbers: `orthorobots {' '.join(args)}` exited {done.returncode}:\n"
-                                 f"{done.stderr}")
-            self._cache[key] = done.stdout
-        return self._cache[key]
+        with self._lock:
+            future, mine = self._runs.get(key), key not in self._runs
+            if mine:
+                future = self._runs[key] = Future()
+        if mine:
+            try:
+                future.set_result(self._run(args, allowed))
+            except BaseException as error:
+                future.set_exception(error)
+        return future.result()
+
+    def _run(self, args: tuple[str, ...], allowed: tuple[int, ...]) -> str:
+        print("  orthorobots " + " ".join(args), file=sys.stderr, flush=True)
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+        done = subprocess.run([sys.executable, "-m", "orthorobots", *args], cwd=self.workdir, env=env,
+                              capture_output=True, text=True, check=False)
+        if done.returncode not in allowed:
+            raise SystemExit(f"doc_numbers: `orthorobots {' '.join(args)}` exited {done.returncode}:\n{done.stderr}")
+        return done.stdout
 
     def analysis(self, name: str, *extra: str) -> dict:
         return self.json("analyze", "--preset", name, "--json", *extra)
@@ -327,6 +343,26 @@ def section_paper(run: Commands) -> dict[str, str]:
     return {"paper.md": header("paper") + text + caption(cap), "README:paper": readme}
 
 
+CONSTRAINED = ("d3,r2,d4", "d3,r2,r3,d4")
+
+
+def section_constrained(run: Commands) -> dict[str, str]:
+    rows = []
+    for family in CONSTRAINED:
+        result = run.json("optimize", "--family", family, "--require", "well-connected", "--json", "--no-progress",
+                          "--no-cache", allowed=(0, 1))
+        f = result["families"][0]
+        if f["design"] is None:
+            rows.append([family, f.get("note", "no design"), "", f"{f['evaluations']} ({f['feasible_evaluations']})"])
+        else:
+            free = ", ".join(f"{k} = {sig(f['design'][k])}" for k in f["free"])
+            rows.append([family, free, num(f["eta"], 3), f"{f['evaluations']} ({f['feasible_evaluations']})"])
+    text = table(["family", "best well-connected design (d4 = 1)", "eta", "points evaluated (feasible)"], rows,
+                 "llrr")
+    cap = "From `orthorobots optimize --family FAMILY --require well-connected --json --no-cache` (default options)."
+    return {"constrained.md": header("constrained") + text + caption(cap)}
+
+
 SECTIONS: dict[str, Callable[[Commands], dict[str, str]]] = {
     "presets": section_presets,
     "example": section_example,
@@ -337,6 +373,7 @@ SECTIONS: dict[str, Callable[[Commands], dict[str, str]]] = {
     "posture": section_posture,
     "topology": section_topology,
     "optimize": section_optimize,
+    "constrained": section_constrained,
     "task": section_task,
     "paper": section_paper,
 }
@@ -351,13 +388,15 @@ def replace_regions(text: str, bodies: dict[str, str]) -> str:
     return REGION.sub(lambda m: m[1] + bodies.get(m["name"], m["body"]) + m[4], text)
 
 
-def generate(names: list[str], optimize_json: Path | None = None) -> dict[str, str]:
-    with tempfile.TemporaryDirectory(prefix="doc-numbers-") as workdir:
+def generate(names: list[str], optimize_json: Path | None = None, jobs: int = 2) -> dict[str, str]:
+    """The text of every file and README region of the sections ``names``; ``jobs`` sections run at a time (their
+    commands are single processes but for the design searches)."""
+    with tempfile.TemporaryDirectory(prefix="doc-numbers-") as workdir, ThreadPoolExecutor(jobs) as pool:
         run = Commands(Path(workdir), optimize_json)
+        started = {name: pool.submit(SECTIONS[name], run) for name in sorted(names, key=SLOW_FIRST.count, reverse=True)}
         out: dict[str, str] = {}
         for name in names:
-            print(f"section {name}:", file=sys.stderr, flush=True)
-            out.update(SECTIONS[name](run))
+            out.update(started[name].result())
         return out
 
 
@@ -414,6 +453,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 on any difference")
     parser.add_argument("--only", default=None, metavar="NAMES", help="comma-separated sections (default: all)")
     parser.add_argument("--list", action="store_true", help="list the sections and exit")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="sections computed at a time (default 2)")
     parser.add_argument("--reuse-optimize", type=Path, default=None, metavar="JSON",
                         help="the saved output of `orthorobots optimize --family all --json` instead of running it "
                              "(to regenerate the other sections quickly; not with --check)")
@@ -432,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown section(s) {', '.join(unknown)}; available: {', '.join(SECTIONS)}")
     if args.check and args.reuse_optimize is not None:
         parser.error("--reuse-optimize cannot be combined with --check (the check runs every command)")
-    drift = compare_or_write(generate(names, args.reuse_optimize), args.check)
+    drift = compare_or_write(generate(names, args.reuse_optimize, max(1, args.jobs)), args.check)
     if args.check:
         if drift:
             print(f"doc_numbers: out of date: {', '.join(drift)}; run `python scripts/doc_numbers.py`",
