@@ -393,7 +393,8 @@ def generate(names: list[str], optimize_json: Path | None = None, jobs: int = 2)
     commands are single processes but for the design searches)."""
     with tempfile.TemporaryDirectory(prefix="doc-numbers-") as workdir, ThreadPoolExecutor(jobs) as pool:
         run = Commands(Path(workdir), optimize_json)
-        started = {name: pool.submit(SECTIONS[name], run) for name in sorted(names, key=SLOW_FIRST.count, reverse=True)}
+        order = sorted(names, key=lambda name: SLOW_FIRST.index(name) if name in SLOW_FIRST else len(SLOW_FIRST))
+        started = {name: pool.submit(SECTIONS[name], run) for name in order}
         out: dict[str, str] = {}
         for name in names:
             out.update(started[name].result())
