@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 from orthorobots import InvalidParameter, colors, preset
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.analysis.rdw import z_axis_segment
-from orthorobots.cli.main import build_parser
+from orthorobots.cli import build_parser
 from orthorobots.figures.map import ETA_LEVELS, map_field
 from orthorobots.figures.plotting import (
     FIGURE_SUFFIXES,
@@ -24,8 +24,8 @@ from orthorobots.figures.plotting import (
     plot_section,
     save_figure,
 )
-from orthorobots.figures.section import COUNT_CELLS, home_pose_points, isolated_singular_points
-from orthorobots.robot.kinematics import tip_position
+from orthorobots.figures.section import COUNT_CELLS, isolated_singular_points
+from orthorobots.robot.kinematics import dh_chain, tip_position
 from orthorobots.search.compare import compare
 from orthorobots.sweep.run import run_sweep, sweep_options
 
@@ -73,10 +73,10 @@ def test_every_suffix_writes_a_real_file_of_its_format(fig4, tmp_path, suffix):
 
 
 @pytest.mark.parametrize("name", ["noext", "fig.jpg", "fig.png.txt"])
-def test_a_bad_suffix_is_refused_naming_plot_and_nothing_is_written(fig4, tmp_path, name):
-    with pytest.raises(InvalidParameter, match=r"--plot.*\.png, \.svg, \.pdf") as info:
+def test_a_bad_suffix_is_refused_naming_the_path_and_nothing_is_written(fig4, tmp_path, name):
+    with pytest.raises(InvalidParameter, match=r"path=.*ending in \.png, \.svg, \.pdf$") as info:
         save_figure(plot_section(fig4), tmp_path / name)
-    assert info.value.name == "--plot"
+    assert info.value.name == "path"
     assert list(tmp_path.iterdir()) == []
 
 
@@ -125,6 +125,12 @@ def test_section_legend_names_every_artist_and_uses_the_shared_colours(fig4):
     # M0 is a hollow ring drawn below the RDW centre, which stays visible
     m0, m_rdw = (next(line for line in ax.lines if line.get_gid() == gid) for gid in ("M0", "M_RDW"))
     assert m0.get_markerfacecolor() == "none" and m0.get_zorder() < m_rdw.get_zorder()
+
+
+def test_unknown_layers_are_refused_with_the_allowed_ones(fig4):
+    with pytest.raises(InvalidParameter, match=r"layers=\['grid'\] is not allowed: any of regions, singular, kinv, "
+                                               r"segment, m0, regular, rdw"):
+        plot_section(fig4, layers=("regions", "grid"))
 
 
 def test_fill_meets_the_singular_curves_without_a_halo(fig4):
@@ -196,7 +202,7 @@ def test_fig12_panel_has_equal_sections_and_a_sketch_per_design():
 @pytest.mark.parametrize("name", ["fig12-B1", "fig12-E", "fig12-G", "fig12-H"])
 def test_morphology_sketch_is_the_dh_chain_at_home(name):
     design = preset(name)
-    path, _, axes = home_pose_points(design)
+    path, _, axes = dh_chain(design)
     np.testing.assert_allclose(path[-1], tip_position(design, np.zeros(3)), atol=1e-12)
     np.testing.assert_allclose(axes[0], [0, 0, 1], atol=1e-12)
     # orthogonal manipulator: adjacent joint axes are orthogonal (alpha2 = -90°, alpha3 = +90°)

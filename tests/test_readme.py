@@ -59,6 +59,19 @@ def subcommand_functions(parser: argparse.ArgumentParser) -> dict:
     return {name: sub.get_default("func") for name, sub in action.choices.items()}
 
 
+def test_cli_examples_pass_the_checks_before_work(tmp_path, monkeypatch):
+    """Every example's output paths (and ``--jobs``, on a machine of 64 cores) pass the checks its command runs before
+    any work, in a fresh folder, and the checks make nothing."""
+    import orthorobots.cluster
+    from orthorobots.cli._options import preflight
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(orthorobots.cluster, "available_cores", lambda: 64)
+    for _, line in EXAMPLES:
+        preflight(parse(line))
+    assert list(tmp_path.iterdir()) == []
+
+
 def parse(line: str) -> argparse.Namespace:
     argv = shlex.split(line)[1:]
     try:

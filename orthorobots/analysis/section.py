@@ -7,6 +7,7 @@ it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +17,8 @@ from orthorobots.robot.conditioning import inverse_condition
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import reach
 
-__all__ = ["HalfSection", "PointConditioning", "half_section", "point_conditioning", "point_extremes", "reach"]
+__all__ = ["DEFAULT_RESOLUTION", "MAX_RESOLUTION", "MIN_RESOLUTION", "HalfSection", "PointConditioning", "half_section",
+           "json_area", "point_conditioning", "point_extremes", "reach"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,10 @@ class PointConditioning:
         return np.where(self.count > 0, row_nanmin(self.kinv), 0.0)
 
 
+#: Grid steps across the reach of a half-section: the default, and the range an analysis accepts (a 4096 section has
+#: about 33 million nodes: minutes of IK, about 1 GB of result arrays).
+DEFAULT_RESOLUTION = 64
+MIN_RESOLUTION, MAX_RESOLUTION = 16, 4096
 #: Points solved per call of the IK (bounds the memory of a fine section: a few hundred bytes per point).
 CHUNK = 1 << 15
 #: Points per call of a fused closed-form pass (its temporaries stay within a few MB; from 2048 to 16384 the time of a
@@ -144,14 +150,24 @@ class HalfSection:
         if self.z_min is None:
             object.__setattr__(self, "z_min", -self.z_max)
 
-    def areas(self) -> dict[int, float]:
-        """Area of the half-section covered by each number of IK solutions (nodes times cell area).
+    def area_ratios(self) -> dict[int, float]:
+        """Area covered by each number of IK solutions over ``rho_max ** 2``: unit-free, the same at any scale.
 
         Keys 0, 2 and 4 always; other counts (1 and 3 occur with joint limits) when present.
         """
-        cell = self.spacing ** 2
+        cell = (self.spacing / self.rho_max) ** 2 if self.rho_max > 0 else 0.0
         counts = sorted({0, 2, 4} | set(np.unique(self.count).tolist()))
-        return {int(n): float((self.count == n).sum() * cell) for n in counts}
+        return {int(n): float((self.count == n).sum()) * cell for n in counts}
+
+    def areas(self) -> dict[int, float]:
+        """Area of the half-section covered by each number of IK solutions (nodes times cell area).
+
+        Computed as :meth:`area_ratios` times ``rho_max`` twice, so an area is ``inf`` only when the true value
+        exceeds the float range (lengths above about 1e154) and 0 only when it is below it; see
+        :func:`json_area` for JSON.
+        """
+        rho_max = float(self.rho_max)
+        return {n: ratio * rho_max * rho_max for n, ratio in self.area_ratios().items()}
 
     def scaled(self, factor: float, design: Design | None = None) -> HalfSection:
         """The same section with lengths multiplied by ``factor`` (and the given design)."""
@@ -161,7 +177,13 @@ class HalfSection:
                            solutions=self.solutions)
 
 
-def half_section(workspace, resolution: int = 64, keep_solutions: bool = False) -> HalfSection:
+def json_area(area: float) -> float | None:
+    """``area`` for JSON: None (null) when it overflowed the float range (the ratios to ``rho_max ** 2`` are given
+    beside it)."""
+    return float(area) if math.isfinite(area) else None
+
+
+def half_section(workspace, resolution: int = DEFAULT_RESOLUTION, keep_solutions: bool = False) -> HalfSection:
     """Sample the half-section of ``workspace`` with ``resolution`` grid steps along ``[0, rho_max]``.
 
     Parameters

@@ -23,6 +23,7 @@ __all__ = [
     "Kinematics",
     "PinocchioKinematics",
     "det_jacobian",
+    "dh_chain",
     "make_kinematics",
     "planar_jacobian",
     "planar_position",
@@ -32,6 +33,8 @@ __all__ = [
 ]
 
 BACKENDS = ("pinocchio", "closed-form")
+#: The golden-section search of :func:`reach` stops when its bracket in theta3 is narrower than this (radians).
+REACH_TOL = 1e-12
 
 
 # -- closed forms: pure functions of (design, angles) --------------------------------------------------------------
@@ -96,6 +99,56 @@ def tip_jacobian(design: Design, q) -> np.ndarray:
     return _rotate_z(q[..., 0], planar)
 
 
+def dh_chain(design: Design, q=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The links of ``design`` at joint angles ``q`` (one configuration) as a polyline, by products of the
+    modified-DH transforms of :meth:`~orthorobots.robot.design.Design.dh_table` (a third route to the tip, besides
+    the closed forms and Pinocchio; the morphology sketch draws it).
+
+    Returns
+    -------
+    path : numpy.ndarray, shape (8, 3)
+        Base, then for each joint the foot of its common normal and the joint origin, then the tip.
+    origins : numpy.ndarray, shape (3, 3)
+        Joint origins.
+    axes : numpy.ndarray, shape (3, 3)
+        Unit joint axes (the z of each joint frame).
+
+    Examples
+    --------
+    >>> path, _, _ = dh_chain(Design(r2=1, d4=1.5))
+    >>> path[-1].round(12).tolist()
+    [1.5, 1.0, 0.0]
+    """
+
+    def rot_x(a):
+        c, s = math.cos(a), math.sin(a)
+        return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+    def rot_z(t):
+        c, s = math.cos(t), math.sin(t)
+        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+    def trans(x=0.0, z=0.0):
+        m = np.eye(4)
+        m[0, 3], m[2, 3] = x, z
+        return m
+
+    table = design.dh_table()
+    frame = np.eye(4)
+    path, origins, axes = [frame[:3, 3].copy()], [], []
+    for (alpha, d, r), theta in zip(table[:3], q, strict=True):
+        frame = frame @ rot_x(alpha) @ trans(x=d)
+        path.append(frame[:3, 3].copy())
+        frame = frame @ rot_z(float(theta)) @ trans(z=r)
+        path.append(frame[:3, 3].copy())
+        origins.append(frame[:3, 3].copy())
+        axes.append(frame[:3, 2].copy())
+    alpha, d, _ = table[3]
+    frame = frame @ rot_x(alpha) @ trans(x=d)
+    path.append(frame[:3, 3].copy())
+    return np.array(path), np.array(origins), np.array(axes)
+
+
 # -- the interface -------------------------------------------------------------------------------------------------
 class Kinematics(Protocol):
     """What the analysis needs from a kinematics backend."""
@@ -110,6 +163,13 @@ class Kinematics(Protocol):
         """3x3 positional Jacobians in world axes, ``(n, 3, 3)`` for ``q`` of shape ``(n, 3)``."""
 
 
+def _configurations(q) -> np.ndarray:
+    """``q`` as an ``(n, 3)`` float array (:class:`InvalidParameter` for any other shape)."""
+    from orthorobots.robot._checks import as_rows
+
+    return as_rows(q, "q", 3, "configuration (theta1, theta2, theta3)")
+
+
 class ClosedFormKinematics:
     """Vectorised closed-form kinematics of a design (see the module notes)."""
 
@@ -119,10 +179,10 @@ class ClosedFormKinematics:
         self.design = design
 
     def positions(self, q) -> np.ndarray:
-        return tip_position(self.design, np.atleast_2d(q))
+        return tip_position(self.design, _configurations(q))
 
     def jacobians(self, q) -> np.ndarray:
-        return tip_jacobian(self.design, np.atleast_2d(q))
+        return tip_jacobian(self.design, _configurations(q))
 
 
 class PinocchioKinematics:
@@ -142,7 +202,7 @@ class PinocchioKinematics:
 
     def positions(self, q) -> np.ndarray:
         pin, model, data, frame = self._pin, self.robot.model, self._data, self.robot.tip_frame
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        q = _configurations(q)
         out = np.empty((len(q), 3))
         for i, qi in enumerate(q):
             pin.framesForwardKinematics(model, data, qi)
@@ -151,7 +211,7 @@ class PinocchioKinematics:
 
     def jacobians(self, q) -> np.ndarray:
         pin, model, data, frame = self._pin, self.robot.model, self._data, self.robot.tip_frame
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        q = _configurations(q)
         out = np.empty((len(q), 3, 3))
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for i, qi in enumerate(q):
@@ -160,9 +220,15 @@ class PinocchioKinematics:
 
 
 def make_kinematics(design: Design, backend: str = "pinocchio") -> Kinematics:
-    """The kinematics of ``design`` from ``backend`` (one of :data:`BACKENDS`)."""
-    from orthorobots.exceptions import InvalidParameter
+    """The kinematics of ``design`` from ``backend`` (one of :data:`BACKENDS`).
 
+    Its ``positions(q)`` and ``jacobians(q)`` take ``q`` of shape ``(n, 3)`` only (:class:`InvalidParameter`
+    otherwise).
+    """
+    from orthorobots.exceptions import InvalidParameter
+    from orthorobots.robot._checks import as_design
+
+    design = as_design(design)
     if backend == "pinocchio":
         return PinocchioKinematics(design)
     if backend == "closed-form":
@@ -189,11 +255,11 @@ def reach(design: Design) -> tuple[float, float]:
     grid = np.linspace(-np.pi, np.pi, 4097)
     i = int(np.argmax(rho2(grid)))
     lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, len(grid) - 1)])
-    # Golden-section search for the maximum inside the bracket (rho2 is unimodal there), to 1e-12 rad.
+    # Golden-section search for the maximum inside the bracket (rho2 is unimodal there), to REACH_TOL.
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
     fa, fb = rho2_scalar(a), rho2_scalar(b)
-    while hi - lo > 1e-12:
+    while hi - lo > REACH_TOL:
         if fa >= fb:
             hi, b, fb = b, a, fa
             a = hi - ratio * (hi - lo)
