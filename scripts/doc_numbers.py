@@ -165,6 +165,16 @@ def section_example(run: Commands) -> dict[str, str]:
     return {"example.md": header("example") + text}
 
 
+def section_limits(run: Commands) -> dict[str, str]:
+    from orthorobots.robot.design import LENGTH_RANGE, MIN_LENGTH_RATIO
+
+    low, high = LENGTH_RANGE
+    text = (f"Non-zero lengths may be anything from {low:g} to {high:g} "
+            f"(`orthorobots.robot.design.LENGTH_RANGE`); a non-zero length below {MIN_LENGTH_RATIO:g} times the "
+            "largest (`MIN_LENGTH_RATIO`) is refused as a zero in all but name.\n")
+    return {"limits.md": header("limits") + text}
+
+
 def section_steps(run: Commands) -> dict[str, str]:
     rows = []
     for name in PRESET_NAMES:
@@ -366,6 +376,7 @@ def section_constrained(run: Commands) -> dict[str, str]:
 SECTIONS: dict[str, Callable[[Commands], dict[str, str]]] = {
     "presets": section_presets,
     "example": section_example,
+    "limits": section_limits,
     "steps": section_steps,
     "crosscheck": section_crosscheck,
     "certify": section_certify,

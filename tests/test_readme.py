@@ -247,9 +247,9 @@ def test_no_placeholders_left():
 @pytest.mark.slow
 def test_quoted_numbers_are_what_the_commands_print():
     """The cheap sections of scripts/doc_numbers.py (CI checks all of them): the presets, the first analysis, the
-    posture example and the topology examples."""
+    limits of the lengths, the posture example and the topology examples."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "doc_numbers.py"), "--check", "--only",
-                           "presets,example,posture,topology"], cwd=ROOT, env=env, check=False, capture_output=True,
-                          text=True, timeout=900)
+    sections = "presets,example,limits,posture,topology"
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "doc_numbers.py"), "--check", "--only", sections],
+                          cwd=ROOT, env=env, check=False, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout + done.stderr
