@@ -201,7 +201,7 @@ def test_python_block_runs_after_the_cli_block(tmp_path, monkeypatch, capsys):
     """The command block's sweeps (on small grids) then the Python block, in a fresh folder."""
     monkeypatch.chdir(tmp_path)
     (tmp_path / "runs").mkdir()  # the block's first line
-    from orthorobots.cli.main import main
+    from orthorobots.cli import main
 
     sweeps = [line for line in command_lines(readme_cli_block()) if shlex.split(line)[1] == "sweep"]
     assert sweeps
