@@ -55,6 +55,6 @@ html_theme_options = {
     "secondary_sidebar_items": ["page-toc"],
 }
 # The narrative pages have no sub-pages: no section navigation beside them (the API pages keep theirs).
-html_sidebars = {page: [] for page in ("index", "getting-started", "cli", "design-guide", "method", "verification",
-                                       "performance", "architecture")}
+html_sidebars = {page: [] for page in ("index", "getting-started", "studio", "cli", "design-guide", "method",
+                                       "verification", "performance", "architecture")}
 html_static_path = []
