@@ -235,6 +235,34 @@ def test_readme_regions_are_filled():
     assert all(body.count("\n|") >= 5 for _, body in regions)
 
 
+def _resolves(name: str) -> bool:
+    """Whether a dotted name is a module of the package, or an attribute of one (``orthorobots.cli.build_parser``)."""
+    import importlib
+
+    parts = name.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            target = importlib.import_module(".".join(parts[:cut]))
+        except ModuleNotFoundError:
+            continue
+        for attribute in parts[cut:]:
+            if not hasattr(target, attribute):
+                return False
+            target = getattr(target, attribute)
+        return True
+    return False
+
+
+def test_the_names_the_docs_cite_exist():
+    """Every ``orthorobots.X.Y`` a page or the README names is a module or an attribute of one (a module that moves
+    must take its mentions along)."""
+    cited = {(source, name.rstrip(".")) for source, text in SOURCES.items()
+             for name in re.findall(r"`(orthorobots(?:\.\w+)+)", text)}
+    assert len(cited) >= 30
+    assert sorted(f"{source}: {name}" for source, name in cited if not _resolves(name)) == []
+    assert not _resolves("orthorobots.nothing_here")
+
+
 def test_the_project_stands_alone():
     for source, text in SOURCES.items():
         assert "KINEMATICS" not in text and "../shared" not in text and "notes-" not in text, source
