@@ -59,6 +59,9 @@ def _analyze_options(p: argparse.ArgumentParser) -> None:
     add_analysis_options(p)
     add(p, "--json")
     add(p, "--plot", help="draw the half-section (paper Figs. 4-6); " + PLOT_HELP)
+    p.add_argument("--field", choices=("regions", "kinv"), default="regions",
+                   help="what --plot shades under the curves: the regions by number of IK solutions (default) or a "
+                        "k^-1 heat map with a colour bar")
     p.add_argument("--certify", action="store_true",
                    help="prove both squares by interval arithmetic (see 'orthorobots certify')")
     export = p.add_argument("--export", default=None, metavar="FILE",
@@ -91,7 +94,7 @@ def _analyze(args, parser) -> int:
         from orthorobots.figures.common import save_figure
         from orthorobots.figures.section import plot_section  # not .plotting: the maps' scipy is not needed here
 
-        print(f"wrote {save_figure(plot_section(result), args.plot)}", file=sys.stderr)
+        print(f"wrote {save_figure(plot_section(result, field=args.field), args.plot)}", file=sys.stderr)
     if args.export:
         from orthorobots.analysis.geometry import section_geometry
 

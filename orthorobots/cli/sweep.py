@@ -16,15 +16,15 @@ _FAILED_SHOWN = 20
 
 
 def _sweep_options(p: argparse.ArgumentParser) -> None:
-    from orthorobots.robot.space import DEFAULT_RANGE, SPACES
+    from orthorobots.robot.space import SPACES
     from orthorobots.sweep.options import DEFAULT_GRID
 
     p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required unless --convert)")
     p.add_argument("--grid", type=int_range(2, 2000), default=DEFAULT_GRID,
                    help="G, H: points per axis; B1, C, E: ratios along the ratio curve (default %(default)s)")
-    lo, hi = DEFAULT_RANGE
-    add(p, "--range", default=DEFAULT_RANGE,
-        help=f"range of both axes, in length units (G, H: multiples of r3 = 1); default {lo:g}:{hi:g}")
+    ranges = ", ".join(f"{k} {sp.default_range[0]:g}:{sp.default_range[1]:g}" for k, sp in SPACES.items())
+    add(p, "--range", default=None,
+        help=f"range of both axes, in length units (G, H: multiples of r3 = 1); default the type's own: {ranges}")
     add_analysis_options(p, backend="closed-form", scan=False)
     add(p, "--store", help="results store (default runs/TYPE.zarr); resumed, locked while a sweep runs")
     add(p, "--plot", help="draw the iso-eta map; " + PLOT_HELP)

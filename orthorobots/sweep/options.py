@@ -21,7 +21,7 @@ from orthorobots.analysis.options import (
 )
 from orthorobots.cluster import available_cores, check_jobs
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
+from orthorobots.robot.space import ParameterSpace, space
 
 __all__ = ["DEFAULT_GRID", "MAX_GRID", "MEMORY_FRACTION", "SweepOptions", "available_cores", "check_resources",
            "sweep_options"]
@@ -50,8 +50,9 @@ class SweepOptions:
         :mod:`orthorobots.robot.space`).
     grid : int
         Grid nodes per axis of ``[LO, HI]^2`` (ratios along the ratio curve of a scale-invariant type), 2 to 2000.
-    range : (float, float)
-        ``(LO, HI)``, ``0 < LO < HI``.
+    range : (float, float), optional
+        ``(LO, HI)``, ``0 < LO < HI``; None (the default): the type's
+        :attr:`~orthorobots.robot.space.ParameterSpace.default_range`.
     kmin, method, resolution, backend, posture
         The options of every analysis (:class:`~orthorobots.analysis.options.AnalysisOptions`); the backend defaults
         to the closed form here.
@@ -71,7 +72,7 @@ class SweepOptions:
 
     kind: str
     grid: int = DEFAULT_GRID
-    range: tuple[float, float] = DEFAULT_RANGE
+    range: tuple[float, float] | None = None
     kmin: float = DEFAULT_KMIN
     method: str = "global"
     resolution: int = DEFAULT_RESOLUTION
@@ -81,11 +82,12 @@ class SweepOptions:
     analysis: AnalysisOptions = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        space(self.kind)
+        kind = space(self.kind)
         analysis = AnalysisOptions(kmin=self.kmin, method=self.method, resolution=self.resolution,
                                    backend=self.backend, posture=self.posture)
         object.__setattr__(self, "grid", check_integer("grid", self.grid, 2, MAX_GRID))
-        object.__setattr__(self, "range", check_range("range", self.range))
+        object.__setattr__(self, "range", check_range("range", kind.default_range if self.range is None
+                                                      else self.range))
         check_engine(self.engine)
         object.__setattr__(self, "kmin", analysis.kmin)
         object.__setattr__(self, "resolution", analysis.resolution)
@@ -117,10 +119,11 @@ class SweepOptions:
         return dataclasses.replace(self, engine=engine)
 
 
-def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE, kmin: float = DEFAULT_KMIN,
+def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=None, kmin: float = DEFAULT_KMIN,
                   method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form",
                   posture: str = "any", engine: str | None = None) -> SweepOptions:
-    """The :class:`SweepOptions` of a sweep of type ``kind`` (the keyword ``value_range`` is its ``range``).
+    """The :class:`SweepOptions` of a sweep of type ``kind`` (the keyword ``value_range`` is its ``range``; None: the
+    type's own range).
 
     Examples
     --------
