@@ -248,15 +248,15 @@ def plot_map(result, best=None, claim: dict | bool | None = True, figure: int | 
 def _title(result, field, figure: int | None) -> str:
     sp, o = result.space, result.options
     fixed = ", ".join(f"{k} = {v:g}" for k, v in sp.fixed.items())
-    first = f"iso-η map of type {sp.kind} for k⁻¹min = {o['kmin']:g}" + (f", {fixed}" if fixed else "")
+    first = f"iso-η map of type {sp.kind} for k⁻¹min = {o.kmin:g}" + (f", {fixed}" if fixed else "")
     first = f"Fig. {figure}: {first}" if figure is not None else first[0].upper() + first[1:]
     exact = getattr(field, "exact", False)
     zero = "η = 0 edge bisected" if exact else "η = 0 edge half-way between computed points"
     if sp.scale_invariant:
-        return (f"{first}\nη depends on {sp.axes[1]}/{sp.axes[0]} only: {o['grid']} computed ratios, linear in the "
+        return (f"{first}\nη depends on {sp.axes[1]}/{sp.axes[0]} only: {o.grid} computed ratios, linear in the "
                 f"angle; {zero}")
     crest = ", crests searched" if exact else ""
-    return f"{first}\n{o['grid']} × {o['grid']} grid, linear between computed values; {zero}{crest}"
+    return f"{first}\n{o.grid} × {o.grid} grid, linear between computed values; {zero}{crest}"
 
 
 def _mark_best(ax, result, best, handles: dict, lo: float, hi: float) -> None:
