@@ -1,14 +1,14 @@
 """Parameter spaces of the paper's five types (its Section IV) and the designs of a sweep grid.
 
-============  ==========  ===========  =============  ==================================================
-type          axes (x, y)  fixed        default range  notes
-============  ==========  ===========  =============  ==================================================
-B1            (d3, d4)    -            0.25 to 5      only d3 > d4 (the B1/B2 transition is d3 = d4)
-C             (r2, d4)    -            0.25 to 5
-E             (d2, d4)    -            0.25 to 5
-G             (d3, d4)    r3 = 1       0.25 to 10     normalised by r3; eta grows towards type B1's best
-H             (r2, d4)    r3 = 1       0.25 to 8      normalised by r3; best near r2 = 5.9, d4 = 6.3
-============  ==========  ===========  =============  ==================================================
+============  ===========  ==========  =============  ==================================================
+type          axes (x, y)  fixed       default range  notes
+============  ===========  ==========  =============  ==================================================
+B1            (d3, d4)     -           0.25 to 5      only d3 > d4 (the B1/B2 transition is d3 = d4)
+C             (r2, d4)     -           0.25 to 5
+E             (d2, d4)     -           0.25 to 5
+G             (d3, d4)     r3 = 1      0.25 to 10     normalised by r3; eta grows towards type B1's best
+H             (r2, d4)     r3 = 1      0.25 to 8      normalised by r3; best near r2 = 5.9, d4 = 6.3
+============  ===========  ==========  =============  ==================================================
 
 eta is invariant under a uniform scaling of all lengths, so for B1, C and E (two non-zero lengths) it depends only on
 the angle ``phi = atan2(y, x)`` of a point of the plane: their sweeps compute eta along ``phi`` once (the *ratio
