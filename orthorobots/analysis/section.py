@@ -186,15 +186,18 @@ def half_section(workspace, resolution: int = DEFAULT_RESOLUTION, keep_solutions
         z = np.arange(-m, m + 1) * h
     else:
         z = np.arange(int(np.floor(z_min / h)), int(np.ceil(z_max / h)) + 1) * h
-    rr, zz = np.meshgrid(rho, z)
-    shape = rr.shape
-    if keep_solutions:
-        cond = point_conditioning(workspace, rr, zz)
-        best, worst, count = cond.best, cond.worst, cond.count
-    else:
-        cond = None
-        best, worst, count = point_extremes(workspace, rr, zz)
-    best, worst, count = best.reshape(shape), worst.reshape(shape), count.reshape(shape)
+    shape = (len(z), len(rho))
+    cond = None
+    grid = getattr(workspace, "section_grid", None)  # a one-pass route over the grid (the compiled closed form)
+    values = grid(rho, z, FUSED_CHUNK) if grid is not None and not keep_solutions else None
+    if values is None:
+        rr, zz = np.meshgrid(rho, z)
+        if keep_solutions:
+            cond = point_conditioning(workspace, rr, zz)
+            values = cond.best, cond.worst, cond.count
+        else:
+            values = point_extremes(workspace, rr, zz)
+    best, worst, count = (v.reshape(shape) for v in values)
     return HalfSection(design=workspace.design, rho=rho, z=z, spacing=h, count=count, kinv=best,
                        kinv_spread=np.where(count > 0, best - worst, 0.0), rho_max=rho_max,
                        z_max=max(abs(z_min), abs(z_max)), z_min=z_min, solutions=cond)

@@ -102,6 +102,9 @@ class DHWorkspace:
         #: The best and worst ``k^-1`` and the number of solutions of each point, ``(best, worst, count)``, in one
         #: pass for the closed-form backend (:func:`orthorobots.robot.ik.section_best`); None otherwise.
         self.section_best = self._best if backend == "closed-form" else None
+        #: :func:`orthorobots.robot.ik.section_grid`, the same over a grid ``(rho, z, chunk)`` in one compiled pass
+        #: (it returns None when the numpy engine runs), for the closed-form backend; None otherwise.
+        self.section_grid = self._grid if backend == "closed-form" else None
         lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
         if design.type:
             self.label = f"type {design.type}: {lengths}"
@@ -157,6 +160,11 @@ class DHWorkspace:
         from orthorobots.robot.ik import section_best
 
         return section_best(self.design, rho, z)
+
+    def _grid(self, rho, z, chunk: int):
+        from orthorobots.robot.ik import section_grid
+
+        return section_grid(self.design, rho, z, chunk)
 
     def singular_curves(self, spacing: float):
         from orthorobots.analysis.singular import singular_curves

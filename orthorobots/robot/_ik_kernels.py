@@ -32,18 +32,9 @@ _inline = numba.njit(**JIT_OPTIONS, inline="always")
 SQRT3 = math.sqrt(3.0)
 
 
-class Tolerances(NamedTuple):
-    """The tolerances of :mod:`orthorobots.robot.trigpoly` and :mod:`orthorobots.robot.ik` that the kernels use."""
-
-    zero: float
-    circle2: float
-    check: float
-    residual: float
-    tiny: float
-    newton: float
-    fk: float
-    radicand: float
-    norm: float
+#: The tolerances of :mod:`orthorobots.robot.trigpoly` and :mod:`orthorobots.robot.ik` that the kernels use.
+Tolerances = NamedTuple("Tolerances", [(name, float) for name in ("zero", "circle2", "check", "residual", "tiny",
+                                                                  "newton", "fk", "radicand", "norm")])
 
 
 #: The reference's tolerances (``circle2`` is :data:`~orthorobots.robot.trigpoly.CIRCLE_TOL` squared, as there).
@@ -54,6 +45,7 @@ _PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
 #: are then those of the reference).
 _PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
                            np.sin(2 * (_PROBES - np.pi))])
+_NO_MIRROR = np.empty(0, dtype=np.int64)
 
 
 @_jit
@@ -178,28 +170,47 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
 
 
 @_jit
-def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
-    """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last); True when the reference must solve it."""
-    for k in range(4):
-        t[k] = np.nan
+def _coefficients(d2, d3, r2, r3, d4, k0, zz):
+    """ik.theta3_polynomial at one point (``k0 = rho^2 + z^2 -`` the sum of the squared lengths)."""
+    if d2 == 0.0:
+        return k0, -2 * d4 * d3, -2 * d4 * r2, 0.0, 0.0
+    return (k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3 - zz * zz),
+            -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4, -4 * k0 * d4 * r2,
+            2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4, 4 * d4 * d4 * d3 * r2)
+
+
+@_jit
+def _unit_row(g0, g1, g2, g3, g4, zero):
+    """trigpoly.trig_roots' scaling and degree tests of one row: ``(a0, a1, b1, a2, b2, deg1, deg2)``."""
     scale = max(abs(g0), abs(g1), abs(g2), abs(g3), abs(g4))
     if scale == 0:
-        return False
+        return 0.0, 0.0, 0.0, 0.0, 0.0, False, False
     a0, a1, b1, a2, b2 = g0 / scale, g1 / scale, g2 / scale, g3 / scale, g4 / scale
-    deg2 = np.sqrt(a2 * a2 + b2 * b2) > tol.zero
-    deg1 = np.sqrt(a1 * a1 + b1 * b1) > tol.zero
+    return a0, a1, b1, a2, b2, np.sqrt(a1 * a1 + b1 * b1) > zero, np.sqrt(a2 * a2 + b2 * b2) > zero
+
+
+@_jit
+def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
+    """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last).  Returns 0 for a row solved without the
+    quartic, 1 for a general row (a quartic) solved, 2 for a general row that fails the checks (the reference must
+    solve it)."""
+    for k in range(4):
+        t[k] = np.nan
+    a0, a1, b1, a2, b2, deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)
+    kind = 0
     if not deg2:
         if not deg1 and abs(a0) <= tol.zero:
-            return False  # identically zero: no isolated roots
+            return 0  # identically zero (or all coefficients 0): no isolated roots
         t[0], t[1] = _first_order(a0, a1, b1)
     elif not deg1:
         h0, h1 = _first_order(a0, a2, b2)
         t[0], t[1], t[2], t[3] = _wrap(h0 / 2.0), _wrap(h1 / 2.0), _wrap(h0 / 2.0 + np.pi), _wrap(h1 / 2.0 + np.pi)
     else:
         if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
-            return True
+            return 2
         for k in range(4):
             t[k] = _wrap(t[k])
+        kind = 1
     for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):  # sort, NaN last
         x = np.inf if np.isnan(t[i]) else t[i]
         y = np.inf if np.isnan(t[j]) else t[j]
@@ -207,7 +218,7 @@ def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
     for k in range(4):
         if np.isinf(t[k]):
             t[k] = np.nan
-    return False
+    return kind
 
 
 @_jit
@@ -237,44 +248,42 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
 
 
 @_inline
-def _point(d2, d3, r2, r3, d4, scale, rr, zz, probes, probe_c, probe_s, phases, tol, angles, roots, slot_t3, slot_x,
-           t2_out, t3_out, k_out, i):
-    """ik.section_conditioning at one point into row ``i`` of ``t2_out, t3_out, k_out`` (valid solutions first;
-    the angles only when ``angles``): the number of solutions, or -1 when the reference must solve the point."""
+def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, roots):
+    """The theta3 roots of one point into ``roots``: ``(k0, kind)`` (``kind`` as :func:`_roots` returns it).  They
+    depend on ``z`` through ``z^2`` only: the points ``(rho, z)`` and ``(rho, -z)`` have the same roots."""
     k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-    if d2 == 0.0:
-        bad = _roots(k0, -2 * d4 * d3, -2 * d4 * r2, 0.0, 0.0, probes, probe_c, probe_s, phases, tol, roots)
-    else:
-        bad = _roots(k0 * k0 + 2 * d4 * d4 * (d3 * d3 + r2 * r2) - 4 * d2 * d2 * (d3 * d3 + d4 * d4 / 2 + r3 * r3
-                                                                                  - zz * zz),
-                     -4 * k0 * d4 * d3 - 8 * d2 * d2 * d3 * d4,
-                     -4 * k0 * d4 * r2,
-                     2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4,
-                     4 * d4 * d4 * d3 * r2, probes, probe_c, probe_s, phases, tol, roots)
-    if bad:
-        return -1
-    if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
-        for k in range(2):
-            u = d3 + d4 * np.cos(roots[k])
+    g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, zz)
+    return k0, _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, roots)
+
+
+@_inline
+def _slots(d2, d3, r2, r3, d4, scale, zz, k0, roots, tol, slots):
+    """The four candidate solutions of a point from its theta3 ``roots``, the part that depends on ``z`` through
+    ``z^2`` only (the same for ``(rho, -z)``): the columns of ``slots`` hold theta3 (NaN: no candidate), X, cos and
+    sin of theta3 and ``u = d3 + d4 cos theta3``."""
+    for k in range(2 if d2 == 0.0 else 4):
+        t3 = roots[k]
+        c3, s3 = np.cos(t3), np.sin(t3)
+        u = d3 + d4 * c3
+        if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
             radicand = u * u + r3 * r3 - zz * zz
             root = np.sqrt(max(radicand, 0.0)) if radicand >= -tol.radicand * scale * scale else np.nan
-            slot_t3[k], slot_t3[k + 2] = roots[k], roots[k]
-            slot_x[k], slot_x[k + 2] = root, -root
-    else:
-        for k in range(4):
-            slot_t3[k] = roots[k]
+            slots[:, k] = t3, root, c3, s3, u
+            slots[:, k + 2] = t3, -root, c3, s3, u
+        else:
+            slots[:, k] = t3, (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2), c3, s3, u
+
+
+@_inline
+def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3_out, k_out, i):
+    """ik.section_conditioning at one point from its candidate ``slots`` (see :func:`_slots`) into row ``i`` of
+    ``t2_out, t3_out, k_out`` (valid solutions first; the angles only when ``angles``): the number of solutions."""
     fk_tol = tol.fk * max(scale, 1.0)
     m = 0
     for k in range(4):
-        t3 = slot_t3[k]
+        t3, big_x, c3, s3, u = slots[0, k], slots[1, k], slots[2, k], slots[3, k], slots[4, k]
         if not np.isfinite(t3):  # an empty slot: not a solution
             continue
-        c3, s3 = np.cos(t3), np.sin(t3)
-        u = d3 + d4 * c3
-        if d2 == 0.0:
-            big_x = slot_x[k]
-        else:
-            big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
         norm = u * u + r3 * r3
         good = norm > tol.norm * scale * scale
         safe = norm if good else 1.0
@@ -305,50 +314,76 @@ def _point(d2, d3, r2, r3, d4, scale, rr, zz, probes, probe_c, probe_s, phases, 
 
 
 @_jit
+def _extremes(k_row, m):
+    """np.fmax and np.fmin over the ``m`` solutions of a point (NaN values skipped unless all are NaN)."""
+    hi, lo = np.nan, np.nan
+    for k in range(m):
+        v = k_row[0, k]
+        if not np.isnan(v):
+            hi = v if np.isnan(hi) or v > hi else hi
+            lo = v if np.isnan(lo) or v < lo else lo
+    return hi, lo
+
+
+@_jit
 def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol):
     """:func:`section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``)."""
     n = len(rho)
     out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
     count = np.zeros(n, dtype=np.int64)
     bad = np.zeros(n, dtype=np.bool_)
-    roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
+    general = np.zeros(n, dtype=np.bool_)
+    roots, slots = np.empty(4), np.empty((5, 4))
     for i in range(n):
-        m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, tol, True, roots,
-                   slot_t3, slot_x, out_t2, out_t3, out_k, i)
-        if m < 0:
+        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots)
+        general[i] = kind > 0
+        if kind == 2:
             bad[i] = True
-        else:
-            count[i] = m
-    return out_t2, out_t3, out_k, count, bad
+            continue
+        _slots(d2, d3, r2, r3, d4, scale, z[i], k0, roots, tol, slots)
+        count[i] = _solutions(d2, d3, r2, r3, d4, scale, rho[i], z[i], slots, tol, True, out_t2, out_t3, out_k, i)
+    return out_t2, out_t3, out_k, count, bad, general
 
 
 @_jit
-def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond):
-    """:func:`section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``)."""
+def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond, mirror):
+    """:func:`section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``).  ``mirror[i]``
+    (when ``mirror`` is not empty) is the index of the point ``(rho[i], -z[i])``, which is then solved with point
+    ``i`` from the same roots (they depend on z through ``z^2`` only), -1 if there is none, -2 for a point that is
+    solved with its mirror image."""
     n = len(rho)
     best, worst = np.zeros(n), np.zeros(n)
     count = np.zeros(n, dtype=np.int64)
-    bad = np.zeros(n, dtype=np.bool_)
-    roots, slot_t3, slot_x = np.empty(4), np.empty(4), np.empty(4)
+    bad, general = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
+    roots, slots = np.empty(4), np.empty((5, 4))
     scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
     for i in range(n):
-        if rho[i] * rho[i] + z[i] * z[i] > beyond:
+        j = mirror[i] if len(mirror) else -1
+        if j == -2:
             continue
-        m = _point(d2, d3, r2, r3, d4, scale, rho[i], z[i], probes, probe_c, probe_s, phases, tol, False, roots,
-                   slot_t3, slot_x, scratch, scratch, k_row, 0)
-        if m < 0:
-            bad[i] = True
+        if rho[i] * rho[i] + z[i] * z[i] > beyond:  # not solved; whether its polynomial is a quartic
+            k0 = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
+            g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, z[i])
+            deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)[5:]
+            general[i] = deg1 and deg2
+            if j >= 0:
+                general[j] = general[i]
             continue
-        count[i] = m
-        if m:  # np.fmax / np.fmin over the solutions: NaN values are skipped unless all are NaN
-            hi, lo = np.nan, np.nan
-            for k in range(m):
-                v = k_row[0, k]
-                if not np.isnan(v):
-                    hi = v if np.isnan(hi) or v > hi else hi
-                    lo = v if np.isnan(lo) or v < lo else lo
-            best[i], worst[i] = hi, lo
-    return best, worst, count, bad
+        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots)
+        if kind != 2:
+            _slots(d2, d3, r2, r3, d4, scale, z[i], k0, roots, tol, slots)
+        for p in (i, j):
+            if p < 0:
+                continue
+            general[p] = kind > 0
+            if kind == 2:
+                bad[p] = True
+                continue
+            m = _solutions(d2, d3, r2, r3, d4, scale, rho[p], z[p], slots, tol, False, scratch, scratch, k_row, 0)
+            count[p] = m
+            if m:
+                best[p], worst[p] = _extremes(k_row, m)
+    return best, worst, count, bad, general
 
 
 def _arguments(design, rho, z) -> tuple:
@@ -358,16 +393,20 @@ def _arguments(design, rho, z) -> tuple:
 
 def section_conditioning(design, rho, z):
     """:func:`orthorobots.robot.ik.section_conditioning` of a unit design (length scale about 1) at the points
-    ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count`` and ``bad`` (rows the
-    reference must solve: their other outputs are meaningless)."""
+    ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count``, ``bad`` (rows the
+    reference must solve: their other outputs are meaningless) and ``general``, the rows whose polynomial is a
+    quartic (the reference solves a call with fewer than :data:`~orthorobots.robot.trigpoly.SMALL` of them by
+    another route: see :func:`orthorobots.robot.ik.section_best`)."""
     return _section_conditioning(*_arguments(design, rho, z))
 
 
-def section_best(design, rho, z, beyond: float):
+def section_best(design, rho, z, beyond: float, mirror=None):
     """The largest and smallest ``k^-1`` over each point's solutions (0 where there is none) and their number:
-    ``best, worst, count, bad`` (see :func:`section_conditioning`), without the joint angles.
+    ``best, worst, count, bad, general`` (see :func:`section_conditioning`), without the joint angles.  ``mirror``
+    (optional, see :func:`_section_best`) pairs each point ``(rho, z)`` with ``(rho, -z)``: one solve of the
+    polynomial serves both.
 
     Points with ``rho^2 + z^2 > beyond`` are not solved: the caller passes a bound beyond the reach by far more than
     the IK's forward-kinematics tolerance, where the reference finds no solution (no configuration comes within that
     tolerance of the point)."""
-    return _section_best(*_arguments(design, rho, z), float(beyond))
+    return _section_best(*_arguments(design, rho, z), float(beyond), _NO_MIRROR if mirror is None else mirror)

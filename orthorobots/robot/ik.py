@@ -22,9 +22,10 @@ from orthorobots import engine
 from orthorobots.robot._rows import row_count, row_nanmax, row_nanmin, valid_first
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
-from orthorobots.robot.trigpoly import trig_roots
+from orthorobots.robot.trigpoly import SMALL, trig_roots
 
-__all__ = ["inverse_kinematics", "section_best", "section_conditioning", "section_ik", "theta3_polynomial"]
+__all__ = ["inverse_kinematics", "section_best", "section_conditioning", "section_grid", "section_ik",
+           "theta3_polynomial"]
 
 #: Tolerance of the forward-kinematics check, relative to the design's length scale.
 FK_TOL = 1e-9
@@ -159,13 +160,23 @@ def section_ik(design: Design, rho, z):
 
 def _compiled_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
     """The compiled kernel of :func:`section_conditioning` on a unit design; the rows it cannot certify (its
-    closed-form checks fail) are solved again by the reference."""
+    closed-form checks fail) are solved again by the reference, and so is a call the reference would solve by
+    another route (see :func:`_reference_route`)."""
     from orthorobots.robot import _ik_kernels
 
-    t2, t3, kinv, count, bad = _ik_kernels.section_conditioning(design, rho, z)
+    t2, t3, kinv, count, bad, general = _ik_kernels.section_conditioning(design, rho, z)
+    if _reference_route(general):
+        bad[:] = True
     if bad.any():
         t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
     return t2, t3, kinv, count
+
+
+def _reference_route(general: np.ndarray) -> bool:
+    """True when the reference solves a call whose quartic rows are ``general`` by the companion matrix (fewer than
+    :data:`~orthorobots.robot.trigpoly.SMALL` of them) rather than by the closed form the kernels evaluate: the
+    compiled engine then leaves the whole call to the reference, so that both engines give the same numbers."""
+    return 0 < np.count_nonzero(general) < SMALL
 
 
 def section_conditioning(design: Design, rho, z):
@@ -211,24 +222,68 @@ def section_best(design: Design, rho, z):
     best, worst : numpy.ndarray, shape (n,)
     count : numpy.ndarray of int, shape (n,)
     """
-    from orthorobots.robot.kinematics import reach
-
     design, rho, z = _unit(design, rho, z)
     if engine.compiled() and len(rho):
         from orthorobots.robot import _ik_kernels
 
-        # Beyond the reach by a millionth (a thousand times the forward-kinematics tolerance) no point has a
-        # solution: the kernel skips those points.
-        beyond = (reach(design)[0] * (1.0 + BEYOND_REACH) + 1e3 * FK_TOL) ** 2
-        best, worst, count, bad = _ik_kernels.section_best(design, rho, z, beyond)
-        if bad.any():
-            _, _, kinv, n = _reference_conditioning(design, rho[bad], z[bad])
-            best[bad] = np.where(n > 0, row_nanmax(kinv), 0.0)
-            worst[bad] = np.where(n > 0, row_nanmin(kinv), 0.0)
-            count[bad] = n
+        best, worst, count, bad, general = _ik_kernels.section_best(design, rho, z, _beyond(design))
+        if _reference_route(general):
+            bad[:] = True
+        _resolve_bad(design, rho, z, bad, best, worst, count)
         return best, worst, count
+    return _reference_extremes(design, rho, z)
+
+
+def section_grid(design: Design, rho, z, chunk: int):
+    """:func:`section_best` at the nodes of the grid ``np.meshgrid(rho, z)``, as ``(nz, nr)`` arrays, by the
+    compiled kernel (which solves the polynomial of ``(rho, z)`` and ``(rho, -z)`` once on a grid symmetric about
+    ``z = 0``); None when the numpy engine runs (the caller then solves the points itself).
+
+    The numbers are those of :func:`section_best` called on the grid's points in row-major runs of ``chunk``: a run
+    with fewer than :data:`~orthorobots.robot.trigpoly.SMALL` quartic rows is solved by the reference's route.
+    """
+    if not engine.compiled():
+        return None
+    from orthorobots.robot import _ik_kernels
+
+    rho = np.asarray(rho, dtype=float)
+    z = np.asarray(z, dtype=float)
+    scale = design.length_scale
+    if scale != 1.0:  # as _unit does for the points
+        design, rho, z = _unit_design(design), rho / scale, z / scale
+    nz, nr = len(z), len(rho)
+    rr, zz = (a.ravel() for a in np.meshgrid(rho, z))
+    mirror = np.full((nz, nr), -1, dtype=np.int64)
+    if np.array_equal(z[::-1], -z):  # row k's mirror image is row nz - 1 - k
+        half = nz // 2
+        mirror[:half] = np.arange((nz - 1) * nr, (nz - half - 1) * nr, -nr)[:, None] + np.arange(nr)
+        mirror[nz - half:] = -2
+    best, worst, count, bad, general = _ik_kernels.section_best(design, rr, zz, _beyond(design), mirror.ravel())
+    for start in range(0, max(len(rr), 1), chunk):
+        if _reference_route(general[start:start + chunk]):
+            bad[start:start + chunk] = True
+    _resolve_bad(design, rr, zz, bad, best, worst, count)
+    return best.reshape(nz, nr), worst.reshape(nz, nr), count.reshape(nz, nr)
+
+
+def _beyond(design: Design) -> float:
+    """The squared distance beyond which the compiled kernels skip a point of a unit design: beyond the reach by a
+    millionth (a thousand times the forward-kinematics tolerance), where no point has a solution."""
+    from orthorobots.robot.kinematics import reach
+
+    return (reach(design)[0] * (1.0 + BEYOND_REACH) + 1e3 * FK_TOL) ** 2
+
+
+def _reference_extremes(design: Design, rho: np.ndarray, z: np.ndarray):
+    """:func:`section_best` of a unit design by the reference."""
     _, _, kinv, count = _reference_conditioning(design, rho, z)
     return np.where(count > 0, row_nanmax(kinv), 0.0), np.where(count > 0, row_nanmin(kinv), 0.0), count
+
+
+def _resolve_bad(design: Design, rho, z, bad, best, worst, count) -> None:
+    """Replace the kernel's answer on the ``bad`` points by the reference's (in place)."""
+    if bad.any():
+        best[bad], worst[bad], count[bad] = _reference_extremes(design, rho[bad], z[bad])
 
 
 def inverse_kinematics(design: Design, points):
