@@ -143,10 +143,10 @@ def test_points_the_kernel_cannot_certify_are_solved_by_the_reference(monkeypatc
     real = _ik_kernels.section_conditioning
 
     def flaky(*args):
-        t2, t3, kinv, count, bad = real(*args)
+        t2, t3, kinv, count, bad, general = real(*args)
         bad[::3] = True
         t2[::3], kinv[::3], count[::3] = 99.0, -1.0, 7
-        return t2, t3, kinv, count, bad
+        return t2, t3, kinv, count, bad, general
 
     design = PRESETS["fig12-G"]
     rho, z = _points(design, 3)

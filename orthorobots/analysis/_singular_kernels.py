@@ -16,9 +16,9 @@ import numpy as np
 
 from orthorobots.analysis.singular import DEGENERATE, MIN_INTERVAL, SPLIT_DENSITY, SPLIT_RANGE, TURNING_SPLIT
 from orthorobots.engine import JIT_OPTIONS
-from orthorobots.robot._rows import wrap_angle
+from orthorobots.robot._rows import TWO_PI
 
-__all__ = ["SPLIT", "Split", "branches", "refine"]
+__all__ = ["SPLIT", "Split", "achieved", "branches", "refine"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -181,8 +181,8 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
 
 
 @_jit
-def _branches(t3, t2, rho, z):
-    """:func:`branches`, ``theta2`` not wrapped."""
+def _branches(t3, t2, rho, z, two_pi):
+    """:func:`branches` (``two_pi``: :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap)."""
     n = len(t3)
     t2_in, rho_in, z_in = t2, rho, z  # the comparisons are made on the samples as given
     t2, rho, z = t2.copy(), rho.copy(), z.copy()
@@ -220,7 +220,9 @@ def _branches(t3, t2, rho, z):
             if not previous:
                 label += 1
             previous = True
-            out_t2[m], out_t3[m], out_rho[m], out_z[m], branch[m] = t2[i, c], t3[i], rho[i, c], z[i, c], label
+            y = t2[i, c] + np.pi  # wrap_angle, the same operations
+            out_t2[m] = y - two_pi * np.floor(y / two_pi) - np.pi
+            out_t3[m], out_rho[m], out_z[m], branch[m] = t3[i], rho[i, c], z[i, c], label
             m += 1
     return out_t2, out_t3, out_rho, out_z, branch, label + 1
 
@@ -243,5 +245,23 @@ def branches(t3, t2, rho, z):
 
     Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch`` (the runs concatenated) and the number of
     branches."""
-    t2_out, t3_out, rho_out, z_out, branch, count = _branches(t3, t2, rho, z)
-    return wrap_angle(t2_out), t3_out, rho_out, z_out, branch, int(count)
+    t2_out, t3_out, rho_out, z_out, branch, count = _branches(t3, t2, rho, z, TWO_PI)
+    return t2_out, t3_out, rho_out, z_out, branch, int(count)
+
+
+@_jit
+def _achieved(rho, z, branch, limit):
+    best = 0.0
+    for i in range(1, len(rho)):
+        if branch[i] == branch[i - 1]:
+            dr, dz = rho[i] - rho[i - 1], z[i] - z[i - 1]
+            step = np.sqrt(dr * dr + dz * dz)
+            if step <= limit and step > best:
+                best = step
+    return best
+
+
+def achieved(rho, z, branch, limit: float) -> float:
+    """The largest gap between consecutive points of one branch that is at most ``limit`` (0 if none): the
+    spacing :func:`orthorobots.analysis.singular.singular_curves` reports."""
+    return float(_achieved(rho, z, branch, float(limit)))

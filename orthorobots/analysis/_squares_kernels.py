@@ -27,8 +27,8 @@ from orthorobots.analysis.squares import (
 )
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_keep", "grid_candidates", "pattern_search",
-           "pattern_search_many", "singular_mask"]
+__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_keep", "densify", "distance", "grid_candidates",
+           "pattern_search", "pattern_search_many", "singular_mask"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -70,6 +70,41 @@ def _distance(px, pz, n, cr, cz, wall):
     if wall:
         best = min(best, max(cr, 0.0))
     return best
+
+
+@_jit
+def _distances(px, pz, wall, cr, cz):
+    """:meth:`Obstacles.distance` of the centres ``(cr, cz)``."""
+    out = np.empty(len(cr))
+    for i in range(len(cr)):
+        out[i] = _distance(px, pz, len(px), cr[i], cz[i], wall)
+    return out
+
+
+@_jit
+def _densify(xs, zs, ends, step):
+    """:func:`densify` of each polyline ``xs[a:b], zs[a:b]`` (``ends``: their ``b``), concatenated."""
+    total, start = 0, 0
+    for b in ends:  # the number of points: sum over the segments of ceil(size / step) (at least 1), plus the last
+        for i in range(start, b - 1):
+            total += max(int(np.ceil(max(abs(xs[i + 1] - xs[i]), abs(zs[i + 1] - zs[i])) / step)), 1)
+        total += 1 if b > start else 0
+        start = b
+    out = np.empty((total, 2))
+    m, start = 0, 0
+    for b in ends:
+        for i in range(start, b - 1):
+            dr, dz = xs[i + 1] - xs[i], zs[i + 1] - zs[i]
+            n = max(int(np.ceil(max(abs(dr), abs(dz)) / step)), 1)
+            for k in range(n):
+                t = k / n
+                out[m, 0], out[m, 1] = xs[i] + dr * t, zs[i] + dz * t
+                m += 1
+        if b > start:
+            out[m, 0], out[m, 1] = xs[b - 1], zs[b - 1]
+            m += 1
+        start = b
+    return out
 
 
 @_jit
@@ -244,6 +279,19 @@ def pattern_search_many(obstacles, centers: np.ndarray, step: float, tol: float,
         r, z, values[i] = pattern_search(obstacles, centers[i, 0], centers[i, 1], step, tol, max_iter)
         centers[i] = r, z
     return centers, values
+
+
+def distance(obstacles, centers: np.ndarray) -> np.ndarray:
+    """:meth:`orthorobots.analysis.squares.Obstacles.distance` of the ``(k, 2)`` ``centers``."""
+    return _distances(obstacles.xs, obstacles.zs, obstacles.wall, np.ascontiguousarray(centers[:, 0]),
+                      np.ascontiguousarray(centers[:, 1]))
+
+
+def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
+    """The points of :func:`orthorobots.analysis.squares.densify` of every polyline of ``lines``, concatenated."""
+    points = np.concatenate(lines)
+    ends = np.cumsum([len(line) for line in lines])
+    return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))
 
 
 def chessboard_distance(mask) -> np.ndarray:

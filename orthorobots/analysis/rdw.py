@@ -74,6 +74,10 @@ def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None
 
 def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
     """The polylines as points at most ``step`` apart."""
+    if engine.compiled() and lines:
+        from orthorobots.analysis import _squares_kernels
+
+        return _squares_kernels.densify(lines, step)
     return np.concatenate([densify(line, step) for line in lines]) if lines else np.empty((0, 2))
 
 

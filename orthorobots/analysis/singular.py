@@ -326,9 +326,14 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     if not theta2:
         empty = np.empty(0)
         return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
-    theta2, theta3, branch = map(np.concatenate, (theta2, theta3, branch))
-    rho, z = (np.concatenate(v) for v in zip(*images, strict=True))
-    steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
-    achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
+    theta2, theta3, branch = (np.concatenate(v) if len(v) > 1 else v[0] for v in (theta2, theta3, branch))
+    rho, z = (np.concatenate(v) if len(v) > 1 else v[0] for v in zip(*images, strict=True))
+    if engine.compiled():
+        from orthorobots.analysis import _singular_kernels
+
+        achieved = _singular_kernels.achieved(rho, z, branch, 4 * spacing)
+    else:
+        steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
+        achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
                           line_branches=tuple(lines))

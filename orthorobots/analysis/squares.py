@@ -70,20 +70,25 @@ class Square:
         return a[0] - tol <= b[0] and b[1] <= a[1] + tol and a[2] - tol <= b[2] and b[3] <= a[3] + tol
 
     def samples(self, n: int) -> np.ndarray:
-        """``n x n`` points on a regular grid covering the closed square, edges included: ``(n*n, 2)``."""
+        """``n x n`` points on a regular grid covering the closed square, edges included: ``(n*n, 2)`` (the points of
+        ``np.meshgrid`` of the two ``np.linspace``, row by row)."""
         r0, r1, z0, z1 = self.bounds
-        rr, zz = np.meshgrid(np.linspace(r0, r1, n), np.linspace(z0, z1, n))
-        return np.column_stack([rr.ravel(), zz.ravel()])
+        out = np.empty((n * n, 2))
+        out[:, 0] = np.tile(np.linspace(r0, r1, n), n)
+        out[:, 1] = np.repeat(np.linspace(z0, z1, n), n)
+        return out
 
     def perimeter(self, n: int) -> np.ndarray:
         """``4 (n - 1)`` points evenly spread along the boundary: ``(m, 2)``."""
         r0, r1, z0, z1 = self.bounds
         t = np.linspace(0.0, 1.0, n)[:-1]
-        sides = [np.column_stack([r0 + (r1 - r0) * t, np.full_like(t, z0)]),
-                 np.column_stack([np.full_like(t, r1), z0 + (z1 - z0) * t]),
-                 np.column_stack([r1 - (r1 - r0) * t, np.full_like(t, z1)]),
-                 np.column_stack([np.full_like(t, r0), z1 - (z1 - z0) * t])]
-        return np.concatenate(sides)
+        k = len(t)
+        out = np.empty((4 * k, 2))
+        out[:k, 0], out[:k, 1] = r0 + (r1 - r0) * t, z0
+        out[k:2 * k, 0], out[k:2 * k, 1] = r1, z0 + (z1 - z0) * t
+        out[2 * k:3 * k, 0], out[2 * k:3 * k, 1] = r1 - (r1 - r0) * t, z1
+        out[3 * k:, 0], out[3 * k:, 1] = r0, z1 - (z1 - z0) * t
+        return out
 
 
 def densify(polyline: np.ndarray, step: float) -> np.ndarray:
@@ -119,15 +124,9 @@ class Obstacles:
         self.wall = wall
         self._tree = None
 
-    @cached_property
-    def xs(self) -> np.ndarray:
-        """The obstacles' rho, contiguous (for the compiled kernels)."""
-        return np.ascontiguousarray(self.points[:, 0])
-
-    @cached_property
-    def zs(self) -> np.ndarray:
-        """The obstacles' z, contiguous."""
-        return np.ascontiguousarray(self.points[:, 1])
+    #: The obstacles' rho and z, contiguous (for the compiled kernels).
+    xs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 0]))
+    zs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 1]))
 
     def shell(self, center, inner: float, outer: float) -> Obstacles:
         """The obstacles at Chebyshev distance ``inner`` to ``outer`` from ``center`` (a cheaper set for a local
@@ -140,6 +139,10 @@ class Obstacles:
     def distance(self, centers) -> np.ndarray:
         """Chebyshev distance from each centre to the nearest obstacle: the largest free half-edge."""
         centers = np.atleast_2d(np.asarray(centers, dtype=float))
+        if engine.compiled():
+            from orthorobots.analysis import _squares_kernels
+
+            return _squares_kernels.distance(self, centers)
         out = np.full(len(centers), np.inf)
         if len(centers) * len(self.points) > self.BRUTE_FORCE:
             if self._tree is None:

@@ -21,6 +21,7 @@ the results back: any lengths from 1e-150 to 1e150 give the ratios of scale 1.
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -105,11 +106,14 @@ class DHWorkspace:
         #: :func:`orthorobots.robot.ik.section_grid`, the same over a grid ``(rho, z, chunk)`` in one compiled pass
         #: (it returns None when the numpy engine runs), for the closed-form backend; None otherwise.
         self.section_grid = self._grid if backend == "closed-form" else None
+
+    @cached_property
+    def label(self) -> str:
+        design = self.design
         lengths = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
         if design.type:
-            self.label = f"type {design.type}: {lengths}"
-        else:
-            self.label = f"family {design.family}: {lengths}" if design.family else f"general: {lengths}"
+            return f"type {design.type}: {lengths}"
+        return f"family {design.family}: {lengths}" if design.family else f"general: {lengths}"
 
     @property
     def length_scale(self) -> float:

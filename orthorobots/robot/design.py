@@ -16,7 +16,7 @@ tip     0          d4      0
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from orthorobots.exceptions import InvalidParameter, UnknownPreset
 
@@ -112,12 +112,11 @@ class Design:
     # -- views -----------------------------------------------------------------------------------------------------
     def as_dict(self) -> dict[str, float]:
         """The five lengths as a dict in the order of :data:`PARAMETERS`."""
-        raw = asdict(self)
-        return {name: raw[name] for name in PARAMETERS}
+        return {name: getattr(self, name) for name in PARAMETERS}
 
     def as_tuple(self) -> tuple[float, float, float, float, float]:
         """``(d2, d3, r2, r3, d4)``."""
-        return tuple(getattr(self, name) for name in PARAMETERS)  # type: ignore[return-value]
+        return self.d2, self.d3, self.r2, self.r3, self.d4
 
     @classmethod
     def from_dict(cls, values: dict[str, float]) -> Design:

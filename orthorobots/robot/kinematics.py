@@ -224,8 +224,10 @@ def make_kinematics(design: Design, backend: str = "pinocchio") -> Kinematics:
 
 
 @functools.lru_cache(maxsize=1024)
+@functools.lru_cache(maxsize=1024)
 def reach(design: Design) -> tuple[float, float]:
-    """``(rho_max, z_max)``: the largest distance from the first axis and the largest ``|z|`` in the workspace.
+    """``(rho_max, z_max)``: the largest distance from the first axis and the largest ``|z|`` in the workspace
+    (remembered for the last 1024 designs: the analysis asks several times).
 
     ``rho^2 = (d2 + X)^2 + (r2 + d4 s3)^2`` with ``|X| <= sqrt(u^2 + r3^2)``, so ``rho_max`` is a one-dimensional
     maximum over theta3 (sampled, then refined by a golden-section search to 1e-12 rad);
