@@ -1,7 +1,7 @@
 """Which implementation runs the hot loops: the numpy reference or the compiled kernels (numba).
 
-This module only decides which engine runs (:func:`compiled`, :func:`use`, :func:`batch`, :func:`batched`); it
-imports no kernel.  Two engines compute the same numbers:
+This module only decides which engine runs (:func:`compiled`, :func:`use`, :func:`batch`, :func:`batched`,
+:func:`analysis`); it imports no kernel.  Two engines compute the same numbers:
 
 ``"numpy"``
     Pure array functions (:mod:`orthorobots.analysis.squares`, :mod:`orthorobots.analysis.singular`,
@@ -11,14 +11,18 @@ imports no kernel.  Two engines compute the same numbers:
     :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point),
     :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves) and
     :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, singular
-    mask, coarse set).  The square searches and the curve refinement give bit-identical results (they compare,
-    subtract and call the same libm functions); the closed-form IK and ``k^-1`` agree with the reference to
-    round-off.  Loading the compiled kernels costs about 0.5 s per process (importing numba and reading its cache;
-    compiling them the first time takes about 12 s and is cached on disk), so it pays for many designs, not for one.
+    mask, coarse set, distances, densified level curves).  They compare, subtract and call the same libm functions
+    in the same order as the reference, and give its numbers bit for bit (``tests/test_engine.py``).  Loading them
+    costs about 0.5 s per process (importing numba and reading its cache; compiling them the first time takes about
+    12 s and is cached on disk), so it pays for many designs, not for one.
 
-``"auto"`` (the default) is ``"numba"`` inside batches (:func:`batch`: sweeps, design searches, reproduction) when
-numba is importable, ``"numpy"`` otherwise.  The environment variable ``ORTHOROBOTS_ENGINE`` overrides it for the
-whole process, and :func:`use` for a block.
+``"auto"`` (the default) runs numpy for the first analyses of a process, which never wait for numba.  Once they
+have taken :data:`LOAD_AFTER` (about what loading costs), the next starts loading the compiled kernels in a
+background thread (:func:`analysis`); every analysis that starts once they are loaded runs them.  Inside batches
+(:func:`batch`: sweeps, design searches, reproduction) ``"auto"`` is numba from the start.  Without numba,
+``"auto"`` is numpy.  The environment variable ``ORTHOROBOTS_ENGINE`` overrides it for the whole process, and
+:func:`use` for a block.  Both engines give the same numbers: when the switch happens changes the time of a loop,
+never its results.
 
 Notes
 -----
@@ -35,6 +39,10 @@ The rule of the kernels:
 - **Only kernel modules import numba** (``_*_kernels.py``, each beside its reference), and only lazily: the
   reference imports its kernel module inside the function, after :func:`compiled` said yes, so one design in
   ``"auto"`` never loads numba.  (:func:`available` tries ``import numba`` to answer, without compiling anything.)
+- **The background load** runs the caller's warm-up (:func:`analysis`'s ``warm``: small analyses that call every
+  kernel, so that numba reads each from its cache) in a thread of its own with ``"numba"``.  It is not a daemon
+  thread (numba's compiler must not be cut off at exit), so it stops between warm-up steps once the main thread has
+  ended, and a fork waits for it (a child must not inherit a half-done import).
 """
 
 from __future__ import annotations
@@ -43,12 +51,14 @@ import contextlib
 import contextvars
 import functools
 import os
-from collections.abc import Callable, Iterator
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "JIT_OPTIONS", "available", "batch", "batched", "compiled", "current", "requested", "resolve",
-           "use"]
+__all__ = ["ENGINES", "JIT_OPTIONS", "LOAD_AFTER", "analysis", "available", "batch", "batched", "compiled", "current",
+           "loaded", "requested", "resolve", "use", "wait"]
 
 ENGINES = ("auto", "numpy", "numba")
 #: The options of every kernel's ``numba.njit``: cached on disk next to its module, callable without the GIL, and
@@ -60,6 +70,15 @@ _chosen: contextvars.ContextVar[str | None] = contextvars.ContextVar("orthorobot
 _batch: contextvars.ContextVar[bool] = contextvars.ContextVar("orthorobots_batch", default=False)
 _available: bool | None = None
 _unavailable_reason = "numba is not installed (pip install numba)"
+#: ``"auto"`` starts loading the compiled kernels once the analyses of the process have taken this long (seconds of
+#: wall time) with numpy: about what the load costs (0.5 s), so a short script never pays for it and a long loop
+#: pays at most twice the best choice made in hindsight (the ski-rental rule).
+LOAD_AFTER = 0.5
+#: The background load: the wall time of numpy analyses under "auto", the loading thread, whether it finished.
+_spent = 0.0
+_loader: threading.Thread | None = None
+_loaded = False
+_lock = threading.Lock()
 
 
 def _check(name: str) -> str:
@@ -106,7 +125,7 @@ def resolve(name: str) -> str:
     if name == "numba" and not available():
         raise InvalidParameter("engine", name, f"numpy or auto: numba cannot be imported ({_unavailable_reason})")
     if name == "auto":
-        return "numba" if _batch.get() and available() else "numpy"
+        return "numba" if (_batch.get() or _loaded) and available() else "numpy"
     return name
 
 
@@ -152,3 +171,72 @@ def batched(function: Callable) -> Callable:
             return function(*args, **kwargs)
 
     return wrapper
+
+
+def loaded() -> bool:
+    """True once the background load (see :func:`analysis`) has loaded the compiled kernels in this process."""
+    return _loaded
+
+
+def wait(timeout: float | None = None) -> bool:
+    """Wait for the background load of the kernels, if one runs (at most ``timeout`` seconds); :func:`loaded`."""
+    loader = _loader
+    if loader is not None and loader is not threading.current_thread():
+        loader.join(timeout)
+    return _loaded
+
+
+@contextlib.contextmanager
+def analysis(warm: Callable[[], Iterable[Callable[[], object]]] | None = None) -> Iterator[str]:
+    """Run one analysis with one engine (yields it): the engine is decided when the block starts, so an analysis
+    never mixes engines.
+
+    Under ``"auto"`` outside a batch, once the analyses of the process have taken :data:`LOAD_AFTER` seconds with
+    numpy, the next one starts loading the compiled kernels in a background thread (when numba may be installed):
+    ``warm()`` gives the steps that call every kernel once (numba reads each from its cache, or compiles it), run
+    there with ``"numba"``.  Analyses that start after the load has finished run the compiled kernels; those before
+    run numpy (the same numbers).  The first analysis of a process starts nothing: a single analysis (the command
+    line's) never loads numba.
+    """
+    global _spent
+    name = requested()
+    counted = name == "auto" and warm is not None and not _batch.get() and not _loaded
+    if counted and _spent > LOAD_AFTER:
+        _start(warm)
+    token = _chosen.set(resolve(name))
+    start = time.perf_counter()
+    try:
+        yield _chosen.get()
+    finally:
+        if counted and _chosen.get() == "numpy":
+            _spent += time.perf_counter() - start
+        _chosen.reset(token)
+
+
+def _start(warm: Callable[[], Iterable[Callable[[], object]]]) -> None:
+    """Start the background load (once per process)."""
+    global _loader
+    with _lock:
+        if _loader is not None or _available is False:
+            return
+        _loader = threading.Thread(target=_load, args=(warm,), name="orthorobots-kernels")
+        if hasattr(os, "register_at_fork"):
+            os.register_at_fork(before=wait)
+        _loader.start()
+
+
+def _load(warm: Callable[[], Iterable[Callable[[], object]]]) -> None:
+    """The background load: import numba, run the warm-up steps (stopping early once the main thread has ended)."""
+    global _loaded
+    main = threading.main_thread()
+    try:
+        if not available():
+            return
+        with use("numba"):
+            for step in warm():
+                if not main.is_alive():
+                    return
+                step()
+    except Exception:  # a kernel that fails to load: "auto" stays numpy (the explicit "numba" engine will say why)
+        return
+    _loaded = True

@@ -1,19 +1,28 @@
-"""Benchmark: time per design of the analysis, this implementation beside a previous one, in one run.
+"""Benchmark: time per design of the analysis, this implementation's engines beside previous ones, in one run.
 
-The designs are the six presets and 20 seeded random general designs (every length non-zero).  Each implementation
-runs in its own fresh Python process with one BLAS thread (one core): the previous one from ``git archive`` of
-``--previous`` (default: the commit before the speed work of issue 11) unpacked into a temporary folder, this one
-from the working tree.  The two processes run one after the other twice, alternating, and every figure is the best
-of the medians, so that a load change during the run does not favour one side.  Every figure is also printed as a
-ratio: the previous implementation against this one, and the other configurations of this implementation (its
-numpy engine, the Pinocchio backend, the paper's method, a 4x finer grid) against its global closed-form analysis.
-"This" is the compiled engine (numba), the one sweeps and design searches use; "numpy engine" is the same analysis
-with the numpy reference, the one a single ``orthorobots analyze`` uses.
+The designs are the six presets and 20 seeded random general designs (every length non-zero), analysed with the
+global method and the closed-form backend (``analyze(design, backend="closed-form")``; the Python default backend is
+Pinocchio, the ``global, pinocchio`` column).  Each measurement runs in a fresh Python process with one BLAS thread
+(one core):
+
+- ``baseline`` (the first ``--previous``, default :data:`PREVIOUS`) and any further ``--previous``: ``git archive`` of
+  that revision unpacked into a temporary folder, its default engine;
+- ``default, in a loop``: this working tree as a user's script runs it, no engine named: one loop over the designs,
+  ``--repeat`` + 1 times, in a fresh process.  ``"auto"`` starts with numpy and switches to the compiled kernels
+  once it has loaded them in the background (:mod:`orthorobots.engine`); each design's figure is the median of its
+  analyses in the loop, and the ``whole loop`` row is the loop's total time over its number of analyses (the numpy
+  analyses before the switch and the load included);
+- ``numpy engine`` and ``numba engine`` of this working tree (``engine.use``), and the other configurations (the
+  Pinocchio backend, the paper's method, a 4x finer grid) with the numba engine.
+
+The processes run one after the other twice, alternating, and every figure is the best of the two, so that a load
+change during the run does not favour one side.  Every time is printed with its ratio to the baseline measured in
+the same run (``baseline time / time``: how many times faster).
 
 Usage::
 
-    python scripts/bench_analysis.py [--repeat 5] [--previous REV] [--random 20]
-    python scripts/bench_analysis.py --check     # two designs, one repeat (CI: the script and both sides still run)
+    python scripts/bench_analysis.py [--repeat 5] [--previous REV ...] [--random 20]
+    python scripts/bench_analysis.py --check     # two designs, one repeat (CI: the script and every side still run)
 """
 
 from __future__ import annotations
@@ -64,6 +73,29 @@ for d in job["designs"]:
 print(json.dumps(out))
 """
 
+#: Run in a fresh process of this tree: the designs analysed in a loop with the default engine, as a user's script.
+LOOP = r"""
+import json, statistics, sys, time
+from orthorobots import Design, engine
+from orthorobots.analysis.pipeline import analyze
+job = json.load(sys.stdin)
+if job["load_after"] is not None:
+    engine.LOAD_AFTER = job["load_after"]
+designs = [Design(**d) for d in job["designs"]]
+times = [[] for _ in designs]
+compiled = 0
+begin = time.perf_counter()
+for _ in range(job["repeat"] + 1):
+    for i, design in enumerate(designs):
+        compiled += engine.loaded()  # the engine of this analysis is decided when it starts
+        start = time.perf_counter()
+        analyze(design, **job["options"])
+        times[i].append(time.perf_counter() - start)
+total = time.perf_counter() - begin
+print(json.dumps({"time": [statistics.median(t) for t in times], "total": total, "count": sum(map(len, times)),
+                  "compiled": compiled, "loaded": engine.wait()}))
+"""
+
 
 def random_designs(count: int, seed: int = 2026) -> dict[str, dict]:
     """``count`` general designs: d2, d3, r2, r3 uniform in [0.1, 2], d4 uniform in [0.5, 2] (seeded)."""
@@ -87,6 +119,7 @@ def previous_tree(rev: str, folder: Path) -> Path | None:
         detail = getattr(error, "stderr", b"") or b""
         print(f"note: no previous implementation ({rev}): {detail.decode().strip() or error}", file=sys.stderr)
         return None
+    folder.mkdir(parents=True, exist_ok=True)
     path = folder / "archive.tar"
     path.write_bytes(archive)
     with tarfile.open(path) as tar:
@@ -94,13 +127,13 @@ def previous_tree(rev: str, folder: Path) -> Path | None:
     return folder
 
 
-def run_worker(source: Path, designs: list[dict], configs: list[dict], repeat: int) -> list[list[dict]]:
-    """Time ``designs`` x ``configs`` in a fresh process that imports orthorobots from ``source``."""
-    env = dict(os.environ, PYTHONPATH=str(source), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
-               MKL_NUM_THREADS="1")
-    job = json.dumps({"designs": designs, "configs": configs, "repeat": repeat})
-    done = subprocess.run([sys.executable, "-c", WORKER], input=job, capture_output=True, text=True, env=env,
-                          cwd=tempfile.gettempdir(), check=False)
+def run_python(code: str, source: Path, job: dict):
+    """Run ``code`` in a fresh process that imports orthorobots from ``source`` (one BLAS thread, the default
+    engine: ``ORTHOROBOTS_ENGINE`` unset), ``job`` on its standard input; its JSON output."""
+    env = {k: v for k, v in os.environ.items() if k != "ORTHOROBOTS_ENGINE"}
+    env.update(PYTHONPATH=str(source), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, "-c", code], input=json.dumps(job), capture_output=True, text=True,
+                          env=env, cwd=tempfile.gettempdir(), check=False)
     if done.returncode != 0:
         raise SystemExit(f"the benchmark worker failed ({source}):\n{done.stderr}")
     return json.loads(done.stdout)
@@ -112,16 +145,23 @@ def best_of(runs: list[list[list[dict]]]) -> list[list[dict]]:
             for i in range(len(runs[0]))]
 
 
+def cell(t: float, base: float | None) -> str:
+    """A time in ms and its ratio to the baseline (``baseline / t``)."""
+    return f"{t * 1e3:.1f} ms" + (f" ({base / t:.1f}x)" if base else "")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="timed analyses per design and configuration")
-    parser.add_argument("--previous", default=PREVIOUS, help="git revision of the previous implementation")
+    parser.add_argument("--previous", action="append", help=f"git revision of a previous implementation (repeat "
+                        f"for several; the first is the baseline of the ratios; default {PREVIOUS})")
     parser.add_argument("--random", type=int, default=20, help="number of seeded random general designs")
-    parser.add_argument("--check", action="store_true", help="two designs, one repeat, both implementations")
+    parser.add_argument("--check", action="store_true", help="two designs, one repeat, every side")
     args = parser.parse_args()
     from orthorobots import PRESETS
     from orthorobots.analysis.pipeline import DEFAULT_RESOLUTION
 
+    previous = args.previous or [PREVIOUS]
     designs = {name: d.as_dict() for name, d in PRESETS.items()}
     designs.update(random_designs(args.random))
     if args.check:
@@ -131,72 +171,69 @@ def main() -> None:
     base = {"method": "global", "backend": "closed-form", "resolution": res}
     compiled = {**base, "engine": "numba"}
     configs = [
-        ("global, closed-form", compiled),
+        ("numba engine", compiled),
         ("numpy engine", {**base, "engine": "numpy"}),
-        ("global, pinocchio", {**compiled, "backend": "pinocchio"}),
-        ("paper, closed-form", {**compiled, "method": "paper"}),
-        (f"global, closed-form, 4x finer ({4 * res})", {**compiled, "resolution": 4 * res}),
+        ("global, pinocchio (numba)", {**compiled, "backend": "pinocchio"}),
+        ("paper, closed-form (numba)", {**compiled, "method": "paper"}),
+        (f"4x finer ({4 * res}, numba)", {**compiled, "resolution": 4 * res}),
     ]
     if args.check:
         configs = configs[:3]
     names, values = list(designs), list(designs.values())
+    # In --check the loop switches as soon as it can, so that the switch itself runs.
+    loop_job = {"designs": values, "options": base, "repeat": repeat, "load_after": 0.0 if args.check else None}
     with tempfile.TemporaryDirectory() as tmp:
-        old_source = previous_tree(args.previous, Path(tmp))
-        new_runs, old_runs = [], []
+        trees = {rev: previous_tree(rev, Path(tmp) / f"tree-{k}") for k, rev in enumerate(previous)}
+        trees = {rev: path for rev, path in trees.items() if path is not None}
+        new_runs, loops, old_runs = [], [], {rev: [] for rev in trees}
         for _ in range(1 if args.check else 2):
-            new_runs.append(run_worker(ROOT, values, [c for _, c in configs], repeat))
-            if old_source is not None:
-                old_runs.append(run_worker(old_source, values, [base], repeat))
+            for rev, path in trees.items():
+                old_runs[rev].append(run_python(WORKER, path, {"designs": values, "configs": [base],
+                                                               "repeat": repeat}))
+            loops.append(run_python(LOOP, ROOT, loop_job))
+            new_runs.append(run_python(WORKER, ROOT, {"designs": values, "configs": [c for _, c in configs],
+                                                      "repeat": repeat}))
     new = best_of(new_runs)
-    old = best_of(old_runs) if old_runs else None
+    old = {rev: best_of(runs) for rev, runs in old_runs.items()}
+    loop = [min(run["time"][i] for run in loops) for i in range(len(names))]
+    whole = min(loops, key=lambda run: run["total"])
 
-    header = ["design"]
-    if old is not None:
-        header += [f"previous ({args.previous})", "this", "speed-up", "eta previous", "eta this"]
-    else:
-        header += ["this", "eta this"]
-    header += [name for name, _ in configs[1:]]
+    header = ["design", *(f"{'baseline' if k == 0 else 'previous'} ({rev})" for k, rev in enumerate(old)),
+              "default, in a loop", *(name for name, _ in configs), "eta"]
+    print(f"Ratios: the baseline's time / each time ({'the first previous revision' if old else 'no baseline'}); "
+          f"global method, closed-form backend unless named; one core.\n")
     print(f"| {' | '.join(header)} |")
     print("|---|" + "---|" * (len(header) - 1))
-    totals = {"old": [], "new": [], "other": [[] for _ in configs[1:]]}
+    columns = [[old[rev][i][0]["time"] for i in range(len(names))] for rev in old]
+    columns += [loop] + [[new[i][k]["time"] for i in range(len(names))] for k in range(len(configs))]
+    ref = columns[0] if old else None
     for i, name in enumerate(names):
-        t = new[i][0]["time"]
-        cells = [name]
-        if old is not None:
-            t_old = old[i][0]["time"]
-            totals["old"].append(t_old)
-            cells += [f"{t_old * 1e3:.1f} ms", f"{t * 1e3:.1f} ms", f"{t_old / t:.2f}x", f"{old[i][0]['eta']:.4f}",
-                      f"{new[i][0]['eta']:.4f}"]
-        else:
-            cells += [f"{t * 1e3:.1f} ms", f"{new[i][0]['eta']:.4f}"]
-        totals["new"].append(t)
-        for k, cell in enumerate(new[i][1:]):
-            totals["other"][k].append(cell["time"])
-            cells.append(f"{cell['time'] * 1e3:.1f} ms ({cell['time'] / t:.2f}x)")
-        print(f"| {' | '.join(cells)} |")
+        cells = [name] + [cell(col[i], ref[i] if ref else None) for col in columns]
+        print(f"| {' | '.join(cells)} | {new[i][0]['eta']:.4f} |")
     groups = [("mean, presets", [i for i, n in enumerate(names) if n in PRESETS]),
               ("mean, random", [i for i, n in enumerate(names) if n not in PRESETS]),
               ("mean, all", list(range(len(names))))]
     for label, idx in groups:
         if not idx:
             continue
-        t = statistics.fmean(totals["new"][i] for i in idx)
-        cells = [label]
-        if old is not None:
-            t_old = statistics.fmean(totals["old"][i] for i in idx)
-            cells += [f"{t_old * 1e3:.1f} ms", f"{t * 1e3:.1f} ms", f"{t_old / t:.2f}x", "", ""]
-        else:
-            cells += [f"{t * 1e3:.1f} ms", ""]
-        for times in totals["other"]:
-            mean = statistics.fmean(times[i] for i in idx)
-            cells.append(f"{mean * 1e3:.1f} ms ({mean / t:.2f}x)")
-        print(f"| {' | '.join(cells)} |")
-    slowest = max((totals["new"][i], names[i]) for i in groups[0][1]) if groups[0][1] else None
-    if slowest:
-        print(f"\nslowest preset: {slowest[1]} {slowest[0] * 1e3:.1f} ms; load average {os.getloadavg()[0]:.2f}")
-    if old is not None:
-        worst = max(abs(old[i][0]["eta"] - new[i][0]["eta"]) for i in range(len(names)))
-        print(f"largest |eta this - eta previous|: {worst:.2e}")
+        means = [statistics.fmean(col[i] for i in idx) for col in columns]
+        cells = [label] + [cell(m, means[0] if ref else None) for m in means]
+        print(f"| {' | '.join(cells)} | |")
+    per = whole["total"] / whole["count"]
+    all_base = statistics.fmean(ref) if ref else None
+    print(f"\ndefault engine, whole loop: {whole['count']} analyses in {whole['total']:.2f} s, {cell(per, all_base)} "
+          f"per analysis; {whole['compiled']} ran the compiled kernels (loaded: {whole['loaded']})")
+    numba = [new[i][0]["time"] for i in range(len(names))]
+    worst = max(range(len(names)), key=numba.__getitem__)
+    print(f"numba engine: mean {statistics.fmean(numba) * 1e3:.1f} ms, slowest {names[worst]} "
+          f"{numba[worst] * 1e3:.1f} ms; load average {os.getloadavg()[0]:.2f}")
+    for rev in old:
+        diff = max(abs(old[rev][i][0]["eta"] - new[i][0]["eta"]) for i in range(len(names)))
+        print(f"largest |eta this - eta {rev}|: {diff:.2e}")
+    same = all(new[i][0]["eta"] == new[i][1]["eta"] for i in range(len(names)))
+    print(f"numpy and numba engines: {'the same eta for every design' if same else 'ETA DIFFERS'}")
+    if not same:
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":

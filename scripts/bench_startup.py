@@ -40,7 +40,7 @@ RESOLUTION = 16
 #: Run in a fresh process: wall and CPU time of the first call to analyze() and the medians of three more, as JSON.
 _IN_PROCESS = """
 import json, statistics, sys, time
-from orthorobots import Design
+from orthorobots import Design, engine
 from orthorobots.analysis.pipeline import AnalysisOptions, analyze
 from orthorobots.cli.main import _options_from, build_parser
 
@@ -50,9 +50,10 @@ if _options_from(build_parser().parse_args(argv), both_postures=True) != options
     raise SystemExit(f"the options differ from those of orthorobots {{' '.join(argv)}}")
 design = Design(r2=1.0, d4=1.5)
 times = []
-for _ in range(4):
-    wall, cpu = time.perf_counter(), time.process_time()
-    eta = analyze(design, options=options).eta
+for k in range(4):  # the command's one analysis runs numpy ("auto"); so do the later calls here (a longer loop would
+    with engine.use("auto" if k == 0 else "numpy"):  # switch to the compiled kernels: orthorobots.engine)
+        wall, cpu = time.perf_counter(), time.process_time()
+        eta = analyze(design, options=options).eta
     times.append((time.perf_counter() - wall, time.process_time() - cpu))
 print(json.dumps({{"first": times[0][0], "first_cpu": times[0][1], "eta": eta,
                   "later": statistics.median(t[0] for t in times[1:]),

@@ -1,13 +1,13 @@
 """The compiled engine (numba kernels) against the numpy reference, and how the engine is chosen.
 
 Square searches and the chessboard distance only compare and subtract: the kernels must give exactly the
-reference's numbers.  The IK and ``k^-1`` kernels evaluate the same closed forms per point (libm's functions
-instead of numpy's): the same solutions to 1e-11.  The analyses of the presets and of seeded random designs must
-agree to 1e-9 of the reach (they agree exactly on this machine).
+reference's numbers.  The IK and ``k^-1`` kernels evaluate the same closed forms per point, in the same order (libm's
+functions, which numpy calls too): the same solutions, bit for bit, and so the same analyses.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -42,9 +42,18 @@ def both(function, *args, **kwargs):
     return reference, compiled
 
 
-# -- choosing the engine ------------------------------------------------------------------------------------------
-def test_auto_is_numpy_for_one_design_and_numba_in_a_batch(monkeypatch):
+@pytest.fixture
+def fresh(monkeypatch):
+    """The engine's state of a process that has not loaded the kernels in the background (another test's analyses
+    may have: "auto" would then be numba)."""
+    engine.wait()
     monkeypatch.delenv("ORTHOROBOTS_ENGINE", raising=False)
+    for name, value in (("_loaded", False), ("_loader", None), ("_spent", 0.0)):
+        monkeypatch.setattr(engine, name, value)
+
+
+# -- choosing the engine ------------------------------------------------------------------------------------------
+def test_auto_is_numpy_for_one_design_and_numba_in_a_batch(fresh, monkeypatch):
     assert engine.requested() == "auto" and engine.current() == "numpy" and not engine.compiled()
     with engine.batch() as ran:
         assert ran == "numba" and engine.compiled()
@@ -58,7 +67,7 @@ def test_auto_is_numpy_for_one_design_and_numba_in_a_batch(monkeypatch):
         assert engine.current() == "numpy"  # use() overrides the environment
 
 
-def test_bad_engine_names_are_refused(monkeypatch):
+def test_bad_engine_names_are_refused(fresh, monkeypatch):
     with pytest.raises(InvalidParameter, match="engine"):
         engine.resolve("fortran")
     with pytest.raises(InvalidParameter, match="engine"), engine.use("gpu"):
@@ -68,7 +77,7 @@ def test_bad_engine_names_are_refused(monkeypatch):
         engine.current()
 
 
-def test_numba_refused_with_a_clear_error_when_it_is_missing(monkeypatch):
+def test_numba_refused_with_a_clear_error_when_it_is_missing(fresh, monkeypatch):
     monkeypatch.setattr(engine, "_available", False)
     with pytest.raises(InvalidParameter, match="numba cannot be imported"):
         engine.resolve("numba")
@@ -76,12 +85,63 @@ def test_numba_refused_with_a_clear_error_when_it_is_missing(monkeypatch):
         assert ran == "numpy"  # auto falls back
 
 
-def test_batched_functions_run_in_a_batch():
+def test_batched_functions_run_in_a_batch(fresh):
     @engine.batched
     def which():
         return engine.current()
 
     assert which() == "numba" and engine.current() == "numpy"
+
+
+#: Run in a fresh interpreter: a loop of analyses with the default engine; prints, per analysis, the engine that
+#: ran it and a fingerprint of its numbers, then the same for the numpy engine, and whether numba was imported by
+#: the first analysis.
+_LOOP = """
+import hashlib, json, sys, time
+from orthorobots import engine
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.robot.design import PRESETS
+
+def fingerprint(result):
+    arrays = (result.section.kinv, result.section.count, result.singular.rho, result.singular.z)
+    return [repr(result.regular), repr(result.rdw), repr(result.eta),
+            *(hashlib.sha1(a.tobytes()).hexdigest() for a in arrays)]
+
+engine.LOAD_AFTER = float(sys.argv[1])
+designs = list(PRESETS.values())
+ran, got = [], []
+first_imports_numba = None
+deadline = time.monotonic() + 300
+while time.monotonic() < deadline and ran.count("numba") < 2 * len(designs):
+    design = designs[len(ran) % len(designs)]
+    ran.append("numba" if engine.loaded() else "numpy")  # the engine of the analysis is decided when it starts
+    got.append(fingerprint(analyze(design, backend="closed-form", resolution=24)))
+    if first_imports_numba is None:
+        first_imports_numba = "numba" in sys.modules
+with engine.use("numpy"):
+    reference = [fingerprint(analyze(designs[k % len(designs)], backend="closed-form", resolution=24))
+                 for k in range(len(got))]
+print(json.dumps({"ran": ran, "same": [a == b for a, b in zip(got, reference)], "current": engine.current(),
+                  "first_imports_numba": first_imports_numba}))
+"""
+
+
+@pytest.mark.parametrize("load_after", [0.0, engine.LOAD_AFTER], ids=["at-once", "default"])
+def test_auto_ends_up_on_the_compiled_kernels_in_a_loop(load_after):
+    """A fresh process analysing designs in a loop with the default engine starts with numpy (its first analysis does
+    not even import numba), loads the compiled kernels in the background once the analyses have taken
+    ``LOAD_AFTER`` seconds (0: at the second analysis), then runs them; every result is the numpy engine's, bit for
+    bit."""
+    env = {k: v for k, v in os.environ.items() if k != "ORTHOROBOTS_ENGINE"}
+    out = subprocess.run([sys.executable, "-c", _LOOP, str(load_after)], capture_output=True, text=True, timeout=900,
+                         env=env)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout.splitlines()[-1])
+    ran = report["ran"]
+    assert ran[0] == "numpy" and not report["first_imports_numba"]
+    assert ran.count("numba") >= 2 * len(PRESETS) and report["current"] == "numba"
+    assert ran == sorted(ran, key=lambda name: name == "numba")  # numpy, then numba for good
+    assert all(report["same"])
 
 
 # -- square searches: exactly the reference -----------------------------------------------------------------------
@@ -113,7 +173,8 @@ def _points(design: Design, seed: int, n: int = 600):
     return rng.uniform(0, 1.2 * scale, n), rng.uniform(-1.2 * scale, 1.2 * scale, n)
 
 
-def _close(a, b, tol):
+def _close(a, b, tol=0.0):
+    """The same values (and NaN in the same places) within ``tol``: 0, the same numbers."""
     assert np.array_equal(np.isnan(a), np.isnan(b))
     assert np.nanmax(np.abs(a - b), initial=0.0) <= tol
 
@@ -125,11 +186,11 @@ def test_ik_kernels_agree_with_the_reference(design, seed):
     ref, new = both(ik.section_conditioning, design, rho, z)
     assert np.array_equal(ref[3], new[3])  # the number of solutions of every point
     for a, b in zip(ref[:3], new[:3], strict=True):
-        _close(a, b, 1e-11)
+        _close(a, b)
     ref_best, new_best = both(ik.section_best, design, rho, z)
     assert np.array_equal(ref_best[2], new_best[2])
-    _close(ref_best[0], new_best[0], 1e-11)
-    _close(ref_best[1], new_best[1], 1e-11)
+    _close(ref_best[0], new_best[0])
+    _close(ref_best[1], new_best[1])
     # section_best is section_conditioning's reductions
     with engine.use("numba"):
         _, _, kinv, count = ik.section_conditioning(design, rho, z)
@@ -157,7 +218,7 @@ def test_points_the_kernel_cannot_certify_are_solved_by_the_reference(monkeypatc
         got = ik.section_conditioning(design, rho, z)
     assert np.array_equal(got[3], reference[3])
     for a, b in zip(got[:3], reference[:3], strict=True):
-        _close(a, b, 1e-11)
+        _close(a, b)
 
 
 # -- singular curves: the same samples ----------------------------------------------------------------------------
@@ -165,35 +226,44 @@ def test_points_the_kernel_cannot_certify_are_solved_by_the_reference(monkeypatc
                                     Design(r2=0.5, d4=1, r3=0.5)], ids=str)
 def test_singular_curve_kernels_are_the_reference(design):
     ref, new = both(singular_curves, design, 5e-4 * design.length_scale)
-    for name in ("theta3", "rho", "z", "branch"):
+    for name in ("theta2", "theta3", "rho", "z", "branch"):
         assert np.array_equal(getattr(ref, name), getattr(new, name), equal_nan=True), name
-    assert np.abs(ref.theta2 - new.theta2).max(initial=0.0) <= 1e-14
     assert ref.spacing == new.spacing and ref.line_branches == new.line_branches
 
 
 # -- whole analyses -------------------------------------------------------------------------------------------------
+def _same(ref, new) -> None:
+    """Two analyses with the same numbers, bit for bit."""
+    assert (ref.regular, ref.rdw, ref.rdw_other, ref.branch, ref.eta) == (new.regular, new.rdw, new.rdw_other,
+                                                                       new.branch, new.eta)
+    for name in ("kinv", "count", "kinv_spread"):
+        assert np.array_equal(getattr(ref.section, name), getattr(new.section, name)), name
+    for name in ("theta2", "theta3", "rho", "z", "branch"):
+        assert np.array_equal(getattr(ref.singular, name), getattr(new.singular, name)), name
+    assert ref.singular.spacing == new.singular.spacing
+
+
 @pytest.mark.parametrize("design", [*PRESETS.values(), *RANDOM], ids=str)
-def test_analyses_agree_between_engines(design):
-    ref, new = both(analyze, design, backend="closed-form", posture="any")
-    tol = 1e-9 * ref.rho_max
-    assert abs(ref.rdw.edge - new.rdw.edge) <= tol and abs(ref.regular.edge - new.regular.edge) <= tol
-    assert np.abs(np.subtract(ref.rdw.center, new.rdw.center)).max() <= tol
-    assert np.array_equal(ref.section.count, new.section.count)
-    assert np.abs(ref.section.kinv - new.section.kinv).max() <= 1e-11
+def test_analyses_are_the_same_in_both_engines(design):
+    _same(*both(analyze, design, backend="closed-form", posture="any"))
 
 
-def test_fixed_posture_and_pinocchio_backend_agree_between_engines():
-    design = PRESETS["fig12-H"]
-    ref, new = both(analyze, design, backend="closed-form", posture="fixed")
-    assert abs(ref.eta - new.eta) <= 1e-9
-    ref, new = both(analyze, design, backend="pinocchio", resolution=32)
-    assert abs(ref.eta - new.eta) <= 1e-9
+@pytest.mark.parametrize("design", [PRESETS["fig12-H"], PRESETS["fig12-C"], *RANDOM[:3]], ids=str)
+def test_fixed_posture_and_paper_method_are_the_same_in_both_engines(design):
+    """The fixed posture's branch at the RDW centre is one point: the reference solves it by the companion matrix,
+    and the compiled engine takes the reference's roots for it."""
+    _same(*both(analyze, design, backend="closed-form", posture="fixed"))
+    ref, new = both(analyze, design, backend="closed-form", method="paper", resolution=32)
+    _same(ref, new)
+    assert ref.m0 == new.m0
+
+
+def test_the_pinocchio_backend_is_the_same_in_both_engines():
+    _same(*both(analyze, PRESETS["fig12-H"], backend="pinocchio", resolution=32))
 
 
 # -- the command line ---------------------------------------------------------------------------------------------
 def test_cli_engines_print_the_same_numbers():
-    import json
-
     def run(*extra):
         out = subprocess.run([sys.executable, "-m", "orthorobots", "analyze", "--preset", "fig12-E", "--backend",
                               "closed-form", "--json", *extra], capture_output=True, text=True, timeout=600,
@@ -201,9 +271,7 @@ def test_cli_engines_print_the_same_numbers():
         assert out.returncode == 0, out.stderr
         return json.loads(out.stdout)
 
-    numpy_run, numba_run = run("--engine", "numpy"), run("--engine", "numba")
-    assert numpy_run["eta"] == pytest.approx(numba_run["eta"], abs=1e-9)
-    assert numpy_run["regular"]["edge"] == pytest.approx(numba_run["regular"]["edge"], abs=1e-9)
+    assert run("--engine", "numpy") == run("--engine", "numba")
 
 
 def test_cli_bad_engine_environment_is_one_line_and_exit_2():
@@ -252,10 +320,10 @@ def test_points_beyond_the_reach_have_no_solution_in_either_engine():
         rho, z = radius * np.cos(angle), radius * np.sin(angle)
         ref, new = both(ik.section_best, design, rho, z)
         assert np.array_equal(ref[2], new[2]) and (ref[2] > 0).any() == some
-        _close(ref[0], new[0], 1e-11)
+        _close(ref[0], new[0])
 
 
-def test_the_engine_choice_is_per_thread():
+def test_the_engine_choice_is_per_thread(fresh):
     """Dask workers run tasks in threads: one thread's batch or choice does not leak into another's."""
     import threading
 
@@ -277,7 +345,7 @@ def test_the_engine_choice_is_per_thread():
     assert seen == {"main": "numpy", "worker": "numba"}
 
 
-def test_a_numba_that_fails_to_import_counts_as_missing(monkeypatch):
+def test_a_numba_that_fails_to_import_counts_as_missing(fresh, monkeypatch):
     monkeypatch.setattr(engine, "_available", None)
     monkeypatch.setitem(sys.modules, "numba", None)  # "import numba" now raises ImportError
     with engine.batch() as ran:

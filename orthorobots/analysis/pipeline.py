@@ -13,14 +13,15 @@ that any correct answer satisfies (:func:`check_invariants`); a violation raises
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from orthorobots.analysis.posture import POSTURES
+from orthorobots import engine
+from orthorobots.analysis.posture import POSTURES, fixed_rdw
 from orthorobots.analysis.rdw import (
-    EMPTY,
     METHODS,
     conservative_regular,
     polish_rdw,
@@ -37,6 +38,7 @@ from orthorobots.analysis.workspace import Workspace, as_workspace
 from orthorobots.exceptions import InvalidParameter, InvariantError
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import BACKENDS
+from orthorobots.robot.trigpoly import SMALL
 
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "Analysis", "AnalysisOptions", "analyze",
            "check_invariants"]
@@ -247,30 +249,6 @@ class Analysis:
         }
 
 
-def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCurves, kmin: float,
-               tol: float) -> tuple[Square, dict | None]:
-    """The RDW under the fixed-posture rule and its branch (see :mod:`orthorobots.analysis.posture`)."""
-    from orthorobots.analysis.posture import aspects, branch_at, branch_fields, branch_score, solution_aspects
-
-    table = aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
-    owner = solution_aspects(workspace, table, section.solutions)
-    candidates = []
-    for aspect, values in branch_fields(section, section.solutions, owner).items():
-        square = rdw_global(section, singular, kmin, tol, field=values)
-        if square.edge > 0:
-            candidates.append((square.edge, aspect, square))
-    best, best_aspect = EMPTY, None
-    for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
-        if edge <= best.edge:
-            break
-        polished = polish_rdw(workspace, square, kmin, singular, score=branch_score(workspace, table, aspect))
-        if polished.edge > best.edge:
-            best, best_aspect = polished, aspect
-    if best_aspect is None:
-        return best, None
-    return best, branch_at(workspace, table, best_aspect, *best.center)
-
-
 def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
     """The pipeline on a workspace of length scale about 1: the numbers of an :class:`Analysis`, unscaled."""
     global_method = options.method == "global"
@@ -288,7 +266,7 @@ def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
             squares["any"] = polish_rdw(workspace, rdw_global(section, singular, options.kmin, tol), options.kmin,
                                         singular)
         if need_fixed:
-            squares["fixed"], branch = _fixed_rdw(workspace, section, singular, options.kmin, tol)
+            squares["fixed"], branch = fixed_rdw(workspace, section, singular, options.kmin, tol)
         tolerance = float(tol + singular.spacing)
     else:
         regular, m0 = regular_paper(section, singular, tol, workspace)
@@ -326,8 +304,12 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
         if unit_workspace is None:
             unit_workspace = result.workspace.normalized()
         unit = result.workspace.length_scale
-        best, _, count = point_extremes(unit_workspace, [c[0] / unit for _, c in centres],
-                                        [c[1] / unit for _, c in centres])
+        rho, z = np.array([c[0] / unit for _, c in centres]), np.array([c[1] / unit for _, c in centres])
+        if getattr(unit_workspace, "section_best", None) is not None:
+            # The closed form solves the centres repeated to SMALL points, as the compiled kernel does (cheap); two
+            # points alone would take the companion route of a few points, which only the numpy reference has.
+            rho, z = np.resize(rho, SMALL), np.resize(z, SMALL)
+        best, _, count = point_extremes(unit_workspace, rho, z)
         for k, (name, center) in enumerate(centres):
             if count[k] == 0:
                 raise InvariantError(f"{name} centre {center} is not reachable")
@@ -380,18 +362,26 @@ def analyze(target, kmin: float = DEFAULT_KMIN, method: str = "global", resoluti
     scale = float(workspace.length_scale)
     if not (math.isfinite(scale) and scale > 0):
         raise InvalidParameter("lengths", scale, "finite lengths whose sum is > 0")
-    unit_workspace = workspace.normalized()
-    unit = _analyze_unit(unit_workspace, options)
-    section, singular = unit["section"], unit["singular"]
-    m0 = unit["m0"]
-    step1 = None if m0 is None else (float(m0[0]) * scale, float(m0[1]) * scale)
-    result = Analysis(design=workspace.design, kmin=options.kmin, method=options.method, backend=workspace.backend,
-                      resolution=options.resolution, rho_max=section.rho_max * scale, z_max=section.z_max * scale,
-                      regular=unit["regular"].scaled(scale), rdw=unit["rdw"].scaled(scale),
-                      step1=step1, tolerance=unit["tolerance"] * scale,
-                      section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
-                      workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
-                      rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),
-                      branch=unit["branch"])
-    check_invariants(result, unit_workspace)
+    with engine.analysis(warm=_warm_up):  # one engine for the whole analysis; "auto" may load the kernels
+        unit_workspace = workspace.normalized()
+        unit = _analyze_unit(unit_workspace, options)
+        section, singular = unit["section"], unit["singular"]
+        m0 = unit["m0"]
+        step1 = None if m0 is None else (float(m0[0]) * scale, float(m0[1]) * scale)
+        result = Analysis(design=workspace.design, kmin=options.kmin, method=options.method,
+                          backend=workspace.backend, resolution=options.resolution, rho_max=section.rho_max * scale,
+                          z_max=section.z_max * scale, regular=unit["regular"].scaled(scale),
+                          rdw=unit["rdw"].scaled(scale), step1=step1, tolerance=unit["tolerance"] * scale,
+                          section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
+                          workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
+                          rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),
+                          branch=unit["branch"])
+        check_invariants(result, unit_workspace)
     return result
+
+
+def _warm_up() -> tuple:
+    """The steps of the background load of the compiled kernels (:func:`orthorobots.engine.analysis`): a small
+    analysis of a general design under both posture rules calls every kernel that an analysis calls."""
+    options = AnalysisOptions(resolution=MIN_RESOLUTION, backend="closed-form", both_postures=True)
+    return (functools.partial(analyze, Design(d2=0.5, d3=0.4, r2=0.3, r3=0.2, d4=1.0), options=options),)

@@ -23,7 +23,7 @@ import numpy as np
 from orthorobots.analysis.section import HalfSection, PointConditioning
 from orthorobots.robot.conditioning import inverse_condition
 
-__all__ = ["POSTURES", "Aspects", "aspects", "branch_fields"]
+__all__ = ["POSTURES", "Aspects", "aspects", "branch_fields", "fixed_rdw"]
 
 POSTURES = ("any", "fixed")
 #: Irrational shift of the joint grid, so that no node sits on a special angle (a whole line of singularities).
@@ -191,3 +191,36 @@ def branch_at(workspace, table: Aspects, aspect: int, rho: float, z: float) -> d
     jac = workspace.jacobians([t2], [t3])
     return {"aspect": aspect, "det_sign": table.sign.get(aspect, 0), "theta2": t2, "theta3": t3,
             "kinv": float(inverse_condition(jac)[0])}
+
+
+def fixed_rdw(workspace, section: HalfSection, singular, kmin: float, tol: float):
+    """The RDW under the fixed-posture rule and its branch: the largest of the squares of the aspects' fields
+    (:func:`branch_fields`, searched by :func:`~orthorobots.analysis.rdw.rdw_global`), each made conservative with
+    its own branch's ``k^-1`` (:func:`branch_score`).
+
+    Returns
+    -------
+    square : Square
+        Empty (:data:`~orthorobots.analysis.rdw.EMPTY`) when no aspect has one.
+    branch : dict or None
+        :func:`branch_at` the square's centre, None for an empty square.
+    """
+    from orthorobots.analysis.rdw import EMPTY, polish_rdw, rdw_global
+
+    table = aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
+    owner = solution_aspects(workspace, table, section.solutions)
+    candidates = []
+    for aspect, values in branch_fields(section, section.solutions, owner).items():
+        square = rdw_global(section, singular, kmin, tol, field=values)
+        if square.edge > 0:
+            candidates.append((square.edge, aspect, square))
+    best, best_aspect = EMPTY, None
+    for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
+        if edge <= best.edge:
+            break
+        polished = polish_rdw(workspace, square, kmin, singular, score=branch_score(workspace, table, aspect))
+        if polished.edge > best.edge:
+            best, best_aspect = polished, aspect
+    if best_aspect is None:
+        return best, None
+    return best, branch_at(workspace, table, best_aspect, *best.center)

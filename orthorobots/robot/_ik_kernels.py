@@ -3,11 +3,11 @@
 DH backend (the roots of :func:`orthorobots.robot.trigpoly.trig_roots` with the checks of its closed form, and
 :func:`orthorobots.robot.conditioning.gram_inverse_condition`, evaluated per point).
 
-The numpy functions are the truth: these kernels evaluate the same closed forms (libm's functions instead of
-numpy's) and agree with them to round-off; a row whose closed-form checks fail is flagged ``bad`` and the caller
-solves it with the reference (``tests/test_engine.py`` compares both).  The tolerances are the reference's own
-(:data:`TOLERANCES`, imported, passed to the kernels as an argument: see :mod:`orthorobots.engine`).  Imported only
-by :mod:`orthorobots.robot.ik`, when the numba engine runs.
+The numpy functions are the truth: these kernels evaluate the same closed forms in the same order and give the
+same numbers (``tests/test_engine.py`` compares both); a row whose closed-form checks fail is flagged ``bad`` and
+the caller solves it with the reference, and a call the reference solves by the companion matrix gets the
+reference's roots (``given``).  The tolerances are the reference's own (:data:`TOLERANCES`, imported, passed to
+the kernels as an argument: see :mod:`orthorobots.engine`).  Imported only by :mod:`orthorobots.robot.ik`.
 """
 
 from __future__ import annotations
@@ -35,8 +35,6 @@ SQRT3 = math.sqrt(3.0)
 #: The tolerances of :mod:`orthorobots.robot.trigpoly` and :mod:`orthorobots.robot.ik` that the kernels use.
 Tolerances = NamedTuple("Tolerances", [(name, float) for name in ("zero", "circle2", "check", "residual", "tiny",
                                                                   "newton", "fk", "radicand", "norm")])
-
-
 #: The reference's tolerances (``circle2`` is :data:`~orthorobots.robot.trigpoly.CIRCLE_TOL` squared, as there).
 TOLERANCES = Tolerances(zero=ZERO, circle2=CIRCLE_TOL ** 2, check=CHECK_TOL, residual=RESIDUAL_TOL, tiny=TINY,
                         newton=NEWTON_STEP, fk=FK_TOL, radicand=RADICAND_TOL, norm=NORM_TOL)
@@ -45,19 +43,13 @@ _PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
 #: are then those of the reference).
 _PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
                            np.sin(2 * (_PROBES - np.pi))])
-_NO_MIRROR = np.empty(0, dtype=np.int64)
+_NO_MIRROR, _NO_ROOTS = np.empty(0, dtype=np.int64), np.empty((0, 4))
 
 
 @_jit
 def _wrap(t):
     y = t + np.pi
     return y - TWO_PI * np.floor(y / TWO_PI) - np.pi
-
-
-@_jit
-def _value(a0, a1, b1, a2, b2, t):
-    c, s = np.cos(t), np.sin(t)
-    return a0 + a1 * c + b1 * s + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * s * c)
 
 
 @_jit
@@ -164,7 +156,8 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
         value, slope = values[k], slopes[k]
         step = value / slope if abs(slope) > tol.tiny else 0.0
         moved = t[k] - min(max(step, -tol.newton), tol.newton)
-        if abs(_value(a0, a1, b1, a2, b2, moved)) < abs(value):
+        c, sn = np.cos(moved), np.sin(moved)
+        if abs(a0 + a1 * c + b1 * sn + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * sn * c)) < abs(value):
             t[k] = moved
     return False
 
@@ -252,8 +245,7 @@ def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, ro
     """The theta3 roots of one point into ``roots``: ``(k0, kind)`` (``kind`` as :func:`_roots` returns it).  They
     depend on ``z`` through ``z^2`` only: the points ``(rho, z)`` and ``(rho, -z)`` have the same roots."""
     k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-    g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, zz)
-    return k0, _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, roots)
+    return k0, _roots(*_coefficients(d2, d3, r2, r3, d4, k0, zz), probes, probe_c, probe_s, phases, tol, roots)
 
 
 @_inline
@@ -314,28 +306,19 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
 
 
 @_jit
-def _extremes(k_row, m):
-    """np.fmax and np.fmin over the ``m`` solutions of a point (NaN values skipped unless all are NaN)."""
-    hi, lo = np.nan, np.nan
-    for k in range(m):
-        v = k_row[0, k]
-        if not np.isnan(v):
-            hi = v if np.isnan(hi) or v > hi else hi
-            lo = v if np.isnan(lo) or v < lo else lo
-    return hi, lo
-
-
-@_jit
-def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol):
-    """:func:`section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``)."""
+def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given):
+    """:func:`section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``);
+    ``given`` (when not empty) holds the theta3 roots of every point, already found."""
     n = len(rho)
     out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
-    count = np.zeros(n, dtype=np.int64)
-    bad = np.zeros(n, dtype=np.bool_)
-    general = np.zeros(n, dtype=np.bool_)
+    count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
     roots, slots = np.empty(4), np.empty((5, 4))
     for i in range(n):
-        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots)
+        if len(given):
+            k0, kind = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2, 0
+            roots[:] = given[i]
+        else:
+            k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots)
         general[i] = kind > 0
         if kind == 2:
             bad[i] = True
@@ -353,8 +336,7 @@ def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, p
     solved with its mirror image."""
     n = len(rho)
     best, worst = np.zeros(n), np.zeros(n)
-    count = np.zeros(n, dtype=np.int64)
-    bad, general = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
+    count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
     roots, slots = np.empty(4), np.empty((5, 4))
     scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
     for i in range(n):
@@ -363,8 +345,7 @@ def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, p
             continue
         if rho[i] * rho[i] + z[i] * z[i] > beyond:  # not solved; whether its polynomial is a quartic
             k0 = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-            g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, z[i])
-            deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)[5:]
+            deg1, deg2 = _unit_row(*_coefficients(d2, d3, r2, r3, d4, k0, z[i]), tol.zero)[5:]
             general[i] = deg1 and deg2
             if j >= 0:
                 general[j] = general[i]
@@ -379,10 +360,15 @@ def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, p
             if kind == 2:
                 bad[p] = True
                 continue
-            m = _solutions(d2, d3, r2, r3, d4, scale, rho[p], z[p], slots, tol, False, scratch, scratch, k_row, 0)
-            count[p] = m
+            count[p] = m = _solutions(d2, d3, r2, r3, d4, scale, rho[p], z[p], slots, tol, False, scratch, scratch,
+                                      k_row, 0)
+            hi, lo = np.nan, np.nan  # np.fmax / np.fmin over the solutions: NaN skipped unless all are NaN
+            for k in range(m):
+                v = k_row[0, k]
+                hi = v if np.isnan(hi) or v > hi else hi
+                lo = v if np.isnan(lo) or v < lo else lo
             if m:
-                best[p], worst[p] = _extremes(k_row, m)
+                best[p], worst[p] = hi, lo
     return best, worst, count, bad, general
 
 
@@ -391,13 +377,14 @@ def _arguments(design, rho, z) -> tuple:
             np.ascontiguousarray(z, dtype=float), _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, TOLERANCES)
 
 
-def section_conditioning(design, rho, z):
+def section_conditioning(design, rho, z, roots=None):
     """:func:`orthorobots.robot.ik.section_conditioning` of a unit design (length scale about 1) at the points
     ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count``, ``bad`` (rows the
     reference must solve: their other outputs are meaningless) and ``general``, the rows whose polynomial is a
     quartic (the reference solves a call with fewer than :data:`~orthorobots.robot.trigpoly.SMALL` of them by
-    another route: see :func:`orthorobots.robot.ik.section_best`)."""
-    return _section_conditioning(*_arguments(design, rho, z))
+    another route: see :func:`orthorobots.robot.ik.section_best`).  ``roots`` (n, 4): the theta3 of every point,
+    found by the reference (then only the rest is computed here)."""
+    return _section_conditioning(*_arguments(design, rho, z), _NO_ROOTS if roots is None else roots)
 
 
 def section_best(design, rho, z, beyond: float, mirror=None):

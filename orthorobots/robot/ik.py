@@ -159,23 +159,24 @@ def section_ik(design: Design, rho, z):
 
 
 def _compiled_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
-    """The compiled kernel of :func:`section_conditioning` on a unit design; the rows it cannot certify (its
-    closed-form checks fail) are solved again by the reference, and so is a call the reference would solve by
-    another route (see :func:`_reference_route`)."""
+    """The compiled kernel of :func:`section_conditioning` on a unit design.  Rows it cannot certify (its
+    closed-form checks fail) are solved again by the reference; a call the reference solves by the companion matrix
+    (see :func:`_companion_route`) gets the reference's roots, and the rest from the kernel."""
     from orthorobots.robot import _ik_kernels
 
     t2, t3, kinv, count, bad, general = _ik_kernels.section_conditioning(design, rho, z)
-    if _reference_route(general):
-        bad[:] = True
+    if _companion_route(general):
+        return _ik_kernels.section_conditioning(design, rho, z, _theta3_roots(design, rho, z))[:4]
     if bad.any():
         t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
     return t2, t3, kinv, count
 
 
-def _reference_route(general: np.ndarray) -> bool:
+def _companion_route(general: np.ndarray) -> bool:
     """True when the reference solves a call whose quartic rows are ``general`` by the companion matrix (fewer than
-    :data:`~orthorobots.robot.trigpoly.SMALL` of them) rather than by the closed form the kernels evaluate: the
-    compiled engine then leaves the whole call to the reference, so that both engines give the same numbers."""
+    :data:`~orthorobots.robot.trigpoly.SMALL` of them, see :func:`~orthorobots.robot.trigpoly.trig_roots`) rather
+    than by the closed form the kernels evaluate: the compiled engine then takes the reference's roots, so that both
+    engines give the same numbers."""
     return 0 < np.count_nonzero(general) < SMALL
 
 
@@ -227,11 +228,11 @@ def section_best(design: Design, rho, z):
         from orthorobots.robot import _ik_kernels
 
         best, worst, count, bad, general = _ik_kernels.section_best(design, rho, z, _beyond(design))
-        if _reference_route(general):
-            bad[:] = True
+        if _companion_route(general):
+            return _extremes(*_ik_kernels.section_conditioning(design, rho, z, _theta3_roots(design, rho, z))[2:4])
         _resolve_bad(design, rho, z, bad, best, worst, count)
         return best, worst, count
-    return _reference_extremes(design, rho, z)
+    return _extremes(*_reference_conditioning(design, rho, z)[2:])
 
 
 def section_grid(design: Design, rho, z, chunk: int):
@@ -260,8 +261,8 @@ def section_grid(design: Design, rho, z, chunk: int):
         mirror[nz - half:] = -2
     best, worst, count, bad, general = _ik_kernels.section_best(design, rr, zz, _beyond(design), mirror.ravel())
     for start in range(0, max(len(rr), 1), chunk):
-        if _reference_route(general[start:start + chunk]):
-            bad[start:start + chunk] = True
+        if _companion_route(general[start:start + chunk]):
+            bad[start:start + chunk] = True  # (rare) solved by the reference
     _resolve_bad(design, rr, zz, bad, best, worst, count)
     return best.reshape(nz, nr), worst.reshape(nz, nr), count.reshape(nz, nr)
 
@@ -274,16 +275,15 @@ def _beyond(design: Design) -> float:
     return (reach(design)[0] * (1.0 + BEYOND_REACH) + 1e3 * FK_TOL) ** 2
 
 
-def _reference_extremes(design: Design, rho: np.ndarray, z: np.ndarray):
-    """:func:`section_best` of a unit design by the reference."""
-    _, _, kinv, count = _reference_conditioning(design, rho, z)
+def _extremes(kinv: np.ndarray, count: np.ndarray):
+    """The reductions of :func:`section_best` from the ``k^-1`` of each point's solutions."""
     return np.where(count > 0, row_nanmax(kinv), 0.0), np.where(count > 0, row_nanmin(kinv), 0.0), count
 
 
 def _resolve_bad(design: Design, rho, z, bad, best, worst, count) -> None:
     """Replace the kernel's answer on the ``bad`` points by the reference's (in place)."""
     if bad.any():
-        best[bad], worst[bad], count[bad] = _reference_extremes(design, rho[bad], z[bad])
+        best[bad], worst[bad], count[bad] = _extremes(*_reference_conditioning(design, rho[bad], z[bad])[2:])
 
 
 def inverse_kinematics(design: Design, points):
