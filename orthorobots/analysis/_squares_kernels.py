@@ -158,6 +158,16 @@ def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directi
 
 
 @_jit
+def _pattern_search_many(px, pz, wall, centers, step, tol, max_iter, directions, shells):
+    """:func:`_pattern_search` from each row of ``centers`` (overwritten by the results): the half-edges."""
+    values = np.empty(len(centers))
+    for i in range(len(centers)):
+        centers[i, 0], centers[i, 1], values[i] = _pattern_search(px, pz, wall, centers[i, 0], centers[i, 1], step,
+                                                                  tol, max_iter, directions, shells)
+    return values
+
+
+@_jit
 def _chessboard_distance(mask):
     """:func:`chessboard_distance`: two raster passes of the 8-neighbour distance transform (the grid's outside
     counts as blocked)."""
@@ -274,10 +284,8 @@ def pattern_search_many(obstacles, centers: np.ndarray, step: float, tol: float,
                         max_iter: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`orthorobots.analysis.squares.pattern_search_many`: :func:`pattern_search` from each row of ``centers``
     (``(k, 2)``, overwritten by the results), and the half-edges."""
-    values = np.empty(len(centers))
-    for i in range(len(centers)):
-        r, z, values[i] = pattern_search(obstacles, centers[i, 0], centers[i, 1], step, tol, max_iter)
-        centers[i] = r, z
+    values = _pattern_search_many(obstacles.xs, obstacles.zs, obstacles.wall, centers, float(step), float(tol),
+                                  int(max_iter), _DIRECTIONS, SHELLS)
     return centers, values
 
 
