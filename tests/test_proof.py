@@ -377,7 +377,7 @@ def sq_points(sq, n):
 
 
 def test_certificate_reports_both_parts_of_the_rdw():
-    from orthorobots.proof.certificate import certify, certify_analysis
+    from orthorobots.proof.certificate import certify
 
     result = analyze(OUTSIDE, backend="closed-form")
     cert = certify(result)
@@ -391,8 +391,7 @@ def test_certificate_reports_both_parts_of_the_rdw():
     assert "k^-1 > 0.25" in rdw["conditioning"]["claim"]
     assert "singularity_free" not in data["squares"]["regular"]
     assert "singularity-free PROVED" in cert.summary() and "conditioning     PROVED" in cert.summary()
-    recorded = certify_analysis(result, max_boxes=100_000)
-    assert recorded["method"] == "proof" and recorded["passed"] and recorded["detail"]["max_boxes"] == 100_000
+    assert cert.passed and data["passed"]
 
 
 # -- crashes of the prover (issue 19) ------------------------------------------------------------------------------

@@ -8,13 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from orthorobots import colors
-from orthorobots.exceptions import InvalidParameter
+from orthorobots._paths import FIGURE_SUFFIXES, check_output_path
 
-__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "check_figure_path", "hex_color",
-           "save_figure"]
+__all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "design_lengths", "hex_color", "save_figure"]
 
-#: The formats ``--plot`` and :func:`save_figure` write, by file suffix.
-FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 #: Resolution of the PNG files.
 PNG_DPI = 200
 
@@ -34,51 +31,48 @@ def hex_color(name: str) -> str:
     return colors.to_hex(getattr(colors, name))
 
 
-def check_figure_path(path: str | Path) -> Path:
-    """The path as a :class:`~pathlib.Path` if its suffix is one of :data:`FIGURE_SUFFIXES`.
-
-    Raises
-    ------
-    InvalidParameter
-        Naming ``--plot`` and the allowed suffixes, for any other suffix (or none).
-
-    Examples
-    --------
-    >>> check_figure_path("map.svg").suffix
-    '.svg'
-    """
-    path = Path(path)
-    if path.suffix.lower() not in FIGURE_SUFFIXES:
-        raise InvalidParameter("--plot", str(path), "a file name ending in " + ", ".join(FIGURE_SUFFIXES))
-    return path
-
-
 def save_figure(fig, path: str | Path, dpi: int = PNG_DPI) -> Path:
     """Write ``fig`` to ``path`` in the format of its suffix (PNG at ``dpi``, SVG or PDF) and return the path.
 
-    The parent folder is created. The path returned is the file written, so a caller can print it.
+    Missing parent folders are created. The path returned is the file written, so a caller can print it.
 
     Raises
     ------
     InvalidParameter
-        When the suffix is not one of :data:`FIGURE_SUFFIXES` (nothing is written).
+        Naming ``path``, when the suffix is not one of :data:`~orthorobots._paths.FIGURE_SUFFIXES` or the path cannot
+        be written (:func:`~orthorobots._paths.check_output_path`; nothing is written).
     """
-    path = check_figure_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = check_output_path(path, "path", suffixes=FIGURE_SUFFIXES, create_parents=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower())
     return path
 
 
+def design_lengths(design) -> str:
+    """The non-zero lengths of a design as the figures write them: ``"r2 = 1, d4 = 1.5"``."""
+    return ", ".join(f"{k} = {v:g}" for k, v in design.as_dict().items() if v)
+
+
 def analysis_label(analysis) -> str:
-    """A short name of what an analysis is of: its ``label`` if it has one, else the design's type and non-zero
-    lengths, else the robot chain's name, else ``"design"``."""
+    """A short name of what an analysis is of, the same in every figure title: the design's type and non-zero
+    lengths (``"type C: r2 = 1, d4 = 1.5"``), else the analysis' ``label`` (a robot chain's), else ``"design"``.
+
+    Examples
+    --------
+    >>> from orthorobots import preset
+    >>> from types import SimpleNamespace
+    >>> analysis_label(SimpleNamespace(design=preset("fig12-G")))
+    'type G: d3 = 4, r3 = 1, d4 = 2.5'
+    """
+    design = getattr(analysis, "design", None)
+    if design is not None:
+        lengths = design_lengths(design)
+        if design.type:
+            return f"type {design.type}: {lengths}"
+        family = getattr(design, "family", None)
+        return f"family {family}: {lengths}" if family else f"general: {lengths}"
     label = getattr(analysis, "label", None)
     if label:
         return str(label)
-    design = getattr(analysis, "design", None)
-    if design is not None:
-        params = ", ".join(f"{k}={v:g}" for k, v in design.as_dict().items() if v)
-        return f"type {design.type}: {params}" if design.type else params
     chain = getattr(analysis, "chain", None)
     if chain is not None:
         return str(getattr(chain, "robot", None) or "robot chain")

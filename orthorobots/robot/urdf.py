@@ -19,7 +19,10 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
+from orthorobots import colors
+from orthorobots._paths import check_output_path
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot._checks import as_design
 from orthorobots.robot.design import Design
 
 __all__ = ["JOINT_LIMIT", "JOINT_NAMES", "LINK_COLORS", "TIP_FRAME", "check_robot_name", "urdf_robot", "urdf_string",
@@ -32,13 +35,10 @@ JOINT_NAMES = ("joint1", "joint2", "joint3")
 TIP_FRAME = "tip"
 #: The joint limit used for "unlimited" joints (radians), see the module notes.
 JOINT_LIMIT = 2.0 * math.pi
-#: RGBA colours of the visuals, by role. The scene test looks for LINK_COLORS["link"] in screenshots.
-LINK_COLORS = {
-    "link": (0.95, 0.55, 0.10, 1.0),
-    "axis": (0.15, 0.30, 0.80, 1.0),
-    "tip": (0.85, 0.10, 0.10, 1.0),
-    "base": (0.35, 0.35, 0.35, 1.0),
-}
+#: RGBA colours of the visuals, by role: :mod:`orthorobots.colors` ``LINK``, ``AXIS``, ``TIP`` and ``BASE``. The scene
+#: test looks for LINK_COLORS["link"] in screenshots.
+LINK_COLORS = {role: (*(float(c) for c in getattr(colors, role.upper())), 1.0)
+               for role in ("link", "axis", "tip", "base")}
 
 
 def _origin(xyz=(0.0, 0.0, 0.0), roll=0.0, pitch=0.0) -> np.ndarray:
@@ -119,6 +119,7 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) 
     yourdfpy.URDF
         A model whose joints ``joint1..3`` take the DH angles and whose link ``tip`` is the operation point.
     """
+    design = as_design(design)
     check_robot_name(name)
     table = design.dh_table()  # rows (alpha, d, r): joint1, joint2, joint3, tip
     scale = max(design.as_tuple())
@@ -152,6 +153,7 @@ def urdf_robot(design: Design, name: str = "orthogonal_3r", scene: bool = True) 
 
 def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
     """The URDF text of ``design``: deterministic, the same design always gives the same bytes."""
+    design = as_design(design)
     element = urdf_robot(design, name, scene=False).write_xml()
     comment = etree.Comment(
         " orthorobots: 3R orthogonal manipulator, modified DH (Khalil-Kleinfinger); "
@@ -162,7 +164,13 @@ def urdf_string(design: Design, name: str = "orthogonal_3r") -> str:
 
 
 def write_urdf(design: Design, path: str | Path, name: str = "orthogonal_3r") -> Path:
-    """Write the URDF of ``design`` to ``path`` and return the path."""
-    path = Path(path)
+    """Write the URDF of ``design`` to ``path`` (missing parent folders are made) and return the path.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``path``, when it cannot be written (:func:`~orthorobots._paths.check_output_path`).
+    """
+    path = check_output_path(path, "path", create_parents=True)
     path.write_text(urdf_string(design, name), encoding="utf-8")
     return path
