@@ -410,7 +410,7 @@ def test_map_one_colour_scale_no_rdw_colour_paper_claim_and_unclipped_markers():
 
 def test_map_keeps_the_computed_values_at_the_grid_nodes():
     result = fake_sweep("H", 5)
-    lo, hi = result.options["range"]
+    lo, hi = result.options.range
     _, _, eta, no_rdw, missing = map_field(result, cells=301)  # nodes every 75 cells
     data = result.data
     for (x, y), value in zip(data.points, data.eta, strict=True):
@@ -442,12 +442,12 @@ def real_g():
 def test_map_eta_zero_edge_is_bisected_on_the_exact_criterion(real_g):
     from orthorobots.figures._mapfield import grid_field, peak_kinv
 
-    sp, kmin = real_g.space, real_g.options["kmin"]
+    sp, kmin = real_g.space, real_g.options.kmin
     field = grid_field(real_g)
     assert field.exact
     edge = field.kind == "boundary"
     assert edge.sum() >= 4 and np.all(field.eta[edge] == 0)
-    lo, _ = real_g.options["range"]
+    lo, _ = real_g.options.range
     for x, y in zip(field.x[edge], field.y[edge], strict=True):
         assert abs(peak_kinv(sp.design(x, y)) - kmin) < 1e-5  # on the level peak k^-1 = kmin
         on_line = np.isclose((np.array([x, y]) - lo) / field.step % 1, 0, atol=1e-9) | \
@@ -490,7 +490,7 @@ def test_b1_eta_zero_edge_is_one_straight_ray_at_the_bisected_angle():
     field = ratio_field(result)
     assert field.exact and len(field.boundary) == 1
     (a,) = field.boundary
-    hi = result.options["range"][1]
+    hi = result.options.range[1]
     assert abs(peak_kinv(result.space.design(hi * np.cos(a), hi * np.sin(a))) - 0.25) < 1e-5
     assert field.zero_spans() == [(field.span[0], pytest.approx(a))]  # one wedge: no sawtooth
     ax = plot_map(result).axes[0]
@@ -513,7 +513,7 @@ def test_g_and_h_ranges_hold_what_the_module_says():
     assert best > eta(r2=4.88, r3=1, d4=5.0) and best > eta(r2=hi, r3=1, d4=hi)
     assert SPACES["G"].default_range == (0.25, 10.0)
     assert eta(d3=4, r3=1, d4=2.52) < eta(d3=10, r3=1, d4=6.3) < eta(d3=40, r3=1, d4=25.2)
-    assert sweep_options("H")["range"] == [lo, hi] and sweep_options("C")["range"] == [0.25, 5.0]
+    assert sweep_options("H").range == (lo, hi) and sweep_options("C").range == (0.25, 5.0)
 
 
 @pytest.mark.parametrize("kind", ["G", "C"])

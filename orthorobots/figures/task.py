@@ -71,11 +71,11 @@ def task_figure(result):
     rule = "the best IK solution" if result.posture != "fixed" else "one IK branch"
     region = {f"dextrous region of the task criterion: k⁻¹ > {bound:g} ({rule}), no singularity":
               Patch(facecolor=tint, edgecolor="none")}
-    inside = "inside" if best.check.get("passed") else "NOT inside"
+    inside = "inside" if best.check is not None and best.check.passed else "NOT inside"
     task = Rectangle((a, c), b - a, d - c, fill=False, edgecolor=hex_color("TASK"), linewidth=2.4, zorder=9,
                      gid="task")
     ax.add_patch(task)
-    checked = f"sampled check: min k⁻¹ − k⁻¹min = {best.check['min_kinv_minus_kmin']:+.3f}" if best.check else ""
+    checked = f"sampled check: min k⁻¹ − k⁻¹min = {best.check.min_kinv_minus_kmin:+.3f}" if best.check else ""
     region[f"task ρ {a:g}:{b:g}, z {c:g}:{d:g}: {inside} the dextrous region ({checked})"] = task
     regions = sum(1 for text in handles if text.endswith(("IK solution", "IK solutions")))
     merged = {} if regions else dict(region)
