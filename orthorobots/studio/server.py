@@ -163,9 +163,14 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
         def get(self):
             self.set_status(204)
 
+    def _is_rgb(value) -> bool:
+        """An RGB triple of the palette (the colour module also holds the names of pairs and a threshold)."""
+        return isinstance(value, tuple) and len(value) == 3 and all(isinstance(c, (int, float)) for c in value)
+
     class Config(Guarded):
         def get(self):
-            hexes = {k: colors.to_hex(getattr(colors, k)) for k in colors.__all__ if k.isupper()}
+            hexes = {k: colors.to_hex(v) for k in colors.__all__ if k.isupper()
+                     and _is_rgb(v := getattr(colors, k))}
             presets = {k: {"family": StudioState.from_design(d).family, "lengths": d.as_dict()}
                        for k, d in PRESETS.items()}
             self.finish({"families": {f: list(free_lengths(f)) for f in FAMILIES}, "presets": presets,
