@@ -18,6 +18,12 @@ settings.register_profile("repro", derandomize=True, deadline=None, print_blob=T
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repro"))
 
 
+def pytest_collection_modifyitems(config, items):
+    """A test that drives a real Chromium is slow too: ``-m "not slow"`` (the everyday loop) leaves the browser out."""
+    for item in items:
+        if item.get_closest_marker("browser") is not None:
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(scope="session", autouse=True)
 def nothing_left_running():

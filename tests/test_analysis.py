@@ -187,6 +187,7 @@ def test_paper_and_global_methods_are_close_and_reported():
     assert p.regular.contains(p.rdw, tol=1e-9)  # the paper's RDW lies in its regular square
 
 
+@pytest.mark.slow
 @settings(max_examples=250, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(designs())
 def test_quick_checks_pass_on_random_designs(design):

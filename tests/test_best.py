@@ -60,6 +60,7 @@ def c_best():
     return optimize_family(family("C"), SearchOptions(seed=3, **TINY), certify=True)
 
 
+@pytest.mark.slow
 def test_deterministic_for_a_seed(c_best):
     again = optimize_family(family("C"), SearchOptions(seed=3, **TINY), certify=False, jobs=2)
     assert again.design == c_best.design and again.eta == c_best.eta
@@ -78,6 +79,7 @@ def test_answer_is_reanalysed_and_certified(c_best):
     assert 0.45 < c_best.eta < 0.6 and 0.5 < d.r2 < 1.6
 
 
+@pytest.mark.slow
 def test_non_cuspidal_constraint_is_honoured(tmp_path):
     # d2, d3, r2 > 0 with r3 = 0: a family where many designs are cuspidal
     options = SearchOptions(requires=("non-cuspidal",), seed=1, generations=1, popsize=3, polish=1, polish_steps=1)
@@ -105,6 +107,7 @@ def test_cache_of_other_options_is_refused(tmp_path):
         EvaluationCache(path, SearchOptions(kmin=0.3).cache_key())
 
 
+@pytest.mark.slow
 def test_cli_optimize_json(capsys):
     code = main(["optimize", "--family", "E", "--quick", "--no-cache", "--jobs", "1", "--json", "--no-progress"])
     assert code == 0

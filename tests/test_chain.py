@@ -66,6 +66,7 @@ def test_numeric_ik_finds_every_closed_form_solution():
     np.testing.assert_allclose(zz, np.repeat(z, count), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_ur5_analysis(ur5, ur5_chain):
     d = ur5.to_dict()
     assert JSON_KEYS <= set(d)
@@ -114,6 +115,7 @@ def test_ur5_certificate_like_check(ur5, ur5_chain):
     assert not np.any((rho > r0) & (rho < r1) & (z > z0) & (z < z1))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig4-C", "fig12-C", "fig12-E"])
 def test_chain_of_the_generated_urdf_matches_the_closed_form_analysis(name):
     """The chain route (numeric IK, traced singular curves, Pinocchio's model) against the closed form: eta to 1e-4.

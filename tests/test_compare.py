@@ -7,6 +7,9 @@ import pytest
 from orthorobots import InvalidParameter, preset
 from orthorobots.search.compare import DEFAULT_ITEMS, TYPE_PRESETS, compare
 
+#: The comparison fixture analyses four designs and two robot chains (about 20 s): the whole module is slow.
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def comparison():

@@ -411,6 +411,7 @@ setTimeout(() => {
 """
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_headless_chromium_renders_the_page_with_its_panel(scene, html, analysis, tmp_path):
     exe = _chromium()
@@ -493,6 +494,7 @@ setTimeout(() => {{
 """
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_headless_chromium_plays_the_animation(scene, html, analysis, tmp_path):
     exe = _chromium()
@@ -525,6 +527,7 @@ def test_task_ring_is_drawn_in_the_task_colour(tmp_path):
     assert "task region (ring)" in built.panel
 
 
+@pytest.mark.slow
 def test_design_writes_the_scene_with_the_task(tmp_path):
     import subprocess
     import sys

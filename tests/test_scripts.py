@@ -9,6 +9,7 @@ import pytest
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", ["bench_analysis.py", "bench_startup.py", "generate_urdfs.py"])
 def test_script_check_mode_runs(script):
     result = subprocess.run([sys.executable, str(SCRIPTS / script), "--check"], capture_output=True, text=True,

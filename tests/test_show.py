@@ -74,6 +74,7 @@ def test_ctrl_c_stops_show_even_when_sigint_was_ignored_at_start():
         proc.communicate(timeout=30)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stop", ["SIGTERM", "SIGINT", "SIGHUP", "SIGKILL-parent"])
 def test_show_serves_on_loopback_and_leaves_nothing_behind(stop):
     proc, url = _start_show()

@@ -186,6 +186,7 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert np.all(result.data.status[result.data.points[:, 1] > 3.0] == FAILED)
 
 
+@pytest.mark.slow
 def test_parallel_equals_sequential_and_the_workers_write(tmp_path):
     opts = sweep_options("G", grid=5, **SMALL)
     seq = run_sweep(opts, tmp_path / "a.zarr", jobs=1, progress=False)
@@ -196,6 +197,7 @@ def test_parallel_equals_sequential_and_the_workers_write(tmp_path):
     assert par.writers and os.getpid() not in par.writers  # loky workers wrote their chunks
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_equals_local_run_and_its_workers_write(tmp_path):
     distributed = pytest.importorskip("distributed")
     psutil = pytest.importorskip("psutil")
@@ -227,6 +229,7 @@ def _done(path: Path) -> int:
         pytest.fail(f"a partly written store was visible: {error}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_killed_sweep_resumes_to_the_uninterrupted_result(tmp_path, jobs):
     psutil = pytest.importorskip("psutil")
@@ -404,6 +407,7 @@ def test_old_npz_files_are_read_and_converted(tmp_path):
     assert_one_line_error(cli("--convert", tmp_path / "C.npz", tmp_path / "C.zarr"), "never overwritten")
 
 
+@pytest.mark.slow
 def test_plot_of_an_all_failed_or_all_zero_sweep_is_one_line(tmp_path):
     opts = sweep_options("C", grid=3, **SMALL)
     _old_npz(tmp_path / "C.npz", opts, fail_every=1)
@@ -441,6 +445,7 @@ def test_finished_sweep_rerun_reuses_the_optimiser(tmp_path, monkeypatch):
     assert len(searches) == 2  # other optimiser options: searched again
 
 
+@pytest.mark.slow
 def test_sweep_cli_prints_best_and_certificate_and_a_rerun_computes_nothing(tmp_path):
     out, png = tmp_path / "B1.zarr", tmp_path / "B1.png"
     args = ["--type", "B1", "--grid", 8, "--resolution", 24, "--out", out, "--plot", png, "--jobs", 1]
@@ -505,6 +510,7 @@ def test_sweep_output_paths_are_checked_before_computing(tmp_path, where, messag
     assert not (tmp_path / "ok.zarr").exists()
 
 
+@pytest.mark.slow
 def test_a_2000_grid_is_allowed_without_gigabytes_up_front(tmp_path):
     opts = sweep_options("G", grid=2000, **SMALL)
     assert check_resources(opts, jobs=1) == 1
@@ -523,6 +529,7 @@ def test_a_2000_grid_is_allowed_without_gigabytes_up_front(tmp_path):
     assert written < 80e6  # only the points and the metadata exist before anything is computed
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     result = cli("--type", "C", "--grid", 3, "--scheduler", "tcp://127.0.0.1:9", "--no-optimize", "--out",
                  tmp_path / "C.zarr", timeout=120)
@@ -533,6 +540,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path):
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
+@pytest.mark.slow
 def test_bench_store_check_mode():
     result = subprocess.run([sys.executable, str(SCRIPTS / "bench_store.py"), "--check"], capture_output=True,
                             text=True, timeout=300)
@@ -540,6 +548,7 @@ def test_bench_store_check_mode():
     assert "bytes written per point" in result.stdout and "ratio old / new" in result.stdout
 
 
+@pytest.mark.slow
 def test_bench_sweep_check_mode():
     pytest.importorskip("distributed")
     result = subprocess.run([sys.executable, str(SCRIPTS / "bench_sweep.py"), "--check"], capture_output=True,

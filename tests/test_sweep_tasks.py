@@ -72,6 +72,7 @@ def test_the_tasks_of_a_run_computed_every_pending_chunk_once(tmp_path):
         assert t["pid"] == os.getpid()
 
 
+@pytest.mark.slow
 def test_one_worker_process_two_worker_processes_and_in_process_give_identical_stores(tmp_path):
     opts = sweep_options("H", grid=5, **SMALL)
     runs = {name: run_sweep(opts, tmp_path / f"{name}.zarr", progress=False, **kwargs)
@@ -125,6 +126,7 @@ def test_a_task_interrupted_between_its_chunks_keeps_them_and_the_resumed_sweep_
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
 
+@pytest.mark.slow
 def test_ctrl_c_of_a_two_worker_sweep_stops_it_and_its_workers_and_the_rerun_completes(tmp_path):
     psutil = pytest.importorskip("psutil")
     out = tmp_path / "G.zarr"
@@ -156,6 +158,7 @@ def test_ctrl_c_of_a_two_worker_sweep_stops_it_and_its_workers_and_the_rerun_com
     assert rerun.returncode == 0 and f"{len(status)} of {len(status)} points computed" in rerun.stdout
 
 
+@pytest.mark.slow
 def test_bench_sweep_map_mode_times_a_sweep_with_a_fake_analysis():
     script = Path(__file__).resolve().parents[1] / "scripts" / "bench_sweep.py"
     result = subprocess.run([sys.executable, str(script), "--map", "G", "--grid", "12", "--fake", "1", "--jobs",

@@ -132,6 +132,7 @@ def test_reversals_that_are_not_triple_roots_are_not_cusps():
     assert not np.any(np.abs(topo.cusps[:, 2] - 0.850) < 0.05)
 
 
+@pytest.mark.slow
 @settings(max_examples=15)
 @given(designs(zero_probability=0.2))
 def test_cusps_and_nodes_are_symmetric_about_z0(design):

@@ -32,6 +32,7 @@ def test_committed_urdfs_match_the_generator():
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.slow
 def test_check_mode_detects_drift(tmp_path):
     script = str(ROOT / "scripts" / "generate_urdfs.py")
     subprocess.run([sys.executable, script, "--dir", str(tmp_path)], check=True, capture_output=True)
@@ -80,6 +81,7 @@ def test_yourdfpy_fk_matches_pinocchio_and_closed_form(design):
         np.testing.assert_allclose(p_pin, tip_position(design, q), atol=tol)
 
 
+@pytest.mark.slow
 @settings(max_examples=15)
 @given(designs())
 def test_random_designs_pass_check_urdf_and_yourdfpy(design):
