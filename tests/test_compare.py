@@ -1,7 +1,6 @@
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from orthorobots import InvalidParameter, preset
@@ -47,11 +46,14 @@ def test_table_and_figure(comparison, tmp_path):
     from orthorobots.figures.common import save_figure
     from orthorobots.figures.compare import plot_comparison
 
-    path = save_figure(plot_comparison(comparison), tmp_path / "compare.png")
-    from matplotlib.image import imread
-
-    image = imread(path)
-    assert image.shape[0] > 300 and image.shape[1] > 600 and np.ptp(image) > 0
+    fig = plot_comparison(comparison)
+    bars = fig.axes[0]
+    texts = {t.get_text() for t in bars.texts}
+    for row in comparison.rows:  # every row's eta and a_regular / rho_max is written on its bars
+        assert f"{row.eta:.3f}" in texts and f"{row.regular_ratio:.3f}" in texts
+    assert len(fig.axes) >= 1 + len(comparison.rows)  # the bars, and one normalised section per row
+    path = save_figure(fig, tmp_path / "compare.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_labels_objects_and_errors():
