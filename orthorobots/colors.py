@@ -16,6 +16,8 @@ __all__ = [
     "M0",
     "NO_RDW",
     "OPTIMUM",
+    "PROOF_REFUTED",
+    "PROOF_UNDECIDED",
     "RDW",
     "RDW_EDGE",
     "REGULAR",
@@ -59,6 +61,9 @@ M0 = (1.0, 0.50, 0.05)
 NO_RDW = (0.80, 0.78, 0.76)
 #: Parameter-space maps: the optimiser's best design.
 OPTIMUM = (1.0, 0.50, 0.05)
+#: Parameter-space maps of a proved sweep: points whose proof is refuted (a witness found) or undecided.
+PROOF_REFUTED = (0.84, 0.15, 0.16)
+PROOF_UNDECIDED = (1.0, 1.0, 1.0)
 
 
 # Added for the 3D scene; the colours above are the figures' too.

@@ -260,6 +260,9 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({
                                      "help": "a small budget (2 generations, population 4 per ratio)"}),
     "--family": Option(("--family",), {"type": family_selector, "help": FAMILY_HELP}),
     "--no-certify": Option(("--no-certify",), {**_STORE_TRUE, "help": "skip the certificate of each answer"}),
+    "--max-boxes": Option(("--max-boxes",), {
+        "type": int_range(1, 10**9), "default": Deferred("orthorobots.proof.prove", "DEFAULT_MAX_BOXES"),
+        "help": "box budget of the proof of each square (default %(default)s)"}),
 })
 
 

@@ -15,7 +15,6 @@ from orthorobots.cli._options import (
     add_analysis_options,
     add_chain_options,
     add_design_options,
-    int_range,
     output_file,
     preset_name,
     robot_name,
@@ -92,15 +91,12 @@ def _analyze(args, parser) -> int:
 
 
 def _certify_options(p: argparse.ArgumentParser) -> None:
-    from orthorobots.proof.certificate import DEFAULT_MAX_BOXES
-
     add_design_options(p)
     add_analysis_options(p)
     add_chain_options(p)
     add(p, "--json")
     p.add_argument("--quick", action="store_true", help="the sampled check instead (fast, not a proof)")
-    p.add_argument("--max-boxes", type=int_range(1, 10**9), default=DEFAULT_MAX_BOXES,
-                   help=f"box budget per square (default {DEFAULT_MAX_BOXES})")
+    add(p, "--max-boxes")
     add(p, "--no-progress")
 
 

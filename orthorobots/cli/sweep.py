@@ -16,8 +16,9 @@ _FAILED_SHOWN = 20
 
 
 def _sweep_options(p: argparse.ArgumentParser) -> None:
+    from orthorobots.proof.prove import DEFAULT_MAX_BOXES
     from orthorobots.robot.space import DEFAULT_RANGE, SPACES
-    from orthorobots.sweep.run import DEFAULT_GRID
+    from orthorobots.sweep.options import DEFAULT_GRID
 
     p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required unless --convert)")
     p.add_argument("--grid", type=int_range(2, 2000), default=DEFAULT_GRID,
@@ -28,6 +29,12 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     add_analysis_options(p, backend="closed-form", scan=False)
     add(p, "--store", help="results store (default runs/TYPE.zarr); resumed, locked while a sweep runs")
     add(p, "--plot", help="draw the iso-eta map; " + PLOT_HELP)
+    p.add_argument("--prove", action="store_true",
+                   help="also prove each design's regular square and RDW by interval arithmetic (a store made "
+                        "without proofs gets only the proofs it lacks)")
+    add(p, "--max-boxes", default=None,
+        help=f"box budget of the proof of each square, with --prove (default: the proof's, {DEFAULT_MAX_BOXES}); a "
+             "larger one than the store's tries its undecided proofs again")
     add(p, "--jobs")
     add(p, "--scheduler")
     p.add_argument("--no-optimize", action="store_true",
@@ -59,8 +66,13 @@ def _sweep(args, parser) -> int:
         return _convert(*(Path(p) for p in args.convert))
     if args.type is None:
         parser.error("the following arguments are required: --type")
+    if args.max_boxes is not None and not args.prove:
+        raise InvalidParameter("--max-boxes", args.max_boxes, "the budget of --prove (give --prove too)")
+    proof = {"prove": True} if args.prove else {}
+    if args.max_boxes is not None:
+        proof["max_boxes"] = args.max_boxes
     options = sweep_options(args.type, grid=args.grid, value_range=args.range, kmin=args.kmin, method=args.method,
-                            resolution=args.resolution, backend=args.backend, posture=args.posture)
+                            resolution=args.resolution, backend=args.backend, posture=args.posture, **proof)
     try:
         check_resources(options, args.jobs, args.scheduler)
     except InvalidParameter as error:  # name the option as the user spells it
@@ -70,9 +82,13 @@ def _sweep(args, parser) -> int:
                        optimize=not args.no_optimize)
     sp, status = result.space, result.status
     total, done = len(status), int((status == 1).sum())
-    if result.computed == 0:
-        print(f"nothing to compute: all {total} points of {out} are recorded")
+    if result.computed == 0 and result.proved == 0:
+        print(f"nothing to compute: all {total} points of {out} are recorded"
+              + (" and proved" if options.prove else ""))
     print(f"type {sp.kind}: {done} of {total} points computed, results in {out}")
+    counts = result.proof_counts()
+    if counts is not None:
+        print(_proof_line(counts, result.data.proof, result.proved))
     point, eta = result.best()
     if done:
         print(f"best grid design: {sp.axes[0]} = {point[0]:.4g}, {sp.axes[1]} = {point[1]:.4g}"
@@ -99,6 +115,17 @@ def _sweep(args, parser) -> int:
 
         print(f"wrote {save_figure(plot_map(result, best), args.plot)}", file=sys.stderr)
     return 0
+
+
+def _proof_line(counts: dict, record: dict, proved_now: int) -> str:
+    """The sweep's proof counts in one line (points whose squares are proved, refuted, undecided, ...)."""
+    parts = [f"{counts[name]} {name}" for name in ("proved", "refuted", "undecided")]
+    if counts["empty"]:
+        parts.append(f"{counts['empty']} with no square (nothing claimed)")
+    if counts["pending"]:
+        parts.append(f"{counts['pending']} not proved yet")
+    return (f"proofs (interval arithmetic, at most {record['max_boxes']} boxes per square; {proved_now} "
+            f"attempted in this run): " + ", ".join(parts) + f" of {sum(counts.values())} computed points")
 
 
 def _reproduce_options(p: argparse.ArgumentParser) -> None:

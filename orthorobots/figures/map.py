@@ -12,6 +12,9 @@ What is drawn, and how it relates to the computed numbers:
 - B1, C and E (scale-invariant: eta depends on y/x only): the map is the ratio curve, linear in the angle between
   the computed ratios and held at the end values out to the edges of the type's angle range, evaluated at every
   point of a fine mesh, so the whole plane of the type is filled; iso-eta lines are rays through the origin.
+- A proved sweep (``sweep --prove``): the computed points that are not proved are marked, refuted ones (a witness
+  contradicts a square) apart from undecided ones (box budget used up) and from those not proved yet; the legend
+  counts each kind, or says that every computed point is proved (:func:`proof_marks`).
 """
 
 from __future__ import annotations
@@ -26,9 +29,10 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import distance_transform_edt, gaussian_filter
 
 from orthorobots.figures.common import PAPER_CLAIMS, hex_color
+from orthorobots.sweep.proofs import PROOF_PENDING, REFUTED, UNDECIDED, point_status
 from orthorobots.sweep.store import DONE
 
-__all__ = ["ETA_LEVELS", "ETA_MAX", "map_field", "plot_map"]
+__all__ = ["ETA_LEVELS", "ETA_MAX", "map_field", "plot_map", "proof_marks"]
 
 #: The one eta colour scale of every map: 0 to 0.6 in steps of 0.05.
 ETA_MAX = 0.6
@@ -124,6 +128,36 @@ def _on_ray(point, lo: float, hi: float) -> tuple[float, float]:
     return x * f, y * f
 
 
+#: The marks of the points not proved: (code, legend text, marker, colour name, size).
+_PROOF_MARKS = ((REFUTED, "proof refuted (a witness contradicts a square)", "X", "PROOF_REFUTED", 8),
+                (UNDECIDED, "proof undecided (box budget used up)", "D", "PROOF_UNDECIDED", 6),
+                (PROOF_PENDING, "not proved yet", "s", "NO_RDW", 6))
+
+
+def proof_marks(ax, result, handles: dict) -> None:
+    """Mark the computed points of a proved sweep that are not proved, on ``ax``, and name each kind (with its
+    count) in ``handles``; with every computed point proved, one legend entry says so.  A sweep never proved draws
+    nothing. Points of a scale-invariant type are drawn on their ray, as the best grid ratio is."""
+    data = result.data
+    if data.proof_status is None:
+        return
+    done = data.status == DONE
+    codes = point_status(data.proof_status)
+    lo, hi = result.options.range
+    for code, text, marker, color, size in _PROOF_MARKS:
+        where = np.flatnonzero(done & (codes == code))
+        if not len(where):
+            continue
+        points = np.array([_on_ray(p, lo, hi) if result.space.scale_invariant else p for p in data.points[where]])
+        h, = ax.plot(points[:, 0], points[:, 1], marker=marker, markersize=size, color=hex_color(color),
+                     markeredgecolor="black", markeredgewidth=0.8, linestyle="none", clip_on=False, zorder=9)
+        handles[f"{text}: {len(where)} point{'s' if len(where) > 1 else ''}"] = h
+    if done.any() and not np.isin(codes[done], [code for code, *_ in _PROOF_MARKS]).any():
+        budget = (data.proof or {}).get("max_boxes")
+        handles[f"every computed point proved (interval arithmetic, ≤ {budget} boxes per square)"] = \
+            Line2D([], [], linestyle="none")
+
+
 def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
     """Iso-eta map of a sweep (the paper's Figs. 7-11) on the colour scale 0-0.6.
 
@@ -140,7 +174,8 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
     -------
     matplotlib.figure.Figure
         Filled iso-eta bands, lines every 0.05 labelled every 0.1, eta = 0 in its own colour, the best grid design
-        and the optimiser's, the paper's claimed optimum; legend below the axes.
+        and the optimiser's, the paper's claimed optimum, the points not proved of a proved sweep
+        (:func:`proof_marks`); legend below the axes.
     """
     sp = result.space
     lo, hi = result.options.range
@@ -221,6 +256,7 @@ def plot_map(result, best=None, claim: dict | bool | None = True) -> Figure:
         h, = ax.plot(*shown, marker="o", markersize=11, color="white", markeredgecolor="black", linestyle="none",
                      clip_on=False, zorder=10)
         handles[label] = h
+    proof_marks(ax, result, handles)
     if best is not None:
         bx, by = best.point
         if sp.scale_invariant:

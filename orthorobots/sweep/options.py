@@ -2,7 +2,10 @@
 
 A sweep's options are what its store records as provenance (:meth:`SweepOptions.to_record`): a store made with other
 options is never resumed.  The engine (:mod:`orthorobots.engine`) is an option too, carried to every worker, but not
-part of the record: both engines compute the same numbers, so a store made with one resumes with the other.
+part of the record: both engines compute the same numbers, so a store made with one resumes with the other.  Nor are
+``prove`` and its budget ``max_boxes`` (:mod:`orthorobots.sweep.proofs`): proofs add to a store's values without
+changing them, so a store made without proofs is completed by a sweep with ``prove``, and the store keeps the budget
+of its proofs in an attribute of its own.
 """
 
 from __future__ import annotations
@@ -21,14 +24,17 @@ from orthorobots.analysis.options import (
 )
 from orthorobots.cluster import available_cores, check_jobs
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.proof.prove import DEFAULT_MAX_BOXES
 from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
 
-__all__ = ["DEFAULT_GRID", "MAX_GRID", "MEMORY_FRACTION", "SweepOptions", "available_cores", "check_resources",
-           "sweep_options"]
+__all__ = ["DEFAULT_GRID", "DEFAULT_MAX_BOXES", "MAX_BOXES", "MAX_GRID", "MEMORY_FRACTION", "SweepOptions",
+           "available_cores", "check_resources", "sweep_options"]
 
 DEFAULT_GRID = 50
 #: Largest grid per axis.
 MAX_GRID = 2000
+#: Largest box budget per square of a proved sweep.
+MAX_BOXES = 10**9
 #: Fraction of the machine's physical memory a sweep may plan to use.
 MEMORY_FRACTION = 0.75
 # Memory model (measured with the closed-form backend): the client holds about this many bytes per design (points,
@@ -57,6 +63,11 @@ class SweepOptions:
         to the closed form here.
     engine : {"auto", "numpy", "numba"}, optional
         Engine of the analyses in every worker; None: :func:`orthorobots.engine.requested` when the sweep starts.
+    prove : bool
+        Also prove each design's regular square and RDW by interval arithmetic (:mod:`orthorobots.sweep.proofs`).
+    max_boxes : int
+        Box budget of each square's proof, 1 to :data:`MAX_BOXES` (default: the proof's
+        :data:`~orthorobots.proof.prove.DEFAULT_MAX_BOXES`); only with ``prove``.
 
     Attributes
     ----------
@@ -78,6 +89,8 @@ class SweepOptions:
     backend: str = "closed-form"
     posture: str = "any"
     engine: str | None = None
+    prove: bool = False
+    max_boxes: int = DEFAULT_MAX_BOXES
     analysis: AnalysisOptions = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -87,6 +100,12 @@ class SweepOptions:
         object.__setattr__(self, "grid", check_integer("grid", self.grid, 2, MAX_GRID))
         object.__setattr__(self, "range", check_range("range", self.range))
         check_engine(self.engine)
+        if not isinstance(self.prove, bool):
+            raise InvalidParameter("prove", self.prove, "True or False")
+        object.__setattr__(self, "max_boxes", check_integer("max_boxes", self.max_boxes, 1, MAX_BOXES))
+        if not self.prove and self.max_boxes != DEFAULT_MAX_BOXES:
+            raise InvalidParameter("max_boxes", self.max_boxes, "the budget of the proofs of a sweep with prove "
+                                   "(without prove it is not used)")
         object.__setattr__(self, "kmin", analysis.kmin)
         object.__setattr__(self, "resolution", analysis.resolution)
         object.__setattr__(self, "analysis", analysis)
@@ -97,8 +116,9 @@ class SweepOptions:
         return space(self.kind)
 
     def to_record(self) -> dict:
-        """What the store's provenance keeps (JSON): every option but the engine, ``posture`` only when it is not
-        the paper's ``"any"`` (so that stores made before the option existed still resume)."""
+        """What the store's provenance keeps (JSON): every option but the engine, ``prove`` and ``max_boxes``,
+        ``posture`` only when it is not the paper's ``"any"`` (so that stores made before the option existed still
+        resume)."""
         record = {"type": self.kind, "grid": self.grid, "range": list(self.range), "kmin": self.kmin,
                   "method": self.method, "resolution": self.resolution, "backend": self.backend}
         if self.posture != "any":
@@ -107,7 +127,7 @@ class SweepOptions:
 
     @classmethod
     def from_record(cls, record: dict, engine: str | None = None) -> SweepOptions:
-        """The options of a store's provenance (:meth:`to_record`)."""
+        """The options of a store's provenance (:meth:`to_record`; without proofs)."""
         return cls(kind=record["type"], grid=record["grid"], range=tuple(record["range"]), kmin=record["kmin"],
                    method=record["method"], resolution=record["resolution"], backend=record["backend"],
                    posture=record.get("posture", "any"), engine=engine)
@@ -119,16 +139,19 @@ class SweepOptions:
 
 def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE, kmin: float = DEFAULT_KMIN,
                   method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form",
-                  posture: str = "any", engine: str | None = None) -> SweepOptions:
+                  posture: str = "any", engine: str | None = None, prove: bool = False,
+                  max_boxes: int = DEFAULT_MAX_BOXES) -> SweepOptions:
     """The :class:`SweepOptions` of a sweep of type ``kind`` (the keyword ``value_range`` is its ``range``).
 
     Examples
     --------
     >>> sweep_options("H", grid=4).to_record()["grid"]
     4
+    >>> sweep_options("H", grid=4, prove=True, max_boxes=1000).max_boxes
+    1000
     """
     return SweepOptions(kind=kind, grid=grid, range=value_range, kmin=kmin, method=method, resolution=resolution,
-                        backend=backend, posture=posture, engine=engine)
+                        backend=backend, posture=posture, engine=engine, prove=prove, max_boxes=max_boxes)
 
 
 # -- limits of the machine ------------------------------------------------------------------------------------------

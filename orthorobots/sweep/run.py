@@ -5,8 +5,10 @@ Each point of the grid is one :func:`~orthorobots.analysis.pipeline.analyze`.  R
 (:mod:`orthorobots.sweep.tasks`), and
 the worker that computes a chunk writes it (values first, status last), returning only a small summary of numbers.
 So an interrupted run keeps every chunk it finished, the same command computes only what is missing, and two tasks
-never write the same chunk.  A lock beside the store (``OUT.lock``) keeps a second sweep off the same store while
-one runs.
+never write the same chunk.  A sweep with ``prove`` (:mod:`orthorobots.sweep.proofs`) also proves each design's two
+squares, in the same tasks, and resumes the same way; on a store made without proofs it proves only what is missing
+(the values already there are not recomputed).  A lock beside the store (``OUT.lock``) keeps a second sweep off the
+same store while one runs.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import Design
 from orthorobots.robot.space import ParameterSpace
 from orthorobots.sweep.options import SweepOptions, available_cores, check_resources, sweep_options
+from orthorobots.sweep.proofs import needs_proof, proof_counts, proof_record
 from orthorobots.sweep.store import DONE, FAILED, PENDING, SweepFile, SweepStore
 from orthorobots.sweep.tasks import map_local, plan_tasks, run_task
 
@@ -53,6 +56,8 @@ class SweepResult:
         The store (None for a sweep run without ``out``, whose results are only in :attr:`data`).
     computed : int
         Designs computed by this run (0: nothing was left to compute).
+    proved : int
+        Designs whose squares this run proved (``prove``).
     writers : frozenset of int
         Process ids of the workers that wrote chunks in this run.
     tasks : tuple of dict
@@ -66,9 +71,9 @@ class SweepResult:
 
     def __init__(self, space: ParameterSpace, path: Path | None, provenance: dict, computed: int = 0,
                  writers: frozenset = frozenset(), data: SweepFile | None = None, best_design=None,
-                 optimizer_reused: bool = False, tasks: tuple = ()) -> None:
+                 optimizer_reused: bool = False, tasks: tuple = (), proved: int = 0) -> None:
         self.space, self.path, self.provenance = space, path, provenance
-        self.computed, self.writers, self.tasks = computed, writers, tasks
+        self.computed, self.writers, self.tasks, self.proved = computed, writers, tasks, proved
         self.best_design, self.optimizer_reused = best_design, optimizer_reused
         if data is not None:
             self.__dict__["data"] = data
@@ -89,6 +94,12 @@ class SweepResult:
         if "data" in self.__dict__ or self.path is None:
             return self.data.status
         return SweepStore.open(self.path).status()
+
+    def proof_counts(self) -> dict[str, int] | None:
+        """How many computed points are proved, refuted, undecided, empty (nothing claimed) and not proved yet
+        (:func:`~orthorobots.sweep.proofs.proof_counts`); None for a sweep never proved."""
+        data = self.data
+        return None if data.proof_status is None else proof_counts(data.status, data.proof_status)
 
     def best(self) -> tuple[np.ndarray, float]:
         """The grid point with the largest eta and its eta (``-inf`` if no point was computed)."""
@@ -179,9 +190,29 @@ def _open_or_create(path: Path, options: SweepOptions, provenance: dict, chunk: 
     for stale in path.parent.glob(f".{path.name}.creating-*"):  # left by a run killed while creating (we hold
         shutil.rmtree(stale, ignore_errors=True)                # the lock, so nobody else is creating)
     tmp = path.parent / f".{path.name}.creating-{os.getpid()}"
-    SweepStore.create(tmp, options.space.grid_points(options.grid, *options.range), provenance, chunk=chunk)
+    store = SweepStore.create(tmp, options.space.grid_points(options.grid, *options.range), provenance, chunk=chunk)
+    if options.prove:
+        store.add_proofs(proof_record(options))
     os.rename(tmp, path)
     return SweepStore.open(path, writable=True)
+
+
+def _work(store: SweepStore, options: SweepOptions) -> tuple[np.ndarray, int]:
+    """The designs this run computes or proves, and the store's proof budget (0 without ``prove``), after making
+    the store ready for the run's proofs: proof arrays added if missing; a smaller budget recorded before it is
+    used (the store's budget is the smallest any undecided proof of it had)."""
+    status = store.status()
+    work = status == PENDING
+    if not options.prove:
+        return np.flatnonzero(work), 0
+    if not store.has_proofs:
+        store.add_proofs(proof_record(options))
+    budget = int(store.get_attr("proof")["max_boxes"])
+    work |= needs_proof(status, store.read("proof_status"), options, budget)
+    if work.any() and options.max_boxes < budget:
+        store.set_attr("proof", proof_record(options))
+        budget = options.max_boxes
+    return np.flatnonzero(work), budget
 
 
 def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = -1, scheduler: str | None = None,
@@ -223,6 +254,15 @@ def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = 
         The options' engine (a value beside ``options.engine`` must agree with it); with neither, the one
         requested now (:func:`orthorobots.engine.requested`).  It runs every analysis, in every worker.
 
+    Notes
+    -----
+    With ``options.prove`` each design is also proved (:mod:`orthorobots.sweep.proofs`), in the task that computes
+    it, and its proof is written with its chunk.  The store records the budget of its proofs (attribute ``proof``):
+    a rerun with the same ``max_boxes`` proves only the designs not proved yet (none, once finished); with a larger
+    one it proves those too and tries again the undecided ones; with a smaller one it proves those not proved yet
+    with that budget.  A store made without ``prove`` is upgraded the same way: the values it holds are kept and
+    only the proofs are computed.
+
     Raises
     ------
     InvalidParameter
@@ -255,15 +295,18 @@ def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = 
     path.parent.mkdir(parents=True, exist_ok=True)
     with _locked(path):
         store = _open_or_create(path, options, provenance, chunk)
-        pending = np.flatnonzero(store.status() == PENDING)
-        chunks = np.unique(pending // store.chunk)
+        work, budget = _work(store, options)
+        chunks = np.unique(work // store.chunk)
         tasks = []
         if len(chunks):
-            tasks = _compute(store, chunks, len(pending), options, evaluate, workers, scheduler, progress,
+            tasks = _compute(store, chunks, len(work), options, evaluate, workers, scheduler, progress,
                              workers > 1 if processes is None else bool(processes))
+        if options.prove and len(work) and options.max_boxes > budget:  # every undecided proof had the larger one
+            store.set_attr("proof", proof_record(options))
         result = SweepResult(space=options.space, path=path, provenance=store.provenance,
                              computed=sum(t["done"] + t["failed"] for t in tasks),
-                             writers=frozenset(t["pid"] for t in tasks), tasks=tuple(tasks))
+                             writers=frozenset(t["pid"] for t in tasks), tasks=tuple(tasks),
+                             proved=sum(t["proved"] for t in tasks))
         if optimize:
             with engines.use(options.engine), engines.batch():  # the answer's analysis and proof, here
                 _optimize(result, store, options, optimize if isinstance(optimize, dict) else {}, workers)
@@ -296,7 +339,7 @@ def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, options: Swe
             results = (run_task(path, t, options, evaluate) for t in tasks)
         for summary in results:
             summaries.append(summary)
-            bar.update(summary["done"] + summary["failed"])
+            bar.update(summary["points"])
     return summaries
 
 

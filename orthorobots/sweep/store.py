@@ -11,10 +11,16 @@ array               shape, dtype  contents
 ``rdw_center``      (n, 2) f8     centre of the RDW square in the half-section
 ``status``          (n,) i1       0 pending, 1 done, 2 failed
 ``error``           (n,) str      why a point failed ("" otherwise); only chunks holding a failure exist
+``proof_status``    (n, 2) i1     per square (regular, RDW): the code in :data:`PROOF_STATUSES` of its proof
+``proof_witness``   (n, 2, 2) f8  per square: the witness ``(rho, z)`` of a refuted proof, NaN otherwise
 ==================  ============  =====================================================================
 
 and the attributes ``format`` (``"orthorobots-sweep"``), ``format_version``, ``provenance`` (options, package
 version, evaluate function) and, once the optimiser has run, ``optimizer`` (its options and answer).
+
+The two proof arrays exist only in a store that a sweep with ``prove`` has written (:meth:`SweepStore.add_proofs`
+adds them, and the attribute ``proof``: the method and the box budget ``max_boxes``, the smallest budget any
+undecided proof of the store was attempted with); a store without them is read as before.
 
 All per-design arrays are chunked along n with the same chunk length, so the designs of one chunk are recorded by
 writing one chunk file of each array: :meth:`SweepStore.write_chunk` writes the values first and ``status`` last.
@@ -39,8 +45,10 @@ from pathlib import Path
 import numpy as np
 
 from orthorobots.exceptions import StoreError
+from orthorobots.sweep._proof_store import PROOF_ARRAYS, PROOF_STATUSES, check_proof_arrays, create_proof_arrays
 
-__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "SweepFile", "SweepStore", "convert_npz", "default_chunk"]
+__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "PROOF_ARRAYS", "PROOF_STATUSES", "SweepFile", "SweepStore",
+           "convert_npz", "default_chunk"]
 
 PENDING, DONE, FAILED = 0, 1, 2
 FORMAT, FORMAT_VERSION = "orthorobots-sweep", 1
@@ -76,6 +84,7 @@ class SweepStore:
         status = self._array("status")
         self.n = int(status.shape[0])
         self.chunk = int(status.chunks[0])
+        self.has_proofs = "proof_status" in group
 
     def _array(self, name: str):
         """The zarr array ``name``, opened once per store object (opening reads its metadata file, about 1 ms; the
@@ -156,7 +165,8 @@ class SweepStore:
             kind_ok = (arr.dtype.kind in "OTU") if dtype == "str" else (str(arr.dtype) == dtype)
             if tuple(arr.shape) != (n, *tail) or not kind_ok:
                 raise StoreError(path, f"is damaged: array {name!r} has shape {arr.shape} and dtype {arr.dtype}")
-        chunks = {group[name].chunks[0] for name in _ARRAYS if name != "points"}
+        proofs = check_proof_arrays(path, group, n)
+        chunks = {group[name].chunks[0] for name in (*_ARRAYS, *proofs) if name != "points"}
         if len(chunks) != 1:
             raise StoreError(path, "is damaged: its per-design arrays are chunked differently")
         if writable:
@@ -191,7 +201,7 @@ class SweepStore:
     def verify(self) -> None:
         """Read every chunk of every array once: :class:`StoreError` if any chunk is damaged."""
         step = max(self.chunk, 1) * 1024
-        for name in _ARRAYS:
+        for name in (*_ARRAYS, *(PROOF_ARRAYS if self.has_proofs else ())):
             for start in range(0, self.n, step):
                 self.read(name, slice(start, start + step))
 
@@ -204,10 +214,13 @@ class SweepStore:
         sel = slice(*self.chunk_range(k))
         status = self.read("status", sel)
         if np.any(status != PENDING):
-            return {name: self.read(name, sel) for name in _ARRAYS}
+            return {name: self.read(name, sel) for name in (*_ARRAYS, *(PROOF_ARRAYS if self.has_proofs else ()))}
         m = len(status)
-        return {"points": self.read("points", sel), "eta": np.full(m, np.nan), "regular_ratio": np.full(m, np.nan),
-                "rdw_center": np.full((m, 2), np.nan), "status": status, "error": np.array([""] * m, dtype=object)}
+        values = {"points": self.read("points", sel), "eta": np.full(m, np.nan), "regular_ratio": np.full(m, np.nan),
+                  "rdw_center": np.full((m, 2), np.nan), "status": status, "error": np.array([""] * m, dtype=object)}
+        if self.has_proofs:  # (a proof written before a status that was not: recomputed with its point)
+            values.update(proof_status=np.zeros((m, 2), np.int8), proof_witness=np.full((m, 2, 2), np.nan))
+        return values
 
     def load(self) -> SweepFile:
         """The whole store in memory (for figures and analysis of a finished sweep)."""
@@ -217,13 +230,18 @@ class SweepStore:
         if len(failed):
             messages = self.read("error")
             errors = {int(i): str(messages[i]) for i in failed}
+        proofs = {}
+        if self.has_proofs:
+            proofs = {name: self.read(name) for name in PROOF_ARRAYS}
+            proofs["proof"] = dict(self.get_attr("proof") or {})
         return SweepFile(points=self.read("points"), eta=self.read("eta"),
                          regular_ratio=self.read("regular_ratio"), rdw_center=self.read("rdw_center"),
-                         status=status, errors=errors, provenance=self.provenance)
+                         status=status, errors=errors, provenance=self.provenance, **proofs)
 
     # -- writing ----------------------------------------------------------------------------------------------------
     def write_chunk(self, k: int, values: dict[str, np.ndarray]) -> None:
-        """Write chunk ``k`` whole: ``eta``, ``regular_ratio``, ``rdw_center`` and ``error`` first, ``status`` last.
+        """Write chunk ``k`` whole: ``eta``, ``regular_ratio``, ``rdw_center`` and ``error`` first, then the proof
+        arrays (when ``values`` holds them), ``status`` last.
 
         ``values`` holds the chunk's full slices (from :meth:`read_chunk`, updated).  The error chunk is written
         only if a point of the chunk failed (or had failed before).
@@ -236,7 +254,28 @@ class SweepStore:
         errors = np.asarray(values["error"], dtype=object)
         if any(errors):
             self._array("error")[sel] = errors
+        if "proof_status" in values:
+            self.write_proofs(k, values)
         self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
+
+    def write_proofs(self, k: int, values: dict[str, np.ndarray]) -> None:
+        """Write the proof arrays of chunk ``k``, ``proof_status`` last (a proof counts once its status is on disk)."""
+        if self.mode != "r+":
+            raise StoreError(self.path, "was opened read-only")
+        sel = slice(*self.chunk_range(k))
+        for name, (_, dtype) in PROOF_ARRAYS.items():
+            self._array(name)[sel] = np.asarray(values[name], dtype=dtype)
+
+    def add_proofs(self, record: dict) -> None:
+        """Add the proof arrays (every proof pending, chunked as ``status``) and the ``proof`` attribute ``record``
+        to a store that has none; nothing else of the store is touched."""
+        if self.mode != "r+":
+            raise StoreError(self.path, "was opened read-only")
+        if self.has_proofs:
+            raise StoreError(self.path, "already holds proof arrays")
+        self.set_attr("proof", record)
+        create_proof_arrays(self._group, self.n, self.chunk)
+        self.has_proofs = True
 
 
 @dataclass
@@ -250,6 +289,10 @@ class SweepFile:
     errors : dict
         ``{index: message}`` of the failed points.
     provenance : dict
+    proof_status, proof_witness : numpy.ndarray or None
+        As in the store; None when the sweep was never proved.
+    proof : dict or None
+        The store's ``proof`` attribute (method, ``max_boxes``); None when the sweep was never proved.
     """
 
     points: np.ndarray
@@ -259,6 +302,9 @@ class SweepFile:
     status: np.ndarray
     errors: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
+    proof_status: np.ndarray | None = None
+    proof_witness: np.ndarray | None = None
+    proof: dict | None = None
 
     @classmethod
     def load(cls, path: str | Path) -> SweepFile:

@@ -1,7 +1,8 @@
 """The tasks of a sweep: which chunks of the store each task computes (the plan), and the task that a worker runs.
 
 A task is a few pending chunks of the store.  The worker opens the store once, analyses the pending designs of each
-chunk and writes that chunk as soon as it is done (values first, status last), so an interrupted task loses at most
+chunk (and, for a proved sweep, proves those whose proofs are missing: :mod:`orthorobots.sweep.proofs`) and writes
+that chunk as soon as it is done (values first, status last), so an interrupted task loses at most
 the chunk it was computing, and two tasks never write the same chunk.  Only a small summary of numbers goes back
 to the client.
 
@@ -24,6 +25,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from orthorobots.sweep.options import SweepOptions
+from orthorobots.sweep.proofs import needs_proof, prove_point
 from orthorobots.sweep.store import DONE, FAILED, MAX_ERROR, PENDING, SweepStore
 
 __all__ = ["GUIDED_FACTOR", "TASK_DESIGNS", "map_local", "plan_tasks", "run_task"]
@@ -98,9 +100,12 @@ def run_task(path: str, chunks: tuple[int, ...], options: SweepOptions, evaluate
     """Compute the pending designs of the store ``chunks`` and write each chunk when it is done; return a summary.
 
     Runs in a worker (a loky process or a Dask worker) or, for one local worker, in the sweep's own process.  The
-    summary holds numbers only: ``chunks``, ``done`` and ``failed`` (designs computed here), ``pid``, ``start`` and
-    ``stop`` (``time.monotonic()`` of this process, comparable between processes of one Linux machine), and
-    ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and in store reads and writes), and ``engine``
+    summary holds numbers only: ``chunks``, ``done`` and ``failed`` (designs computed here), ``proved`` (designs whose
+    squares were proved here, with ``options.prove``: :mod:`orthorobots.sweep.proofs`), ``proof_failed`` (designs
+    computed before that failed here because their proof did), ``points`` (designs computed or proved), ``pid``,
+    ``start`` and ``stop`` (``time.monotonic()`` of this process, comparable between processes of one Linux
+    machine), and ``evaluate_seconds`` and ``store_seconds`` (time in ``evaluate`` and the proofs, and in store reads
+    and writes), and ``engine``
     (the engine that ran).  ``client``
     (the pid of the sweep's process) starts :func:`_watch_parent` in local worker processes.  The designs are
     analysed as a batch with the options' engine (:mod:`orthorobots.engine`; ``"auto"`` when it is None: the compiled
@@ -120,9 +125,10 @@ def run_task(path: str, chunks: tuple[int, ...], options: SweepOptions, evaluate
 
 def _run_chunks(path: str, chunks: tuple[int, ...], options: SweepOptions, evaluate: Callable) -> dict:
     sp = options.space
-    done = failed = 0
+    done = failed = proved = points = proof_failed = 0
     in_evaluate = 0.0
     store = SweepStore.open(path, writable=True, check=False)  # the client checked it
+    budget = int(store.get_attr("proof", {}).get("max_boxes", options.max_boxes)) if options.prove else 0
     for k in chunks:
         values = store.read_chunk(k)
         values["error"] = np.asarray(values["error"], dtype=object)
@@ -137,13 +143,36 @@ def _run_chunks(path: str, chunks: tuple[int, ...], options: SweepOptions, evalu
                 values["status"][j] = DONE
                 done += 1
             except Exception as error:  # a failing point is recorded with its reason; the sweep goes on
-                values["status"][j] = FAILED
-                values["error"][j] = " ".join(f"{type(error).__name__}: {error}".split())[:MAX_ERROR]
+                _fail(values, j, error)
                 failed += 1
+        to_prove = np.flatnonzero(needs_proof(values["status"], values["proof_status"], options, budget)
+                                  if options.prove else np.zeros(len(pending), bool))
+        computed, failed_before = set(pending.tolist()), proof_failed
+        for j in to_prove:
+            try:
+                values["proof_status"][j], values["proof_witness"][j] = prove_point(
+                    sp.design(*values["points"][j]), options,
+                    (values["eta"][j], values["regular_ratio"][j], values["rdw_center"][j]))
+                proved += 1
+            except Exception as error:  # as above: the point fails, with the reason its proof gave
+                _fail(values, j, error, "proof: ")
+                if j in computed:
+                    done, failed = done - 1, failed + 1
+                else:
+                    proof_failed += 1
         in_evaluate += time.monotonic() - before
-        if len(pending):
+        points += len(computed | set(to_prove.tolist()))
+        if len(pending) or proof_failed > failed_before:
             store.write_chunk(k, values)
-    return {"done": done, "failed": failed, "evaluate_seconds": in_evaluate}
+        elif len(to_prove):
+            store.write_proofs(k, values)
+    return {"done": done, "failed": failed, "proved": proved, "proof_failed": proof_failed, "points": points,
+            "evaluate_seconds": in_evaluate}
+
+
+def _fail(values: dict, j: int, error: Exception, prefix: str = "") -> None:
+    values["status"][j] = FAILED
+    values["error"][j] = " ".join(f"{prefix}{type(error).__name__}: {error}".split())[:MAX_ERROR]
 
 
 #: Thread-pool variables of numerical libraries, limited in local worker processes (as joblib does) so that
