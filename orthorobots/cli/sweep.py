@@ -88,7 +88,7 @@ def _sweep(args, parser) -> int:
     print(f"type {sp.kind}: {done} of {total} points computed, results in {out}")
     counts = result.proof_counts()
     if counts is not None:
-        print(_proof_line(counts, result.data.proof, result.proved))
+        print(_proof_line(counts, result.proof_budget, result.proved))
     point, eta = result.best()
     if done:
         print(f"best grid design: {sp.axes[0]} = {point[0]:.4g}, {sp.axes[1]} = {point[1]:.4g}"
@@ -117,14 +117,14 @@ def _sweep(args, parser) -> int:
     return 0
 
 
-def _proof_line(counts: dict, record: dict, proved_now: int) -> str:
+def _proof_line(counts: dict, budget: int, proved_now: int) -> str:
     """The sweep's proof counts in one line (points whose squares are proved, refuted, undecided, ...)."""
     parts = [f"{counts[name]} {name}" for name in ("proved", "refuted", "undecided")]
     if counts["empty"]:
         parts.append(f"{counts['empty']} with no square (nothing claimed)")
     if counts["pending"]:
         parts.append(f"{counts['pending']} not proved yet")
-    return (f"proofs (interval arithmetic, at most {record['max_boxes']} boxes per square; {proved_now} "
+    return (f"proofs (interval arithmetic, at most {budget} boxes per square; {proved_now} "
             f"attempted in this run): " + ", ".join(parts) + f" of {sum(counts.values())} computed points")
 
 

@@ -97,9 +97,24 @@ class SweepResult:
 
     def proof_counts(self) -> dict[str, int] | None:
         """How many computed points are proved, refuted, undecided, empty (nothing claimed) and not proved yet
-        (:func:`~orthorobots.sweep.proofs.proof_counts`); None for a sweep never proved."""
-        data = self.data
-        return None if data.proof_status is None else proof_counts(data.status, data.proof_status)
+        (:func:`~orthorobots.sweep.proofs.proof_counts`); None for a sweep never proved.  Reads the status and
+        proof arrays alone if :attr:`data` was not loaded."""
+        if "data" in self.__dict__ or self.path is None:
+            status, proofs = self.data.status, self.data.proof_status
+        else:
+            store = SweepStore.open(self.path)
+            status, proofs = store.status(), store.read("proof_status") if store.has_proofs else None
+        return None if proofs is None else proof_counts(status, proofs)
+
+    @property
+    def proof_budget(self) -> int | None:
+        """The box budget per square of the store's proofs (the smallest any undecided one had); None if never
+        proved."""
+        if "data" in self.__dict__ or self.path is None:
+            record = self.data.proof
+        else:
+            record = SweepStore.open(self.path).get_attr("proof")
+        return None if record is None else int(record["max_boxes"])
 
     def best(self) -> tuple[np.ndarray, float]:
         """The grid point with the largest eta and its eta (``-inf`` if no point was computed)."""
