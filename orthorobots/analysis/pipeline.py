@@ -12,11 +12,13 @@ that any correct answer satisfies (:func:`check_invariants`); a violation raises
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from orthorobots import engine
 from orthorobots.analysis.options import (
     DEFAULT_KMIN,
     DEFAULT_RESOLUTION,
@@ -25,9 +27,8 @@ from orthorobots.analysis.options import (
     AnalysisOptions,
     merge_options,
 )
-from orthorobots.analysis.posture import POSTURES
+from orthorobots.analysis.posture import POSTURES, fixed_rdw
 from orthorobots.analysis.rdw import (
-    EMPTY,
     conservative_regular,
     polish_rdw,
     rdw_global,
@@ -36,12 +37,13 @@ from orthorobots.analysis.rdw import (
     regular_paper,
     z_axis_segment,
 )
-from orthorobots.analysis.section import HalfSection, half_section
+from orthorobots.analysis.section import MIN_RESOLUTION, HalfSection, half_section, json_area
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import Square
 from orthorobots.analysis.workspace import Workspace, as_workspace
 from orthorobots.exceptions import InvalidParameter, InvariantError
 from orthorobots.robot.design import Design
+from orthorobots.robot.trigpoly import SMALL
 
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "MAX_RESOLUTION", "Analysis", "AnalysisOptions",
            "analyze", "check_invariants"]
@@ -86,6 +88,8 @@ class Analysis:
         that rule was computed.
     step1 : tuple of float or None
         M0 when it is known; see :attr:`m0`.
+    aspects : Aspects or None
+        The joint-space aspects the fixed-posture rule used (:mod:`orthorobots.analysis.posture`), when it ran.
     """
 
     design: Design | None
@@ -106,6 +110,7 @@ class Analysis:
     rdw_other: Square | None = None
     branch: dict | None = None
     step1: tuple[float, float] | None = field(default=None, repr=False, compare=False)
+    aspects: object | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.z_min is None:
@@ -178,33 +183,10 @@ class Analysis:
             "fixed_branch": self.branch,
             "regular_ratio": float(self.regular_ratio),
             "tolerance": self.tolerance,
-            "ik_region_areas": {str(k): v for k, v in areas.items()},
+            "ik_region_areas": {str(k): json_area(v) for k, v in areas.items()},
+            "ik_region_area_ratios": {str(k): v for k, v in self.section.area_ratios().items()},
             "kinv_spread_over_solutions": self.kinv_spread,
         }
-
-
-def _fixed_rdw(workspace: Workspace, section: HalfSection, singular: SingularCurves, kmin: float,
-               tol: float) -> tuple[Square, dict | None]:
-    """The RDW under the fixed-posture rule and its branch (see :mod:`orthorobots.analysis.posture`)."""
-    from orthorobots.analysis.posture import aspects, branch_at, branch_fields, branch_score, solution_aspects
-
-    table = aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
-    owner = solution_aspects(workspace, table, section.solutions)
-    candidates = []
-    for aspect, values in branch_fields(section, section.solutions, owner).items():
-        square = rdw_global(section, singular, kmin, tol, field=values)
-        if square.edge > 0:
-            candidates.append((square.edge, aspect, square))
-    best, best_aspect = EMPTY, None
-    for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
-        if edge <= best.edge:
-            break
-        polished = polish_rdw(workspace, square, kmin, singular, score=branch_score(workspace, table, aspect))
-        if polished.edge > best.edge:
-            best, best_aspect = polished, aspect
-    if best_aspect is None:
-        return best, None
-    return best, branch_at(workspace, table, best_aspect, *best.center)
 
 
 def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
@@ -217,14 +199,14 @@ def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
     singular = workspace.singular_curves(spacing)
     tol = 1e-4 * section.rho_max
     m0 = None  # the global search does not use Step 1: Analysis.m0 computes it when asked
-    squares, branch = {}, None
+    squares, branch, table = {}, None, None
     if global_method:
         regular = conservative_regular(regular_global(section, singular, tol), singular)
         if need_any:
             squares["any"] = polish_rdw(workspace, rdw_global(section, singular, options.kmin, tol), options.kmin,
                                         singular)
         if need_fixed:
-            squares["fixed"], branch = _fixed_rdw(workspace, section, singular, options.kmin, tol)
+            squares["fixed"], branch, table = fixed_rdw(workspace, section, singular, options.kmin, tol)
         tolerance = float(tol + singular.spacing)
     else:
         regular, m0 = regular_paper(section, singular, tol, workspace)
@@ -233,7 +215,7 @@ def _analyze_unit(workspace: Workspace, options: AnalysisOptions) -> dict:
         tolerance = float(regular.edge / options.scan) if regular.edge > 0 else 0.0
     other = next((v for k, v in squares.items() if k != options.posture), None)
     return {"section": section, "singular": singular, "regular": regular, "rdw": squares[options.posture],
-            "rdw_other": other, "branch": branch, "m0": m0, "tolerance": tolerance}
+            "rdw_other": other, "branch": branch, "m0": m0, "tolerance": tolerance, "aspects": table}
 
 
 def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) -> None:
@@ -262,8 +244,12 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
         if unit_workspace is None:
             unit_workspace = result.workspace.normalized()
         unit = result.workspace.length_scale
-        best, _, count = point_extremes(unit_workspace, [c[0] / unit for _, c in centres],
-                                        [c[1] / unit for _, c in centres])
+        rho, z = np.array([c[0] / unit for _, c in centres]), np.array([c[1] / unit for _, c in centres])
+        if getattr(unit_workspace, "section_best", None) is not None:
+            # The closed form solves the centres repeated to SMALL points, as the compiled kernel does (cheap); two
+            # points alone would take the companion route of a few points, which only the numpy reference has.
+            rho, z = np.resize(rho, SMALL), np.resize(z, SMALL)
+        best, _, count = point_extremes(unit_workspace, rho, z)
         for k, (name, center) in enumerate(centres):
             if count[k] == 0:
                 raise InvariantError(f"{name} centre {center} is not reachable")
@@ -320,18 +306,27 @@ def analyze(target, kmin: float | None = None, method: str | None = None, resolu
     scale = float(workspace.length_scale)
     if not (math.isfinite(scale) and scale > 0):
         raise InvalidParameter("lengths", scale, "finite lengths whose sum is > 0")
-    unit_workspace = workspace.normalized()
-    unit = _analyze_unit(unit_workspace, options)
-    section, singular = unit["section"], unit["singular"]
-    m0 = unit["m0"]
-    step1 = None if m0 is None else (float(m0[0]) * scale, float(m0[1]) * scale)
-    result = Analysis(design=workspace.design, kmin=options.kmin, method=options.method, backend=workspace.backend,
-                      resolution=options.resolution, rho_max=section.rho_max * scale, z_max=section.z_max * scale,
-                      regular=unit["regular"].scaled(scale), rdw=unit["rdw"].scaled(scale),
-                      step1=step1, tolerance=unit["tolerance"] * scale,
-                      section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
-                      workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
-                      rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),
-                      branch=unit["branch"])
-    check_invariants(result, unit_workspace)
+    with engine.analysis(warm=_warm_up):  # one engine for the whole analysis; "auto" may load the kernels
+        unit_workspace = workspace.normalized()
+        unit = _analyze_unit(unit_workspace, options)
+        section, singular = unit["section"], unit["singular"]
+        m0 = unit["m0"]
+        step1 = None if m0 is None else (float(m0[0]) * scale, float(m0[1]) * scale)
+        result = Analysis(design=workspace.design, kmin=options.kmin, method=options.method,
+                          backend=workspace.backend, resolution=options.resolution, rho_max=section.rho_max * scale,
+                          z_max=section.z_max * scale, regular=unit["regular"].scaled(scale),
+                          rdw=unit["rdw"].scaled(scale),
+                          step1=step1, tolerance=unit["tolerance"] * scale,
+                          section=section.scaled(scale, workspace.design), singular=singular.scaled(scale),
+                          workspace=workspace, z_min=section.z_min * scale, posture=options.posture,
+                          rdw_other=None if unit["rdw_other"] is None else unit["rdw_other"].scaled(scale),
+                          branch=unit["branch"], aspects=unit["aspects"])
+        check_invariants(result, unit_workspace)
     return result
+
+
+def _warm_up() -> tuple:
+    """The steps of the background load of the compiled kernels (:func:`orthorobots.engine.analysis`): a small
+    analysis of a general design under both posture rules calls every kernel that an analysis calls."""
+    options = AnalysisOptions(resolution=MIN_RESOLUTION, backend="closed-form", both_postures=True)
+    return (functools.partial(analyze, Design(d2=0.5, d3=0.4, r2=0.3, r3=0.2, d4=1.0), options=options),)

@@ -23,7 +23,7 @@ import numpy as np
 from orthorobots.analysis.section import HalfSection, PointConditioning
 from orthorobots.robot.conditioning import inverse_condition
 
-__all__ = ["POSTURES", "Aspects", "aspects", "branch_fields"]
+__all__ = ["POSTURES", "Aspects", "aspect_table", "aspects", "branch_fields", "fixed_rdw"]
 
 POSTURES = ("any", "fixed")
 #: Irrational shift of the joint grid, so that no node sits on a special angle (a whole line of singularities).
@@ -143,6 +143,12 @@ def aspects(workspace, n: int = 256) -> Aspects:
     return Aspects(theta2=axes[0], theta3=axes[1], labels=labels, sign=signs, periodic=periodic)
 
 
+def aspect_table(workspace, section: HalfSection) -> Aspects:
+    """The aspects of ``workspace`` on the joint grid the fixed-posture RDW of ``section`` uses: four joint nodes per
+    section step across the reach, 128 to 1024 per axis."""
+    return aspects(workspace, n=int(np.clip(4 * (len(section.rho) - 1), 128, 1024)))
+
+
 def solution_aspects(workspace, table: Aspects, cond: PointConditioning) -> np.ndarray:
     """The aspect of every IK solution of ``cond``: ``(n, 4)``, 0 for missing solutions."""
     valid = np.isfinite(cond.theta2)
@@ -191,3 +197,38 @@ def branch_at(workspace, table: Aspects, aspect: int, rho: float, z: float) -> d
     jac = workspace.jacobians([t2], [t3])
     return {"aspect": aspect, "det_sign": table.sign.get(aspect, 0), "theta2": t2, "theta3": t3,
             "kinv": float(inverse_condition(jac)[0])}
+
+
+def fixed_rdw(workspace, section: HalfSection, singular, kmin: float, tol: float):
+    """The RDW under the fixed-posture rule and its branch: the largest of the squares of the aspects' fields
+    (:func:`branch_fields`, searched by :func:`~orthorobots.analysis.rdw.rdw_global`), each made conservative with
+    its own branch's ``k^-1`` (:func:`branch_score`).
+
+    Returns
+    -------
+    square : Square
+        Empty (:data:`~orthorobots.analysis.rdw.EMPTY`) when no aspect has one.
+    branch : dict or None
+        :func:`branch_at` the square's centre, None for an empty square.
+    table : Aspects
+        The aspects of the joint grid searched (:func:`aspect_table`).
+    """
+    from orthorobots.analysis.rdw import EMPTY, polish_rdw, rdw_global
+
+    table = aspect_table(workspace, section)
+    owner = solution_aspects(workspace, table, section.solutions)
+    candidates = []
+    for aspect, values in branch_fields(section, section.solutions, owner).items():
+        square = rdw_global(section, singular, kmin, tol, field=values)
+        if square.edge > 0:
+            candidates.append((square.edge, aspect, square))
+    best, best_aspect = EMPTY, None
+    for edge, aspect, square in sorted(candidates, key=lambda c: -c[0]):
+        if edge <= best.edge:
+            break
+        polished = polish_rdw(workspace, square, kmin, singular, score=branch_score(workspace, table, aspect))
+        if polished.edge > best.edge:
+            best, best_aspect = polished, aspect
+    if best_aspect is None:
+        return best, None, table
+    return best, branch_at(workspace, table, best_aspect, *best.center), table

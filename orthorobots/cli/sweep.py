@@ -17,15 +17,15 @@ _FAILED_SHOWN = 20
 
 def _sweep_options(p: argparse.ArgumentParser) -> None:
     from orthorobots.proof.prove import DEFAULT_MAX_BOXES
-    from orthorobots.robot.space import DEFAULT_RANGE, SPACES
+    from orthorobots.robot.space import SPACES
     from orthorobots.sweep.options import DEFAULT_GRID
 
     p.add_argument("--type", choices=list(SPACES), help="the type whose plane is swept (required unless --convert)")
     p.add_argument("--grid", type=int_range(2, 2000), default=DEFAULT_GRID,
                    help="G, H: points per axis; B1, C, E: ratios along the ratio curve (default %(default)s)")
-    lo, hi = DEFAULT_RANGE
-    add(p, "--range", default=DEFAULT_RANGE,
-        help=f"range of both axes, in length units (G, H: multiples of r3 = 1); default {lo:g}:{hi:g}")
+    ranges = ", ".join(f"{k} {sp.default_range[0]:g}:{sp.default_range[1]:g}" for k, sp in SPACES.items())
+    add(p, "--range", default=None,
+        help=f"range of both axes, in length units (G, H: multiples of r3 = 1); default the type's own: {ranges}")
     add_analysis_options(p, backend="closed-form", scan=False)
     add(p, "--store", help="results store (default runs/TYPE.zarr); resumed, locked while a sweep runs")
     add(p, "--plot", help="draw the iso-eta map; " + PLOT_HELP)
@@ -39,6 +39,8 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     add(p, "--scheduler")
     p.add_argument("--no-optimize", action="store_true",
                    help="skip the differential-evolution search (its answer is otherwise kept in the store)")
+    p.add_argument("--repair", action="store_true",
+                   help="compute again exactly the damaged points of a store (without it, a damaged store is refused)")
     p.add_argument("--convert", nargs=2, default=None, metavar=("OLD.npz", "NEW.zarr"),
                    help="convert an old .npz results file into a zarr store and exit")
     add(p, "--no-progress")
@@ -79,7 +81,7 @@ def _sweep(args, parser) -> int:
         raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
     out = check_out_path(Path("runs") / f"{args.type}.zarr") if args.out is None else Path(args.out)
     result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress,
-                       optimize=not args.no_optimize)
+                       optimize=not args.no_optimize, repair=args.repair)
     sp, status = result.space, result.status
     total, done = len(status), int((status == 1).sum())
     if result.computed == 0 and result.proved == 0:
@@ -99,6 +101,8 @@ def _sweep(args, parser) -> int:
     if len(failed) > _FAILED_SHOWN:
         print(f"... and {len(failed) - _FAILED_SHOWN} more failed points (their reasons are in the store's error "
               "array)")
+    if total and not done:
+        raise OrthorobotsError(f"every point of the sweep failed ({total} of {total}); the reasons are above")
     best = result.best_design
     if best is not None:
         how = "stored in the sweep, options unchanged" if result.optimizer_reused else f"{best.evaluations} analyses"

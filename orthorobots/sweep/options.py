@@ -25,7 +25,7 @@ from orthorobots.analysis.options import (
 from orthorobots.cluster import available_cores, check_jobs
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.proof.prove import DEFAULT_MAX_BOXES
-from orthorobots.robot.space import DEFAULT_RANGE, ParameterSpace, space
+from orthorobots.robot.space import ParameterSpace, space
 
 __all__ = ["DEFAULT_GRID", "DEFAULT_MAX_BOXES", "MAX_BOXES", "MAX_GRID", "MEMORY_FRACTION", "SweepOptions",
            "available_cores", "check_resources", "sweep_options"]
@@ -56,8 +56,9 @@ class SweepOptions:
         :mod:`orthorobots.robot.space`).
     grid : int
         Grid nodes per axis of ``[LO, HI]^2`` (ratios along the ratio curve of a scale-invariant type), 2 to 2000.
-    range : (float, float)
-        ``(LO, HI)``, ``0 < LO < HI``.
+    range : (float, float), optional
+        ``(LO, HI)``, ``0 < LO < HI``; None (the default): the type's
+        :attr:`~orthorobots.robot.space.ParameterSpace.default_range`.
     kmin, method, resolution, backend, posture
         The options of every analysis (:class:`~orthorobots.analysis.options.AnalysisOptions`); the backend defaults
         to the closed form here.
@@ -82,7 +83,7 @@ class SweepOptions:
 
     kind: str
     grid: int = DEFAULT_GRID
-    range: tuple[float, float] = DEFAULT_RANGE
+    range: tuple[float, float] | None = None
     kmin: float = DEFAULT_KMIN
     method: str = "global"
     resolution: int = DEFAULT_RESOLUTION
@@ -94,11 +95,12 @@ class SweepOptions:
     analysis: AnalysisOptions = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        space(self.kind)
+        kind = space(self.kind)
         analysis = AnalysisOptions(kmin=self.kmin, method=self.method, resolution=self.resolution,
                                    backend=self.backend, posture=self.posture)
         object.__setattr__(self, "grid", check_integer("grid", self.grid, 2, MAX_GRID))
-        object.__setattr__(self, "range", check_range("range", self.range))
+        object.__setattr__(self, "range", check_range("range", kind.default_range if self.range is None
+                                                      else self.range))
         check_engine(self.engine)
         if not isinstance(self.prove, bool):
             raise InvalidParameter("prove", self.prove, "True or False")
@@ -137,11 +139,12 @@ class SweepOptions:
         return dataclasses.replace(self, engine=engine)
 
 
-def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=DEFAULT_RANGE, kmin: float = DEFAULT_KMIN,
+def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=None, kmin: float = DEFAULT_KMIN,
                   method: str = "global", resolution: int = DEFAULT_RESOLUTION, backend: str = "closed-form",
                   posture: str = "any", engine: str | None = None, prove: bool = False,
                   max_boxes: int = DEFAULT_MAX_BOXES) -> SweepOptions:
-    """The :class:`SweepOptions` of a sweep of type ``kind`` (the keyword ``value_range`` is its ``range``).
+    """The :class:`SweepOptions` of a sweep of type ``kind`` (the keyword ``value_range`` is its ``range``; None: the
+    type's own range).
 
     Examples
     --------

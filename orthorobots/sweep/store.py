@@ -25,12 +25,10 @@ undecided proof of the store was attempted with); a store without them is read a
 All per-design arrays are chunked along n with the same chunk length, so the designs of one chunk are recorded by
 writing one chunk file of each array: :meth:`SweepStore.write_chunk` writes the values first and ``status`` last.
 zarr writes every chunk file to a temporary name and renames it, so a run killed at any moment leaves every chunk
-file either as it was or complete, and a point is marked done only after its values are on disk.  Nothing is
-chmod-ed: new files follow the umask.
+file as it was or complete, and a point is marked done only after its values are on disk.
 
-Old ``.npz`` results files (the previous store, rewritten whole after every task: arrays ``points``, ``eta``,
-``regular_ratio``, ``rdw_center``, ``status``, ``error`` and the JSON string ``provenance``) are still read by
-:meth:`SweepFile.load` and converted by :func:`convert_npz`.
+Old ``.npz`` results files (:mod:`orthorobots.sweep._npz`) are still read by :meth:`SweepFile.load` and converted
+by :func:`convert_npz`.
 """
 
 from __future__ import annotations
@@ -38,24 +36,35 @@ from __future__ import annotations
 import json
 import math
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from orthorobots.exceptions import StoreError
+from orthorobots.sweep._integrity import (
+    DONE,
+    FAILED,
+    PENDING,
+    StoreDamage,
+    inspect_blocks,
+    read_block,
+    settle,
+    value_damage,
+    write_failure,
+)
+from orthorobots.sweep._npz import read_npz
 from orthorobots.sweep._proof_store import PROOF_ARRAYS, PROOF_STATUSES, check_proof_arrays, create_proof_arrays
 
-__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "PROOF_ARRAYS", "PROOF_STATUSES", "SweepFile", "SweepStore",
-           "convert_npz", "default_chunk"]
+__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "PROOF_ARRAYS", "PROOF_STATUSES", "StoreDamage", "SweepFile",
+           "SweepStore", "convert_npz", "default_chunk", "value_damage"]
 
-PENDING, DONE, FAILED = 0, 1, 2
 FORMAT, FORMAT_VERSION = "orthorobots-sweep", 1
 #: Longest error message kept for a failed point.
 MAX_ERROR = 300
 _VALUE_ARRAYS = {"eta": ((), "float64"), "regular_ratio": ((), "float64"), "rdw_center": ((2,), "float64")}
 _ARRAYS = {"points": ((2,), "float64"), **_VALUE_ARRAYS, "status": ((), "int8"), "error": ((), "str")}
+_PER_DESIGN = ("status", "eta", "regular_ratio", "rdw_center", "error")  # written by the tasks, checked by inspect
 _POINTS_CHUNK = 65536  # points are written once: few, large chunks
 
 
@@ -117,7 +126,7 @@ class SweepStore:
             group.attrs.update({"format": FORMAT, "format_version": FORMAT_VERSION,
                                 "provenance": json.loads(json.dumps(provenance))})
         except OSError as error:
-            raise StoreError(path, f"cannot be created ({error.strerror or error})") from None
+            raise write_failure(path, error, created=False) from None
         return cls(path, group, "r+")
 
     @classmethod
@@ -183,7 +192,10 @@ class SweepStore:
 
     def set_attr(self, name: str, value) -> None:
         """Set one attribute (JSON-serialisable); the group's metadata file is replaced whole."""
-        self._group.attrs[name] = json.loads(json.dumps(value))
+        try:
+            self._group.attrs[name] = json.loads(json.dumps(value))
+        except OSError as error:
+            raise write_failure(self.path, error) from None
 
     # -- reading ----------------------------------------------------------------------------------------------------
     def read(self, name: str, sel=slice(None)) -> np.ndarray:
@@ -191,6 +203,7 @@ class SweepStore:
         try:
             return np.asarray(self._array(name)[sel])
         except Exception as error:
+            settle()
             raise StoreError(self.path, f"is damaged: array {name!r} cannot be read "
                              f"({type(error).__name__}: {str(error)[:120]})") from None
 
@@ -198,12 +211,56 @@ class SweepStore:
         """The status of every design (n bytes)."""
         return self.read("status")
 
+    def _read_block(self, name: str, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """``array[start:stop]`` and a mask of the points whose chunk of it cannot be read (blank values there)."""
+        tail, dtype = _ARRAYS[name]
+        blank = (np.full(stop - start, "", dtype=object) if name == "error" else
+                 np.full((stop - start, *tail), PENDING if name == "status" else np.nan, dtype=dtype))
+        chunk = _POINTS_CHUNK if name == "points" else self.chunk
+        return read_block(self._array(name), start, stop, chunk, blank)
+
+    def inspect(self) -> StoreDamage:
+        """Read every chunk of every array once and find the points that cannot be trusted.
+
+        A point is damaged when a chunk of one of its arrays cannot be read, or its values cannot be right
+        (:func:`value_damage`: a deleted value chunk reads as NaN).  A missing ``status`` chunk is a chunk not
+        computed yet (pending), not damage.  Unreadable or non-finite grid ``points`` are :attr:`StoreDamage.fatal`.
+        """
+        return inspect_blocks(self._read_block, self.n, self.chunk * 1024, _POINTS_CHUNK, _PER_DESIGN)
+
     def verify(self) -> None:
-        """Read every chunk of every array once: :class:`StoreError` if any chunk is damaged."""
+        """Read every chunk of every array once: :class:`StoreError` (one line) if any point cannot be trusted
+        (see :meth:`inspect`); :meth:`repair` computes exactly those points again."""
+        damage = self.inspect()
+        if damage:
+            raise damage.error(self.path)
         step = max(self.chunk, 1) * 1024
-        for name in (*_ARRAYS, *(PROOF_ARRAYS if self.has_proofs else ())):
+        for name in PROOF_ARRAYS if self.has_proofs else ():
             for start in range(0, self.n, step):
                 self.read(name, slice(start, start + step))
+
+    def repair(self) -> np.ndarray:
+        """Mark the damaged points (:meth:`inspect`) pending, so that the sweep computes them again; return them.
+
+        Each chunk holding one is rewritten whole from what can be read, every sound point kept.
+
+        Raises
+        ------
+        StoreError
+            For damage this cannot repair (the grid points), or a store opened read-only.
+        """
+        damage = self.inspect()
+        if damage.fatal:
+            raise damage.error(self.path)
+        for k in np.unique(damage.points // self.chunk):
+            lo, hi = self.chunk_range(int(k))
+            values = {name: self._read_block(name, lo, hi)[0] for name in _PER_DESIGN}
+            j = damage.points[(damage.points >= lo) & (damage.points < hi)] - lo
+            values["status"][j] = PENDING
+            values["eta"][j] = values["regular_ratio"][j] = values["rdw_center"][j] = np.nan
+            values["error"][j] = ""
+            self.write_chunk(int(k), values, errors=True)
+        return damage.points
 
     def chunk_range(self, k: int) -> tuple[int, int]:
         """``[start, stop)`` of chunk ``k``."""
@@ -223,7 +280,8 @@ class SweepStore:
         return values
 
     def load(self) -> SweepFile:
-        """The whole store in memory (for figures and analysis of a finished sweep)."""
+        """The whole store in memory (for figures and analysis of a finished sweep); :class:`StoreError` if a
+        recorded value cannot be right (:func:`value_damage`)."""
         status = self.status()
         failed = np.flatnonzero(status == FAILED)
         errors = {}
@@ -234,29 +292,38 @@ class SweepStore:
         if self.has_proofs:
             proofs = {name: self.read(name) for name in PROOF_ARRAYS}
             proofs["proof"] = dict(self.get_attr("proof") or {})
-        return SweepFile(points=self.read("points"), eta=self.read("eta"),
+        data = SweepFile(points=self.read("points"), eta=self.read("eta"),
                          regular_ratio=self.read("regular_ratio"), rdw_center=self.read("rdw_center"),
                          status=status, errors=errors, provenance=self.provenance, **proofs)
+        damage = StoreDamage.from_masks(value_damage(data.status, data.eta, data.regular_ratio, data.rdw_center))
+        if damage:
+            raise damage.error(self.path)
+        return data
 
     # -- writing ----------------------------------------------------------------------------------------------------
-    def write_chunk(self, k: int, values: dict[str, np.ndarray]) -> None:
+    def write_chunk(self, k: int, values: dict[str, np.ndarray], errors: bool = False) -> None:
         """Write chunk ``k`` whole: ``eta``, ``regular_ratio``, ``rdw_center`` and ``error`` first, then the proof
         arrays (when ``values`` holds them), ``status`` last.
 
         ``values`` holds the chunk's full slices (from :meth:`read_chunk`, updated).  The error chunk is written
-        only if a point of the chunk failed (or had failed before).
+        only if a point of the chunk failed (or had failed before), or ``errors``.  A write that fails (a full
+        disk) is a :class:`StoreError`; the chunk keeps its old status, so the sweep resumes.
         """
         if self.mode != "r+":
             raise StoreError(self.path, "was opened read-only")
         sel = slice(*self.chunk_range(k))
-        for name in _VALUE_ARRAYS:
-            self._array(name)[sel] = values[name]
-        errors = np.asarray(values["error"], dtype=object)
-        if any(errors):
-            self._array("error")[sel] = errors
-        if "proof_status" in values:
-            self.write_proofs(k, values)
-        self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
+        messages = np.asarray(values["error"], dtype=object)
+        try:
+            for name in _VALUE_ARRAYS:
+                self._array(name)[sel] = values[name]
+            if errors or any(messages):
+                self._array("error")[sel] = messages
+            if "proof_status" in values:
+                self.write_proofs(k, values)
+            self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
+        except OSError as error:
+            settle()
+            raise write_failure(self.path, error) from None
 
     def write_proofs(self, k: int, values: dict[str, np.ndarray]) -> None:
         """Write the proof arrays of chunk ``k``, ``proof_status`` last (a proof counts once its status is on disk)."""
@@ -311,7 +378,7 @@ class SweepFile:
         """Read a zarr sweep store, or an old ``.npz`` results file (:class:`StoreError` if damaged or foreign)."""
         path = Path(path)
         if path.is_file():
-            return _load_npz(path)
+            return cls(**read_npz(path))
         return SweepStore.open(path).load()
 
     @property
@@ -319,51 +386,12 @@ class SweepFile:
         return np.flatnonzero(self.status == PENDING)
 
 
-_NPZ_KEYS = ("points", "eta", "regular_ratio", "rdw_center", "status", "error", "provenance")
-
-
-def _load_npz(path: Path) -> SweepFile:
-    """An old ``.npz`` results file, checked: :class:`StoreError` for anything that is not a complete one of ours."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in _NPZ_KEYS if k not in data.files]
-            if missing:
-                raise StoreError(path, f"is not an orthorobots results file (missing {', '.join(missing)})")
-            arrays = {k: data[k] for k in _NPZ_KEYS}
-    except StoreError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as error:
-        raise StoreError(path, f"is not a readable .npz results file ({type(error).__name__}: "
-                         f"{str(error)[:120]})") from None
-    try:
-        provenance = json.loads(str(arrays["provenance"]))
-    except ValueError:
-        raise StoreError(path, "is damaged: its provenance is not JSON") from None
-    if not (isinstance(provenance, dict) and provenance.get("package") == "orthorobots"
-            and isinstance(provenance.get("options"), dict)):
-        raise StoreError(path, "is not an orthorobots results file (no orthorobots provenance)")
-    n = len(arrays["points"])
-    shapes = {"points": (n, 2), "eta": (n,), "regular_ratio": (n,), "rdw_center": (n, 2), "status": (n,),
-              "error": (n,)}
-    for key, shape in shapes.items():
-        if arrays[key].shape != shape:
-            raise StoreError(path, f"is damaged: {key} has shape {arrays[key].shape}, expected {shape}")
-    status = arrays["status"].astype(np.int8)
-    if not np.isin(status, (PENDING, DONE, FAILED)).all():
-        raise StoreError(path, "is damaged: status values other than 0, 1, 2")
-    errors = {int(i): str(arrays["error"][i]) for i in np.flatnonzero(status == FAILED)}
-    return SweepFile(points=arrays["points"].astype(float), eta=arrays["eta"].astype(float),
-                     regular_ratio=arrays["regular_ratio"].astype(float),
-                     rdw_center=arrays["rdw_center"].astype(float), status=status, errors=errors,
-                     provenance=provenance)
-
-
 def convert_npz(source: str | Path, target: str | Path, chunk: int | None = None) -> SweepStore:
     """Convert an old ``.npz`` results file into a new zarr store at ``target`` (which must not exist).
 
     The provenance is carried over unchanged, so the converted store resumes the same sweep.
     """
-    data = _load_npz(Path(source))
+    data = SweepFile(**read_npz(Path(source)))
     store = SweepStore.create(target, data.points, data.provenance, chunk=chunk)
     error = np.array([""] * store.n, dtype=object)
     for i, message in data.errors.items():

@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
+from orthorobots.sweep._integrity import value_damage
 from orthorobots.sweep.options import SweepOptions
 from orthorobots.sweep.proofs import needs_proof, prove_point
 from orthorobots.sweep.store import DONE, FAILED, MAX_ERROR, PENDING, SweepStore
@@ -138,6 +139,8 @@ def _run_chunks(path: str, chunks: tuple[int, ...], options: SweepOptions, evalu
             x, y = values["points"][j]
             try:
                 eta, ratio, center = evaluate(sp.design(x, y), options)
+                if value_damage([DONE], [eta], [ratio], [center]):  # what a verified store refuses (NaN)
+                    raise ValueError(f"evaluate gave eta={eta}, regular_ratio={ratio}, rdw_center={center}")
                 values["eta"][j], values["regular_ratio"][j] = float(eta), float(ratio)
                 values["rdw_center"][j] = [float(c) for c in center]
                 values["status"][j] = DONE
