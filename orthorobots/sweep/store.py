@@ -18,9 +18,8 @@ array               shape, dtype  contents
 and the attributes ``format`` (``"orthorobots-sweep"``), ``format_version``, ``provenance`` (options, package
 version, evaluate function) and, once the optimiser has run, ``optimizer`` (its options and answer).
 
-The two proof arrays exist only in a store that a sweep with ``prove`` has written (:meth:`SweepStore.add_proofs`
-adds them, and the attribute ``proof``: the method and the box budget ``max_boxes``, the smallest budget any
-undecided proof of the store was attempted with); a store without them is read as before.
+The proof arrays exist only in a store that a sweep with ``prove`` wrote (:meth:`SweepStore.add_proofs` adds them
+and the attribute ``proof``: the method and ``max_boxes``, the smallest budget an undecided proof was tried with).
 
 All per-design arrays are chunked along n with the same chunk length, so the designs of one chunk are recorded by
 writing one chunk file of each array: :meth:`SweepStore.write_chunk` writes the values first and ``status`` last.
@@ -356,10 +355,8 @@ class SweepFile:
     errors : dict
         ``{index: message}`` of the failed points.
     provenance : dict
-    proof_status, proof_witness : numpy.ndarray or None
-        As in the store; None when the sweep was never proved.
-    proof : dict or None
-        The store's ``proof`` attribute (method, ``max_boxes``); None when the sweep was never proved.
+    proof_status, proof_witness, proof : numpy.ndarray, numpy.ndarray, dict or None
+        The proof arrays and the ``proof`` attribute (method, ``max_boxes``); None when never proved.
     """
 
     points: np.ndarray
