@@ -268,7 +268,6 @@ def plot_map(result, best=None, claim: dict | bool | None = True, figure: int | 
         where = f"at {claim['where']}" if claim.get("ratio") is not None else f"(where: {claim['where']})"
         handles[f"paper: best η ≈ {claim['eta']:.2f} {where}"] = h
     _mark_best(ax, result, best, handles, lo, hi)
-    proof_marks(ax, result, handles)
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal")
