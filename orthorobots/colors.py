@@ -26,6 +26,8 @@ __all__ = [
     "MIN_DISTANCE",
     "NO_RDW",
     "OPTIMUM",
+    "PROOF_REFUTED",
+    "PROOF_UNDECIDED",
     "RDW",
     "RDW_EDGE",
     "REGULAR",
@@ -80,6 +82,9 @@ TWO_SOLUTIONS = (0.89, 0.89, 0.89)
 FOUR_SOLUTIONS = (0.77, 0.77, 0.77)
 #: Parameter-space maps: designs without any RDW (eta = 0).
 NO_RDW = (0.80, 0.78, 0.76)
+#: Parameter-space maps of a proved sweep: points whose proof is refuted (a witness found) or undecided.
+PROOF_REFUTED = (0.84, 0.15, 0.16)
+PROOF_UNDECIDED = (1.0, 1.0, 1.0)
 
 # -- the 3D scene ---------------------------------------------------------------------------------------------------
 #: The workspace envelope (3D).

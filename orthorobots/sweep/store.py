@@ -11,20 +11,23 @@ array               shape, dtype  contents
 ``rdw_center``      (n, 2) f8     centre of the RDW square in the half-section
 ``status``          (n,) i1       0 pending, 1 done, 2 failed
 ``error``           (n,) str      why a point failed ("" otherwise); only chunks holding a failure exist
+``proof_status``    (n, 2) i1     per square (regular, RDW): the code in :data:`PROOF_STATUSES` of its proof
+``proof_witness``   (n, 2, 2) f8  per square: the witness ``(rho, z)`` of a refuted proof, NaN otherwise
 ==================  ============  =====================================================================
 
 and the attributes ``format`` (``"orthorobots-sweep"``), ``format_version``, ``provenance`` (options, package
 version, evaluate function) and, once the optimiser has run, ``optimizer`` (its options and answer).
 
+The proof arrays exist only in a store that a sweep with ``prove`` wrote (:meth:`SweepStore.add_proofs` adds them
+and the attribute ``proof``: the method and ``max_boxes``, the smallest budget an undecided proof was tried with).
+
 All per-design arrays are chunked along n with the same chunk length, so the designs of one chunk are recorded by
 writing one chunk file of each array: :meth:`SweepStore.write_chunk` writes the values first and ``status`` last.
 zarr writes every chunk file to a temporary name and renames it, so a run killed at any moment leaves every chunk
-file either as it was or complete, and a point is marked done only after its values are on disk.  Nothing is
-chmod-ed: new files follow the umask.
+file as it was or complete, and a point is marked done only after its values are on disk.
 
-Old ``.npz`` results files (the previous store, rewritten whole after every task: arrays ``points``, ``eta``,
-``regular_ratio``, ``rdw_center``, ``status``, ``error`` and the JSON string ``provenance``) are still read by
-:meth:`SweepFile.load` and converted by :func:`convert_npz`.
+Old ``.npz`` results files (:mod:`orthorobots.sweep._npz`) are still read by :meth:`SweepFile.load` and converted
+by :func:`convert_npz`.
 """
 
 from __future__ import annotations
@@ -32,7 +35,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,9 +52,11 @@ from orthorobots.sweep._integrity import (
     value_damage,
     write_failure,
 )
+from orthorobots.sweep._npz import read_npz
+from orthorobots.sweep._proof_store import PROOF_ARRAYS, PROOF_STATUSES, check_proof_arrays, create_proof_arrays
 
-__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "StoreDamage", "SweepFile", "SweepStore",
-           "convert_npz", "default_chunk", "value_damage"]
+__all__ = ["DONE", "FAILED", "FORMAT", "PENDING", "PROOF_ARRAYS", "PROOF_STATUSES", "StoreDamage", "SweepFile",
+           "SweepStore", "convert_npz", "default_chunk", "value_damage"]
 
 FORMAT, FORMAT_VERSION = "orthorobots-sweep", 1
 #: Longest error message kept for a failed point.
@@ -88,6 +92,7 @@ class SweepStore:
         status = self._array("status")
         self.n = int(status.shape[0])
         self.chunk = int(status.chunks[0])
+        self.has_proofs = "proof_status" in group
 
     def _array(self, name: str):
         """The zarr array ``name``, opened once per store object (opening reads its metadata file, about 1 ms; the
@@ -168,7 +173,8 @@ class SweepStore:
             kind_ok = (arr.dtype.kind in "OTU") if dtype == "str" else (str(arr.dtype) == dtype)
             if tuple(arr.shape) != (n, *tail) or not kind_ok:
                 raise StoreError(path, f"is damaged: array {name!r} has shape {arr.shape} and dtype {arr.dtype}")
-        chunks = {group[name].chunks[0] for name in _ARRAYS if name != "points"}
+        proofs = check_proof_arrays(path, group, n)
+        chunks = {group[name].chunks[0] for name in (*_ARRAYS, *proofs) if name != "points"}
         if len(chunks) != 1:
             raise StoreError(path, "is damaged: its per-design arrays are chunked differently")
         if writable:
@@ -227,6 +233,10 @@ class SweepStore:
         damage = self.inspect()
         if damage:
             raise damage.error(self.path)
+        step = max(self.chunk, 1) * 1024
+        for name in PROOF_ARRAYS if self.has_proofs else ():
+            for start in range(0, self.n, step):
+                self.read(name, slice(start, start + step))
 
     def repair(self) -> np.ndarray:
         """Mark the damaged points (:meth:`inspect`) pending, so that the sweep computes them again; return them.
@@ -260,10 +270,13 @@ class SweepStore:
         sel = slice(*self.chunk_range(k))
         status = self.read("status", sel)
         if np.any(status != PENDING):
-            return {name: self.read(name, sel) for name in _ARRAYS}
+            return {name: self.read(name, sel) for name in (*_ARRAYS, *(PROOF_ARRAYS if self.has_proofs else ()))}
         m = len(status)
-        return {"points": self.read("points", sel), "eta": np.full(m, np.nan), "regular_ratio": np.full(m, np.nan),
-                "rdw_center": np.full((m, 2), np.nan), "status": status, "error": np.array([""] * m, dtype=object)}
+        values = {"points": self.read("points", sel), "eta": np.full(m, np.nan), "regular_ratio": np.full(m, np.nan),
+                  "rdw_center": np.full((m, 2), np.nan), "status": status, "error": np.array([""] * m, dtype=object)}
+        if self.has_proofs:  # (a proof written before a status that was not: recomputed with its point)
+            values.update(proof_status=np.zeros((m, 2), np.int8), proof_witness=np.full((m, 2, 2), np.nan))
+        return values
 
     def load(self) -> SweepFile:
         """The whole store in memory (for figures and analysis of a finished sweep); :class:`StoreError` if a
@@ -274,9 +287,13 @@ class SweepStore:
         if len(failed):
             messages = self.read("error")
             errors = {int(i): str(messages[i]) for i in failed}
+        proofs = {}
+        if self.has_proofs:
+            proofs = {name: self.read(name) for name in PROOF_ARRAYS}
+            proofs["proof"] = dict(self.get_attr("proof") or {})
         data = SweepFile(points=self.read("points"), eta=self.read("eta"),
                          regular_ratio=self.read("regular_ratio"), rdw_center=self.read("rdw_center"),
-                         status=status, errors=errors, provenance=self.provenance)
+                         status=status, errors=errors, provenance=self.provenance, **proofs)
         damage = StoreDamage.from_masks(value_damage(data.status, data.eta, data.regular_ratio, data.rdw_center))
         if damage:
             raise damage.error(self.path)
@@ -284,7 +301,8 @@ class SweepStore:
 
     # -- writing ----------------------------------------------------------------------------------------------------
     def write_chunk(self, k: int, values: dict[str, np.ndarray], errors: bool = False) -> None:
-        """Write chunk ``k`` whole: ``eta``, ``regular_ratio``, ``rdw_center`` and ``error`` first, ``status`` last.
+        """Write chunk ``k`` whole: ``eta``, ``regular_ratio``, ``rdw_center`` and ``error`` first, then the proof
+        arrays (when ``values`` holds them), ``status`` last.
 
         ``values`` holds the chunk's full slices (from :meth:`read_chunk`, updated).  The error chunk is written
         only if a point of the chunk failed (or had failed before), or ``errors``.  A write that fails (a full
@@ -299,10 +317,31 @@ class SweepStore:
                 self._array(name)[sel] = values[name]
             if errors or any(messages):
                 self._array("error")[sel] = messages
+            if "proof_status" in values:
+                self.write_proofs(k, values)
             self._array("status")[sel] = np.asarray(values["status"], dtype=np.int8)
         except OSError as error:
             settle()
             raise write_failure(self.path, error) from None
+
+    def write_proofs(self, k: int, values: dict[str, np.ndarray]) -> None:
+        """Write the proof arrays of chunk ``k``, ``proof_status`` last (a proof counts once its status is on disk)."""
+        if self.mode != "r+":
+            raise StoreError(self.path, "was opened read-only")
+        sel = slice(*self.chunk_range(k))
+        for name, (_, dtype) in PROOF_ARRAYS.items():
+            self._array(name)[sel] = np.asarray(values[name], dtype=dtype)
+
+    def add_proofs(self, record: dict) -> None:
+        """Add the proof arrays (every proof pending, chunked as ``status``) and the ``proof`` attribute ``record``
+        to a store that has none; nothing else of the store is touched."""
+        if self.mode != "r+":
+            raise StoreError(self.path, "was opened read-only")
+        if self.has_proofs:
+            raise StoreError(self.path, "already holds proof arrays")
+        self.set_attr("proof", record)
+        create_proof_arrays(self._group, self.n, self.chunk)
+        self.has_proofs = True
 
 
 @dataclass
@@ -316,6 +355,8 @@ class SweepFile:
     errors : dict
         ``{index: message}`` of the failed points.
     provenance : dict
+    proof_status, proof_witness, proof : numpy.ndarray, numpy.ndarray, dict or None
+        The proof arrays and the ``proof`` attribute (method, ``max_boxes``); None when never proved.
     """
 
     points: np.ndarray
@@ -325,13 +366,16 @@ class SweepFile:
     status: np.ndarray
     errors: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
+    proof_status: np.ndarray | None = None
+    proof_witness: np.ndarray | None = None
+    proof: dict | None = None
 
     @classmethod
     def load(cls, path: str | Path) -> SweepFile:
         """Read a zarr sweep store, or an old ``.npz`` results file (:class:`StoreError` if damaged or foreign)."""
         path = Path(path)
         if path.is_file():
-            return _load_npz(path)
+            return cls(**read_npz(path))
         return SweepStore.open(path).load()
 
     @property
@@ -339,51 +383,12 @@ class SweepFile:
         return np.flatnonzero(self.status == PENDING)
 
 
-_NPZ_KEYS = ("points", "eta", "regular_ratio", "rdw_center", "status", "error", "provenance")
-
-
-def _load_npz(path: Path) -> SweepFile:
-    """An old ``.npz`` results file, checked: :class:`StoreError` for anything that is not a complete one of ours."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in _NPZ_KEYS if k not in data.files]
-            if missing:
-                raise StoreError(path, f"is not an orthorobots results file (missing {', '.join(missing)})")
-            arrays = {k: data[k] for k in _NPZ_KEYS}
-    except StoreError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as error:
-        raise StoreError(path, f"is not a readable .npz results file ({type(error).__name__}: "
-                         f"{str(error)[:120]})") from None
-    try:
-        provenance = json.loads(str(arrays["provenance"]))
-    except ValueError:
-        raise StoreError(path, "is damaged: its provenance is not JSON") from None
-    if not (isinstance(provenance, dict) and provenance.get("package") == "orthorobots"
-            and isinstance(provenance.get("options"), dict)):
-        raise StoreError(path, "is not an orthorobots results file (no orthorobots provenance)")
-    n = len(arrays["points"])
-    shapes = {"points": (n, 2), "eta": (n,), "regular_ratio": (n,), "rdw_center": (n, 2), "status": (n,),
-              "error": (n,)}
-    for key, shape in shapes.items():
-        if arrays[key].shape != shape:
-            raise StoreError(path, f"is damaged: {key} has shape {arrays[key].shape}, expected {shape}")
-    status = arrays["status"].astype(np.int8)
-    if not np.isin(status, (PENDING, DONE, FAILED)).all():
-        raise StoreError(path, "is damaged: status values other than 0, 1, 2")
-    errors = {int(i): str(arrays["error"][i]) for i in np.flatnonzero(status == FAILED)}
-    return SweepFile(points=arrays["points"].astype(float), eta=arrays["eta"].astype(float),
-                     regular_ratio=arrays["regular_ratio"].astype(float),
-                     rdw_center=arrays["rdw_center"].astype(float), status=status, errors=errors,
-                     provenance=provenance)
-
-
 def convert_npz(source: str | Path, target: str | Path, chunk: int | None = None) -> SweepStore:
     """Convert an old ``.npz`` results file into a new zarr store at ``target`` (which must not exist).
 
     The provenance is carried over unchanged, so the converted store resumes the same sweep.
     """
-    data = _load_npz(Path(source))
+    data = SweepFile(**read_npz(Path(source)))
     store = SweepStore.create(target, data.points, data.provenance, chunk=chunk)
     error = np.array([""] * store.n, dtype=object)
     for i, message in data.errors.items():
