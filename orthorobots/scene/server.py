@@ -38,7 +38,8 @@ import zmq
 from orthorobots.exceptions import ServerError
 from orthorobots.scene._hosts import allowed_hosts, check_allow_hosts, is_loopback, url_host
 
-__all__ = ["MeshcatServer", "allowed_hosts", "check_allow_hosts", "die_with_parent", "is_loopback", "url_host"]
+__all__ = ["MeshcatServer", "allowed_hosts", "check_allow_hosts", "die_with_parent", "is_loopback", "stop_child",
+           "url_host"]
 
 #: First port tried for the web server (meshcat's default); the next ones are tried when it is taken.
 DEFAULT_PORT = 7000
@@ -222,6 +223,25 @@ def main(argv: list[str] | None = None) -> int:
 # ------------------------------------------------------------------------------------------------ the parent's side
 
 
+def stop_child(proc: subprocess.Popen) -> None:
+    """Stop a server child: end of its watchdog pipe (its stdin), then SIGTERM, then SIGKILL after
+    :data:`STOP_TIMEOUT`; wait for it and close its pipes.  Idempotent."""
+    if proc.stdin is not None and not proc.stdin.closed:
+        with contextlib.suppress(OSError):
+            proc.stdin.close()
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            proc.terminate()
+        try:
+            proc.wait(STOP_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    for stream in (proc.stdout, proc.stderr):
+        if stream is not None and not stream.closed:
+            stream.close()
+
+
 class MeshcatServer:
     """A running :mod:`orthorobots.scene.server` child process, and a connection to it.
 
@@ -323,21 +343,7 @@ class MeshcatServer:
         if self._socket is not None:
             self._socket.close(linger=0)
             self._socket = None
-        proc = self.process
-        if proc.stdin is not None and not proc.stdin.closed:
-            with contextlib.suppress(OSError):
-                proc.stdin.close()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                proc.terminate()
-            try:
-                proc.wait(STOP_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        for stream in (proc.stdout, proc.stderr):
-            if stream is not None and not stream.closed:
-                stream.close()
+        stop_child(self.process)
         with contextlib.suppress(Exception):
             atexit.unregister(self.close)
 

@@ -22,7 +22,7 @@ import subprocess
 import sys
 import threading
 
-from orthorobots.scene.server import START_TIMEOUT, STOP_TIMEOUT, ServerError
+from orthorobots.scene.server import START_TIMEOUT, ServerError, stop_child
 from orthorobots.studio.state import StudioState
 
 __all__ = ["Studio"]
@@ -108,21 +108,7 @@ class Studio:
 
     def close(self) -> None:
         """Stop the server (end of its watchdog pipe, then SIGTERM, then SIGKILL) and wait for it. Idempotent."""
-        proc = self.process
-        if proc.stdin is not None and not proc.stdin.closed:
-            with contextlib.suppress(OSError):
-                proc.stdin.close()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                proc.terminate()
-            try:
-                proc.wait(STOP_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        for stream in (proc.stdout, proc.stderr):
-            if stream is not None and not stream.closed:
-                stream.close()
+        stop_child(self.process)
         with contextlib.suppress(Exception):
             atexit.unregister(self.close)
 
