@@ -1,25 +1,31 @@
-"""The geometry of one analysis as data: what a figure, the 3D page, the studio and an export draw.
+"""The geometry of one analysis as data: what the figures, the 3D page, the studio and an export draw.
 
 :func:`section_geometry` turns an :class:`~orthorobots.analysis.pipeline.Analysis` into one frozen
 :class:`SectionGeometry`: the workspace boundary, the other singular curves and the level curve ``k^-1 = kmin`` as
-polylines ``(rho, z)``, the regions by number of IK solutions as polygons, both squares with what limits each (the
-obstacles each touches, and where), the paper's M0 when its method ran, and the ``k^-1`` grid.  Everything is in the
-design's own length units; :meth:`SectionGeometry.to_dict` is JSON-ready and deterministic, and
+polylines ``(rho, z)``, the regions by number of IK solutions as polygons, the squares with what limits each (the
+obstacles each touches, and where), the paper's M0 when its method ran, and the ``k^-1`` grid.  It is the one place
+where "what limits a square" is computed: the figures (:mod:`orthorobots.figures`) and the 3D page
+(:mod:`orthorobots.scene`) draw from it, so what is drawn and what is exported cannot disagree.  Everything is in
+the design's own length units; :meth:`SectionGeometry.to_dict` is JSON-ready and deterministic, and
 :meth:`SectionGeometry.export` writes it (``.json``) or its curves (``.csv``).
 
-How each piece is made:
+How each piece is made (with the closed-form Jacobians for a DH design, identical to Pinocchio's to 1e-10):
 
 - the singular curves are the analysis's own points, thinned to about ``rho_max / 400`` apart (a curve that
   retraces another, the image of a second IK branch, once); a vertex is on the
   *boundary* when the exact IK has no solution on one side of the curve (``1e-5 rho_max`` along its normal), else it
   is on an interior singular curve (*singular*); branches whose image is a point are *isolated* singular points;
+  for a fixed posture, each polyline is also told whether it is a singular curve of the RDW's IK branch
+  (:attr:`SectionGeometry.of_branch`);
 - the *kmin* curve is the marching-squares level curve the RDW search avoids (on the fixed-posture branch's field
-  when ``posture="fixed"``), densified and moved onto the exact level by false position on exact evaluations;
+  when ``posture="fixed"``), moved onto the exact level by false position on exact evaluations; *kmin_other* is the
+  other rule's, when the analysis computed the RDW under both rules (``Analysis.rdw_other``);
 - the region outlines come from the section grid's counts, each vertex moved onto the exact change of count;
-- a square's *limits* are the obstacles (``boundary``, ``singular``, ``isolated``, ``kmin``, the first ``axis``
-  ``rho = 0`` and, for the paper's RDW, the ``regular`` square it stays in) whose Chebyshev distance from the centre
-  exceeds the half-edge by at most :attr:`SectionGeometry.touch_tolerance`; each limit names its touching point and
-  that gap.  The regular square avoids the singular curves and the axis; the RDW also the kmin curve.
+- a square's *limits* (:mod:`orthorobots.analysis._touch`) are the obstacles (``boundary``, ``singular``,
+  ``isolated``, ``kmin``, the first ``axis`` ``rho = 0`` and, for the paper's RDW, the ``regular`` square it stays
+  in) whose Chebyshev distance from the centre exceeds the half-edge by at most
+  :attr:`SectionGeometry.touch_tolerance`; each limit names its touching point and that gap.  The regular square
+  avoids the singular curves and the axis; an RDW also its rule's kmin curve.
 """
 
 from __future__ import annotations
@@ -28,13 +34,12 @@ import csv
 import io
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from orthorobots.analysis._curves import (
-    chebyshev_to_segments,
     classify_boundary,
     drop_repeats,
     refine_level,
@@ -43,70 +48,24 @@ from orthorobots.analysis._curves import (
     split_runs,
     thin,
 )
+from orthorobots.analysis._touch import KINDS, SquareGeometry, Touch, square_geometry
 from orthorobots.analysis.rdw import kinv_level_curve
 from orthorobots.analysis.section import point_extremes
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["CURVE_KINDS", "DRAW_STEPS", "FORMAT", "SectionGeometry", "SquareGeometry", "Touch", "section_geometry",
-           "simplify", "thin"]
+__all__ = ["CURVE_KINDS", "DRAW_STEPS", "FORMAT", "KINDS", "SectionGeometry", "SquareGeometry", "Touch",
+           "section_geometry", "simplify", "thin"]
 
 #: Name and version of the exported format.
 FORMAT = ("orthorobots.section-geometry", 1)
-#: The polylines of the export, in drawing order.
-CURVE_KINDS = ("boundary", "singular", "kmin")
+#: The polylines of the export, in drawing order (``kmin_other``: the other RDW rule's level, often empty).
+CURVE_KINDS = ("boundary", "singular", "kmin", "kmin_other")
 #: Vertices per ``rho_max`` along the exported singular curves.
 DRAW_STEPS = 400
 #: Distance (fraction of rho_max) within which a singular polyline that retraces another is dropped.
 REPEAT = 2e-5
 #: Significant digits of the exported polylines, polygons and grid (relative to ``rho_max``).
 DIGITS = 12
-
-
-@dataclass(frozen=True)
-class Touch:
-    """Where a square meets an obstacle: its ``kind``, the touching ``point`` ``(rho, z)`` of the obstacle and the
-    ``gap`` (Chebyshev distance from the square's centre minus its half-edge; 0 when they touch exactly)."""
-
-    kind: str
-    point: tuple[float, float]
-    gap: float
-
-    def to_dict(self) -> dict:
-        return {"kind": self.kind, "point": [float(self.point[0]), float(self.point[1])], "gap": float(self.gap)}
-
-
-@dataclass(frozen=True)
-class SquareGeometry:
-    """A square of the section with what limits it.
-
-    Attributes
-    ----------
-    center : tuple of float or None
-        None for an empty square.
-    edge : float
-    limits : tuple of Touch
-        The obstacles within the touch tolerance, nearest first (empty for an empty square).
-    nearest : dict of str to Touch
-        The nearest point of every obstacle kind the square avoids, touching or not.
-    avoids : tuple of str
-        The obstacle kinds the square must not contain.
-    """
-
-    center: tuple[float, float] | None
-    edge: float
-    limits: tuple[Touch, ...] = ()
-    nearest: dict = field(default_factory=dict)
-    avoids: tuple[str, ...] = ()
-
-    @property
-    def half(self) -> float:
-        return self.edge / 2.0
-
-    def to_dict(self) -> dict:
-        return {"center": None if self.center is None else [float(c) for c in self.center], "edge": float(self.edge),
-                "half": float(self.half), "avoids": list(self.avoids),
-                "limited_by": sorted({t.kind for t in self.limits}), "limits": [t.to_dict() for t in self.limits],
-                "nearest": {k: t.to_dict() for k, t in self.nearest.items()}}
 
 
 @dataclass(frozen=True)
@@ -124,7 +83,8 @@ class SectionGeometry:
     regions : dict of int to list
         For each number of IK solutions (> 0), its polygons: outer ring then holes, ``(m, 2)`` closed rings.
     squares : dict of str to SquareGeometry
-        ``"regular"`` and ``"rdw"``.
+        ``"regular"`` and ``"rdw"`` and, when the analysis computed the RDW under both rules, ``"rdw_other"``
+        (limited by the ``kmin_other`` curve).
     m0 : tuple of float or None
         The paper's M0 (paper method only).
     kinv_rho, kinv_z, kinv : numpy.ndarray
@@ -133,6 +93,9 @@ class SectionGeometry:
         ``k^-1`` of the fixed-posture branch on the same grid (``posture="fixed"`` only).
     touch_tolerance : float
         Largest gap at which a square is said to touch an obstacle.
+    of_branch : dict or None
+        For a fixed posture with a non-empty RDW, ``{"boundary": flags, "singular": flags}``: one boolean per
+        polyline of that kind, True for a singular curve of the RDW's IK branch; None otherwise.
     """
 
     summary: dict
@@ -146,6 +109,11 @@ class SectionGeometry:
     kinv: np.ndarray
     branch_kinv: np.ndarray | None
     touch_tolerance: float
+    of_branch: dict | None = None
+
+    @property
+    def rho_max(self) -> float:
+        return float(self.summary["rho_max"])
 
     def to_dict(self) -> dict:
         """JSON-ready dict: ``format``, ``version``, the analysis summary, the curves as lists of ``[rho, z]``
@@ -171,6 +139,7 @@ class SectionGeometry:
             "squares": {k: v.to_dict() for k, v in self.squares.items()},
             "m0": None if self.m0 is None else [float(v) for v in self.m0],
             "touch_tolerance": self.touch_tolerance,
+            "of_branch": None if self.of_branch is None else {k: list(v) for k, v in self.of_branch.items()},
             "kinv": grid,
         }
 
@@ -227,51 +196,65 @@ def _isolated(singular, rho_max: float) -> tuple[list[np.ndarray], np.ndarray]:
     return lines, np.array(out).reshape(-1, 2)
 
 
-def _touches(center, half: float, kind: str, lines: list[np.ndarray], tol: float) -> tuple[list[Touch], Touch | None]:
-    """The touching points of one obstacle kind (one per run of consecutive touching segments) and its nearest."""
-    dist, closest, owner = chebyshev_to_segments(center, lines)
-    if not len(dist):
-        return [], None
-    gap = dist - half
-    k = int(np.argmin(gap))
-    nearest = Touch(kind, (float(closest[k, 0]), float(closest[k, 1])), float(gap[k]))
-    touching = np.flatnonzero(gap <= tol)
-    out = []
-    if len(touching):
-        runs = np.split(touching, np.flatnonzero((np.diff(touching) != 1) | (np.diff(owner[touching]) != 0)) + 1)
-        for run in runs:
-            j = run[int(np.argmin(gap[run]))]
-            out.append(Touch(kind, (float(closest[j, 0]), float(closest[j, 1])), float(gap[j])))
-    return out, nearest
+def _fast_workspace(analysis):
+    """The analysis's workspace, with the closed-form Jacobians for a DH design (identical to 1e-10, faster)."""
+    if getattr(analysis, "design", None) is not None:
+        from orthorobots.analysis.workspace import DHWorkspace
+
+        return DHWorkspace(analysis.design, "closed-form")
+    return analysis.workspace
 
 
-def _square(square, obstacles: dict, tol: float, container=None) -> SquareGeometry:
-    avoids = (*obstacles, "axis", *(("regular",) if container is not None else ()))
-    if not square.edge > 0:
-        return SquareGeometry(center=None, edge=0.0, avoids=avoids)
-    center, half = np.asarray(square.center, dtype=float), square.half
-    limits, nearest = [], {}
-    for kind, lines in obstacles.items():
-        found, near = _touches(center, half, kind, lines, tol)
-        limits += found
-        if near is not None:
-            nearest[kind] = near
-    axis = Touch("axis", (0.0, float(center[1])), float(center[0] - half))
-    nearest["axis"] = axis
-    if axis.gap <= tol:
-        limits.append(axis)
-    if container is not None:
-        offset = center - np.asarray(container.center)
-        k = int(np.argmax(np.abs(offset)))
-        point = center.copy()
-        point[k] += math.copysign(half, offset[k] if offset[k] != 0 else 1.0)
-        room = Touch("regular", (float(point[0]), float(point[1])), float(container.half - np.abs(offset).max() - half))
-        nearest["regular"] = room
-        if room.gap <= tol:
-            limits.append(room)
-    limits.sort(key=lambda t: (t.gap, t.kind))
-    return SquareGeometry(center=(float(center[0]), float(center[1])), edge=float(square.edge),
-                          limits=tuple(limits[:12]), nearest=nearest, avoids=avoids)
+def _level(analysis, rule: str, unit_ws, unit: float, table):
+    """The level curve ``k^-1 = kmin`` of the RDW rule ``rule`` on the exact level, and the rule's field on the
+    section grid (None for the paper's rule, whose field is ``section.kinv``)."""
+    section = analysis.section
+    if rule == "fixed":
+        from orthorobots.analysis.posture import branch_fields, branch_score, solution_aspects
+
+        owner = solution_aspects(unit_ws, table, section.solutions)
+        aspect = int(analysis.branch["aspect"])
+        values = branch_fields(section, section.solutions, owner).get(aspect, np.zeros_like(section.kinv))
+        unit_score = branch_score(unit_ws, table, aspect)
+    else:
+        values = None
+
+        def unit_score(rho, z):
+            return point_extremes(unit_ws, rho, z)[0]
+
+    def score(rho, z):
+        return unit_score(np.asarray(rho) / unit, np.asarray(z) / unit)
+
+    field = section.kinv if values is None else values
+    level = kinv_level_curve(section, analysis.kmin, field)
+    lines = [line for line in refine_level(level, section.rho, section.z, field, score, analysis.kmin)
+             if len(line) > 1]
+    return lines, values
+
+
+def _of_branch(analysis, unit_ws, table, curves: dict) -> tuple[dict, dict]:
+    """The boundary and singular polylines cut where they stop being singular curves of the RDW's IK branch, and one
+    flag per piece: a vertex is the branch's when a singular point of the branch lies within three tracing steps
+    (a curve that retraces another keeps the flag of either)."""
+    from scipy.spatial import cKDTree
+
+    from orthorobots.analysis.posture import branch_singular
+
+    sing = analysis.singular
+    mine = branch_singular(unit_ws, table, sing, int(analysis.branch["aspect"]))
+    tree = cKDTree(sing.points[mine]) if mine.any() else None
+    reach = 3 * sing.spacing + 1e-9 * analysis.rho_max
+    cut, flags = {}, {}
+    for kind in ("boundary", "singular"):
+        cut[kind], flags[kind] = [], []
+        for line in curves[kind]:
+            own = np.zeros(len(line), dtype=bool) if tree is None else tree.query(line)[0] <= reach
+            for flag, piece in split_runs(line, own):
+                if len(piece) > 1:
+                    cut[kind].append(piece)
+                    flags[kind].append(flag)
+        flags[kind] = tuple(flags[kind])
+    return cut, flags
 
 
 def section_geometry(analysis) -> SectionGeometry:
@@ -290,12 +273,12 @@ def section_geometry(analysis) -> SectionGeometry:
     >>> from orthorobots import preset
     >>> from orthorobots.analysis.pipeline import analyze
     >>> geometry = section_geometry(analyze(preset("fig12-C"), backend="closed-form"))
-    >>> sorted({t.kind for t in geometry.squares["regular"].limits})
-    ['boundary']
+    >>> geometry.squares["regular"].limited_by, geometry.squares["rdw"].limited_by
+    (['boundary'], ['kmin'])
     >>> geometry.to_dict()["summary"]["eta"] == analyze(preset("fig12-C"), backend="closed-form").eta
     True
     """
-    workspace = analysis.workspace
+    workspace = _fast_workspace(analysis)
     unit_ws = workspace.normalized()
     unit = float(workspace.length_scale)
     section, rho_max = analysis.section, float(analysis.rho_max)
@@ -314,38 +297,41 @@ def section_geometry(analysis) -> SectionGeometry:
             if len(piece) > 1:
                 curves["boundary" if on_boundary else "singular"].append(piece)
 
-    # The level curve k^-1 = kmin of the RDW's rule, on the exact level.
-    branch_kinv = None
-    if analysis.posture == "fixed" and analysis.branch is not None and "aspect" in analysis.branch:
-        from orthorobots.analysis.posture import aspect_table, branch_fields, branch_score, solution_aspects
+    # The level curves k^-1 = kmin of the RDW's rule (and of the other rule), on the exact level.
+    has_branch = bool(analysis.branch) and "aspect" in analysis.branch
+    table = None
+    if has_branch:
+        from orthorobots.analysis.posture import aspect_table
 
         table = analysis.aspects if analysis.aspects is not None else aspect_table(unit_ws, section)
-        owner = solution_aspects(unit_ws, table, section.solutions)
-        aspect = int(analysis.branch["aspect"])
-        branch_kinv = branch_fields(section, section.solutions, owner).get(aspect, np.zeros_like(section.kinv))
-        unit_score = branch_score(unit_ws, table, aspect)
-
-        def score(rho, z):
-            return unit_score(np.asarray(rho) / unit, np.asarray(z) / unit)
+    rule = "fixed" if analysis.posture == "fixed" and has_branch else "any"
+    curves["kmin"], branch_kinv = _level(analysis, rule, unit_ws, unit, table)
+    other_rule = "any" if analysis.posture == "fixed" else "fixed"
+    other = analysis.rdw_other
+    if other is not None and (other_rule == "any" or has_branch):
+        curves["kmin_other"], _ = _level(analysis, other_rule, unit_ws, unit, table)
     else:
-        def score(rho, z):
-            return point_extremes(unit_ws, np.asarray(rho) / unit, np.asarray(z) / unit)[0]
-
-    field = section.kinv if branch_kinv is None else branch_kinv
-    level = kinv_level_curve(section, analysis.kmin, field)
-    curves["kmin"] = [line for line in refine_level(level, section.rho, section.z, field, score, analysis.kmin)
-                      if len(line) > 1]
+        other, curves["kmin_other"] = None, []
+    of_branch = None
+    if rule == "fixed":
+        cut, of_branch = _of_branch(analysis, unit_ws, table, curves)
+        curves.update(cut)
 
     regions = region_polygons(section.rho, section.z, section.count, count)
     tol = float(analysis.tolerance + section.spacing / 8)
     singular_kinds = {"boundary": curves["boundary"], "singular": curves["singular"],
                       "isolated": [p[None] for p in isolated]}
-    squares = {"regular": _square(analysis.regular, singular_kinds, tol),
-               "rdw": _square(analysis.rdw, {**singular_kinds, "kmin": curves["kmin"]}, tol,
-                              container=analysis.regular if analysis.method == "paper" else None)}
+    container = analysis.regular if analysis.method == "paper" else None
+    squares = {"regular": square_geometry(analysis.regular, singular_kinds, tol),
+               "rdw": square_geometry(analysis.rdw, {**singular_kinds, "kmin": curves["kmin"]}, tol,
+                                      container=container, rule=analysis.posture)}
+    if other is not None:
+        squares["rdw_other"] = square_geometry(other, {**singular_kinds, "kmin": curves["kmin_other"]}, tol,
+                                               rule=other_rule)
     m0 = analysis.step1 if analysis.method == "paper" and analysis.step1 is not None else None
     if m0 is not None and not np.isfinite(m0[0]):
         m0 = None
     return SectionGeometry(summary=analysis.to_dict(), curves={k: tuple(v) for k, v in curves.items()},
                            isolated=isolated, regions=regions, squares=squares, m0=m0, kinv_rho=section.rho,
-                           kinv_z=section.z, kinv=section.kinv, branch_kinv=branch_kinv, touch_tolerance=tol)
+                           kinv_z=section.z, kinv=section.kinv, branch_kinv=branch_kinv, touch_tolerance=tol,
+                           of_branch=of_branch)

@@ -23,7 +23,7 @@ import numpy as np
 from orthorobots.analysis.section import HalfSection, PointConditioning
 from orthorobots.robot.conditioning import inverse_condition
 
-__all__ = ["POSTURES", "Aspects", "aspect_table", "aspects", "branch_fields", "fixed_rdw"]
+__all__ = ["POSTURES", "Aspects", "aspect_table", "aspects", "branch_fields", "branch_singular", "fixed_rdw"]
 
 POSTURES = ("any", "fixed")
 #: Irrational shift of the joint grid, so that no node sits on a special angle (a whole line of singularities).
@@ -181,6 +181,31 @@ def branch_score(workspace, table: Aspects, aspect: int):
         return kinv.max(axis=1)
 
     return score
+
+
+def branch_singular(workspace, table: Aspects, singular, aspect: int) -> np.ndarray:
+    """Which singular points belong to ``aspect``: ``(n,)`` booleans over ``singular.points``, True where a
+    configuration of the branch is singular there (the aspect lies on one side of the singular configuration, or on
+    both).
+
+    The sides are probed one and a half and three joint-grid steps away (the farther probes for crossings of
+    singular curves), along the gradient of ``det J`` and along both joint axes (the gradient vanishes on a double
+    zero, e.g. ``cos^2 theta3`` of type C).
+    """
+    from orthorobots.analysis.singular import det_gradient
+
+    t2, t3 = np.asarray(singular.theta2, dtype=float), np.asarray(singular.theta3, dtype=float)
+    g2, g3 = det_gradient(workspace.det, t2, t3)
+    norm = np.hypot(g2, g3)
+    norm = np.where(norm > 0, norm, np.inf)
+    step = table.theta2[1] - table.theta2[0]
+    mine = np.zeros(len(t2), dtype=bool)
+    one, zero = np.ones_like(t2), np.zeros_like(t2)
+    for u2, u3 in ((g2 / norm, g3 / norm), (one, zero), (zero, one)):
+        for sign in (1.5, -1.5, 3.0, -3.0):
+            p2, p3 = t2 + sign * step * u2, t3 + sign * step * u3
+            mine |= table.lookup(p2, p3, np.sign(workspace.det(p2, p3)).astype(int)) == int(aspect)
+    return mine
 
 
 def branch_at(workspace, table: Aspects, aspect: int, rho: float, z: float) -> dict:

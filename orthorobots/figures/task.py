@@ -28,15 +28,16 @@ __all__ = ["TASK_LAYERS", "plot_task", "task_figure"]
 TASK_LAYERS = ("regions", "singular", "kinv", "rdw")
 
 
-def _criterion_field(best, fine, posture: str) -> np.ndarray:
-    """The ``k^-1`` the task criterion scores on the fine grid: the best IK solution's, or the search's branch's."""
+def _criterion_field(best, geometry, posture: str) -> np.ndarray:
+    """The ``k^-1`` the task criterion scores, on the geometry's grid: the best IK solution's, or the search's
+    branch's."""
     if posture != "fixed" or best.branch is None:
-        return fine.kinv
+        return geometry.kinv
     from orthorobots.analysis.posture import branch_score
     from orthorobots.search.containment import ShapeProbe
 
     probe = ShapeProbe(best.design, 0.5, "fixed")  # the search's aspect table (kmin does not enter the field)
-    rr, zz = np.meshgrid(fine.kinv_rho, fine.kinv_z)
+    rr, zz = np.meshgrid(geometry.kinv_rho, geometry.kinv_z)
     return branch_score(probe.workspace, probe.table, best.branch)(rr.ravel(), zz.ravel()).reshape(rr.shape)
 
 
@@ -48,26 +49,27 @@ def task_figure(result):
     InvalidParameter
         When ``result`` has no design.
     """
+    from orthorobots.analysis.geometry import section_geometry
     from orthorobots.exceptions import InvalidParameter
-    from orthorobots.figures.section import fine_section, plot_section
+    from orthorobots.figures.section import plot_section
 
     best = result.best
     if best is None or best.analysis is None:
         raise InvalidParameter("result", "no design", "a task result with a design (a feasible task)")
     analysis = best.analysis
     a, b, c, d = result.task.bounds
-    fine = fine_section(analysis)
+    geometry = section_geometry(analysis)
     title = f"Task design: {analysis_label(analysis)}, the smallest reach for the task ({result.posture} posture)"
-    fig = plot_section(analysis, title=title, layers=TASK_LAYERS, fine=fine, fill_squares=False)
+    fig = plot_section(analysis, title=title, layers=TASK_LAYERS, geometry=geometry, fill_squares=False)
     ax = fig.axes[0]
     old = ax.get_legend()
     handles = dict(zip((t.get_text() for t in old.get_texts()), old.legend_handles, strict=True))
     bound = result.kmin + result.kinv_margin
-    field = _criterion_field(best, fine, result.posture)
+    field = _criterion_field(best, geometry, result.posture)
     tint = lighten("KINV_LEVEL", 0.78)
     if field.max() > bound:
-        ax.contourf(fine.kinv_rho, fine.kinv_z, (field > bound).astype(float), levels=[0.5, 1.5], colors=[tint],
-                    zorder=1)
+        ax.contourf(geometry.kinv_rho, geometry.kinv_z, field, levels=[bound, max(float(field.max()), 1.0) + 1.0],
+                    colors=[tint], zorder=1)
     rule = "the best IK solution" if result.posture != "fixed" else "one IK branch"
     region = {f"dextrous region of the task criterion: k⁻¹ > {bound:g} ({rule}), no singularity":
               Patch(facecolor=tint, edgecolor="none")}
