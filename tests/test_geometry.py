@@ -1,9 +1,11 @@
-"""The geometry as data (orthorobots.analysis.geometry): from the exported JSON, each square touches the limits it
-names and contains no curve it must avoid; the curves, regions and M0 agree with closed forms."""
+"""The geometry as data (orthorobots.analysis.geometry), the one owner of what limits each square: from the exported
+JSON, each square touches the limits it names and contains no curve it must avoid; the touching points agree with
+closed forms and exact evaluations; the curves, regions and M0 agree with closed forms."""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -12,8 +14,10 @@ import numpy as np
 import pytest
 
 from orthorobots.analysis.geometry import CURVE_KINDS, FORMAT, section_geometry
+from orthorobots.analysis.options import AnalysisOptions
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.analysis.section import point_extremes
+from orthorobots.analysis.squares import Square
 from orthorobots.analysis.workspace import DHWorkspace
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import PRESETS, Design
@@ -52,9 +56,11 @@ def check_squares(data: dict) -> list[str]:
     an avoided curve lies inside the square (the paper's RDW, which tests scan points only, within that tolerance)."""
     rho_max = data["summary"]["rho_max"]
     tol = data["touch_tolerance"]
-    obstacles = {**data["curves"], "isolated": [[p] for p in data["isolated_singular_points"]]}
     problems = []
     for name, sq in data["squares"].items():
+        # rdw_other avoids the level curve of its own rule, exported as kmin_other
+        level = data["curves"]["kmin_other" if name == "rdw_other" else "kmin"]
+        obstacles = {**data["curves"], "kmin": level, "isolated": [[p] for p in data["isolated_singular_points"]]}
         if sq["edge"] == 0:
             continue
         center, half = sq["center"], sq["half"]
@@ -226,3 +232,155 @@ def test_cli_export_writes_the_same_geometry_and_refuses_other_suffixes_before_a
     assert main([*args, "--export", str(tmp_path / "section.txt")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--export" in err[0] and ".json, .csv" in err[0]
+
+
+# -- what limits each square, against closed forms and exact evaluations --------------------------------------------
+@pytest.fixture(scope="module")
+def fig4():
+    return analyze(PRESETS["fig4-C"], resolution=64, backend="closed-form")
+
+
+def _points(square, kind=None) -> np.ndarray:
+    return np.array([t.point for t in square.limits if kind is None or t.kind == kind]).reshape(-1, 2)
+
+
+def test_fig4_regular_square_touches_the_two_circles_of_the_lune(fig4):
+    """Fig. 4's section is the lune inside the circle (1, 0), r = 1.5 and outside the circle (-1, 0), r = 1.5: the
+    regular square touches the inner circle at (0.5, 0) and the outer one at its two right corners, once each."""
+    geometry = section_geometry(fig4)
+    regular = geometry.squares["regular"]
+    assert regular.limited_by == ["boundary"] and regular.rule is None
+    points = _points(regular)
+    assert len(points) == 3
+    outer = np.abs(np.hypot(points[:, 0] - 1, points[:, 1]) - 1.5)
+    inner = np.abs(np.hypot(points[:, 0] + 1, points[:, 1]) - 1.5)
+    # on the exact circles: within the sagitta of a chord of rho_max / 400 (3.3e-6) between vertices on them
+    assert np.minimum(outer, inner).max() <= 1e-5
+    np.testing.assert_allclose(points[np.argmin(points[:, 0])], [0.5, 0.0], atol=geometry.touch_tolerance)
+    for t in regular.limits:
+        assert _cheb(t.point, regular.center)[0] == pytest.approx(regular.half + t.gap, abs=1e-12)
+        assert abs(t.gap) <= geometry.touch_tolerance
+
+
+def test_rdw_touching_points_lie_on_the_exact_level_curve_on_both_sides(fig4):
+    rdw = section_geometry(fig4).squares["rdw"]
+    assert rdw.limited_by == ["kmin"] and rdw.rule == "any"
+    points = _points(rdw)
+    best = point_extremes(DHWorkspace(fig4.design, "closed-form"), points[:, 0], points[:, 1])[0]
+    np.testing.assert_allclose(best, fig4.kmin, atol=2e-3)  # on a chord between two vertices on the exact level
+    # both sides are limited: the square cannot grow by moving (a square touching one side only could)
+    assert points[:, 0].min() < rdw.center[0] < points[:, 0].max()
+    assert rdw.nearest["boundary"].gap > 0.05 * fig4.rho_max and rdw.nearest["axis"].gap > 0.05 * fig4.rho_max
+
+
+def test_a_smaller_square_touches_nothing(fig4):
+    """The touches are measured, not assumed: shrink both squares by 10 % and nothing is touched any more."""
+    shrunk = dataclasses.replace(fig4, regular=Square(fig4.regular.center, 0.9 * fig4.regular.edge),
+                                 rdw=Square(fig4.rdw.center, 0.9 * fig4.rdw.edge))
+    geometry = section_geometry(shrunk)
+    for name in ("regular", "rdw"):
+        square = geometry.squares[name]
+        assert square.limits == () and min(t.gap for t in square.nearest.values()) > 0.04 * fig4.rdw.edge
+
+
+def test_fig12_e_regular_square_is_limited_by_its_isolated_singular_point():
+    geometry = section_geometry(analyze(PRESETS["fig12-E"], resolution=48, backend="closed-form"))
+    regular = geometry.squares["regular"]
+    assert regular.limited_by == ["boundary", "isolated"]
+    (point,) = _points(regular, "isolated")
+    np.testing.assert_allclose(point, [4 * math.sqrt(2), 0.0], atol=1e-9)
+    assert point[0] == pytest.approx(regular.bounds[1], abs=geometry.touch_tolerance)  # on its right edge
+
+
+def test_fixed_posture_rdw_is_limited_by_its_branch_level_and_the_other_by_the_papers():
+    from orthorobots.analysis.posture import branch_score
+
+    a = analyze(Design(r2=2.5, r3=1, d4=1.8), options=AnalysisOptions(posture="fixed", both_postures=True,
+                                                                      resolution=48, backend="closed-form"))
+    geometry = section_geometry(a)
+    rdw, other = geometry.squares["rdw"], geometry.squares["rdw_other"]
+    assert (rdw.rule, other.rule) == ("fixed", "any")
+    assert rdw.limited_by == ["kmin"] and other.limited_by == ["kmin"]
+    assert (rdw.edge, rdw.center) == (a.rdw.edge, a.rdw.center) and other.edge == a.rdw_other.edge
+    ws = DHWorkspace(a.design, "closed-form")
+    branch = branch_score(ws.normalized(), a.aspects, a.branch["aspect"])
+    unit = a.design.length_scale
+    mine = _points(rdw)
+    np.testing.assert_allclose(branch(mine[:, 0] / unit, mine[:, 1] / unit), a.kmin, atol=2e-3)
+    paper = _points(other)
+    np.testing.assert_allclose(point_extremes(ws, paper[:, 0], paper[:, 1])[0], a.kmin, atol=2e-3)
+    # the paper's rule takes the best solution: at the branch's touches it is at least the branch's k^-1
+    assert (point_extremes(ws, mine[:, 0], mine[:, 1])[0] >= branch(mine[:, 0] / unit, mine[:, 1] / unit)
+            - 1e-12).all()
+    # the branch's singular curves are told from the others' (flags per polyline), and the flags are exported
+    flags = geometry.of_branch
+    assert len(flags["boundary"]) == len(geometry.curves["boundary"]) and any(flags["boundary"])
+    data = json.loads(geometry.to_json())
+    assert data["of_branch"]["boundary"] == list(flags["boundary"]) and data["curves"]["kmin_other"]
+    assert check_squares(data) == []
+
+
+def test_paper_method_reports_the_crossing_of_the_level_curve():
+    """The paper's Steps 4-5 test scan points only: its RDW of Fig. 6 crosses k^-1 = kmin (a negative gap), and it
+    stays in the regular square, which it does not touch."""
+    geometry = section_geometry(analyze(PRESETS["fig4-C"], method="paper", resolution=48, backend="closed-form"))
+    rdw = geometry.squares["rdw"]
+    assert "regular" in rdw.avoids and rdw.limited_by == ["kmin"] and rdw.nearest["regular"].gap > 0
+    assert min(t.gap for t in rdw.limits) < -geometry.touch_tolerance / 8
+
+
+# -- the figures draw what the export says --------------------------------------------------------------------------
+FIGURE_CASES = [(name, "global", "any") for name in PRESETS] + [("fig12-E", "paper", "any"),
+                                                                 ("fig12-H", "global", "fixed")]
+#: How the legend names each kind of limit (orthorobots.figures._layers.contact_label).
+NAMED = {"boundary": "the workspace boundary", "singular": "a singular curve inside the workspace",
+         "isolated": "an isolated singular point", "kmin": "k⁻¹ = 0.25", "axis": "the axis ρ = 0",
+         "regular": "the regular square"}
+
+
+def _drawn_line(ax, gid) -> np.ndarray:
+    (line,) = [line for line in ax.lines if line.get_gid() == gid]
+    xy = np.column_stack([line.get_xdata(), line.get_ydata()])
+    return xy[np.isfinite(xy[:, 0])]
+
+
+@pytest.mark.parametrize("case", FIGURE_CASES, ids=["-".join(c) for c in FIGURE_CASES])
+def test_the_figure_marks_the_limits_the_exported_geometry_names(case, tmp_path):
+    """``analyze --plot`` and ``analyze --export`` of one analysis: every touching point the figure marks, with the
+    kind its legend names, is a limit of the exported geometry and every exported limit is marked; the drawn
+    boundary and kmin curve are the exported polylines; and, from the export alone, each square touches what it
+    names (:func:`check_squares`). fig12-E's regular square is limited by its isolated singular point."""
+    from orthorobots.figures.section import plot_section
+
+    name, method, posture = case
+    options = AnalysisOptions(backend="closed-form", method=method, posture=posture,
+                              both_postures=method == "global")
+    analysis = analyze(PRESETS[name], options=options)
+    data = json.loads(section_geometry(analysis).export(tmp_path / "section.json").read_text(encoding="utf-8"))
+    assert check_squares(data) == []
+    ax = plot_section(analysis).axes[0]  # computes its own geometry, as analyze --plot does
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    drawn = {}
+    for line in ax.lines:
+        gid = line.get_gid() or ""
+        if gid.startswith("contact-"):
+            _, square, kind = gid.split("-", 2)
+            drawn[square, kind] = np.column_stack([line.get_xdata(), line.get_ydata()])
+    exported = {}
+    for square in ("regular", "rdw"):
+        for limit in data["squares"][square]["limits"]:
+            exported.setdefault((square, limit["kind"]), []).append(limit["point"])
+    assert set(drawn) == set(exported) and exported
+    for (square, kind), points in exported.items():
+        np.testing.assert_allclose(drawn[square, kind], points, rtol=1e-12, atol=1e-9)
+        who = "regular square" if square == "regular" else "RDW"
+        assert any(text.startswith(f"{who} touches {NAMED[kind]}") or text.startswith(f"{who} crosses {NAMED[kind]}")
+                   for text in legend), (square, kind, legend)
+    for kind, gid in (("boundary", "curve-boundary"), ("kmin", "kmin-curve")):
+        lines = data["curves"][kind]
+        if data["of_branch"] is not None and kind == "boundary":  # the branch's, drawn in full colour
+            lines = [line for line, own in zip(lines, data["of_branch"][kind], strict=True) if own]
+        np.testing.assert_allclose(_drawn_line(ax, gid), np.concatenate([np.asarray(x) for x in lines]),
+                                   rtol=1e-12, atol=1e-9)
+    if name == "fig12-E" and method == "global":
+        assert ("regular", "isolated") in drawn

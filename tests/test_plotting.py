@@ -24,7 +24,6 @@ from orthorobots.figures.plotting import (
     plot_section,
     save_figure,
 )
-from orthorobots.figures.section import COUNT_CELLS, isolated_singular_points
 from orthorobots.robot.kinematics import dh_chain, tip_position
 from orthorobots.search.compare import compare
 from orthorobots.sweep.run import run_sweep, sweep_options
@@ -111,13 +110,13 @@ def test_section_legend_names_every_artist_and_uses_the_shared_colours(fig4):
     fig = plot_section(fig4)
     ax = fig.axes[0]
     names = labels(ax)
-    for start in ("4 IK solutions", "k⁻¹ = k⁻¹min = 0.25", "singular curves", "regular square",
+    for start in ("4 IK solutions", "k⁻¹ = k⁻¹min = 0.25", "workspace boundary", "regular square",
                   "RDW (k⁻¹ > 0.25)", "M0 (Step 1)", "M: regular centre", "M_RDW: RDW centre",
                   "regular square touches the workspace boundary", "RDW touches k⁻¹ = 0.25"):
         assert any(n.startswith(start) for n in names), (start, names)
     assert not any("none here" in n or n.startswith("2 IK") for n in names)  # fig4 has no 2-solution region
     assert to_rgb(handle(ax, "RDW").get_edgecolor()) == pytest.approx(colors.RDW_EDGE, abs=1 / 255)
-    assert to_rgb(handle(ax, "singular curves").get_color()) == pytest.approx(colors.SINGULAR, abs=1 / 255)
+    assert to_rgb(handle(ax, "workspace boundary").get_color()) == pytest.approx(colors.SINGULAR, abs=1 / 255)
     assert to_rgb(handle(ax, "k⁻¹ = k⁻¹min").get_color()) == pytest.approx(colors.KINV_LEVEL, abs=1 / 255)
     assert to_rgb(handle(ax, "4 IK").get_facecolor()) == pytest.approx(colors.FOUR_SOLUTIONS, abs=1 / 255)
     assert f"η = a_RDW/ρmax = {fig4.eta:.3f}" in ax.get_title()
@@ -137,16 +136,19 @@ def test_unknown_layers_are_refused_with_the_allowed_ones(fig4):
 
 
 def test_fill_meets_the_singular_curves_without_a_halo(fig4):
+    """The regions are the geometry's polygons, whose vertices are bisected onto the exact change of count: they
+    lie on the singular curves to 1/32 of a grid step (under a pixel at 200 dpi)."""
+    from orthorobots.analysis.geometry import section_geometry
+
     ax = plot_section(fig4, layers=("regions",)).axes[0]
-    assert len(ax.collections) == 1  # one region: 4 solutions
-    fill = ax.collections[0]
-    vertices = np.concatenate([p.vertices for p in fill.get_paths() if len(p.vertices)])
+    (fill,) = [p for p in ax.patches if (p.get_gid() or "").startswith("region-")]  # one region: 4 solutions
+    vertices = fill.get_path().vertices
     far_from_axis = vertices[:, 0] > 1e-9
     distance, _ = cKDTree(fig4.singular.points).query(vertices[far_from_axis])
-    cell = fig4.rho_max / COUNT_CELLS
-    assert distance.max() <= 0.5 * cell + fig4.singular.spacing  # half a fine cell (under a pixel at 200 dpi)
+    assert distance.max() <= fig4.section.spacing / 32 + fig4.singular.spacing
+    np.testing.assert_allclose(vertices, np.concatenate(section_geometry(fig4).regions[4][0]))
     # and it does fill the workspace: M0 and the RDW centre are inside
-    assert any(p.contains_point(fig4.m0) for p in fill.get_paths())
+    assert fill.get_path().contains_point(fig4.m0) and fill.get_path().contains_point(fig4.rdw.center)
 
 
 def test_kinv_labels_sit_above_the_squares(fig12e):
@@ -174,9 +176,10 @@ def test_eta_is_in_the_title_even_without_the_rdw_layer(fig4):
 
 
 def test_fig12_e_marks_its_isolated_singular_point(fig12e, fig4):
-    point = isolated_singular_points(fig12e.singular, fig12e.rho_max)
-    np.testing.assert_allclose(point, [[4 * np.sqrt(2), 0.0]], atol=1e-9)
-    assert len(isolated_singular_points(fig4.singular, fig4.rho_max)) == 0  # its line images lie on the curves
+    from orthorobots.analysis.geometry import section_geometry
+
+    np.testing.assert_allclose(section_geometry(fig12e).isolated, [[4 * np.sqrt(2), 0.0]], atol=1e-9)
+    assert len(section_geometry(fig4).isolated) == 0  # its line images lie on the curves
     ax = plot_section(fig12e).axes[0]
     marker = handle(ax, "isolated singular point (5.657, 0.000)")
     assert marker.get_marker() == "o"
@@ -196,7 +199,7 @@ def test_fig12_panel_has_equal_sections_and_a_sketch_per_design():
     assert all(ax.get_xlim() == sections[0].get_xlim() and ax.get_ylim() == sections[0].get_ylim()
                for ax in sections)
     names = labels(fig)
-    for start in ("4 IK solutions", "singular curves", "k⁻¹ = k⁻¹min", "regular square", "RDW", "M: regular centre",
+    for start in ("4 IK solutions", "workspace boundary", "k⁻¹ = k⁻¹min", "regular square", "RDW", "M: regular centre",
                   "M_RDW", "isolated singular point"):
         assert any(n.startswith(start) for n in names), (start, names)
     assert "2 IK solutions" not in " ".join(names)  # none of these designs has a 2-solution region
@@ -217,59 +220,55 @@ def _artists_by_gid(ax, prefix):
     return [a for a in [*ax.lines, *ax.patches] if (a.get_gid() or "").startswith(prefix)]
 
 
-def _contour_vertices(ax, color, linewidth):
-    """Vertices of the contour lines drawn in ``color`` with ``linewidth`` (the level curves of a section)."""
-    from matplotlib.contour import ContourSet
-
-    out = []
-    for c in ax.collections:
-        if isinstance(c, ContourSet) and not c.filled and \
-                to_rgb(c.get_edgecolor()[0]) == pytest.approx(to_rgb(color), abs=1 / 255) and \
-                c.get_linewidth()[0] == pytest.approx(linewidth):
-            out += [p.vertices for p in c.get_paths() if len(p.vertices)]
-    return np.concatenate(out) if out else np.empty((0, 2))
+def _line_vertices(ax, gid) -> np.ndarray:
+    """Vertices of the line ``gid`` (polylines joined by NaN breaks)."""
+    (line,) = [line for line in ax.lines if line.get_gid() == gid]
+    xy = np.column_stack([line.get_xdata(), line.get_ydata()])
+    return xy[np.isfinite(xy[:, 0])]
 
 
 def test_limiting_curves_are_drawn_on_top_and_every_contact_is_marked_and_named(fig12e):
     """fig12-E: the RDW is limited by an inward dent of k^-1 = kmin, the regular square by the boundary and the
     isolated singular point; the limiting curves lie above the squares' fills, thicker than the iso-lines, and the
-    marks are the contacts of :func:`square_limits`."""
-    from orthorobots.analysis.limits import square_limits
+    marks are the touching points of the section geometry."""
+    from orthorobots.analysis.geometry import section_geometry
     from orthorobots.figures._layers import LIMIT_WIDTH, THIN_WIDTH
 
     ax = plot_section(fig12e).axes[0]
-    fills = [p for p in ax.patches if p.get_fill() and p.get_facecolor()[3] > 0]
+    fills = [p for p in ax.patches if p.get_fill() and p.get_facecolor()[3] > 0 and
+             not (p.get_gid() or "").startswith("region-")]
     top_fill = max(p.get_zorder() for p in fills)
-    level = [c for c in ax.collections if c.get_linewidth().size and c.get_linewidth()[0] == pytest.approx(LIMIT_WIDTH)]
-    assert level and all(c.get_zorder() > top_fill for c in level)
+    (level,) = [line for line in ax.lines if line.get_gid() == "kmin-curve"]
+    assert level.get_zorder() > top_fill and level.get_linewidth() == pytest.approx(LIMIT_WIDTH)
     singular = [line for line in ax.lines if line.get_color() == colors.to_hex(colors.SINGULAR) and
                 line.get_linestyle() == "-"]
     assert singular and all(line.get_zorder() > top_fill for line in singular)
     assert LIMIT_WIDTH > 2 * THIN_WIDTH and all(line.get_linewidth() > THIN_WIDTH for line in singular)
-    limits = square_limits(fig12e)
+    geometry = section_geometry(fig12e)
     names = labels(ax)
     for square, kind, text in (("regular", "boundary", "regular square touches the workspace boundary"),
-                               ("regular", "singular", "regular square touches a singular curve inside"),
+                               ("regular", "isolated", "regular square touches an isolated singular point"),
                                ("rdw", "kmin", "RDW touches k⁻¹ = 0.25")):
         assert any(n.startswith(text) for n in names), (text, names)
         mark, = _artists_by_gid(ax, f"contact-{square}-{kind}")
         drawn = np.column_stack([mark.get_xdata(), mark.get_ydata()])
-        expected = np.array([c["point"] for c in limits[square]["contacts"] if c["kind"] == kind])
+        expected = np.array([t.point for t in geometry.squares[square].limits if t.kind == kind])
         np.testing.assert_allclose(drawn, expected)
         assert mark.get_zorder() > top_fill
-    # the drawn level curve passes through the RDW's contacts (the fine contour, within a fine cell)
-    curve = _contour_vertices(ax, colors.to_hex(colors.KINV_LEVEL), LIMIT_WIDTH)
-    for c in limits["rdw"]["contacts"]:
-        assert np.abs(curve - c["point"]).max(axis=1).min() < 2 * fig12e.rho_max / 200
+    # the drawn level curve passes through the RDW's touching points (they lie on its segments)
+    curve = _line_vertices(ax, "kmin-curve")
+    for t in geometry.squares["rdw"].limits:
+        assert np.abs(curve - t.point).max(axis=1).min() < 2 * fig12e.section.spacing
     assert not any(p.get_hatch() for p in ax.patches)  # no hatching through the fills
 
 
 def test_fixed_posture_figure_draws_its_branch_and_names_it(tmp_path):
     """analyze --r2 2.5 --r3 1 --d4 1.8 --posture fixed --plot: the title names the posture and the branch, the
     drawn thick level curve is the branch's (the RDW touches it), the any-posture RDW is outlined."""
-    from orthorobots.analysis.limits import branch_kinv, square_limits
+    from orthorobots.analysis.geometry import section_geometry
     from orthorobots.analysis.pipeline import AnalysisOptions
-    from orthorobots.figures._layers import LIMIT_WIDTH
+    from orthorobots.analysis.posture import branch_score
+    from orthorobots.analysis.workspace import DHWorkspace
     from orthorobots.robot.design import Design
 
     a = analyze(Design(r2=2.5, r3=1, d4=1.8), options=AnalysisOptions(posture="fixed", both_postures=True,
@@ -282,14 +281,17 @@ def test_fixed_posture_figure_draws_its_branch_and_names_it(tmp_path):
     assert any(n.startswith(f"RDW, fixed posture: IK branch det J {sign} 0") for n in names), names
     assert any(n.startswith(f"k⁻¹ = k⁻¹min = 0.25 of the IK branch det J {sign} 0") for n in names)
     assert any(n.startswith("RDW touches k⁻¹ = 0.25 of its IK branch") for n in names)
+    assert any(n.startswith(f"workspace boundary (singular, det J = 0), of the IK branch det J {sign} 0")
+               for n in names)
     outline, = _artists_by_gid(ax, "rdw-any")
     np.testing.assert_allclose(outline.get_xy(), a.rdw_other.bounds[::2])
     assert outline.get_width() == pytest.approx(a.rdw_other.edge)
-    curve = _contour_vertices(ax, colors.to_hex(colors.KINV_LEVEL), LIMIT_WIDTH)
-    branch = branch_kinv(a)
-    np.testing.assert_allclose(branch(curve[::25, 0], curve[::25, 1]), a.kmin, atol=0.02)  # the branch's level
-    for c in square_limits(a)["rdw"]["contacts"]:
-        assert np.abs(curve - c["point"]).max(axis=1).min() < 2 * a.rho_max / 200
+    curve = _line_vertices(ax, "kmin-curve")
+    unit = a.design.length_scale
+    branch = branch_score(DHWorkspace(a.design, "closed-form").normalized(), a.aspects, a.branch["aspect"])
+    np.testing.assert_allclose(branch(curve[:, 0] / unit, curve[:, 1] / unit), a.kmin, atol=1e-3)  # the branch's
+    for t in section_geometry(a).squares["rdw"].limits:
+        assert np.abs(curve - t.point).max(axis=1).min() < 2 * a.section.spacing
     cli = [sys.executable, "-m", "orthorobots", "analyze", "--r2", "2.5", "--r3", "1", "--d4", "1.8", "--posture",
            "fixed", "--resolution", "32", "--backend", "closed-form", "--field", "kinv", "--plot",
            str(tmp_path / "h.png")]
@@ -360,7 +362,8 @@ def test_task_figure_shades_the_criterion_region_and_explains_every_mark():
     assert any(n.startswith("RDW") and n.endswith(f"(outline; the task is {where} it)") for n in names), names
     assert any(n.startswith("dextrous region of the task criterion: k⁻¹ > 0.255") for n in names)
     assert any(n.startswith("task ρ 1:1.6, z -0.3:0.3: inside the dextrous region") for n in names)
-    assert not any(p.get_fill() for p in ax.patches)  # the RDW square is outlined, not filled
+    squares = [p for p in ax.patches if not (p.get_gid() or "").startswith("region-")]
+    assert squares and not any(p.get_fill() for p in squares)  # the RDW square is outlined, not filled
     # the shaded region is the criterion's: it holds the task rectangle (a sampled check passed on it)
     shade = next(c for c in ax.collections if isinstance(c, ContourSet) and c.filled and
                  to_rgb(c.get_facecolor()[0]) == pytest.approx(to_rgb(lighten("KINV_LEVEL", 0.78)), abs=1 / 255))
@@ -538,7 +541,7 @@ def test_comparison_figure_labels_values_and_title():
         assert f"{row.eta:.3f}" in texts and f"{row.regular_ratio:.3f}" in texts
     assert len(bars.get_legend().get_texts()) == 2
     names = labels(fig)
-    assert any(n.startswith("RDW") for n in names) and any(n.startswith("singular curves") for n in names)
+    assert any(n.startswith("RDW") for n in names) and any(n.startswith("workspace boundary") for n in names)
     # the bars' legend covers no bar and no value
     fig.canvas.draw()
     legend = bars.get_legend().get_window_extent()
