@@ -126,23 +126,45 @@ def test_in_plane_puts_points_at_their_azimuth():
     assert np.allclose(meshes.in_plane([[3.0, -1.0]]), [[3.0, 0.0, -1.0]])
 
 
-def test_always_singular_workspace_is_the_sphere():
-    a = analyze(Design(r3=0.5, d4=1.0), backend="closed-form", resolution=24)
-    curve = meshes.workspace_boundary(a.section)
-    assert np.allclose(np.hypot(curve[:, 0], curve[:, 1]), np.hypot(0.5, 1.0), rtol=1e-12)
-    assert curve[:, 0].min() >= -1e-12 and curve[0, 1] < 0 < curve[-1, 1]
+def test_boundary_curves_are_oriented_with_the_workspace_on_their_left():
+    """The envelope revolves the geometry's boundary curves, each turned so that the reachable side is on its left:
+    the type C lune, one curve given either way round, comes out the same way round."""
+    from orthorobots.analysis.geometry import section_geometry
+    from orthorobots.robot.ik import section_ik
 
-
-def test_workspace_boundary_of_the_type_c_lune():
     a = analyze(Design(r2=1.0, d4=1.5), backend="closed-form", resolution=32)  # the paper's Fig. 4
-    curve = meshes.workspace_boundary(a.section)
-    assert curve[:, 0].min() >= 0.0
-    assert curve[:, 0].max() == pytest.approx(2.5, abs=a.section.spacing)
-    # the outer boundary is the circle of centre (1, 0), radius 1.5 (where rho > 0.5 is not on the inner circle)
-    outer = np.hypot(curve[:, 0] - 1.0, curve[:, 1])
-    inner = np.hypot(curve[:, 0] + 1.0, curve[:, 1])
-    assert np.all(np.minimum(np.abs(outer - 1.5), np.abs(inner - 1.5)) < a.section.spacing)
-    assert np.mean(np.abs(outer - 1.5) < a.section.spacing / 4) > 0.5
+    curves = section_geometry(a).curves["boundary"]
+
+    def count(rho, z):
+        return section_ik(a.design, rho, z)[2]
+
+    for given in (curves, [c[::-1] for c in curves]):
+        for line in meshes.orient_reachable_left(given, count, 1e-4):
+            mid = len(line) // 2
+            t = line[mid + 1] - line[mid - 1]
+            left = line[mid] + 1e-3 * np.array([-t[1], t[0]]) / np.hypot(*t)
+            right = line[mid] - 1e-3 * np.array([-t[1], t[0]]) / np.hypot(*t)
+            assert count([left[0]], [left[1]])[0] > 0 and count([right[0]], [right[1]])[0] == 0
+
+
+def test_the_cutaway_holds_the_quarter_and_the_robot_but_not_what_lies_behind_the_axis():
+    reach = 1.0
+    assert meshes.cutaway_around(np.empty((0, 3)), reach) == meshes.CUTAWAY
+    near_axis = np.array([[0.01, -0.01, 0.0]])  # too close to the axis to matter
+    assert meshes.cutaway_around(near_axis, reach) == meshes.CUTAWAY
+    phi = np.radians([-30.0, 40.0, 120.0])
+    start, stop = meshes.cutaway_around(np.column_stack([np.cos(phi), np.sin(phi), np.zeros(3)]), reach)
+    assert start == pytest.approx(np.radians(-30) - meshes.CUT_MARGIN)
+    assert stop == pytest.approx(np.radians(120) + meshes.CUT_MARGIN)
+    behind = np.array([[-1.0, -0.05, 0.0]])  # azimuth about -177 degrees: no cut within the limits holds it
+    assert meshes.cutaway_around(behind, reach) == meshes.CUTAWAY
+
+
+def test_a_label_faces_the_camera():
+    turn = meshes.facing([1.0, 1.0, 1.0])
+    assert np.allclose(turn.T @ turn, np.eye(3)) and np.linalg.det(turn) == pytest.approx(1.0)
+    assert np.allclose(turn[:, 2], np.array([1.0, 1.0, 1.0]) / np.sqrt(3))
+    assert turn[2, 0] == pytest.approx(0.0) and turn[2, 1] > 0  # its x axis level, its y axis up
 
 
 # ----------------------------------------------------------------------------------------------- the scene
@@ -166,11 +188,12 @@ def _material_color(command) -> int:
 
 def test_scene_tree_paths_are_in_the_page(scene, decoded):
     objects = _objects(decoded)
-    expected = {"robot", "workspace", "regular", "rdw", "rdw_path", "section", "boundary", "singular",
-                "regular_outline", "grid"}
-    assert set(scene.paths) == expected
+    expected = {"robot", "workspace", "regular", "rdw", "rdw_path", "section", "boundary", "kmin", "limits",
+                "regular_outline", "grid", "triad", "scale_bar"}
+    assert set(scene.paths) == expected  # fig12-C has no interior singular curve and no isolated singular point
     for name in expected - {"robot"}:
-        assert f"/meshcat/{scene_mod.PATHS[name]}" in objects
+        path = f"/meshcat/{scene_mod.PATHS[name]}"
+        assert path in objects or any(p.startswith(path + "/") for p in objects), name
     visuals = [g.name for g in scene.viewer.visual_model.geometryObjects]
     assert len(visuals) >= 5
     for name in visuals:
@@ -180,12 +203,16 @@ def test_scene_tree_paths_are_in_the_page(scene, decoded):
 def test_every_object_uses_the_shared_colour_scheme(decoded):
     objects = _objects(decoded)
     expected = {"workspace": colors.WORKSPACE, "regular": colors.REGULAR, "rdw": colors.RDW,
-                "section": colors.SECTION_PLANE, "boundary": colors.WORKSPACE_EDGE, "singular": colors.SINGULAR,
+                "section": colors.SECTION_PLANE, "boundary": colors.WORKSPACE_EDGE, "kmin": colors.KINV_LEVEL,
                 "regular_outline": colors.REGULAR, "rdw_path": colors.RDW_EDGE, "grid": colors.GRID}
     for name, rgb in expected.items():
         assert _material_color(objects[f"/meshcat/{scene_mod.PATHS[name]}"]) == colors.to_int(rgb), name
     (material,) = objects[f"/meshcat/{scene_mod.PATHS['rdw']}"]["object"]["materials"]
     assert 0.5 <= material["opacity"] < 1.0
+    # the envelope is opaque and drawn from inside (front faces, towards the workspace): in its own colour, hiding
+    # nothing it holds
+    (material,) = objects[f"/meshcat/{scene_mod.PATHS['workspace']}"]["object"]["materials"]
+    assert material["opacity"] == 1.0 and material["side"] == 0 and not material["transparent"]
     assert scene_mod.RDW_COLOR == colors.RDW  # the figures draw the RDW with the same colour
 
 
@@ -193,8 +220,15 @@ def test_legend_swatches_are_the_drawn_material_colours(scene, decoded):
     objects = _objects(decoded)
     legend = {item["key"]: item["color"] for item in scene.legend}
     for key, path in scene.paths.items():
-        if key != "robot":
-            assert legend[key] == _material_color(objects[f"/meshcat/{path}"]), key
+        if key == "robot":
+            continue
+        path = f"/meshcat/{path}"
+        if path in objects:
+            assert legend[key] == _material_color(objects[path]), key
+        else:  # a folder of objects (the touching balls, the triad, the scale bar): its swatch is one of theirs
+            found = {_material_color(c) for p, c in objects.items() if p.startswith(path + "/")
+                     and c["object"]["materials"][0].get("map") is None}
+            assert legend[key] in found, (key, found)
     robot = f"/meshcat/{scene_mod.PATHS['robot']}/visuals/"
     roles = {}
     for obj in scene.viewer.visual_model.geometryObjects:  # the role of each visual is its URDF colour
@@ -209,7 +243,7 @@ def test_legend_swatches_are_the_drawn_material_colours(scene, decoded):
 
 
 def test_page_has_a_title_and_a_panel_with_the_numbers(scene, html, analysis):
-    assert "<title>orthorobots — fig12-C (type C: r2=4, d4=4)</title>" in html
+    assert "<title>orthorobots — fig12-C (type C: r2 = 4, d4 = 4)</title>" in html
     assert '<div id="orthorobots-panel">' in html and scene.panel in html
     info = scene_mod.panel_info(analysis, "fig12-C")
     assert info["eta"] == pytest.approx(analysis.eta) and info["a_rdw"] == pytest.approx(analysis.rdw.edge)
@@ -225,26 +259,40 @@ def test_panel_falls_back_when_keys_are_missing(analysis, monkeypatch):
     partial = {k: v for k, v in full.items() if k not in ("design", "family", "type", "classification", "label")}
     monkeypatch.setattr(type(analysis), "to_dict", lambda self: partial)
     info = scene_mod.panel_info(analysis)
-    assert info["label"] == analysis.label and info["lengths"] is None and info["eta"] == pytest.approx(analysis.eta)
+    from orthorobots.analysis.report import analysis_label
+
+    assert info["label"] == analysis_label(analysis) == "type C: r2 = 4, d4 = 4"  # as the figures name it
+    assert info["lengths"] is None and info["eta"] == pytest.approx(analysis.eta)
 
 
-def test_cutaway_is_the_same_quarter_for_every_design(decoded):
+def test_cutaway_holds_the_quarter_and_every_pose_of_the_robot():
     for kind in ("fig4-C", "fig12-B1", "fig12-G"):
         scene = scene_mod.build_scene(analyze(preset(kind), backend="closed-form", resolution=32), frames=8)
-        assert scene.cutaway == pytest.approx(meshes.CUTAWAY)
+        start, stop = scene.cutaway
+        assert start <= meshes.CUTAWAY[0] and stop >= meshes.CUTAWAY[1]
+        pts = scene.robot_points
+        far = np.hypot(pts[:, 0], pts[:, 1]) > 0.03 * scene.analysis.rho_max
+        phi = np.arctan2(pts[far, 1], pts[far, 0])
+        held = (phi >= meshes.CUT_LIMITS[0] + meshes.CUT_MARGIN) & (phi <= meshes.CUT_LIMITS[1] - meshes.CUT_MARGIN)
+        assert held.mean() > 0.9, kind
+        assert np.all((phi[held] >= start + meshes.CUT_MARGIN - 1e-9) & (phi[held] <= stop - meshes.CUT_MARGIN
+                                                                         + 1e-9)), kind
         objects = _objects(commands(scene.html()))
         for name, layer in (("rdw", 0), ("regular", 1), ("workspace", 2)):
             xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS[name]}"])
             away = np.hypot(xyz[:, 0], xyz[:, 1]) > 1e-9
-            phi = np.mod(np.arctan2(xyz[away, 1], xyz[away, 0]), 2 * np.pi)
-            gap = meshes.CUTAWAY[1] + layer * meshes.LAYER_STEP
-            assert phi.min() == pytest.approx(gap, abs=1e-5), (kind, name)
-            assert phi.max() == pytest.approx(2 * np.pi - layer * meshes.LAYER_STEP, abs=1e-5), (kind, name)
+            # from the cut's end (float32 vertices: the end itself may come out a hair below it)
+            phi = np.mod(np.arctan2(xyz[away, 1], xyz[away, 0]) - stop + 1e-4, 2 * np.pi) - 1e-4
+            assert phi.min() == pytest.approx(layer * meshes.LAYER_STEP, abs=1e-5), (kind, name)
+            assert phi.max() == pytest.approx(2 * np.pi - (stop - start) - layer * meshes.LAYER_STEP,
+                                              abs=1e-5), (kind, name)
 
 
-def test_section_plane_holds_the_singular_curves_and_both_squares(scene, decoded, analysis):
+def test_section_plane_holds_the_geometry_curves_squares_and_touching_points(scene, decoded, analysis):
+    """What the plane of the motion shows is the section geometry's: its curves vertex for vertex, its squares,
+    and a ball at each point where a square touches what limits it."""
     objects = _objects(decoded)
-    for name in ("singular", "regular_outline", "rdw_path", "boundary"):
+    for name in ("kmin", "regular_outline", "rdw_path", "boundary"):
         xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS[name]}"])
         assert np.abs(xyz[:, 1]).max() < 1e-2 * analysis.rho_max, name  # in the plane y = 0 (offset towards camera)
         assert xyz[:, 0].min() >= -1e-6, name
@@ -253,12 +301,31 @@ def test_section_plane_holds_the_singular_curves_and_both_squares(scene, decoded
     assert xyz[:, 0].min() == pytest.approx(r0, rel=1e-6) and xyz[:, 0].max() == pytest.approx(r1, rel=1e-6)
     assert xyz[:, 2].min() == pytest.approx(z0, abs=1e-6 * analysis.rho_max)
     assert xyz[:, 2].max() == pytest.approx(z1, abs=1e-6 * analysis.rho_max)
-    n = len(_positions(objects[f"/meshcat/{scene_mod.PATHS['singular']}"]))
-    assert n == sum(2 * (len(p) - 1) for p in analysis.singular.polylines())
-    # the singular curves' points, back in (rho, z), are the analysis's own
-    xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS['singular']}"])
-    points = np.concatenate(analysis.singular.polylines())
-    assert np.allclose(xyz[0, [0, 2]], points[0], rtol=1e-6)
+    geometry = scene.geometry
+    for name, kind in (("kmin", "kmin"), ("boundary", "boundary")):
+        xyz = _positions(objects[f"/meshcat/{scene_mod.PATHS[name]}"])
+        drawn = np.unique(np.round(xyz[:, [0, 2]], 5), axis=0)
+        exported = np.unique(np.round(np.concatenate(geometry.curves[kind]).astype(np.float32), 5), axis=0)
+        np.testing.assert_allclose(drawn, exported, atol=1e-5 * analysis.rho_max)
+    balls = [p for p in objects if p.startswith(f"/meshcat/{scene_mod.PATHS['limits']}/")]
+    touches = [t.point for name in ("regular", "rdw") for t in geometry.squares[name].limits]
+    assert len(balls) == len(touches) > 0
+    transforms = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in decoded if c["type"] == "set_transform"}
+    centres = np.array([transforms[p][[0, 2], 3] for p in sorted(balls, key=lambda p: int(p.rsplit("/", 1)[1]))])
+    np.testing.assert_allclose(centres, touches, atol=1e-9 * analysis.rho_max)
+
+
+def test_fig12_e_isolated_singular_point_revolves_to_a_circle():
+    a = analyze(preset("fig12-E"), backend="closed-form", resolution=32)
+    scene = scene_mod.build_scene(a, frames=8)
+    assert "isolated" in scene.paths
+    xyz = _positions(_objects(commands(scene.html()))[f"/meshcat/{scene_mod.PATHS['isolated']}"])
+    rho = np.hypot(xyz[:, 0], xyz[:, 1])
+    size = 4e-3 * np.hypot(a.rho_max, a.z_max)
+    assert np.abs(rho - 4 * np.sqrt(2)).max() <= size * 1.0001 and np.abs(xyz[:, 2]).max() <= size * 1.0001
+    phi = np.mod(np.arctan2(xyz[:, 1], xyz[:, 0]), 2 * np.pi)
+    assert phi.max() - phi.min() > 1.9 * np.pi  # a whole circle, across the cut-away too
+    assert any(item["key"] == "isolated" and item["color"] == colors.to_int(colors.SINGULAR) for item in scene.legend)
 
 
 def test_scene_is_scaled_and_framed_for_the_camera(scene, decoded, analysis):
@@ -273,13 +340,39 @@ def test_scene_is_scaled_and_framed_for_the_camera(scene, decoded, analysis):
     big = scene_mod.build_scene(analyze(preset("fig12-C").scaled(100.0), backend="closed-form", resolution=32),
                                 frames=8)
     assert np.linalg.norm(big.camera[1]) == pytest.approx(np.linalg.norm(scene.camera[1]), rel=0.05)
-    # every corner of the workspace's bounding cylinder is in view, and the view is filled (not a quarter empty)
-    phi = np.linspace(0, 2 * np.pi, 37)
-    rim = np.concatenate([np.column_stack([8 * np.cos(phi), 8 * np.sin(phi), np.full(37, z)]) for z in (-4, 4)])
-    world = (scene.transform @ np.column_stack([rim, np.ones(len(rim))]).T).T[:, :3]
+    # the envelope where it is drawn, the robot and the plane of the motion are in view, and they fill it
+    boundary = np.concatenate(scene.geometry.curves["boundary"])
+    start, stop = scene.cutaway
+    phi = np.linspace(stop + 2 * meshes.LAYER_STEP, start + 2 * np.pi - 2 * meshes.LAYER_STEP, 37)
+    shell = np.concatenate([np.column_stack([boundary[:, 0] * np.cos(p), boundary[:, 0] * np.sin(p),
+                                             boundary[:, 1]]) for p in phi])
+    plane = meshes.in_plane([[0.0, analysis.z_min], [analysis.rho_max, analysis.z_min],
+                             [analysis.rho_max, analysis.z_max], [0.0, analysis.z_max]])  # the plane of the motion
+    drawn = np.concatenate([shell, scene.robot_points, plane])
+    world = (scene.transform @ np.column_stack([drawn, np.ones(len(drawn))]).T).T[:, :3]
     xy = camera_mod.project(world, scene.camera[1])
     assert np.abs(xy).max() <= 1.0
-    assert xy[:, 1].max() > 0.6 and xy[:, 1].min() < -0.6  # neither the top nor the bottom of the view is empty
+    span = xy.max(axis=0) - xy.min(axis=0)  # the view is 2 x 2 in these coordinates (the aspect divided out)
+    assert span[0] > 1.7 and span[1] > 1.2, span
+
+
+def test_axis_triad_and_scale_bar_are_in_length_units(scene, decoded):
+    transforms = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in decoded if c["type"] == "set_transform"}
+    objects = _objects(decoded)
+    triad = f"/meshcat/{scene_mod.PATHS['triad']}"
+    for k, axis in enumerate("xyz"):
+        rod = transforms[f"{triad}/{axis}"]
+        length = objects[f"{triad}/{axis}"]["object"]["geometries"][0]["height"]
+        assert length == pytest.approx(scene.grid_step)
+        direction = np.zeros(3)
+        direction[k] = 1.0
+        assert np.allclose(rod[:3, 1], direction)  # meshcat's cylinder axis (y) along the base frame's axis
+        assert f"{triad}/{axis}_label" in objects
+    bar = f"/meshcat/{scene_mod.PATHS['scale_bar']}"
+    assert objects[f"{bar}/bar"]["object"]["geometries"][0]["height"] == pytest.approx(scene.grid_step)
+    assert f"scale bar: {scene.grid_step:g} length units" in {item["label"] for item in scene.legend}
+    texture = objects[f"{bar}/label"]["object"]["textures"][0]
+    assert texture["type"] == "_text" and texture["text"] == f"{scene.grid_step:g}"
 
 
 def test_page_is_self_contained(html):
@@ -360,10 +453,12 @@ def test_closed_rings_and_an_empty_rdw_do_not_break(analysis):
 def test_always_singular_design_draws_its_sphere():
     a = analyze(Design(r3=0.5, d4=1.0), backend="closed-form", resolution=24)
     vis_scene = scene_mod.build_scene(a)
-    assert set(vis_scene.paths) == {"robot", "workspace", "section", "boundary", "grid"} | (
-        {"singular"} if a.singular.polylines() else set())
+    assert set(vis_scene.paths) == {"robot", "workspace", "section", "boundary", "grid", "triad", "scale_bar"}
+    (material,) = _objects(commands(vis_scene.html()))[f"/meshcat/{scene_mod.PATHS['workspace']}"]["object"][
+        "materials"]
+    assert material["opacity"] < 1 and material["side"] == 2  # a sphere has no inside: translucent, both sides
     assert "always singular" in vis_scene.panel and vis_scene.animation is None
-    assert "<title>orthorobots — family r3,d4: r3=0.5, d4=1</title>" in vis_scene.html()
+    assert "<title>orthorobots — family r3,d4: r3 = 0.5, d4 = 1</title>" in vis_scene.html()
 
 
 # ----------------------------------------------------------------------------------------------- real browser

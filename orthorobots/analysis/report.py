@@ -6,7 +6,7 @@ print the same values.
 
 from __future__ import annotations
 
-__all__ = ["format_analysis", "format_square", "table"]
+__all__ = ["analysis_label", "design_lengths", "format_analysis", "format_square", "table"]
 
 
 def format_square(summary: dict) -> str:
@@ -63,3 +63,36 @@ def format_analysis(result) -> str:
         rows.insert(-3, ("fixed-posture branch", f"det J {'> 0' if b['det_sign'] > 0 else '< 0'}, at the RDW centre "
                          f"theta2 = {b['theta2']:.4f}, theta3 = {b['theta3']:.4f} rad"))
     return table(rows)
+
+
+def design_lengths(design) -> str:
+    """The non-zero lengths of a design as the figures write them: ``"r2 = 1, d4 = 1.5"``."""
+    return ", ".join(f"{k} = {v:g}" for k, v in design.as_dict().items() if v)
+
+
+def analysis_label(analysis) -> str:
+    """A short name of what an analysis is of, the same in every figure title and 3D page: the design's type and
+    non-zero lengths (``"type C: r2 = 1, d4 = 1.5"``), else the analysis' ``label`` (a robot chain's), else
+    ``"design"``.
+
+    Examples
+    --------
+    >>> from orthorobots import preset
+    >>> from types import SimpleNamespace
+    >>> analysis_label(SimpleNamespace(design=preset("fig12-G")))
+    'type G: d3 = 4, r3 = 1, d4 = 2.5'
+    """
+    design = getattr(analysis, "design", None)
+    if design is not None:
+        lengths = design_lengths(design)
+        if design.type:
+            return f"type {design.type}: {lengths}"
+        family = getattr(design, "family", None)
+        return f"family {family}: {lengths}" if family else f"general: {lengths}"
+    label = getattr(analysis, "label", None)
+    if label:
+        return str(label)
+    chain = getattr(analysis, "chain", None)
+    if chain is not None:
+        return str(getattr(chain, "robot", None) or "robot chain")
+    return "design"

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from orthorobots import colors
 from orthorobots._paths import FIGURE_SUFFIXES, check_output_path
+from orthorobots.analysis.report import analysis_label, design_lengths  # the names figures and 3D pages share
 
 __all__ = ["FIGURE_SUFFIXES", "PAPER_CLAIMS", "PNG_DPI", "analysis_label", "design_lengths", "hex_color", "save_figure"]
 
@@ -45,35 +46,3 @@ def save_figure(fig, path: str | Path, dpi: int = PNG_DPI) -> Path:
     path = check_output_path(path, "path", suffixes=FIGURE_SUFFIXES, create_parents=True)
     fig.savefig(path, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower())
     return path
-
-
-def design_lengths(design) -> str:
-    """The non-zero lengths of a design as the figures write them: ``"r2 = 1, d4 = 1.5"``."""
-    return ", ".join(f"{k} = {v:g}" for k, v in design.as_dict().items() if v)
-
-
-def analysis_label(analysis) -> str:
-    """A short name of what an analysis is of, the same in every figure title: the design's type and non-zero
-    lengths (``"type C: r2 = 1, d4 = 1.5"``), else the analysis' ``label`` (a robot chain's), else ``"design"``.
-
-    Examples
-    --------
-    >>> from orthorobots import preset
-    >>> from types import SimpleNamespace
-    >>> analysis_label(SimpleNamespace(design=preset("fig12-G")))
-    'type G: d3 = 4, r3 = 1, d4 = 2.5'
-    """
-    design = getattr(analysis, "design", None)
-    if design is not None:
-        lengths = design_lengths(design)
-        if design.type:
-            return f"type {design.type}: {lengths}"
-        family = getattr(design, "family", None)
-        return f"family {family}: {lengths}" if family else f"general: {lengths}"
-    label = getattr(analysis, "label", None)
-    if label:
-        return str(label)
-    chain = getattr(analysis, "chain", None)
-    if chain is not None:
-        return str(getattr(chain, "robot", None) or "robot chain")
-    return "design"

@@ -15,11 +15,13 @@ import numpy as np
 __all__ = ["ASPECT", "AZIMUTH", "ELEVATION", "FILL", "FOV", "VIEW_RADIUS", "fit_view", "project"]
 
 #: Camera: azimuth (in the cut-away quarter), elevation above the plane z = 0, meshcat's vertical field of view,
-#: the aspect ratio (width / height) of the viewer the framing is made for, and the fraction of the view it fills.
+#: the aspect ratio (width / height) of the viewer the framing is made for (a 1280 x 800 window less the page's
+#: panel: a workspace is wider than tall, so framing it for a square view would leave a third of a wide one empty
+#: above and below), and the fraction of the view it fills.
 AZIMUTH = math.radians(52.0)
-ELEVATION = math.radians(30.0)
+ELEVATION = math.radians(38.0)
 FOV = math.radians(75.0)
-ASPECT = 1.0
+ASPECT = 1.25
 FILL = 0.92
 #: Radius (viewer units) of the scene's bounding sphere after scaling: well inside meshcat's far plane (100).
 VIEW_RADIUS = 5.0

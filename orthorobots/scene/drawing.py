@@ -24,8 +24,9 @@ with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.
     from pinocchio.visualize import MeshcatVisualizer
     from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
-__all__ = ["BACKGROUND", "Rectangle", "frame_scene", "lines", "lines_3d", "pinocchio_int", "place_robot",
-           "robot_points_at", "set_camera", "surface"]
+__all__ = ["BACKGROUND", "Rectangle", "StickRobot", "ball", "frame_scene", "label", "lines", "lines_3d",
+           "pinocchio_int", "place_robot", "robot_points_at", "rod", "scale_bar", "set_camera", "surface", "thicken",
+           "triad"]
 
 #: Top and bottom colours of the viewer's background gradient.
 BACKGROUND = ((0.97, 0.97, 0.98), (0.80, 0.82, 0.86))
@@ -51,11 +52,17 @@ class Rectangle:
         return self.rho0, self.rho1, self.z0, self.z1
 
 
-def surface(vis, path: str, vertices, faces, color, opacity: float, depth_write: bool = True) -> int:
-    """Draw a triangle mesh at ``path`` in ``color`` (an RGB triple); its ``0xRRGGBB``."""
+#: three.js's ``side`` of a material: the front faces only, or both.
+FRONT, DOUBLE = 0, 2
+
+
+def surface(vis, path: str, vertices, faces, color, opacity: float, depth_write: bool = True,
+            side: int = DOUBLE) -> int:
+    """Draw a triangle mesh at ``path`` in ``color`` (an RGB triple), both sides or (``side=FRONT``) its front
+    faces only; its ``0xRRGGBB``."""
     value = colors.to_int(color)
     material = mg.MeshLambertMaterial(color=value, opacity=opacity, transparent=opacity < 1.0,
-                                      depthWrite=depth_write)
+                                      depthWrite=depth_write, side=side)
     vis[path].set_object(mg.TriangularMeshGeometry(np.asarray(vertices, dtype=float), np.asarray(faces)), material)
     return value
 
@@ -81,6 +88,126 @@ def lines_3d(vis, path: str, segments: np.ndarray, color) -> int:
     vis[path].set_object(mg.LineSegments(mg.PointsGeometry(segments.T.astype(np.float32)),
                                          mg.LineBasicMaterial(color=value)))
     return value
+
+
+class _PlaneGeometry(mg.Geometry):
+    """three.js's ``PlaneGeometry`` (in its x-y plane, with texture coordinates), which meshcat does not wrap."""
+
+    def __init__(self, width: float, height: float) -> None:
+        super().__init__()
+        self.width, self.height = float(width), float(height)
+
+    def lower(self, object_data):
+        return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.width, "height": self.height}
+
+
+def label(vis, path: str, text: str, position, size: float, orientation: np.ndarray) -> None:
+    """A flat text label (black on transparent, meshcat's ``_text`` canvas texture) of ``size`` length units
+    centred at ``position``, turned by ``orientation`` (:func:`~orthorobots.scene.meshes.facing`)."""
+    texture = mg.GenericTexture({"type": "_text", "text": text, "font_size": 120, "font_face": "sans-serif"})
+    material = mg.MeshBasicMaterial(map=texture, transparent=True, depthWrite=False, side=DOUBLE)
+    vis[path].set_object(_PlaneGeometry(size, size), material)
+    transform = np.eye(4)
+    transform[:3, :3] = orientation
+    transform[:3, 3] = position
+    vis[path].set_transform(transform)
+
+
+def rod(a, b) -> np.ndarray:
+    """The transform that puts meshcat's cylinder (axis y, centred) from point ``a`` to point ``b``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    y = b - a
+    length = float(np.linalg.norm(y))
+    y = y / length if length > 0 else np.array([0.0, 0.0, 1.0])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(y, helper)
+    x /= np.linalg.norm(x)
+    transform = np.eye(4)
+    transform[:3, :3] = np.column_stack([x, y, np.cross(x, y)])
+    transform[:3, 3] = (a + b) / 2
+    return transform
+
+
+def thicken(visual, factor: float) -> None:
+    """Make the primitives of a design's visual model ``factor`` times thicker, in place: the links' radii (not
+    their lengths), the joint-axis markers and the tip ball whole. The 3D scene draws a robot whose links would
+    otherwise be thin lines beside its workspace."""
+    import coal
+
+    for k, obj in enumerate(visual.geometryObjects):
+        shape = obj.geometry
+        if isinstance(shape, coal.Sphere):
+            obj.geometry = coal.Sphere(factor * shape.radius)
+        elif isinstance(shape, coal.Cylinder):
+            axis_marker = 2 * shape.halfLength < 4 * shape.radius  # the joints' short, wide cylinders
+            length = 2 * shape.halfLength * (factor if axis_marker else 1.0)
+            obj.geometry = coal.Cylinder(factor * shape.radius, length)
+        visual.geometryObjects[k] = obj
+
+
+class StickRobot:
+    """A robot chain drawn as the figures draw a design: a pedestal, links between the joint origins, each joint's
+    axis and the operation point, in the palette's robot colours (:data:`PARTS`), posed by
+    :func:`~orthorobots.scene.chain_pose.chain_pose`.
+
+    Parameters
+    ----------
+    vis : meshcat.Visualizer
+    path : str
+        Scene-tree folder of the parts.
+    geometry : ChainGeometry
+    radius : float
+        The links' radius (length units).
+    """
+
+    #: The parts' roles, as the URDF of a design names its materials.
+    PARTS = ("link", "axis", "tip", "base")
+
+    def __init__(self, vis, path: str, geometry, radius: float) -> None:
+        self.vis, self.path, self.geometry, self.radius = vis, path, geometry, float(radius)
+        from orthorobots.scene.chain_pose import chain_pose
+
+        self._pose = chain_pose
+        origins, _ = chain_pose(geometry, np.zeros(3))
+        self.lengths = np.linalg.norm(np.diff(origins, axis=0), axis=1)
+        r = self.radius
+
+        def material(role):
+            return mg.MeshLambertMaterial(color=colors.to_int(getattr(colors, role.upper())))
+
+        vis[f"{path}/base"].set_object(mg.Cylinder(3.0 * r, 2.5 * r), material("base"))
+        vis[f"{path}/base"].set_transform(rod([0, 0, -3.0 * r], [0, 0, 0]))
+        for k, length in enumerate(self.lengths):
+            if length > 1e-9 * max(self.lengths.max(), 1e-300):
+                vis[f"{path}/link{k + 1}"].set_object(mg.Cylinder(float(length), r), material("link"))
+        for k in range(3):
+            vis[f"{path}/axis{k + 1}"].set_object(mg.Cylinder(5.0 * r, 1.6 * r), material("axis"))
+        vis[f"{path}/tip"].set_object(mg.Sphere(2.0 * r), material("tip"))
+
+    def transforms(self, q) -> dict:
+        """The transform of every moving part at ``q``, by its path."""
+        origins, axes = self._pose(self.geometry, q)
+        r = self.radius
+        out = {}
+        for k, length in enumerate(self.lengths):
+            if length > 1e-9 * max(self.lengths.max(), 1e-300):
+                out[f"{self.path}/link{k + 1}"] = rod(origins[k], origins[k + 1])
+        for k in range(3):
+            out[f"{self.path}/axis{k + 1}"] = rod(origins[k] - 2.5 * r * axes[k], origins[k] + 2.5 * r * axes[k])
+        tip = np.eye(4)
+        tip[:3, 3] = origins[3]
+        out[f"{self.path}/tip"] = tip
+        return out
+
+    def display(self, q, frame=None) -> None:
+        """Pose the parts at ``q`` (in an animation ``frame`` when given)."""
+        target = self.vis if frame is None else frame
+        for path, transform in self.transforms(q).items():
+            target[path].set_transform(transform)
+
+    def points(self, configurations) -> np.ndarray:
+        """The joint origins and the tip over ``configurations`` (for the camera's framing and the cut-away)."""
+        return np.concatenate([self._pose(self.geometry, q)[0] for q in configurations]).reshape(-1, 3)
 
 
 def place_robot(viewer: MeshcatVisualizer, q: np.ndarray, frame) -> None:
@@ -122,11 +249,53 @@ def set_camera(vis, position: np.ndarray) -> None:
                                                                        float(-position[1])])
 
 
-def frame_scene(vis, root: str, points: list[np.ndarray], reach: float, zmin: float, zmax: float,
-                scale: float) -> tuple[np.ndarray, np.ndarray]:
+def ball(vis, path: str, position, radius: float, color) -> int:
+    """A sphere of ``radius`` at ``position`` in ``color``; its ``0xRRGGBB``."""
+    value = colors.to_int(color)
+    vis[path].set_object(mg.Sphere(float(radius)), mg.MeshLambertMaterial(color=value))
+    transform = np.eye(4)
+    transform[:3, 3] = position
+    vis[path].set_transform(transform)
+    return value
+
+
+def triad(vis, path: str, origin, length: float, radius: float, orientation: np.ndarray) -> int:
+    """Three rods of ``length`` along x, y and z from ``origin`` (the base frame's axes), in the marks' colour,
+    each labelled at its end; the labels turned by ``orientation``. Returns the colour's ``0xRRGGBB``."""
+    value = colors.to_int(colors.MARK)
+    origin = np.asarray(origin, dtype=float)
+    for k, name in enumerate("xyz"):
+        end = origin.copy()
+        end[k] += length
+        vis[f"{path}/{name}"].set_object(mg.Cylinder(float(length), float(radius)), mg.MeshLambertMaterial(color=value))
+        vis[f"{path}/{name}"].set_transform(rod(origin, end))
+        tip = origin.copy()
+        tip[k] += 1.25 * length
+        label(vis, f"{path}/{name}_label", name, tip, 0.45 * length, orientation)
+    return value
+
+
+def scale_bar(vis, path: str, ends: np.ndarray, text: str, radius: float, orientation: np.ndarray) -> int:
+    """A bar between the two points ``ends`` with a tick at each end and ``text`` above its middle, in the marks'
+    colour. Returns the colour's ``0xRRGGBB``."""
+    value = colors.to_int(colors.MARK)
+    a, b = np.asarray(ends, dtype=float)
+    length = float(np.linalg.norm(b - a))
+    material = mg.MeshLambertMaterial(color=value)
+    vis[f"{path}/bar"].set_object(mg.Cylinder(length, float(radius)), material)
+    vis[f"{path}/bar"].set_transform(rod(a, b))
+    up = np.array([0.0, 0.0, 0.08 * length])
+    for name, end in (("start", a), ("end", b)):
+        vis[f"{path}/{name}"].set_object(mg.Cylinder(float(np.linalg.norm(up)), float(radius)), material)
+        vis[f"{path}/{name}"].set_transform(rod(end, end + up))
+    label(vis, f"{path}/label", text, (a + b) / 2 + 2.5 * up, 0.5 * length, orientation)
+    return value
+
+
+def frame_scene(vis, root: str, points: list[np.ndarray], scale: float) -> tuple[np.ndarray, np.ndarray]:
     """Scale and centre the node ``root`` for meshcat's camera (its orbit controls look at the world origin, its far
-    plane is at 100) and put the camera where it sees the workspace's rims and ``points`` (design coordinates);
-    set the background, hide meshcat's grid and axes.
+    plane is at 100) and put the camera where it sees ``points`` (design coordinates: what is drawn); set the
+    background, hide meshcat's grid and axes.
 
     Returns
     -------
@@ -135,11 +304,10 @@ def frame_scene(vis, root: str, points: list[np.ndarray], reach: float, zmin: fl
     position : numpy.ndarray, shape (3,)
         The camera's position (world coordinates).
     """
-    phi = np.linspace(0.0, 2 * np.pi, 73)
-    rims = [np.column_stack([reach * np.cos(phi), reach * np.sin(phi), np.full(len(phi), z)]) for z in (zmin, zmax)]
+    pts = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3) for p in points])
     sigma = VIEW_RADIUS / scale
-    centre = np.array([0.0, 0.0, (zmin + zmax) / 2])
-    shift, position = fit_view(sigma * (np.concatenate([*rims, *points]) - centre))
+    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2
+    shift, position = fit_view(sigma * (pts - centre))
     transform = np.eye(4)
     transform[:3, :3] *= sigma
     transform[:3, 3] = shift - sigma * centre

@@ -1,148 +1,101 @@
-"""Pure geometry of the 3D scene (no meshcat): the workspace boundary, revolved surfaces, rings, the cut-away, the
-section plane and a grid in length units.
+"""Pure geometry of the 3D scene (no meshcat): revolved surfaces, rings, the cut-away, the section plane, a grid in
+length units, and the orientations the scene's labels and boundary curves need.
 
 Every surface of the scene is a curve or a square of the half-section ``(rho, z)`` revolved about the first joint
-axis (the world z axis). The same quarter of azimuths, :data:`CUTAWAY` (from the plane of the motion, azimuth 0, to
-azimuth 90 degrees), is left out of every revolved surface of every design, layer by layer (:data:`LAYER_STEP`), so
-that the rings' square cross-sections and the inside of the envelope are visible and the plane of the motion is in
-the open. Arrays in, arrays out; :mod:`orthorobots.scene.scene` turns them into meshcat objects.
+axis (the world z axis); the curves are those of the analysis's
+:class:`~orthorobots.analysis.geometry.SectionGeometry`. A range of azimuths is left out of every revolved surface
+of every design, layer by layer (:data:`LAYER_STEP`): at least the quarter :data:`CUTAWAY` (from the plane of the
+motion, azimuth 0, to azimuth 90 degrees), widened to hold the robot's every pose (:func:`cutaway_around`), so that
+the rings' square cross-sections, the inside of the envelope and the robot are in the open. Arrays in, arrays out;
+:mod:`orthorobots.scene.scene` turns them into meshcat objects.
 """
 
 from __future__ import annotations
 
 import math
 
-import contourpy
 import numpy as np
 
-from orthorobots.analysis.section import HalfSection
 from orthorobots.analysis.squares import Square
-from orthorobots.exceptions import InvalidParameter, OrthorobotsError
-from orthorobots.robot.ik import section_ik
+from orthorobots.exceptions import InvalidParameter
 
 __all__ = [
     "AZIMUTH_STEPS",
     "CUTAWAY",
     "LAYER_STEP",
+    "cutaway_around",
+    "facing",
     "grid_segments",
     "in_plane",
     "nice_step",
+    "orient_reachable_left",
     "revolve_curve",
     "ring_mesh",
     "square_outline",
-    "workspace_boundary",
 ]
 
 #: Azimuth steps of a full revolution.
 AZIMUTH_STEPS = 96
-#: The azimuth range (radians) left out of every revolved surface: a quarter, from the plane of the motion on.
+#: The least azimuth range (radians) left out of every revolved surface: a quarter, from the plane of the motion on.
 CUTAWAY = (0.0, math.pi / 2)
 #: Extra angle (radians) by which each outer layer (regular ring, then envelope) is cut back beyond the inner one, so
 #: that their cut faces are not coplanar.
 LAYER_STEP = math.radians(6.0)
 #: A revolution this close to a full turn (radians) is closed.
 FULL_TURN_TOL = 1e-12
+#: Angle (radians) kept between the robot and the cut faces of the rings, and the widest cut-away on each side of
+#: the quarter.
+CUT_MARGIN = math.radians(10.0)
+CUT_LIMITS = (-math.pi / 2, math.pi)
 
 
-def _simplify(points: np.ndarray, tolerance: float) -> np.ndarray:
-    """Ramer-Douglas-Peucker simplification of an open polyline (end points kept)."""
-    keep = np.zeros(len(points), dtype=bool)
-    keep[[0, -1]] = True
-    stack = [(0, len(points) - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j <= i + 1:
-            continue
-        a, b = points[i], points[j]
-        ab = b - a
-        norm = float(np.hypot(*ab))
-        rel = points[i + 1:j] - a
-        dist = np.abs(ab[0] * rel[:, 1] - ab[1] * rel[:, 0]) / norm if norm > 0 else np.hypot(rel[:, 0], rel[:, 1])
-        k = int(np.argmax(dist))
-        if dist[k] > tolerance:
-            keep[i + 1 + k] = True
-            stack += [(i, i + 1 + k), (i + 1 + k, j)]
-    return points[keep]
+def orient_reachable_left(lines, count, delta: float) -> list[np.ndarray]:
+    """The polylines of the workspace boundary, each reversed if needed so that the reachable side is on its left.
 
-
-def _sphere_boundary(radius: float, n: int = 65) -> np.ndarray:
-    """Half-section of a sphere about the origin: the half circle ``rho = R cos t, z = R sin t``, counter-clockwise."""
-    t = np.linspace(-np.pi / 2, np.pi / 2, n)
-    return np.column_stack([radius * np.cos(t), radius * np.sin(t)])
-
-
-def workspace_boundary(section: HalfSection, refine: int = 4) -> np.ndarray:
-    """Outer boundary of the half-section: the contour of ``count > 0``, the closed curve of largest area.
-
-    The number of IK solutions is sampled again (closed-form IK, cheap) on a grid ``refine`` times finer than the
-    section's, padded with one row of unreachable nodes on every side so that every contour is closed; the
-    contour's marching-squares zigzag is smoothed out over a few fine steps and the curve simplified to within a
-    fifth of a fine step. Points that fall on the padding beyond the first axis are clipped to ``rho = 0``.
-
-    An always-singular design (``d2 = d3 = r2 = 0``) reaches only the sphere of radius ``sqrt(r3^2 + d4^2)``, a
-    surface with no interior: its boundary is that half circle, exactly.
-
-    Parameters
-    ----------
-    section : HalfSection
-    refine : int
-        Refinement of the section's grid (1 uses ``section.count`` as it is).
-
-    Returns
-    -------
-    numpy.ndarray, shape (m, 2)
-        ``(rho, z)`` of the curve, counter-clockwise, not repeating its first point (the half circle of an
-        always-singular design is open: its two ends lie on the axis).
-
-    Raises
-    ------
-    OrthorobotsError
-        If no node of the section is reachable (and the design is not always singular).
+    ``count(rho, z)`` gives the number of IK solutions of points (vectorised); one probe per polyline, ``delta``
+    beside its middle vertex along the left normal. Revolved with :func:`revolve_curve`, a curve so oriented has its
+    triangles' front faces towards the inside of the workspace: drawn front faces only, the envelope shows its far
+    walls from inside and never hides what the workspace holds.
     """
-    design = section.design
-    if design.always_singular:
-        return _sphere_boundary(math.hypot(design.r3, design.d4))
-    h = section.spacing / refine
-    if refine == 1:
-        rho, z, count = section.rho, section.z, section.count
-    else:
-        rho = np.linspace(section.rho[0], section.rho[-1], (len(section.rho) - 1) * refine + 1)
-        z = np.linspace(section.z[0], section.z[-1], (len(section.z) - 1) * refine + 1)
-        rr, zz = np.meshgrid(rho, z)
-        count = section_ik(design, rr.ravel(), zz.ravel())[2].reshape(rr.shape)
-    rho = np.concatenate([[rho[0] - h], rho, [rho[-1] + h]])
-    z = np.concatenate([[z[0] - h], z, [z[-1] + h]])
-    mask = np.zeros((len(z), len(rho)))
-    mask[1:-1, 1:-1] = count > 0
-    lines = contourpy.contour_generator(rho, z, mask, line_type=contourpy.LineType.Separate).lines(0.5)
-    best, best_area = None, 0.0
+    lines = [np.asarray(line, dtype=float) for line in lines if len(line) > 1]
+    if not lines:
+        return []
+    probes = []
     for line in lines:
-        if len(line) < 4 or not np.allclose(line[0], line[-1]):
-            continue
-        x, y = line[:-1, 0], line[:-1, 1]
-        area = 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-        if abs(area) > abs(best_area):
-            best, best_area = line, area
-    if best is None:
-        raise OrthorobotsError(f"the half-section of {design} has no reachable node at this resolution: "
-                               "nothing to draw")
-    if best_area < 0:
-        best = best[::-1]
-    # Marching squares on a 0/1 field zigzags by up to half a step: resample evenly, smooth over a few steps,
-    # then drop the points a straight segment represents to within a fifth of a step.
-    seg = np.hypot(*np.diff(best, axis=0).T)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    n = max(int(arc[-1] / h), 8)
-    s = np.linspace(0.0, arc[-1], n, endpoint=False)
-    curve = np.column_stack([np.interp(s, arc, best[:, 0]), np.interp(s, arc, best[:, 1])])
-    kernel = np.exp(-0.5 * (np.arange(-4, 5) / 1.5) ** 2)
-    kernel /= kernel.sum()
-    padded = np.concatenate([curve[-4:], curve, curve[:4]])
-    curve = np.column_stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(2)])
-    curve[:, 0] = np.maximum(curve[:, 0], 0.0)
-    far = int(np.argmax(np.hypot(*(curve - curve[0]).T)))
-    closed = np.concatenate([curve, curve[:1]])
-    return np.concatenate([_simplify(closed[:far + 1], 0.2 * h)[:-1], _simplify(closed[far:], 0.2 * h)[:-1]])
+        k = len(line) // 2
+        a, b = line[max(k - 1, 0)], line[min(k + 1, len(line) - 1)]
+        t = (b - a) / max(float(np.hypot(*(b - a))), 1e-300)
+        probes.append(line[k] + delta * np.array([-t[1], t[0]]))
+    probes = np.array(probes)
+    left = np.asarray(count(probes[:, 0], probes[:, 1])) > 0
+    return [line if ok else line[::-1] for line, ok in zip(lines, left, strict=True)]
+
+
+def cutaway_around(points: np.ndarray, reach: float) -> tuple[float, float]:
+    """The azimuth range ``(start, stop)`` (radians, ``start <= 0 < pi / 2 <= stop``) to leave out of the revolved
+    surfaces: the quarter :data:`CUTAWAY`, widened by :data:`CUT_MARGIN` beyond every one of ``points`` (``(n, 3)``,
+    e.g. the robot's over its motion) farther than ``0.03 reach`` from the axis whose azimuth a cut within
+    :data:`CUT_LIMITS` can hold (a point behind the axis, e.g. a shoulder turned away, is left where it is)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    far = np.hypot(points[:, 0], points[:, 1]) > 0.03 * reach
+    phi = np.arctan2(points[far, 1], points[far, 0])
+    phi = np.where(phi < CUT_LIMITS[0], phi + 2 * np.pi, phi)  # (-pi, -pi/2) is behind: past pi on the other side
+    phi = phi[(phi >= CUT_LIMITS[0] + CUT_MARGIN) & (phi <= CUT_LIMITS[1] - CUT_MARGIN)]
+    start, stop = CUTAWAY
+    if len(phi):
+        start = min(start, float(phi.min()) - CUT_MARGIN)
+        stop = max(stop, float(phi.max()) + CUT_MARGIN)
+    return start, stop
+
+
+def facing(direction, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Rotation ``(3, 3)`` whose z column is the unit ``direction`` and whose y column is ``up`` made orthogonal to
+    it: the orientation of a flat label (drawn in its x-y plane) that faces a camera along ``direction``."""
+    n = np.asarray(direction, dtype=float)
+    n = n / np.linalg.norm(n)
+    x = np.cross(np.asarray(up, dtype=float), n)
+    x = x / np.linalg.norm(x)
+    return np.column_stack([x, np.cross(n, x), n])
 
 
 def _azimuths(start: float, stop: float, steps: int) -> tuple[np.ndarray, bool]:

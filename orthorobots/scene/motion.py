@@ -1,8 +1,8 @@
 """The motion of the scene: the tip running once around the RDW square, and the robot's configuration at each frame.
 
-Pure kinematics (no meshcat): every configuration comes from :func:`orthorobots.robot.ik.inverse_kinematics`, the
-solution
-closest to the previous frame's, so that the joint angles vary continuously.
+Pure kinematics (no meshcat): every configuration comes from :func:`orthorobots.robot.ik.inverse_kinematics` (a
+design) or :func:`orthorobots.scene.chain_pose.chain_inverse_kinematics` (a robot chain), the solution closest to the
+previous frame's, so that the joint angles vary continuously.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from orthorobots.analysis.pipeline import Analysis
 from orthorobots.exceptions import OrthorobotsError
 from orthorobots.robot.ik import inverse_kinematics
 
-__all__ = ["DEFAULT_FRAMES", "home_configuration", "motion"]
+__all__ = ["DEFAULT_FRAMES", "home_configuration", "motion", "solutions"]
 
 #: Default number of animation frames along the RDW square (rounded up to a multiple of 4).
 DEFAULT_FRAMES = 120
@@ -23,6 +23,16 @@ DEFAULT_FRAMES = 120
 
 def _wrap(angle):
     return np.mod(np.asarray(angle) + np.pi, 2 * np.pi) - np.pi
+
+
+def solutions(analysis: Analysis, targets) -> tuple[np.ndarray, np.ndarray]:
+    """All configurations ``(n, 4, 3)`` (NaN-padded) reaching each target ``(x, y, z)``, and their counts: the
+    closed-form IK of a design, the numeric IK of a robot chain."""
+    if analysis.design is not None:
+        return inverse_kinematics(analysis.design, targets)
+    from orthorobots.scene.chain_pose import chain_inverse_kinematics
+
+    return chain_inverse_kinematics(analysis.workspace, targets)
 
 
 def _closest(solutions: np.ndarray, count: int, previous: np.ndarray) -> np.ndarray:
@@ -68,7 +78,7 @@ def motion(analysis: Analysis, frames: int = DEFAULT_FRAMES) -> tuple[np.ndarray
     loop = np.concatenate([loop, loop[:1]])
     points = np.concatenate([[square.center], loop])
     targets = np.column_stack([points[:, 0], np.zeros(len(points)), points[:, 1]])
-    q, count = inverse_kinematics(analysis.design, targets)
+    q, count = solutions(analysis, targets)
     if np.any(count == 0):
         raise OrthorobotsError("a point of the RDW square has no IK solution")
     home = q[0, 0].copy()
@@ -84,7 +94,7 @@ def home_configuration(analysis: Analysis) -> np.ndarray:
     """The displayed pose when there is no motion: tip at the regular square's centre if it has one, else zeros."""
     regular = analysis.regular
     if regular.edge > 0:
-        q, count = inverse_kinematics(analysis.design, [[regular.center[0], 0.0, regular.center[1]]])
+        q, count = solutions(analysis, [[regular.center[0], 0.0, regular.center[1]]])
         if count[0] > 0:
             return q[0, 0].copy()
     return np.zeros(3)

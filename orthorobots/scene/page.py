@@ -34,7 +34,9 @@ body { margin: 0; font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; }
 #orthorobots-panel p { margin: 2px 0; }
 #orthorobots-panel table { border-collapse: collapse; }
 #orthorobots-panel td { padding: 1px 8px 1px 0; }
-#orthorobots-panel td.num { text-align: right; font-variant-numeric: tabular-nums; }
+#orthorobots-panel td.num, #orthorobots-panel th.num { text-align: right; font-variant-numeric: tabular-nums; }
+#orthorobots-panel table.lengths th, #orthorobots-panel table.lengths td { width: 2.8em; padding: 1px 4px;
+                                                                           font-weight: normal; }
 #orthorobots-panel ul.legend { list-style: none; padding: 0; margin: 0; }
 #orthorobots-panel ul.legend li { margin: 2px 0; display: flex; align-items: center; }
 #orthorobots-panel .swatch { display: inline-block; width: 26px; height: 14px; margin-right: 8px;

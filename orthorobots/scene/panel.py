@@ -10,20 +10,16 @@ import html
 import math
 
 from orthorobots.analysis.pipeline import Analysis
+from orthorobots.analysis.report import analysis_label
 from orthorobots.scene.meshes import LAYER_STEP
 
 __all__ = ["panel_html", "panel_info"]
 
 
 def _label(analysis: Analysis, name: str | None) -> str:
-    """Short text naming the design: the preset's name, ``Analysis.label`` when it exists, or the type and lengths."""
-    label = getattr(analysis, "label", None)
-    if not label:
-        info = analysis.to_dict()
-        lengths = info.get("design") or {}
-        kind = f"type {info['type']}" if info.get("type") else (f"family {info['family']}" if info.get("family")
-                                                                 else "design")
-        label = kind + ": " + ", ".join(f"{k}={v:g}" for k, v in lengths.items() if v) if lengths else kind
+    """Short text naming what was analysed, as the figures name it
+    (:func:`~orthorobots.analysis.report.analysis_label`), after the preset's name when there is one."""
+    label = analysis_label(analysis)
     return f"{name} ({label})" if name else label
 
 
@@ -39,8 +35,9 @@ def panel_info(analysis: Analysis, name: str | None = None) -> dict:
     Returns
     -------
     dict
-        ``label``, ``classification``, ``family`` and ``type`` (str or None), ``lengths`` (dict or None), and the
-        numbers ``kmin``, ``eta``, ``a_rdw``, ``a_regular``, ``rho_max``.
+        ``label``, ``classification``, ``family`` and ``type`` (str or None), ``lengths`` (dict or None; a robot
+        chain's ``chain``: its joints and tip), and the numbers ``kmin``, ``eta``, ``a_rdw``, ``a_regular``,
+        ``rho_max``.
     """
     info = analysis.to_dict()
     rdw = info.get("rdw") or {}
@@ -51,6 +48,7 @@ def panel_info(analysis: Analysis, name: str | None = None) -> dict:
         "family": info.get("family"),
         "type": info.get("type"),
         "lengths": info.get("design"),
+        "chain": ({k: info.get(k) for k in ("robot", "joints", "tip")} if info.get("joints") else None),
         "kmin": float(info.get("kmin", analysis.kmin)),
         "eta": float(info.get("eta", analysis.eta)),
         "a_rdw": float(rdw.get("edge", analysis.rdw.edge)),
@@ -60,16 +58,22 @@ def panel_info(analysis: Analysis, name: str | None = None) -> dict:
 
 
 def panel_html(info: dict, legend: list, grid_step: float, frames: int, fps: float, always_singular: bool,
-               cutaway: bool = True) -> str:
+               cutaway=(0.0, math.pi / 2)) -> str:
     """HTML of the panel: ``info`` from :func:`panel_info`, the legend entries (``key``, ``label``, ``color``
     ``0xRRGGBB``, ``kind`` ``"surface"`` or ``"line"``), the grid's step, the animation's frames and rate, and
-    whether the surfaces are cut away."""
+    the azimuths ``(start, stop)`` (radians) cut away from the surfaces (``(0, 0)``: none)."""
     e = html.escape
     rows = []
     lengths = info["lengths"]
-    if lengths:
-        rows.append('<table class="lengths"><tr>' + "".join(f"<td>{e(k)}</td>" for k in lengths) + "</tr><tr>"
-                    + "".join(f'<td class="num">{v:.4g}</td>' for v in lengths.values()) + "</tr></table>")
+    if lengths:  # each header right-aligned over its value, in columns of one width
+        rows.append('<table class="lengths"><tr>' + "".join(f'<th class="num">{e(k)}</th>' for k in lengths)
+                    + "</tr><tr>" + "".join(f'<td class="num">{v:.4g}</td>' for v in lengths.values())
+                    + "</tr></table>")
+    chain = info.get("chain")
+    if not lengths and chain:
+        joints = ", ".join(e(str(j)) for j in chain.get("joints", ()))
+        rows.append(f"<p>positioning chain of {e(str(chain.get('robot', '')))}: joints {joints}; operation point "
+                    f"{e(str(chain.get('tip', '')))} (the other joints frozen); lengths in the model's units</p>")
     numbers = [("k<sub>min</sub>", info["kmin"]), ("&eta; = a<sub>RDW</sub> / &rho;<sub>max</sub>", info["eta"]),
                ("a<sub>RDW</sub> (RDW edge)", info["a_rdw"]), ("a<sub>regular</sub> (regular edge)",
                                                                info["a_regular"]),
@@ -87,16 +91,19 @@ def panel_html(info: dict, legend: list, grid_step: float, frames: int, fps: flo
     if always_singular:
         motion_text += ("<p>This design is always singular (d2 = d3 = r2 = 0): its workspace is a sphere, with no "
                         "regular workspace and no RDW.</p>")
-    cut = (f"Cut-away: the quarter of azimuths 0&deg;&ndash;90&deg; is left out of every revolved surface (each "
-           f"outer layer {math.degrees(LAYER_STEP):g}&deg; more); the plane of the motion is at 0&deg;. "
-           if cutaway else "The plane of the motion is at azimuth 0&deg;. ")
+    start, stop = (math.degrees(v) for v in cutaway)
+    cut = (f"Cut-away: the azimuths {start:.0f}&deg; to {stop:.0f}&deg; (the quarter 0&deg;&ndash;90&deg; and "
+           f"the robot's poses) are left out of every revolved surface (each outer layer "
+           f"{math.degrees(LAYER_STEP):g}&deg; more); the plane of the motion is at 0&deg;. "
+           if stop > start else "The plane of the motion is at azimuth 0&deg;. ")
     kind = (f"<p>family {e(info['family'] or 'none (no zero length)')} &middot; "
-            f"type {e(info['type'] or 'none of B1, C, E, G, H')}</p>\n")
+            f"type {e(info['type'] or 'none of B1, C, E, G, H')}</p>\n") if lengths else ""
     return (f"<h1>{e(info['label'])}</h1>\n<p>{e(info['classification'])}</p>\n{kind}"
             f"<h2>Lengths</h2>\n{''.join(rows)}\n"
             f"<h2>Results</h2>\n<table>{table}</table>\n"
             f"<h2>Motion</h2>\n{motion_text}\n"
             f"<h2>Legend</h2>\n<ul class=\"legend\">{items}</ul>\n"
             f'<p class="note">Lengths in any unit (the ratios are unitless); the grid, at the workspace\'s lowest z, '
-            f'has squares of <span id="orthorobots-grid">{grid_step:g}</span> length units. {cut}'
+            f'has squares of <span id="orthorobots-grid">{grid_step:g}</span> length units, the length of the scale '
+            f"bar. {cut}"
             f"Drag to orbit, scroll to zoom; the viewer's Controls menu toggles each object.</p>")
