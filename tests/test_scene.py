@@ -633,3 +633,43 @@ def test_design_writes_the_scene_with_the_task(tmp_path):
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert "task region (ring)" in page.read_text()
+
+
+# ----------------------------------------------------------------------------------------------- a robot's chain
+
+
+@pytest.mark.slow
+def test_the_ur5_positioning_chain_in_3d_with_its_workspace_and_rdw(tmp_path, monkeypatch):
+    """``show --robot ur5``: the chain drawn as links, joint axes and its operation point, posed by the chain's own
+    kinematics (the drawn tip is Pinocchio's wrist_1_link frame), the tip at the RDW centre at home and on the RDW
+    square in every frame, the envelope and both rings of its analysis, the title the figures give it."""
+    from orthorobots.analysis.chain import chain_from_robot
+    from orthorobots.cli import main
+
+    chain = chain_from_robot("ur5")
+    a = analyze(chain, resolution=16)
+    scene = scene_mod.build_scene(a, frames=8)
+    assert scene.robot is None and scene.title == f"orthorobots — {a.label}"
+    tip_path = f"{scene_mod.PATHS['robot']}/tip"
+    home_tip = scene.viewer.transforms(scene.home)[tip_path][:3, 3]
+    np.testing.assert_allclose(home_tip, [a.rdw.center[0], 0.0, a.rdw.center[1]], atol=1e-6 * a.rho_max)
+    np.testing.assert_allclose(chain.pinocchio_positions(scene.home[None])[0], home_tip, atol=1e-9)
+    tips = np.array([scene.viewer.transforms(q)[tip_path][:3, 3] for q in scene.configurations])
+    assert np.abs(tips[:, 1]).max() < 1e-6 * a.rho_max
+    assert perimeter_distance(a.rdw, tips[:, 0], tips[:, 2]).max() < 1e-6 * a.rho_max
+    objects = _objects(commands(scene.html()))
+    for name in ("workspace", "regular", "rdw", "kmin", "rdw_path"):
+        assert f"/meshcat/{scene_mod.PATHS[name]}" in objects, name
+    for part in ("link2", "link3", "axis1", "axis2", "axis3", "tip", "base"):
+        assert f"/meshcat/{scene_mod.PATHS['robot']}/{part}" in objects, part
+    assert "positioning chain of ur5" in scene.panel
+    import orthorobots.analysis.pipeline as pipeline
+
+    seen = []  # the CLI analyses the chain of --robot (the analysis above, not computed twice)
+    monkeypatch.setattr(pipeline, "analyze", lambda target, options: seen.append((target, options)) or a)
+    page = tmp_path / "ur5.html"
+    assert main(["show", "--robot", "ur5", "--resolution", "16", "--html", str(page)]) == 0
+    (target, options), = seen
+    assert target.robot == "ur5" and target.joints == chain.joints and options.resolution == 16
+    assert "<title>orthorobots — ur5: shoulder_pan_joint, shoulder_lift_joint, elbow_joint -&gt; wrist_1_link" \
+           "</title>" in page.read_text(encoding="utf-8")

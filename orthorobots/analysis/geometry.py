@@ -11,7 +11,8 @@ the design's own length units; :meth:`SectionGeometry.to_dict` is JSON-ready and
 
 How each piece is made (with the closed-form Jacobians for a DH design, identical to Pinocchio's to 1e-10):
 
-- the singular curves are the analysis's own points, thinned to about ``rho_max / 400`` apart (a curve that
+- the singular curves are the analysis's own points, thinned to about ``rho_max / 400`` apart (``/ 160`` for a
+  robot chain, whose numeric IK is slower; a curve that
   retraces another, the image of a second IK branch, once); a vertex is on the
   *boundary* when the exact IK has no solution on one side of the curve (``1e-5 rho_max`` along its normal), else it
   is on an interior singular curve (*singular*); branches whose image is a point are *isolated* singular points;
@@ -60,8 +61,10 @@ __all__ = ["CURVE_KINDS", "DRAW_STEPS", "FORMAT", "KINDS", "SectionGeometry", "S
 FORMAT = ("orthorobots.section-geometry", 1)
 #: The polylines of the export, in drawing order (``kmin_other``: the other RDW rule's level, often empty).
 CURVE_KINDS = ("boundary", "singular", "kmin", "kmin_other")
-#: Vertices per ``rho_max`` along the exported singular curves.
+#: Vertices per ``rho_max`` along the exported singular curves (a DH design; a robot chain, whose numeric IK each
+#: vertex's boundary probes need is slower, gets :data:`CHAIN_DRAW_STEPS`).
 DRAW_STEPS = 400
+CHAIN_DRAW_STEPS = 160
 #: Distance (fraction of rho_max) within which a singular polyline that retraces another is dropped.
 REPEAT = 2e-5
 #: Significant digits of the exported polylines, polygons and grid (relative to ``rho_max``).
@@ -283,12 +286,13 @@ def section_geometry(analysis) -> SectionGeometry:
     unit = float(workspace.length_scale)
     section, rho_max = analysis.section, float(analysis.rho_max)
 
-    def count(rho, z):
-        return point_extremes(unit_ws, np.asarray(rho) / unit, np.asarray(z) / unit)[2]
+    def count(rho, z):  # the number of IK solutions only: no conditioning
+        return np.asarray(unit_ws.section_ik(np.ravel(rho) / unit, np.ravel(z) / unit)[2])
 
     # Singular curves: thinned, each vertex on the boundary or not.
     lines, isolated = _isolated(analysis.singular, rho_max)
-    lines = drop_repeats([thin(line, analysis.singular.spacing, rho_max / DRAW_STEPS) for line in lines],
+    steps = DRAW_STEPS if getattr(analysis, "design", None) is not None else CHAIN_DRAW_STEPS
+    lines = drop_repeats([thin(line, analysis.singular.spacing, rho_max / steps) for line in lines],
                          REPEAT * rho_max)
     flags = classify_boundary(lines, count, 1e-5 * rho_max)
     curves: dict = {"boundary": [], "singular": []}

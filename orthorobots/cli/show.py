@@ -1,13 +1,14 @@
-"""``show``: the 3D scene of a design in meshcat, served live on 127.0.0.1 or written as an offline page; and the
-serving loop that ``design --show`` shares."""
+"""``show``: the 3D scene of a design or of a robot's positioning chain (``--robot``/``--urdf``, as ``analyze`` takes
+them) in meshcat, served live on 127.0.0.1 or written as an offline page; and the serving loop that ``design --show``
+shares."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from orthorobots.cli._args import analysis_options, design_from
-from orthorobots.cli._options import Command, add, add_analysis_options, add_design_options
+from orthorobots.cli._args import analysis_options, target_from
+from orthorobots.cli._options import Command, add, add_analysis_options, add_chain_options, add_design_options
 from orthorobots.exceptions import InvalidParameter
 
 __all__ = ["COMMANDS", "serve_until_stopped"]
@@ -16,6 +17,7 @@ __all__ = ["COMMANDS", "serve_until_stopped"]
 def _show_options(p: argparse.ArgumentParser) -> None:
     add_design_options(p)
     add_analysis_options(p)
+    add_chain_options(p)
     add(p, "--html", help="write a self-contained offline page (.html) and exit; no server is started")
     add(p, "--no-browser")
     p.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
@@ -27,7 +29,7 @@ def _show_options(p: argparse.ArgumentParser) -> None:
 
 
 def _show(args, parser) -> int:
-    design = design_from(args, parser)  # --html was checked before (an empty one is an error, not "no page")
+    target = target_from(args, parser)  # --html was checked before (an empty one is an error, not "no page")
     from orthorobots.scene.server import check_allow_hosts, is_loopback
 
     host = args.host
@@ -46,7 +48,7 @@ def _show(args, parser) -> int:
         raise InvalidParameter("--allow-host", error.value, error.allowed) from None
     from orthorobots.analysis.pipeline import analyze
 
-    result = analyze(design, options=analysis_options(args))
+    result = analyze(target, options=analysis_options(args))
     if args.html is not None:
         from orthorobots.scene.scene import write_html
 
@@ -80,7 +82,9 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
             from orthorobots.scene.browser import open_browser
 
             open_browser(server.web_url)
-        label = name or result.design.describe_type()
+        from orthorobots.analysis.report import analysis_label
+
+        label = f"{name} ({analysis_label(result)})" if name else analysis_label(result)
         print(f"meshcat scene of {label}, eta = {result.eta:.3f}: {server.web_url}", flush=True)
         if loopback:
             print(f"serving on {host} only (loopback); press Ctrl-C to stop", file=sys.stderr, flush=True)
@@ -101,7 +105,7 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
 
 COMMANDS = (
     Command("show", "3D scene in meshcat: the robot, its workspace, the revolved RDW",
-            "Open the 3D scene of a design in meshcat (server on 127.0.0.1 only), or write it as a\n"
-            "self-contained offline page with --html.",
+            "Open the 3D scene of a design or of a robot's positioning chain (--robot/--urdf) in meshcat\n"
+            "(server on 127.0.0.1 only), or write it as a self-contained offline page with --html.",
             "orthorobots show --preset fig12-C --html scene.html", _show_options, _show),
 )
