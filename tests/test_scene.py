@@ -340,15 +340,13 @@ def test_scene_is_scaled_and_framed_for_the_camera(scene, decoded, analysis):
     big = scene_mod.build_scene(analyze(preset("fig12-C").scaled(100.0), backend="closed-form", resolution=32),
                                 frames=8)
     assert np.linalg.norm(big.camera[1]) == pytest.approx(np.linalg.norm(scene.camera[1]), rel=0.05)
-    # the envelope where it is drawn, the robot and the plane of the motion are in view, and they fill it
+    # the envelope where it is drawn, the robot and the section in the plane of the motion are in view, filling it
     boundary = np.concatenate(scene.geometry.curves["boundary"])
     start, stop = scene.cutaway
     phi = np.linspace(stop + 2 * meshes.LAYER_STEP, start + 2 * np.pi - 2 * meshes.LAYER_STEP, 37)
     shell = np.concatenate([np.column_stack([boundary[:, 0] * np.cos(p), boundary[:, 0] * np.sin(p),
                                              boundary[:, 1]]) for p in phi])
-    plane = meshes.in_plane([[0.0, analysis.z_min], [analysis.rho_max, analysis.z_min],
-                             [analysis.rho_max, analysis.z_max], [0.0, analysis.z_max]])  # the plane of the motion
-    drawn = np.concatenate([shell, scene.robot_points, plane])
+    drawn = np.concatenate([shell, scene.robot_points, meshes.in_plane(boundary)])  # and the plane's boundary
     world = (scene.transform @ np.column_stack([drawn, np.ones(len(drawn))]).T).T[:, :3]
     xy = camera_mod.project(world, scene.camera[1])
     assert np.abs(xy).max() <= 1.0
@@ -479,7 +477,7 @@ def _chromium_args(exe: str, tmp_path: Path, *extra: str) -> list[str]:
     profile = tmp_path / f"profile-{len(list(tmp_path.glob('profile-*')))}"
     return [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
             "--virtual-time-budget=8000", "--no-first-run", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}", "--window-size=1024,768",
+            "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}", "--window-size=1280,800",
             *extra]
 
 
@@ -490,6 +488,8 @@ setTimeout(() => {
         return {key: el.dataset.key, color: getComputedStyle(el).backgroundColor,
                 x: r.left + r.width / 2, y: r.top + r.height / 2, w: r.width, h: r.height};
     });
+    const cells = Array.from(document.querySelectorAll("#orthorobots-panel table.lengths tr")).map(
+        row => Array.from(row.children).map(c => c.getBoundingClientRect().right));
     const playingOnLoad = viewer.animator.playing;
     const button = document.getElementById("orthorobots-play");
     const before = button.textContent;
@@ -497,7 +497,8 @@ setTimeout(() => {
     const out = document.createElement("pre");
     out.id = "probe";
     out.style.display = "none";
-    out.textContent = JSON.stringify({title: document.title, swatches: swatches, playingOnLoad: playingOnLoad,
+    out.textContent = JSON.stringify({title: document.title, swatches: swatches, cells: cells,
+        playingOnLoad: playingOnLoad,
         before: before, after: button.textContent, playingAfterClick: viewer.animator.playing,
         panel: document.getElementById("orthorobots-panel").innerText});
     document.body.appendChild(out);
@@ -530,18 +531,20 @@ def test_headless_chromium_renders_the_page_with_its_panel(scene, html, analysis
     found = re.search(r'<pre id="probe" style="display: none;">(.*?)</pre>', result.stdout, flags=re.DOTALL)
     assert found, f"the probe did not run (rc {result.returncode}): {result.stderr[-2000:]}"
     probe = json.loads(found.group(1).replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">"))
-    assert probe["title"] == scene.title == "orthorobots — fig12-C (type C: r2=4, d4=4)"
+    assert probe["title"] == scene.title == "orthorobots — fig12-C (type C: r2 = 4, d4 = 4)"
+    headers, values = probe["cells"]  # each length's name right-aligned over its value
+    assert len(headers) == len(values) == 5 and np.abs(np.subtract(headers, values)).max() <= 1.0
     text = probe["panel"]
     for expected in ("fig12-C", "type C (well-connected workspace)", f"{analysis.eta:.4g}",
                      f"{analysis.rdw.edge:.4g}", f"{analysis.regular.edge:.4g}", "reach", "RDW (ring)",
-                     "regular workspace (ring)", "workspace envelope", "singular curves", "grid"):
+                     "regular workspace (ring)", "workspace envelope", "k⁻¹ = k⁻¹min", "scale bar", "grid"):
         assert expected in text, expected
     assert probe["playingOnLoad"] is True
     assert (probe["before"], probe["after"], probe["playingAfterClick"]) == ("Pause", "Play", False)
 
     with Image.open(shot) as im:
         pixels = np.asarray(im.convert("RGB"), dtype=int)
-    assert pixels.shape == (768, 1024, 3)
+    assert pixels.shape == (800, 1280, 3)
     legend = {item["key"]: item["color"] for item in scene.legend}
     assert {s["key"] for s in probe["swatches"]} == set(legend)
     for swatch in probe["swatches"]:
@@ -551,26 +554,35 @@ def test_headless_chromium_renders_the_page_with_its_panel(scene, html, analysis
         x, y = round(swatch["x"]), round(swatch["y"])
         assert np.abs(pixels[y, x] - rgb).max() <= 3, (swatch, pixels[y, x])  # and it is what the screen shows
 
-    # The 3D view (right of the panel) shows the RDW ring in its colour and the robot's orange links.
+    # The 3D view (right of the panel) shows the envelope in its swatch's colour, the RDW ring in its colour and the
+    # robot's orange links, large.
     from orthorobots.scene.page import PANEL_WIDTH
 
-    view = pixels[:, PANEL_WIDTH + 2:] / 255.0
+    view = pixels[:, PANEL_WIDTH + 2:]
+    swatch = np.array([(legend["workspace"] >> s) & 255 for s in (16, 8, 0)])
+    envelope = np.abs(view - swatch).max(axis=2) <= 12
+    assert envelope.mean() > 0.01, f"the envelope's swatch colour on {envelope.mean():.2%} of the view"
+    view = view / 255.0
     assert view.std() > 0.05, "blank 3D view"
     r, g, b = view[..., 0], view[..., 1], view[..., 2]
-    green = (g > r + 0.15) & (g > b + 0.15)  # colors.RDW under Lambert shading and a translucent envelope
+    green = (g > r + 0.15) & (g > b + 0.15)  # colors.RDW under Lambert shading
     assert green.mean() > 0.01, f"RDW colour on {green.mean():.2%} of the view"
     lr, lg, lb, _ = LINK_COLORS["link"]
     assert lr - lg > 0.2 and lg - lb > 0.2
     orange = (r > g + 0.12) & (g > b + 0.12) & (r > 0.35)
-    assert orange.sum() > 150, f"robot orange on {int(orange.sum())} pixels"
-    # framed: the drawn objects are spread over the view, centred, from near its top to near its bottom
+    assert orange.sum() > 1500, f"robot orange on {int(orange.sum())} pixels"
+    # framed: the drawn objects are spread over the view, centred, from near its top to near its bottom, and few
+    # rows show nothing but the background and the floor's grid lines
     drawn = np.abs(view - view[:, -1:, :]).max(axis=2) > 0.08  # differs from the background at the right edge
     drawn[:24] = False  # meshcat's "Open Controls" bar
     ys, xs = np.nonzero(drawn)
     h, w = drawn.shape
     assert 0.3 * w < xs.mean() < 0.7 * w and 0.3 * h < ys.mean() < 0.7 * h
-    assert ys.min() < 0.25 * h and ys.max() > 0.75 * h, (ys.min() / h, ys.max() / h)  # no empty quarter above
     assert xs.min() < 0.15 * w and xs.max() > 0.85 * w, (xs.min() / w, xs.max() / w)
+    busy = np.flatnonzero(drawn.mean(axis=1) >= 0.05)  # not only background and the floor's thin grid lines
+    # little empty floor: the drawn scene reaches down to the bottom fifth of the view (it stopped at 61 % of its height
+    # when the framing held the whole floor grid)
+    assert busy.min() < 0.25 * h and busy.max() > 0.8 * h, (busy.min() / h, busy.max() / h)
 
 
 PROBE = """<script>

@@ -83,7 +83,7 @@ def test_show_serves_on_loopback_and_leaves_nothing_behind(stop):
         with urllib.request.urlopen(url, timeout=10) as response:
             assert response.status == 200
             page = response.read().decode("utf-8")
-        assert "<title>orthorobots — fig4-C (type C: r2=1, d4=1.5)</title>" in page
+        assert "<title>orthorobots — fig4-C (type C: r2 = 1, d4 = 1.5)</title>" in page
         assert '<div id="orthorobots-panel">' in page and 'id="orthorobots-play"' in page
         assert 'src="main.min.js"' in page  # the live page loads the viewer from the server and connects back
         with urllib.request.urlopen(url + "main.min.js", timeout=10) as response:
@@ -242,7 +242,7 @@ def test_show_of_an_always_singular_design_works(tmp_path, capsys):
     out = tmp_path / "sphere.html"
     assert main(["show", "--r3", "0.5", "--d4", "1", "--backend", "closed-form", "--html", str(out)]) == 0
     text = out.read_text(encoding="utf-8")
-    assert "always singular" in text and "<title>orthorobots — family r3,d4: r3=0.5, d4=1</title>" in text
+    assert "always singular" in text and "<title>orthorobots — family r3,d4: r3 = 0.5, d4 = 1</title>" in text
 
 
 def test_check_output_path_is_general(tmp_path):

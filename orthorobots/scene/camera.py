@@ -19,7 +19,7 @@ __all__ = ["ASPECT", "AZIMUTH", "ELEVATION", "FILL", "FOV", "VIEW_RADIUS", "fit_
 #: panel: a workspace is wider than tall, so framing it for a square view would leave a third of a wide one empty
 #: above and below), and the fraction of the view it fills.
 AZIMUTH = math.radians(52.0)
-ELEVATION = math.radians(38.0)
+ELEVATION = math.radians(40.0)
 FOV = math.radians(75.0)
 ASPECT = 1.25
 FILL = 0.92

@@ -71,10 +71,10 @@ def isolated_circles(vis, path: str, points, size: float, steps: int) -> int:
     return drawing.surface(vis, path, *merge_meshes(meshes), colors.SINGULAR, 1.0)
 
 
-def section_plane(vis, paths: dict, analysis, geometry, curves, extent, eps: float, note, task=None) -> np.ndarray:
+def section_plane(vis, paths: dict, analysis, geometry, curves, extent, eps: float, note, task=None) -> None:
     """The plane of the motion (azimuth 0), translucent, with the geometry's boundary, singular and
     ``k^-1 = kmin`` curves, its squares and the points where each touches what limits it drawn in it (each a little
-    towards the camera). Returns the plane's corners (for the camera's framing)."""
+    towards the camera)."""
     reach, zmin, zmax = extent
     plane = in_plane([[0.0, zmin], [reach, zmin], [reach, zmax], [0.0, zmax]], 0.0, -eps)
     note("section", "plane of the motion",
@@ -105,13 +105,12 @@ def section_plane(vis, paths: dict, analysis, geometry, curves, extent, eps: flo
     if task is not None:
         note("task_outline", "task rectangle",
              drawing.lines(vis, paths["task_outline"], [square_outline(task)], colors.TASK, 4 * eps), "line")
-    return plane
 
 
-def floor_marks(vis, paths: dict, reach: float, floor: float, scale: float, note) -> tuple[float, np.ndarray]:
+def floor_marks(vis, paths: dict, reach: float, floor: float, scale: float, note) -> float:
     """A floor grid in length units at height ``floor`` (under the workspace), an axis triad at the foot of the
-    first joint axis and a scale bar of one grid step; their labels face the camera. Returns the step and the
-    bar's ends."""
+    first joint axis and a scale bar of one grid step near the plane of the motion; their labels face the camera.
+    Returns the step."""
     step = nice_step(reach, 4)
     note("grid", f"grid ({step:g} length units)",
          drawing.lines_3d(vis, paths["grid"], grid_segments(1.05 * reach, step, floor), colors.GRID), "line")
@@ -122,4 +121,4 @@ def floor_marks(vis, paths: dict, reach: float, floor: float, scale: float, note
     bar = np.array([[reach - 1.2 * step, 0.15 * reach, floor], [reach - 0.2 * step, 0.15 * reach, floor]])
     note("scale_bar", f"scale bar: {step:g} length units",
          drawing.scale_bar(vis, paths["scale_bar"], bar, f"{step:g}", 2.5e-3 * scale, turn), "line")
-    return step, bar
+    return step

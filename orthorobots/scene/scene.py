@@ -48,7 +48,7 @@ from orthorobots.analysis.pipeline import Analysis
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.model import RobotModel, build_model
 from orthorobots.scene import drawing, layers
-from orthorobots.scene.meshes import AZIMUTH_STEPS, LAYER_STEP, cutaway_around, ring_mesh
+from orthorobots.scene.meshes import AZIMUTH_STEPS, LAYER_STEP, cutaway_around, in_plane, ring_mesh
 from orthorobots.scene.motion import DEFAULT_FRAMES, home_configuration, motion
 from orthorobots.scene.page import Recorder
 from orthorobots.scene.panel import panel_html, panel_info
@@ -289,9 +289,9 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
     if len(geometry.isolated):
         note("isolated", "isolated singular point, revolved: a circle",
              layers.isolated_circles(vis, PATHS["isolated"], geometry.isolated, 4e-3 * scale, steps))
-    plane = layers.section_plane(vis, PATHS, analysis, geometry, curves, (reach, zmin, zmax), 2e-3 * scale, note,
-                                 rect if task is not None else None)
-    grid_step, bar = layers.floor_marks(vis, PATHS, reach, zmin - 0.02 * scale, scale, note)
+    layers.section_plane(vis, PATHS, analysis, geometry, curves, (reach, zmin, zmax), 2e-3 * scale, note,
+                         rect if task is not None else None)
+    grid_step = layers.floor_marks(vis, PATHS, reach, zmin - 0.02 * scale, scale, note)
     for role, label in (("link", "robot: links"), ("axis", "robot: joint axes"), ("tip", "robot: operation point P"),
                         ("base", "robot: pedestal")):
         legend.append({"key": f"robot_{role}", "label": label, "color": robot_color(getattr(colors, role.upper())),
@@ -311,12 +311,12 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
         viewer.display(home)  # leave the model's data at the displayed pose
 
     # Scale and centre the scene for meshcat's camera, framed on what is drawn: the envelope (where it is not cut
-    # away), the robot, the plane of the motion and the floor's marks.
+    # away), the boundary in the plane of the motion and the robot.
     sample = np.concatenate([c[:: max(len(c) // 60, 1)] for c in curves])
     phi = np.linspace(start + 2 * layer, stop - 2 * layer, 25) if cutaway else np.linspace(0, 2 * np.pi, 25)
     shell = np.concatenate([np.column_stack([sample[:, 0] * np.cos(p), sample[:, 0] * np.sin(p), sample[:, 1]])
                             for p in phi])
-    transform, position = drawing.frame_scene(vis, ROOT, [shell, robot_points, plane, bar], scale)
+    transform, position = drawing.frame_scene(vis, ROOT, [shell, in_plane(sample), robot_points], scale)
 
     info = panel_info(analysis, name)
     title = f"orthorobots — {info['label']}"
