@@ -7,6 +7,7 @@ from pathlib import Path
 
 from orthorobots import __version__
 from orthorobots._paths import check_output_folder
+from orthorobots.analysis.geometry import section_geometry
 from orthorobots.analysis.pipeline import analyze
 from orthorobots.cluster import check_jobs
 from orthorobots.engine import batched
@@ -103,21 +104,24 @@ def reproduce(out: str | Path, grid: int = 31, ratios: int = 61, resolution: int
         save_figure(plot_map(result, best, claim=claim, figure=claim["figure"]), out / name)
         figures.append((name, f"Fig. {claim['figure']}: iso-η map of type {kind}"))
         rows.append((kind, claim, point, grid_eta, best, result, paper_at_best))
-    fig12 = []
+    fig12, geometries = [], []
     for kind in SPACES:
         preset_name = f"fig12-{kind}"
         analysis = analyze(PRESETS[preset_name], resolution=resolution)
+        geometry = section_geometry(analysis)  # one geometry: the figures and the 3D page draw the same
+        geometries.append(geometry)
         name = f"fig12-{kind}.png"
         label = analysis_label(analysis)
-        save_figure(plot_section(analysis, title=f"Fig. 12: the RDW of {label.replace(': ', ' (', 1)})"), out / name)
+        save_figure(plot_section(analysis, title=f"Fig. 12: the RDW of {label.replace(': ', ' (', 1)})",
+                                 geometry=geometry), out / name)
         page = None
         if scenes:
             from orthorobots.scene.scene import write_html
 
             page = f"fig12-{kind}-scene.html"
-            write_html(analysis, out / page)
+            write_html(analysis, out / page, name=preset_name, geometry=geometry)  # titled as `show` titles it
         fig12.append((preset_name, analysis, certify(analysis), name, page))
-    save_figure(plot_fig12([row[1] for row in fig12]), out / "fig12-panel.png")
+    save_figure(plot_fig12([row[1] for row in fig12], geometries=geometries), out / "fig12-panel.png")
     elapsed = time.perf_counter() - started
     report = out / "report.md"
     report.write_text(_report(figures, rows, fig12, elapsed, resolution), encoding="utf-8")

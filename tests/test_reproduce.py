@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from orthorobots.analysis.pipeline import analyze
+from orthorobots.analysis.report import analysis_label
 from orthorobots.reproduce import PAPER_CLAIMS, reproduce
 from orthorobots.robot.design import PRESETS
 from orthorobots.sweep.store import DONE, SweepFile
@@ -29,6 +30,12 @@ def test_reproduce_writes_every_figure_and_the_report(tmp_path, monkeypatch):
         name = f"fig{claim['figure']}-map-{kind}.png"
         assert (tmp_path / name).stat().st_size > 10_000 and f"]({name})" in text
         assert (tmp_path / f"fig12-{kind}.png").exists() and (tmp_path / f"fig12-{kind}-scene.html").exists()
+        # the 3D page is titled as `show --preset fig12-{kind}` titles it, and its figure names the same design
+        page = (tmp_path / f"fig12-{kind}-scene.html").read_text(encoding="utf-8")
+        label = analysis_label(analyze(PRESETS[f"fig12-{kind}"], resolution=24))
+        assert f"<title>orthorobots — fig12-{kind} ({label})</title>" in page
+        assert drawn[f"fig12-{kind}.png"].axes[0].get_title().startswith(
+            f"Fig. 12: the RDW of {label.replace(': ', ' (', 1)})")
         # the report's best grid eta is the sweep file's
         data = SweepFile.load(tmp_path / "sweeps" / f"{kind}.zarr")
         grid_eta = float(np.max(np.where(data.status == DONE, data.eta, -np.inf)))
