@@ -41,3 +41,19 @@ def test_studio_scripts_check_mode_runs(script):
                             timeout=600)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.browser
+def test_docs_figures_check_mode_runs():
+    """The docs' figures and 3D screenshots (scripts/docs_figures.py), small, into a temporary folder."""
+    import os
+    import shutil
+
+    if shutil.which("chromium") is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is needed: CI must install it")
+        pytest.skip("chromium is not installed")
+    result = subprocess.run([sys.executable, str(SCRIPTS / "docs_figures.py"), "--check"], capture_output=True,
+                            text=True, timeout=900)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr and "scene-ur5.png" in result.stdout

@@ -107,10 +107,10 @@ def section_plane(vis, paths: dict, analysis, geometry, curves, extent, eps: flo
              drawing.lines(vis, paths["task_outline"], [square_outline(task)], colors.TASK, 4 * eps), "line")
 
 
-def floor_marks(vis, paths: dict, reach: float, floor: float, scale: float, note) -> float:
+def floor_marks(vis, paths: dict, reach: float, floor: float, scale: float, note) -> tuple[float, np.ndarray]:
     """A floor grid in length units at height ``floor`` (under the workspace), an axis triad at the foot of the
-    first joint axis and a scale bar of one grid step near the plane of the motion; their labels face the camera.
-    Returns the step."""
+    first joint axis and a scale bar of one grid step under the plane of the motion's outer edge; their labels face
+    the camera. Returns the step and the bar's ends."""
     step = nice_step(reach, 4)
     note("grid", f"grid ({step:g} length units)",
          drawing.lines_3d(vis, paths["grid"], grid_segments(1.05 * reach, step, floor), colors.GRID), "line")
@@ -118,7 +118,7 @@ def floor_marks(vis, paths: dict, reach: float, floor: float, scale: float, note
     turn = facing(toward)
     note("triad", "axes x, y, z of the base (x towards the plane of the motion, z along the first joint axis)",
          drawing.triad(vis, paths["triad"], (0.0, 0.0, floor), step, 2.5e-3 * scale, turn), "line")
-    bar = np.array([[reach - 1.2 * step, 0.15 * reach, floor], [reach - 0.2 * step, 0.15 * reach, floor]])
+    bar = np.array([[reach - 1.2 * step, 0.02 * reach, floor], [reach - 0.2 * step, 0.02 * reach, floor]])
     note("scale_bar", f"scale bar: {step:g} length units",
          drawing.scale_bar(vis, paths["scale_bar"], bar, f"{step:g}", 2.5e-3 * scale, turn), "line")
-    return step
+    return step, bar

@@ -291,7 +291,7 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
              layers.isolated_circles(vis, PATHS["isolated"], geometry.isolated, 4e-3 * scale, steps))
     layers.section_plane(vis, PATHS, analysis, geometry, curves, (reach, zmin, zmax), 2e-3 * scale, note,
                          rect if task is not None else None)
-    grid_step = layers.floor_marks(vis, PATHS, reach, zmin - 0.02 * scale, scale, note)
+    grid_step, bar = layers.floor_marks(vis, PATHS, reach, zmin - 0.02 * scale, scale, note)
     for role, label in (("link", "robot: links"), ("axis", "robot: joint axes"), ("tip", "robot: operation point P"),
                         ("base", "robot: pedestal")):
         legend.append({"key": f"robot_{role}", "label": label, "color": robot_color(getattr(colors, role.upper())),
@@ -311,12 +311,12 @@ def build_scene(analysis: Analysis, vis: meshcat.Visualizer | None = None, frame
         viewer.display(home)  # leave the model's data at the displayed pose
 
     # Scale and centre the scene for meshcat's camera, framed on what is drawn: the envelope (where it is not cut
-    # away), the boundary in the plane of the motion and the robot.
+    # away), the boundary in the plane of the motion, the robot and the scale bar.
     sample = np.concatenate([c[:: max(len(c) // 60, 1)] for c in curves])
     phi = np.linspace(start + 2 * layer, stop - 2 * layer, 25) if cutaway else np.linspace(0, 2 * np.pi, 25)
     shell = np.concatenate([np.column_stack([sample[:, 0] * np.cos(p), sample[:, 0] * np.sin(p), sample[:, 1]])
                             for p in phi])
-    transform, position = drawing.frame_scene(vis, ROOT, [shell, in_plane(sample), robot_points], scale)
+    transform, position = drawing.frame_scene(vis, ROOT, [shell, in_plane(sample), robot_points, bar], scale)
 
     info = panel_info(analysis, name)
     title = f"orthorobots — {info['label']}"
