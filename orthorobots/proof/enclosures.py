@@ -6,11 +6,15 @@ Every coordinate of the tip and of its derivatives is a trigonometric polynomial
 ``f_i g_j`` with the outward-rounded interval arithmetic of :mod:`orthorobots.proof.interval`.
 
 Box enclosures (centre c, radii r): FK in the mean-value form ``p(c) + [dp/dt2] [-r2, r2] + [dp/dt3] [-r3, r3]``
-(intersected with the direct interval evaluation), and ``||J(t) - J(c)||_2 <= eps`` with
-``eps = || |dJ/dt2| r2 + |dJ/dt3| r3 ||_F`` from interval second derivatives. By Weyl's inequality the singular values
-of J(t) are within ``eps`` of those of J(c); those are computed by LAPACK and padded by :data:`SVD_PAD` times
-sigma_max (the one step that rests on a floating-point error bound, LAPACK's backward stability, not on interval
-arithmetic).
+(intersected with the direct interval evaluation), and ``||J(t) - Jm||_2 <= eps`` with
+``eps = || |dJ/dt2| r2 + |dJ/dt3| r3 + rad J(c) ||_F`` (rounded up) from interval second derivatives, where ``Jm`` is
+the float midpoint of the interval matrix J(c). By Weyl's inequality the singular values of J(t) are within ``eps``
+of those of ``Jm``, whose extreme singular values are bounded by
+:func:`orthorobots.proof.singular_values.singular_value_bounds` (verified by the sign of the characteristic
+polynomial, not taken from LAPACK).
+
+:meth:`Evaluator.__call__` runs the compiled kernel of :mod:`orthorobots.proof._enclosure_kernels` when
+:func:`compiled` says so: the same operations in the same order, so the same bounds bit for bit.
 """
 
 from __future__ import annotations
@@ -19,14 +23,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from orthorobots import engine
 from orthorobots.proof import interval as iv
+from orthorobots.proof.singular_values import singular_value_bounds
 from orthorobots.robot.chain_geometry import TRIG_DERIVATIVE, ChainGeometry
 
-__all__ = ["SVD_PAD", "Enclosures", "Evaluator"]
+__all__ = ["Enclosures", "Evaluator", "compiled"]
 
-#: Relative padding of the floating-point singular values of J(c): |sigma_computed - sigma| <= SVD_PAD sigma_max.
-#: LAPACK's SVD is backward stable with an error of a small multiple of u ||J|| (u = 1.1e-16) for a 3x3 matrix.
-SVD_PAD = 1e-12
+
+def compiled() -> bool:
+    """True when the proofs run the compiled kernels: under the numba engine, and under ``"auto"`` whenever numba is
+    importable (a proof evaluates thousands of boxes, so loading the kernels, about 0.5 s, always pays)."""
+    if engine.requested() == "auto":
+        return engine.available()
+    return engine.compiled()
 
 
 @dataclass
@@ -67,6 +77,16 @@ class Evaluator:
         self.box_rows = np.concatenate([_rows(c, *ab) for ab in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))])
 
     def __call__(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray) -> Enclosures:
+        c2, r2, c3, r3 = (np.ascontiguousarray(x, dtype=float) for x in (c2, r2, c3, r3))
+        if compiled():
+            from orthorobots.proof import _enclosure_kernels
+
+            return Enclosures(*_enclosure_kernels.evaluate(self.center_rows, self.box_rows, c2, r2, c3, r3))
+        return self.reference(c2, r2, c3, r3)
+
+    def reference(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray) -> Enclosures:
+        """The enclosures by the numpy interval arithmetic (the truth the compiled kernel is held to)."""
+        up = iv.round_up
         zero = np.zeros_like(c2)
         centre = iv.dot(self.center_rows, _products(*iv.cos_sin(c2, zero), *iv.cos_sin(c3, zero)))
         box = iv.dot(self.box_rows, _products(*iv.cos_sin(c2, r2), *iv.cos_sin(c3, r3)))
@@ -81,24 +101,24 @@ class Evaluator:
         col1 = (-p_c[1], p_c[0], zeros)
         cols = [col1, tuple(p2_c[k] for k in range(3)), tuple(p3_c[k] for k in range(3))]
         jm = np.stack([np.stack([cols[j][i].mid for j in range(3)], axis=-1) for i in range(3)], axis=-2)
-        jrad = np.stack([np.stack([cols[j][i].rad for j in range(3)], axis=-1) for i in range(3)], axis=-2)
-        # |dJ/dt2| and |dJ/dt3| over the box (entrywise magnitudes), (N, 3, 3).
-        d2 = [(p2_b[1].mag, p2_b[0].mag, np.zeros_like(c2)), tuple(p22[k].mag for k in range(3)),
-              tuple(p23[k].mag for k in range(3))]
-        d3 = [(p3_b[1].mag, p3_b[0].mag, np.zeros_like(c2)), tuple(p23[k].mag for k in range(3)),
-              tuple(p33[k].mag for k in range(3))]
-        m2 = np.stack([np.stack([d2[j][i] for j in range(3)], axis=-1) for i in range(3)], axis=-2)
-        m3 = np.stack([np.stack([d3[j][i] for j in range(3)], axis=-1) for i in range(3)], axis=-2)
-        bound = m2 * r2[:, None, None] + m3 * r3[:, None, None] + jrad
-        # Sums and products of non-negative floats, < 40 operations: relative error < 40 u; pad by 1e-12.
-        eps = np.sqrt(np.sum(bound * bound, axis=(1, 2))) * (1 + 1e-12) + 1e-300
-        sigma = np.linalg.svd(jm, compute_uv=False)
-        smax, smin = sigma[:, 0], sigma[:, 2]
-        e = (eps + SVD_PAD * smax) * (1 + 1e-12)
-        nonsingular = smin - e > 0
-        kinv_lo = np.maximum((smin - e) / (smax + e) * (1 - 1e-14), 0.0)
+        jrad = [[cols[j][i].rad for j in range(3)] for i in range(3)]
+        # |dJ/dt2| and |dJ/dt3| over the box (entrywise magnitudes), by column.
+        d2 = [(p2_b[1].mag, p2_b[0].mag, zero), *(tuple(d[k].mag for k in range(3)) for d in (p22, p23))]
+        d3 = [(p3_b[1].mag, p3_b[0].mag, zero), *(tuple(d[k].mag for k in range(3)) for d in (p23, p33))]
+        # eps >= || |dJ/dt2| r2 + |dJ/dt3| r3 + rad J(c) ||_F, row by row, rounded up.
+        sumsq = zero
+        for i in range(3):
+            for j in range(3):
+                b = up(up(up(d2[j][i] * r2) + up(d3[j][i] * r3)) + jrad[i][j])
+                sumsq = up(sumsq + up(b * b))
+        eps = up(np.sqrt(sumsq))
+        smin_lo, smin_hi, smax_lo, smax_hi = singular_value_bounds(jm)
+        low = iv.round_down(smin_lo - eps)
+        nonsingular = low > 0
+        kinv_lo = np.maximum(iv.round_down(low / up(smax_hi + eps)), 0.0)
+        high = iv.round_down(smax_lo - eps)
         with np.errstate(divide="ignore", invalid="ignore"):
-            kinv_hi = np.where(smax - e > 0, np.minimum((smin + e) / (smax - e) * (1 + 1e-14), 1.0), 1.0)
+            kinv_hi = np.where(high > 0, np.minimum(up(up(smin_hi + eps) / high), 1.0), 1.0)
         det = col1[0] * (cols[1][1] * cols[2][2] - cols[1][2] * cols[2][1]) \
             - col1[1] * (cols[1][0] * cols[2][2] - cols[1][2] * cols[2][0])
         det_sign = np.where(det.lo > 0, 1, np.where(det.hi < 0, -1, 0))

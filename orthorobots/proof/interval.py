@@ -8,11 +8,12 @@ Rounding model
 - ``+``, ``-``, ``*`` and ``sqrt`` are correctly rounded in IEEE 754 (round to nearest): the exact result lies within
   half an ulp of the computed one, so moving the computed bounds one ulp outward with ``np.nextafter`` encloses it.
   This holds in the subnormal range too.
-- :func:`dot` (a constant float matrix times a vector of intervals, done by BLAS in any summation order, with or
-  without fused multiply-adds) is padded with Higham's a priori bound: the computed ``fl(sum_k c_k v_k)`` differs
-  from the exact sum by at most ``gamma_n sum_k |c_k| |v_k|`` with ``gamma_n = n u / (1 - n u)``, ``u = 2**-53``
-  (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., eq. 3.5). We pad by ``(n + 2) * 2u`` times
-  that sum plus ``n`` times the smallest subnormal (underflow).
+- :func:`dot` (a constant float matrix times a vector of intervals, summed term by term in a fixed order, so that
+  the compiled kernels of :mod:`orthorobots.proof._enclosure_kernels` repeat it bit for bit) is padded with
+  Higham's a priori bound, which holds for any summation order: the computed ``fl(sum_k c_k v_k)`` differs from the
+  exact sum by at most ``gamma_n sum_k |c_k| |v_k|`` with ``gamma_n = n u / (1 - n u)``, ``u = 2**-53`` (Higham,
+  *Accuracy and Stability of Numerical Algorithms*, 2nd ed., eq. 3.5). We pad by ``(n + 2) * 2u`` times that sum
+  plus ``n`` times the smallest subnormal (underflow).
 - ``np.cos`` / ``np.sin`` / ``np.hypot`` are not correctly rounded; numpy's float64 kernels are accurate to a few
   ulps. :data:`TRIG_PAD` (an absolute 2e-15 for cos/sin, at least 8 ulps of 1) and :data:`HYPOT_ULPS` (4 ulps) cover
   that. This is the one place where the enclosures rest on a library's documented accuracy rather than on IEEE 754.
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["HYPOT_ULPS", "TRIG_PAD", "Interval", "cos_sin", "dot", "hypot"]
+__all__ = ["HYPOT_ULPS", "TRIG_PAD", "Interval", "cos_sin", "dot", "dot_pad", "hypot", "round_down", "round_up"]
 
 #: Absolute error bound used for numpy's float64 cos and sin of a float argument (values in [-1, 1]).
 TRIG_PAD = 2e-15
@@ -35,12 +36,17 @@ _TINY = 5e-324
 _INF = np.inf
 
 
-def _down(x: np.ndarray) -> np.ndarray:
+def round_down(x: np.ndarray) -> np.ndarray:
+    """The next float below ``x`` (elementwise): a computed lower bound moved one ulp outward."""
     return np.nextafter(x, -_INF)
 
 
-def _up(x: np.ndarray) -> np.ndarray:
+def round_up(x: np.ndarray) -> np.ndarray:
+    """The next float above ``x`` (elementwise): a computed upper bound moved one ulp outward."""
     return np.nextafter(x, _INF)
+
+
+_down, _up = round_down, round_up
 
 
 @dataclass(frozen=True)
@@ -137,16 +143,28 @@ def dot(matrix: np.ndarray, vector: Interval) -> Interval:
     -------
     Interval, shape (m, N)
     """
-    positive = np.maximum(matrix, 0.0)
-    negative = np.minimum(matrix, 0.0)
-    lo = positive @ vector.lo + negative @ vector.hi
-    hi = positive @ vector.hi + negative @ vector.lo
-    n = matrix.shape[1]
-    # Three products per side, each with the error bound of an n-term dot product with |c| |v| <= |c| mag(v); the
-    # sum of two such products is a 2n-term sum, hence the 2n in the factor.
-    bound = np.abs(matrix) @ vector.mag
-    pad = _up((2 * n + 2) * 2 * _U * bound + 2 * n * _TINY)
+    factor, tiny = dot_pad(matrix.shape[1])
+    positive, negative, size = np.maximum(matrix, 0.0), np.minimum(matrix, 0.0), np.abs(matrix)
+    m, n = matrix.shape
+    lo, hi, bound = (np.zeros((m, vector.lo.shape[1])) for _ in range(3))
+    mag = vector.mag
+    for k in range(n):  # the order of the compiled kernels: k = 0, 1, ..., the positive part first
+        lo = lo + positive[:, k, None] * vector.lo[k]
+        lo = lo + negative[:, k, None] * vector.hi[k]
+        hi = hi + positive[:, k, None] * vector.hi[k]
+        hi = hi + negative[:, k, None] * vector.lo[k]
+        bound = bound + size[:, k, None] * mag[k]
+    pad = _up(factor * bound + tiny)
     return Interval(_down(lo - pad), _up(hi + pad))
+
+
+def dot_pad(n: int) -> tuple[float, float]:
+    """``(factor, tiny)``: :func:`dot` pads an n-term product by ``factor * sum_k |c_k| mag(v_k) + tiny``.
+
+    Each side is a 2n-term sum with ``|c| |v| <= |c| mag(v)``, hence ``gamma_2n`` (bounded by ``(2n + 2) 2u``) and
+    ``2n`` subnormals of underflow.
+    """
+    return (2 * n + 2) * 2 * _U, 2 * n * _TINY
 
 
 def cos_sin(center: np.ndarray, radius: np.ndarray) -> tuple[Interval, Interval]:
