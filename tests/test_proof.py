@@ -143,20 +143,19 @@ def test_det_sign_at_a_point_is_the_float_sign():
 
 # -- box adjacency -------------------------------------------------------------------------------------------------
 def brute_force_edges(cov: Covering, torus: tuple[bool, bool]) -> set[tuple[int, int]]:
-    top = int(cov.level.max())
-    size = 2 ** (top - cov.level)
-    lo_i, lo_j = cov.i * size, cov.j * size
-    n = 2**top
+    top2, top3 = int(cov.l2.max()), int(cov.l3.max())
+    size2, size3 = 2 ** (top2 - cov.l2), 2 ** (top3 - cov.l3)
+    lo_i, lo_j = cov.i * size2, cov.j * size3
     out = set()
 
-    def touch(a0, a1, b0, b1, wrap):
+    def touch(a0, a1, b0, b1, wrap, n):
         shifts = (-n, 0, n) if wrap else (0,)
         return any(a0 <= b1 + s and b0 + s <= a1 for s in shifts)
 
     for u in range(len(cov)):
         for v in range(u + 1, len(cov)):
-            if touch(lo_i[u], lo_i[u] + size[u], lo_i[v], lo_i[v] + size[v], torus[0]) and \
-                    touch(lo_j[u], lo_j[u] + size[u], lo_j[v], lo_j[v] + size[v], torus[1]):
+            if touch(lo_i[u], lo_i[u] + size2[u], lo_i[v], lo_i[v] + size2[v], torus[0], 2**top2) and \
+                    touch(lo_j[u], lo_j[u] + size3[u], lo_j[v], lo_j[v] + size3[v], torus[1], 2**top3):
                 out.add((u, v))
     return out
 
@@ -166,12 +165,15 @@ def test_box_adjacency_with_mixed_sizes_and_wrap(limits):
     geometry = replace(geometry_from_design(PRESETS["fig4-C"]).normalized(), limits=(None, *limits))
     cov = Covering(geometry, 10**6, progress=False)
     rng = np.random.default_rng(7)
-    for _ in range(3):  # refine random boxes, including ones on the wrap and the faces
+    for _ in range(3):  # refine random boxes, across one axis or both, including ones on the wrap and the faces
         mask = rng.uniform(size=len(cov)) < 0.15
         mask[[0, len(cov) - 1]] = True
-        cov.split(mask)
+        cov.split(mask, axes=rng.integers(1, 4, int(mask.sum())))
+    cov.split(cov.can_split(rng.uniform(size=len(cov)) < 0.1))  # and as the proofs split them
+    assert (cov.l2 != cov.l3).any()
     u, v = cov.edges(np.ones(len(cov), dtype=bool))
     ours = set(zip(u.tolist(), v.tolist(), strict=True))
+    assert len(ours) == len(u) and (u < v).all()
     assert ours == brute_force_edges(cov, (limits[0] is None, limits[1] is None))
     face = cov.on_face()
     assert face.any() == (limits != (None, None))

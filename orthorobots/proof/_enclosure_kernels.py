@@ -255,13 +255,19 @@ def _singular_value_bounds(m, shifts, steps, mlo, mhi):
 
 # -- the box kernel ---------------------------------------------------------------------------------------------------
 @_jit
+def _share(a, b):
+    total = a + b
+    return b / total if total > 0 else 0.5
+
+
+@_jit
 def _mid(lo, hi):
     return _min(_max(0.5 * lo + 0.5 * hi, lo), hi)
 
 
 @_jit
 def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, pos, nonsingular, kinv_lo, kinv_hi,
-           det_sign):
+           det_sign, fk_share3, eps_share3):
     """Every box's enclosures but rho (see :meth:`Evaluator.reference`); ``trig[n]`` holds numpy's cos and sin of
     c2, r2 (capped), c3, r3 (capped): ``cos c2, sin c2, cos r2, sin r2, cos c3, ...``; ``center`` and ``box`` the
     positive parts, negative parts and magnitudes of the two row matrices."""
@@ -305,7 +311,7 @@ def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, pos
         for i in range(3):
             d2[i, 1], d2[i, 2] = _mag(blo[9 + i], bhi[9 + i]), _mag(blo[12 + i], bhi[12 + i])
             d3[i, 1], d3[i, 2] = _mag(blo[12 + i], bhi[12 + i]), _mag(blo[15 + i], bhi[15 + i])
-        sumsq = 0.0
+        sumsq, e2, e3 = 0.0, 0.0, 0.0
         for i in range(3):
             for j in range(3):
                 mid = _mid(jlo[i, j], jhi[i, j])
@@ -313,7 +319,11 @@ def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, pos
                 rad = next_up(_max(jhi[i, j] - mid, mid - jlo[i, j]))
                 b = next_up(next_up(next_up(d2[i, j] * r2[q]) + next_up(d3[i, j] * r3[q])) + rad)
                 sumsq = next_up(sumsq + next_up(b * b))
+                e2, e3 = e2 + (d2[i, j] * r2[q]) * (d2[i, j] * r2[q]), e3 + (d3[i, j] * r3[q]) * (d3[i, j] * r3[q])
         eps = next_up(math.sqrt(sumsq))
+        w2 = _max(_max(_mag(blo[3], bhi[3]) * r2[q], _mag(blo[4], bhi[4]) * r2[q]), _mag(blo[5], bhi[5]) * r2[q])
+        w3 = _max(_max(_mag(blo[6], bhi[6]) * r3[q], _mag(blo[7], bhi[7]) * r3[q]), _mag(blo[8], bhi[8]) * r3[q])
+        fk_share3[q], eps_share3[q] = _share(w2, w3), _share(math.sqrt(e2), math.sqrt(e3))
         smin_lo, smin_hi, smax_lo, smax_hi = _singular_value_bounds(jm, shifts, steps, mlo, mhi)
         low = next_down(smin_lo - eps)
         nonsingular[q] = low > 0
@@ -345,10 +355,11 @@ def evaluate(center_rows: np.ndarray, box_rows: np.ndarray, c2: np.ndarray, r2: 
     nonsingular = np.empty(n, dtype=np.bool_)
     kinv_lo, kinv_hi = np.empty(n), np.empty(n)
     det_sign = np.empty(n, dtype=np.int64)
+    fk_share3, eps_share3 = np.empty(n), np.empty(n)
     factor, tiny = iv.dot_pad(center_rows.shape[1])
     center, box = (tuple(np.ascontiguousarray(part) for part in (np.maximum(rows, 0.0), np.minimum(rows, 0.0),
                                                                  np.abs(rows))) for rows in (center_rows, box_rows))
     _boxes(center, box, r2, r3, trig, iv.TRIG_PAD, factor, tiny, np.array(SHIFTS), NEWTON_STEPS, pos, nonsingular,
-           kinv_lo, kinv_hi, det_sign)
+           kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3)
     rho = iv.hypot(iv.Interval(pos[:, 0, 0], pos[:, 0, 1]), iv.Interval(pos[:, 1, 0], pos[:, 1, 1]))
-    return rho, iv.Interval(pos[:, 2, 0], pos[:, 2, 1]), nonsingular, kinv_lo, kinv_hi, det_sign
+    return rho, iv.Interval(pos[:, 2, 0], pos[:, 2, 1]), nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3

@@ -66,9 +66,53 @@ def _children(s: Square) -> list[Square]:
     return [(r0, rm, z0, zm), (r0, rm, zm, z1), (rm, r1, z0, zm), (rm, r1, zm, z1)]
 
 
+class _Boxes:
+    """The boxes whose enclosures meet the square, with what the conditioning argument reads of them (local indices,
+    so that each sub-square costs in proportion to these boxes only)."""
+
+    def __init__(self, cov: Covering, s_out: Square, kmin: float) -> None:
+        e = cov.enc
+        self.index = np.flatnonzero(cov.meets(s_out))
+        local = np.full(len(cov), -1, dtype=np.int64)
+        local[self.index] = np.arange(len(self.index))
+        u, v = cov.edges(local >= 0)
+        self.u, self.v = local[u], local[v]
+        pick = {k: e[k][self.index] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi", "a2", "b2", "a3", "b3")}
+        self.__dict__.update(pick)
+        self.good = e["nonsingular"][self.index] & (e["kinv_lo"][self.index] > kmin)
+        self.bad = e["kinv_hi"][self.index] < kmin
+        self.face = cov.on_face()[self.index]
+        self.level = cov.level[self.index]
+        self.diameter = cov.diameter()[self.index]
+
+    def meets(self, s: Square) -> np.ndarray:
+        return (self.rho_lo <= s[1]) & (self.rho_hi >= s[0]) & (self.z_lo <= s[3]) & (self.z_hi >= s[2])
+
+    def inside(self, s: Square) -> np.ndarray:
+        return (self.rho_lo >= s[0]) & (self.rho_hi <= s[1]) & (self.z_lo >= s[2]) & (self.z_hi <= s[3])
+
+    def containing(self, point: tuple[float, float]) -> np.ndarray:
+        """Boxes whose joint box contains ``point = (theta2, theta3)``."""
+        t2, t3 = point
+        return (self.a2 <= t2) & (t2 <= self.b2) & (self.a3 <= t3) & (t3 <= self.b3)
+
+
+def _focus(labels: np.ndarray, candidates: np.ndarray, inside_taint: np.ndarray, inside_count: np.ndarray,
+           sticky: int) -> int:
+    """The component to refine for a sub-square (posture "any"): one without taint inside the sub-square first, then
+    the one refined the round before (``sticky``), then the one with the most boxes inside."""
+    return int(min(candidates, key=lambda c: (inside_taint[c] > 0, c != sticky, -inside_count[c], c)))
+
+
 def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Square, start: int, budget: int,
                  kmin: float, posture: str) -> tuple[str, tuple[float, float] | None, str, tuple[dict, ...]]:
     """Refine ``cov`` until the claim of :func:`conditioning_claim` is proved or refuted on the square.
+
+    Refinement goes where the decision is made. Under ``posture="any"`` one sub-square needs one clean component,
+    so only one candidate is refined at a time (:func:`_focus`): its tainted boxes and the non-good boxes they touch
+    (and a sub-square is split when such boxes inside it are small: each part may then be covered by another
+    component, and the parts away from the hard places are accepted early). Under ``posture="fixed"`` every
+    component with boxes inside the square is refined.
 
     Parameters
     ----------
@@ -89,65 +133,87 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
     """
     unit = geometry.unit
     pending = [s_out]
+    focus: dict[Square, tuple[float, float]] = {}  # a joint point of the component refined last, per sub-square
     done: list[dict] = []
     min_edge = _MIN_SUBSQUARE * max(s_out[1] - s_out[0], s_out[3] - s_out[2])
+    focused = posture == "any"
 
     while True:
         e = cov.enc
-        n = len(cov)
-        good = e["nonsingular"] & (e["kinv_lo"] > kmin)
-        bad = e["kinv_hi"] < kmin
-        face = cov.on_face()
-        u, v = cov.edges(cov.meets(s_out))
-        diameter = cov.diameter()
+        box = _Boxes(cov, s_out, kmin)
+        n = len(box.index)
         refine = np.zeros(n, dtype=bool)
         still = []
         for s in pending:
-            ms = cov.meets(s)
-            inside = cov.inside(s)
-            gs, ngs = good & ms, ~good & ms
+            ms = box.meets(s)
+            inside = box.inside(s)
+            keep = ms[box.u] & ms[box.v]
+            u, v = box.u[keep], box.v[keep]
+            gs, ngs = box.good & ms, ~box.good & ms
             a, b = gs[u] & ngs[v], gs[v] & ngs[u]
-            tainted = gs & face
+            tainted = gs & box.face
             tainted[u[a]] = True
             tainted[v[b]] = True
             partners = np.zeros(n, dtype=bool)
             partners[v[a]] = True
             partners[u[b]] = True
             labels = components(gs, u, v, n)
-            ncomp = int(labels.max()) + 1
+            ncomp = int(labels.max()) + 1 if n else 0
             has_inside = np.zeros(ncomp, dtype=bool)
             has_taint = np.zeros(ncomp, dtype=bool)
             has_inside[labels[gs & inside]] = True
             has_taint[labels[tainted]] = True
             accepted = np.flatnonzero(has_inside & ~has_taint)
             if len(accepted):
-                k = np.flatnonzero((labels == accepted[0]) & inside)[0]
+                k = box.index[np.flatnonzero((labels == accepted[0]) & inside)[0]]
                 done.append({"subsquare": _as_pair(s, unit),
                              "det_sign": int(e["det_sign"][k]),
                              "configuration": (float(e["c2"][k]), float(e["c3"][k]))})
+                focus.pop(s, None)
                 continue
-            violation = tainted | partners
-            cand = violation | (~good & ~bad & ms)
-            tainted_comp = np.zeros(n, dtype=bool)
-            tainted_comp[gs] = has_taint[labels[gs]]
+            candidates = np.flatnonzero(has_inside)
+            if focused and len(candidates):
+                inside_taint = np.bincount(labels[tainted & inside], minlength=ncomp)
+                inside_count = np.bincount(labels[gs & inside], minlength=ncomp)
+                held = focus.get(s)
+                here = box.containing(held) & gs if held is not None else np.zeros(n, dtype=bool)
+                sticky = int(labels[np.flatnonzero(here)[0]]) if here.any() else -1
+                chosen = _focus(labels, candidates, inside_taint, inside_count, sticky)
+                member = labels == chosen
+                k = np.flatnonzero(member & inside)[0]
+                focus[s] = (0.5 * box.a2[k] + 0.5 * box.b2[k], 0.5 * box.a3[k] + 0.5 * box.b3[k])
+                mine = np.zeros(n, dtype=bool)  # the non-good boxes touching the chosen component
+                mine[v[a & member[u]]] = True
+                mine[u[b & member[v]]] = True
+                violation = (tainted & member) | mine
+                cand = violation.copy()
+                tainted_comp = member
+            else:
+                violation = tainted | partners
+                cand = violation | (~box.good & ~box.bad & ms)
+                tainted_comp = np.zeros(n, dtype=bool)
+                tainted_comp[gs] = has_taint[labels[gs]]
             edge = max(s[1] - s[0], s[3] - s[2])
             # No clean component reaches inside s: shrink the enclosures of the clean components, or of all the
             # boxes meeting s when no component reaches inside s either.
             pool = np.zeros(n, dtype=bool)
-            if (gs & ~tainted_comp).any():
-                pool = gs & ~tainted_comp
+            clean = gs.copy()
+            clean[gs] = ~has_taint[labels[gs]]
+            if clean.any():
+                pool = clean
             elif not has_inside.any():
                 pool = gs if gs.any() else ms
             if pool.any():
-                large = pool & (diameter > edge / 2)
-                cand |= large if large.any() else pool & (cov.level == cov.level[pool].min())
+                large = pool & (box.diameter > edge / 2)
+                cand |= large if large.any() else pool & (box.level == box.level[pool].min())
             if violation.any():  # good boxes straddling s in tainted components, much coarser than the taint
-                finest = int(cov.level[violation].max())
-                cand |= tainted_comp & ~inside & (cov.level < finest - 3)
+                finest = int(box.level[violation].max())
+                cand |= tainted_comp & ~inside & (box.level < finest - 3)
             refine |= cand
             # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
-            crossing = violation & inside & (diameter < edge / _SPLIT)
+            crossing = violation & inside & (box.diameter < edge / _SPLIT)
             if posture == "any" and crossing.any() and edge / 2 >= min_edge:
+                focus.pop(s, None)
                 still.extend(_children(s))
             else:
                 still.append(s)
@@ -155,18 +221,21 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
         if not pending:
             return ("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of good boxes",
                     tuple(done))
+        bad = e["kinv_hi"] < kmin
         counts, rg, zg = cov.coverage(~bad, s_in)
         holes = np.argwhere(counts == 0)
         if len(holes):
             a_, b_ = holes[0]
             point = (float(rg[a_] * unit), float(zg[b_] * unit))
-            reach, _, _ = cov.coverage(np.ones(n, dtype=bool), s_in)
+            reach, _, _ = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
             what = "no configuration reaches it" if reach[a_, b_] == 0 else \
                 f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
             return "refuted", point, what, tuple(done)
-        refine |= _suspects(cov, good, bad, counts, rg, zg)
-        refine = cov.can_split(refine)
-        if not refine.any() or cov.evaluated - start + 4 * int(refine.sum()) > budget:
+        good = e["nonsingular"] & (e["kinv_lo"] > kmin)
+        split = _suspects(cov, good, bad, counts, rg, zg)
+        split[box.index[refine]] = True
+        split = cov.can_split(split)
+        if not split.any() or cov.evaluated - start + 4 * int(split.sum()) > budget:
             return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes), "
                     f"{len(pending)} sub-square(s) unproven, the first {_as_pair(pending[0], unit)}", tuple(done))
-        cov.split(refine)
+        cov.split(split, cov.axes(split, fk_weight=0.5))

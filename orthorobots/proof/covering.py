@@ -1,5 +1,14 @@
-"""The box covering of the joint domain: the leaves of a quadtree over (theta2, theta3), their enclosures, which boxes
-touch (across the circle's wrap), and how the enclosures cover a grid of a square.
+"""The box covering of the joint domain: the leaves of a binary-split tree over (theta2, theta3), their enclosures,
+which boxes touch (across the circle's wrap), and how the enclosures cover a grid of a square.
+
+A box is split across both joint axes (four children) or, when one axis makes most of its enclosures' widths, across
+that axis only (two children): near a curve of the joint domain that FK maps to a point (the line ``cos t3 = 0`` of
+a type E design), boxes stay long along the curve.
+
+The covering keeps the list of touching pairs of its leaves up to date as boxes split (a child touches its siblings
+and only those of its parent's neighbours, or of their children, that touch it), so :meth:`Covering.edges` is a
+filter. :func:`components` runs the compiled kernel of :mod:`orthorobots.proof._covering_kernels` when
+:func:`~orthorobots.proof.enclosures.compiled` says so (the same labels).
 """
 
 from __future__ import annotations
@@ -8,15 +17,19 @@ import math
 
 import numpy as np
 
-from orthorobots.proof.enclosures import Evaluator
+from orthorobots.proof.enclosures import Evaluator, compiled
 from orthorobots.robot.chain_geometry import ChainGeometry
 
-__all__ = ["MAX_LEVEL", "Covering", "components", "domain"]
+__all__ = ["BOTH", "MAX_LEVEL", "ONE_AXIS", "THETA2", "THETA3", "Covering", "components", "domain", "touching"]
 
 _TWO_PI = 2.0 * math.pi
 _INITIAL_LEVEL = 4  # 16 x 16 boxes to start
-#: Deepest level of the quadtree: box keys pack (level, i, j) in 5 + 28 + 28 bits.
+#: Deepest level of either axis: a box is ``width / 2^level`` along it (indices below 2^27).
 MAX_LEVEL = 27
+#: Split axes of :meth:`Covering.split`.
+THETA2, THETA3, BOTH = 1, 2, 3
+#: A box is split across one axis only when that axis's share of its widths exceeds this (:meth:`Covering.axes`).
+ONE_AXIS = 0.75
 _GRID = 257  # witness points per side of a square
 
 
@@ -26,18 +39,41 @@ def domain(geometry: ChainGeometry, joint: int) -> tuple[float, float]:
     return (0.0, _TWO_PI) if limits is None else (limits[0], limits[1] - limits[0])
 
 
-_DIRECTIONS = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)]
-
-
 def _endpoints(level: np.ndarray, index: np.ndarray, lo: float, width: float) -> tuple[np.ndarray, np.ndarray]:
     step = width / np.exp2(level)  # exact: a power-of-two division
     return lo + index * step, lo + (index + 1) * step
 
 
-class Covering:
-    """The leaves of a quadtree over the (theta2, theta3) domain and their enclosures.
+def _touch_axis(l1, a1, l2, a2, torus: bool) -> np.ndarray:
+    """Whether the closed dyadic intervals ``[a, a + 1] / 2^l`` meet (on the circle when ``torus``)."""
+    top = np.maximum(l1, l2)
+    lo1, lo2 = a1 << (top - l1), a2 << (top - l2)
+    hi1, hi2 = (a1 + 1) << (top - l1), (a2 + 1) << (top - l2)
+    meet = (lo1 <= hi2) & (lo2 <= hi1)
+    if torus:
+        turn = np.left_shift(1, top)
+        meet |= ((lo1 <= hi2 + turn) & (lo2 + turn <= hi1)) | ((lo1 <= hi2 - turn) & (lo2 - turn <= hi1))
+    return meet
 
-    A box at ``level`` l with indices (i, j) is the closed dyadic box ``[i, i+1] x [j, j+1] * width / 2^l`` of the
+
+def touching(box1: tuple, box2: tuple, torus2: bool, torus3: bool) -> np.ndarray:
+    """Whether the closed boxes ``(l2, i, l3, j)`` (``[i, i + 1] / 2^l2`` times ``[j, j + 1] / 2^l3`` of the domain)
+    share an edge or a corner (across the wrap of an unlimited joint), elementwise; a box touches itself."""
+    (l2a, ia, l3a, ja), (l2b, ib, l3b, jb) = box1, box2
+    return _touch_axis(l2a, ia, l2b, ib, torus2) & _touch_axis(l3a, ja, l3b, jb, torus3)
+
+
+def _expand(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(item, start + k)`` for every item and ``k < counts[item]``."""
+    item = np.repeat(np.arange(len(counts)), counts)
+    offset = np.arange(len(item)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return item, starts[item] + offset
+
+
+class Covering:
+    """The leaves of a tree of boxes over the (theta2, theta3) domain and their enclosures.
+
+    A box ``(l2, i, l3, j)`` is the closed dyadic box ``[i, i+1] * w2 / 2^l2`` times ``[j, j+1] * w3 / 2^l3`` of the
     exact domain; its enclosures are computed on ``[c - r, c + r]`` with r padded to contain it despite the rounding
     of its float end points (and, on the circle, the gap between fl(2 pi) and 2 pi).
     """
@@ -53,43 +89,122 @@ class Covering:
         self.bar = tqdm(total=max_boxes, unit="box", disable=not progress, leave=False)
         n = 2**_INITIAL_LEVEL
         i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-        self.level = np.full(n * n, _INITIAL_LEVEL, dtype=np.int64)
+        self.l2 = np.full(n * n, _INITIAL_LEVEL, dtype=np.int64)
+        self.l3 = self.l2.copy()
         self.i, self.j = i.ravel().astype(np.int64), j.ravel().astype(np.int64)
-        self.enc = self._evaluate(self.level, self.i, self.j)
+        self.enc = self._evaluate(self.l2, self.i, self.l3, self.j)
+        u, v = np.triu_indices(n * n, 1)
+        meet = touching(self.box(u), self.box(v), self.torus2, self.torus3)
+        self.eu, self.ev = u[meet].astype(np.int64), v[meet].astype(np.int64)  # touching leaves, u < v
 
     def close(self) -> None:
         self.bar.close()
 
-    def _evaluate(self, level: np.ndarray, i: np.ndarray, j: np.ndarray) -> dict[str, np.ndarray]:
-        a2, b2 = _endpoints(level, i, self.lo2, self.w2)
-        a3, b3 = _endpoints(level, j, self.lo3, self.w3)
+    def box(self, index) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(l2, i, l3, j)`` of the leaves ``index``."""
+        return self.l2[index], self.i[index], self.l3[index], self.j[index]
+
+    @property
+    def level(self) -> np.ndarray:
+        """The level of each leaf's longer side (``min(l2, l3)``): how coarse it is."""
+        return np.minimum(self.l2, self.l3)
+
+    def _evaluate(self, l2: np.ndarray, i: np.ndarray, l3: np.ndarray, j: np.ndarray) -> dict[str, np.ndarray]:
+        a2, b2 = _endpoints(l2, i, self.lo2, self.w2)
+        a3, b3 = _endpoints(l3, j, self.lo3, self.w3)
         c2, c3 = 0.5 * a2 + 0.5 * b2, 0.5 * a3 + 0.5 * b3
         r2 = np.nextafter(np.maximum(b2 - c2, c2 - a2), np.inf) + 4e-16 * (np.abs(c2) + self.w2 + 1.0)
         r3 = np.nextafter(np.maximum(b3 - c3, c3 - a3), np.inf) + 4e-16 * (np.abs(c3) + self.w3 + 1.0)
         e = self.evaluate(c2, r2, c3, r3)
-        self.evaluated += len(level)
-        self.bar.update(min(len(level), max(self.bar.total - self.bar.n, 0)))
+        self.evaluated += len(l2)
+        self.bar.update(min(len(l2), max(self.bar.total - self.bar.n, 0)))
         return {"rho_lo": e.rho.lo, "rho_hi": e.rho.hi, "z_lo": e.z.lo, "z_hi": e.z.hi,
                 "nonsingular": e.nonsingular, "kinv_lo": e.kinv_lo, "kinv_hi": e.kinv_hi, "det_sign": e.det_sign,
-                "c2": c2, "c3": c3, "a2": a2, "b2": b2, "a3": a3, "b3": b3, "size": np.maximum(b2 - a2, b3 - a3)}
+                "fk_share3": e.fk_share3, "eps_share3": e.eps_share3, "c2": c2, "c3": c3, "a2": a2, "b2": b2,
+                "a3": a3, "b3": b3, "size": np.maximum(b2 - a2, b3 - a3)}
 
     def __len__(self) -> int:
-        return len(self.level)
+        return len(self.l2)
 
     def can_split(self, mask: np.ndarray) -> np.ndarray:
-        return mask & (self.level < MAX_LEVEL)
+        return mask & ((self.l2 < MAX_LEVEL) | (self.l3 < MAX_LEVEL))
 
-    def split(self, mask: np.ndarray) -> None:
-        """Replace the boxes of ``mask`` by their four children."""
+    def axes(self, mask: np.ndarray, fk_weight: float = 1.0) -> np.ndarray:
+        """How to split the boxes of ``mask``: across the axis whose share of their widths exceeds :data:`ONE_AXIS`,
+        else across both; never past :data:`MAX_LEVEL`.
+
+        The share of theta3 is ``fk_weight`` times its share of the FK terms plus ``1 - fk_weight`` times its share of
+        the Weyl radius (:class:`~orthorobots.proof.enclosures.Enclosures`): 1 where only the FK enclosure decides (a
+        box that may hold singular configurations must leave the square), 1/2 where ``k^-1`` decides too.
+        """
+        e = self.enc
+        share3 = fk_weight * e["fk_share3"][mask] + (1.0 - fk_weight) * e["eps_share3"][mask]
+        axes = np.where(share3 > ONE_AXIS, THETA3, np.where(share3 < 1.0 - ONE_AXIS, THETA2, BOTH))
+        axes = np.where(self.l2[mask] >= MAX_LEVEL, axes & THETA3, axes)
+        return np.where(self.l3[mask] >= MAX_LEVEL, axes & THETA2, axes)
+
+    def split(self, mask: np.ndarray, axes: np.ndarray | None = None) -> None:
+        """Replace the boxes of ``mask`` by their children (appended in the order of ``mask``, two or four each).
+
+        Parameters
+        ----------
+        mask : ndarray of bool
+            Boxes that :meth:`can_split`.
+        axes : ndarray of int, optional
+            Per box of ``mask``: :data:`THETA2`, :data:`THETA3` or :data:`BOTH`; default ``axes(mask)``.
+        """
+        axes = self.axes(mask) if axes is None else np.asarray(axes, dtype=np.int64)
+        halve2, halve3 = (axes & THETA2) > 0, (axes & THETA3) > 0
+        count = np.where(halve2 & halve3, 4, 2)
+        parent, _ = _expand(np.zeros(len(count), dtype=np.int64), count)
+        k = np.arange(len(parent)) - np.repeat(np.cumsum(count) - count, count)  # child rank within its parent
+        h2, h3 = halve2[parent], halve3[parent]
+        step2 = np.where(h2, np.where(h3, k // 2, k), 0)  # (0,0) (0,1) (1,0) (1,1), or (0) (1) along one axis
+        step3 = np.where(h3, np.where(h2, k % 2, k), 0)
+        l2, i, l3, j = (x[mask][parent] for x in (self.l2, self.i, self.l3, self.j))
+        l2, i = l2 + h2, np.where(h2, 2 * i + step2, i)
+        l3, j = l3 + h3, np.where(h3, 2 * j + step3, j)
+        new = self._evaluate(l2, i, l3, j)
+        self.eu, self.ev = self._split_edges(mask, count, (l2, i, l3, j))
         keep = ~mask
-        lv, i, j = self.level[mask] + 1, 2 * self.i[mask], 2 * self.j[mask]
-        lv = np.repeat(lv, 4)
-        i = (i[:, None] + np.array([0, 0, 1, 1])).ravel()
-        j = (j[:, None] + np.array([0, 1, 0, 1])).ravel()
-        new = self._evaluate(lv, i, j)
-        self.level = np.concatenate([self.level[keep], lv])
-        self.i, self.j = np.concatenate([self.i[keep], i]), np.concatenate([self.j[keep], j])
-        self.enc = {k: np.concatenate([v[keep], new[k]]) for k, v in self.enc.items()}
+        self.l2, self.i = np.concatenate([self.l2[keep], l2]), np.concatenate([self.i[keep], i])
+        self.l3, self.j = np.concatenate([self.l3[keep], l3]), np.concatenate([self.j[keep], j])
+        self.enc = {key: np.concatenate([value[keep], new[key]]) for key, value in self.enc.items()}
+
+    def _split_edges(self, mask: np.ndarray, count: np.ndarray, children: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """The touching pairs after :meth:`split` of ``mask`` (``count`` children each, ``children`` their
+        ``(l2, i, l3, j)``), from those before."""
+        kept = int(len(mask) - mask.sum())
+        index = np.cumsum(~mask) - 1  # new index of a kept box
+        first = np.zeros(len(mask), dtype=np.int64)  # first child (among the children) of a split box
+        first[mask] = np.cumsum(count) - count
+        number = np.zeros(len(mask), dtype=np.int64)
+        number[mask] = count
+        u, v = self.eu, self.ev
+        su, sv = mask[u], mask[v]
+        us, vs = [index[u[~su & ~sv]]], [index[v[~su & ~sv]]]
+        for a in range(3):  # siblings all touch: pairs (a, b), a < b < count
+            for b in range(a + 1, 4):
+                has = count > b
+                us.append(kept + (np.cumsum(count) - count)[has] + a)
+                vs.append(kept + (np.cumsum(count) - count)[has] + b)
+        one = su ^ sv  # a split box p and a kept neighbour w: which children of p touch w
+        p, w = np.where(su[one], u[one], v[one]), np.where(su[one], v[one], u[one])
+        item, child = _expand(first[p], number[p])
+        w = w[item]
+        meet = touching(tuple(x[child] for x in children), self.box(w), self.torus2, self.torus3)
+        us.append(kept + child[meet])
+        vs.append(index[w[meet]])
+        both = su & sv  # two split neighbours: which of their children touch
+        p, q = u[both], v[both]
+        item, a = _expand(first[p], number[p])
+        item, b = _expand(first[q][item], number[q][item])
+        a = a[item]
+        meet = touching(tuple(x[a] for x in children), tuple(x[b] for x in children), self.torus2, self.torus3)
+        us.append(kept + a[meet])
+        vs.append(kept + b[meet])
+        u, v = np.concatenate(us), np.concatenate(vs)
+        return np.minimum(u, v), np.maximum(u, v)
 
     # -- relations between boxes and squares ------------------------------------------------------------------------
     def meets(self, square: tuple[float, float, float, float]) -> np.ndarray:
@@ -108,60 +223,18 @@ class Covering:
 
     def on_face(self) -> np.ndarray:
         """Boxes touching a joint-limit face of the domain."""
-        last = 2**self.level - 1
         face = np.zeros(len(self), dtype=bool)
         if not self.torus2:
-            face |= (self.i == 0) | (self.i == last)
+            face |= (self.i == 0) | (self.i == 2**self.l2 - 1)
         if not self.torus3:
-            face |= (self.j == 0) | (self.j == last)
+            face |= (self.j == 0) | (self.j == 2**self.l3 - 1)
         return face
 
     def edges(self, subset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pairs of touching boxes (closed boxes sharing an edge or a corner, across the circle's wrap) in ``subset``.
-
-        Every leaf looks up, for each of its 8 same-level neighbour cells, that cell and its ancestors among the
-        leaves of ``subset``: an equal or larger touching leaf contains one of those cells, and a smaller touching
-        leaf finds this one from its side. Returns indices into the covering, each pair once (u < v).
-        """
-        idx = np.flatnonzero(subset)
-        if len(idx) == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        level, i, j = self.level[idx], self.i[idx], self.j[idx]
-        keys = (level << 56) | (i << 28) | j
-        order = np.argsort(keys)
-        sorted_keys = keys[order]
-        lmin, lmax = int(level.min()), int(level.max())
-        us, vs = [], []
-        n = np.left_shift(1, level)
-        for di, dj in _DIRECTIONS:
-            ni, nj = i + di, j + dj
-            valid = np.ones(len(idx), dtype=bool)
-            if self.torus2:
-                ni = np.mod(ni, n)
-            else:
-                valid &= (ni >= 0) & (ni < n)
-            if self.torus3:
-                nj = np.mod(nj, n)
-            else:
-                valid &= (nj >= 0) & (nj < n)
-            for k in range(lmax - lmin + 1):
-                ok = valid & (level - k >= lmin)
-                if not ok.any():
-                    break
-                key = ((level - k) << 56) | ((ni >> k) << 28) | (nj >> k)
-                pos = np.minimum(np.searchsorted(sorted_keys, key), len(idx) - 1)
-                hit = ok & (sorted_keys[pos] == key)
-                us.append(np.flatnonzero(hit))
-                vs.append(order[pos[hit]])
-        empty = np.zeros(0, dtype=np.int64)
-        u, v = idx[np.concatenate([empty, *us])], idx[np.concatenate([empty, *vs])]
-        keep = u != v
-        lo, hi = np.minimum(u[keep], v[keep]), np.maximum(u[keep], v[keep])
-        pairs = np.sort(lo * len(self) + hi)  # sort-based de-duplication (faster here than np.unique's hashing)
-        first = np.ones(len(pairs), dtype=bool)  # no pair at all when no two boxes of the subset touch
-        first[1:] = pairs[1:] != pairs[:-1]
-        pairs = pairs[first]
-        return pairs // len(self), pairs % len(self)
+        """Pairs of touching boxes (closed boxes sharing an edge or a corner, across the circle's wrap) in ``subset``:
+        indices into the covering, each pair once (u < v), in no particular order."""
+        both = subset[self.eu] & subset[self.ev]
+        return self.eu[both], self.ev[both]
 
     def coverage(self, mask: np.ndarray, square: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray,
                                                                                                np.ndarray]:
@@ -183,17 +256,22 @@ class Covering:
         jhi = np.searchsorted(zg, e["z_hi"][sel], side="right") - 1
         ok = (ilo <= ihi) & (jlo <= jhi)
         ilo, ihi, jlo, jhi = ilo[ok], ihi[ok], jlo[ok], jhi[ok]
-        diff = np.zeros((_GRID + 1, _GRID + 1), dtype=np.int64)
-        np.add.at(diff, (ilo, jlo), 1)
-        np.add.at(diff, (ihi + 1, jlo), -1)
-        np.add.at(diff, (ilo, jhi + 1), -1)
-        np.add.at(diff, (ihi + 1, jhi + 1), 1)
+        side = _GRID + 1
+        cells = side * side
+        diff = (np.bincount(ilo * side + jlo, minlength=cells) - np.bincount((ihi + 1) * side + jlo, minlength=cells)
+                - np.bincount(ilo * side + jhi + 1, minlength=cells)
+                + np.bincount((ihi + 1) * side + jhi + 1, minlength=cells)).reshape(side, side)
         counts = np.cumsum(np.cumsum(diff, axis=0), axis=1)[:_GRID, :_GRID]
         return counts, rg, zg
 
 
 def components(gs: np.ndarray, u: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:
-    """Connected-component labels (-1 outside ``gs``) of the boxes of ``gs`` joined by the edges (u, v)."""
+    """Connected-component labels (-1 outside ``gs``) of the boxes of ``gs`` joined by the edges (u, v), numbered by
+    their smallest box."""
+    if compiled():
+        from orthorobots.proof import _covering_kernels
+
+        return _covering_kernels.components(np.asarray(gs, dtype=bool), u, v)
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 

@@ -49,6 +49,11 @@ class Enclosures:
     kinv_lo: np.ndarray
     kinv_hi: np.ndarray
     det_sign: np.ndarray  # sign of det J(c) when proven, else 0
+    #: Not bounds: the shares of theta3 in the widths, in [0, 1] (theta2 has the rest): ``w3 / (w2 + w3)`` of the FK
+    #: terms ``w = max |dp/dt| r`` and ``e3 / (e2 + e3)`` of the Weyl radius terms ``e = || |dJ/dt| r ||_F``. The
+    #: covering splits a box across the axis that dominates (:meth:`~orthorobots.proof.covering.Covering.axes`).
+    fk_share3: np.ndarray
+    eps_share3: np.ndarray
 
 
 def _products(cos2: iv.Interval, sin2: iv.Interval, cos3: iv.Interval, sin3: iv.Interval) -> iv.Interval:
@@ -60,6 +65,13 @@ def _products(cos2: iv.Interval, sin2: iv.Interval, cos3: iv.Interval, sin3: iv.
         for j in range(3):
             parts.append(g[j] if i == 0 else f[i] if j == 0 else f[i] * g[j])
     return iv.Interval(np.stack([p.lo for p in parts]), np.stack([p.hi for p in parts]))
+
+
+def _share(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``b / (a + b)``, 0.5 when both are 0."""
+    total = a + b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(total > 0, b / total, 0.5)
 
 
 def _rows(coefficients: np.ndarray, a: int, b: int) -> np.ndarray:
@@ -106,12 +118,16 @@ class Evaluator:
         d2 = [(p2_b[1].mag, p2_b[0].mag, zero), *(tuple(d[k].mag for k in range(3)) for d in (p22, p23))]
         d3 = [(p3_b[1].mag, p3_b[0].mag, zero), *(tuple(d[k].mag for k in range(3)) for d in (p23, p33))]
         # eps >= || |dJ/dt2| r2 + |dJ/dt3| r3 + rad J(c) ||_F, row by row, rounded up.
-        sumsq = zero
+        sumsq, e2, e3 = zero, zero, zero
         for i in range(3):
             for j in range(3):
                 b = up(up(up(d2[j][i] * r2) + up(d3[j][i] * r3)) + jrad[i][j])
                 sumsq = up(sumsq + up(b * b))
+                e2, e3 = e2 + (d2[j][i] * r2) * (d2[j][i] * r2), e3 + (d3[j][i] * r3) * (d3[j][i] * r3)
         eps = up(np.sqrt(sumsq))
+        w2 = np.maximum(np.maximum(p2_b[0].mag * r2, p2_b[1].mag * r2), p2_b[2].mag * r2)
+        w3 = np.maximum(np.maximum(p3_b[0].mag * r3, p3_b[1].mag * r3), p3_b[2].mag * r3)
+        fk_share3, eps_share3 = _share(w2, w3), _share(np.sqrt(e2), np.sqrt(e3))
         smin_lo, smin_hi, smax_lo, smax_hi = singular_value_bounds(jm)
         low = iv.round_down(smin_lo - eps)
         nonsingular = low > 0
@@ -122,4 +138,4 @@ class Evaluator:
         det = col1[0] * (cols[1][1] * cols[2][2] - cols[1][2] * cols[2][1]) \
             - col1[1] * (cols[1][0] * cols[2][2] - cols[1][2] * cols[2][0])
         det_sign = np.where(det.lo > 0, 1, np.where(det.hi < 0, -1, 0))
-        return Enclosures(rho, z, nonsingular, kinv_lo, kinv_hi, det_sign)
+        return Enclosures(rho, z, nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3)

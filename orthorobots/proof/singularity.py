@@ -77,7 +77,8 @@ def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square) -> tuple[tuple
     u, v = cov.edges(inside)
     change = np.flatnonzero(e["det_sign"][u] * e["det_sign"][v] == -1)
     if len(change):
-        k, m = u[change[0]], v[change[0]]
+        c = change[np.lexsort((v[change], u[change]))[0]]  # the first pair (u, v) in index order
+        k, m = u[c], v[c]
         return (_singular_image(geometry, (e["c2"][k], e["c3"][k]), (e["c2"][m], e["c3"][m])),
                 f"det J has proven opposite signs at ({e['c2'][k]:.6g}, {e['c3'][k]:.6g}) and "
                 f"({e['c2'][m]:.6g}, {e['c3'][m]:.6g}), centres of two touching joint boxes whose FK enclosures lie in "
@@ -137,4 +138,4 @@ def singularity_free(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in
         if not refine.any() or cov.evaluated - start + 4 * int(refine.sum()) > budget:
             return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes) with "
                     f"{int(problem.sum())} boxes not proven nonsingular whose enclosures meet the square")
-        cov.split(refine)
+        cov.split(refine, cov.axes(refine, fk_weight=0.5))
