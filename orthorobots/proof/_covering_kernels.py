@@ -1,9 +1,11 @@
-"""Compiled kernel (numba) of the connected components of a subset of the box covering's leaves
-(:func:`orthorobots.proof.covering.components`): a union-find over the touching pairs.
+"""Compiled kernels (numba) of the box covering's graph: the connected components of a subset of its leaves
+(:func:`orthorobots.proof.covering.components`, a union-find over the touching pairs) and the touching pairs after
+a split (:meth:`orthorobots.proof.covering.Covering._split_edges`, one pass over the pairs before it).
 
-An integer computation giving exactly the reference's labels (numbered by their smallest box, as
-``scipy.sparse.csgraph.connected_components`` numbers them); ``tests/test_enclosure_kernels.py`` compares them.
-Imported only by :mod:`orthorobots.proof.covering`, when :func:`orthorobots.proof.enclosures.compiled` says so.
+Integer computations giving exactly the reference's results: the same labels (numbered by their smallest box, as
+``scipy.sparse.csgraph.connected_components`` numbers them) and the same set of pairs;
+``tests/test_enclosure_kernels.py`` compares them. Imported only by :mod:`orthorobots.proof.covering`, when
+:func:`orthorobots.proof.enclosures.compiled` says so.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["components"]
+__all__ = ["components", "split_edges"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -54,3 +56,70 @@ def components(member, u, v):
                 count += 1
             labels[x] = root_label[r]
     return labels
+
+
+@_jit
+def _touch_axis(l1, a1, l2, a2, torus):
+    top = max(l1, l2)
+    lo1, lo2 = a1 << (top - l1), a2 << (top - l2)
+    hi1, hi2 = (a1 + 1) << (top - l1), (a2 + 1) << (top - l2)
+    if lo1 <= hi2 and lo2 <= hi1:
+        return True
+    if torus:
+        turn = np.int64(1) << top
+        return (lo1 <= hi2 + turn and lo2 + turn <= hi1) or (lo1 <= hi2 - turn and lo2 - turn <= hi1)
+    return False
+
+
+@_jit
+def _touching(l2a, ia, l3a, ja, l2b, ib, l3b, jb, torus2, torus3):
+    return _touch_axis(l2a, ia, l2b, ib, torus2) and _touch_axis(l3a, ja, l3b, jb, torus3)
+
+
+@_jit
+def split_edges(mask, count, l2c, ic, l3c, jc, l2, i, l3, j, eu, ev, torus2, torus3):
+    """:meth:`orthorobots.proof.covering.Covering._split_edges`: the touching pairs after a split (the same set)."""
+    n = len(mask)
+    index = np.empty(n, dtype=np.int64)
+    first = np.zeros(n, dtype=np.int64)
+    number = np.zeros(n, dtype=np.int64)
+    kept, c0, r = 0, 0, 0
+    for k in range(n):
+        if mask[k]:
+            first[k], number[k] = c0, count[r]
+            c0 += count[r]
+            r += 1
+        else:
+            index[k] = kept
+            kept += 1
+    cap = 0
+    for e in range(len(eu)):
+        cap += max(number[eu[e]], 1) * max(number[ev[e]], 1)
+    cap += 6 * r
+    us, vs = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+    m = 0
+    for e in range(len(eu)):
+        a, b = eu[e], ev[e]
+        if not mask[a] and not mask[b]:
+            us[m], vs[m] = index[a], index[b]
+            m += 1
+        elif mask[a] and mask[b]:
+            for x in range(first[a], first[a] + number[a]):
+                for y in range(first[b], first[b] + number[b]):
+                    if _touching(l2c[x], ic[x], l3c[x], jc[x], l2c[y], ic[y], l3c[y], jc[y], torus2, torus3):
+                        us[m], vs[m] = kept + x, kept + y
+                        m += 1
+        else:
+            p, w = (a, b) if mask[a] else (b, a)
+            for x in range(first[p], first[p] + number[p]):
+                if _touching(l2c[x], ic[x], l3c[x], jc[x], l2[w], i[w], l3[w], j[w], torus2, torus3):
+                    us[m], vs[m] = kept + x, index[w]
+                    m += 1
+    for k in range(n):
+        if mask[k]:
+            for x in range(number[k]):
+                for y in range(x + 1, number[k]):
+                    us[m], vs[m] = kept + first[k] + x, kept + first[k] + y
+                    m += 1
+    us, vs = us[:m], vs[:m]
+    return np.minimum(us, vs), np.maximum(us, vs)

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from orthorobots.proof.covering import Covering, components
+from orthorobots.proof.covering import BOTH, Covering, GridCoverage, components
+from orthorobots.proof.enclosures import compiled
 from orthorobots.proof.singularity import Square
 from orthorobots.robot.chain_geometry import ChainGeometry
 
-__all__ = ["conditioning", "conditioning_claim"]
+__all__ = ["ACCEPT", "KEEP", "SPLIT", "assess", "conditioning", "conditioning_claim"]
 
 _MIN_SUBSQUARE = 2.0**-10  # smallest sub-square edge, relative to the square
 _SPLIT = 16  # split a sub-square when violations inside it are this many times smaller than it
@@ -42,21 +43,23 @@ def _as_pair(s: Square, unit: float) -> tuple[tuple[float, float], tuple[float, 
     return (float(s[0]) * unit, float(s[1]) * unit), (float(s[2]) * unit, float(s[3]) * unit)
 
 
-def _suspects(cov: Covering, good: np.ndarray, bad: np.ndarray, counts: np.ndarray, rg: np.ndarray,
-              zg: np.ndarray, limit: int = 16) -> np.ndarray:
+def _suspects(cov: Covering, bad: np.ndarray, nongood_counts: np.ndarray, good_counts: np.ndarray,
+              rg: np.ndarray, zg: np.ndarray, limit: int = 16) -> np.ndarray:
     """Boxes to refine in search of a refutation: the boxes not proven bad whose enclosures contain one of the
-    grid points of the square (at most ``limit``, the least covered ones) that no good box's enclosure contains."""
-    nongood_counts = counts  # coverage by boxes not proven bad
-    good_counts, _, _ = cov.coverage(good, (rg[0], rg[-1], zg[0], zg[-1]))
+    grid points of the square (at most ``limit``, the least covered by boxes not proven bad) that no good box's
+    enclosure contains."""
     points = np.argwhere(good_counts == 0)
     mask = np.zeros(len(cov), dtype=bool)
     if len(points) == 0:
         return mask
-    order = np.argsort(nongood_counts[points[:, 0], points[:, 1]], kind="stable")[:limit]
+    points = points[np.argsort(nongood_counts[points[:, 0], points[:, 1]], kind="stable")[:limit]]
     e = cov.enc
-    for a, b in points[order]:
-        r, z = rg[a], zg[b]
-        mask |= ~bad & (e["rho_lo"] <= r) & (e["rho_hi"] >= r) & (e["z_lo"] <= z) & (e["z_hi"] >= z)
+    r, z = rg[points[:, 0]], zg[points[:, 1]]
+    near = np.flatnonzero(~bad & (e["rho_lo"] <= r.max()) & (e["rho_hi"] >= r.min()) & (e["z_lo"] <= z.max())
+                          & (e["z_hi"] >= z.min()))
+    for r_, z_ in zip(r, z, strict=True):
+        mask[near] |= ((e["rho_lo"][near] <= r_) & (e["rho_hi"][near] >= r_) & (e["z_lo"][near] <= z_)
+                       & (e["z_hi"][near] >= z_))
     return mask
 
 
@@ -67,23 +70,27 @@ def _children(s: Square) -> list[Square]:
 
 
 class _Boxes:
-    """The boxes whose enclosures meet the square, with what the conditioning argument reads of them (local indices,
-    so that each sub-square costs in proportion to these boxes only)."""
+    """The boxes whose enclosures meet the square, with what the conditioning argument reads of them (local indices
+    ``0 .. n-1``; :attr:`index` maps them to the covering)."""
 
     def __init__(self, cov: Covering, s_out: Square, kmin: float) -> None:
         e = cov.enc
+        self.root = s_out
         self.index = np.flatnonzero(cov.meets(s_out))
         local = np.full(len(cov), -1, dtype=np.int64)
         local[self.index] = np.arange(len(self.index))
         u, v = cov.edges(local >= 0)
         self.u, self.v = local[u], local[v]
-        pick = {k: e[k][self.index] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi", "a2", "b2", "a3", "b3")}
-        self.__dict__.update(pick)
+        for key in ("rho_lo", "rho_hi", "z_lo", "z_hi", "a2", "b2", "a3", "b3"):
+            setattr(self, key, e[key][self.index])
         self.good = e["nonsingular"][self.index] & (e["kinv_lo"][self.index] > kmin)
         self.bad = e["kinv_hi"][self.index] < kmin
         self.face = cov.on_face()[self.index]
         self.level = cov.level[self.index]
         self.diameter = cov.diameter()[self.index]
+
+    def __len__(self) -> int:
+        return len(self.index)
 
     def meets(self, s: Square) -> np.ndarray:
         return (self.rho_lo <= s[1]) & (self.rho_hi >= s[0]) & (self.z_lo <= s[3]) & (self.z_hi >= s[2])
@@ -97,10 +104,119 @@ class _Boxes:
         return (self.a2 <= t2) & (t2 <= self.b2) & (self.a3 <= t3) & (t3 <= self.b3)
 
 
-def _focus(labels: np.ndarray, candidates: np.ndarray, inside_taint: np.ndarray, inside_count: np.ndarray,
-           sticky: int) -> int:
+#: What :func:`assess` decides for a sub-square.
+KEEP, SPLIT, ACCEPT = 0, 1, 2
+
+
+def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarray, focused: bool, divide: bool,
+           min_edge: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One round of the conditioning argument on every pending sub-square (the reference of
+    :func:`orthorobots.proof._conditioning_kernels.assess`).
+
+    For each sub-square s: accept it when a connected component of the good boxes meeting s has a box inside s and no
+    taint (a box on a joint-limit face, or touching a non-good box that meets s); otherwise choose the boxes to refine
+    and whether to split s.
+
+    Parameters
+    ----------
+    box : _Boxes
+    squares : ndarray, shape (P, 4)
+        The pending sub-squares ``(rho0, rho1, z0, z1)``.
+    nodes : ndarray, shape (P, 3)
+        Their places ``(depth, X, Y)`` in the dyadic tree of the square (used by the compiled kernel to find the boxes
+        meeting each one).
+    focus : ndarray, shape (P, 2)
+        A joint point ``(theta2, theta3)`` of the component refined the round before, NaN for none.
+    focused : bool
+        Refine one candidate component per sub-square (posture "any").
+    divide : bool
+        Sub-squares may be split (posture "any").
+    min_edge : float
+        Smallest edge of a sub-square.
+
+    Returns
+    -------
+    refine : ndarray of bool, shape (n,)
+        Boxes to split.
+    kind : ndarray of int, shape (P,)
+        :data:`KEEP`, :data:`SPLIT` or :data:`ACCEPT`.
+    chosen : ndarray of int, shape (P,)
+        For ACCEPT: a box inside the sub-square of the accepted component (local index), else -1.
+    focus : ndarray, shape (P, 2)
+        The new focus points (NaN for none).
+    """
+    n = len(box)
+    refine = np.zeros(n, dtype=bool)
+    kind = np.full(len(squares), KEEP, dtype=np.int64)
+    chosen = np.full(len(squares), -1, dtype=np.int64)
+    new_focus = np.full((len(squares), 2), np.nan)
+    for q, s in enumerate(squares):
+        ms = box.meets(s)
+        inside = box.inside(s)
+        keep = ms[box.u] & ms[box.v]
+        u, v = box.u[keep], box.v[keep]
+        gs, ngs = box.good & ms, ~box.good & ms
+        a, b = gs[u] & ngs[v], gs[v] & ngs[u]
+        tainted = gs & box.face
+        tainted[u[a]] = True
+        tainted[v[b]] = True
+        labels = components(gs, u, v, n)
+        ncomp = int(labels.max()) + 1 if n else 0
+        has_inside = np.zeros(ncomp, dtype=bool)
+        has_taint = np.zeros(ncomp, dtype=bool)
+        has_inside[labels[gs & inside]] = True
+        has_taint[labels[tainted]] = True
+        accepted = np.flatnonzero(has_inside & ~has_taint)
+        if len(accepted):
+            kind[q], chosen[q] = ACCEPT, np.flatnonzero((labels == accepted[0]) & inside)[0]
+            continue
+        candidates = np.flatnonzero(has_inside)
+        if focused and len(candidates):
+            inside_taint = np.bincount(labels[tainted & inside], minlength=ncomp)
+            inside_count = np.bincount(labels[gs & inside], minlength=ncomp)
+            here = box.containing(focus[q]) & gs if not np.isnan(focus[q, 0]) else np.zeros(n, dtype=bool)
+            sticky = int(labels[np.flatnonzero(here)[0]]) if here.any() else -1
+            best = _focus(candidates, inside_taint, inside_count, sticky)
+            member = labels == best
+            k = np.flatnonzero(member & inside)[0]
+            new_focus[q] = (0.5 * box.a2[k] + 0.5 * box.b2[k], 0.5 * box.a3[k] + 0.5 * box.b3[k])
+            mine = np.zeros(n, dtype=bool)  # the non-good boxes touching the chosen component
+            mine[v[a & member[u]]] = True
+            mine[u[b & member[v]]] = True
+            violation = (tainted & member) | mine
+            cand = violation.copy()
+            tainted_comp = member
+        else:
+            partners = np.zeros(n, dtype=bool)
+            partners[v[a]] = True
+            partners[u[b]] = True
+            violation = tainted | partners
+            cand = violation | (~box.good & ~box.bad & ms)
+            tainted_comp = gs.copy()
+            tainted_comp[gs] = has_taint[labels[gs]]
+        edge = max(s[1] - s[0], s[3] - s[2])
+        # No clean component reaches inside s: shrink the enclosures of the clean components, or of all the boxes
+        # meeting s when no component reaches inside s either.
+        clean = gs.copy()
+        clean[gs] = ~has_taint[labels[gs]]
+        pool = clean if clean.any() else (gs if gs.any() else ms) if not has_inside.any() else clean
+        if pool.any():
+            large = pool & (box.diameter > edge / 2)
+            cand |= large if large.any() else pool & (box.level == box.level[pool].min())
+        if violation.any():  # good boxes straddling s in tainted components, much coarser than the taint
+            finest = int(box.level[violation].max())
+            cand |= tainted_comp & ~inside & (box.level < finest - 3)
+        refine |= cand
+        # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
+        crossing = violation & inside & (box.diameter < edge / _SPLIT)
+        if divide and crossing.any() and edge / 2 >= min_edge:
+            kind[q] = SPLIT
+    return refine, kind, chosen, new_focus
+
+
+def _focus(candidates: np.ndarray, inside_taint: np.ndarray, inside_count: np.ndarray, sticky: int) -> int:
     """The component to refine for a sub-square (posture "any"): one without taint inside the sub-square first, then
-    the one refined the round before (``sticky``), then the one with the most boxes inside."""
+    the one refined the round before (``sticky``), then the one with the most boxes inside, then the first."""
     return int(min(candidates, key=lambda c: (inside_taint[c] > 0, c != sticky, -inside_count[c], c)))
 
 
@@ -108,10 +224,10 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
                  kmin: float, posture: str) -> tuple[str, tuple[float, float] | None, str, tuple[dict, ...]]:
     """Refine ``cov`` until the claim of :func:`conditioning_claim` is proved or refuted on the square.
 
-    Refinement goes where the decision is made. Under ``posture="any"`` one sub-square needs one clean component,
-    so only one candidate is refined at a time (:func:`_focus`): its tainted boxes and the non-good boxes they touch
-    (and a sub-square is split when such boxes inside it are small: each part may then be covered by another
-    component, and the parts away from the hard places are accepted early). Under ``posture="fixed"`` every
+    Refinement goes where the decision is made (:func:`assess`). Under ``posture="any"`` one sub-square needs one
+    clean component, so only one candidate is refined at a time (:func:`_focus`): its tainted boxes and the non-good
+    boxes they touch (and a sub-square is split when such boxes inside it are small: each part may then be covered by
+    another component, and the parts away from the hard places are accepted early). Under ``posture="fixed"`` every
     component with boxes inside the square is refined.
 
     Parameters
@@ -132,110 +248,65 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
         ``components``: per proved sub-square, ``subsquare`` (model lengths), ``det_sign`` and ``configuration``.
     """
     unit = geometry.unit
-    pending = [s_out]
-    focus: dict[Square, tuple[float, float]] = {}  # a joint point of the component refined last, per sub-square
+    pending = np.array([s_out], dtype=float)
+    nodes = np.zeros((1, 3), dtype=np.int64)
+    focus = np.full((1, 2), np.nan)
     done: list[dict] = []
     min_edge = _MIN_SUBSQUARE * max(s_out[1] - s_out[0], s_out[3] - s_out[2])
-    focused = posture == "any"
+    run = assess
+    if compiled():
+        from orthorobots.proof import _conditioning_kernels
 
-    while True:
-        e = cov.enc
-        box = _Boxes(cov, s_out, kmin)
-        n = len(box.index)
-        refine = np.zeros(n, dtype=bool)
-        still = []
-        for s in pending:
-            ms = box.meets(s)
-            inside = box.inside(s)
-            keep = ms[box.u] & ms[box.v]
-            u, v = box.u[keep], box.v[keep]
-            gs, ngs = box.good & ms, ~box.good & ms
-            a, b = gs[u] & ngs[v], gs[v] & ngs[u]
-            tainted = gs & box.face
-            tainted[u[a]] = True
-            tainted[v[b]] = True
-            partners = np.zeros(n, dtype=bool)
-            partners[v[a]] = True
-            partners[u[b]] = True
-            labels = components(gs, u, v, n)
-            ncomp = int(labels.max()) + 1 if n else 0
-            has_inside = np.zeros(ncomp, dtype=bool)
-            has_taint = np.zeros(ncomp, dtype=bool)
-            has_inside[labels[gs & inside]] = True
-            has_taint[labels[tainted]] = True
-            accepted = np.flatnonzero(has_inside & ~has_taint)
-            if len(accepted):
-                k = box.index[np.flatnonzero((labels == accepted[0]) & inside)[0]]
-                done.append({"subsquare": _as_pair(s, unit),
-                             "det_sign": int(e["det_sign"][k]),
-                             "configuration": (float(e["c2"][k]), float(e["c3"][k]))})
-                focus.pop(s, None)
-                continue
-            candidates = np.flatnonzero(has_inside)
-            if focused and len(candidates):
-                inside_taint = np.bincount(labels[tainted & inside], minlength=ncomp)
-                inside_count = np.bincount(labels[gs & inside], minlength=ncomp)
-                held = focus.get(s)
-                here = box.containing(held) & gs if held is not None else np.zeros(n, dtype=bool)
-                sticky = int(labels[np.flatnonzero(here)[0]]) if here.any() else -1
-                chosen = _focus(labels, candidates, inside_taint, inside_count, sticky)
-                member = labels == chosen
-                k = np.flatnonzero(member & inside)[0]
-                focus[s] = (0.5 * box.a2[k] + 0.5 * box.b2[k], 0.5 * box.a3[k] + 0.5 * box.b3[k])
-                mine = np.zeros(n, dtype=bool)  # the non-good boxes touching the chosen component
-                mine[v[a & member[u]]] = True
-                mine[u[b & member[v]]] = True
-                violation = (tainted & member) | mine
-                cand = violation.copy()
-                tainted_comp = member
-            else:
-                violation = tainted | partners
-                cand = violation | (~box.good & ~box.bad & ms)
-                tainted_comp = np.zeros(n, dtype=bool)
-                tainted_comp[gs] = has_taint[labels[gs]]
-            edge = max(s[1] - s[0], s[3] - s[2])
-            # No clean component reaches inside s: shrink the enclosures of the clean components, or of all the
-            # boxes meeting s when no component reaches inside s either.
-            pool = np.zeros(n, dtype=bool)
-            clean = gs.copy()
-            clean[gs] = ~has_taint[labels[gs]]
-            if clean.any():
-                pool = clean
-            elif not has_inside.any():
-                pool = gs if gs.any() else ms
-            if pool.any():
-                large = pool & (box.diameter > edge / 2)
-                cand |= large if large.any() else pool & (box.level == box.level[pool].min())
-            if violation.any():  # good boxes straddling s in tainted components, much coarser than the taint
-                finest = int(box.level[violation].max())
-                cand |= tainted_comp & ~inside & (box.level < finest - 3)
-            refine |= cand
-            # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
-            crossing = violation & inside & (box.diameter < edge / _SPLIT)
-            if posture == "any" and crossing.any() and edge / 2 >= min_edge:
-                focus.pop(s, None)
-                still.extend(_children(s))
-            else:
-                still.append(s)
-        pending = still
-        if not pending:
-            return ("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of good boxes",
-                    tuple(done))
-        bad = e["kinv_hi"] < kmin
-        counts, rg, zg = cov.coverage(~bad, s_in)
-        holes = np.argwhere(counts == 0)
-        if len(holes):
-            a_, b_ = holes[0]
-            point = (float(rg[a_] * unit), float(zg[b_] * unit))
-            reach, _, _ = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
-            what = "no configuration reaches it" if reach[a_, b_] == 0 else \
-                f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
-            return "refuted", point, what, tuple(done)
-        good = e["nonsingular"] & (e["kinv_lo"] > kmin)
-        split = _suspects(cov, good, bad, counts, rg, zg)
-        split[box.index[refine]] = True
-        split = cov.can_split(split)
-        if not split.any() or cov.evaluated - start + 4 * int(split.sum()) > budget:
-            return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes), "
-                    f"{len(pending)} sub-square(s) unproven, the first {_as_pair(pending[0], unit)}", tuple(done))
-        cov.split(split, cov.axes(split, fk_weight=0.5))
+        run = _conditioning_kernels.assess
+    with GridCoverage(cov, s_in, lambda e: ~(e["kinv_hi"] < kmin)) as nonbad, \
+            GridCoverage(cov, s_in, lambda e: e["nonsingular"] & (e["kinv_lo"] > kmin)) as good:
+        while True:
+            box = _Boxes(cov, s_out, kmin)
+            refine, kind, chosen, focus = run(box, pending, nodes, focus, posture == "any", posture == "any",
+                                              min_edge)
+            pending, nodes, focus = _next(cov, box, pending, nodes, focus, kind, chosen, done, unit)
+            if not len(pending):
+                return ("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of good "
+                        "boxes", tuple(done))
+            counts, rg, zg = nonbad.counts(), nonbad.rg, nonbad.zg
+            holes = np.argwhere(counts == 0)
+            if len(holes):
+                a_, b_ = holes[0]
+                point = (float(rg[a_] * unit), float(zg[b_] * unit))
+                reach, _, _ = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
+                what = "no configuration reaches it" if reach[a_, b_] == 0 else \
+                    f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
+                return "refuted", point, what, tuple(done)
+            split = _suspects(cov, cov.enc["kinv_hi"] < kmin, counts, good.counts(), rg, zg)
+            split[box.index[refine]] = True
+            split = cov.can_split(split)
+            axes = cov.axes(split, fk_weight=0.5)
+            if not split.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:
+                return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes), "
+                        f"{len(pending)} sub-square(s) unproven, the first {_as_pair(tuple(pending[0]), unit)}",
+                        tuple(done))
+            cov.split(split, axes)
+
+
+def _next(cov: Covering, box: _Boxes, pending: np.ndarray, nodes: np.ndarray, focus: np.ndarray, kind: np.ndarray,
+          chosen: np.ndarray, done: list[dict], unit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Record the accepted sub-squares in ``done``; the sub-squares still pending (split ones replaced by their four
+    children), their places in the dyadic tree and their focus points."""
+    e = cov.enc
+    for q in np.flatnonzero(kind == ACCEPT):
+        k = box.index[chosen[q]]
+        done.append({"subsquare": _as_pair(tuple(pending[q]), unit), "det_sign": int(e["det_sign"][k]),
+                     "configuration": (float(e["c2"][k]), float(e["c3"][k]))})
+    rows, places, points = [], [], []
+    for q in np.flatnonzero(kind != ACCEPT):
+        if kind[q] == SPLIT:
+            d, x, y = nodes[q]
+            rows.extend(_children(tuple(pending[q])))
+            places.extend([(d + 1, 2 * x + i, 2 * y + j) for i in (0, 1) for j in (0, 1)])
+            points.extend([(np.nan, np.nan)] * 4)
+        else:
+            rows.append(tuple(pending[q]))
+            places.append(tuple(nodes[q]))
+            points.append(tuple(focus[q]))
+    return (np.array(rows, dtype=float).reshape(-1, 4), np.array(places, dtype=np.int64).reshape(-1, 3),
+            np.array(points, dtype=float).reshape(-1, 2))

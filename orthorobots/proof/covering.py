@@ -20,7 +20,8 @@ import numpy as np
 from orthorobots.proof.enclosures import Evaluator, compiled
 from orthorobots.robot.chain_geometry import ChainGeometry
 
-__all__ = ["BOTH", "MAX_LEVEL", "ONE_AXIS", "THETA2", "THETA3", "Covering", "components", "domain", "touching"]
+__all__ = ["BOTH", "MAX_LEVEL", "ONE_AXIS", "THETA2", "THETA3", "Covering", "GridCoverage", "components", "domain",
+           "touching"]
 
 _TWO_PI = 2.0 * math.pi
 _INITIAL_LEVEL = 4  # 16 x 16 boxes to start
@@ -96,6 +97,7 @@ class Covering:
         u, v = np.triu_indices(n * n, 1)
         meet = touching(self.box(u), self.box(v), self.torus2, self.torus3)
         self.eu, self.ev = u[meet].astype(np.int64), v[meet].astype(np.int64)  # touching leaves, u < v
+        self.watchers: list[GridCoverage] = []  # told of every split
 
     def close(self) -> None:
         self.bar.close()
@@ -165,6 +167,10 @@ class Covering:
         l2, i = l2 + h2, np.where(h2, 2 * i + step2, i)
         l3, j = l3 + h3, np.where(h3, 2 * j + step3, j)
         new = self._evaluate(l2, i, l3, j)
+        if self.watchers:
+            old = {key: value[mask] for key, value in self.enc.items()}
+            for watcher in self.watchers:
+                watcher.replaced(old, new)
         self.eu, self.ev = self._split_edges(mask, count, (l2, i, l3, j))
         keep = ~mask
         self.l2, self.i = np.concatenate([self.l2[keep], l2]), np.concatenate([self.i[keep], i])
@@ -173,7 +179,12 @@ class Covering:
 
     def _split_edges(self, mask: np.ndarray, count: np.ndarray, children: tuple) -> tuple[np.ndarray, np.ndarray]:
         """The touching pairs after :meth:`split` of ``mask`` (``count`` children each, ``children`` their
-        ``(l2, i, l3, j)``), from those before."""
+        ``(l2, i, l3, j)``), from those before (in no particular order)."""
+        if compiled():
+            from orthorobots.proof import _covering_kernels
+
+            return _covering_kernels.split_edges(mask, count, *children, self.l2, self.i, self.l3, self.j, self.eu,
+                                                 self.ev, self.torus2, self.torus3)
         kept = int(len(mask) - mask.sum())
         index = np.cumsum(~mask) - 1  # new index of a kept box
         first = np.zeros(len(mask), dtype=np.int64)  # first child (among the children) of a split box
@@ -243,26 +254,80 @@ class Covering:
         Exact float comparisons (``searchsorted`` on the grid coordinates): a point counted 0 is contained in no
         enclosure of ``mask``. Returns (counts (G, G), grid rho (G,), grid z (G,)).
         """
-        r0, r1, z0, z1 = square
-        rg = np.clip(r0 + (r1 - r0) * np.arange(_GRID) / (_GRID - 1), r0, r1)
-        zg = np.clip(z0 + (z1 - z0) * np.arange(_GRID) / (_GRID - 1), z0, z1)
-        rg[-1], zg[-1] = r1, z1
+        rg, zg = _grid(square)
         e = self.enc
-        rg, zg = np.maximum.accumulate(rg), np.maximum.accumulate(zg)  # sorted, for searchsorted
         sel = mask & self.meets(square)
-        ilo = np.searchsorted(rg, e["rho_lo"][sel], side="left")  # first point >= lo
-        ihi = np.searchsorted(rg, e["rho_hi"][sel], side="right") - 1  # last point <= hi
-        jlo = np.searchsorted(zg, e["z_lo"][sel], side="left")
-        jhi = np.searchsorted(zg, e["z_hi"][sel], side="right") - 1
-        ok = (ilo <= ihi) & (jlo <= jhi)
-        ilo, ihi, jlo, jhi = ilo[ok], ihi[ok], jlo[ok], jhi[ok]
-        side = _GRID + 1
-        cells = side * side
-        diff = (np.bincount(ilo * side + jlo, minlength=cells) - np.bincount((ihi + 1) * side + jlo, minlength=cells)
-                - np.bincount(ilo * side + jhi + 1, minlength=cells)
-                + np.bincount((ihi + 1) * side + jhi + 1, minlength=cells)).reshape(side, side)
-        counts = np.cumsum(np.cumsum(diff, axis=0), axis=1)[:_GRID, :_GRID]
-        return counts, rg, zg
+        diff = _rectangles({k: e[k][sel] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi")}, rg, zg)
+        return _prefix(diff), rg, zg
+
+
+def _grid(square: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The witness grid of ``square``: ``_GRID`` sorted coordinates per side, end points included exactly."""
+    r0, r1, z0, z1 = square
+    rg = np.clip(r0 + (r1 - r0) * np.arange(_GRID) / (_GRID - 1), r0, r1)
+    zg = np.clip(z0 + (z1 - z0) * np.arange(_GRID) / (_GRID - 1), z0, z1)
+    rg[-1], zg[-1] = r1, z1
+    return np.maximum.accumulate(rg), np.maximum.accumulate(zg)  # sorted, for searchsorted
+
+
+def _rectangles(e: dict, rg: np.ndarray, zg: np.ndarray, weight: np.ndarray | None = None) -> np.ndarray:
+    """The difference array (G + 1, G + 1) of the grid points each enclosure of ``e`` contains, each counted
+    ``weight`` times (default once)."""
+    ilo = np.searchsorted(rg, e["rho_lo"], side="left")  # first point >= lo
+    ihi = np.searchsorted(rg, e["rho_hi"], side="right")  # one past the last point <= hi
+    jlo = np.searchsorted(zg, e["z_lo"], side="left")
+    jhi = np.searchsorted(zg, e["z_hi"], side="right")
+    ok = (ilo < ihi) & (jlo < jhi)
+    w = np.ones(int(ok.sum()), dtype=np.int64) if weight is None else weight[ok]
+    ilo, ihi, jlo, jhi = ilo[ok], ihi[ok], jlo[ok], jhi[ok]
+    side = _GRID + 1
+    corners = np.concatenate([ilo * side + jlo, ihi * side + jhi, ihi * side + jlo, ilo * side + jhi])
+    weights = np.concatenate([w, w, -w, -w]).astype(float)  # exact: integers far below 2^53
+    return np.rint(np.bincount(corners, weights=weights, minlength=side * side)).astype(np.int64).reshape(side, side)
+
+
+def _prefix(diff: np.ndarray) -> np.ndarray:
+    return np.cumsum(np.cumsum(diff, axis=0), axis=1)[:_GRID, :_GRID]
+
+
+class GridCoverage:
+    """:meth:`Covering.coverage` of the boxes that pass ``test`` (a function of the enclosures, elementwise), kept up
+    to date as the covering splits: a split takes its boxes' rectangles out and puts their children's in, so a count
+    costs a prefix sum instead of a pass over every box.
+
+    Use as a context manager (it watches the covering inside the ``with`` block only).
+    """
+
+    def __init__(self, cov: Covering, square: tuple[float, float, float, float], test) -> None:
+        self.cov, self.square, self.test = cov, square, test
+        self.rg, self.zg = _grid(square)
+        self.diff = self._rectangles(cov.enc)
+
+    def _selected(self, e: dict) -> dict:
+        r0, r1, z0, z1 = self.square
+        sel = self.test(e) & (e["rho_lo"] <= r1) & (e["rho_hi"] >= r0) & (e["z_lo"] <= z1) & (e["z_hi"] >= z0)
+        return {k: e[k][sel] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi")}
+
+    def _rectangles(self, e: dict) -> np.ndarray:
+        return _rectangles(self._selected(e), self.rg, self.zg)
+
+    def replaced(self, old: dict, new: dict) -> None:
+        """The boxes of enclosures ``old`` were split into boxes of enclosures ``new``."""
+        old, new = self._selected(old), self._selected(new)
+        both = {k: np.concatenate([old[k], new[k]]) for k in old}
+        weight = np.concatenate([np.full(len(old["rho_lo"]), -1), np.ones(len(new["rho_lo"]), dtype=np.int64)])
+        self.diff += _rectangles(both, self.rg, self.zg, weight)
+
+    def counts(self) -> np.ndarray:
+        """Counts (G, G) on the grid ``(rg, zg)``."""
+        return _prefix(self.diff)
+
+    def __enter__(self) -> GridCoverage:
+        self.cov.watchers.append(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cov.watchers.remove(self)
 
 
 def components(gs: np.ndarray, u: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:

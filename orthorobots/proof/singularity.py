@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from orthorobots.proof.covering import Covering
+from orthorobots.proof.covering import BOTH, Covering, GridCoverage
 from orthorobots.robot.chain_geometry import ChainGeometry
 
 __all__ = ["Square", "singularity_claim", "singularity_free"]
@@ -51,8 +51,9 @@ def _singular_image(geometry: ChainGeometry, a: tuple[float, float], b: tuple[fl
     return _point(geometry, *(0.5 * (a_ + b_)))
 
 
-def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square) -> tuple[tuple[float, float], str] | None:
-    """A witness against the claim, with what it shows, or None."""
+def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square, reach: GridCoverage) -> tuple[tuple[float, float],
+                                                                                               str] | None:
+    """A witness against the claim, with what it shows, or None (``reach``: the coverage of s_in by all boxes)."""
     e = cov.enc
     idx = np.flatnonzero(~e["nonsingular"] & cov.inside(s_in))
     if len(idx):
@@ -83,7 +84,7 @@ def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square) -> tuple[tuple
                 f"det J has proven opposite signs at ({e['c2'][k]:.6g}, {e['c3'][k]:.6g}) and "
                 f"({e['c2'][m]:.6g}, {e['c3'][m]:.6g}), centres of two touching joint boxes whose FK enclosures lie in "
                 f"the square: a singular configuration maps into the square")
-    counts, rg, zg = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
+    counts, rg, zg = reach.counts(), reach.rg, reach.zg
     holes = np.argwhere(counts == 0)
     if len(holes):
         a, b = holes[0]
@@ -121,21 +122,23 @@ def singularity_free(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in
     limited = geometry.limits[1] is not None or geometry.limits[2] is not None
     proved = "every box whose FK enclosure meets the square is proven nonsingular" + \
         (" and off the joint-limit faces" if limited else "")
-    while True:
-        e = cov.enc
-        meets = cov.meets(s_out)
-        problem = meets & (~e["nonsingular"] | cov.on_face())
-        witness = bool(cov.inside(s_out).any())
-        if witness and not problem.any():
-            return "proved", None, proved
-        refuted = _refute(cov, geometry, s_in)
-        if refuted is not None:
-            return ("refuted", *refuted)
-        refine = problem.copy()
-        if not witness and meets.any():
-            refine |= meets & (cov.level == cov.level[meets].min())
-        refine = cov.can_split(refine)
-        if not refine.any() or cov.evaluated - start + 4 * int(refine.sum()) > budget:
-            return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes) with "
-                    f"{int(problem.sum())} boxes not proven nonsingular whose enclosures meet the square")
-        cov.split(refine, cov.axes(refine, fk_weight=0.5))
+    with GridCoverage(cov, s_in, lambda e: np.ones(len(e["rho_lo"]), dtype=bool)) as reach:
+        while True:
+            e = cov.enc
+            meets = cov.meets(s_out)
+            problem = meets & (~e["nonsingular"] | cov.on_face())
+            witness = bool(cov.inside(s_out).any())
+            if witness and not problem.any():
+                return "proved", None, proved
+            refuted = _refute(cov, geometry, s_in, reach)
+            if refuted is not None:
+                return ("refuted", *refuted)
+            refine = problem.copy()
+            if not witness and meets.any():
+                refine |= meets & (cov.level == cov.level[meets].min())
+            refine = cov.can_split(refine)
+            axes = cov.axes(refine, fk_weight=0.5)
+            if not refine.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:
+                return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes) with "
+                        f"{int(problem.sum())} boxes not proven nonsingular whose enclosures meet the square")
+            cov.split(refine, axes)
