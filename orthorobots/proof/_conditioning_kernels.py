@@ -265,7 +265,7 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
                 if labels[cross_g[e]] == best:
                     violation[cross_n[e]] = True
             for x in range(m):
-                cand[x] = violation[x]
+                cand[x] = violation[x] and (not gs[x] or face[idx[x]])
         else:
             for x in range(m):
                 violation[x] = tainted[x]
@@ -273,7 +273,7 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
                 violation[cross_n[e]] = True
             for x in range(m):
                 k = idx[x]
-                cand[x] = violation[x] or (not good[k] and not bad[k])
+                cand[x] = (violation[x] and (not gs[x] or face[k])) or (not good[k] and not bad[k])
                 tainted_comp[x] = gs[x] and has_taint[labels[x]]
         edge = max(s[1] - s[0], s[3] - s[2])
         # The pool: clean components (no taint); else, when no component reaches inside s, every good box (or every

@@ -184,16 +184,19 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
             mine[v[a & member[u]]] = True
             mine[u[b & member[v]]] = True
             violation = (tainted & member) | mine
-            cand = violation.copy()
+            cand = np.zeros(n, dtype=bool)
             tainted_comp = member
         else:
             partners = np.zeros(n, dtype=bool)
             partners[v[a]] = True
             partners[u[b]] = True
             violation = tainted | partners
-            cand = violation | (~box.good & ~box.bad & ms)
+            cand = ~box.good & ~box.bad & ms
             tainted_comp = gs.copy()
             tainted_comp[gs] = has_taint[labels[gs]]
+        # A taint goes away when the non-good boxes it touches are refined (their children are good, or miss s):
+        # refine those, and the good boxes tainted by a joint-limit face, not the good boxes they touch.
+        cand |= violation & (~gs | box.face)
         edge = max(s[1] - s[0], s[3] - s[2])
         # No clean component reaches inside s: shrink the enclosures of the clean components, or of all the boxes
         # meeting s when no component reaches inside s either.
