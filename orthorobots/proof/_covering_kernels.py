@@ -1,6 +1,7 @@
-"""Compiled kernels (numba) of the box covering's graph: the connected components of a subset of its leaves
-(:func:`orthorobots.proof.covering.components`, a union-find over the touching pairs) and the touching pairs after
-a split (:meth:`orthorobots.proof.covering.Covering._split_edges`, one pass over the pairs before it).
+"""Compiled kernels (numba) of the box covering: the connected components of a subset of its leaves
+(:func:`orthorobots.proof.covering.components`, a union-find over the touching pairs), the touching pairs after a
+split (:meth:`orthorobots.proof.covering.Covering._split_edges`, one pass over the pairs before it), and the grid
+coverage counts (:func:`~orthorobots.proof.covering._rectangles`, :func:`~orthorobots.proof.covering._prefix`).
 
 Integer computations giving exactly the reference's results: the same labels (numbered by their smallest box, as
 ``scipy.sparse.csgraph.connected_components`` numbers them) and the same set of pairs;
@@ -15,7 +16,7 @@ import numpy as np
 
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["components", "split_edges"]
+__all__ = ["accumulate", "components", "prefix", "split_edges"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -123,3 +124,28 @@ def split_edges(mask, count, l2c, ic, l3c, jc, l2, i, l3, j, eu, ev, torus2, tor
                     m += 1
     us, vs = us[:m], vs[:m]
     return np.minimum(us, vs), np.maximum(us, vs)
+
+
+@_jit
+def accumulate(diff, ilo, ihi, jlo, jhi, weight):
+    """Add each rectangle ``[ilo, ihi) x [jlo, jhi)`` of grid points, ``weight`` times, to the difference array."""
+    for k in range(len(ilo)):
+        w = weight[k]
+        diff[ilo[k], jlo[k]] += w
+        diff[ihi[k], jhi[k]] += w
+        diff[ihi[k], jlo[k]] -= w
+        diff[ilo[k], jhi[k]] -= w
+
+
+@_jit
+def prefix(diff, size):
+    """The two-dimensional prefix sums of ``diff``, its first ``size`` x ``size`` entries."""
+    out = np.empty((size, size), dtype=np.int64)
+    column = np.zeros(size, dtype=np.int64)
+    for a in range(size):
+        row = 0
+        for b in range(size):
+            column[b] += diff[a, b]
+            row += column[b]
+            out[a, b] = row
+    return out

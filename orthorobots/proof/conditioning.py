@@ -283,7 +283,7 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
             split = _suspects(cov, cov.enc["kinv_hi"] < kmin, counts, good.counts(), rg, zg)
             split[box.index[refine]] = True
             split = cov.can_split(split)
-            axes = cov.axes(split, fk_weight=0.5)
+            axes = cov.axes(split, "conditioning")
             if not split.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:
                 return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes), "
                         f"{len(pending)} sub-square(s) unproven, the first {_as_pair(tuple(pending[0]), unit)}",

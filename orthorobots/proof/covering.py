@@ -122,7 +122,8 @@ class Covering:
         self.bar.update(min(len(l2), max(self.bar.total - self.bar.n, 0)))
         return {"rho_lo": e.rho.lo, "rho_hi": e.rho.hi, "z_lo": e.z.lo, "z_hi": e.z.hi,
                 "nonsingular": e.nonsingular, "kinv_lo": e.kinv_lo, "kinv_hi": e.kinv_hi, "det_sign": e.det_sign,
-                "fk_share3": e.fk_share3, "eps_share3": e.eps_share3, "c2": c2, "c3": c3, "a2": a2, "b2": b2,
+                "fk_share3": e.fk_share3, "eps_share3": e.eps_share3, "nonsingular_share3": e.nonsingular_share3,
+                "c2": c2, "c3": c3, "a2": a2, "b2": b2,
                 "a3": a3, "b3": b3, "size": np.maximum(b2 - a2, b3 - a3)}
 
     def __len__(self) -> int:
@@ -131,16 +132,17 @@ class Covering:
     def can_split(self, mask: np.ndarray) -> np.ndarray:
         return mask & ((self.l2 < MAX_LEVEL) | (self.l3 < MAX_LEVEL))
 
-    def axes(self, mask: np.ndarray, fk_weight: float = 1.0) -> np.ndarray:
+    def axes(self, mask: np.ndarray, decides: str = "conditioning") -> np.ndarray:
         """How to split the boxes of ``mask``: across the axis whose share of their widths exceeds :data:`ONE_AXIS`,
         else across both; never past :data:`MAX_LEVEL`.
 
-        The share of theta3 is ``fk_weight`` times its share of the FK terms plus ``1 - fk_weight`` times its share of
-        the Weyl radius (:class:`~orthorobots.proof.enclosures.Enclosures`): 1 where only the FK enclosure decides (a
-        box that may hold singular configurations must leave the square), 1/2 where ``k^-1`` decides too.
+        The share of theta3 is the mean of its shares of the FK terms and of the test that ``decides``:
+        ``"conditioning"`` (the Weyl radius, which bounds ``k^-1``) or ``"singularity"`` (the test that proves a box
+        nonsingular); see :class:`~orthorobots.proof.enclosures.Enclosures`.
         """
         e = self.enc
-        share3 = fk_weight * e["fk_share3"][mask] + (1.0 - fk_weight) * e["eps_share3"][mask]
+        other = e["eps_share3"] if decides == "conditioning" else e["nonsingular_share3"]
+        share3 = 0.5 * e["fk_share3"][mask] + 0.5 * other[mask]
         axes = np.where(share3 > ONE_AXIS, THETA3, np.where(share3 < 1.0 - ONE_AXIS, THETA2, BOTH))
         axes = np.where(self.l2[mask] >= MAX_LEVEL, axes & THETA3, axes)
         return np.where(self.l3[mask] >= MAX_LEVEL, axes & THETA2, axes)
@@ -270,23 +272,36 @@ def _grid(square: tuple[float, float, float, float]) -> tuple[np.ndarray, np.nda
     return np.maximum.accumulate(rg), np.maximum.accumulate(zg)  # sorted, for searchsorted
 
 
-def _rectangles(e: dict, rg: np.ndarray, zg: np.ndarray, weight: np.ndarray | None = None) -> np.ndarray:
-    """The difference array (G + 1, G + 1) of the grid points each enclosure of ``e`` contains, each counted
-    ``weight`` times (default once)."""
+def _rectangles(e: dict, rg: np.ndarray, zg: np.ndarray, weight: np.ndarray | None = None,
+                diff: np.ndarray | None = None) -> np.ndarray:
+    """Add to the difference array ``diff`` (G + 1, G + 1; default new zeros) the grid points each enclosure of ``e``
+    contains, each counted ``weight`` times (default once); return it."""
     ilo = np.searchsorted(rg, e["rho_lo"], side="left")  # first point >= lo
     ihi = np.searchsorted(rg, e["rho_hi"], side="right")  # one past the last point <= hi
     jlo = np.searchsorted(zg, e["z_lo"], side="left")
     jhi = np.searchsorted(zg, e["z_hi"], side="right")
     ok = (ilo < ihi) & (jlo < jhi)
-    w = np.ones(int(ok.sum()), dtype=np.int64) if weight is None else weight[ok]
+    w = np.ones(int(ok.sum()), dtype=np.int64) if weight is None else weight[ok].astype(np.int64)
+    diff = np.zeros((_GRID + 1, _GRID + 1), dtype=np.int64) if diff is None else diff
+    if compiled():
+        from orthorobots.proof import _covering_kernels
+
+        _covering_kernels.accumulate(diff, ilo[ok], ihi[ok], jlo[ok], jhi[ok], w)
+        return diff
     ilo, ihi, jlo, jhi = ilo[ok], ihi[ok], jlo[ok], jhi[ok]
     side = _GRID + 1
     corners = np.concatenate([ilo * side + jlo, ihi * side + jhi, ihi * side + jlo, ilo * side + jhi])
     weights = np.concatenate([w, w, -w, -w]).astype(float)  # exact: integers far below 2^53
-    return np.rint(np.bincount(corners, weights=weights, minlength=side * side)).astype(np.int64).reshape(side, side)
+    diff += np.rint(np.bincount(corners, weights=weights, minlength=side * side)).astype(np.int64).reshape(side, side)
+    return diff
 
 
 def _prefix(diff: np.ndarray) -> np.ndarray:
+    """The counts (G, G) of a difference array: its two-dimensional prefix sums."""
+    if compiled():
+        from orthorobots.proof import _covering_kernels
+
+        return _covering_kernels.prefix(diff, _GRID)
     return np.cumsum(np.cumsum(diff, axis=0), axis=1)[:_GRID, :_GRID]
 
 
@@ -316,7 +331,7 @@ class GridCoverage:
         old, new = self._selected(old), self._selected(new)
         both = {k: np.concatenate([old[k], new[k]]) for k in old}
         weight = np.concatenate([np.full(len(old["rho_lo"]), -1), np.ones(len(new["rho_lo"]), dtype=np.int64)])
-        self.diff += _rectangles(both, self.rg, self.zg, weight)
+        _rectangles(both, self.rg, self.zg, weight, self.diff)
 
     def counts(self) -> np.ndarray:
         """Counts (G, G) on the grid ``(rg, zg)``."""

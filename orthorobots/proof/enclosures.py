@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orthorobots import engine
+from orthorobots.proof import determinant
 from orthorobots.proof import interval as iv
 from orthorobots.proof.singular_values import singular_value_bounds
 from orthorobots.robot.chain_geometry import TRIG_DERIVATIVE, ChainGeometry
@@ -54,6 +55,13 @@ class Enclosures:
     #: covering splits a box across the axis that dominates (:meth:`~orthorobots.proof.covering.Covering.axes`).
     fk_share3: np.ndarray
     eps_share3: np.ndarray
+    #: Like ``eps_share3``, of the test that proves the box nonsingular: the determinant's terms where the Weyl bound
+    #: leaves it open (:func:`orthorobots.proof.determinant.nonsingular`), else the Weyl radius's.
+    nonsingular_share3: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.nonsingular_share3 is None:
+            self.nonsingular_share3 = self.eps_share3.copy()
 
 
 def _products(cos2: iv.Interval, sin2: iv.Interval, cos3: iv.Interval, sin3: iv.Interval) -> iv.Interval:
@@ -87,14 +95,24 @@ class Evaluator:
         c = geometry.coefficients
         self.center_rows = np.concatenate([_rows(c, 0, 0), _rows(c, 1, 0), _rows(c, 0, 1)])
         self.box_rows = np.concatenate([_rows(c, *ab) for ab in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))])
+        self.det_coefficients = determinant.coefficients(geometry)
 
     def __call__(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray) -> Enclosures:
         c2, r2, c3, r3 = (np.ascontiguousarray(x, dtype=float) for x in (c2, r2, c3, r3))
         if compiled():
             from orthorobots.proof import _enclosure_kernels
 
-            return Enclosures(*_enclosure_kernels.evaluate(self.center_rows, self.box_rows, c2, r2, c3, r3))
-        return self.reference(c2, r2, c3, r3)
+            enc = Enclosures(*_enclosure_kernels.evaluate(self.center_rows, self.box_rows, c2, r2, c3, r3))
+        else:
+            enc = self.reference(c2, r2, c3, r3)
+        # Where the Weyl bound leaves nonsingularity open, the determinant may still prove it.
+        open_ = np.flatnonzero(~enc.nonsingular)
+        if len(open_):
+            proven, share3 = determinant.nonsingular(*self.det_coefficients, c2[open_], r2[open_], c3[open_],
+                                                     r3[open_])
+            enc.nonsingular[open_] = proven
+            enc.nonsingular_share3[open_] = share3
+        return enc
 
     def reference(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray) -> Enclosures:
         """The enclosures by the numpy interval arithmetic (the truth the compiled kernel is held to)."""

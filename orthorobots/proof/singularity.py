@@ -137,7 +137,7 @@ def singularity_free(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in
             if not witness and meets.any():
                 refine |= meets & (cov.level == cov.level[meets].min())
             refine = cov.can_split(refine)
-            axes = cov.axes(refine, fk_weight=0.5)
+            axes = cov.axes(refine, "singularity")
             if not refine.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:
                 return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes) with "
                         f"{int(problem.sum())} boxes not proven nonsingular whose enclosures meet the square")
