@@ -250,7 +250,16 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
     status, witness, explanation, components
         ``components``: per proved sub-square, ``subsquare`` (model lengths), ``det_sign`` and ``configuration``.
     """
-    unit = geometry.unit
+    determinant, cov.determinant = cov.determinant, False  # a good box is proven nonsingular by its k^-1 bound
+    try:
+        return _rounds(cov, geometry.unit, s_out, s_in, start, budget, kmin, posture)
+    finally:
+        cov.determinant = determinant
+
+
+def _rounds(cov: Covering, unit: float, s_out: Square, s_in: Square, start: int, budget: int, kmin: float,
+            posture: str) -> tuple[str, tuple[float, float] | None, str, tuple[dict, ...]]:
+    """The rounds of :func:`conditioning`: assess every pending sub-square, look for a refutation, refine."""
     pending = np.array([s_out], dtype=float)
     nodes = np.zeros((1, 3), dtype=np.int64)
     focus = np.full((1, 2), np.nan)

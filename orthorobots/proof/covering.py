@@ -86,6 +86,9 @@ class Covering:
         (self.lo2, self.w2), (self.lo3, self.w3) = domain(geometry, 2), domain(geometry, 3)
         self.torus2, self.torus3 = geometry.limits[1] is None, geometry.limits[2] is None
         self.max_boxes = max_boxes
+        #: Whether new boxes are tried by the determinant when the Weyl bound leaves their nonsingularity open (the
+        #: conditioning argument, which needs ``k^-1`` bounds, turns it off).
+        self.determinant = True
         self.evaluated = 0
         self.bar = tqdm(total=max_boxes, unit="box", disable=not progress, leave=False)
         n = 2**_INITIAL_LEVEL
@@ -117,7 +120,7 @@ class Covering:
         c2, c3 = 0.5 * a2 + 0.5 * b2, 0.5 * a3 + 0.5 * b3
         r2 = np.nextafter(np.maximum(b2 - c2, c2 - a2), np.inf) + 4e-16 * (np.abs(c2) + self.w2 + 1.0)
         r3 = np.nextafter(np.maximum(b3 - c3, c3 - a3), np.inf) + 4e-16 * (np.abs(c3) + self.w3 + 1.0)
-        e = self.evaluate(c2, r2, c3, r3)
+        e = self.evaluate(c2, r2, c3, r3, self.determinant)
         self.evaluated += len(l2)
         self.bar.update(min(len(l2), max(self.bar.total - self.bar.n, 0)))
         return {"rho_lo": e.rho.lo, "rho_hi": e.rho.hi, "z_lo": e.z.lo, "z_hi": e.z.hi,

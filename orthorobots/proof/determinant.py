@@ -25,6 +25,7 @@ code (on the few boxes the Weyl bound leaves undecided).
 
 from __future__ import annotations
 
+import functools
 from fractions import Fraction
 
 import numpy as np
@@ -48,6 +49,7 @@ def _fourier(index: int) -> dict[int, complex]:
             2: {1: -1j * Fraction(1, 2), -1: 1j * Fraction(1, 2)}}[index]
 
 
+@functools.cache
 def _triple_products() -> np.ndarray:
     """``P[i, j, k, a]``: the coefficient of basis function a in ``f_i f_j f_k`` (exact dyadic rationals)."""
     out = np.zeros((3, 3, 3, BASIS))
@@ -89,10 +91,13 @@ def coefficients(geometry: ChainGeometry) -> tuple[np.ndarray, np.ndarray]:
     x3, y3, z3 = (m @ d for m in c)
     triple = _triple_products()
     terms = ((1.0, z2, x, x3), (1.0, z2, y, y3), (-1.0, z3, x, x2), (-1.0, z3, y, y2))
-    total = sum(sign * np.einsum("ij,kl,mn,ikma,jlnb->ab", a, b, e, triple, triple) for sign, a, b, e in terms)
-    size = sum(np.einsum("ij,kl,mn,ikma,jlnb->ab", abs(a), abs(b), abs(e), abs(triple), abs(triple))
+    path = ["einsum_path", (0, 1), (0, 1), (0, 2), (0, 1)]
+    total = sum(sign * np.einsum("ij,kl,mn,ikma,jlnb->ab", a, b, e, triple, triple, optimize=path)
+                for sign, a, b, e in terms)
+    size = sum(np.einsum("ij,kl,mn,ikma,jlnb->ab", abs(a), abs(b), abs(e), abs(triple), abs(triple), optimize=path)
                for _, a, b, e in terms)
-    # 4 x 3^6 terms per entry, each a product of five factors (two of them exact): Higham's gamma_n with n < 3000.
+    # 4 x 3^6 terms per entry, each a product of five factors (two of them exact), summed in any order: Higham's
+    # gamma_n with n < 3000 (the contraction order changes which partial sums are rounded, not this bound).
     error = iv.round_up(2.0**-40 * size + 3000 * _TINY)
     return total, error
 

@@ -97,7 +97,10 @@ class Evaluator:
         self.box_rows = np.concatenate([_rows(c, *ab) for ab in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))])
         self.det_coefficients = determinant.coefficients(geometry)
 
-    def __call__(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray) -> Enclosures:
+    def __call__(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray,
+                 try_determinant: bool = True) -> Enclosures:
+        """The enclosures over the boxes ``[c - r, c + r]``; with ``try_determinant``, boxes the Weyl bound leaves open
+        are tried by the determinant (:func:`orthorobots.proof.determinant.nonsingular`)."""
         c2, r2, c3, r3 = (np.ascontiguousarray(x, dtype=float) for x in (c2, r2, c3, r3))
         if compiled():
             from orthorobots.proof import _enclosure_kernels
@@ -106,7 +109,7 @@ class Evaluator:
         else:
             enc = self.reference(c2, r2, c3, r3)
         # Where the Weyl bound leaves nonsingularity open, the determinant may still prove it.
-        open_ = np.flatnonzero(~enc.nonsingular)
+        open_ = np.flatnonzero(~enc.nonsingular) if try_determinant else ()
         if len(open_):
             proven, share3 = determinant.nonsingular(*self.det_coefficients, c2[open_], r2[open_], c3[open_],
                                                      r3[open_])
