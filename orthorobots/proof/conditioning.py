@@ -43,23 +43,27 @@ def _as_pair(s: Square, unit: float) -> tuple[tuple[float, float], tuple[float, 
     return (float(s[0]) * unit, float(s[1]) * unit), (float(s[2]) * unit, float(s[3]) * unit)
 
 
-def _suspects(cov: Covering, bad: np.ndarray, nongood_counts: np.ndarray, good_counts: np.ndarray,
-              rg: np.ndarray, zg: np.ndarray, limit: int = 16) -> np.ndarray:
-    """Boxes to refine in search of a refutation: the boxes not proven bad whose enclosures contain one of the
-    grid points of the square (at most ``limit``, the least covered by boxes not proven bad) that no good box's
-    enclosure contains."""
-    points = np.argwhere(good_counts == 0)
-    mask = np.zeros(len(cov), dtype=bool)
-    if len(points) == 0:
+def _suspects(box: _Boxes, nongood_counts: np.ndarray, good_counts: np.ndarray, rg: np.ndarray, zg: np.ndarray,
+              limit: int = 16) -> np.ndarray:
+    """Boxes to refine in search of a refutation (local indices of ``box``): the boxes not proven bad whose
+    enclosures contain one of the grid points of the square (at most ``limit``, the least covered by boxes not proven
+    bad, the first in grid order among equals) that no good box's enclosure contains."""
+    flat = np.flatnonzero(good_counts.ravel() == 0)
+    mask = np.zeros(len(box), dtype=bool)
+    if len(flat) == 0:
         return mask
-    points = points[np.argsort(nongood_counts[points[:, 0], points[:, 1]], kind="stable")[:limit]]
-    e = cov.enc
-    r, z = rg[points[:, 0]], zg[points[:, 1]]
-    near = np.flatnonzero(~bad & (e["rho_lo"] <= r.max()) & (e["rho_hi"] >= r.min()) & (e["z_lo"] <= z.max())
-                          & (e["z_hi"] >= z.min()))
-    for r_, z_ in zip(r, z, strict=True):
-        mask[near] |= ((e["rho_lo"][near] <= r_) & (e["rho_hi"][near] >= r_) & (e["z_lo"][near] <= z_)
-                       & (e["z_hi"][near] >= z_))
+    values = nongood_counts.ravel()[flat]
+    if len(flat) > limit:  # the first ``limit`` of a stable sort by value, without sorting them all
+        kth = np.partition(values, limit - 1)[limit - 1]
+        take = np.concatenate([np.flatnonzero(values < kth), np.flatnonzero(values == kth)])[:limit]
+        flat, values = flat[take], values[take]
+    flat = flat[np.lexsort((flat, values))]
+    r, z = rg[flat // len(zg)], zg[flat % len(zg)]
+    near = np.flatnonzero(~box.bad & (box.rho_lo <= r.max()) & (box.rho_hi >= r.min()) & (box.z_lo <= z.max())
+                          & (box.z_hi >= z.min()))
+    hit = ((box.rho_lo[near, None] <= r) & (box.rho_hi[near, None] >= r) & (box.z_lo[near, None] <= z)
+           & (box.z_hi[near, None] >= z))
+    mask[near[hit.any(axis=1)]] = True
     return mask
 
 
@@ -289,8 +293,8 @@ def _rounds(cov: Covering, unit: float, s_out: Square, s_in: Square, start: int,
                 what = "no configuration reaches it" if reach[a_, b_] == 0 else \
                     f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
                 return "refuted", point, what, tuple(done)
-            split = _suspects(cov, cov.enc["kinv_hi"] < kmin, counts, good.counts(), rg, zg)
-            split[box.index[refine]] = True
+            split = np.zeros(len(cov), dtype=bool)
+            split[box.index[refine | _suspects(box, counts, good.counts(), rg, zg)]] = True
             split = cov.can_split(split)
             axes = cov.axes(split, "conditioning")
             if not split.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:

@@ -97,9 +97,14 @@ class Covering:
         self.l3 = self.l2.copy()
         self.i, self.j = i.ravel().astype(np.int64), j.ravel().astype(np.int64)
         self.enc = self._evaluate(self.l2, self.i, self.l3, self.j)
-        u, v = np.triu_indices(n * n, 1)
-        meet = touching(self.box(u), self.box(v), self.torus2, self.torus3)
-        self.eu, self.ev = u[meet].astype(np.int64), v[meet].astype(np.int64)  # touching leaves, u < v
+        # Touching leaves (u < v): the grid neighbours (across the wrap too), kept where they touch.
+        u = np.repeat(np.arange(n * n), 8)
+        di, dj = np.array([-1, -1, -1, 0, 0, 1, 1, 1]), np.array([-1, 0, 1, -1, 1, -1, 0, 1])
+        v = (np.mod(self.i[u] + np.tile(di, n * n), n) * n + np.mod(self.j[u] + np.tile(dj, n * n), n))
+        pairs = np.unique(np.minimum(u, v) * n * n + np.maximum(u, v))
+        u, v = pairs // (n * n), pairs % (n * n)
+        meet = (u != v) & touching(self.box(u), self.box(v), self.torus2, self.torus3)
+        self.eu, self.ev = u[meet].astype(np.int64), v[meet].astype(np.int64)
         self.watchers: list[GridCoverage] = []  # told of every split
 
     def close(self) -> None:

@@ -111,23 +111,23 @@ def basis(center: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarra
         ``T_a(t)`` in ``mid[a] +- rad[a]`` and ``T_a'(t)`` in ``dmid[a] +- drad[a]`` for every t of the interval.
     """
     n = len(center)
+    ck = np.concatenate([center, 2 * center, 3 * center])  # exact for 1 and 2; for 3 the radius covers the rounding
+    rk = np.concatenate([radius, 2 * radius,
+                         iv.round_up(iv.round_up(3.0 * radius) + np.abs(ck[2 * n:]) * 2.0**-52 + _TINY)])
+    cos, sin = iv.cos_sin(ck, rk)
     lo, hi = np.empty((BASIS, n)), np.empty((BASIS, n))
     lo[0], hi[0] = 1.0, 1.0
-    for k in (1, 2, 3):
-        ck = k * center  # exact for k = 1, 2; for k = 3 the radius covers the rounding of 3c
-        rk = k * radius if k < 3 else iv.round_up(iv.round_up(3.0 * radius) + np.abs(ck) * 2.0**-52 + _TINY)
-        cos, sin = iv.cos_sin(ck, rk)
-        lo[2 * k - 1], hi[2 * k - 1] = cos.lo, cos.hi
-        lo[2 * k], hi[2 * k] = sin.lo, sin.hi
+    lo[1::2], hi[1::2] = cos.lo.reshape(3, n), cos.hi.reshape(3, n)
+    lo[2::2], hi[2::2] = sin.lo.reshape(3, n), sin.hi.reshape(3, n)
     mid = 0.5 * lo + 0.5 * hi
     rad = iv.round_up(np.maximum(hi - mid, mid - lo))
     # d/dt cos kt = -k sin kt, d/dt sin kt = k cos kt (times 3: one rounding, covered by the radius).
+    k = np.array([1.0, 2.0, 3.0])[:, None]
+    three = np.array([0.0, 0.0, 2.0**-52])[:, None]
     dmid, drad = np.zeros_like(mid), np.zeros_like(rad)
-    for k in (1, 2, 3):
-        c, s = 2 * k - 1, 2 * k
-        dmid[c], dmid[s] = -k * mid[s], k * mid[c]
-        drad[c] = iv.round_up(k * rad[s] + (k == 3) * np.abs(dmid[c]) * 2.0**-52)
-        drad[s] = iv.round_up(k * rad[c] + (k == 3) * np.abs(dmid[s]) * 2.0**-52)
+    dmid[1::2], dmid[2::2] = -k * mid[2::2], k * mid[1::2]
+    drad[1::2] = iv.round_up(k * rad[2::2] + three * np.abs(dmid[1::2]))
+    drad[2::2] = iv.round_up(k * rad[1::2] + three * np.abs(dmid[2::2]))
     return mid, rad, dmid, drad
 
 
@@ -166,10 +166,9 @@ def nonsingular(dmat: np.ndarray, emat: np.ndarray, c2: np.ndarray, r2: np.ndarr
     share3 : ndarray
     """
     zero = np.zeros_like(c2)
-    p2, q2, _, _ = basis(c2, zero)
-    p3, q3, _, _ = basis(c3, zero)
-    b2, s2, db2, ds2 = basis(c2, r2)
-    b3, s3, db3, ds3 = basis(c3, r3)
+    mid, rad, dmid, drad = basis(np.concatenate([c2, c3, c2, c3]), np.concatenate([zero, zero, r2, r3]))
+    (p2, p3, b2, b3), (q2, q3, s2, s3) = np.split(mid, 4, axis=1), np.split(rad, 4, axis=1)
+    (_, _, db2, db3), (_, _, ds2, ds3) = np.split(dmid, 4, axis=1), np.split(drad, 4, axis=1)
     h_mid, h_rad = _combine(dmat, emat, p3, q3)  # h_a(c3) = sum_b D_ab T_b(c3)
     det_mid, det_rad = _pair(p2, q2, h_mid, h_rad)  # det J(c)
     hb_mid, hb_rad = _combine(dmat, emat, b3, s3)  # h_a over the t3 range
