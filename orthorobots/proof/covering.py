@@ -40,6 +40,19 @@ def domain(geometry: ChainGeometry, joint: int) -> tuple[float, float]:
     return (0.0, _TWO_PI) if limits is None else (limits[0], limits[1] - limits[0])
 
 
+#: The float enclosures and box data kept per box (:attr:`Covering.enc`), rows of one array; with them the booleans
+#: ``nonsingular`` and the integers ``det_sign``.
+_FIELDS = ("rho_lo", "rho_hi", "z_lo", "z_hi", "kinv_lo", "kinv_hi", "fk_share3", "eps_share3", "nonsingular_share3",
+           "c2", "c3", "a2", "b2", "a3", "b3", "size")
+
+
+def _view(floats: np.ndarray, nonsingular: np.ndarray, det_sign: np.ndarray) -> dict[str, np.ndarray]:
+    """The enclosures by name (rows of ``floats``, no copies)."""
+    out = {name: floats[k] for k, name in enumerate(_FIELDS)}
+    out["nonsingular"], out["det_sign"] = nonsingular, det_sign
+    return out
+
+
 def _endpoints(level: np.ndarray, index: np.ndarray, lo: float, width: float) -> tuple[np.ndarray, np.ndarray]:
     step = width / np.exp2(level)  # exact: a power-of-two division
     return lo + index * step, lo + (index + 1) * step
@@ -96,7 +109,7 @@ class Covering:
         self.l2 = np.full(n * n, _INITIAL_LEVEL, dtype=np.int64)
         self.l3 = self.l2.copy()
         self.i, self.j = i.ravel().astype(np.int64), j.ravel().astype(np.int64)
-        self.enc = self._evaluate(self.l2, self.i, self.l3, self.j)
+        self._store(*self._evaluate(self.l2, self.i, self.l3, self.j))
         # Touching leaves (u < v): the grid neighbours (across the wrap too), kept where they touch.
         u = np.repeat(np.arange(n * n), 8)
         di, dj = np.array([-1, -1, -1, 0, 0, 1, 1, 1]), np.array([-1, 0, 1, -1, 1, -1, 0, 1])
@@ -119,7 +132,8 @@ class Covering:
         """The level of each leaf's longer side (``min(l2, l3)``): how coarse it is."""
         return np.minimum(self.l2, self.l3)
 
-    def _evaluate(self, l2: np.ndarray, i: np.ndarray, l3: np.ndarray, j: np.ndarray) -> dict[str, np.ndarray]:
+    def _evaluate(self, l2: np.ndarray, i: np.ndarray, l3: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The enclosures of new boxes: ``(floats (len(_FIELDS), n), nonsingular, det_sign)``."""
         a2, b2 = _endpoints(l2, i, self.lo2, self.w2)
         a3, b3 = _endpoints(l3, j, self.lo3, self.w3)
         c2, c3 = 0.5 * a2 + 0.5 * b2, 0.5 * a3 + 0.5 * b3
@@ -128,11 +142,13 @@ class Covering:
         e = self.evaluate(c2, r2, c3, r3, self.determinant)
         self.evaluated += len(l2)
         self.bar.update(min(len(l2), max(self.bar.total - self.bar.n, 0)))
-        return {"rho_lo": e.rho.lo, "rho_hi": e.rho.hi, "z_lo": e.z.lo, "z_hi": e.z.hi,
-                "nonsingular": e.nonsingular, "kinv_lo": e.kinv_lo, "kinv_hi": e.kinv_hi, "det_sign": e.det_sign,
-                "fk_share3": e.fk_share3, "eps_share3": e.eps_share3, "nonsingular_share3": e.nonsingular_share3,
-                "c2": c2, "c3": c3, "a2": a2, "b2": b2,
-                "a3": a3, "b3": b3, "size": np.maximum(b2 - a2, b3 - a3)}
+        floats = np.stack([e.rho.lo, e.rho.hi, e.z.lo, e.z.hi, e.kinv_lo, e.kinv_hi, e.fk_share3, e.eps_share3,
+                           e.nonsingular_share3, c2, c3, a2, b2, a3, b3, np.maximum(b2 - a2, b3 - a3)])
+        return floats, e.nonsingular, e.det_sign
+
+    def _store(self, floats: np.ndarray, nonsingular: np.ndarray, det_sign: np.ndarray) -> None:
+        self._floats, self._nonsingular, self._det_sign = floats, nonsingular, det_sign
+        self.enc = _view(floats, nonsingular, det_sign)
 
     def __len__(self) -> int:
         return len(self.l2)
@@ -176,16 +192,20 @@ class Covering:
         l2, i, l3, j = (x[mask][parent] for x in (self.l2, self.i, self.l3, self.j))
         l2, i = l2 + h2, np.where(h2, 2 * i + step2, i)
         l3, j = l3 + h3, np.where(h3, 2 * j + step3, j)
-        new = self._evaluate(l2, i, l3, j)
+        floats, nonsingular, det_sign = self._evaluate(l2, i, l3, j)
         if self.watchers:
-            old = {key: value[mask] for key, value in self.enc.items()}
+            gone = np.flatnonzero(mask)
+            old, new = _view(self._floats.take(gone, axis=1), self._nonsingular[gone], self._det_sign[gone]), \
+                _view(floats, nonsingular, det_sign)
             for watcher in self.watchers:
                 watcher.replaced(old, new)
         self.eu, self.ev = self._split_edges(mask, count, (l2, i, l3, j))
-        keep = ~mask
+        keep = np.flatnonzero(~mask)
         self.l2, self.i = np.concatenate([self.l2[keep], l2]), np.concatenate([self.i[keep], i])
         self.l3, self.j = np.concatenate([self.l3[keep], l3]), np.concatenate([self.j[keep], j])
-        self.enc = {key: np.concatenate([value[keep], new[key]]) for key, value in self.enc.items()}
+        self._store(np.concatenate([self._floats.take(keep, axis=1), floats], axis=1),
+                    np.concatenate([self._nonsingular[keep], nonsingular]),
+                    np.concatenate([self._det_sign[keep], det_sign]))
 
     def _split_edges(self, mask: np.ndarray, count: np.ndarray, children: tuple) -> tuple[np.ndarray, np.ndarray]:
         """The touching pairs after :meth:`split` of ``mask`` (``count`` children each, ``children`` their
