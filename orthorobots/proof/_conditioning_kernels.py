@@ -128,7 +128,7 @@ def _before(tainted_a, other_a, count_a, tainted_b, other_b, count_b):
 
 @_jit
 def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter, u, v, root, squares, nodes, focus,
-           focused, divide, min_edge, split_ratio, refine, kind, chosen, new_focus):
+           focused, divide, min_edge, split_ratio, refine, needed, kind, chosen, new_focus):
     n = len(rlo)
     indptr, nbr = _adjacency(n, u, v)
     buffer, first, count, bounds = _gather(rlo, rhi, zlo, zhi, root, nodes)
@@ -227,6 +227,8 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
                     chosen[p] = idx[x]
                     break
             continue
+        for x in range(m):
+            needed[idx[x]] = True
         any_candidate = False
         for c in range(ncomp):
             any_candidate = any_candidate or has_inside[c]
@@ -317,10 +319,11 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
 
 
 def assess(box, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarray, focused: bool, divide: bool,
-           min_edge: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+           min_edge: float) -> tuple[np.ndarray, ...]:
     """:func:`orthorobots.proof.conditioning.assess`, compiled (the same arguments and results)."""
     n = len(box)
     refine = np.zeros(n, dtype=bool)
+    needed = np.zeros(n, dtype=bool)
     kind = np.zeros(len(squares), dtype=np.int64)
     chosen = np.full(len(squares), -1, dtype=np.int64)
     new_focus = np.full((len(squares), 2), np.nan)
@@ -328,5 +331,5 @@ def assess(box, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarray, focus
     _round(box.rho_lo, box.rho_hi, box.z_lo, box.z_hi, box.a2, box.b2, box.a3, box.b3, box.good, box.bad, box.face,
            box.level, box.diameter, box.u, box.v, root, np.ascontiguousarray(squares, dtype=float),
            np.ascontiguousarray(nodes, dtype=np.int64), np.ascontiguousarray(focus, dtype=float), bool(focused),
-           bool(divide), float(min_edge), float(_SPLIT), refine, kind, chosen, new_focus)
-    return refine, kind, chosen, new_focus
+           bool(divide), float(min_edge), float(_SPLIT), refine, needed, kind, chosen, new_focus)
+    return refine, needed, kind, chosen, new_focus

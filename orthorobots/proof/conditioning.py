@@ -113,7 +113,7 @@ KEEP, SPLIT, ACCEPT = 0, 1, 2
 
 
 def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarray, focused: bool, divide: bool,
-           min_edge: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+           min_edge: float) -> tuple[np.ndarray, ...]:
     """One round of the conditioning argument on every pending sub-square (the reference of
     :func:`orthorobots.proof._conditioning_kernels.assess`).
 
@@ -142,6 +142,8 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
     -------
     refine : ndarray of bool, shape (n,)
         Boxes to split.
+    needed : ndarray of bool, shape (n,)
+        Boxes that meet a sub-square not accepted (the only ones later rounds look at).
     kind : ndarray of int, shape (P,)
         :data:`KEEP`, :data:`SPLIT` or :data:`ACCEPT`.
     chosen : ndarray of int, shape (P,)
@@ -151,6 +153,7 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
     """
     n = len(box)
     refine = np.zeros(n, dtype=bool)
+    needed = np.zeros(n, dtype=bool)
     kind = np.full(len(squares), KEEP, dtype=np.int64)
     chosen = np.full(len(squares), -1, dtype=np.int64)
     new_focus = np.full((len(squares), 2), np.nan)
@@ -174,6 +177,7 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
         if len(accepted):
             kind[q], chosen[q] = ACCEPT, np.flatnonzero((labels == accepted[0]) & inside)[0]
             continue
+        needed |= ms
         candidates = np.flatnonzero(has_inside)
         if focused and len(candidates):
             inside_taint = np.bincount(labels[tainted & inside], minlength=ncomp)
@@ -218,7 +222,7 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
         crossing = violation & inside & (box.diameter < edge / _SPLIT)
         if divide and crossing.any() and edge / 2 >= min_edge:
             kind[q] = SPLIT
-    return refine, kind, chosen, new_focus
+    return refine, needed, kind, chosen, new_focus
 
 
 def _focus(candidates: np.ndarray, inside_taint: np.ndarray, inside_count: np.ndarray, sticky: int) -> int:
@@ -275,11 +279,12 @@ def _rounds(cov: Covering, unit: float, s_out: Square, s_in: Square, start: int,
 
         run = _conditioning_kernels.assess
     with GridCoverage(cov, s_in, lambda e: ~(e["kinv_hi"] < kmin)) as nonbad, \
-            GridCoverage(cov, s_in, lambda e: e["nonsingular"] & (e["kinv_lo"] > kmin)) as good:
+            GridCoverage(cov, s_in, lambda e: e["nonsingular"] & (e["kinv_lo"] > kmin)) as good, \
+            GridCoverage(cov, s_in, lambda e: np.ones(len(e["rho_lo"]), dtype=bool)) as reach:
         while True:
             box = _Boxes(cov, s_out, kmin)
-            refine, kind, chosen, focus = run(box, pending, nodes, focus, posture == "any", posture == "any",
-                                              min_edge)
+            refine, needed, kind, chosen, focus = run(box, pending, nodes, focus, posture == "any",
+                                                      posture == "any", min_edge)
             pending, nodes, focus = _next(cov, box, pending, nodes, focus, kind, chosen, done, unit)
             if not len(pending):
                 return ("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of good "
@@ -289,13 +294,16 @@ def _rounds(cov: Covering, unit: float, s_out: Square, s_in: Square, start: int,
             if len(holes):
                 a_, b_ = holes[0]
                 point = (float(rg[a_] * unit), float(zg[b_] * unit))
-                reach, _, _ = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
-                what = "no configuration reaches it" if reach[a_, b_] == 0 else \
+                what = "no configuration reaches it" if reach.counts()[a_, b_] == 0 else \
                     f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
                 return "refuted", point, what, tuple(done)
-            split = np.zeros(len(cov), dtype=bool)
-            split[box.index[refine | _suspects(box, counts, good.counts(), rg, zg)]] = True
-            split = cov.can_split(split)
+            refine |= _suspects(box, counts, good.counts(), rg, zg)
+            # Boxes that meet no pending sub-square are never looked at again: drop them (the coverage counts of
+            # the refutation keep them).
+            keep = np.zeros(len(cov), dtype=bool)
+            keep[box.index[needed | refine]] = True
+            cov.discard(~keep)
+            split = cov.can_split(refine[needed | refine])
             axes = cov.axes(split, "conditioning")
             if not split.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:
                 return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes), "

@@ -103,6 +103,7 @@ class Covering:
         #: conditioning argument, which needs ``k^-1`` bounds, turns it off).
         self.determinant = True
         self.evaluated = 0
+        self.smallest = math.inf  # width in radians of the smallest box evaluated (the larger side)
         self.bar = tqdm(total=max_boxes, unit="box", disable=not progress, leave=False)
         n = 2**_INITIAL_LEVEL
         i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
@@ -141,6 +142,7 @@ class Covering:
         r3 = np.nextafter(np.maximum(b3 - c3, c3 - a3), np.inf) + 4e-16 * (np.abs(c3) + self.w3 + 1.0)
         e = self.evaluate(c2, r2, c3, r3, self.determinant)
         self.evaluated += len(l2)
+        self.smallest = min(self.smallest, float(np.maximum(b2 - a2, b3 - a3).min()))
         self.bar.update(min(len(l2), max(self.bar.total - self.bar.n, 0)))
         floats = np.stack([e.rho.lo, e.rho.hi, e.z.lo, e.z.hi, e.kinv_lo, e.kinv_hi, e.fk_share3, e.eps_share3,
                            e.nonsingular_share3, c2, c3, a2, b2, a3, b3, np.maximum(b2 - a2, b3 - a3)])
@@ -206,6 +208,16 @@ class Covering:
         self._store(np.concatenate([self._floats.take(keep, axis=1), floats], axis=1),
                     np.concatenate([self._nonsingular[keep], nonsingular]),
                     np.concatenate([self._det_sign[keep], det_sign]))
+
+    def discard(self, mask: np.ndarray) -> None:
+        """Drop the leaves of ``mask`` and their touching pairs, for an argument that will never look at them again
+        (the covering then covers part of the domain only). Watchers keep their counts of them."""
+        keep = np.flatnonzero(~mask)
+        index = np.cumsum(~mask) - 1
+        both = ~mask[self.eu] & ~mask[self.ev]
+        self.eu, self.ev = index[self.eu[both]], index[self.ev[both]]
+        self.l2, self.i, self.l3, self.j = (x[keep] for x in (self.l2, self.i, self.l3, self.j))
+        self._store(self._floats.take(keep, axis=1), self._nonsingular[keep], self._det_sign[keep])
 
     def _split_edges(self, mask: np.ndarray, count: np.ndarray, children: tuple) -> tuple[np.ndarray, np.ndarray]:
         """The touching pairs after :meth:`split` of ``mask`` (``count`` children each, ``children`` their

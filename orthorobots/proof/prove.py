@@ -174,7 +174,7 @@ class _Attempt:
                                                   self.max_boxes - start)
         self.used, self.mark = self.cov.evaluated, time.perf_counter()
         return SquareProof(status, claim, _as_pair(self.bounds), witness, explanation, self.cov.evaluated - start,
-                           float(self.cov.enc["size"].min()), self.mark - started, tuple(rest[0]) if rest else ())
+                           self.cov.smallest, self.mark - started, tuple(rest[0]) if rest else ())
 
     def close(self) -> None:
         self.cov.close()
