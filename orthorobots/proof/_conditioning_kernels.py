@@ -235,7 +235,10 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
         violation = np.zeros(m, dtype=np.bool_)
         cand = np.zeros(m, dtype=np.bool_)
         tainted_comp = np.zeros(m, dtype=np.bool_)
-        if focused and any_candidate:
+        stuck = np.isinf(focus[p, 0])
+        focused_here = focused and any_candidate and not stuck
+        mine = np.zeros(m, dtype=np.bool_)  # the non-good boxes touching the chosen component
+        if focused_here:
             sticky = -1
             if not np.isnan(focus[p, 0]):
                 t2, t3 = focus[p, 0], focus[p, 1]
@@ -266,6 +269,7 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
             for e in range(len(cross_g)):
                 if labels[cross_g[e]] == best:
                     violation[cross_n[e]] = True
+                    mine[cross_n[e]] = True
             for x in range(m):
                 cand[x] = violation[x] and (not gs[x] or face[idx[x]])
         else:
@@ -309,13 +313,17 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
             for x in range(m):
                 if tainted_comp[x] and not inside[x] and level[idx[x]] < finest - 3:
                     cand[x] = True
-        crossing = False
+        crossing, through = False, False
         for x in range(m):
             if cand[x]:
                 refine[idx[x]] = True
-            crossing = crossing or (violation[x] and inside[x] and diameter[idx[x]] < edge / split_ratio)
+            small = diameter[idx[x]] < edge / split_ratio
+            crossing = crossing or (violation[x] and inside[x] and small)
+            through = through or (mine[x] and inside[x] and small)
         if divide and crossing and edge / 2 >= min_edge:
             kind[p] = SPLIT
+        elif focused and (stuck or (focused_here and through)):
+            new_focus[p, 0], new_focus[p, 1] = np.inf, np.inf
 
 
 def assess(box, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarray, focused: bool, divide: bool,

@@ -130,7 +130,8 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
         Their places ``(depth, X, Y)`` in the dyadic tree of the square (used by the compiled kernel to find the boxes
         meeting each one).
     focus : ndarray, shape (P, 2)
-        A joint point ``(theta2, theta3)`` of the component refined the round before, NaN for none.
+        A joint point ``(theta2, theta3)`` of the component refined the round before, NaN for none, inf when the
+        sub-square is as small as allowed and its candidate did not cover it (every component is refined then).
     focused : bool
         Refine one candidate component per sub-square (posture "any").
     divide : bool
@@ -149,7 +150,7 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
     chosen : ndarray of int, shape (P,)
         For ACCEPT: a box inside the sub-square of the accepted component (local index), else -1.
     focus : ndarray, shape (P, 2)
-        The new focus points (NaN for none).
+        The new focus points.
     """
     n = len(box)
     refine = np.zeros(n, dtype=bool)
@@ -179,7 +180,10 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
             continue
         needed |= ms
         candidates = np.flatnonzero(has_inside)
-        if focused and len(candidates):
+        stuck = np.isinf(focus[q, 0])  # a candidate could not cover a smallest sub-square: refine them all
+        focused_here = focused and len(candidates) > 0 and not stuck
+        mine = np.zeros(n, dtype=bool)  # the non-good boxes touching the chosen component
+        if focused_here:
             inside_taint = np.bincount(labels[tainted & inside], minlength=ncomp)
             inside_count = np.bincount(labels[gs & inside], minlength=ncomp)
             here = box.containing(focus[q]) & gs if not np.isnan(focus[q, 0]) else np.zeros(n, dtype=bool)
@@ -188,7 +192,6 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
             member = labels == best
             k = np.flatnonzero(member & inside)[0]
             new_focus[q] = (0.5 * box.a2[k] + 0.5 * box.b2[k], 0.5 * box.a3[k] + 0.5 * box.b3[k])
-            mine = np.zeros(n, dtype=bool)  # the non-good boxes touching the chosen component
             mine[v[a & member[u]]] = True
             mine[u[b & member[v]]] = True
             violation = (tainted & member) | mine
@@ -219,9 +222,12 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
             cand |= tainted_comp & ~inside & (box.level < finest - 3)
         refine |= cand
         # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
-        crossing = violation & inside & (box.diameter < edge / _SPLIT)
+        small = box.diameter < edge / _SPLIT
+        crossing = violation & inside & small
         if divide and crossing.any() and edge / 2 >= min_edge:
             kind[q] = SPLIT
+        elif focused and (stuck or (focused_here and (mine & inside & small).any())):
+            new_focus[q] = np.inf  # the candidate's boundary crosses a smallest sub-square: refine every component
     return refine, needed, kind, chosen, new_focus
 
 
