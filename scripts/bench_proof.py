@@ -6,15 +6,17 @@ once here and handed to both provers: ``prove_regular`` and ``prove_rdw`` (postu
 the previous one from ``git archive`` of ``--previous`` (default: the commit before the speed work of issue 19)
 unpacked into a temporary folder, this one from the working tree. Each process first proves a small square (the
 imports and, for this prover, loading the compiled kernels: reported as "start-up", not counted), then every square
-in turn. The table gives per square the status, the boxes evaluated and the seconds of each prover (CPU seconds of
-its process, which the load of a shared machine changes less than wall seconds; the wall seconds are summed below)
-and the ratio previous / this. The exit code is 1 when a status differs (or, without a previous prover, when a square
-is not proved).
+in turn. The two processes run one after the other ``--runs`` times, alternating, and every time is the best of the
+runs, so that a load change during the run does not favour one side. The table gives per square the status, the
+boxes evaluated and the seconds of each prover (CPU seconds of its process, which the load of a shared machine changes
+less than wall seconds; the wall seconds are summed below) and the ratio previous / this. The exit code is 1 when a
+status differs (or, without a previous prover, when a square is not proved).
 
 Usage::
 
-    python scripts/bench_proof.py [--max-boxes N] [--kmin 0.25] [--previous REV] [--presets fig4-C,fig12-E]
-    python scripts/bench_proof.py --check      # fig12-B1 and a square refuted by both; exit 1 if a status differs
+    python scripts/bench_proof.py [--runs 2] [--max-boxes N] [--kmin 0.25] [--previous REV] [--presets fig4-C,fig12-E]
+    python scripts/bench_proof.py --check      # fig12-B1 and a square refuted by both, one run; exit 1 if a status
+                                               # differs
 """
 
 from __future__ import annotations
@@ -103,12 +105,22 @@ def run_worker(source: Path, job: dict) -> dict:
     return json.loads(done.stdout)
 
 
+def best_of(runs: list[dict]) -> dict:
+    """Per square: the fastest run (the statuses and boxes of every run are the same); the smallest start-up."""
+    rows = [min((run["rows"][k] for run in runs), key=lambda row: row["cpu"]) for k in range(len(runs[0]["rows"]))]
+    for k, row in enumerate(rows):
+        if any((run["rows"][k]["status"], run["rows"][k]["boxes"]) != (row["status"], row["boxes"]) for run in runs):
+            raise SystemExit(f"square {k}: the runs of one prover disagree")
+    return {"startup": min(run["startup"] for run in runs), "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="fig12-B1 and one refuted square; exit 1 on a difference")
     parser.add_argument("--kmin", type=float, default=0.25)
     parser.add_argument("--max-boxes", type=int, default=MAX_BOXES)
     parser.add_argument("--previous", default=PREVIOUS, help="git revision of the previous prover")
+    parser.add_argument("--runs", type=int, default=2, help="alternating runs of each prover; the best counts")
     parser.add_argument("--presets", default=None, help="comma-separated presets (default all; --check: fig12-B1)")
     args = parser.parse_args(argv)
     from orthorobots.robot.design import PRESETS
@@ -116,10 +128,15 @@ def main(argv: list[str] | None = None) -> int:
     names = args.presets.split(",") if args.presets else (["fig12-B1"] if args.check else list(PRESETS))
     rows = squares(names, args.kmin, args.check)
     job = {"squares": rows, "kmin": args.kmin, "max_boxes": args.max_boxes}
+    runs = 1 if args.check else args.runs
     with tempfile.TemporaryDirectory() as tmp:
         old_source = previous_tree(args.previous, Path(tmp))
-        old = run_worker(old_source, job) if old_source is not None else None
-        new = run_worker(ROOT, job)
+        old_runs, new_runs = [], []
+        for _ in range(runs):
+            if old_source is not None:
+                old_runs.append(run_worker(old_source, job))
+            new_runs.append(run_worker(ROOT, job))
+    old, new = (best_of(result) if result else None for result in (old_runs, new_runs))
     print("| preset | square | status previous | status this | boxes previous | boxes this | s previous | s this "
           "| ratio |")
     print("| --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: |")

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from orthorobots.engine import JIT_OPTIONS
-from orthorobots.proof.conditioning import _SPLIT, ACCEPT, SPLIT
+from orthorobots.proof.conditioning import _COVER_GRID, _COVER_LAG, _SPLIT, ACCEPT, SPLIT
 
 __all__ = ["assess"]
 
@@ -116,6 +116,46 @@ def _find(parent, x):
 
 
 @_jit
+def _cells(rlo, rhi, zlo, zhi, k, s, last):
+    """:func:`orthorobots.proof.conditioning._grid_cells` of one box."""
+    step_r, step_z = (s[1] - s[0]) / last, (s[3] - s[2]) / last
+    a0 = max(np.int64(np.ceil((rlo[k] - s[0]) / step_r)), 0)
+    a1 = min(np.int64(np.floor((rhi[k] - s[0]) / step_r)), last)
+    b0 = max(np.int64(np.ceil((zlo[k] - s[2]) / step_z)), 0)
+    b1 = min(np.int64(np.floor((zhi[k] - s[2]) / step_z)), last)
+    return a0, a1, b0, b1
+
+
+@_jit
+def _uncovered(rlo, rhi, zlo, zhi, good, bad, level, idx, s, cover, below, grid, cand):
+    """:func:`orthorobots.proof.conditioning._uncovered` of the boxes ``idx`` of a sub-square: mark in ``cand`` the
+    undecided ones coarser than level ``below`` over a grid point no enclosure of ``cover`` contains."""
+    last = grid - 1
+    covered = np.zeros((grid, grid), dtype=np.bool_)
+    for x in range(len(idx)):
+        if cover[x]:
+            a0, a1, b0, b1 = _cells(rlo, rhi, zlo, zhi, idx[x], s, last)
+            for ia in range(a0, a1 + 1):
+                for ib in range(b0, b1 + 1):
+                    covered[ia, ib] = True
+    missing = False
+    for ia in range(grid):
+        for ib in range(grid):
+            missing = missing or not covered[ia, ib]
+    if not missing:
+        return
+    for x in range(len(idx)):
+        k = idx[x]
+        if good[k] or bad[k] or level[k] >= below:
+            continue
+        a0, a1, b0, b1 = _cells(rlo, rhi, zlo, zhi, k, s, last)
+        for ia in range(a0, a1 + 1):
+            for ib in range(b0, b1 + 1):
+                if not covered[ia, ib]:
+                    cand[x] = True
+
+
+@_jit
 def _before(tainted_a, other_a, count_a, tainted_b, other_b, count_b):
     """Whether candidate a comes before b in :func:`orthorobots.proof.conditioning._focus`'s order (no taint inside
     first, then the sticky one, then more boxes inside)."""
@@ -128,7 +168,7 @@ def _before(tainted_a, other_a, count_a, tainted_b, other_b, count_b):
 
 @_jit
 def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter, u, v, root, squares, nodes, focus,
-           focused, divide, min_edge, split_ratio, refine, needed, kind, chosen, new_focus):
+           focused, divide, min_edge, split_ratio, cover_grid, cover_lag, refine, needed, kind, chosen, new_focus):
     n = len(rlo)
     indptr, nbr = _adjacency(n, u, v)
     buffer, first, count, bounds = _gather(rlo, rhi, zlo, zhi, root, nodes)
@@ -313,6 +353,9 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
             for x in range(m):
                 if tainted_comp[x] and not inside[x] and level[idx[x]] < finest - 3:
                     cand[x] = True
+            if focused_here:
+                _uncovered(rlo, rhi, zlo, zhi, good, bad, level, idx, s, tainted_comp, finest - cover_lag, cover_grid,
+                           cand)
         crossing, through = False, False
         for x in range(m):
             if cand[x]:
@@ -339,5 +382,6 @@ def assess(box, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarray, focus
     _round(box.rho_lo, box.rho_hi, box.z_lo, box.z_hi, box.a2, box.b2, box.a3, box.b3, box.good, box.bad, box.face,
            box.level, box.diameter, box.u, box.v, root, np.ascontiguousarray(squares, dtype=float),
            np.ascontiguousarray(nodes, dtype=np.int64), np.ascontiguousarray(focus, dtype=float), bool(focused),
-           bool(divide), float(min_edge), float(_SPLIT), refine, needed, kind, chosen, new_focus)
+           bool(divide), float(min_edge), float(_SPLIT), _COVER_GRID, _COVER_LAG, refine, needed, kind, chosen,
+           new_focus)
     return refine, needed, kind, chosen, new_focus

@@ -29,6 +29,11 @@ __all__ = ["ACCEPT", "KEEP", "SPLIT", "assess", "conditioning", "conditioning_cl
 
 _MIN_SUBSQUARE = 2.0**-10  # smallest sub-square edge, relative to the square
 _SPLIT = 16  # split a sub-square when violations inside it are this many times smaller than it
+#: Points per side of the grid of a sub-square on which the candidate component's coverage is checked (posture
+#: "any"): the undecided boxes over a point it leaves uncovered are refined, when at least _COVER_LAG levels coarser
+#: than the candidate's violations (another branch develops, behind the candidate).
+_COVER_GRID = 4
+_COVER_LAG = 2
 
 
 def conditioning_claim(kmin: float, posture: str) -> str:
@@ -220,6 +225,8 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
         if violation.any():  # good boxes straddling s in tainted components, much coarser than the taint
             finest = int(box.level[violation].max())
             cand |= tainted_comp & ~inside & (box.level < finest - 3)
+            if focused_here:  # what the candidate's good boxes leave uncovered, another branch must cover
+                cand |= _uncovered(box, s, member, ~box.good & ~box.bad & ms) & (box.level < finest - _COVER_LAG)
         refine |= cand
         # A k^-1 = kmin curve seems to cross s (small violating boxes inside it): split s.
         small = box.diameter < edge / _SPLIT
@@ -229,6 +236,41 @@ def assess(box: _Boxes, squares: np.ndarray, nodes: np.ndarray, focus: np.ndarra
         elif focused and (stuck or (focused_here and (mine & inside & small).any())):
             new_focus[q] = np.inf  # the candidate's boundary crosses a smallest sub-square: refine every component
     return refine, needed, kind, chosen, new_focus
+
+
+def _grid_cells(box: _Boxes, s: Square, sel: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The index ranges ``[a0, a1] x [b0, b1]`` of the points of the :data:`_COVER_GRID` grid of ``s`` inside the
+    enclosures of the boxes ``sel`` (empty when ``a0 > a1`` or ``b0 > b1``)."""
+    last = _COVER_GRID - 1
+    step_r, step_z = (s[1] - s[0]) / last, (s[3] - s[2]) / last
+    a0 = np.maximum(np.ceil((box.rho_lo[sel] - s[0]) / step_r).astype(np.int64), 0)
+    a1 = np.minimum(np.floor((box.rho_hi[sel] - s[0]) / step_r).astype(np.int64), last)
+    b0 = np.maximum(np.ceil((box.z_lo[sel] - s[2]) / step_z).astype(np.int64), 0)
+    b1 = np.minimum(np.floor((box.z_hi[sel] - s[2]) / step_z).astype(np.int64), last)
+    return a0, a1, b0, b1
+
+
+def _uncovered(box: _Boxes, s: Square, cover: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """The boxes of ``test`` whose enclosures contain a point of the :data:`_COVER_GRID` grid of ``s`` that no
+    enclosure of the boxes of ``cover`` contains."""
+    side = _COVER_GRID + 1
+    a0, a1, b0, b1 = _grid_cells(box, s, cover)
+    ok = (a0 <= a1) & (b0 <= b1)
+    diff = np.zeros((side, side), dtype=np.int64)
+    for rows, cols, sign in ((a0, b0, 1), (a1 + 1, b1 + 1, 1), (a1 + 1, b0, -1), (a0, b1 + 1, -1)):
+        np.add.at(diff, (rows[ok], cols[ok]), sign)
+    missing = np.cumsum(np.cumsum(diff, axis=0), axis=1)[:-1, :-1] == 0
+    out = np.zeros(len(box), dtype=bool)
+    if not missing.any():
+        return out
+    count = np.zeros((side, side), dtype=np.int64)
+    count[1:, 1:] = np.cumsum(np.cumsum(missing, axis=0), axis=1)
+    idx = np.flatnonzero(test)
+    a0, a1, b0, b1 = _grid_cells(box, s, idx)
+    ok = (a0 <= a1) & (b0 <= b1)
+    a0, a1, b0, b1, idx = a0[ok], a1[ok], b0[ok], b1[ok], idx[ok]
+    out[idx[count[a1 + 1, b1 + 1] - count[a0, b1 + 1] - count[a1 + 1, b0] + count[a0, b0] > 0]] = True
+    return out
 
 
 def _focus(candidates: np.ndarray, inside_taint: np.ndarray, inside_count: np.ndarray, sticky: int) -> int:
