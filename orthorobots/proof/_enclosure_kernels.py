@@ -28,7 +28,7 @@ from numba.extending import intrinsic
 
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.proof import interval as iv
-from orthorobots.proof.singular_values import NEWTON_STEPS, SHIFTS
+from orthorobots.proof.singular_values import GROW, NEWTON_STEPS, SHIFTS, SHRINK
 
 __all__ = ["evaluate", "next_down", "next_up"]
 
@@ -198,31 +198,32 @@ def _newton(x, a, b, c, limit, upward, steps):
 
 
 @_jit
-def _singular_value_bounds(m, shifts, steps, mlo, mhi):
+def _singular_value_bounds(m, shifts, steps, grow, shrink, mlo, mhi):
     """:func:`orthorobots.proof.singular_values.singular_value_bounds` of one 3x3 matrix (``mlo``, ``mhi``: room
     for three minors)."""
-    a_lo, a_hi = 0.0, 0.0
+    a = 0.0
     for i in range(3):
         for j in range(3):
-            sq = m[i, j] * m[i, j]
-            a_lo, a_hi = next_down(a_lo + next_down(sq)), next_up(a_hi + next_up(sq))
-    b_lo, b_hi = 0.0, 0.0
-    # mlo, mhi: the minors of rows (1, 2), by the column left out.
+            a = a + m[i, j] * m[i, j]
+    sum_lo, sum_hi = 0.0, 0.0
+    # mlo, mhi: the minors of rows (1, 2) (midpoint, radius), by the column left out.
     for r0, r1 in ((0, 1), (0, 2), (1, 2)):
         for k0, k1 in ((0, 1), (0, 2), (1, 2)):
             x, y = m[r0, k0] * m[r1, k1], m[r0, k1] * m[r1, k0]
-            lo, hi = next_down(next_down(x) - next_up(y)), next_up(next_up(x) - next_down(y))
+            mid, rad = x - y, (abs(x) + abs(y)) * 2.0**-50
             if r0 == 1:
-                mlo[3 - k0 - k1], mhi[3 - k0 - k1] = lo, hi
-            g, h = _mig(lo, hi), _mag(lo, hi)
-            b_lo, b_hi = next_down(b_lo + next_down(g * g)), next_up(b_hi + next_up(h * h))
-    d_lo, d_hi = 0.0, 0.0
+                mlo[3 - k0 - k1], mhi[3 - k0 - k1] = mid, rad
+            low, high = _max((abs(mid) - rad) * shrink, 0.0), (abs(mid) + rad) * grow
+            sum_lo, sum_hi = sum_lo + low * low, sum_hi + high * high
+    det, rad, size = 0.0, 0.0, 0.0
     for k in range(3):
         x = (-1.0 if k == 1 else 1.0) * m[0, k]
-        p, q = x * mlo[k], x * mhi[k]
-        d_lo, d_hi = next_down(d_lo + next_down(_min(p, q))), next_up(d_hi + next_up(_max(p, q)))
-    g, h = _mig(d_lo, d_hi), _mag(d_lo, d_hi)
-    c_lo, c_hi = next_down(g * g), next_up(h * h)
+        det, rad, size = det + x * mlo[k], rad + abs(x) * mhi[k], size + abs(x * mlo[k])
+    pad = rad * grow + size * 2.0**-50
+    low, high = _max((abs(det) - pad) * shrink, 0.0), (abs(det) + pad) * grow
+    a_lo, a_hi = next_down(a * shrink), next_up(a * grow)
+    b_lo, b_hi = next_down(sum_lo * shrink), next_up(sum_hi * grow)
+    c_lo, c_hi = next_down(low * low * shrink), next_up(high * high * grow)
     r_lo = next_down(math.sqrt(_max(next_down(next_down(a_lo * a_lo) - next_up(3.0 * b_hi)), 0.0)))
     r_hi = next_up(math.sqrt(_max(next_up(next_up(a_hi * a_hi) - next_down(3.0 * b_lo)), 0.0)))
     mm_lo = next_down(b_lo / next_up(a_hi + r_hi)) if b_lo > 0 else 0.0
@@ -266,8 +267,8 @@ def _mid(lo, hi):
 
 
 @_jit
-def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, pos, nonsingular, kinv_lo, kinv_hi,
-           det_sign, fk_share3, eps_share3):
+def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, grow, shrink, pos, nonsingular, kinv_lo,
+           kinv_hi, det_sign, fk_share3, eps_share3):
     """Every box's enclosures but rho (see :meth:`Evaluator.reference`); ``trig[n]`` holds numpy's cos and sin of
     c2, r2 (capped), c3, r3 (capped): ``cos c2, sin c2, cos r2, sin r2, cos c3, ...``; ``center`` and ``box`` the
     positive parts, negative parts and magnitudes of the two row matrices."""
@@ -317,14 +318,15 @@ def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, pos
                 mid = _mid(jlo[i, j], jhi[i, j])
                 jm[i, j] = mid
                 rad = next_up(_max(jhi[i, j] - mid, mid - jlo[i, j]))
-                b = next_up(next_up(next_up(d2[i, j] * r2[q]) + next_up(d3[i, j] * r3[q])) + rad)
-                sumsq = next_up(sumsq + next_up(b * b))
-                e2, e3 = e2 + (d2[i, j] * r2[q]) * (d2[i, j] * r2[q]), e3 + (d3[i, j] * r3[q]) * (d3[i, j] * r3[q])
-        eps = next_up(math.sqrt(sumsq))
+                t2, t3 = d2[i, j] * r2[q], d3[i, j] * r3[q]
+                b = t2 + t3 + rad
+                sumsq = sumsq + b * b
+                e2, e3 = e2 + t2 * t2, e3 + t3 * t3
+        eps = next_up(math.sqrt(sumsq) * grow)
         w2 = _max(_max(_mag(blo[3], bhi[3]) * r2[q], _mag(blo[4], bhi[4]) * r2[q]), _mag(blo[5], bhi[5]) * r2[q])
         w3 = _max(_max(_mag(blo[6], bhi[6]) * r3[q], _mag(blo[7], bhi[7]) * r3[q]), _mag(blo[8], bhi[8]) * r3[q])
         fk_share3[q], eps_share3[q] = _share(w2, w3), _share(math.sqrt(e2), math.sqrt(e3))
-        smin_lo, smin_hi, smax_lo, smax_hi = _singular_value_bounds(jm, shifts, steps, mlo, mhi)
+        smin_lo, smin_hi, smax_lo, smax_hi = _singular_value_bounds(jm, shifts, steps, grow, shrink, mlo, mhi)
         low = next_down(smin_lo - eps)
         nonsingular[q] = low > 0
         kinv_lo[q] = _max(next_down(low / next_up(smax_hi + eps)), 0.0)
@@ -359,7 +361,7 @@ def evaluate(center_rows: np.ndarray, box_rows: np.ndarray, c2: np.ndarray, r2: 
     factor, tiny = iv.dot_pad(center_rows.shape[1])
     center, box = (tuple(np.ascontiguousarray(part) for part in (np.maximum(rows, 0.0), np.minimum(rows, 0.0),
                                                                  np.abs(rows))) for rows in (center_rows, box_rows))
-    _boxes(center, box, r2, r3, trig, iv.TRIG_PAD, factor, tiny, np.array(SHIFTS), NEWTON_STEPS, pos, nonsingular,
-           kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3)
+    _boxes(center, box, r2, r3, trig, iv.TRIG_PAD, factor, tiny, np.array(SHIFTS), NEWTON_STEPS, GROW, SHRINK, pos,
+           nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3)
     rho = iv.hypot(iv.Interval(pos[:, 0, 0], pos[:, 0, 1]), iv.Interval(pos[:, 1, 0], pos[:, 1, 1]))
     return rho, iv.Interval(pos[:, 2, 0], pos[:, 2, 1]), nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3

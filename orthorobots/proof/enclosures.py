@@ -26,7 +26,7 @@ import numpy as np
 from orthorobots import engine
 from orthorobots.proof import determinant
 from orthorobots.proof import interval as iv
-from orthorobots.proof.singular_values import singular_value_bounds
+from orthorobots.proof.singular_values import GROW, singular_value_bounds
 from orthorobots.robot.chain_geometry import TRIG_DERIVATIVE, ChainGeometry
 
 __all__ = ["Enclosures", "Evaluator", "compiled"]
@@ -138,14 +138,16 @@ class Evaluator:
         # |dJ/dt2| and |dJ/dt3| over the box (entrywise magnitudes), by column.
         d2 = [(p2_b[1].mag, p2_b[0].mag, zero), *(tuple(d[k].mag for k in range(3)) for d in (p22, p23))]
         d3 = [(p3_b[1].mag, p3_b[0].mag, zero), *(tuple(d[k].mag for k in range(3)) for d in (p23, p33))]
-        # eps >= || |dJ/dt2| r2 + |dJ/dt3| r3 + rad J(c) ||_F, row by row, rounded up.
+        # eps >= || |dJ/dt2| r2 + |dJ/dt3| r3 + rad J(c) ||_F, row by row: a float sum of non-negative terms (relative
+        # error below 20 u), scaled by 1 + 2^-45 and rounded up.
         sumsq, e2, e3 = zero, zero, zero
         for i in range(3):
             for j in range(3):
-                b = up(up(up(d2[j][i] * r2) + up(d3[j][i] * r3)) + jrad[i][j])
-                sumsq = up(sumsq + up(b * b))
-                e2, e3 = e2 + (d2[j][i] * r2) * (d2[j][i] * r2), e3 + (d3[j][i] * r3) * (d3[j][i] * r3)
-        eps = up(np.sqrt(sumsq))
+                t2, t3 = d2[j][i] * r2, d3[j][i] * r3
+                b = t2 + t3 + jrad[i][j]
+                sumsq = sumsq + b * b
+                e2, e3 = e2 + t2 * t2, e3 + t3 * t3
+        eps = up(np.sqrt(sumsq) * GROW)
         w2 = np.maximum(np.maximum(p2_b[0].mag * r2, p2_b[1].mag * r2), p2_b[2].mag * r2)
         w3 = np.maximum(np.maximum(p3_b[0].mag * r3, p3_b[1].mag * r3), p3_b[2].mag * r3)
         fk_share3, eps_share3 = _share(w2, w3), _share(np.sqrt(e2), np.sqrt(e3))

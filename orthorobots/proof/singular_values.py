@@ -2,9 +2,9 @@
 
 The squared singular values ``l1 >= l2 >= l3 >= 0`` of a matrix M are the roots of the characteristic polynomial of
 ``M^T M``, ``p(x) = x^3 - a x^2 + b x - c`` with ``a = ||M||_F^2``, ``b = ||adj M||_F^2`` (the squares of the nine
-2x2 minors) and ``c = det(M)^2``. The three coefficients are enclosed with the outward-rounded interval arithmetic of
-:mod:`orthorobots.proof.interval`; each bound is then *verified* by the sign of ``p``, not taken from a
-floating-point eigen- or singular-value routine:
+2x2 minors) and ``c = det(M)^2``. The three coefficients are enclosed by float sums padded with a priori bounds of
+their rounding errors (:func:`_coefficients`); each bound is then *verified* by the sign of ``p`` (Horner's scheme
+rounded outward with ``np.nextafter``), not taken from a floating-point eigen- or singular-value routine:
 
 - ``p`` is increasing on ``(-inf, m-]`` and on ``[m+, inf)``, where ``m- <= m+`` are the roots of ``p'``, and
   ``l3 <= m- <= l2 <= m+ <= l1`` (the roots of ``p'`` interlace those of ``p``). So a point ``x <= m-`` with
@@ -14,7 +14,7 @@ floating-point eigen- or singular-value routine:
   decreases with ``a``, ``m+`` the reverse. The bounds of ``p(x)`` and of ``m-, m+`` over the coefficient intervals
   follow from their end points, rounded outward.
 - The candidate points are Newton iterates on ``p`` (from 0 upward for ``l3``, from ``a`` downward for ``l1``),
-  moved by a relative ``2^-50``, then ``2^-46``, ... ``2^-12`` (:data:`SHIFTS`); the first that verifies is kept.
+  moved by a relative ``2^-46``, then ``2^-42``, ... ``2^-12`` (:data:`SHIFTS`); the first that verifies is kept.
   When none does (near a double root, or when the enclosure of ``det M`` contains 0) the bound falls back to
   ``l3 >= c / b``, ``l3 <= m-``, ``l1 >= m+``, ``l1 <= a``, true for every matrix.
 
@@ -29,43 +29,53 @@ import numpy as np
 from orthorobots.proof.interval import round_down as _down
 from orthorobots.proof.interval import round_up as _up
 
-__all__ = ["NEWTON_STEPS", "SHIFTS", "singular_value_bounds"]
+__all__ = ["GROW", "NEWTON_STEPS", "SHIFTS", "SHRINK", "singular_value_bounds"]
 
 #: Most Newton iterations towards the smallest and the largest root of the characteristic polynomial (they stop
 #: earlier once no iterate moves; near a double root Newton converges linearly).
 NEWTON_STEPS = 48
 #: Relative shifts of a Newton iterate tried, in order, until one verifies.
-SHIFTS = (2.0**-50, 2.0**-46, 2.0**-42, 2.0**-36, 2.0**-30, 2.0**-24, 2.0**-18, 2.0**-12)
+SHIFTS = (2.0**-46, 2.0**-42, 2.0**-36, 2.0**-30, 2.0**-24, 2.0**-18, 2.0**-12)
+#: Factors that move a float sum or product of at most a few dozen roundings past its exact value.
+GROW, SHRINK = 1.0 + 2.0**-45, 1.0 - 2.0**-45
 
 
 def _coefficients(m: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Enclosures ``a_lo, a_hi, b_lo, b_hi, c_lo, c_hi`` of the characteristic polynomial of ``M^T M``."""
-    zero = np.zeros(m.shape[0])
-    a_lo, a_hi = zero.copy(), zero.copy()
+    """Enclosures ``a_lo, a_hi, b_lo, b_hi, c_lo, c_hi`` of the characteristic polynomial of ``M^T M``.
+
+    Float sums and products with a priori bounds of their rounding errors (``u = 2^-53``): a sum of at most 9
+    non-negative products is within a relative ``20 u`` of its value, so it is scaled by :data:`GROW` or
+    :data:`SHRINK` (``1 +- 2^-45``); a 2x2 minor ``x - y`` (``x``, ``y`` products) is within ``3 u (|x| + |y|)``,
+    padded by ``2^-50 (|x| + |y|)``; so is the first-row expansion of the determinant, by ``2^-50`` times the sum of
+    the magnitudes of its terms.
+    """
+    a = np.zeros(m.shape[0])
     for i in range(3):
         for j in range(3):
-            sq = m[:, i, j] * m[:, i, j]
-            a_lo, a_hi = _down(a_lo + _down(sq)), _up(a_hi + _up(sq))
-    b_lo, b_hi = zero.copy(), zero.copy()
+            a = a + m[:, i, j] * m[:, i, j]
+    sum_lo, sum_hi = np.zeros_like(a), np.zeros_like(a)
     minors = {}
     for r0, r1 in ((0, 1), (0, 2), (1, 2)):
         for k0, k1 in ((0, 1), (0, 2), (1, 2)):
             x, y = m[:, r0, k0] * m[:, r1, k1], m[:, r0, k1] * m[:, r1, k0]
-            lo, hi = _down(_down(x) - _up(y)), _up(_up(x) - _down(y))
-            minors[r0, r1, k0, k1] = (lo, hi)
-            mig = np.where((lo <= 0) & (hi >= 0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
-            mag = np.maximum(np.abs(lo), np.abs(hi))
-            b_lo, b_hi = _down(b_lo + _down(mig * mig)), _up(b_hi + _up(mag * mag))
+            mid, rad = x - y, (np.abs(x) + np.abs(y)) * 2.0**-50
+            minors[r0, r1, k0, k1] = (mid, rad)
+            low, high = _interval_magnitudes(mid, rad)
+            sum_lo, sum_hi = sum_lo + low * low, sum_hi + high * high
     # det M by the first row: m00 M(12,12) - m01 M(12,02) + m02 M(12,01).
-    d_lo, d_hi = zero.copy(), zero.copy()
+    det, rad, size = np.zeros_like(a), np.zeros_like(a), np.zeros_like(a)
     for k, (k0, k1), sign in ((0, (1, 2), 1.0), (1, (0, 2), -1.0), (2, (0, 1), 1.0)):
-        lo, hi = minors[1, 2, k0, k1]
+        mid, pad = minors[1, 2, k0, k1]
         x = sign * m[:, 0, k]
-        p, q = x * lo, x * hi
-        d_lo, d_hi = _down(d_lo + _down(np.minimum(p, q))), _up(d_hi + _up(np.maximum(p, q)))
-    mig = np.where((d_lo <= 0) & (d_hi >= 0), 0.0, np.minimum(np.abs(d_lo), np.abs(d_hi)))
-    mag = np.maximum(np.abs(d_lo), np.abs(d_hi))
-    return a_lo, a_hi, b_lo, b_hi, _down(mig * mig), _up(mag * mag)
+        det, rad, size = det + x * mid, rad + np.abs(x) * pad, size + np.abs(x * mid)
+    low, high = _interval_magnitudes(det, rad * GROW + size * 2.0**-50)
+    return (_down(a * SHRINK), _up(a * GROW), _down(sum_lo * SHRINK), _up(sum_hi * GROW), _down(low * low * SHRINK),
+            _up(high * high * GROW))
+
+
+def _interval_magnitudes(mid: np.ndarray, rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of ``|x|`` for ``x`` in ``[mid - rad, mid + rad]`` (``rad >= 0``)."""
+    return np.maximum((np.abs(mid) - rad) * SHRINK, 0.0), (np.abs(mid) + rad) * GROW
 
 
 def _p_upper(x, a_lo, b_hi, c_lo):
