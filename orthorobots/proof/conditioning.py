@@ -326,9 +326,9 @@ def _rounds(cov: Covering, unit: float, s_out: Square, s_in: Square, start: int,
         from orthorobots.proof import _conditioning_kernels
 
         run = _conditioning_kernels.assess
-    with GridCoverage(cov, s_in, lambda e: ~(e["kinv_hi"] < kmin)) as nonbad, \
-            GridCoverage(cov, s_in, lambda e: e["nonsingular"] & (e["kinv_lo"] > kmin)) as good, \
-            GridCoverage(cov, s_in, lambda e: np.ones(len(e["rho_lo"]), dtype=bool)) as reach:
+    tests = {"nonbad": lambda e: ~(e["kinv_hi"] < kmin), "good": lambda e: e["nonsingular"] & (e["kinv_lo"] > kmin),
+             "reach": lambda e: np.ones(len(e["rho_lo"]), dtype=bool)}
+    with GridCoverage(cov, s_in, tests) as grid:
         while True:
             box = _Boxes(cov, s_out, kmin)
             refine, needed, kind, chosen, focus = run(box, pending, nodes, focus, posture == "any",
@@ -337,15 +337,14 @@ def _rounds(cov: Covering, unit: float, s_out: Square, s_in: Square, start: int,
             if not len(pending):
                 return ("proved", None, f"{len(done)} sub-square(s), each covered by one connected set of good "
                         "boxes", tuple(done))
-            counts, rg, zg = nonbad.counts(), nonbad.rg, nonbad.zg
-            holes = np.argwhere(counts == 0)
-            if len(holes):
-                a_, b_ = holes[0]
+            counts, rg, zg = grid.counts("nonbad"), grid.rg, grid.zg
+            if counts.min() == 0:
+                a_, b_ = np.argwhere(counts == 0)[0]
                 point = (float(rg[a_] * unit), float(zg[b_] * unit))
-                what = "no configuration reaches it" if reach.counts()[a_, b_] == 0 else \
+                what = "no configuration reaches it" if grid.counts("reach")[a_, b_] == 0 else \
                     f"every box whose FK enclosure contains it has k^-1 < {kmin:g}: every IK solution is worse"
                 return "refuted", point, what, tuple(done)
-            refine |= _suspects(box, counts, good.counts(), rg, zg)
+            refine |= _suspects(box, counts, grid.counts("good"), rg, zg)
             # Boxes that meet no pending sub-square are never looked at again: drop them (the coverage counts of
             # the refutation keep them).
             keep = np.zeros(len(cov), dtype=bool)

@@ -312,15 +312,19 @@ def _grid(square: tuple[float, float, float, float]) -> tuple[np.ndarray, np.nda
     return np.maximum.accumulate(rg), np.maximum.accumulate(zg)  # sorted, for searchsorted
 
 
+def _cells(e: dict, rg: np.ndarray, zg: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The grid points each enclosure of ``e`` contains: ``[ilo, ihi) x [jlo, jhi)`` (exact float comparisons)."""
+    return (np.searchsorted(rg, e["rho_lo"], side="left"),  # first point >= lo
+            np.searchsorted(rg, e["rho_hi"], side="right"),  # one past the last point <= hi
+            np.searchsorted(zg, e["z_lo"], side="left"), np.searchsorted(zg, e["z_hi"], side="right"))
+
+
 def _rectangles(e: dict, rg: np.ndarray, zg: np.ndarray, weight: np.ndarray | None = None,
-                diff: np.ndarray | None = None) -> np.ndarray:
+                diff: np.ndarray | None = None, cells: tuple | None = None) -> np.ndarray:
     """Add to the difference array ``diff`` (G + 1, G + 1; default new zeros) the grid points each enclosure of ``e``
-    contains, each counted ``weight`` times (default once); return it."""
-    ilo = np.searchsorted(rg, e["rho_lo"], side="left")  # first point >= lo
-    ihi = np.searchsorted(rg, e["rho_hi"], side="right")  # one past the last point <= hi
-    jlo = np.searchsorted(zg, e["z_lo"], side="left")
-    jhi = np.searchsorted(zg, e["z_hi"], side="right")
-    ok = (ilo < ihi) & (jlo < jhi)
+    contains (or the ranges ``cells``), each counted ``weight`` times (default once); return it."""
+    ilo, ihi, jlo, jhi = _cells(e, rg, zg) if cells is None else cells
+    ok = (ilo < ihi) & (jlo < jhi) if weight is None else (ilo < ihi) & (jlo < jhi) & (weight != 0)
     w = np.ones(int(ok.sum()), dtype=np.int64) if weight is None else weight[ok].astype(np.int64)
     diff = np.zeros((_GRID + 1, _GRID + 1), dtype=np.int64) if diff is None else diff
     if compiled():
@@ -346,36 +350,41 @@ def _prefix(diff: np.ndarray) -> np.ndarray:
 
 
 class GridCoverage:
-    """:meth:`Covering.coverage` of the boxes that pass ``test`` (a function of the enclosures, elementwise), kept up
-    to date as the covering splits: a split takes its boxes' rectangles out and puts their children's in, so a count
-    costs a prefix sum instead of a pass over every box.
+    """:meth:`Covering.coverage` of the boxes that pass each of ``tests`` (functions of the enclosures ``rho_lo``,
+    ``rho_hi``, ``z_lo``, ``z_hi``, ``kinv_lo``, ``kinv_hi`` and ``nonsingular``, elementwise, by
+    name), kept up to date as the covering splits: a split takes its boxes' rectangles out and puts their children's
+    in, so a count costs a prefix sum instead of a pass over every box.
 
     Use as a context manager (it watches the covering inside the ``with`` block only).
     """
 
-    def __init__(self, cov: Covering, square: tuple[float, float, float, float], test) -> None:
-        self.cov, self.square, self.test = cov, square, test
+    def __init__(self, cov: Covering, square: tuple[float, float, float, float], tests: dict) -> None:
+        self.cov, self.square, self.tests = cov, square, tests
         self.rg, self.zg = _grid(square)
-        self.diff = self._rectangles(cov.enc)
+        e, cells = self._selected(cov.enc)
+        self.diff = {name: _rectangles(e, self.rg, self.zg, test(e).astype(np.int64), cells=cells)
+                     for name, test in tests.items()}
 
-    def _selected(self, e: dict) -> dict:
+    def _selected(self, e: dict) -> tuple[dict, tuple]:
+        """The enclosures of ``e`` that meet the square, and their grid cells."""
         r0, r1, z0, z1 = self.square
-        sel = self.test(e) & (e["rho_lo"] <= r1) & (e["rho_hi"] >= r0) & (e["z_lo"] <= z1) & (e["z_hi"] >= z0)
-        return {k: e[k][sel] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi")}
-
-    def _rectangles(self, e: dict) -> np.ndarray:
-        return _rectangles(self._selected(e), self.rg, self.zg)
+        sel = np.flatnonzero((e["rho_lo"] <= r1) & (e["rho_hi"] >= r0) & (e["z_lo"] <= z1) & (e["z_hi"] >= z0))
+        e = {k: v[sel] for k, v in e.items()}
+        return e, _cells(e, self.rg, self.zg)
 
     def replaced(self, old: dict, new: dict) -> None:
         """The boxes of enclosures ``old`` were split into boxes of enclosures ``new``."""
-        old, new = self._selected(old), self._selected(new)
-        both = {k: np.concatenate([old[k], new[k]]) for k in old}
-        weight = np.concatenate([np.full(len(old["rho_lo"]), -1), np.ones(len(new["rho_lo"]), dtype=np.int64)])
-        _rectangles(both, self.rg, self.zg, weight, self.diff)
+        both = {k: np.concatenate([old[k], new[k]]) for k in ("rho_lo", "rho_hi", "z_lo", "z_hi", "kinv_lo",
+                                                                 "kinv_hi", "nonsingular")}
+        sign = np.concatenate([np.full(len(old["rho_lo"]), -1), np.ones(len(new["rho_lo"]), dtype=np.int64)])
+        both["sign"] = sign
+        e, cells = self._selected(both)
+        for name, test in self.tests.items():
+            _rectangles(e, self.rg, self.zg, e["sign"] * test(e), self.diff[name], cells)
 
-    def counts(self) -> np.ndarray:
-        """Counts (G, G) on the grid ``(rg, zg)``."""
-        return _prefix(self.diff)
+    def counts(self, name: str) -> np.ndarray:
+        """Counts (G, G) on the grid ``(rg, zg)`` of the boxes that pass test ``name``."""
+        return _prefix(self.diff[name])
 
     def __enter__(self) -> GridCoverage:
         self.cov.watchers.append(self)

@@ -84,10 +84,9 @@ def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square, reach: GridCov
                 f"det J has proven opposite signs at ({e['c2'][k]:.6g}, {e['c3'][k]:.6g}) and "
                 f"({e['c2'][m]:.6g}, {e['c3'][m]:.6g}), centres of two touching joint boxes whose FK enclosures lie in "
                 f"the square: a singular configuration maps into the square")
-    counts, rg, zg = reach.counts(), reach.rg, reach.zg
-    holes = np.argwhere(counts == 0)
-    if len(holes):
-        a, b = holes[0]
+    counts, rg, zg = reach.counts("reach"), reach.rg, reach.zg
+    if counts.min() == 0:
+        a, b = np.argwhere(counts == 0)[0]
         return ((float(rg[a] * geometry.unit), float(zg[b] * geometry.unit)),
                 "no box's FK enclosure contains this point: no configuration reaches it")
     return None
@@ -122,7 +121,7 @@ def singularity_free(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in
     limited = geometry.limits[1] is not None or geometry.limits[2] is not None
     proved = "every box whose FK enclosure meets the square is proven nonsingular" + \
         (" and off the joint-limit faces" if limited else "")
-    with GridCoverage(cov, s_in, lambda e: np.ones(len(e["rho_lo"]), dtype=bool)) as reach:
+    with GridCoverage(cov, s_in, {"reach": lambda e: np.ones(len(e["rho_lo"]), dtype=bool)}) as reach:
         while True:
             e = cov.enc
             meets = cov.meets(s_out)
