@@ -99,9 +99,10 @@ class Covering:
         (self.lo2, self.w2), (self.lo3, self.w3) = domain(geometry, 2), domain(geometry, 3)
         self.torus2, self.torus3 = geometry.limits[1] is None, geometry.limits[2] is None
         self.max_boxes = max_boxes
-        #: Whether new boxes are tried by the determinant when the Weyl bound leaves their nonsingularity open (the
-        #: conditioning argument, which needs ``k^-1`` bounds, turns it off).
-        self.determinant = True
+        #: Which new boxes are tried by the determinant when the Weyl bound leaves their nonsingularity open: all
+        #: (True), none (False: the conditioning argument needs ``k^-1`` bounds), or those whose enclosures meet a
+        #: square (the singularity argument's).
+        self.determinant: bool | tuple = True
         self.evaluated = 0
         self.smallest = math.inf  # width in radians of the smallest box evaluated (the larger side)
         self.bar = tqdm(total=max_boxes, unit="box", disable=not progress, leave=False)

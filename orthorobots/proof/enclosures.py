@@ -98,9 +98,10 @@ class Evaluator:
         self.det_coefficients = determinant.coefficients(geometry)
 
     def __call__(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray,
-                 try_determinant: bool = True) -> Enclosures:
+                 try_determinant: bool | tuple = True) -> Enclosures:
         """The enclosures over the boxes ``[c - r, c + r]``; with ``try_determinant``, boxes the Weyl bound leaves open
-        are tried by the determinant (:func:`orthorobots.proof.determinant.nonsingular`)."""
+        are tried by the determinant (:func:`orthorobots.proof.determinant.nonsingular`): all of them, or, for a
+        square ``(rho0, rho1, z0, z1)``, those whose FK enclosure meets it."""
         c2, r2, c3, r3 = (np.ascontiguousarray(x, dtype=float) for x in (c2, r2, c3, r3))
         if compiled():
             from orthorobots.proof import _enclosure_kernels
@@ -109,7 +110,11 @@ class Evaluator:
         else:
             enc = self.reference(c2, r2, c3, r3)
         # Where the Weyl bound leaves nonsingularity open, the determinant may still prove it.
-        open_ = np.flatnonzero(~enc.nonsingular) if try_determinant else ()
+        open_ = ~enc.nonsingular
+        if isinstance(try_determinant, tuple):
+            r0, r1, z0, z1 = try_determinant
+            open_ &= (enc.rho.lo <= r1) & (enc.rho.hi >= r0) & (enc.z.lo <= z1) & (enc.z.hi >= z0)
+        open_ = np.flatnonzero(open_) if try_determinant is not False else ()
         if len(open_):
             proven, share3 = determinant.nonsingular(*self.det_coefficients, c2[open_], r2[open_], c3[open_],
                                                      r3[open_])

@@ -118,6 +118,16 @@ def singularity_free(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in
     status, witness, explanation
         ``"proved"``, ``"refuted"`` (with a witness point in model lengths) or ``"undecided"``.
     """
+    determinant, cov.determinant = cov.determinant, tuple(s_out)  # only boxes meeting the square matter
+    try:
+        return _rounds(cov, geometry, s_out, s_in, start, budget)
+    finally:
+        cov.determinant = determinant
+
+
+def _rounds(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Square, start: int,
+            budget: int) -> tuple[str, tuple[float, float] | None, str]:
+    """The rounds of :func:`singularity_free`."""
     limited = geometry.limits[1] is not None or geometry.limits[2] is not None
     proved = "every box whose FK enclosure meets the square is proven nonsingular" + \
         (" and off the joint-limit faces" if limited else "")
