@@ -30,7 +30,7 @@ from orthorobots.engine import JIT_OPTIONS
 from orthorobots.proof import interval as iv
 from orthorobots.proof.singular_values import GROW, NEWTON_STEPS, SHIFTS, SHRINK
 
-__all__ = ["evaluate", "next_down", "next_up"]
+__all__ = ["evaluate", "next_down", "next_up", "split_rows"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 _TINY = 5e-324
@@ -345,9 +345,15 @@ def _boxes(center, box, r2, r3, trig, trig_pad, factor, tiny, shifts, steps, gro
         det_sign[q] = 1 if dlo > 0 else (-1 if dhi < 0 else 0)
 
 
-def evaluate(center_rows: np.ndarray, box_rows: np.ndarray, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray,
-             r3: np.ndarray) -> tuple:
-    """The fields of :class:`orthorobots.proof.enclosures.Enclosures` for the boxes ``[c - r, c + r]``."""
+def split_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The positive parts, negative parts and magnitudes of a row matrix, as :func:`orthorobots.proof.interval.dot`
+    splits them."""
+    return tuple(np.ascontiguousarray(part) for part in (np.maximum(rows, 0.0), np.minimum(rows, 0.0), np.abs(rows)))
+
+
+def evaluate(center: tuple, box: tuple, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray) -> tuple:
+    """The fields of :class:`orthorobots.proof.enclosures.Enclosures` for the boxes ``[c - r, c + r]`` (``center``,
+    ``box``: :func:`split_rows` of the evaluator's row matrices)."""
     n = len(c2)
     trig = np.empty((n, 8))
     for k, (c, r) in enumerate(((c2, r2), (c3, r3))):
@@ -358,10 +364,9 @@ def evaluate(center_rows: np.ndarray, box_rows: np.ndarray, c2: np.ndarray, r2: 
     kinv_lo, kinv_hi = np.empty(n), np.empty(n)
     det_sign = np.empty(n, dtype=np.int64)
     fk_share3, eps_share3 = np.empty(n), np.empty(n)
-    factor, tiny = iv.dot_pad(center_rows.shape[1])
-    center, box = (tuple(np.ascontiguousarray(part) for part in (np.maximum(rows, 0.0), np.minimum(rows, 0.0),
-                                                                 np.abs(rows))) for rows in (center_rows, box_rows))
+    factor, tiny = iv.dot_pad(center[0].shape[1])
     _boxes(center, box, r2, r3, trig, iv.TRIG_PAD, factor, tiny, np.array(SHIFTS), NEWTON_STEPS, GROW, SHRINK, pos,
            nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3)
-    rho = iv.hypot(iv.Interval(pos[:, 0, 0], pos[:, 0, 1]), iv.Interval(pos[:, 1, 0], pos[:, 1, 1]))
-    return rho, iv.Interval(pos[:, 2, 0], pos[:, 2, 1]), nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3
+    pos = np.ascontiguousarray(pos.transpose(1, 2, 0))  # (3, 2, n): contiguous bounds for the numpy tail
+    rho = iv.hypot(iv.Interval(pos[0, 0], pos[0, 1]), iv.Interval(pos[1, 0], pos[1, 1]))
+    return rho, iv.Interval(pos[2, 0], pos[2, 1]), nonsingular, kinv_lo, kinv_hi, det_sign, fk_share3, eps_share3

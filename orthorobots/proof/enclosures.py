@@ -96,6 +96,7 @@ class Evaluator:
         self.center_rows = np.concatenate([_rows(c, 0, 0), _rows(c, 1, 0), _rows(c, 0, 1)])
         self.box_rows = np.concatenate([_rows(c, *ab) for ab in ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2))])
         self.det_coefficients = determinant.coefficients(geometry)
+        self._split: tuple | None = None  # the row matrices as the compiled kernel takes them, made on first use
 
     def __call__(self, c2: np.ndarray, r2: np.ndarray, c3: np.ndarray, r3: np.ndarray,
                  try_determinant: bool | tuple = True) -> Enclosures:
@@ -106,7 +107,9 @@ class Evaluator:
         if compiled():
             from orthorobots.proof import _enclosure_kernels
 
-            enc = Enclosures(*_enclosure_kernels.evaluate(self.center_rows, self.box_rows, c2, r2, c3, r3))
+            if self._split is None:
+                self._split = tuple(_enclosure_kernels.split_rows(rows) for rows in (self.center_rows, self.box_rows))
+            enc = Enclosures(*_enclosure_kernels.evaluate(*self._split, c2, r2, c3, r3))
         else:
             enc = self.reference(c2, r2, c3, r3)
         # Where the Weyl bound leaves nonsingularity open, the determinant may still prove it.
