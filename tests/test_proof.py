@@ -331,10 +331,12 @@ def test_progress_bar(capsys):
 
 
 def test_bench_check_mode():
+    """The benchmark runs the previous prover (git archive of its commit) beside this one and compares statuses."""
     result = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_proof.py"), "--check"],
                             capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.count("| proved |") == 2
+    assert result.stdout.count("| proved | proved |") == 2 and result.stdout.count("| refuted | refuted |") == 1
+    assert "statuses equal: yes" in result.stdout and "ratio" in result.stdout
 
 
 # -- the RDW claim has two parts (issue 19) ------------------------------------------------------------------------

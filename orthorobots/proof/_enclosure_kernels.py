@@ -250,7 +250,8 @@ def _singular_value_bounds(m, shifts, steps, grow, shrink, mlo, mhi):
             f2, l1_lo = True, _max(below1, l1_lo)
         if not f3 and above1 >= mp_hi and _p_lower(above1, a_hi, b_lo, c_hi) > 0:
             f3, l1_hi = True, _min(above1, l1_hi)
-    return (next_down(math.sqrt(l3_lo)), next_up(math.sqrt(l3_hi)), next_down(math.sqrt(l1_lo)),
+    l1_lo = _max(l1_lo, 0.0)
+    return (_max(next_down(math.sqrt(l3_lo)), 0.0), next_up(math.sqrt(l3_hi)), _max(next_down(math.sqrt(l1_lo)), 0.0),
             next_up(math.sqrt(l1_hi)))
 
 

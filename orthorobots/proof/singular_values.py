@@ -161,4 +161,6 @@ def singular_value_bounds(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
                 l1_lo = np.where(take, np.maximum(value, l1_lo), l1_lo)
             else:
                 l1_hi = np.where(take, np.minimum(value, l1_hi), l1_hi)
-    return (_down(np.sqrt(l3_lo)), _up(np.sqrt(l3_hi)), _down(np.sqrt(l1_lo)), _up(np.sqrt(l1_hi)))
+    l1_lo = np.maximum(l1_lo, 0.0)  # (a lower bound of a square)
+    return (np.maximum(_down(np.sqrt(l3_lo)), 0.0), _up(np.sqrt(l3_hi)), np.maximum(_down(np.sqrt(l1_lo)), 0.0),
+            _up(np.sqrt(l1_hi)))
