@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 
 from orthorobots import engine
 from orthorobots.proof import _covering_kernels, _enclosure_kernels, determinant
-from orthorobots.proof.covering import BOTH, THETA2, THETA3, Covering, GridCoverage, components
+from orthorobots.proof.coverage import GridCoverage
+from orthorobots.proof.covering import BOTH, THETA2, THETA3, Covering, components
 from orthorobots.proof.enclosures import Evaluator
 from orthorobots.proof.prove import prove_rdw, prove_regular
 from orthorobots.proof.singular_values import GROW, NEWTON_STEPS, SHIFTS, SHRINK, singular_value_bounds

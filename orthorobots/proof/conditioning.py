@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from orthorobots.proof.covering import BOTH, Covering, GridCoverage, components
+from orthorobots.proof.coverage import GridCoverage
+from orthorobots.proof.covering import BOTH, Covering, components
 from orthorobots.proof.enclosures import compiled
 from orthorobots.proof.singularity import Square
 from orthorobots.robot.chain_geometry import ChainGeometry

@@ -1,5 +1,6 @@
 """The box covering of the joint domain: the leaves of a binary-split tree over (theta2, theta3), their enclosures,
-which boxes touch (across the circle's wrap), and how the enclosures cover a grid of a square.
+and which boxes touch (across the circle's wrap); how the enclosures cover a grid of a square is
+:mod:`orthorobots.proof.coverage`.
 
 A box is split across both joint axes (four children) or, when one axis makes most of its enclosures' widths, across
 that axis only (two children): near a curve of the joint domain that FK maps to a point (the line ``cos t3 = 0`` of
@@ -20,8 +21,7 @@ import numpy as np
 from orthorobots.proof.enclosures import Evaluator, compiled
 from orthorobots.robot.chain_geometry import ChainGeometry
 
-__all__ = ["BOTH", "MAX_LEVEL", "ONE_AXIS", "THETA2", "THETA3", "Covering", "GridCoverage", "components", "domain",
-           "touching"]
+__all__ = ["BOTH", "MAX_LEVEL", "ONE_AXIS", "THETA2", "THETA3", "Covering", "components", "domain", "touching"]
 
 _TWO_PI = 2.0 * math.pi
 _INITIAL_LEVEL = 4  # 16 x 16 boxes to start
@@ -31,7 +31,6 @@ MAX_LEVEL = 27
 THETA2, THETA3, BOTH = 1, 2, 3
 #: A box is split across one axis only when that axis's share of its widths exceeds this (:meth:`Covering.axes`).
 ONE_AXIS = 0.75
-_GRID = 257  # witness points per side of a square
 
 
 def domain(geometry: ChainGeometry, joint: int) -> tuple[float, float]:
@@ -120,7 +119,7 @@ class Covering:
         u, v = pairs // (n * n), pairs % (n * n)
         meet = (u != v) & touching(self.box(u), self.box(v), self.torus2, self.torus3)
         self.eu, self.ev = u[meet].astype(np.int64), v[meet].astype(np.int64)
-        self.watchers: list[GridCoverage] = []  # told of every split
+        self.watchers: list = []  # GridCoverage objects, told of every split
 
     def close(self) -> None:
         self.bar.close()
@@ -297,102 +296,12 @@ class Covering:
         Exact float comparisons (``searchsorted`` on the grid coordinates): a point counted 0 is contained in no
         enclosure of ``mask``. Returns (counts (G, G), grid rho (G,), grid z (G,)).
         """
-        rg, zg = _grid(square)
+        from orthorobots.proof.coverage import grid, prefix, rectangles
+
+        rg, zg = grid(square)
         e = self.enc
         sel = mask & self.meets(square)
-        diff = _rectangles({k: e[k][sel] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi")}, rg, zg)
-        return _prefix(diff), rg, zg
-
-
-def _grid(square: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """The witness grid of ``square``: ``_GRID`` sorted coordinates per side, end points included exactly."""
-    r0, r1, z0, z1 = square
-    rg = np.clip(r0 + (r1 - r0) * np.arange(_GRID) / (_GRID - 1), r0, r1)
-    zg = np.clip(z0 + (z1 - z0) * np.arange(_GRID) / (_GRID - 1), z0, z1)
-    rg[-1], zg[-1] = r1, z1
-    return np.maximum.accumulate(rg), np.maximum.accumulate(zg)  # sorted, for searchsorted
-
-
-def _cells(e: dict, rg: np.ndarray, zg: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The grid points each enclosure of ``e`` contains: ``[ilo, ihi) x [jlo, jhi)`` (exact float comparisons)."""
-    return (np.searchsorted(rg, e["rho_lo"], side="left"),  # first point >= lo
-            np.searchsorted(rg, e["rho_hi"], side="right"),  # one past the last point <= hi
-            np.searchsorted(zg, e["z_lo"], side="left"), np.searchsorted(zg, e["z_hi"], side="right"))
-
-
-def _rectangles(e: dict, rg: np.ndarray, zg: np.ndarray, weight: np.ndarray | None = None,
-                diff: np.ndarray | None = None, cells: tuple | None = None) -> np.ndarray:
-    """Add to the difference array ``diff`` (G + 1, G + 1; default new zeros) the grid points each enclosure of ``e``
-    contains (or the ranges ``cells``), each counted ``weight`` times (default once); return it."""
-    ilo, ihi, jlo, jhi = _cells(e, rg, zg) if cells is None else cells
-    ok = (ilo < ihi) & (jlo < jhi) if weight is None else (ilo < ihi) & (jlo < jhi) & (weight != 0)
-    w = np.ones(int(ok.sum()), dtype=np.int64) if weight is None else weight[ok].astype(np.int64)
-    diff = np.zeros((_GRID + 1, _GRID + 1), dtype=np.int64) if diff is None else diff
-    if compiled():
-        from orthorobots.proof import _covering_kernels
-
-        _covering_kernels.accumulate(diff, ilo[ok], ihi[ok], jlo[ok], jhi[ok], w)
-        return diff
-    ilo, ihi, jlo, jhi = ilo[ok], ihi[ok], jlo[ok], jhi[ok]
-    side = _GRID + 1
-    corners = np.concatenate([ilo * side + jlo, ihi * side + jhi, ihi * side + jlo, ilo * side + jhi])
-    weights = np.concatenate([w, w, -w, -w]).astype(float)  # exact: integers far below 2^53
-    diff += np.rint(np.bincount(corners, weights=weights, minlength=side * side)).astype(np.int64).reshape(side, side)
-    return diff
-
-
-def _prefix(diff: np.ndarray) -> np.ndarray:
-    """The counts (G, G) of a difference array: its two-dimensional prefix sums."""
-    if compiled():
-        from orthorobots.proof import _covering_kernels
-
-        return _covering_kernels.prefix(diff, _GRID)
-    return np.cumsum(np.cumsum(diff, axis=0), axis=1)[:_GRID, :_GRID]
-
-
-class GridCoverage:
-    """:meth:`Covering.coverage` of the boxes that pass each of ``tests`` (functions of the enclosures ``rho_lo``,
-    ``rho_hi``, ``z_lo``, ``z_hi``, ``kinv_lo``, ``kinv_hi`` and ``nonsingular``, elementwise, by
-    name), kept up to date as the covering splits: a split takes its boxes' rectangles out and puts their children's
-    in, so a count costs a prefix sum instead of a pass over every box.
-
-    Use as a context manager (it watches the covering inside the ``with`` block only).
-    """
-
-    def __init__(self, cov: Covering, square: tuple[float, float, float, float], tests: dict) -> None:
-        self.cov, self.square, self.tests = cov, square, tests
-        self.rg, self.zg = _grid(square)
-        e, cells = self._selected(cov.enc)
-        self.diff = {name: _rectangles(e, self.rg, self.zg, test(e).astype(np.int64), cells=cells)
-                     for name, test in tests.items()}
-
-    def _selected(self, e: dict) -> tuple[dict, tuple]:
-        """The enclosures of ``e`` that meet the square, and their grid cells."""
-        r0, r1, z0, z1 = self.square
-        sel = np.flatnonzero((e["rho_lo"] <= r1) & (e["rho_hi"] >= r0) & (e["z_lo"] <= z1) & (e["z_hi"] >= z0))
-        e = {k: v[sel] for k, v in e.items()}
-        return e, _cells(e, self.rg, self.zg)
-
-    def replaced(self, old: dict, new: dict) -> None:
-        """The boxes of enclosures ``old`` were split into boxes of enclosures ``new``."""
-        both = {k: np.concatenate([old[k], new[k]]) for k in ("rho_lo", "rho_hi", "z_lo", "z_hi", "kinv_lo",
-                                                                 "kinv_hi", "nonsingular")}
-        sign = np.concatenate([np.full(len(old["rho_lo"]), -1), np.ones(len(new["rho_lo"]), dtype=np.int64)])
-        both["sign"] = sign
-        e, cells = self._selected(both)
-        for name, test in self.tests.items():
-            _rectangles(e, self.rg, self.zg, e["sign"] * test(e), self.diff[name], cells)
-
-    def counts(self, name: str) -> np.ndarray:
-        """Counts (G, G) on the grid ``(rg, zg)`` of the boxes that pass test ``name``."""
-        return _prefix(self.diff[name])
-
-    def __enter__(self) -> GridCoverage:
-        self.cov.watchers.append(self)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.cov.watchers.remove(self)
+        return prefix(rectangles({k: e[k][sel] for k in ("rho_lo", "rho_hi", "z_lo", "z_hi")}, rg, zg)), rg, zg
 
 
 def components(gs: np.ndarray, u: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:

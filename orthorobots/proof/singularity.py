@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from orthorobots.proof.covering import BOTH, Covering, GridCoverage
+from orthorobots.proof.coverage import GridCoverage
+from orthorobots.proof.covering import BOTH, Covering
 from orthorobots.robot.chain_geometry import ChainGeometry
 
 __all__ = ["Square", "singularity_claim", "singularity_free"]
