@@ -284,11 +284,14 @@ def conditioning(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Sq
                  kmin: float, posture: str) -> tuple[str, tuple[float, float] | None, str, tuple[dict, ...]]:
     """Refine ``cov`` until the claim of :func:`conditioning_claim` is proved or refuted on the square.
 
-    Refinement goes where the decision is made (:func:`assess`). Under ``posture="any"`` one sub-square needs one
-    clean component, so only one candidate is refined at a time (:func:`_focus`): its tainted boxes and the non-good
-    boxes they touch (and a sub-square is split when such boxes inside it are small: each part may then be covered by
-    another component, and the parts away from the hard places are accepted early). Under ``posture="fixed"`` every
-    component with boxes inside the square is refined.
+    Refinement goes where the decision is made (:func:`assess`). A taint goes away when the non-good boxes it touches
+    are refined (their children are good, or miss the sub-square), so those are refined, not the good boxes. Under
+    ``posture="any"`` one sub-square needs one clean component, so only one candidate is refined at a time
+    (:func:`_focus`), with the undecided boxes over the points of the sub-square that it leaves uncovered (two levels
+    behind it: another branch may be needed where a seam crosses the square); a sub-square is split when violating
+    boxes inside it are small (each part may then be covered by another component, and the parts away from the hard
+    places are accepted early). Under ``posture="fixed"`` every component is refined. Boxes that meet no pending
+    sub-square are dropped from the covering.
 
     Parameters
     ----------
