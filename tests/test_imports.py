@@ -115,7 +115,10 @@ def test_numba_is_imported_by_the_kernel_modules_only():
     """Each kernel module imports numba at its top; no other module does, except the engine's availability probe
     (``import numba`` inside :func:`orthorobots.engine.available`, which compiles nothing)."""
     assert [_module(p) for p in KERNELS] == ["orthorobots.analysis._singular_kernels",
-                                             "orthorobots.analysis._squares_kernels", "orthorobots.robot._ik_kernels"]
+                                             "orthorobots.analysis._squares_kernels",
+                                             "orthorobots.proof._conditioning_kernels",
+                                             "orthorobots.proof._covering_kernels",
+                                             "orthorobots.proof._enclosure_kernels", "orthorobots.robot._ik_kernels"]
     importers = {}
     for path in PACKAGE.rglob("*.py"):
         tops = {top for name, top in _imports(path) if name == "numba" or name.startswith("numba.")}
