@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from orthorobots.proof.covering import Covering
+from orthorobots.proof.coverage import GridCoverage
+from orthorobots.proof.covering import BOTH, Covering
 from orthorobots.robot.chain_geometry import ChainGeometry
 
 __all__ = ["Square", "singularity_claim", "singularity_free"]
@@ -51,8 +52,9 @@ def _singular_image(geometry: ChainGeometry, a: tuple[float, float], b: tuple[fl
     return _point(geometry, *(0.5 * (a_ + b_)))
 
 
-def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square) -> tuple[tuple[float, float], str] | None:
-    """A witness against the claim, with what it shows, or None."""
+def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square, reach: GridCoverage) -> tuple[tuple[float, float],
+                                                                                               str] | None:
+    """A witness against the claim, with what it shows, or None (``reach``: the coverage of s_in by all boxes)."""
     e = cov.enc
     idx = np.flatnonzero(~e["nonsingular"] & cov.inside(s_in))
     if len(idx):
@@ -77,15 +79,15 @@ def _refute(cov: Covering, geometry: ChainGeometry, s_in: Square) -> tuple[tuple
     u, v = cov.edges(inside)
     change = np.flatnonzero(e["det_sign"][u] * e["det_sign"][v] == -1)
     if len(change):
-        k, m = u[change[0]], v[change[0]]
+        c = change[np.lexsort((v[change], u[change]))[0]]  # the first pair (u, v) in index order
+        k, m = u[c], v[c]
         return (_singular_image(geometry, (e["c2"][k], e["c3"][k]), (e["c2"][m], e["c3"][m])),
                 f"det J has proven opposite signs at ({e['c2'][k]:.6g}, {e['c3'][k]:.6g}) and "
                 f"({e['c2'][m]:.6g}, {e['c3'][m]:.6g}), centres of two touching joint boxes whose FK enclosures lie in "
                 f"the square: a singular configuration maps into the square")
-    counts, rg, zg = cov.coverage(np.ones(len(cov), dtype=bool), s_in)
-    holes = np.argwhere(counts == 0)
-    if len(holes):
-        a, b = holes[0]
+    counts, rg, zg = reach.counts("reach"), reach.rg, reach.zg
+    if counts.min() == 0:
+        a, b = np.argwhere(counts == 0)[0]
         return ((float(rg[a] * geometry.unit), float(zg[b] * geometry.unit)),
                 "no box's FK enclosure contains this point: no configuration reaches it")
     return None
@@ -117,24 +119,36 @@ def singularity_free(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in
     status, witness, explanation
         ``"proved"``, ``"refuted"`` (with a witness point in model lengths) or ``"undecided"``.
     """
+    determinant, cov.determinant = cov.determinant, tuple(s_out)  # only boxes meeting the square matter
+    try:
+        return _rounds(cov, geometry, s_out, s_in, start, budget)
+    finally:
+        cov.determinant = determinant
+
+
+def _rounds(cov: Covering, geometry: ChainGeometry, s_out: Square, s_in: Square, start: int,
+            budget: int) -> tuple[str, tuple[float, float] | None, str]:
+    """The rounds of :func:`singularity_free`."""
     limited = geometry.limits[1] is not None or geometry.limits[2] is not None
     proved = "every box whose FK enclosure meets the square is proven nonsingular" + \
         (" and off the joint-limit faces" if limited else "")
-    while True:
-        e = cov.enc
-        meets = cov.meets(s_out)
-        problem = meets & (~e["nonsingular"] | cov.on_face())
-        witness = bool(cov.inside(s_out).any())
-        if witness and not problem.any():
-            return "proved", None, proved
-        refuted = _refute(cov, geometry, s_in)
-        if refuted is not None:
-            return ("refuted", *refuted)
-        refine = problem.copy()
-        if not witness and meets.any():
-            refine |= meets & (cov.level == cov.level[meets].min())
-        refine = cov.can_split(refine)
-        if not refine.any() or cov.evaluated - start + 4 * int(refine.sum()) > budget:
-            return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes) with "
-                    f"{int(problem.sum())} boxes not proven nonsingular whose enclosures meet the square")
-        cov.split(refine)
+    with GridCoverage(cov, s_in, {"reach": lambda e: np.ones(len(e["rho_lo"]), dtype=bool)}) as reach:
+        while True:
+            e = cov.enc
+            meets = cov.meets(s_out)
+            problem = meets & (~e["nonsingular"] | cov.on_face())
+            witness = bool(cov.inside(s_out).any())
+            if witness and not problem.any():
+                return "proved", None, proved
+            refuted = _refute(cov, geometry, s_in, reach)
+            if refuted is not None:
+                return ("refuted", *refuted)
+            refine = problem.copy()
+            if not witness and meets.any():
+                refine |= meets & (cov.level == cov.level[meets].min())
+            refine = cov.can_split(refine)
+            axes = cov.axes(refine, "singularity")
+            if not refine.any() or cov.evaluated - start + int(np.where(axes == BOTH, 4, 2).sum()) > budget:
+                return ("undecided", None, f"box budget used up ({cov.evaluated - start} of {budget} boxes) with "
+                        f"{int(problem.sum())} boxes not proven nonsingular whose enclosures meet the square")
+            cov.split(refine, axes)
