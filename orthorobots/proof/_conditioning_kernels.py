@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from orthorobots.engine import JIT_OPTIONS
+from orthorobots.proof._covering_kernels import components
 from orthorobots.proof.conditioning import _COVER_GRID, _COVER_LAG, _SPLIT, ACCEPT, SPLIT
 
 __all__ = ["assess"]
@@ -103,16 +104,6 @@ def _gather(rlo, rhi, zlo, zhi, root, nodes):
         d, x, y = nodes[p, 0], nodes[p, 1], nodes[p, 2]
         where[p] = index[(d << 44) | (x << 22) | y]
     return buffer, start[where], count[where], bounds[where]
-
-
-@_jit
-def _find(parent, x):
-    root = x
-    while parent[root] != root:
-        root = parent[root]
-    while parent[x] != root:
-        parent[x], x = root, parent[x]
-    return root
 
 
 @_jit
@@ -221,26 +212,8 @@ def _round(rlo, rhi, zlo, zhi, a2, b2, a3, b3, good, bad, face, level, diameter,
         for e in range(len(cross_g)):
             tainted[cross_g[e]] = True
         # Components of the good boxes, numbered by their first box.
-        parent = np.arange(m)
-        for e in range(len(eu)):
-            x, y = eu[e], ev[e]
-            if gs[x] and gs[y]:
-                rx, ry = _find(parent, x), _find(parent, y)
-                if rx != ry:
-                    if rx < ry:
-                        parent[ry] = rx
-                    else:
-                        parent[rx] = ry
-        labels = np.full(m, -1, dtype=np.int64)
-        name = np.full(m, -1, dtype=np.int64)
-        ncomp = 0
-        for x in range(m):
-            if gs[x]:
-                r = _find(parent, x)
-                if name[r] < 0:
-                    name[r] = ncomp
-                    ncomp += 1
-                labels[x] = name[r]
+        labels = components(gs, eu, ev)
+        ncomp = labels.max() + 1 if m > 0 else 0
         has_inside = np.zeros(ncomp, dtype=np.bool_)
         has_taint = np.zeros(ncomp, dtype=np.bool_)
         inside_taint = np.zeros(ncomp, dtype=np.int64)
