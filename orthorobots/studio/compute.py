@@ -24,22 +24,39 @@ from orthorobots.analysis.rdw import EMPTY
 from orthorobots.analysis.workspace import DHWorkspace
 from orthorobots.robot.conditioning import inverse_condition
 from orthorobots.robot.ik import inverse_kinematics
+from orthorobots.studio.drawing import drawing
 from orthorobots.studio.state import StudioState
 
-__all__ = ["Computed", "ProofJob", "Workbench", "readout", "topology"]
+__all__ = ["Clock", "Computed", "ProofJob", "Workbench", "readout", "topology"]
 
 #: Analyses kept (most recent first out last).
 KEEP = 12
 
 
+class Clock:
+    """Wall and CPU time (of this thread) of the steps of a request: :meth:`lap` after each step."""
+
+    def __init__(self) -> None:
+        self.seconds: dict = {}
+        self._wall, self._cpu = time.perf_counter(), time.thread_time()
+
+    def lap(self, name: str) -> None:
+        """Record the step ``name`` as ``{"wall": s, "cpu": s}`` since the previous lap (or the start)."""
+        wall, cpu = time.perf_counter(), time.thread_time()
+        self.seconds[name] = {"wall": wall - self._wall, "cpu": cpu - self._cpu}
+        self._wall, self._cpu = wall, cpu
+
+
 @dataclass(frozen=True)
 class Computed:
-    """One state's analysis and geometry, and how long each took (seconds)."""
+    """One state's analysis and geometry, how long each took (``{"analysis": {"wall": s, "cpu": s}, "geometry":
+    ...}``, :class:`Clock`) and the engine that ran them (``"numba"`` where it is installed)."""
 
     state: StudioState
     analysis: Analysis
     geometry: SectionGeometry
     seconds: dict
+    engine: str = "numpy"
 
 
 def readout(computed: Computed) -> dict:
@@ -91,13 +108,13 @@ class Workbench:
                 self._busy.pop(key).set()
 
     def _compute(self, state: StudioState, key: str) -> Computed:
-        with engine.batch():
-            start = time.perf_counter()
+        with engine.batch() as used:
+            clock = Clock()
             analysis = analyze(state.design(), options=state.options())
-            middle = time.perf_counter()
+            clock.lap("analysis")
             geometry = section_geometry(analysis)
-        done = Computed(state, analysis, geometry, {"analysis": middle - start,
-                                                    "geometry": time.perf_counter() - middle})
+            clock.lap("geometry")
+        done = Computed(state, analysis, geometry, clock.seconds, used)
         with self._lock:
             self._kept[key] = done
             while len(self._kept) > KEEP:
@@ -105,16 +122,16 @@ class Workbench:
         return done
 
     def section(self, state: StudioState, grid: bool = False) -> dict:
-        """The page's answer to a change of state: readout, geometry (with the ``k^-1`` grid when ``grid``), the
-        equivalent command line and the server-side timings (milliseconds)."""
+        """The page's answer to a change of state: readout, the drawing of the geometry
+        (:func:`orthorobots.studio.drawing.drawing`, with the ``k^-1`` grid when ``grid``), the equivalent command
+        line, the engine that ran and the server-side timings (:attr:`Computed.seconds`, plus ``drawing``)."""
         computed = self.computed(state)
-        start = time.perf_counter()
-        geometry = computed.geometry.to_dict()
-        if not grid:
-            geometry.pop("kinv")
-        return {"ok": True, "query": state.query(), "readout": readout(computed), "geometry": geometry,
-                "cli": state.cli(), "timing_ms": {k: 1e3 * v for k, v in computed.seconds.items()}
-                | {"export": 1e3 * (time.perf_counter() - start)}}
+        clock = Clock()
+        out = {"ok": True, "query": state.query(), "readout": readout(computed),
+               "geometry": drawing(computed.geometry, grid), "cli": state.cli(), "engine": computed.engine}
+        clock.lap("drawing")
+        out["timing"] = computed.seconds | clock.seconds
+        return out
 
     def point(self, state: StudioState, rho: float, z: float) -> dict:
         """Every IK solution of the section point ``(rho, z)`` (at azimuth 0: ``x = rho, y = 0``) with its

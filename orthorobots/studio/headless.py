@@ -83,13 +83,11 @@ def open_page(driver, url: str, timeout: float = 120.0) -> dict:
 def move_slider(driver, name: str, value: float, scene: bool = True, timeout: float = 60.0) -> int:
     """Move the slider of ``name`` (a length or ``kmin``) to ``value`` as a user's drag does (an ``input``
     event), wait until the page has repainted the section and the readout (and the 3D view, with ``scene``),
-    and return the move's sequence number.  The page itself watches for the repaint (one WebDriver round trip per
-    move, so that the driver's polling does not compete with the page for the processor)."""
+    and return the move's sequence number.  The page itself says when (``window.studio.whenDrawn``: one WebDriver
+    round trip per move, and no polling that would compete with the page for the processor)."""
     driver.set_script_timeout(timeout)
     return int(driver.execute_async_script(
-        "const done = arguments[arguments.length - 1], s = window.studio, scene = arguments[2];"
+        "const done = arguments[arguments.length - 1], s = window.studio;"
         "const r = document.getElementById(arguments[0] + '-range'); r.value = arguments[1];"
         "r.dispatchEvent(new Event('input', {bubbles: true}));"
-        "const q = s.seq;"
-        "(function check() { if (s.drawn.section >= q && (!scene || s.drawn.scene >= q)) { done(q); }"
-        " else { setTimeout(check, 2); } })();", name, value, scene))
+        "s.whenDrawn(s.seq, arguments[2]).then(done);", name, value, scene))

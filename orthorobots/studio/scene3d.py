@@ -2,23 +2,32 @@
 ring of a design, and for the robot's pose at a clicked point.
 
 The page hosts meshcat's own viewer (its bundled ``main.min.js``, served by the studio) and applies these commands
-itself, so that a change of design replaces the scene at once and the page knows when it is drawn.  The objects are
-those of ``orthorobots show`` (:mod:`orthorobots.scene.scene`: the same paths, colours, opacities, cut-away quarter and
+itself, so that a change of design updates the scene at once and the page knows when it is drawn.  The objects are
+those of ``orthorobots show`` (:mod:`orthorobots.scene.scene`: the same colours, opacities, cut-away quarter and
 revolved meshes from :mod:`orthorobots.scene.meshes`), drawn from the analysis's
 :class:`~orthorobots.analysis.geometry.SectionGeometry`: the envelope revolves the geometry's boundary curves.  The
 camera is set once (the scene is scaled to a fixed size), and there is no animation: a click poses the robot.
+
+What a change of design sends is kept small, because in a browser without a GPU (WebGL in software) every frame
+costs in proportion to its triangles: the revolved curves are simplified to about a pixel of the view
+(:data:`CURVE_TOLERANCE`) and revolved in :data:`STEPS` azimuth steps, and the robot is made of unit primitives
+(:class:`Robot`) that the page keeps while the design's links keep their kinds: a new design moves and sizes them
+with one transform each (a slider's move sends no robot geometry).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import struct
 import warnings
 
 import numpy as np
+import pinocchio as pin
 
 from orthorobots import colors
-from orthorobots.analysis.geometry import DRAW_STEPS, thin
+from orthorobots.analysis.geometry import simplify
+from orthorobots.exceptions import InvariantError
 from orthorobots.robot.ik import inverse_kinematics
 from orthorobots.robot.model import build_model
 from orthorobots.scene.camera import AZIMUTH, ELEVATION, FILL, FOV, VIEW_RADIUS
@@ -31,17 +40,22 @@ with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.
     import meshcat
     import meshcat.geometry as mg
     import umsgpack
-    from pinocchio.visualize import MeshcatVisualizer
 
-__all__ = ["STEPS", "LiveScene", "camera_commands", "camera_position", "frame_commands", "live_scene"]
+__all__ = ["CURVE_TOLERANCE", "STEPS", "LiveScene", "Robot", "camera_commands", "camera_position", "frame_commands",
+           "live_scene"]
 
 #: Azimuth steps of a full turn of the revolved surfaces (``show`` uses 96; fewer keep the page's update quick).
-STEPS = 40
+STEPS = 24
 #: The camera's distance, as a fraction of the distance at which the scene's bounding sphere fills the view (the
 #: sphere is mostly empty: the envelope's cut-away quarter and the floor are not drawn).
 ZOOM = 0.72
-#: Vertices per rho_max along the 3D view's curves (the geometry's, thinned; the tips of cusps kept).
-CURVE_STEPS = 60
+#: Largest distance (fraction of rho_max) of a dropped vertex of the 3D view's curves from the simplified curve
+#: (Douglas-Peucker): about a pixel of the page's view, whose width spans some 2.3 rho_max over 380 pixels.
+CURVE_TOLERANCE = 1 / 250
+#: Radial segments of the robot's cylinders (meshcat's default is 50), and the rings and segments of its tip ball.
+ROBOT_SEGMENTS = 20
+#: The scene-tree folders a new design replaces (the robot is kept, and moved).
+DESIGN_PATHS = (PATHS["workspace"], PATHS["regular"], PATHS["rdw"], f"{ROOT}/section")
 
 
 def _packer():
@@ -132,21 +146,85 @@ def camera_commands() -> bytes:
     return frame_commands(recorder.commands)
 
 
+class _UnitCylinder(mg.Cylinder):
+    """meshcat's cylinder of radius 1 and height 1 along z (three.js makes it along y), with fewer segments."""
+
+    def __init__(self) -> None:
+        super().__init__(1.0, 1.0)
+        self.radialSegments = ROBOT_SEGMENTS
+
+    def intrinsic_transform(self):
+        return np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+class _UnitSphere(mg.Sphere):
+    def __init__(self) -> None:
+        super().__init__(1.0)
+
+    def lower(self, object_data):
+        return {**super().lower(object_data), "widthSegments": ROBOT_SEGMENTS, "heightSegments": ROBOT_SEGMENTS // 2}
+
+
+class Robot:
+    """The robot of a design as meshcat objects: one unit primitive per visual of its URDF
+    (:func:`orthorobots.robot.urdf.urdf_string`, Pinocchio's geometry model of it), placed and sized by one transform
+    each.
+
+    Attributes
+    ----------
+    key : str
+        Names the objects (each visual's name, shape and colour): two designs with the same key differ only in
+        their transforms, so a page that holds one's objects draws the other by :meth:`transforms` alone.
+    """
+
+    def __init__(self, design) -> None:
+        robot = build_model(design)
+        self._model, self._visual = robot.model, robot.visual_model()
+        self._data, self._geometry_data = self._model.createData(), pin.GeometryData(self._visual)
+        parts, sizes = [], []
+        for obj in self._visual.geometryObjects:
+            shape, kind = obj.geometry, type(obj.geometry).__name__
+            if kind == "Cylinder":
+                sizes.append(np.diag([shape.radius, shape.radius, 2.0 * shape.halfLength, 1.0]))
+            elif kind == "Sphere":
+                sizes.append(np.diag([shape.radius] * 3 + [1.0]))
+            else:  # pragma: no cover - the URDF generator writes cylinders and a sphere only
+                raise InvariantError(f"the robot's visual {obj.name} is a {kind}: the studio draws cylinders and "
+                                     "spheres")
+            parts.append((obj.name, kind, colors.to_hex(obj.meshColor), float(obj.meshColor[3])))
+        self._parts, self._sizes = tuple(parts), sizes
+        self.key = hashlib.sha1(repr(self._parts).encode()).hexdigest()[:16]
+
+    def objects(self, vis) -> None:
+        """Record the unit primitives (a new robot folder) in the visualizer ``vis``."""
+        vis[PATHS["robot"]].delete()
+        for name, kind, color, opacity in self._parts:
+            material = mg.MeshPhongMaterial(color=int(color[1:], 16), opacity=opacity, transparent=opacity < 1.0)
+            vis[f"{PATHS['robot']}/{name}"].set_object(_UnitCylinder() if kind == "Cylinder" else _UnitSphere(),
+                                                       material)
+
+    def transforms(self, vis, q) -> None:
+        """Record the transforms that put the primitives where the visuals are at joint angles ``q``."""
+        pin.forwardKinematics(self._model, self._data, np.asarray(q, dtype=float))
+        pin.updateGeometryPlacements(self._model, self._data, self._visual, self._geometry_data)
+        for (name, *_), size, placement in zip(self._parts, self._sizes, self._geometry_data.oMg, strict=True):
+            vis[f"{PATHS['robot']}/{name}"].set_transform(placement.homogeneous @ size)
+
+
 class LiveScene:
-    """The 3D scene of one analysis: its commands, and the robot's visualizer for poses."""
+    """The 3D scene of one analysis: its commands (the robot's apart), and its robot for poses."""
 
     def __init__(self, computed) -> None:
         analysis, geometry = computed.analysis, computed.geometry
         recorder = Capture()
         vis = meshcat.Visualizer(window=recorder)
-        robot = build_model(analysis.design)
-        visual = robot.visual_model()
-        viewer = MeshcatVisualizer(robot.model, visual, visual)
-        viewer.initViewer(viewer=vis)
-        viewer.loadViewerModel(rootNodeName=PATHS["robot"])
+        for path in DESIGN_PATHS:
+            vis[path].delete()
         start, stop = CUTAWAY[1], CUTAWAY[0] + 2 * np.pi
+        tolerance = CURVE_TOLERANCE * analysis.rho_max
+
         def coarse(lines):
-            return [thin(c, analysis.rho_max / DRAW_STEPS, analysis.rho_max / CURVE_STEPS) for c in lines]
+            return [simplify(c, tolerance) for c in lines]
 
         curves = coarse(geometry.curves["boundary"])
         reach = max(float(np.max(c[:, 0])) for c in curves) if curves else analysis.rho_max
@@ -171,15 +249,17 @@ class LiveScene:
             _lines(vis, PATHS["regular_outline"], [square_outline(analysis.regular)], colors.REGULAR, 3 * eps)
         if analysis.rdw.edge > 0:
             _lines(vis, PATHS["rdw_path"], [square_outline(analysis.rdw)], colors.RDW_EDGE, 3 * eps)
-        self.home = self._home(analysis)
-        viewer.display(self.home)
         sigma = VIEW_RADIUS / scale
         transform = np.eye(4)
         transform[:3, :3] *= sigma
         transform[2, 3] = -sigma * (analysis.z_min + analysis.z_max) / 2
         vis[ROOT].set_transform(transform)
-        self.viewer, self.vis, self.design = viewer, vis, analysis.design
+        self.robot = Robot(analysis.design)
+        self.home = self._home(analysis)
+        self.robot.transforms(vis, self.home)
+        self.vis, self.design = vis, analysis.design
         self.commands = recorder.commands
+        self._objects: list | None = None
 
     @staticmethod
     def _home(analysis) -> np.ndarray:
@@ -191,19 +271,26 @@ class LiveScene:
                     return q[0, 0].copy()
         return np.zeros(3)
 
-    def body(self, camera: bool = False) -> bytes:
-        """The scene's commands, framed (:func:`frame_commands`); with ``camera`` first those that put meshcat's
-        camera where ``show`` puts it (the page asks once: later scenes keep the camera the user moved)."""
-        return (camera_commands() if camera else b"") + frame_commands(self.commands)
+    def robot_objects(self) -> list:
+        """The commands that make the robot's primitives (recorded once)."""
+        if self._objects is None:
+            recorder = Capture()
+            self.robot.objects(meshcat.Visualizer(window=recorder))
+            self._objects = recorder.commands
+        return self._objects
+
+    def body(self, camera: bool = False, robot: str | None = None) -> bytes:
+        """The scene's commands, framed (:func:`frame_commands`): with ``camera`` first those that put meshcat's
+        camera where ``show`` puts it (the page asks once: later scenes keep the camera the user moved); the robot's
+        primitives unless ``robot`` is their :attr:`Robot.key` (the page holds them), then every object of the
+        design and the transforms of the robot at its home pose."""
+        objects = [] if robot == self.robot.key else self.robot_objects()
+        return (camera_commands() if camera else b"") + frame_commands([*objects, *self.commands])
 
     def pose(self, q) -> bytes:
         """The framed ``set_transform`` commands that put the robot at joint angles ``q``."""
         recorder = Capture()
-        window, self.vis.window = self.vis.window, recorder
-        try:
-            self.viewer.display(np.asarray(q, dtype=float))
-        finally:
-            self.vis.window = window
+        self.robot.transforms(meshcat.Visualizer(window=recorder), q)
         return frame_commands(recorder.commands)
 
 

@@ -37,7 +37,7 @@ from orthorobots.exceptions import OrthorobotsError
 from orthorobots.scene.server import die_with_parent, is_loopback, url_host
 from orthorobots.studio.state import FAMILIES, RESOLUTIONS, StudioState, free_lengths
 
-__all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app"]
+__all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app", "server_timing"]
 
 #: First port tried (the next ones are tried when it is taken).
 DEFAULT_PORT = 7300
@@ -61,6 +61,13 @@ def _worker_start(server_pid: int) -> None:
     if os.getppid() != server_pid:
         os._exit(0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def server_timing(seconds: dict) -> str:
+    """The ``Server-Timing`` header of a request's steps (:class:`orthorobots.studio.compute.Clock`): each step's
+    wall time as ``name;dur=ms`` and its CPU time (of the thread that ran it) as ``name-cpu;dur=ms``."""
+    return ", ".join(f"{name};dur={1e3 * t['wall']:.3f}, {name}-cpu;dur={1e3 * t['cpu']:.3f}"
+                     for name, t in seconds.items())
 
 
 def allowed_hosts(host: str, port: int) -> set[str]:
@@ -89,7 +96,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
 
     from orthorobots import colors
     from orthorobots.robot.design import PRESETS
-    from orthorobots.studio.compute import ProofJob, Workbench, topology
+    from orthorobots.studio.compute import Clock, ProofJob, Workbench, topology
     from orthorobots.studio.scene3d import live_scene
 
     workbench = Workbench()
@@ -185,9 +192,13 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
                     encoded.pop(next(iter(encoded)))
             return encoded[key]
 
-    def section_body(state, grid: bool) -> bytes:
+    def section_body(state, grid: bool) -> tuple[bytes, dict]:
         try:
-            return json.dumps(workbench.section(state, grid), allow_nan=False, separators=(",", ":")).encode()
+            out = workbench.section(state, grid)
+            clock = Clock()
+            body = json.dumps(out, allow_nan=False, separators=(",", ":")).encode()
+            clock.lap("encode")
+            return body, out.pop("timing") | clock.seconds
         finally:
             answered(state.query()).set()
 
@@ -196,13 +207,14 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             try:
                 state = self.state()
                 grid = self.get_argument("field", "") == "kinv"
-                body = await self.run("section", section_body, state, grid)
+                answer = await self.run("section", section_body, state, grid)
             except OrthorobotsError as error:
                 return self.fail(error)
-            if body is None:
+            if answer is None:
                 return self.superseded()
             self.set_header("Content-Type", "application/json")
-            self.finish(body)
+            self.set_header("Server-Timing", server_timing(answer[1]))
+            self.finish(answer[0])
 
     class Point(Guarded):
         async def get(self):
@@ -216,35 +228,51 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
                 return self.superseded()
             self.finish(out)
 
-    def _scene(state):
+    def _scene(state, timing: dict):
         key = state.query()
         if key not in scenes:
             computed = workbench.computed(state)
             answered(key).wait(SECTION_FIRST)  # the section's encoding first (both hold the interpreter)
+            clock = Clock()
             scenes[key] = live_scene(computed)
+            clock.lap("scene")
+            timing.update(clock.seconds)
             while len(scenes) > 4:
                 scenes.pop(next(iter(scenes)))
         return scenes[key]
 
+    def scene_body(state, camera: bool, robot: str | None, timing: dict) -> tuple[bytes, str]:
+        scene = _scene(state, timing)
+        clock = Clock()
+        body = scene.body(camera, robot)
+        clock.lap("encode")
+        timing.update(clock.seconds)
+        return body, scene.robot.key
+
     class Scene(Guarded):
         async def get(self):
             try:
-                state = self.state("q", "camera")
+                state = self.state("q", "camera", "robot")
                 q = self.get_argument("q", None)
+                timing: dict = {}
                 if q is None:
                     camera = self.get_argument("camera", "") == "1"
-                    body = await self.run("scene", lambda s: _scene(s).body(camera), state)
+                    answer = await self.run("scene", scene_body, state, camera, self.get_argument("robot", None),
+                                            timing)
                 else:
                     angles = [float(v) for v in q.split(",")]
                     if len(angles) != 3:
                         raise ValueError(f"q={q!r} is not allowed: three joint angles t1,t2,t3")
-                    body = await self.run("scene", lambda s: _scene(s).pose(angles), state)
+                    answer = await self.run("scene", lambda s: (_scene(s, timing).pose(angles), None), state)
             except (OrthorobotsError, ValueError) as error:
                 return self.fail(error)
-            if body is None:
+            if answer is None:
                 return self.superseded()
             self.set_header("Content-Type", "application/octet-stream")
-            self.finish(body)
+            self.set_header("Server-Timing", server_timing(timing))
+            if answer[1] is not None:
+                self.set_header("X-Robot", answer[1])
+            self.finish(answer[0])
 
     class Topology(Guarded):
         async def get(self):
@@ -303,7 +331,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
 
     if warm is not None:
         lanes["section"].submit(workbench.section, warm)
-        lanes["scene"].submit(lambda: _scene(warm).body())
+        lanes["scene"].submit(scene_body, warm, True, None, {})
     return tornado.web.Application([
         (r"/", Page),
         (r"/static/(studio\.js|studio\.css|main\.min\.js)", Page),

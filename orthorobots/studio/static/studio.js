@@ -12,7 +12,8 @@
   // marks from an input event to the repainted section and readout ("section") and to the drawn 3D view ("scene").
   const S = window.studio = {
     state: null, config: null, result: null, error: null, point: null, topology: null, proof: null,
-    seq: 0, inputs: {}, latencies: {section: [], scene: []}, drawn: {section: 0, scene: 0},
+    seq: 0, inputs: {}, latencies: {section: [], scene: []}, drawn: {section: 0, scene: 0}, waiters: [],
+    robotKey: null,
     busy: {section: false, scene: false}, poseIndex: 0, sent: {}, timings: [], sceneSteps: [], sectionSteps: [],
   };
   const $ = (id) => document.getElementById(id);
@@ -83,11 +84,33 @@
     for (const key of Object.keys(S.inputs)) {
       if (Number(key) <= Math.min(S.drawn.section, S.drawn.scene)) { delete S.inputs[key]; }
     }
+    S.waiters = S.waiters.filter((w) => {
+      const done = S.drawn.section >= w.seq && (!w.scene || S.drawn.scene >= w.seq);
+      if (done) { w.resolve(w.seq); }
+      return !done;
+    });
+  }
+
+  // A promise of the moment change ``seq`` is drawn: its section and readout (and its 3D view with ``scene``).
+  // What the tests and the benchmark wait for (no polling that would compete with the page for the processor).
+  S.whenDrawn = (seq, scene) => new Promise((resolve) => {
+    S.waiters.push({seq: seq, scene: scene, resolve: resolve});
+    settle("section", 0);
+  });
+
+  function serverTiming(response) {  // "name;dur=ms, ..." -> {name: ms}: the server's steps, wall and CPU time
+    const out = {};
+    for (const part of (response.headers.get("Server-Timing") || "").split(",")) {
+      const m = /^\s*([\w-]+);dur=([\d.]+)/.exec(part);
+      if (m) { out[m[1]] = Number(m[2]); }
+    }
+    return out;
   }
 
   const sectionLane = lane("section", async (job) => {
     const url = "api/section?" + job.query + (job.heat ? "&field=kinv" : "") + "&client=" + client;
-    const out = await getJson(url);
+    const response = await fetch(url);
+    const out = await response.json();
     if (out.superseded) { return; }
     if (!out.ok) {
       showError(out.error);
@@ -96,7 +119,7 @@
     }
     S.error = null;
     S.result = out;
-    keep(S.timings, out.timing_ms);
+    keep(S.timings, serverTiming(response));
     $("error").hidden = true;
     const t = {input: S.inputs[job.seq], answered: performance.now()};
     drawSection(out.geometry, job.heat);
@@ -110,20 +133,32 @@
     S.topologyTimer = setTimeout(() => topologyLane({query: job.query}), TOPOLOGY_DELAY);
   });
 
+  // The 3D view of a change is applied once the section of that change is painted (or after SECTION_FIRST ms):
+  // the section comes first, and the server builds the scene while the page paints the section.
+  const SECTION_FIRST = 1000;
+  function sectionPainted(seq) {
+    return Promise.race([S.whenDrawn(seq, false), new Promise((r) => setTimeout(r, SECTION_FIRST))]);
+  }
+
   const sceneLane = lane("scene", async (job) => {
     const camera = cameraSet ? "" : "&camera=1";
+    const robot = S.robotKey ? "&robot=" + S.robotKey : "";  // the server then sends the robot's transforms only
     const t = {input: S.inputs[job.seq], sent: performance.now()};
-    const response = await fetch("api/scene?" + job.query + camera + "&client=" + client);
+    const response = await fetch("api/scene?" + job.query + camera + robot + "&client=" + client);
     t.answered = performance.now();
     if (!response.ok || response.headers.get("Content-Type").indexOf("octet-stream") < 0) {
       settle("scene", job.seq);  // refused (the section shows why) or superseded
       return;
     }
     const buffer = await response.arrayBuffer();
+    t.server = serverTiming(response);
+    t.bytes = buffer.byteLength;
+    t.ready = performance.now();
+    await sectionPainted(job.seq);
     if (job.query !== query(S.state)) { settle("scene", job.seq); return; }  // a newer design is on its way
     t.received = performance.now();
-    viewer.handle_command({type: "delete", path: "/meshcat/orthorobots"});
-    applyFrames(buffer);
+    applyFrames(buffer);  // it replaces the design's objects and moves the robot (the server's delete commands)
+    S.robotKey = response.headers.get("X-Robot");
     cameraSet = true;
     t.applied = performance.now();
     viewer.render();
@@ -272,16 +307,17 @@
   }
 
   function pathOf(lines, closed) {
-    // Data (rho, z) -> SVG user space (rho, -z).
+    // Flat integer polylines [rho0, z0, rho1, z1, ...] -> one path's data (the pairs after a move are line-tos),
+    // drawn in a group scaled by the drawing's unit and flipped to SVG's y down (gridTransform).
     let d = "";
     for (const line of lines) {
-      if (!line.length) { continue; }
-      d += "M" + line[0][0] + " " + (-line[0][1]);
-      for (let i = 1; i < line.length; i++) { d += "L" + line[i][0] + " " + (-line[i][1]); }
-      if (closed) { d += "Z"; }
+      if (line.length < 4) { continue; }
+      d += "M" + line.join(" ") + (closed ? "Z" : "");
     }
     return d;
   }
+
+  function gridTransform(g) { return "matrix(" + g.unit + " 0 0 " + (-g.unit) + " 0 0)"; }
 
   function niceStep(length) {
     const raw = length / 5;
@@ -290,20 +326,20 @@
     return 10 * power;
   }
 
-  function heatImage(grid) {
-    const nr = grid.rho.length, nz = grid.z.length;
+  function heatImage(grid) {  // bytes: 0 where no IK solution reaches, else k^-1 in (0, 1] times 255
+    const nr = grid.nr, nz = grid.nz;
     const canvas = document.createElement("canvas");
     canvas.width = nr;
     canvas.height = nz;
     const ctx = canvas.getContext("2d");
     const img = ctx.createImageData(nr, nz);
     for (let i = 0; i < nz; i++) {
-      const row = grid.values[nz - 1 - i];  // canvas rows from the top (largest z)
+      const row = (nz - 1 - i) * nr;  // canvas rows from the top (largest z)
       for (let j = 0; j < nr; j++) {
-        const v = row[j];
+        const v = grid.values[row + j];
         const k = 4 * (i * nr + j);
         if (!(v > 0)) { img.data[k + 3] = 0; continue; }
-        const [r, g, b] = viridis(v);
+        const [r, g, b] = viridis(v / 255);
         img.data[k] = r; img.data[k + 1] = g; img.data[k + 2] = b; img.data[k + 3] = 210;
       }
     }
@@ -334,20 +370,18 @@
       patternTransform: "rotate(45)"}, defs);
     el("line", {x1: 0, y1: 0, x2: 0, y2: 12 * w, stroke: col.REGULAR, "stroke-width": 2.2 * w}, hatch);
     const shades = {1: "#efefef", 2: col.TWO_SOLUTIONS, 3: "#d3d3d3", 4: col.FOUR_SOLUTIONS};
-    for (const region of g.regions) {
-      const d = region.polygons.map((rings) => pathOf(rings, true)).join("");
-      el("path", {d: d, fill: shades[region.count] || "#ccc", "fill-rule": "evenodd", class: "region",
-        "data-count": region.count}, svg);
-    }
+    const grid = gridTransform(g);
+    const outlines = g.regions.map((region) => pathOf(region.rings, true));
+    g.regions.forEach((region, k) => {
+      el("path", {d: outlines[k], fill: shades[region.count] || "#ccc", "fill-rule": "evenodd", class: "region",
+        "data-count": region.count, transform: grid}, svg);
+    });
     if (heat && g.kinv) {  // the k^-1 grid, smoothed, clipped to the workspace (the regions' union)
       const clip = el("clipPath", {id: "reach"}, defs);
-      for (const region of g.regions) {
-        for (const rings of region.polygons) { el("path", {d: pathOf(rings, true), "clip-rule": "evenodd"}, clip); }
-      }
-      const h = g.kinv.rho[1] - g.kinv.rho[0];
-      el("image", {href: heatImage(g.kinv), x: g.kinv.rho[0] - h / 2, y: -(g.kinv.z[g.kinv.z.length - 1] + h / 2),
-        width: h * g.kinv.rho.length, height: h * g.kinv.z.length, preserveAspectRatio: "none", opacity: 0.9,
-        "clip-path": "url(#reach)"}, svg);
+      for (const d of outlines) { el("path", {d: d, "clip-rule": "evenodd", transform: grid}, clip); }
+      const k = g.kinv, hr = k.rho_step, hz = k.z_step;
+      el("image", {href: heatImage(k), x: k.rho0 - hr / 2, y: -(k.z0 + (k.nz - 1) * hz + hz / 2), width: hr * k.nr,
+        height: hz * k.nz, preserveAspectRatio: "none", opacity: 0.9, "clip-path": "url(#reach)"}, svg);
     }
     $("colorbar").hidden = !heat;
     // Axes: rho = 0 and z = 0, ticks in the design's units.
@@ -379,11 +413,12 @@
       el("rect", {x: c0 - h, y: -(c1 + h), width: 2 * h, height: 2 * h, fill: col.RDW, "fill-opacity": 0.45,
         stroke: col.RDW_EDGE, "stroke-width": 1.6, "vector-effect": "non-scaling-stroke", id: "rdw-square"}, svg);
     }
-    line(pathOf(g.curves.kmin, false), col.KINV_LEVEL, 2.2, {"stroke-dasharray": "5 3", id: "kmin-curve"});
-    line(pathOf(g.curves.singular, false), col.SINGULAR, 1.6, {id: "singular-curves"});
-    line(pathOf(g.curves.boundary, false), col.WORKSPACE_EDGE, 1.8, {id: "boundary-curves"});
+    line(pathOf(g.curves.kmin, false), col.KINV_LEVEL, 2.2, {"stroke-dasharray": "5 3", id: "kmin-curve",
+      transform: grid});
+    line(pathOf(g.curves.singular, false), col.SINGULAR, 1.6, {id: "singular-curves", transform: grid});
+    line(pathOf(g.curves.boundary, false), col.WORKSPACE_EDGE, 1.8, {id: "boundary-curves", transform: grid});
     const dot = R / 110;
-    for (const p of g.isolated_singular_points) {
+    for (const p of g.isolated) {
       el("circle", {cx: p[0], cy: -p[1], r: dot, fill: col.SINGULAR, stroke: "#000", "stroke-width": 0.6,
         "vector-effect": "non-scaling-stroke"}, svg);
     }
@@ -477,6 +512,7 @@
     $("readout").tBodies[0].innerHTML = row("eta", "η", "—");
     $("legend").innerHTML = "";
     if (viewer) { viewer.handle_command({type: "delete", path: "/meshcat/orthorobots"}); }
+    S.robotKey = null;
   }
 
   // ------------------------------------------------------------------------------------------ hover and click
