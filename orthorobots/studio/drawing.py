@@ -15,7 +15,7 @@ import numpy as np
 
 from orthorobots.analysis.geometry import CURVE_KINDS, SectionGeometry
 
-__all__ = ["STEPS", "TOLERANCE", "drawing", "quantized"]
+__all__ = ["STEPS", "TOLERANCE", "drawing", "quantized", "simplified"]
 
 #: Grid steps per rho_max of the integer coordinates (a step is about a twentieth of a pixel of the page).
 STEPS = 2 ** 14
@@ -41,16 +41,22 @@ def _halve(line: np.ndarray, tolerance: float) -> np.ndarray:
     return line[keep]
 
 
-def quantized(line: np.ndarray, rho_max: float, closed: bool = False) -> list[int]:
-    """A polyline ``(m, 2)`` simplified and rounded to the grid of :data:`STEPS` per ``rho_max``, as the flat list
-    ``[rho0, z0, rho1, z1, ...]`` of integers (a closed ring without its last vertex, the repeat of the first).
-
-    The simplification drops, :data:`PASSES` times, the odd vertices that lie within ``TOLERANCE rho_max /
-    PASSES`` of their neighbours' chord: every vertex dropped is within ``TOLERANCE rho_max`` of the result."""
+def simplified(line: np.ndarray, tolerance: float, passes: int = PASSES) -> np.ndarray:
+    """``line`` with, ``passes`` times, the odd vertices dropped that lie within ``tolerance / passes`` of their
+    neighbours' segment: every vertex dropped is within ``tolerance`` of the result (each pass moves the polyline
+    by at most ``tolerance / passes``), and each pass keeps at least every other vertex.  A few vectorised passes:
+    cheaper than Douglas-Peucker on the evenly spaced vertices of the geometry's curves."""
     line = np.asarray(line, dtype=float)
-    for _ in range(PASSES):
-        line = _halve(line, TOLERANCE * rho_max / PASSES)
-    q = np.rint(line * (STEPS / rho_max)).astype(np.int64)
+    for _ in range(passes):
+        line = _halve(line, tolerance / passes)
+    return line
+
+
+def quantized(line: np.ndarray, rho_max: float, closed: bool = False) -> list[int]:
+    """A polyline ``(m, 2)`` simplified (:func:`simplified` to ``TOLERANCE rho_max``) and rounded to the grid of
+    :data:`STEPS` per ``rho_max``, as the flat list ``[rho0, z0, rho1, z1, ...]`` of integers (a closed ring
+    without its last vertex, the repeat of the first)."""
+    q = np.rint(simplified(line, TOLERANCE * rho_max) * (STEPS / rho_max)).astype(np.int64)
     if closed and len(q) > 3 and np.array_equal(q[0], q[-1]):
         q = q[:-1]
     if len(q) > 2:  # vertices that round to the previous one's place

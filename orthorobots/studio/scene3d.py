@@ -34,6 +34,7 @@ from orthorobots.scene.camera import AZIMUTH, ELEVATION, FILL, FOV, VIEW_RADIUS
 from orthorobots.scene.drawing import BACKGROUND  # show's background gradient
 from orthorobots.scene.meshes import CUTAWAY, LAYER_STEP, in_plane, revolve_curve, ring_mesh, square_outline
 from orthorobots.scene.scene import OPACITY, PATHS, ROOT
+from orthorobots.studio.drawing import simplified
 
 with warnings.catch_warnings():  # meshcat imports the deprecated zmq.eventloop.ioloop
     warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"zmq(\..*)?")
@@ -49,9 +50,13 @@ STEPS = 24
 #: The camera's distance, as a fraction of the distance at which the scene's bounding sphere fills the view (the
 #: sphere is mostly empty: the envelope's cut-away quarter and the floor are not drawn).
 ZOOM = 0.72
-#: Largest distance (fraction of rho_max) of a dropped vertex of the 3D view's curves from the simplified curve
-#: (Douglas-Peucker): about a pixel of the page's view, whose width spans some 2.3 rho_max over 380 pixels.
+#: Largest distance (fraction of rho_max) of a dropped vertex of the 3D view's curves from the simplified curve:
+#: about a pixel of the page's view, whose width spans some 2.3 rho_max over 380 pixels.  An eighth of it goes to
+#: :data:`CURVE_PASSES` cheap passes of :func:`orthorobots.studio.drawing.simplified` (up to 16 times fewer
+#: vertices), the rest to Douglas-Peucker on what they leave (:func:`orthorobots.analysis.geometry.simplify`, whose
+#: cost grows with the vertices it is given): as few vertices as Douglas-Peucker alone, in two thirds of its time.
 CURVE_TOLERANCE = 1 / 250
+CURVE_PASSES = 4
 #: Radial segments of the robot's cylinders (meshcat's default is 50), and the rings and segments of its tip ball.
 ROBOT_SEGMENTS = 20
 #: The scene-tree folders a new design replaces (the robot is kept, and moved).
@@ -224,7 +229,7 @@ class LiveScene:
         tolerance = CURVE_TOLERANCE * analysis.rho_max
 
         def coarse(lines):
-            return [simplify(c, tolerance) for c in lines]
+            return [simplify(simplified(c, tolerance / 8, CURVE_PASSES), tolerance * 7 / 8) for c in lines]
 
         curves = coarse(geometry.curves["boundary"])
         reach = max(float(np.max(c[:, 0])) for c in curves) if curves else analysis.rho_max

@@ -27,6 +27,7 @@ import signal
 import socket
 import sys
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from importlib import resources
@@ -143,10 +144,22 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             key = (self.get_argument("client", ""), lane, self.request.path)
             ticket = latest[key] = latest.get(key, 0) + 1
 
-            def call():
-                return None if latest[key] != ticket else function(*args)
+            marks = {}
 
-            return await asyncio.get_running_loop().run_in_executor(lanes[lane], call)
+            def call():
+                marks["start"] = time.perf_counter()
+                try:
+                    return None if latest[key] != ticket else function(*args)
+                finally:
+                    marks["end"] = time.perf_counter()
+
+            queued = time.perf_counter()
+            try:
+                return await asyncio.get_running_loop().run_in_executor(lanes[lane], call)
+            finally:  # the hand-overs to the lane's thread and back (Server-Timing "queue" and "resume")
+                now = time.perf_counter()
+                self.lane_seconds = {"queue": {"wall": marks.get("start", now) - queued, "cpu": 0.0},
+                                     "resume": {"wall": now - marks.get("end", now), "cpu": 0.0}}
 
         def state(self, *extra: str) -> StudioState:
             query = self.query()
@@ -193,28 +206,30 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             return encoded[key]
 
     def section_body(state, grid: bool) -> tuple[bytes, dict]:
-        try:
-            out = workbench.section(state, grid)
-            clock = Clock()
-            body = json.dumps(out, allow_nan=False, separators=(",", ":")).encode()
-            clock.lap("encode")
-            return body, out.pop("timing") | clock.seconds
-        finally:
-            answered(state.query()).set()
+        out = workbench.section(state, grid)
+        clock = Clock()
+        body = json.dumps(out, allow_nan=False, separators=(",", ":")).encode()
+        clock.lap("encode")
+        return body, out.pop("timing") | clock.seconds
 
     class Section(Guarded):
         async def get(self):
             try:
                 state = self.state()
-                grid = self.get_argument("field", "") == "kinv"
-                answer = await self.run("section", section_body, state, grid)
             except OrthorobotsError as error:
                 return self.fail(error)
-            if answer is None:
-                return self.superseded()
-            self.set_header("Content-Type", "application/json")
-            self.set_header("Server-Timing", server_timing(answer[1]))
-            self.finish(answer[0])
+            try:
+                grid = self.get_argument("field", "") == "kinv"
+                answer = await self.run("section", section_body, state, grid)
+                if answer is None:
+                    return self.superseded()
+                self.set_header("Content-Type", "application/json")
+                self.set_header("Server-Timing", server_timing(answer[1] | self.lane_seconds))
+                self.finish(answer[0])
+            except OrthorobotsError as error:
+                return self.fail(error)
+            finally:  # the 3D view of this state may start (once the answer is written: both need the interpreter)
+                answered(state.query()).set()
 
     class Point(Guarded):
         async def get(self):
@@ -269,7 +284,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             if answer is None:
                 return self.superseded()
             self.set_header("Content-Type", "application/octet-stream")
-            self.set_header("Server-Timing", server_timing(timing))
+            self.set_header("Server-Timing", server_timing(timing | self.lane_seconds))
             if answer[1] is not None:
                 self.set_header("X-Robot", answer[1])
             self.finish(answer[0])

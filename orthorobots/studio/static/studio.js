@@ -98,6 +98,15 @@
     settle("section", 0);
   });
 
+  // The browser's own timestamps of a request (Resource Timing): when it was sent and when its answer began and
+  // ended arriving, beside the page's marks.
+  function networkSteps(t, url) {
+    const entries = performance.getEntriesByName(url);
+    const e = entries[entries.length - 1];
+    if (e) { t.requested = e.requestStart || e.fetchStart; t.first_byte = e.responseStart; t.last_byte = e.responseEnd; }
+    performance.clearResourceTimings();
+  }
+
   function serverTiming(response) {  // "name;dur=ms, ..." -> {name: ms}: the server's steps, wall and CPU time
     const out = {};
     for (const part of (response.headers.get("Server-Timing") || "").split(",")) {
@@ -110,7 +119,8 @@
   const sectionLane = lane("section", async (job) => {
     const url = "api/section?" + job.query + (job.heat ? "&field=kinv" : "") + "&client=" + client;
     const response = await fetch(url);
-    const out = await response.json();
+    const text = await response.text();
+    const out = JSON.parse(text);
     if (out.superseded) { return; }
     if (!out.ok) {
       showError(out.error);
@@ -121,7 +131,8 @@
     S.result = out;
     keep(S.timings, serverTiming(response));
     $("error").hidden = true;
-    const t = {input: S.inputs[job.seq], answered: performance.now()};
+    const t = {input: S.inputs[job.seq], answered: performance.now(), bytes: text.length};
+    networkSteps(t, response.url);
     drawSection(out.geometry, job.heat);
     showReadout(out.readout, out.cli);
     t.drawn = performance.now();
@@ -196,9 +207,9 @@
     S.seq += 1;
     S.inputs[S.seq] = performance.now();
     performance.mark("input-" + S.seq);
-    writeUrl();
     sectionLane({query: query(S.state), heat: S.state.heat, seq: S.seq});
     sceneLane({query: query(S.state), seq: S.seq});  // in parallel: the server analyses the design once
+    setTimeout(writeUrl, 0);  // after the requests are sent (history.replaceState takes milliseconds)
   }
 
   // ------------------------------------------------------------------------------------------------ controls
