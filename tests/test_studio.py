@@ -56,6 +56,120 @@ def test_the_cli_command_of_a_state_prints_the_pages_numbers(capsys):
     assert printed["rdw"]["edge"] == page["readout"]["a_rdw"]
 
 
+def _segment_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Euclidean distance from each point to the polyline ``line`` (its segments; a single vertex as a point)."""
+    if len(line) == 1:
+        return np.hypot(*(points - line[0]).T)
+    a, ab = line[:-1], line[1:] - line[:-1]
+    rel = points[:, None, :] - a[None]
+    t = np.clip((rel * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-300), 0.0, 1.0)
+    return np.hypot(*(rel - t[..., None] * ab).transpose(2, 0, 1)).min(axis=1)
+
+
+@pytest.mark.parametrize("name", ["fig12-C", "fig12-G", "fig12-E", "fig4-C"])
+def test_the_page_draws_the_geometry_to_a_fraction_of_a_pixel(name):
+    """The page's drawing (integer polylines, simplified) stays within TOLERANCE rho_max plus half a grid step of
+    every vertex of the geometry's curves and region rings, draws only points of them (to the rounding), keeps the
+    squares, their touching points and M0 as they are, and sends the k^-1 grid (as bytes) only when asked."""
+    from orthorobots.studio.drawing import STEPS, TOLERANCE, drawing
+
+    state = StudioState.from_query({"preset": name})
+    geometry = Workbench().computed(state).geometry
+    rho_max = geometry.summary["rho_max"]
+    page = drawing(geometry)
+    unit = page["unit"]
+    assert unit == rho_max / STEPS and "kinv" not in page
+    bound = TOLERANCE * rho_max + unit  # the simplification, then the rounding of both ends of a segment
+    pairs = [(line, flat, False) for kind in geometry.curves for line, flat in zip(geometry.curves[kind],
+                                                                                 page["curves"][kind], strict=True)]
+    rings = [ring for polygons in geometry.regions.values() for polygon in polygons for ring in polygon]
+    drawn_rings = [flat for region in page["regions"] for flat in region["rings"]]
+    assert [r["count"] for r in page["regions"]] == list(geometry.regions)
+    pairs += [(ring, flat, True) for ring, flat in zip(rings, drawn_rings, strict=True)]
+    assert pairs
+    fewer = 0
+    for line, flat, closed in pairs:
+        drawn = np.asarray(flat, dtype=float).reshape(-1, 2) * unit
+        if closed:
+            drawn = np.vstack([drawn, drawn[:1]])
+        assert _segment_distance(line, drawn).max() <= bound
+        assert _segment_distance(drawn, line).max() <= unit  # a drawn vertex is a vertex of the geometry, rounded
+        fewer += len(line) - len(drawn)
+    assert fewer > 0  # it did simplify
+    for key, square in geometry.squares.items():
+        sent = page["squares"][key]
+        assert sent["edge"] == square.edge and sent["center"] == (None if square.center is None
+                                                                  else list(square.center))
+        assert [(t["kind"], tuple(t["point"])) for t in sent["limits"]] == [(t.kind, t.point) for t in square.limits]
+    assert page["m0"] == (None if geometry.m0 is None else list(geometry.m0))
+    assert page["isolated"] == geometry.isolated.tolist()
+    grid = drawing(geometry, grid=True)["kinv"]
+    values = np.asarray(grid["values"]).reshape(grid["nz"], grid["nr"])
+    assert np.all((values == 0) == (geometry.kinv <= 0))
+    assert np.abs(values / 255 - np.clip(geometry.kinv, 0, 1)).max() <= 1 / 255
+    assert len(json.dumps(page)) < len(geometry.to_json()) / 8
+
+
+def _unpack(data: bytes) -> dict:
+    import msgpack
+
+    return msgpack.unpackb(data, raw=False)
+
+
+def test_a_new_design_moves_the_robot_and_sends_no_robot_geometry():
+    """The 3D view of a design: the robot's unit primitives once, then per design only their transforms, which put
+    the tip ball at the forward kinematics of the pose and size each cylinder as the URDF's visual."""
+    from orthorobots.robot.kinematics import tip_position
+    from orthorobots.scene.scene import PATHS
+    from orthorobots.studio.scene3d import live_scene
+
+    workbench = Workbench()
+    state = StudioState.from_query({"preset": "fig12-C"})
+    first, second = (live_scene(workbench.computed(s)) for s in (state, state.with_lengths(r2=3.5)))
+    assert first.robot.key == second.robot.key
+    robot_objects = [c for c in second.robot_objects() if c[0] == "set_object"]
+    assert robot_objects and all(path.startswith(f"/meshcat/{PATHS['robot']}/") for _, path, _ in robot_objects)
+    alone = second.body(robot=first.robot.key)
+    assert second.body() == second.body(robot="unknown")  # a key the page does not hold: the objects are sent
+    assert len(alone) < len(second.body())
+    assert all(data not in alone for _, _, data in robot_objects)
+    general = StudioState.from_query({"family": "general", "d2": "1", "r2": "3.5", "d3": "0.5", "r3": "0.5",
+                                      "d4": "4"})
+    assert live_scene(workbench.computed(general)).robot.key != first.robot.key  # more links: new primitives
+    # The transforms: the tip ball at P, each cylinder of its visual's radius and length.
+    import meshcat
+
+    from orthorobots.studio.scene3d import Capture
+
+    recorder = Capture()
+    q = np.array([0.3, -1.1, 2.0])
+    second.robot.transforms(meshcat.Visualizer(window=recorder), q)
+    matrices = {path.rsplit("/", 1)[1]: np.array(_unpack(data)["matrix"]).reshape(4, 4).T
+                for kind, path, data in recorder.commands if kind == "set_transform"}
+    tip = np.asarray(tip_position(second.design, q)).reshape(3)
+    np.testing.assert_allclose(matrices["tip_0"][:3, 3], tip, atol=1e-12)
+    visual = second.robot._visual
+    for obj in visual.geometryObjects:
+        scales = np.linalg.norm(matrices[obj.name][:3, :3], axis=0)
+        if type(obj.geometry).__name__ == "Cylinder":
+            np.testing.assert_allclose(scales, [obj.geometry.radius] * 2 + [2 * obj.geometry.halfLength], rtol=1e-12)
+        else:
+            np.testing.assert_allclose(scales, [obj.geometry.radius] * 3, rtol=1e-12)
+
+
+def test_the_studio_runs_the_compiled_engine_and_times_each_step():
+    from orthorobots import engine
+    from orthorobots.studio.server import server_timing
+
+    page = Workbench().section(StudioState.from_query({"preset": "fig4-C"}))
+    assert page["engine"] == ("numba" if engine.available() else "numpy")
+    timing = page["timing"]
+    assert set(timing) == {"analysis", "geometry", "drawing"}
+    assert all(t["wall"] > 0 and t["cpu"] >= 0 for t in timing.values())
+    header = server_timing(timing)
+    assert header.count(";dur=") == 6 and "analysis-cpu;dur=" in header
+
+
 @pytest.mark.parametrize(("args", "message"), [
     (["--d4", "0"], "d4 > 0"),
     (["--preset", "fig4-C", "--d2", "1"], "--preset cannot be combined"),
@@ -213,7 +327,8 @@ def test_moving_a_slider_gives_the_eta_of_analyze(studio, page):
     assert abs(_value(driver, "eta") - expected.eta) <= ETA_TOL
     assert abs(_value(driver, "a_rdw") - expected.rdw.edge) <= ETA_TOL * expected.rho_max
     assert driver.find_element("id", "r2").get_attribute("value") == "3.37"
-    # The URL holds the state: a reload brings the same design back.
+    # The URL holds the state (written within URL_EVERY = 0.4 s of a change): a reload brings the same design back.
+    headless.wait_for(driver, "return location.search.indexOf('r2=3.37') >= 0", timeout=2)
     assert "r2=3.37" in driver.current_url and "preset" not in driver.current_url
     headless.open_page(driver, driver.current_url)
     assert abs(_value(driver, "eta") - expected.eta) <= ETA_TOL

@@ -7,6 +7,9 @@
   const LENGTHS = ["d2", "d3", "r2", "r3", "d4"];
   const SVG = "http://www.w3.org/2000/svg";
   const TOPOLOGY_DELAY = 600;  // ms without a change before the topology is asked for
+  // The URL is written at most once in URL_EVERY ms while the design changes (the last change always): each
+  // history.replaceState costs the browser about 10 ms of processor time, which a drag would take from the analysis.
+  const URL_EVERY = 400;
   const client = Math.random().toString(36).slice(2);
   // What tests and the benchmark read: the state, the last answers, the latencies (ms) measured with performance
   // marks from an input event to the repainted section and readout ("section") and to the drawn 3D view ("scene").
@@ -37,8 +40,18 @@
   }
 
   function writeUrl() {
-    const extra = S.state.heat ? "&field=kinv" : "";
-    history.replaceState(null, "", "?" + query(S.state) + extra);
+    const search = "?" + query(S.state) + (S.state.heat ? "&field=kinv" : "");
+    if (search !== location.search) { history.replaceState(null, "", search); }
+  }
+
+  let urlTimer = null, urlWritten = -Infinity;
+  function scheduleUrl() {
+    if (urlTimer !== null) { return; }  // the pending write will write the latest state
+    urlTimer = setTimeout(() => {
+      urlTimer = null;
+      urlWritten = performance.now();
+      writeUrl();
+    }, Math.max(0, urlWritten + URL_EVERY - performance.now()));
   }
 
   // ------------------------------------------------------------------------------------------------- requests
@@ -209,7 +222,7 @@
     performance.mark("input-" + S.seq);
     sectionLane({query: query(S.state), heat: S.state.heat, seq: S.seq});
     sceneLane({query: query(S.state), seq: S.seq});  // in parallel: the server analyses the design once
-    setTimeout(writeUrl, 0);  // after the requests are sent (history.replaceState takes milliseconds)
+    scheduleUrl();  // after the requests are sent
   }
 
   // ------------------------------------------------------------------------------------------------ controls
@@ -394,7 +407,7 @@
       el("image", {href: heatImage(k), x: k.rho0 - hr / 2, y: -(k.z0 + (k.nz - 1) * hz + hz / 2), width: hr * k.nr,
         height: hz * k.nz, preserveAspectRatio: "none", opacity: 0.9, "clip-path": "url(#reach)"}, svg);
     }
-    $("colorbar").hidden = !heat;
+    if ($("colorbar").hidden !== !heat) { $("colorbar").hidden = !heat; }
     // Axes: rho = 0 and z = 0, ticks in the design's units.
     const axes = el("g", {stroke: "#99a", "stroke-width": 0.6, "vector-effect": "non-scaling-stroke"}, svg);
     el("line", {x1: 0, y1: -zmax - m / 2, x2: 0, y2: -zmin + m / 2, "vector-effect": "non-scaling-stroke"}, axes);
@@ -470,11 +483,15 @@
     items.push(["area", col.RDW, "RDW"]);
     items.push(["area", "#fff", "◇ where a square touches its limit"]);
     if (g.m0) { items.push(["area", col.M0, "M0 (Step 1)"]); }
-    $("legend").innerHTML = items.map(([kind, color, text]) => '<li><span class="swatch' +
+    const html = items.map(([kind, color, text]) => '<li><span class="swatch' +
       (kind === "line" ? " line" : "") + '" style="' + (kind === "line" ? "border-color:" : "background:") + color +
       '"></span>' + text + "</li>").join("");
-    $("colorbar").querySelector(".bar").style.background = "linear-gradient(to right, " +
-      VIRIDIS.map((c) => "rgb(" + c.join(",") + ")").join(", ") + ")";
+    if (html !== S.legendHtml) { $("legend").innerHTML = S.legendHtml = html; }  // rebuilt when it changes
+    const bar = $("colorbar").querySelector(".bar");
+    if (!bar.style.background) {
+      bar.style.background = "linear-gradient(to right, " + VIRIDIS.map((c) => "rgb(" + c.join(",") + ")").join(", ") +
+        ")";
+    }
   }
 
   function fmt(v, digits) { return v === null || v === undefined ? "—" : Number(v).toFixed(digits); }
@@ -484,24 +501,32 @@
       (value === undefined ? "" : ' data-value="' + value + '"') + ">" + text + "</td></tr>";
   }
 
+  function setText(node, text) {  // only when it changes (a text that stays costs no layout)
+    if (node.textContent !== text) { node.textContent = text; }
+  }
+
+  const READOUT = [["eta", "η = a_RDW / ρmax"], ["a_rdw", "a_RDW"], ["a_regular", "a_regular"], ["rho_max", "ρmax"],
+    ["ratio", "a_regular / ρmax"], ["type", "type"], ["two", "2-solution share"], ["cuspidal", "cuspidal"],
+    ["connected", "well-connected"], ["rdw_limits", "RDW limited by"], ["regular_limits", "regular limited by"]];
+
   function showReadout(r, cli) {
-    $("label").textContent = r.label;
+    setText($("label"), r.label);
     const limits = (list) => Array.from(new Set(list)).join(", ") || "—";
-    $("readout").tBodies[0].innerHTML = [
-      row("eta", "η = a_RDW / ρmax", fmt(r.eta, 6), r.eta),
-      row("a_rdw", "a_RDW", fmt(r.a_rdw, 6), r.a_rdw),
-      row("a_regular", "a_regular", fmt(r.a_regular, 6), r.a_regular),
-      row("rho_max", "ρmax", fmt(r.rho_max, 6), r.rho_max),
-      row("ratio", "a_regular / ρmax", fmt(r.regular_ratio, 6), r.regular_ratio),
-      row("type", "type", r.type ? r.type : "none of the five"),
-      row("two", "2-solution share", fmt(100 * r.two_solution_share, 1) + " %", r.two_solution_share),
-      row("cuspidal", "cuspidal", "…"),
-      row("connected", "well-connected", "…"),
-      row("rdw_limits", "RDW limited by", limits(r.rdw_limited_by)),
-      row("regular_limits", "regular limited by", limits(r.regular_limited_by)),
-    ].join("");
-    $("readout").title = r.classification;
-    $("cli").textContent = cli;
+    const cells = {eta: [fmt(r.eta, 6), r.eta], a_rdw: [fmt(r.a_rdw, 6), r.a_rdw],
+      a_regular: [fmt(r.a_regular, 6), r.a_regular], rho_max: [fmt(r.rho_max, 6), r.rho_max],
+      ratio: [fmt(r.regular_ratio, 6), r.regular_ratio], type: [r.type ? r.type : "none of the five"],
+      two: [fmt(100 * r.two_solution_share, 1) + " %", r.two_solution_share], cuspidal: ["…"], connected: ["…"],
+      rdw_limits: [limits(r.rdw_limited_by)], regular_limits: [limits(r.regular_limited_by)]};
+    if (!$("r-regular_limits")) {  // the table's rows once (a refused design leaves one row)
+      $("readout").tBodies[0].innerHTML = READOUT.map(([id, name]) => row(id, name, "")).join("");
+    }
+    for (const [id, [text, value]] of Object.entries(cells)) {
+      const cell = $("r-" + id);
+      setText(cell, text);
+      if (value !== undefined) { cell.setAttribute("data-value", value); }
+    }
+    if ($("readout").title !== r.classification) { $("readout").title = r.classification; }
+    setText($("cli"), cli);
     S.topology = null;
   }
 
@@ -521,7 +546,7 @@
     $("error").hidden = false;
     $("label").textContent = "refused design";
     $("readout").tBodies[0].innerHTML = row("eta", "η", "—");
-    $("legend").innerHTML = "";
+    $("legend").innerHTML = S.legendHtml = "";
     if (viewer) { viewer.handle_command({type: "delete", path: "/meshcat/orthorobots"}); }
     S.robotKey = null;
   }
