@@ -150,6 +150,7 @@ def main(argv=None) -> int:
             started = time.perf_counter()
             open_page(driver, studio.url)
             load = time.perf_counter() - started
+            wait_for(driver, "return window.studio.topology", 120)  # the page's idle-time work is done: warm
             processes = [("server", psutil.Process(studio.pid))] + [
                 (_kind(p), p) for p in psutil.Process(driver.service.process.pid).children(recursive=True)]
             for value in values[:args.warmup]:

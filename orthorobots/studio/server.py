@@ -10,7 +10,8 @@ a content-security policy that allows nothing from elsewhere (no CDN: it works o
 
 Requests are answered in lanes (worker threads): the section and the hovered point, the 3D view, and the downloads;
 in each lane the latest request of a page wins (an older one still waiting is answered ``superseded``).  The
-topology, which holds the interpreter for about half a second, runs in a worker process that dies with the server.
+topology, which holds the interpreter for about half a second, runs in a worker process that dies with the server,
+started with the server and niced (:data:`WORKER_NICE`): its work yields to the page's requests.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline';
        "connect-src 'self'; frame-ancestors 'self' http://localhost:* http://127.0.0.1:*")
 #: Seconds the 3D view of a design waits for the section of that design to be encoded.
 SECTION_FIRST = 0.25
+#: Niceness added to the topology's worker process (its half second of work yields to the page's requests).
+WORKER_NICE = 10
 STATIC = {"studio.js": "application/javascript", "studio.css": "text/css", "index.html": "text/html"}
 
 
@@ -62,6 +65,8 @@ def _worker_start(server_pid: int) -> None:
     if os.getppid() != server_pid:
         os._exit(0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError):  # background work: the page's section and 3D view come first
+        os.nice(WORKER_NICE)
 
 
 def server_timing(seconds: dict) -> str:
@@ -347,6 +352,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     if warm is not None:
         lanes["section"].submit(workbench.section, warm)
         lanes["scene"].submit(scene_body, warm, True, None, {})
+        worker[0].submit(topology, warm)  # starts the worker (a new interpreter) before the page asks
     return tornado.web.Application([
         (r"/", Page),
         (r"/static/(studio\.js|studio\.css|main\.min\.js)", Page),
