@@ -46,7 +46,7 @@ __all__ = ["CURVE_TOLERANCE", "STEPS", "LiveScene", "Robot", "camera_commands", 
            "live_scene"]
 
 #: Azimuth steps of a full turn of the revolved surfaces (``show`` uses 96; fewer keep the page's update quick).
-STEPS = 24
+STEPS = 20
 #: The camera's distance, as a fraction of the distance at which the scene's bounding sphere fills the view (the
 #: sphere is mostly empty: the envelope's cut-away quarter and the floor are not drawn).
 ZOOM = 0.72
@@ -55,10 +55,10 @@ ZOOM = 0.72
 #: :data:`CURVE_PASSES` cheap passes of :func:`orthorobots.studio.drawing.simplified` (up to 16 times fewer
 #: vertices), the rest to Douglas-Peucker on what they leave (:func:`orthorobots.analysis.geometry.simplify`, whose
 #: cost grows with the vertices it is given): as few vertices as Douglas-Peucker alone, in two thirds of its time.
-CURVE_TOLERANCE = 1 / 250
+CURVE_TOLERANCE = 1 / 200
 CURVE_PASSES = 4
 #: Radial segments of the robot's cylinders (meshcat's default is 50), and the rings and segments of its tip ball.
-ROBOT_SEGMENTS = 20
+ROBOT_SEGMENTS = 16
 #: The scene-tree folders a new design replaces (the robot is kept, and moved).
 DESIGN_PATHS = (PATHS["workspace"], PATHS["regular"], PATHS["rdw"], f"{ROOT}/section")
 
