@@ -11,21 +11,17 @@ a content-security policy that allows nothing from elsewhere (no CDN: it works o
 Requests are answered in lanes (worker threads): the section and the hovered point, the 3D view, and the downloads;
 in each lane the latest request of a page wins (an older one still waiting is answered ``superseded``).  The
 topology, which holds the interpreter for about half a second, runs in a worker process that dies with the server,
-started with the server and niced (:data:`WORKER_NICE`): its work yields to the page's requests.
+started with the server and niced (``WORKER_NICE``): its work yields to the page's requests.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
-import ctypes
-import errno
 import json
 import multiprocessing
 import os
 import signal
-import socket
 import sys
 import threading
 import time
@@ -36,59 +32,19 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from orthorobots.exceptions import OrthorobotsError
-from orthorobots.scene.server import die_with_parent, is_loopback, url_host
+from orthorobots.scene.server import die_with_parent, url_host
+from orthorobots.studio._serving import DEFAULT_PORT, allowed_hosts, bind, server_timing, worker_start
 from orthorobots.studio.state import FAMILIES, RESOLUTIONS, StudioState, free_lengths
 
 __all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app", "server_timing"]
 
-#: First port tried (the next ones are tried when it is taken).
-DEFAULT_PORT = 7300
-_PORT_ATTEMPTS = 100
 #: Nothing from outside: scripts, styles and data from this server only (images also as data: and blob: URLs, which
 #: the page makes for the heat map and the PNG export); the page may be framed by a loopback page (Jupyter).
 CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
        "connect-src 'self'; frame-ancestors 'self' http://localhost:* http://127.0.0.1:*")
 #: Seconds the 3D view of a design waits for the section of that design to be encoded.
 SECTION_FIRST = 0.25
-#: Niceness added to the topology's worker process (its half second of work yields to the page's requests).
-WORKER_NICE = 10
 STATIC = {"studio.js": "application/javascript", "studio.css": "text/css", "index.html": "text/html"}
-
-
-def _worker_start(server_pid: int) -> None:
-    """A worker process of the server: SIGTERM when the server dies (Linux), and exit if it died already; elsewhere
-    the worker ends at the end of its task pipe, which the server's death closes.  (Not the server's own watchdog:
-    a worker's standard input is not a pipe from its parent.)"""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(Exception):
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
-    if os.getppid() != server_pid:
-        os._exit(0)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with contextlib.suppress(OSError):  # background work: the page's section and 3D view come first
-        os.nice(WORKER_NICE)
-
-
-def server_timing(seconds: dict) -> str:
-    """The ``Server-Timing`` header of a request's steps (:class:`orthorobots.studio.compute.Clock`): each step's
-    wall time as ``name;dur=ms`` and its CPU time (of the thread that ran it) as ``name-cpu;dur=ms``."""
-    return ", ".join(f"{name};dur={1e3 * t['wall']:.3f}, {name}-cpu;dur={1e3 * t['cpu']:.3f}"
-                     for name, t in seconds.items())
-
-
-def allowed_hosts(host: str, port: int) -> set[str]:
-    """The ``Host`` headers that name this server: ``host:port`` and, for a loopback address, the loopback names;
-    for an unspecified address (``0.0.0.0``, ``::``) also this machine's name and the addresses it resolves to."""
-    names = {url_host(host)}
-    if host in ("0.0.0.0", "::", ""):
-        names = {"localhost", "127.0.0.1", "[::1]", socket.gethostname(), socket.getfqdn()}
-        try:
-            names |= {url_host(info[4][0]) for info in socket.getaddrinfo(socket.gethostname(), None)}
-        except OSError:
-            pass
-    elif is_loopback(host):
-        names |= {"localhost", "127.0.0.1", "[::1]"}
-    return {f"{name}:{port}" for name in names}
 
 
 def _viewer_script() -> Path:
@@ -111,7 +67,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     # The topology holds the interpreter for about half a second: a worker process (that dies with this one).
     def new_worker():
         return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_start, initargs=(os.getpid(),))
+                                   initializer=worker_start, initargs=(os.getpid(),))
 
     worker = [new_worker()]
     latest: dict = {}
@@ -367,19 +323,6 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     ])
 
 
-def _bind(host: str, port: int | None):
-    import tornado.netutil
-
-    candidates = [port] if port is not None else [*range(DEFAULT_PORT, DEFAULT_PORT + _PORT_ATTEMPTS), 0]
-    for candidate in candidates:
-        try:
-            return tornado.netutil.bind_sockets(candidate, address=host)
-        except OSError as error:
-            if error.errno != errno.EADDRINUSE or candidate == candidates[-1]:
-                raise
-    raise AssertionError("unreachable")  # pragma: no cover
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the child process (see the module notes)."""
     parser = argparse.ArgumentParser(prog="python -m orthorobots.studio.server", description=__doc__.splitlines()[0])
@@ -395,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     import tornado.ioloop
 
     try:
-        sockets = _bind(args.host, args.port)
+        sockets = bind(args.host, args.port)
     except Exception as error:  # one line for the parent, then leave at once (the watchdog thread holds stdin)
         print(f"{type(error).__name__}: {error}", file=sys.stderr, flush=True)
         os._exit(2)
