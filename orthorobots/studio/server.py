@@ -168,10 +168,10 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
 
     def section_body(state, grid: bool) -> tuple[bytes, dict]:
         out = workbench.section(state, grid)
-        clock = Clock()
+        timing, clock = out.pop("timing"), Clock()  # the timings go in the Server-Timing header
         body = json.dumps(out, allow_nan=False, separators=(",", ":")).encode()
         clock.lap("encode")
-        return body, out.pop("timing") | clock.seconds
+        return body, timing | clock.seconds
 
     class Section(Guarded):
         async def get(self):
