@@ -10,23 +10,21 @@ a content-security policy that allows nothing from elsewhere (no CDN: it works o
 
 Requests are answered in lanes (worker threads): the section and the hovered point, the 3D view, and the downloads;
 in each lane the latest request of a page wins (an older one still waiting is answered ``superseded``).  The
-topology, which holds the interpreter for about half a second, runs in a worker process that dies with the server.
+topology, which holds the interpreter for about half a second, runs in a worker process that dies with the server,
+started with the server and niced (``WORKER_NICE``): its work yields to the page's requests.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
-import ctypes
-import errno
 import json
 import multiprocessing
 import os
 import signal
-import socket
 import sys
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from importlib import resources
@@ -34,14 +32,12 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from orthorobots.exceptions import OrthorobotsError
-from orthorobots.scene.server import die_with_parent, is_loopback, url_host
+from orthorobots.scene.server import die_with_parent, url_host
+from orthorobots.studio._serving import DEFAULT_PORT, allowed_hosts, bind, server_timing, worker_start
 from orthorobots.studio.state import FAMILIES, RESOLUTIONS, StudioState, free_lengths
 
-__all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app"]
+__all__ = ["DEFAULT_PORT", "allowed_hosts", "main", "make_app", "server_timing"]
 
-#: First port tried (the next ones are tried when it is taken).
-DEFAULT_PORT = 7300
-_PORT_ATTEMPTS = 100
 #: Nothing from outside: scripts, styles and data from this server only (images also as data: and blob: URLs, which
 #: the page makes for the heat map and the PNG export); the page may be framed by a loopback page (Jupyter).
 CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
@@ -49,33 +45,6 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline';
 #: Seconds the 3D view of a design waits for the section of that design to be encoded.
 SECTION_FIRST = 0.25
 STATIC = {"studio.js": "application/javascript", "studio.css": "text/css", "index.html": "text/html"}
-
-
-def _worker_start(server_pid: int) -> None:
-    """A worker process of the server: SIGTERM when the server dies (Linux), and exit if it died already; elsewhere
-    the worker ends at the end of its task pipe, which the server's death closes.  (Not the server's own watchdog:
-    a worker's standard input is not a pipe from its parent.)"""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(Exception):
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
-    if os.getppid() != server_pid:
-        os._exit(0)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def allowed_hosts(host: str, port: int) -> set[str]:
-    """The ``Host`` headers that name this server: ``host:port`` and, for a loopback address, the loopback names;
-    for an unspecified address (``0.0.0.0``, ``::``) also this machine's name and the addresses it resolves to."""
-    names = {url_host(host)}
-    if host in ("0.0.0.0", "::", ""):
-        names = {"localhost", "127.0.0.1", "[::1]", socket.gethostname(), socket.getfqdn()}
-        try:
-            names |= {url_host(info[4][0]) for info in socket.getaddrinfo(socket.gethostname(), None)}
-        except OSError:
-            pass
-    elif is_loopback(host):
-        names |= {"localhost", "127.0.0.1", "[::1]"}
-    return {f"{name}:{port}" for name in names}
 
 
 def _viewer_script() -> Path:
@@ -89,7 +58,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
 
     from orthorobots import colors
     from orthorobots.robot.design import PRESETS
-    from orthorobots.studio.compute import ProofJob, Workbench, topology
+    from orthorobots.studio.compute import Clock, ProofJob, Workbench, topology
     from orthorobots.studio.scene3d import live_scene
 
     workbench = Workbench()
@@ -98,7 +67,7 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
     # The topology holds the interpreter for about half a second: a worker process (that dies with this one).
     def new_worker():
         return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_start, initargs=(os.getpid(),))
+                                   initializer=worker_start, initargs=(os.getpid(),))
 
     worker = [new_worker()]
     latest: dict = {}
@@ -136,10 +105,22 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
             key = (self.get_argument("client", ""), lane, self.request.path)
             ticket = latest[key] = latest.get(key, 0) + 1
 
-            def call():
-                return None if latest[key] != ticket else function(*args)
+            marks = {}
 
-            return await asyncio.get_running_loop().run_in_executor(lanes[lane], call)
+            def call():
+                marks["start"] = time.perf_counter()
+                try:
+                    return None if latest[key] != ticket else function(*args)
+                finally:
+                    marks["end"] = time.perf_counter()
+
+            queued = time.perf_counter()
+            try:
+                return await asyncio.get_running_loop().run_in_executor(lanes[lane], call)
+            finally:  # the hand-overs to the lane's thread and back (Server-Timing "queue" and "resume")
+                now = time.perf_counter()
+                self.lane_seconds = {"queue": {"wall": marks.get("start", now) - queued, "cpu": 0.0},
+                                     "resume": {"wall": now - marks.get("end", now), "cpu": 0.0}}
 
         def state(self, *extra: str) -> StudioState:
             query = self.query()
@@ -185,24 +166,31 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
                     encoded.pop(next(iter(encoded)))
             return encoded[key]
 
-    def section_body(state, grid: bool) -> bytes:
-        try:
-            return json.dumps(workbench.section(state, grid), allow_nan=False, separators=(",", ":")).encode()
-        finally:
-            answered(state.query()).set()
+    def section_body(state, grid: bool) -> tuple[bytes, dict]:
+        out = workbench.section(state, grid)
+        timing, clock = out.pop("timing"), Clock()  # the timings go in the Server-Timing header
+        body = json.dumps(out, allow_nan=False, separators=(",", ":")).encode()
+        clock.lap("encode")
+        return body, timing | clock.seconds
 
     class Section(Guarded):
         async def get(self):
             try:
                 state = self.state()
-                grid = self.get_argument("field", "") == "kinv"
-                body = await self.run("section", section_body, state, grid)
             except OrthorobotsError as error:
                 return self.fail(error)
-            if body is None:
-                return self.superseded()
-            self.set_header("Content-Type", "application/json")
-            self.finish(body)
+            try:
+                grid = self.get_argument("field", "") == "kinv"
+                answer = await self.run("section", section_body, state, grid)
+                if answer is None:
+                    return self.superseded()
+                self.set_header("Content-Type", "application/json")
+                self.set_header("Server-Timing", server_timing(answer[1] | self.lane_seconds))
+                self.finish(answer[0])
+            except OrthorobotsError as error:
+                return self.fail(error)
+            finally:  # the 3D view of this state may start (once the answer is written: both need the interpreter)
+                answered(state.query()).set()
 
     class Point(Guarded):
         async def get(self):
@@ -216,35 +204,51 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
                 return self.superseded()
             self.finish(out)
 
-    def _scene(state):
+    def _scene(state, timing: dict):
         key = state.query()
         if key not in scenes:
             computed = workbench.computed(state)
             answered(key).wait(SECTION_FIRST)  # the section's encoding first (both hold the interpreter)
+            clock = Clock()
             scenes[key] = live_scene(computed)
+            clock.lap("scene")
+            timing.update(clock.seconds)
             while len(scenes) > 4:
                 scenes.pop(next(iter(scenes)))
         return scenes[key]
 
+    def scene_body(state, camera: bool, robot: str | None, timing: dict) -> tuple[bytes, str]:
+        scene = _scene(state, timing)
+        clock = Clock()
+        body = scene.body(camera, robot)
+        clock.lap("encode")
+        timing.update(clock.seconds)
+        return body, scene.robot.key
+
     class Scene(Guarded):
         async def get(self):
             try:
-                state = self.state("q", "camera")
+                state = self.state("q", "camera", "robot")
                 q = self.get_argument("q", None)
+                timing: dict = {}
                 if q is None:
                     camera = self.get_argument("camera", "") == "1"
-                    body = await self.run("scene", lambda s: _scene(s).body(camera), state)
+                    answer = await self.run("scene", scene_body, state, camera, self.get_argument("robot", None),
+                                            timing)
                 else:
                     angles = [float(v) for v in q.split(",")]
                     if len(angles) != 3:
                         raise ValueError(f"q={q!r} is not allowed: three joint angles t1,t2,t3")
-                    body = await self.run("scene", lambda s: _scene(s).pose(angles), state)
+                    answer = await self.run("scene", lambda s: (_scene(s, timing).pose(angles), None), state)
             except (OrthorobotsError, ValueError) as error:
                 return self.fail(error)
-            if body is None:
+            if answer is None:
                 return self.superseded()
             self.set_header("Content-Type", "application/octet-stream")
-            self.finish(body)
+            self.set_header("Server-Timing", server_timing(timing | self.lane_seconds))
+            if answer[1] is not None:
+                self.set_header("X-Robot", answer[1])
+            self.finish(answer[0])
 
     class Topology(Guarded):
         async def get(self):
@@ -303,7 +307,8 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
 
     if warm is not None:
         lanes["section"].submit(workbench.section, warm)
-        lanes["scene"].submit(lambda: _scene(warm).body())
+        lanes["scene"].submit(scene_body, warm, True, None, {})
+        worker[0].submit(topology, warm)  # starts the worker (a new interpreter) before the page asks
     return tornado.web.Application([
         (r"/", Page),
         (r"/static/(studio\.js|studio\.css|main\.min\.js)", Page),
@@ -316,19 +321,6 @@ def make_app(hosts: set[str], max_boxes: int | None = None, warm: StudioState | 
         (r"/api/(urdf|geometry)", Download),
         (r"/api/prove", Prove),
     ])
-
-
-def _bind(host: str, port: int | None):
-    import tornado.netutil
-
-    candidates = [port] if port is not None else [*range(DEFAULT_PORT, DEFAULT_PORT + _PORT_ATTEMPTS), 0]
-    for candidate in candidates:
-        try:
-            return tornado.netutil.bind_sockets(candidate, address=host)
-        except OSError as error:
-            if error.errno != errno.EADDRINUSE or candidate == candidates[-1]:
-                raise
-    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -346,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     import tornado.ioloop
 
     try:
-        sockets = _bind(args.host, args.port)
+        sockets = bind(args.host, args.port)
     except Exception as error:  # one line for the parent, then leave at once (the watchdog thread holds stdin)
         print(f"{type(error).__name__}: {error}", file=sys.stderr, flush=True)
         os._exit(2)
