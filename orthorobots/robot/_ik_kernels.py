@@ -27,7 +27,8 @@ from orthorobots.robot.trigpoly import _PROBES, CHECK_TOL, CIRCLE_TOL, NEWTON_ST
 __all__ = ["TOLERANCES", "Tolerances", "section_best", "section_conditioning"]
 
 _jit = numba.njit(**JIT_OPTIONS)
-#: The same, inlined into its callers (the per-point solver: a call per point is measurable).
+#: The same, inlined into its callers: every per-point function (a call per point costs the reference counting of
+#: its array arguments, about a fifth of the kernel's time).
 _inline = numba.njit(**JIT_OPTIONS, inline="always")
 SQRT3 = math.sqrt(3.0)
 
@@ -46,13 +47,13 @@ _PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.
 _NO_MIRROR, _NO_ROOTS = np.empty(0, dtype=np.int64), np.empty((0, 4))
 
 
-@_jit
+@_inline
 def _wrap(t):
     y = t + np.pi
     return y - TWO_PI * np.floor(y / TWO_PI) - np.pi
 
 
-@_jit
+@_inline
 def _first_order(a0, a1, b1):
     """trigpoly._first_order for one row: two roots (NaN when none), wrapped."""
     amp = np.sqrt(a1 * a1 + b1 * b1)
@@ -64,7 +65,7 @@ def _first_order(a0, a1, b1):
     return _wrap(phase + delta), _wrap(phase - delta)
 
 
-@_jit
+@_inline
 def _cubic(a, b, c, tiny):
     """trigpoly._largest_cubic_root for one row."""
     p = b - a * a / 3.0
@@ -89,7 +90,7 @@ def _cubic(a, b, c, tiny):
     return m
 
 
-@_jit
+@_inline
 def _quadratic(b, c, tol, out, k):
     """trigpoly._quadratic_roots for one row, into ``out[k], out[k + 1]``."""
     disc = b * b - 4.0 * c
@@ -101,8 +102,8 @@ def _quadratic(b, c, tol, out, k):
     out[k + 1] = c / first if first != 0 else -b / 2.0
 
 
-@_jit
-def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
+@_inline
+def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, scratch):
     """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]``; True when the
     row fails the checks (then the reference must solve it)."""
     best, index = -1.0, 0
@@ -141,7 +142,7 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
     _quadratic(s, beta, near, t, 2)
     if abs(alpha * beta - r) > tol.check * size * (1.0 + m) * (1.0 + m):
         return True
-    values, slopes = np.empty(4), np.empty(4)
+    values, slopes = scratch[0], scratch[1]
     for k in range(4):  # the residual check; cos and sin of each root computed once, for it and for Newton's step
         t[k] = phi + 2.0 * np.arctan(t[k] - shift)
         c, sn = np.cos(t[k]), np.sin(t[k])
@@ -162,7 +163,7 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
     return False
 
 
-@_jit
+@_inline
 def _coefficients(d2, d3, r2, r3, d4, k0, zz):
     """ik.theta3_polynomial at one point (``k0 = rho^2 + z^2 -`` the sum of the squared lengths)."""
     if d2 == 0.0:
@@ -172,7 +173,7 @@ def _coefficients(d2, d3, r2, r3, d4, k0, zz):
             2 * d4 * d4 * (d3 * d3 - r2 * r2) - 2 * d2 * d2 * d4 * d4, 4 * d4 * d4 * d3 * r2)
 
 
-@_jit
+@_inline
 def _unit_row(g0, g1, g2, g3, g4, zero):
     """trigpoly.trig_roots' scaling and degree tests of one row: ``(a0, a1, b1, a2, b2, deg1, deg2)``."""
     scale = max(abs(g0), abs(g1), abs(g2), abs(g3), abs(g4))
@@ -182,8 +183,8 @@ def _unit_row(g0, g1, g2, g3, g4, zero):
     return a0, a1, b1, a2, b2, np.sqrt(a1 * a1 + b1 * b1) > zero, np.sqrt(a2 * a2 + b2 * b2) > zero
 
 
-@_jit
-def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
+@_inline
+def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t, scratch):
     """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last).  Returns 0 for a row solved without the
     quartic, 1 for a general row (a quartic) solved, 2 for a general row that fails the checks (the reference must
     solve it)."""
@@ -199,7 +200,7 @@ def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
         h0, h1 = _first_order(a0, a2, b2)
         t[0], t[1], t[2], t[3] = _wrap(h0 / 2.0), _wrap(h1 / 2.0), _wrap(h0 / 2.0 + np.pi), _wrap(h1 / 2.0 + np.pi)
     else:
-        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t):
+        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, scratch):
             return 2
         for k in range(4):
             t[k] = _wrap(t[k])
@@ -214,7 +215,7 @@ def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t):
     return kind
 
 
-@_jit
+@_inline
 def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
     """conditioning.gram_inverse_condition for one matrix."""
     q = (a11 + a22 + a33) / 3.0
@@ -241,11 +242,12 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
 
 
 @_inline
-def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, roots):
+def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, roots, roots_scratch):
     """The theta3 roots of one point into ``roots``: ``(k0, kind)`` (``kind`` as :func:`_roots` returns it).  They
     depend on ``z`` through ``z^2`` only: the points ``(rho, z)`` and ``(rho, -z)`` have the same roots."""
     k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-    return k0, _roots(*_coefficients(d2, d3, r2, r3, d4, k0, zz), probes, probe_c, probe_s, phases, tol, roots)
+    g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, zz)
+    return k0, _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, roots, roots_scratch)
 
 
 @_inline
@@ -260,10 +262,11 @@ def _slots(d2, d3, r2, r3, d4, scale, zz, k0, roots, tol, slots):
         if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
             radicand = u * u + r3 * r3 - zz * zz
             root = np.sqrt(max(radicand, 0.0)) if radicand >= -tol.radicand * scale * scale else np.nan
-            slots[:, k] = t3, root, c3, s3, u
-            slots[:, k + 2] = t3, -root, c3, s3, u
+            slots[0, k], slots[1, k], slots[2, k], slots[3, k], slots[4, k] = t3, root, c3, s3, u
+            slots[0, k + 2], slots[1, k + 2], slots[2, k + 2], slots[3, k + 2], slots[4, k + 2] = t3, -root, c3, s3, u
         else:
-            slots[:, k] = t3, (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2), c3, s3, u
+            big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)
+            slots[0, k], slots[1, k], slots[2, k], slots[3, k], slots[4, k] = t3, big_x, c3, s3, u
 
 
 @_inline
@@ -312,13 +315,13 @@ def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pr
     n = len(rho)
     out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-    roots, slots = np.empty(4), np.empty((5, 4))
+    roots, slots, work = np.empty(4), np.empty((5, 4)), np.empty((2, 4))
     for i in range(n):
         if len(given):
             k0, kind = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2, 0
             roots[:] = given[i]
         else:
-            k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots)
+            k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work)
         general[i] = kind > 0
         if kind == 2:
             bad[i] = True
@@ -337,7 +340,7 @@ def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, p
     n = len(rho)
     best, worst = np.zeros(n), np.zeros(n)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-    roots, slots = np.empty(4), np.empty((5, 4))
+    roots, slots, work = np.empty(4), np.empty((5, 4)), np.empty((2, 4))
     scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
     for i in range(n):
         j = mirror[i] if len(mirror) else -1
@@ -345,12 +348,13 @@ def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, p
             continue
         if rho[i] * rho[i] + z[i] * z[i] > beyond:  # not solved; whether its polynomial is a quartic
             k0 = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-            deg1, deg2 = _unit_row(*_coefficients(d2, d3, r2, r3, d4, k0, z[i]), tol.zero)[5:]
+            g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, z[i])
+            deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)[5:]
             general[i] = deg1 and deg2
             if j >= 0:
                 general[j] = general[i]
             continue
-        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots)
+        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work)
         if kind != 2:
             _slots(d2, d3, r2, r3, d4, scale, z[i], k0, roots, tol, slots)
         for p in (i, j):
