@@ -8,10 +8,10 @@ OpenBLAS's threads make it exceed the wall time of an import of numpy):
 (c) ``python -c "import orthorobots.analysis.pipeline"``, (d) the imports the numerics do when they first run on a DH
 design
 (scipy.optimize and scipy.ndimage) and (e) those of the Pinocchio backend (pinocchio, yourdfpy), (f) ``orthorobots
---help``, (g) ``orthorobots analyze ... --backend closed-form --resolution 16``, (h) the same with the default backend
-(Pinocchio), and, in a fresh process each, the time of that analysis itself (``analyze()`` of the same design with
-the same options as the command): its first call, which includes the imports of (d), and of (e) for the default
-backend, and the median of three more calls (the computing alone).
+--help``, (g) ``orthorobots analyze ... --resolution 16`` (the default backend, the closed form), (h) the same with
+``--backend pinocchio``, and, in a fresh process each, the time of that analysis itself (``analyze()`` of the same
+design with the same options as the command): its first call, which includes the imports of (d), and of (e) for the
+Pinocchio backend, and the median of three more calls (the computing alone).
 
 The fixed cost of a command is its wall time minus the in-process time of its analysis, with either of those two
 times: minus the first call, it is start-up, module-level imports and exit (what the layout of the imports decides);
@@ -78,8 +78,8 @@ def commands() -> dict[str, list[str]]:
         "python -c 'import scipy.optimize, scipy.ndimage'": [py, "-c", "import scipy.optimize, scipy.ndimage"],
         "python -c 'import pinocchio, yourdfpy'": [py, "-c", "import pinocchio, yourdfpy"],
         "orthorobots --help": [*orthorobots, "--help"],
-        "orthorobots analyze, closed-form": [*analyze, "--backend", "closed-form"],
-        "orthorobots analyze, default backend": analyze,
+        "orthorobots analyze (default backend: closed-form)": analyze,
+        "orthorobots analyze --backend pinocchio": [*analyze, "--backend", "pinocchio"],
     }
 
 
@@ -125,7 +125,7 @@ def main() -> None:
     args = parser.parse_args()
     repeat = 1 if args.check else max(args.repeat, 1)
     cmds = commands()
-    backends = {"closed-form": "closed-form", "default": None}
+    backends = {"default": None, "pinocchio": "pinocchio"}
     if not args.check:  # a discarded round: files in the page cache, as for a user's second run
         for argv in cmds.values():
             run(argv)
@@ -140,7 +140,9 @@ def main() -> None:
             cpus[name].append(cpu)
         for name, backend in backends.items():
             inside[name].append(in_process(backend))
-    for name in ("orthorobots analyze, closed-form", "orthorobots analyze, default backend"):
+    commands_of = {"default": "orthorobots analyze (default backend: closed-form)",
+                   "pinocchio": "orthorobots analyze --backend pinocchio"}
+    for name in commands_of.values():
         assert "eta" in outputs[name], (name, outputs[name])
     assert "analyze" in outputs["orthorobots --help"], outputs["orthorobots --help"]
 
@@ -159,8 +161,7 @@ def main() -> None:
         for key, label in (("first", "first call"), ("later", "later calls")):
             t, c = inner[name][key], inner[name][f"{key}_cpu"]
             print(f"| analysis in-process, {name}: {label} | {t * 1e3:.0f} ms | {t / base:.1f}x | {c * 1e3:.0f} ms |")
-    commands_of = {"closed-form": "orthorobots analyze, closed-form", "default": "orthorobots analyze, default backend"}
-    print("\n| fixed cost of `orthorobots analyze` | closed-form | default backend |")
+    print("\n| fixed cost of `orthorobots analyze` | default backend (closed-form) | `--backend pinocchio` |")
     print("|---|---|---|")
     rows = (("wall - first call (start-up, module-level imports, exit)", "first"),
             ("wall - later calls (all that is not computing)", "later"))

@@ -222,3 +222,17 @@ def test_step1_segment_against_the_solution_counts_on_the_axis(design):
         _, _, beyond = section_ik(design, [end + outward * 1e-5 * result.rho_max], [0.0])
         near_curve = np.min(np.hypot(result.singular.rho - end, result.singular.z)) <= 2 * result.singular.spacing
         assert beyond[0] != count[0] or near_curve
+
+
+def test_the_default_backend_of_a_design_is_the_closed_form_in_python_and_on_the_command_line():
+    """Issue 19: a script calling analyze() in a loop gets the fast backend; the command line has the same default,
+    and Pinocchio stays available by name (test_backends_agree holds the two together)."""
+    from orthorobots.cli import build_parser
+    from orthorobots.robot.kinematics import DEFAULT_BACKEND
+
+    assert DEFAULT_BACKEND == "closed-form" == AnalysisOptions().backend
+    assert analyze(PRESETS["fig4-C"], resolution=16).backend == DEFAULT_BACKEND
+    for command in ("analyze", "certify", "show"):
+        args = build_parser().parse_args([command, "--preset", "fig4-C"])
+        assert args.backend == DEFAULT_BACKEND, command
+    assert analyze(PRESETS["fig4-C"], resolution=16, backend="pinocchio").backend == "pinocchio"

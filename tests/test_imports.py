@@ -72,9 +72,13 @@ def test_analyze_closed_form_imports_no_pinocchio_plotting_or_storage():
     assert among(modules, NOT_FOR_CLOSED_FORM) == []
 
 
-def test_analyze_default_backend_does_import_pinocchio():
-    """The check above sees a lazy import: the default backend is Pinocchio, and that run does import it."""
+def test_analyze_default_backend_is_the_closed_form_and_pinocchio_is_imported_when_named():
+    """The default backend of a DH design is the closed form: that run imports no Pinocchio; the check above sees a
+    lazy import, for ``--backend pinocchio`` does import it."""
     modules = modules_after(run_cli("analyze", "--r2", "1", "--d4", "1.5", "--resolution", "16"))
+    assert among(modules, NOT_FOR_CLOSED_FORM) == []
+    modules = modules_after(run_cli("analyze", "--r2", "1", "--d4", "1.5", "--resolution", "16",
+                                    "--backend", "pinocchio"))
     assert among(modules, ("pinocchio", "matplotlib", "zarr")) == ["pinocchio"]
 
 

@@ -22,7 +22,7 @@ from orthorobots.analysis.rdw import METHODS
 from orthorobots.analysis.section import DEFAULT_RESOLUTION, MAX_RESOLUTION, MIN_RESOLUTION
 from orthorobots.engine import ENGINES
 from orthorobots.exceptions import InvalidParameter
-from orthorobots.robot.kinematics import BACKENDS
+from orthorobots.robot.kinematics import BACKENDS, DEFAULT_BACKEND
 
 __all__ = ["DEFAULT_KMIN", "DEFAULT_RESOLUTION", "DEFAULT_SCAN", "MAX_RESOLUTION", "MIN_RESOLUTION",
            "AnalysisOptions", "check_engine", "check_integer", "check_range", "merge_options"]
@@ -138,8 +138,9 @@ class AnalysisOptions:
         Square search (see :mod:`orthorobots.analysis.rdw`).
     resolution : int
         Grid steps across the reach of the half-section, 16 to 4096.
-    backend : {"pinocchio", "closed-form"}
-        Source of the Jacobians of a DH design (a robot chain always uses its own).
+    backend : {"closed-form", "pinocchio"}
+        Source of the Jacobians of a DH design (default the closed form, :data:`~orthorobots.robot.kinematics.DEFAULT_BACKEND`;
+        a robot chain always uses its own, from Pinocchio).
     scan : int
         Scan steps across the regular square for the paper's Steps 4-5, 4 to 2000.
     posture : {"any", "fixed"}
@@ -157,7 +158,7 @@ class AnalysisOptions:
     kmin: float = DEFAULT_KMIN
     method: str = "global"
     resolution: int = DEFAULT_RESOLUTION
-    backend: str = "pinocchio"
+    backend: str = DEFAULT_BACKEND
     scan: int = DEFAULT_SCAN
     posture: str = "any"
     both_postures: bool = False

@@ -275,8 +275,9 @@ def analyze(target, kmin: float | None = None, method: str | None = None, resolu
         See :mod:`orthorobots.analysis.rdw` (default ``"global"``).
     resolution : int, optional
         Grid steps across the reach for the half-section (default 64; see the convergence study).
-    backend : {"pinocchio", "closed-form"}, optional
-        Source of the Jacobians of a design (identical to 1e-10; the closed form is faster; default pinocchio).
+    backend : {"closed-form", "pinocchio"}, optional
+        Source of the Jacobians of a design (identical to 1e-10; default the closed form, many times faster; Pinocchio
+        is the route that verifies it).
     scan : int, optional
         Scan steps across the regular square for the paper's Steps 4-5 (default 100).
     posture : {"any", "fixed"}, optional

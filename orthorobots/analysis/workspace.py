@@ -28,6 +28,7 @@ import numpy as np
 
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design
+from orthorobots.robot.kinematics import DEFAULT_BACKEND
 
 __all__ = ["DHWorkspace", "Workspace", "as_workspace"]
 
@@ -79,8 +80,8 @@ class DHWorkspace:
     Parameters
     ----------
     design : Design
-    backend : {"pinocchio", "closed-form"}
-        Source of the Jacobians (identical to 1e-10; the closed form is faster).
+    backend : {"closed-form", "pinocchio"}
+        Source of the Jacobians (identical to 1e-10; the closed form, the default, is faster).
 
     Examples
     --------
@@ -89,7 +90,7 @@ class DHWorkspace:
     [2.5, -1.5, 1.5]
     """
 
-    def __init__(self, design: Design, backend: str = "pinocchio") -> None:
+    def __init__(self, design: Design, backend: str = DEFAULT_BACKEND) -> None:
         from orthorobots.robot.kinematics import BACKENDS
 
         if backend not in BACKENDS:
@@ -180,7 +181,7 @@ class DHWorkspace:
                 "classification": self.design.describe_type()}
 
 
-def as_workspace(target, backend: str = "pinocchio") -> Workspace:
+def as_workspace(target, backend: str = DEFAULT_BACKEND) -> Workspace:
     """The :class:`Workspace` of a :class:`~orthorobots.robot.design.Design` (with ``backend``) or of a workspace."""
     if isinstance(target, Design):
         return DHWorkspace(target, backend)

@@ -221,8 +221,9 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({
     "--scan": Option(("--scan",), {"type": int_range(4, 2000), "default": Deferred(_PIPELINE, "DEFAULT_SCAN"),
                                    "help": "scan steps across the regular square, paper method (default %(default)s)"}),
     "--backend": Option(("--backend",), {"choices": Deferred("orthorobots.robot.kinematics", "BACKENDS"),
-                                         "default": "pinocchio",
-                                         "help": "source of the Jacobians (default %(default)s)"}),
+                                         "default": Deferred("orthorobots.robot.kinematics", "DEFAULT_BACKEND"),
+                                         "help": "source of the Jacobians of a DH design (default %(default)s; "
+                                                 "pinocchio: the same numbers within round-off, slower)"}),
     "--posture": Option(("--posture",), {
         "choices": Deferred("orthorobots.analysis.posture", "POSTURES"), "default": "any",
         "help": "RDW rule: some IK solution with k^-1 > kmin at every point (any, the paper's) or one IK branch "
@@ -291,11 +292,11 @@ def add_design_options(parser: argparse.ArgumentParser) -> None:
                        help=f"one of the paper's designs: {', '.join(PRESETS)}")
 
 
-def add_analysis_options(parser: argparse.ArgumentParser, backend: str = "pinocchio", scan: bool = True) -> None:
+def add_analysis_options(parser: argparse.ArgumentParser, backend: str | None = None, scan: bool = True) -> None:
     """The options of :class:`~orthorobots.analysis.pipeline.AnalysisOptions`."""
     for name in ("--kmin", "--method", "--resolution", *(("--scan",) if scan else ())):
         add(parser, name)
-    add(parser, "--backend", default=backend)
+    add(parser, "--backend", **({} if backend is None else {"default": backend}))
     add(parser, "--posture")
 
 

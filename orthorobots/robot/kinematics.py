@@ -5,6 +5,10 @@ Two backends sit behind one interface, :class:`Kinematics`, so the analysis cann
 - ``"pinocchio"``: Pinocchio's frame placement and ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED, linear rows) on
   the model built from the generated URDF;
 - ``"closed-form"``: the vectorised closed forms below; the tests hold them to Pinocchio within 1e-10.
+
+The closed form is the default backend of an analysis (:data:`DEFAULT_BACKEND`): it is many times faster, and
+Pinocchio stays the route that verifies it (``tests/test_kinematics.py``, ``tests/test_ik.py``) and the route of robot
+chains read from a URDF (:mod:`orthorobots.analysis.chain`).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from orthorobots.robot.design import Design
 
 __all__ = [
     "BACKENDS",
+    "DEFAULT_BACKEND",
     "ClosedFormKinematics",
     "Kinematics",
     "PinocchioKinematics",
@@ -33,6 +38,8 @@ __all__ = [
 ]
 
 BACKENDS = ("pinocchio", "closed-form")
+#: The backend of a DH design's analysis unless one is named (``analyze``, the command line).
+DEFAULT_BACKEND = "closed-form"
 #: The golden-section search of :func:`reach` stops when its bracket in theta3 is narrower than this (radians).
 REACH_TOL = 1e-12
 
