@@ -139,8 +139,8 @@ class AnalysisOptions:
     resolution : int
         Grid steps across the reach of the half-section, 16 to 4096.
     backend : {"closed-form", "pinocchio"}
-        Source of the Jacobians of a DH design (default the closed form, :data:`~orthorobots.robot.kinematics.DEFAULT_BACKEND`;
-        a robot chain always uses its own, from Pinocchio).
+        Source of the Jacobians of a DH design (default the closed form,
+        :data:`~orthorobots.robot.kinematics.DEFAULT_BACKEND`; a robot chain always uses its own, from Pinocchio).
     scan : int
         Scan steps across the regular square for the paper's Steps 4-5, 4 to 2000.
     posture : {"any", "fixed"}
