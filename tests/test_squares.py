@@ -3,6 +3,8 @@ results."""
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import orthorobots.analysis.squares as squares
 from orthorobots.analysis.squares import Obstacles, pattern_search, pattern_search_many
@@ -111,3 +113,21 @@ def test_reach_is_the_largest_distance_of_the_forward_kinematics():
         assert rho_max == pytest.approx(-best.fun, rel=1e-10)
         z = kin.positions(np.stack([np.zeros_like(t2), t2, t3], axis=-1))[:, 2]
         assert np.abs(z).max() <= z_max * (1 + 1e-12) and np.abs(z).max() == pytest.approx(z_max, rel=1e-3)
+
+
+@settings(max_examples=300)
+@given(r=st.floats(-1e5, 1e5), z=st.floats(-1e5, 1e5), edge=st.floats(1e-9, 1e4), n=st.integers(2, 400))
+def test_square_samples_and_perimeter_are_those_of_np_linspace(r, z, edge, n):
+    """The sample points (of the polish, the paper's scan and the proofs' checks) are built without np.linspace's
+    overhead: the same points, bit for bit, as the grid of np.linspace and the boundary walk on np.linspace(0, 1)."""
+    square = squares.Square(center=(r, z), edge=edge)
+    r0, r1, z0, z1 = square.bounds
+    assume(r0 != r1 and z0 != z1)
+    grid = np.column_stack([np.tile(np.linspace(r0, r1, n), n), np.repeat(np.linspace(z0, z1, n), n)])
+    assert np.array_equal(square.samples(n), grid)
+    t = np.linspace(0.0, 1.0, n)[:-1]
+    walk = np.concatenate([np.column_stack([r0 + (r1 - r0) * t, np.full_like(t, z0)]),
+                           np.column_stack([np.full_like(t, r1), z0 + (z1 - z0) * t]),
+                           np.column_stack([r1 - (r1 - r0) * t, np.full_like(t, z1)]),
+                           np.column_stack([np.full_like(t, r0), z1 - (z1 - z0) * t])])
+    assert np.array_equal(square.perimeter(n), walk)

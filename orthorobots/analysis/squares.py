@@ -8,6 +8,7 @@ with a pattern search (or the paper's Hooke-Jeeves scheme).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
@@ -73,22 +74,43 @@ class Square:
         """``n x n`` points on a regular grid covering the closed square, edges included: ``(n*n, 2)`` (the points of
         ``np.meshgrid`` of the two ``np.linspace``, row by row)."""
         r0, r1, z0, z1 = self.bounds
-        out = np.empty((n * n, 2))
-        out[:, 0] = np.tile(np.linspace(r0, r1, n), n)
-        out[:, 1] = np.repeat(np.linspace(z0, z1, n), n)
-        return out
+        out = np.empty((n, n, 2))
+        out[:, :, 0] = _linspace(r0, r1, n)
+        out[:, :, 1] = _linspace(z0, z1, n)[:, None]
+        return out.reshape(n * n, 2)
 
     def perimeter(self, n: int) -> np.ndarray:
         """``4 (n - 1)`` points evenly spread along the boundary: ``(m, 2)``."""
         r0, r1, z0, z1 = self.bounds
-        t = np.linspace(0.0, 1.0, n)[:-1]
+        t = _unit_steps(n)
         k = len(t)
-        out = np.empty((4 * k, 2))
-        out[:k, 0], out[:k, 1] = r0 + (r1 - r0) * t, z0
-        out[k:2 * k, 0], out[k:2 * k, 1] = r1, z0 + (z1 - z0) * t
-        out[2 * k:3 * k, 0], out[2 * k:3 * k, 1] = r1 - (r1 - r0) * t, z1
-        out[3 * k:, 0], out[3 * k:, 1] = r0, z1 - (z1 - z0) * t
-        return out
+        out = np.empty((4, k, 2))
+        out[0, :, 0], out[0, :, 1] = r0 + (r1 - r0) * t, z0
+        out[1, :, 0], out[1, :, 1] = r1, z0 + (z1 - z0) * t
+        out[2, :, 0], out[2, :, 1] = r1 - (r1 - r0) * t, z1
+        out[3, :, 0], out[3, :, 1] = r0, z1 - (z1 - z0) * t
+        return out.reshape(4 * k, 2)
+
+
+def _linspace(start: float, stop: float, n: int) -> np.ndarray:
+    """``np.linspace(start, stop, n)`` for ``n >= 2`` and ``start != stop``, the same values (numpy's own formula:
+    ``arange(n) * step + start``, the last set to ``stop``) without its overhead, which is most of the time of the
+    polish's sample points."""
+    out = _ARANGE[:n] * ((stop - start) / (n - 1)) if n <= len(_ARANGE) else np.arange(n) * ((stop - start) / (n - 1))
+    out += start
+    out[-1] = stop
+    return out
+
+
+_ARANGE = np.arange(256, dtype=float)
+
+
+@functools.lru_cache(maxsize=16)
+def _unit_steps(n: int) -> np.ndarray:
+    """``np.linspace(0, 1, n)[:-1]`` (read-only: shared by every call)."""
+    t = np.linspace(0.0, 1.0, n)[:-1]
+    t.flags.writeable = False
+    return t
 
 
 def densify(polyline: np.ndarray, step: float) -> np.ndarray:
