@@ -236,3 +236,23 @@ def test_the_default_backend_of_a_design_is_the_closed_form_in_python_and_on_the
         args = build_parser().parse_args([command, "--preset", "fig4-C"])
         assert args.backend == DEFAULT_BACKEND, command
     assert analyze(PRESETS["fig4-C"], resolution=16, backend="pinocchio").backend == "pinocchio"
+
+
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_the_level_curve_is_contourpys(name):
+    """kinv_level_curve builds contourpy's generator itself when the field has nothing to mask (faster): the same
+    polylines, point for point, as contourpy.contour_generator's, on fields with and without NaN."""
+    import contourpy
+
+    from orthorobots.analysis.rdw import kinv_level_curve
+    from orthorobots.analysis.section import half_section
+    from orthorobots.analysis.workspace import DHWorkspace
+
+    section = half_section(DHWorkspace(PRESETS[name], "closed-form"), 40)
+    holed = np.where(section.count > 2, section.kinv, np.nan)
+    for field in (section.kinv, holed):
+        for kmin in (0.1, 0.25, 0.6):
+            got = kinv_level_curve(section, kmin, field)
+            want = contourpy.contour_generator(x=section.rho, y=section.z, z=field,
+                                               line_type=contourpy.LineType.Separate).lines(kmin)
+            assert len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))

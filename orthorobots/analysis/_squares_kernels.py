@@ -27,7 +27,7 @@ from orthorobots.analysis.squares import (
 )
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_keep", "densify", "distance", "grid_candidates",
+__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_points", "densify", "distance", "grid_candidates",
            "pattern_search", "pattern_search_many", "singular_mask"]
 
 _jit = numba.njit(**JIT_OPTIONS)
@@ -257,8 +257,8 @@ def _singular_mask(rho, z, rho0, z0, h, nz, nr):
 
 
 @_jit
-def _coarse_keep(branch, k):
-    """:func:`coarse_keep`."""
+def _coarse_points(rho, z, branch, k):
+    """:func:`coarse_points`: the mask, then the kept points."""
     n = len(branch)
     keep = np.zeros(n, dtype=np.bool_)
     start = 0
@@ -270,7 +270,13 @@ def _coarse_keep(branch, k):
             keep[i] = True
     if n:
         keep[n - 1] = True
-    return keep
+    out = np.empty((np.count_nonzero(keep), 2))
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            out[m, 0], out[m, 1] = rho[i], z[i]
+            m += 1
+    return out
 
 
 def pattern_search(obstacles, start_r: float, start_z: float, step: float, tol: float,
@@ -323,7 +329,8 @@ def singular_mask(section, singular) -> np.ndarray:
                           len(section.rho))
 
 
-def coarse_keep(branch, k: int) -> np.ndarray:
-    """The mask of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels: every ``k``-th point of each
-    branch's run and its last point."""
-    return _coarse_keep(np.ascontiguousarray(branch), int(k))
+def coarse_points(rho, z, branch, k: int) -> np.ndarray:
+    """The points of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels, ``(m, 2)``: every
+    ``k``-th point of each branch's run and its last point."""
+    return _coarse_points(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float),
+                          np.ascontiguousarray(branch), int(k))

@@ -20,6 +20,7 @@ Two methods:
 from __future__ import annotations
 
 import contourpy
+import contourpy.chunk
 import numpy as np
 
 from orthorobots import engine
@@ -67,8 +68,20 @@ def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray
 def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None = None) -> list[np.ndarray]:
     """Polylines of the level curve ``k^-1 = kmin`` of the section (marching squares on the grid); ``field``
     replaces ``section.kinv`` (e.g. the ``k^-1`` of one IK branch)."""
-    generator = contourpy.contour_generator(x=section.rho, y=section.z, z=section.kinv if field is None else field,
-                                            line_type=contourpy.LineType.Separate)
+    field = section.kinv if field is None else field
+    if field.dtype == np.float64 and np.isfinite(field).all():
+        # contourpy.contour_generator's own generator and arguments for a grid with nothing to mask, built without
+        # its masked-array checks, which cost more than the contour (tests/test_analysis.py holds the two equal).
+        x, y = np.meshgrid(section.rho, section.z)
+        ny, nx = field.shape
+        y_chunk, x_chunk = contourpy.chunk.calc_chunk_sizes(None, None, None, ny, nx)
+        generator = contourpy.SerialContourGenerator(
+            x, y, np.ascontiguousarray(field), None, x_chunk_size=x_chunk, y_chunk_size=y_chunk,
+            line_type=contourpy.LineType.Separate, fill_type=contourpy.SerialContourGenerator.default_fill_type,
+            corner_mask=True, quad_as_tri=False, z_interp=contourpy.ZInterp.Linear)
+    else:
+        generator = contourpy.contour_generator(x=section.rho, y=section.z, z=field,
+                                                line_type=contourpy.LineType.Separate)
     return list(generator.lines(kmin))
 
 
@@ -100,7 +113,7 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
     if engine.compiled():
         from orthorobots.analysis import _squares_kernels
 
-        return singular.points[_squares_kernels.coarse_keep(branch, k)], k * singular.spacing
+        return _squares_kernels.coarse_points(singular.rho, singular.z, branch, k), k * singular.spacing
     new = np.flatnonzero(steps != 0) + 1
     starts = np.r_[0, new]
     run_start = np.repeat(starts, np.diff(np.r_[starts, n]))
@@ -157,7 +170,7 @@ def regular_global(section: HalfSection, singular: SingularCurves, tol: float) -
     """Largest singularity-free square inside the workspace, over the whole half-section."""
     singular_mask, coarse, gap = _blocked(section, singular)
     mask = (section.count > 0) & ~singular_mask & (section.rho[None, :] > 0)
-    return _largest(mask, section, Obstacles(coarse), Obstacles(singular.points), gap, tol)
+    return _largest(mask, section, Obstacles(coarse), singular.obstacles, gap, tol)
 
 
 def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol: float,
@@ -253,7 +266,7 @@ def regular_paper(section: HalfSection, singular: SingularCurves, tol: float,
     if not np.isfinite(a):
         return EMPTY, (float("nan"), 0.0)
     m0 = np.array([(a + b) / 2, 0.0])
-    obstacles = Obstacles(singular.points)
+    obstacles = singular.obstacles
 
     def objective(c: np.ndarray) -> float:
         _, _, n = workspace.section_ik(c[:1], c[1:])
@@ -316,7 +329,7 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     if square.edge <= 0:
         return square
     center = np.asarray(square.center)
-    free = float(Obstacles(singular.points).distance(center[None])[0]) - singular.spacing / 2
+    free = float(singular.obstacles.distance(center[None])[0]) - singular.spacing / 2
 
     hi = min(square.half, free)
     if hi <= 0:

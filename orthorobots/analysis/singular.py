@@ -16,6 +16,7 @@ import numpy as np
 
 from orthorobots import engine
 from orthorobots._tolerances import TINY
+from orthorobots.analysis.squares import Obstacles
 from orthorobots.robot._rows import clip, row_max, safe_divide, wrap_angle
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
@@ -164,6 +165,12 @@ class SingularCurves:
     def points(self) -> np.ndarray:
         """``(n, 2)`` array of ``(rho, z)`` (built once: the searches and the polish use it several times)."""
         return np.column_stack([self.rho, self.z])
+
+    @cached_property
+    def obstacles(self) -> Obstacles:
+        """The points as the obstacles of a square search (with the wall ``rho = 0``), built once per curves: the
+        regular square's search and the RDW's polish share it."""
+        return Obstacles(self.points, columns=(self.rho, self.z))
 
     def scaled(self, factor: float) -> SingularCurves:
         """The same curves with lengths multiplied by ``factor`` (angles unchanged)."""

@@ -136,15 +136,20 @@ class Obstacles:
         ``(rho, z)`` of the obstacles.
     wall : bool
         Treat the line ``rho = 0`` as an obstacle (squares stay in ``rho >= 0``).
+    columns : tuple of numpy.ndarray, optional
+        ``(rho, z)`` of the same points as contiguous arrays, when the caller has them (the compiled kernels read
+        them; otherwise they are copied out of ``points`` on first use).
     """
 
     #: Queries of fewer centres times points than this are brute force; larger ones build a KD-tree once.
     BRUTE_FORCE = 1 << 18
 
-    def __init__(self, points, wall: bool = True) -> None:
+    def __init__(self, points, wall: bool = True, columns: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.points = np.asarray(points, dtype=float).reshape(-1, 2)
         self.wall = wall
         self._tree = None
+        if columns is not None:  # seeds the cached properties below
+            self.xs, self.zs = (np.ascontiguousarray(c, dtype=float) for c in columns)
 
     #: The obstacles' rho and z, contiguous (for the compiled kernels).
     xs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 0]))
