@@ -18,7 +18,7 @@ from orthorobots.analysis.singular import DEGENERATE, MIN_INTERVAL, SPLIT_DENSIT
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.robot._rows import TWO_PI
 
-__all__ = ["SPLIT", "Split", "achieved", "branches", "refine"]
+__all__ = ["SPLIT", "Split", "achieved", "branches", "line", "refine"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -247,6 +247,31 @@ def branches(t3, t2, rho, z):
     branches."""
     t2_out, t3_out, rho_out, z_out, branch, count = _branches(t3, t2, rho, z, TWO_PI)
     return t2_out, t3_out, rho_out, z_out, branch, int(count)
+
+
+@_jit
+def _line(d2, d3, r2, r3, d4, t3, theta2, two_pi):
+    """:func:`line`: ``planar_position`` at ``(theta2[i], t3)`` and its ``hypot``, the same operations."""
+    n = len(theta2)
+    wrapped, rho, z = np.empty(n), np.empty(n), np.empty(n)
+    c3, s3 = np.cos(t3), np.sin(t3)
+    u = d3 + c3 * d4
+    for i in range(n):
+        c2, s2 = np.cos(theta2[i]), np.sin(theta2[i])
+        x = d2 + c2 * u + r3 * s2
+        y = r2 + s3 * d4 + 0.0 * c2
+        rho[i] = np.sqrt(x * x + y * y)
+        z[i] = -s2 * u + r3 * c2
+        w = theta2[i] + np.pi  # wrap_angle, the same operations
+        wrapped[i] = w - two_pi * np.floor(w / two_pi) - np.pi
+    return wrapped, rho, z
+
+
+def line(design, t3: float, theta2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples of a whole line of singular configurations (theta3 = ``t3``, every ``theta2``) of a unit design,
+    as :func:`orthorobots.analysis.singular.singular_curves` makes them: ``wrap_angle(theta2)`` and the images
+    ``rho, z``."""
+    return _line(*design.as_tuple(), float(t3), np.ascontiguousarray(theta2, dtype=float), TWO_PI)
 
 
 @_jit

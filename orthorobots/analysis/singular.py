@@ -324,9 +324,16 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
         speed = np.hypot(design.d3 + design.d4 * np.cos(t), design.r3)  # |dP/dtheta2| along the line
         n_line = int(np.ceil(2 * np.pi * speed / spacing)) + 2
         line = np.linspace(-np.pi, np.pi, n_line)
-        theta2.append(wrap_angle(line))
         theta3.append(np.full(n_line, t))
-        images.append(_image(design, line, theta3[-1]))
+        if engine.compiled():
+            from orthorobots.analysis import _singular_kernels
+
+            wrapped, rho, z = _singular_kernels.line(design, t, line)
+            theta2.append(wrapped)
+            images.append((rho, z))
+        else:
+            theta2.append(wrap_angle(line))
+            images.append(_image(design, line, theta3[-1]))
         branch.append(np.full(n_line, label))
         lines.append(label)
         label += 1
