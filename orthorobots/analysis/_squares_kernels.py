@@ -62,11 +62,24 @@ def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
 
 @_jit
 def _distance(px, pz, n, cr, cz, wall):
-    best = np.inf
-    for j in range(n):
-        d = max(abs(cr - px[j]), abs(cz - pz[j]))
-        if d < best:
-            best = d
+    # Four running minima (independent chains the processor overlaps), then the least: the same minimum.
+    b0, b1, b2, b3 = np.inf, np.inf, np.inf, np.inf
+    j = 0
+    while j + 4 <= n:
+        d0 = max(abs(cr - px[j]), abs(cz - pz[j]))
+        d1 = max(abs(cr - px[j + 1]), abs(cz - pz[j + 1]))
+        d2 = max(abs(cr - px[j + 2]), abs(cz - pz[j + 2]))
+        d3 = max(abs(cr - px[j + 3]), abs(cz - pz[j + 3]))
+        b0 = d0 if d0 < b0 else b0
+        b1 = d1 if d1 < b1 else b1
+        b2 = d2 if d2 < b2 else b2
+        b3 = d3 if d3 < b3 else b3
+        j += 4
+    while j < n:
+        d0 = max(abs(cr - px[j]), abs(cz - pz[j]))
+        b0 = d0 if d0 < b0 else b0
+        j += 1
+    best = min(min(b0, b1), min(b2, b3))
     if wall:
         best = min(best, max(cr, 0.0))
     return best
@@ -142,12 +155,23 @@ def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directi
             v = min(np.inf, max(qr, 0.0)) if wall else np.inf
             if v <= bound:
                 continue
-            for j in range(m_loc):
-                d = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
-                if d < v:
-                    v = d
-                    if v <= bound:
-                        break
+            # The scan in blocks of four points (independent, overlapped), the bound tested after each block:
+            # the distance of a probe scanned whole is its exact minimum all the same.
+            j = 0
+            while j + 4 <= m_loc:
+                d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                d1 = max(abs(qr - loc_r[j + 1]), abs(qz - loc_z[j + 1]))
+                d2 = max(abs(qr - loc_r[j + 2]), abs(qz - loc_z[j + 2]))
+                d3 = max(abs(qr - loc_r[j + 3]), abs(qz - loc_z[j + 3]))
+                v = min(v, min(min(d0, d1), min(d2, d3)))
+                if v <= bound:
+                    break
+                j += 4
+            if v > bound:
+                while j < m_loc:
+                    d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                    v = d0 if d0 < v else v
+                    j += 1
             if v > bound:
                 best_v, best_r, best_z = v, qr, qz
         if best_v > value and step < value:
