@@ -21,6 +21,8 @@ from orthorobots.robot._rows import TWO_PI
 __all__ = ["SPLIT", "Split", "achieved", "branches", "line", "refine"]
 
 _jit = numba.njit(**JIT_OPTIONS)
+#: The same, inlined into its callers (a call per sample costs the reference counting of its array arguments).
+_inline = numba.njit(**JIT_OPTIONS, inline="always")
 
 
 class Split(NamedTuple):
@@ -38,7 +40,7 @@ SPLIT = Split(min_interval=MIN_INTERVAL, turning=TURNING_SPLIT, density=SPLIT_DE
               most=float(SPLIT_RANGE[1]))
 
 
-@_jit
+@_inline
 def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
     """:func:`orthorobots.analysis.singular._sample` at one theta3, into row ``k`` of the outputs."""
     c3, s3 = np.cos(t3), np.sin(t3)
@@ -68,7 +70,7 @@ def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
         z_out[k, j] = r3 * c2 - s2 * u
 
 
-@_jit
+@_inline
 def _nan_min(a, b):
     """np.minimum (NaN propagates)."""
     if np.isnan(a) or np.isnan(b):
