@@ -131,3 +131,23 @@ def test_square_samples_and_perimeter_are_those_of_np_linspace(r, z, edge, n):
                            np.column_stack([r1 - (r1 - r0) * t, np.full_like(t, z1)]),
                            np.column_stack([np.full_like(t, r0), z1 - (z1 - z0) * t])])
     assert np.array_equal(square.perimeter(n), walk)
+
+
+@pytest.mark.parametrize("engine_name", ["numpy", "numba"])
+def test_obstacles_from_columns_are_the_obstacles_from_points(engine_name):
+    """The search's obstacle sets built from columns (the curves' rho and z, no copy as pairs) answer as those built
+    from points, in both engines; the missing form is built on first use."""
+    from orthorobots import engine
+
+    rng = np.random.default_rng(7)
+    points = rng.uniform(0, 1, (500, 2))
+    a, b = Obstacles(points), Obstacles(columns=(points[:, 0], points[:, 1]))
+    assert np.array_equal(a.points, b.points) and np.array_equal(a.xs, b.xs) and np.array_equal(a.zs, b.zs)
+    b = Obstacles(columns=(points[:, 0].copy(), points[:, 1].copy()))
+    with engine.use(engine_name):
+        centers = rng.uniform(0, 1, (20, 2))
+        assert np.array_equal(a.distance(centers), b.distance(centers))
+        (ca, ha), (cb, hb) = pattern_search(a, centers[0], 0.05, 1e-7), pattern_search(b, centers[0], 0.05, 1e-7)
+        assert np.array_equal(ca, cb) and ha == hb
+    with pytest.raises(TypeError):
+        Obstacles()

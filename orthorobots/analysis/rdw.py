@@ -187,7 +187,8 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
         return EMPTY
     level = kinv_level_curve(section, kmin, field)
     coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
-    fine = Obstacles(np.concatenate([singular.points, _points(level, section.spacing / 16)]))
+    level = _points(level, section.spacing / 16)  # the fine set as columns: no copy of the curves' points as pairs
+    fine = Obstacles(columns=(np.concatenate([singular.rho, level[:, 0]]), np.concatenate([singular.z, level[:, 1]])))
     return _largest(mask, section, coarse, fine, max(gap, section.spacing / 4), tol)
 
 

@@ -170,7 +170,7 @@ class SingularCurves:
     def obstacles(self) -> Obstacles:
         """The points as the obstacles of a square search (with the wall ``rho = 0``), built once per curves: the
         regular square's search and the RDW's polish share it."""
-        return Obstacles(self.points, columns=(self.rho, self.z))
+        return Obstacles(columns=(self.rho, self.z))
 
     def scaled(self, factor: float) -> SingularCurves:
         """The same curves with lengths multiplied by ``factor`` (angles unchanged)."""

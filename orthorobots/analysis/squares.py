@@ -132,25 +132,30 @@ class Obstacles:
 
     Parameters
     ----------
-    points : array_like, shape (n, 2)
+    points : array_like, shape (n, 2), optional
         ``(rho, z)`` of the obstacles.
     wall : bool
         Treat the line ``rho = 0`` as an obstacle (squares stay in ``rho >= 0``).
     columns : tuple of numpy.ndarray, optional
-        ``(rho, z)`` of the same points as contiguous arrays, when the caller has them (the compiled kernels read
-        them; otherwise they are copied out of ``points`` on first use).
+        ``(rho, z)`` of the points as two arrays, instead of ``points`` or beside them (the compiled kernels read
+        the columns, the numpy reference ``points``: each is built from the other on first use).
     """
 
     #: Queries of fewer centres times points than this are brute force; larger ones build a KD-tree once.
     BRUTE_FORCE = 1 << 18
 
-    def __init__(self, points, wall: bool = True, columns: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        self.points = np.asarray(points, dtype=float).reshape(-1, 2)
+    def __init__(self, points=None, wall: bool = True, columns: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        if points is None and columns is None:
+            raise TypeError("Obstacles needs points or columns")
+        if points is not None:  # seeds the cached properties below
+            self.points = np.asarray(points, dtype=float).reshape(-1, 2)
+        if columns is not None:
+            self.xs, self.zs = (np.ascontiguousarray(c, dtype=float).ravel() for c in columns)
         self.wall = wall
         self._tree = None
-        if columns is not None:  # seeds the cached properties below
-            self.xs, self.zs = (np.ascontiguousarray(c, dtype=float) for c in columns)
 
+    #: ``(n, 2)``: the points (built from the columns when only they were given).
+    points = cached_property(lambda self: np.column_stack([self.xs, self.zs]))
     #: The obstacles' rho and z, contiguous (for the compiled kernels).
     xs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 0]))
     zs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 1]))
