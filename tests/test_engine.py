@@ -352,3 +352,45 @@ def test_a_numba_that_fails_to_import_counts_as_missing(fresh, monkeypatch):
         assert ran == "numpy"
     with pytest.raises(InvalidParameter, match="numba cannot be imported"):
         engine.resolve("numba")
+
+
+@settings(max_examples=60)
+@given(design=designs(), seed=st.integers(0, 2**32 - 1), scaled=st.booleans())
+def test_the_square_kernel_is_the_least_best_of_the_squares_points(design, seed, scaled):
+    """The polish's compiled pass over a square's points (ik.square_least_best) gives min(section_best) of the
+    points of Square.perimeter and Square.samples, bit for bit, or None where section_best takes another route;
+    the numpy engine always says None (the caller evaluates the points)."""
+    from orthorobots.analysis.squares import Square
+
+    if scaled:  # a design whose length scale is not exactly 1 (its points are divided by it, as ik._unit does)
+        design = design.scaled(1.0 + 1e-12)
+    rng = np.random.default_rng(seed)
+    scale = design.length_scale
+    center = (float(rng.uniform(0, scale)), float(rng.uniform(-scale, scale)))
+    half = float(rng.uniform(1e-4, 0.6) * scale)
+    square = Square(center=center, edge=2 * half)
+    points = np.concatenate([square.perimeter(97), square.samples(9)])
+    with engine.use("numpy"):
+        assert ik.square_least_best(design, center, half, 97, 9) is None
+        reference = float(np.min(ik.section_best(design, points[:, 0], points[:, 1])[0]))
+    with engine.use("numba"):
+        got = ik.square_least_best(design, center, half, 97, 9)
+    if got is not None:
+        assert got == reference or (np.isnan(got) and np.isnan(reference))
+
+
+@pytest.mark.parametrize("design", [*PRESETS.values(), *RANDOM[:3]], ids=str)
+def test_the_polish_takes_the_square_kernel(design):
+    """The compiled pass is what the polish of an analysis runs (not a fallback): at the RDW of each design it
+    answers, with min(section_best) of the square's points."""
+    from orthorobots.analysis.squares import Square
+
+    rdw = analyze(design, backend="closed-form", resolution=32).rdw
+    half = 0.9 * rdw.half
+    points = np.concatenate([Square(center=rdw.center, edge=2 * half).perimeter(97),
+                             Square(center=rdw.center, edge=2 * half).samples(9)])
+    with engine.use("numba"):
+        got = ik.square_least_best(design, rdw.center, half, 97, 9)
+    with engine.use("numpy"):
+        reference = float(np.min(ik.section_best(design, points[:, 0], points[:, 1])[0]))
+    assert got is not None and got == reference

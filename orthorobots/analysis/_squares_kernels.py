@@ -1,6 +1,6 @@
 """Compiled kernels (numba) of the square searches: the loop form of the compass search, the grid candidates and the
-chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask and the coarse singular set of
-:mod:`orthorobots.analysis.rdw`.
+chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask, the coarse singular set and
+the densified level curve of :mod:`orthorobots.analysis.rdw`.
 
 The numpy functions are the truth: these kernels only compare and subtract, and give exactly the reference's
 numbers (``tests/test_engine.py`` compares both).  The search's shells and the candidates' spacing are the
@@ -326,7 +326,7 @@ def distance(obstacles, centers: np.ndarray) -> np.ndarray:
 
 
 def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.squares.densify` of every polyline of ``lines``, concatenated."""
+    """The points of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines``, concatenated."""
     points = np.concatenate(lines)
     ends = np.cumsum([len(line) for line in lines])
     return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))

@@ -30,20 +30,22 @@ from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import (
     Obstacles,
     Square,
-    densify,
     grid_candidates,
     hooke_jeeves,
     pattern_search,
     pattern_search_many,
 )
 
-__all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "kinv_level_curve", "polish_rdw",
+__all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "densify", "kinv_level_curve", "polish_rdw",
            "rdw_global", "rdw_paper", "regular_global", "regular_paper", "z_axis_segment"]
 
 METHODS = ("global", "paper")
 EMPTY = Square(center=(float("nan"), float("nan")), edge=0.0)
 #: Margin in k^-1 kept by the conservative polish of the global RDW (every sampled point has k^-1 > kmin + margin).
 POLISH_MARGIN = 1e-4
+#: The polish samples a square at ``4 (POLISH_PERIMETER - 1)`` points of its boundary and ``POLISH_SAMPLES``
+#: squared points of a grid over it.
+POLISH_PERIMETER, POLISH_SAMPLES = 97, 9
 #: A refined candidate replaces the best square only when its edge is longer by more than this (ties keep the first).
 EDGE_GAIN = 1e-12
 #: A point of a singular curve with ``|z|`` below this (relative to rho_max) lies on the axis ``z = 0``.
@@ -83,6 +85,20 @@ def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None
         generator = contourpy.contour_generator(x=section.rho, y=section.z, z=field,
                                                 line_type=contourpy.LineType.Separate)
     return list(generator.lines(kmin))
+
+
+def densify(polyline: np.ndarray, step: float) -> np.ndarray:
+    """Points along ``polyline`` (``(m, 2)``) no more than ``step`` apart, the vertices included."""
+    polyline = np.asarray(polyline, dtype=float)
+    if len(polyline) < 2:
+        return polyline
+    seg = np.diff(polyline, axis=0)
+    size = np.maximum(np.abs(seg[:, 0]), np.abs(seg[:, 1]))
+    n = np.maximum(np.ceil(size / step).astype(int), 1)
+    reps = np.repeat(n, n)
+    t = (np.arange(reps.size) - np.repeat(np.cumsum(n) - n, n)) / reps  # 0, 1/k, ..., (k-1)/k per segment
+    start = np.repeat(polyline[:-1], n, axis=0)
+    return np.concatenate([start + np.repeat(seg, n, axis=0) * t[:, None], polyline[-1:]])
 
 
 def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
@@ -323,7 +339,10 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     spacing away from the singular points.  ``score(rho, z)`` gives the ``k^-1`` that must exceed the bound
     (default: the largest over each point's IK solutions, the paper's rule).
     """
+    least = None
     if score is None:
+        least = getattr(workspace, "square_least_best", None)  # the compiled pass over a square's points, if any
+
         def score(rho, z):
             return point_extremes(workspace, rho, z)[0]
 
@@ -338,9 +357,12 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     floor = 1e-9 * max(abs(center).max(), 1.0)
 
     def margin(half: float) -> float:
-        probe = Square(center=square.center, edge=2 * half)
-        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
-        return float(np.min(score(pts[:, 0], pts[:, 1]))) - (kmin + POLISH_MARGIN)
+        value = None if least is None else least(square.center, half, POLISH_PERIMETER, POLISH_SAMPLES)
+        if value is None:
+            probe = Square(center=square.center, edge=2 * half)
+            pts = np.concatenate([probe.perimeter(POLISH_PERIMETER), probe.samples(POLISH_SAMPLES)])
+            value = float(np.min(score(pts[:, 0], pts[:, 1])))
+        return value - (kmin + POLISH_MARGIN)
 
     g_hi = margin(hi)
     if g_hi > 0:

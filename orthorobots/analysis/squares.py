@@ -8,7 +8,6 @@ with a pattern search (or the paper's Hooke-Jeeves scheme).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
@@ -16,8 +15,9 @@ from functools import cached_property
 import numpy as np
 
 from orthorobots import engine
+from orthorobots.robot._rows import linspace, unit_steps
 
-__all__ = ["Obstacles", "Square", "chessboard_distance", "densify", "grid_candidates", "hooke_jeeves", "pattern_search",
+__all__ = ["Obstacles", "Square", "chessboard_distance", "grid_candidates", "hooke_jeeves", "pattern_search",
            "pattern_search_many"]
 
 #: Grid candidates are more than this many nodes apart (Chebyshev) from the better ones chosen before them.
@@ -75,14 +75,14 @@ class Square:
         ``np.meshgrid`` of the two ``np.linspace``, row by row)."""
         r0, r1, z0, z1 = self.bounds
         out = np.empty((n, n, 2))
-        out[:, :, 0] = _linspace(r0, r1, n)
-        out[:, :, 1] = _linspace(z0, z1, n)[:, None]
+        out[:, :, 0] = linspace(r0, r1, n)
+        out[:, :, 1] = linspace(z0, z1, n)[:, None]
         return out.reshape(n * n, 2)
 
     def perimeter(self, n: int) -> np.ndarray:
         """``4 (n - 1)`` points evenly spread along the boundary: ``(m, 2)``."""
         r0, r1, z0, z1 = self.bounds
-        t = _unit_steps(n)
+        t = unit_steps(n)
         k = len(t)
         out = np.empty((4, k, 2))
         out[0, :, 0], out[0, :, 1] = r0 + (r1 - r0) * t, z0
@@ -90,41 +90,6 @@ class Square:
         out[2, :, 0], out[2, :, 1] = r1 - (r1 - r0) * t, z1
         out[3, :, 0], out[3, :, 1] = r0, z1 - (z1 - z0) * t
         return out.reshape(4 * k, 2)
-
-
-def _linspace(start: float, stop: float, n: int) -> np.ndarray:
-    """``np.linspace(start, stop, n)`` for ``n >= 2`` and ``start != stop``, the same values (numpy's own formula:
-    ``arange(n) * step + start``, the last set to ``stop``) without its overhead, which is most of the time of the
-    polish's sample points."""
-    out = _ARANGE[:n] * ((stop - start) / (n - 1)) if n <= len(_ARANGE) else np.arange(n) * ((stop - start) / (n - 1))
-    out += start
-    out[-1] = stop
-    return out
-
-
-_ARANGE = np.arange(256, dtype=float)
-
-
-@functools.lru_cache(maxsize=16)
-def _unit_steps(n: int) -> np.ndarray:
-    """``np.linspace(0, 1, n)[:-1]`` (read-only: shared by every call)."""
-    t = np.linspace(0.0, 1.0, n)[:-1]
-    t.flags.writeable = False
-    return t
-
-
-def densify(polyline: np.ndarray, step: float) -> np.ndarray:
-    """Points along ``polyline`` (``(m, 2)``) no more than ``step`` apart, the vertices included."""
-    polyline = np.asarray(polyline, dtype=float)
-    if len(polyline) < 2:
-        return polyline
-    seg = np.diff(polyline, axis=0)
-    size = np.maximum(np.abs(seg[:, 0]), np.abs(seg[:, 1]))
-    n = np.maximum(np.ceil(size / step).astype(int), 1)
-    reps = np.repeat(n, n)
-    t = (np.arange(reps.size) - np.repeat(np.cumsum(n) - n, n)) / reps  # 0, 1/k, ..., (k-1)/k per segment
-    start = np.repeat(polyline[:-1], n, axis=0)
-    return np.concatenate([start + np.repeat(seg, n, axis=0) * t[:, None], polyline[-1:]])
 
 
 class Obstacles:

@@ -107,6 +107,10 @@ class DHWorkspace:
         #: :func:`orthorobots.robot.ik.section_grid`, the same over a grid ``(rho, z, chunk)`` in one compiled pass
         #: (it returns None when the numpy engine runs), for the closed-form backend; None otherwise.
         self.section_grid = self._grid if backend == "closed-form" else None
+        #: :func:`orthorobots.robot.ik.square_least_best`, the least best ``k^-1`` over a square's sample points
+        #: ``(center, half, perimeter, samples)`` in one compiled pass (None when the numpy engine runs or another
+        #: route is needed), for the closed-form backend; None otherwise.
+        self.square_least_best = self._least if backend == "closed-form" else None
 
     @cached_property
     def label(self) -> str:
@@ -165,6 +169,11 @@ class DHWorkspace:
         from orthorobots.robot.ik import section_best
 
         return section_best(self.design, rho, z)
+
+    def _least(self, center, half: float, perimeter: int, samples: int):
+        from orthorobots.robot.ik import square_least_best
+
+        return square_least_best(self.design, center, half, perimeter, samples)
 
     def _grid(self, rho, z, chunk: int):
         from orthorobots.robot.ik import section_grid

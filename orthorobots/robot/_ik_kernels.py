@@ -6,45 +6,29 @@ DH backend (the roots of :func:`orthorobots.robot.trigpoly.trig_roots` with the 
 The numpy functions are the truth: these kernels evaluate the same closed forms in the same order and give the
 same numbers (``tests/test_engine.py`` compares both); a row whose closed-form checks fail is flagged ``bad`` and
 the caller solves it with the reference, and a call the reference solves by the companion matrix gets the
-reference's roots (``given``).  The tolerances are the reference's own (:data:`TOLERANCES`, imported, passed to
-the kernels as an argument: see :mod:`orthorobots.engine`).  Imported only by :mod:`orthorobots.robot.ik`.
+reference's roots (``given``).  The tolerances are the reference's own, passed to the kernels as an argument
+with the other constants (:func:`orthorobots.robot.ik.kernel_arguments`; see :mod:`orthorobots.engine`).
+Imported only by :mod:`orthorobots.robot.ik`, which calls :func:`section_conditioning`, :func:`section_best`
+and :func:`square_least_best`.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from orthorobots._tolerances import TINY
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.robot._rows import TWO_PI
-from orthorobots.robot.ik import FK_TOL, NORM_TOL, RADICAND_TOL
-from orthorobots.robot.trigpoly import _PROBES, CHECK_TOL, CIRCLE_TOL, NEWTON_STEP, RESIDUAL_TOL, ZERO
 
-__all__ = ["TOLERANCES", "Tolerances", "section_best", "section_conditioning"]
+__all__ = ["section_best", "section_conditioning", "square_least_best"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 #: The same, inlined into its callers: every per-point function (a call per point costs the reference counting of
 #: its array arguments, about a fifth of the kernel's time).
 _inline = numba.njit(**JIT_OPTIONS, inline="always")
 SQRT3 = math.sqrt(3.0)
-
-
-#: The tolerances of :mod:`orthorobots.robot.trigpoly` and :mod:`orthorobots.robot.ik` that the kernels use.
-Tolerances = NamedTuple("Tolerances", [(name, float) for name in ("zero", "circle2", "check", "residual", "tiny",
-                                                                  "newton", "fk", "radicand", "norm")])
-#: The reference's tolerances (``circle2`` is :data:`~orthorobots.robot.trigpoly.CIRCLE_TOL` squared, as there).
-TOLERANCES = Tolerances(zero=ZERO, circle2=CIRCLE_TOL ** 2, check=CHECK_TOL, residual=RESIDUAL_TOL, tiny=TINY,
-                        newton=NEWTON_STEP, fk=FK_TOL, radicand=RADICAND_TOL, norm=NORM_TOL)
-_PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
-#: cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``, as numpy computes them (the kernel's phases
-#: are then those of the reference).
-_PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
-                           np.sin(2 * (_PROBES - np.pi))])
-_NO_MIRROR, _NO_ROOTS = np.empty(0, dtype=np.int64), np.empty((0, 4))
 
 
 @_inline
@@ -309,9 +293,9 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
 
 
 @_jit
-def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given):
-    """:func:`section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``);
-    ``given`` (when not empty) holds the theta3 roots of every point, already found."""
+def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given):
+    """:func:`orthorobots.robot.ik.section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale
+    ``scale``); ``given`` (when not empty) holds the theta3 roots of every point, already found."""
     n = len(rho)
     out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
@@ -332,11 +316,11 @@ def _section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pr
 
 
 @_jit
-def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond, mirror):
-    """:func:`section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale ``scale``).  ``mirror[i]``
-    (when ``mirror`` is not empty) is the index of the point ``(rho[i], -z[i])``, which is then solved with point
-    ``i`` from the same roots (they depend on z through ``z^2`` only), -1 if there is none, -2 for a point that is
-    solved with its mirror image."""
+def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond, mirror):
+    """:func:`orthorobots.robot.ik.section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale
+    ``scale``).  ``mirror[i]`` (when ``mirror`` is not empty) is the index of the point ``(rho[i], -z[i])``, which is
+    then solved with point ``i`` from the same roots (they depend on z through ``z^2`` only), -1 if there is none, -2
+    for a point that is solved with its mirror image."""
     n = len(rho)
     best, worst = np.zeros(n), np.zeros(n)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
@@ -376,28 +360,30 @@ def _section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, p
     return best, worst, count, bad, general
 
 
-def _arguments(design, rho, z) -> tuple:
-    return (*design.as_tuple(), float(design.length_scale), np.ascontiguousarray(rho, dtype=float),
-            np.ascontiguousarray(z, dtype=float), _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, TOLERANCES)
-
-
-def section_conditioning(design, rho, z, roots=None):
-    """:func:`orthorobots.robot.ik.section_conditioning` of a unit design (length scale about 1) at the points
-    ``(rho, z)``: ``theta2, theta3, kinv`` (n, 4, valid first, NaN-padded), ``count``, ``bad`` (rows the
-    reference must solve: their other outputs are meaningless) and ``general``, the rows whose polynomial is a
-    quartic (the reference solves a call with fewer than :data:`~orthorobots.robot.trigpoly.SMALL` of them by
-    another route: see :func:`orthorobots.robot.ik.section_best`).  ``roots`` (n, 4): the theta3 of every point,
-    found by the reference (then only the rest is computed here)."""
-    return _section_conditioning(*_arguments(design, rho, z), _NO_ROOTS if roots is None else roots)
-
-
-def section_best(design, rho, z, beyond: float, mirror=None):
-    """The largest and smallest ``k^-1`` over each point's solutions (0 where there is none) and their number:
-    ``best, worst, count, bad, general`` (see :func:`section_conditioning`), without the joint angles.  ``mirror``
-    (optional, see :func:`_section_best`) pairs each point ``(rho, z)`` with ``(rho, -z)``: one solve of the
-    polynomial serves both.
-
-    Points with ``rho^2 + z^2 > beyond`` are not solved: the caller passes a bound beyond the reach by far more than
-    the IK's forward-kinematics tolerance, where the reference finds no solution (no configuration comes within that
-    tolerance of the point)."""
-    return _section_best(*_arguments(design, rho, z), float(beyond), _NO_MIRROR if mirror is None else mirror)
+@_jit
+def square_least_best(d2, d3, r2, r3, d4, scale, divide, cr, cz, half, steps, n, probes, probe_c, probe_s, phases,
+                       tol, beyond):
+    """The least ``best`` of :func:`section_best` (NaN if one is) over ``Square((cr, cz), 2 half)``'s
+    ``perimeter(len(steps) + 1)`` then ``samples(n)`` (the same operations), divided by ``divide`` unless it is 1."""
+    h = 2 * half / 2.0
+    r0, r1, z0, z1 = cr - h, cr + h, cz - h, cz + h
+    k = len(steps)
+    rho, z = np.empty(4 * k + n * n), np.empty(4 * k + n * n)
+    rho[:k], z[:k] = r0 + (r1 - r0) * steps, z0  # Square.perimeter
+    rho[k:2 * k], z[k:2 * k] = r1, z0 + (z1 - z0) * steps
+    rho[2 * k:3 * k], z[2 * k:3 * k] = r1 - (r1 - r0) * steps, z1
+    rho[3 * k:4 * k], z[3 * k:4 * k] = r0, z1 - (z1 - z0) * steps
+    across, down = np.arange(n) * ((r1 - r0) / (n - 1)) + r0, np.arange(n) * ((z1 - z0) / (n - 1)) + z0
+    across[n - 1], down[n - 1] = r1, z1  # Square.samples: _rows.linspace of each side, row by row
+    for i in range(n):
+        rho[4 * k + i * n:4 * k + (i + 1) * n], z[4 * k + i * n:4 * k + (i + 1) * n] = across, down[i]
+    if divide != 1.0:
+        rho, z = rho / divide, z / divide
+    best, _, _, bad, general = section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol,
+                                             beyond, np.empty(0, dtype=np.int64))
+    least = np.inf
+    for v in best:
+        if np.isnan(v):
+            return np.nan, np.count_nonzero(general), np.count_nonzero(bad)
+        least = min(least, v)
+    return least, np.count_nonzero(general), np.count_nonzero(bad)

@@ -8,16 +8,51 @@ numpy call itself is used: one call costs less than a loop over the columns.
 
 from __future__ import annotations
 
+import functools
 from functools import reduce
 
 import numpy as np
 
-__all__ = ["clip", "row_argmax", "row_count", "row_max", "row_nanmax", "row_nanmin", "safe_divide", "sort_rows",
-           "valid_first", "wrap_angle"]
+__all__ = [
+    "clip",
+    "linspace",
+    "row_argmax",
+    "row_count",
+    "row_max",
+    "row_nanmax",
+    "row_nanmin",
+    "safe_divide",
+    "sort_rows",
+    "unit_steps",
+    "valid_first",
+    "wrap_angle",
+]
 
 TWO_PI = 2.0 * np.pi
 #: Below this many rows the helpers call numpy directly.
 FEW = 64
+
+
+def linspace(start: float, stop: float, n: int) -> np.ndarray:
+    """``np.linspace(start, stop, n)`` for ``n >= 2`` and ``start != stop``, the same values (numpy's own formula:
+    ``arange(n) * step + start``, the last set to ``stop``) without its overhead, which was most of the time of the
+    polish's sample points."""
+    out = _ARANGE[:n] * ((stop - start) / (n - 1)) if n <= len(_ARANGE) else np.arange(n) * ((stop - start) / (n - 1))
+    out += start
+    out[-1] = stop
+    return out
+
+
+_ARANGE = np.arange(256, dtype=float)
+
+
+@functools.lru_cache(maxsize=16)
+def unit_steps(n: int) -> np.ndarray:
+    """``np.linspace(0, 1, n)[:-1]``: the steps of a square's walk along its boundary
+    (:meth:`orthorobots.analysis.squares.Square.perimeter`; read-only, shared by every call)."""
+    t = np.linspace(0.0, 1.0, n)[:-1]
+    t.flags.writeable = False
+    return t
 
 
 def wrap_angle(t):

@@ -15,18 +15,21 @@ if it misses the point by more than ``1e-9`` times the design's length scale.
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 
 from orthorobots import engine
+from orthorobots._tolerances import TINY
+from orthorobots.robot import trigpoly
 from orthorobots.robot._checks import as_design, as_rows
-from orthorobots.robot._rows import row_count, row_nanmax, row_nanmin, valid_first
+from orthorobots.robot._rows import row_count, row_nanmax, row_nanmin, unit_steps, valid_first
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
 from orthorobots.robot.trigpoly import SMALL, trig_roots
 
 __all__ = ["inverse_kinematics", "section_best", "section_conditioning", "section_grid", "section_ik",
-           "theta3_polynomial"]
+           "square_least_best", "theta3_polynomial"]
 
 #: Tolerance of the forward-kinematics check, relative to the design's length scale.
 FK_TOL = 1e-9
@@ -39,6 +42,47 @@ NORM_TOL = 1e-24
 #: Beyond the reach by this fraction (and by a thousand times :data:`FK_TOL`) no point has an IK solution: the
 #: compiled :func:`section_best` skips those points.
 BEYOND_REACH = 1e-6
+
+
+#: The tolerances of :mod:`orthorobots.robot.trigpoly` and of this module that the compiled kernels use.
+KernelTolerances = NamedTuple("KernelTolerances", [(name, float) for name in (
+    "zero", "circle2", "check", "residual", "tiny", "newton", "fk", "radicand", "norm")])
+#: The reference's tolerances (``circle2`` is :data:`~orthorobots.robot.trigpoly.CIRCLE_TOL` squared, as there).
+KERNEL_TOLERANCES = KernelTolerances(
+    zero=trigpoly.ZERO, circle2=trigpoly.CIRCLE_TOL ** 2, check=trigpoly.CHECK_TOL, residual=trigpoly.RESIDUAL_TOL,
+    tiny=TINY, newton=trigpoly.NEWTON_STEP, fk=FK_TOL, radicand=RADICAND_TOL, norm=NORM_TOL)
+#: The probes of the quartic's substitution and cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``,
+#: as numpy computes them (the kernels' phases are then the reference's).
+_PROBES = trigpoly._PROBES
+_PROBE_COS, _PROBE_SIN = np.cos(_PROBES), np.sin(_PROBES)
+_PHASES = np.column_stack([np.cos(_PROBES - np.pi), np.sin(_PROBES - np.pi), np.cos(2 * (_PROBES - np.pi)),
+                           np.sin(2 * (_PROBES - np.pi))])
+_NO_MIRROR, _NO_ROOTS = np.empty(0, dtype=np.int64), np.empty((0, 4))
+
+
+def kernel_arguments(design: Design, rho, z) -> tuple:
+    """The first arguments of the compiled kernels (:mod:`orthorobots.robot._ik_kernels`): the unit design, its
+    length scale, the points, the probes and :data:`KERNEL_TOLERANCES`."""
+    return (*design.as_tuple(), float(design.length_scale), np.ascontiguousarray(rho, dtype=float),
+            np.ascontiguousarray(z, dtype=float), _PROBES, _PROBE_COS, _PROBE_SIN, _PHASES, KERNEL_TOLERANCES)
+
+
+def _kernel_conditioning(design: Design, rho, z, roots=None):
+    """The kernel of :func:`section_conditioning` on a unit design: ``theta2, theta3, kinv`` (n, 4), ``count``,
+    ``bad`` (rows the reference must solve) and ``general`` (rows whose polynomial is a quartic); ``roots`` (n, 4):
+    the theta3 of every point, found by the reference (then only the rest is computed by the kernel)."""
+    from orthorobots.robot import _ik_kernels
+
+    return _ik_kernels.section_conditioning(*kernel_arguments(design, rho, z), _NO_ROOTS if roots is None else roots)
+
+
+def _kernel_best(design: Design, rho, z, mirror=None):
+    """The kernel of :func:`section_best` on a unit design: ``best, worst, count, bad, general``; points beyond the
+    reach (:func:`_beyond`) are not solved, and ``mirror`` pairs ``(rho, z)`` with ``(rho, -z)`` (one solve)."""
+    from orthorobots.robot import _ik_kernels
+
+    return _ik_kernels.section_best(*kernel_arguments(design, rho, z), _beyond(design),
+                                    _NO_MIRROR if mirror is None else mirror)
 
 
 def theta3_polynomial(design: Design, rho, z) -> np.ndarray:
@@ -163,11 +207,9 @@ def _compiled_conditioning(design: Design, rho: np.ndarray, z: np.ndarray):
     """The compiled kernel of :func:`section_conditioning` on a unit design.  Rows it cannot certify (its
     closed-form checks fail) are solved again by the reference; a call the reference solves by the companion matrix
     (see :func:`_companion_route`) gets the reference's roots, and the rest from the kernel."""
-    from orthorobots.robot import _ik_kernels
-
-    t2, t3, kinv, count, bad, general = _ik_kernels.section_conditioning(design, rho, z)
+    t2, t3, kinv, count, bad, general = _kernel_conditioning(design, rho, z)
     if _companion_route(general):
-        return _ik_kernels.section_conditioning(design, rho, z, _theta3_roots(design, rho, z))[:4]
+        return _kernel_conditioning(design, rho, z, _theta3_roots(design, rho, z))[:4]
     if bad.any():
         t2[bad], t3[bad], kinv[bad], count[bad] = _reference_conditioning(design, rho[bad], z[bad])
     return t2, t3, kinv, count
@@ -226,14 +268,34 @@ def section_best(design: Design, rho, z):
     """
     design, rho, z = _unit(design, rho, z)
     if engine.compiled() and len(rho):
-        from orthorobots.robot import _ik_kernels
-
-        best, worst, count, bad, general = _ik_kernels.section_best(design, rho, z, _beyond(design))
+        best, worst, count, bad, general = _kernel_best(design, rho, z)
         if _companion_route(general):
-            return _extremes(*_ik_kernels.section_conditioning(design, rho, z, _theta3_roots(design, rho, z))[2:4])
+            return _extremes(*_kernel_conditioning(design, rho, z, _theta3_roots(design, rho, z))[2:4])
         _resolve_bad(design, rho, z, bad, best, worst, count)
         return best, worst, count
     return _extremes(*_reference_conditioning(design, rho, z)[2:])
+
+
+def square_least_best(design: Design, center, half: float, perimeter: int, samples: int) -> float | None:
+    """``min(section_best(design, rho, z)[0])`` over the points ``(rho, z)`` of the square of centre ``center`` and
+    half-edge ``half``, its ``perimeter(perimeter)`` then its ``samples(samples)``
+    (:class:`~orthorobots.analysis.squares.Square`), in one compiled pass; None when the numpy engine runs or when
+    :func:`section_best` would take another route for them (the companion matrix, or rows the kernel cannot
+    certify): the caller then evaluates the points itself.  The same number as that minimum."""
+    if not engine.compiled():
+        return None
+    from orthorobots.robot import _ik_kernels
+
+    scale = design.length_scale
+    unit = _unit_design(design) if scale != 1.0 else design  # as _unit does for the points
+    d2, d3, r2, r3, d4, unit_scale, _, _, *constants = kernel_arguments(unit, (), ())
+    least, general, bad = _ik_kernels.square_least_best(d2, d3, r2, r3, d4, unit_scale, float(scale),
+                                                        float(center[0]), float(center[1]), float(half),
+                                                        unit_steps(perimeter), int(samples), *constants,
+                                                        _beyond(unit))
+    if bad or 0 < general < SMALL:  # rows the reference solves, or a call it solves by the companion matrix
+        return None
+    return least
 
 
 def section_grid(design: Design, rho, z, chunk: int):
@@ -246,8 +308,6 @@ def section_grid(design: Design, rho, z, chunk: int):
     """
     if not engine.compiled():
         return None
-    from orthorobots.robot import _ik_kernels
-
     rho = np.asarray(rho, dtype=float)
     z = np.asarray(z, dtype=float)
     scale = design.length_scale
@@ -260,7 +320,7 @@ def section_grid(design: Design, rho, z, chunk: int):
         half = nz // 2
         mirror[:half] = np.arange((nz - 1) * nr, (nz - half - 1) * nr, -nr)[:, None] + np.arange(nr)
         mirror[nz - half:] = -2
-    best, worst, count, bad, general = _ik_kernels.section_best(design, rr, zz, _beyond(design), mirror.ravel())
+    best, worst, count, bad, general = _kernel_best(design, rr, zz, mirror.ravel())
     for start in range(0, max(len(rr), 1), chunk):
         if _companion_route(general[start:start + chunk]):
             bad[start:start + chunk] = True  # (rare) solved by the reference
