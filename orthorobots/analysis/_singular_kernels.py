@@ -1,5 +1,5 @@
-"""Compiled kernels (numba) of the singular curves: the loop form of the refinement of the theta3 samples and of the
-branch labelling in :mod:`orthorobots.analysis.singular`.
+"""Compiled kernels (numba) of the singular curves: the loop form of the refinement of the theta3 samples, of the
+branch labelling, the sampling of whole singular lines and the spacing in :mod:`orthorobots.analysis.singular`.
 
 The numpy functions are the truth: these kernels give the same samples and the same labels, bit for bit (they
 compare, subtract and call the same libm functions; ``tests/test_engine.py`` compares both).  The refinement's
@@ -18,7 +18,7 @@ from orthorobots.analysis.singular import DEGENERATE, MIN_INTERVAL, SPLIT_DENSIT
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.robot._rows import TWO_PI
 
-__all__ = ["SPLIT", "Split", "achieved", "branches", "line", "refine"]
+__all__ = ["SPLIT", "Split", "curves", "refine"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 #: The same, inlined into its callers (a call per sample costs the reference counting of its array arguments).
@@ -183,8 +183,9 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
 
 
 @_jit
-def _branches(t3, t2, rho, z, two_pi):
-    """:func:`branches` (``two_pi``: :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap)."""
+def _branches(t3, t2, rho, z, two_pi, extra):
+    """The branch labelling of :func:`curves` into arrays with ``extra`` rows left at the end (``two_pi``:
+    :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap)."""
     n = len(t3)
     t2_in, rho_in, z_in = t2, rho, z  # the comparisons are made on the samples as given
     t2, rho, z = t2.copy(), rho.copy(), z.copy()
@@ -209,8 +210,9 @@ def _branches(t3, t2, rho, z, two_pi):
         for i in range(n):
             if np.isfinite(t2[i, c]):
                 size += 1
-    out_t2, out_t3, out_rho, out_z = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
-    branch = np.empty(size, dtype=np.int64)
+    out_t2, out_t3, out_rho, out_z = (np.empty(size + extra), np.empty(size + extra), np.empty(size + extra),
+                                      np.empty(size + extra))
+    branch = np.empty(size + extra, dtype=np.int64)
     label, m = -1, 0
     for c in range(2):
         previous = False
@@ -240,55 +242,44 @@ def refine(design, t3, spacing: float, max_levels: int):
                    float(spacing), int(max_levels), SPLIT)
 
 
-def branches(t3, t2, rho, z):
-    """The branch labelling of :func:`orthorobots.analysis.singular._branches` (samples sorted by theta3): the
-    columns swapped after every sample where crossing over is closer, then each continuous run of a column (column 0
-    first) one branch.
-
-    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch`` (the runs concatenated) and the number of
-    branches."""
-    t2_out, t3_out, rho_out, z_out, branch, count = _branches(t3, t2, rho, z, TWO_PI)
-    return t2_out, t3_out, rho_out, z_out, branch, int(count)
-
-
 @_jit
-def _line(d2, d3, r2, r3, d4, t3, theta2, two_pi):
-    """:func:`line`: ``planar_position`` at ``(theta2[i], t3)`` and its ``hypot``, the same operations."""
-    n = len(theta2)
-    wrapped, rho, z = np.empty(n), np.empty(n), np.empty(n)
-    c3, s3 = np.cos(t3), np.sin(t3)
-    u = d3 + c3 * d4
-    for i in range(n):
-        c2, s2 = np.cos(theta2[i]), np.sin(theta2[i])
-        x = d2 + c2 * u + r3 * s2
-        y = r2 + s3 * d4 + 0.0 * c2
-        rho[i] = np.sqrt(x * x + y * y)
-        z[i] = -s2 * u + r3 * c2
-        w = theta2[i] + np.pi  # wrap_angle, the same operations
-        wrapped[i] = w - two_pi * np.floor(w / two_pi) - np.pi
-    return wrapped, rho, z
-
-
-def line(design, t3: float, theta2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The samples of a whole line of singular configurations (theta3 = ``t3``, every ``theta2``) of a unit design,
-    as :func:`orthorobots.analysis.singular.singular_curves` makes them: ``wrap_angle(theta2)`` and the images
-    ``rho, z``."""
-    return _line(*design.as_tuple(), float(t3), np.ascontiguousarray(theta2, dtype=float), TWO_PI)
-
-
-@_jit
-def _achieved(rho, z, branch, limit):
-    best = 0.0
-    for i in range(1, len(rho)):
+def _curves(t3, t2, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
+    theta2, theta3, out_rho, out_z, branch, label = _branches(t3, t2, rho, z, two_pi, sizes.sum())
+    m = len(theta2) - sizes.sum()
+    for line in range(len(line_t3)):  # singular._image of np.linspace(-pi, pi, n) at theta3 = t, and its wrap
+        t, n = line_t3[line], sizes[line]
+        c3, s3 = np.cos(t), np.sin(t)
+        u = d3 + c3 * d4
+        step = (np.pi - -np.pi) / (n - 1)
+        for i in range(n):
+            theta = float(i) * step + -np.pi if i < n - 1 else np.pi
+            c2, s2 = np.cos(theta), np.sin(theta)
+            x = d2 + c2 * u + r3 * s2
+            y = r2 + s3 * d4 + 0.0 * c2
+            out_rho[m], out_z[m] = np.sqrt(x * x + y * y), -s2 * u + r3 * c2
+            w = theta + np.pi
+            theta2[m], theta3[m], branch[m] = w - two_pi * np.floor(w / two_pi) - np.pi, t, label
+            m += 1
+        label += 1
+    best = 0.0  # the largest step between consecutive points of one branch that is at most limit
+    for i in range(1, len(out_rho)):
         if branch[i] == branch[i - 1]:
-            dr, dz = rho[i] - rho[i - 1], z[i] - z[i - 1]
-            step = np.sqrt(dr * dr + dz * dz)
-            if step <= limit and step > best:
-                best = step
-    return best
+            dr, dz = out_rho[i] - out_rho[i - 1], out_z[i] - out_z[i - 1]
+            gap = np.sqrt(dr * dr + dz * dz)
+            if gap <= limit and gap > best:
+                best = gap
+    return theta2, theta3, out_rho, out_z, branch, label, best
 
 
-def achieved(rho, z, branch, limit: float) -> float:
-    """The largest gap between consecutive points of one branch that is at most ``limit`` (0 if none): the
-    spacing :func:`orthorobots.analysis.singular.singular_curves` reports."""
-    return float(_achieved(rho, z, branch, float(limit)))
+def curves(t3, t2, rho, z, design, line_t3, sizes, limit: float):
+    """The end of :func:`orthorobots.analysis.singular.singular_curves` on the refined samples of a unit design:
+    the branch labelling of :func:`orthorobots.analysis.singular._branches` (the columns swapped after every sample
+    where crossing over is closer, then each continuous run of a column, column 0 first, one branch), then the
+    whole singular lines (theta3 in ``line_t3``, ``sizes`` samples each), then the spacing (the largest step
+    between consecutive points of a branch that is at most ``limit``).
+
+    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch``, the number of branches and the spacing."""
+    theta2, theta3, rho, z, branch, count, spacing = _curves(
+        t3, t2, rho, z, TWO_PI, *design.as_tuple(), np.asarray(line_t3, dtype=float),
+        np.asarray(sizes, dtype=np.int64), float(limit))
+    return theta2, theta3, rho, z, branch, int(count), float(spacing)

@@ -286,6 +286,11 @@ def _branches(t3, t2, rho, z):
     return theta2, theta3, branch, images, label
 
 
+def _no_curves() -> SingularCurves:
+    empty = np.empty(0)
+    return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
+
+
 def singular_curves(design: Design, spacing: float, initial: int = 1024, max_levels: int = 40) -> SingularCurves:
     """Trace the singular curves of ``design`` with points at most ``spacing`` apart in the half-section.
 
@@ -310,44 +315,34 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
     t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
     t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
-    if engine.compiled():
+    # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing (|dP/dtheta2| along one).
+    line_t3 = _line_theta3(design)
+    sizes = [int(np.ceil(2 * np.pi * np.hypot(design.d3 + design.d4 * np.cos(t), design.r3) / spacing)) + 2
+             for t in line_t3]
+    if engine.compiled():  # the branches, the lines and the spacing in one pass, into arrays of their final size
         from orthorobots.analysis import _singular_kernels
 
-        *traced, label = _singular_kernels.branches(t3, t2, rho, z)
-        theta2, theta3, branch, images = ([traced[0]], [traced[1]], [traced[4]], [(traced[2], traced[3])]) if label \
-            else ([], [], [], [])
-    else:
-        theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
+        theta2, theta3, rho, z, branch, label, achieved = _singular_kernels.curves(t3, t2, rho, z, design, line_t3,
+                                                                                  sizes, 4 * spacing)
+        if not len(theta2):
+            return _no_curves()
+        return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
+                              line_branches=tuple(range(label - len(sizes), label)))
+    theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
     lines = []
-    # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing.
-    for t in _line_theta3(design):
-        speed = np.hypot(design.d3 + design.d4 * np.cos(t), design.r3)  # |dP/dtheta2| along the line
-        n_line = int(np.ceil(2 * np.pi * speed / spacing)) + 2
+    for t, n_line in zip(line_t3, sizes, strict=True):
         line = np.linspace(-np.pi, np.pi, n_line)
         theta3.append(np.full(n_line, t))
-        if engine.compiled():
-            from orthorobots.analysis import _singular_kernels
-
-            wrapped, rho, z = _singular_kernels.line(design, t, line)
-            theta2.append(wrapped)
-            images.append((rho, z))
-        else:
-            theta2.append(wrap_angle(line))
-            images.append(_image(design, line, theta3[-1]))
+        theta2.append(wrap_angle(line))
+        images.append(_image(design, line, theta3[-1]))
         branch.append(np.full(n_line, label))
         lines.append(label)
         label += 1
     if not theta2:
-        empty = np.empty(0)
-        return SingularCurves(theta2=empty, theta3=empty, rho=empty, z=empty, branch=np.empty(0, int), spacing=0.0)
+        return _no_curves()
     theta2, theta3, branch = (np.concatenate(v) if len(v) > 1 else v[0] for v in (theta2, theta3, branch))
     rho, z = (np.concatenate(v) if len(v) > 1 else v[0] for v in zip(*images, strict=True))
-    if engine.compiled():
-        from orthorobots.analysis import _singular_kernels
-
-        achieved = _singular_kernels.achieved(rho, z, branch, 4 * spacing)
-    else:
-        steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
-        achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
+    steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
+    achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
     return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
                           line_branches=tuple(lines))
