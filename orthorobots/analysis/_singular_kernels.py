@@ -93,31 +93,16 @@ def _grow1(a, size):
 
 
 @_jit
-def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
-    """:func:`refine` of the unit design ``(d2, d3, r2, r3, d4)``, depth first (``small``: the degenerate
-    ``|(A, B)|``)."""
-    n0 = len(t3_initial)
-    cap = max(4 * n0, 1024)
-    t3 = np.empty(cap)
-    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
-    for k in range(n0):
-        t3[k] = t3_initial[k]
-        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
-    n = n0
-    order = np.empty(cap, np.int64)
-    emitted = 0
-    # The stack holds intervals to refine (lo, hi, depth >= 0) and nodes to emit (node, -, -1), popped in order.
-    stack_cap = max(4 * n0, 1024)
-    s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
-    top = 0
-    s_lo[top], s_hi[top], s_depth[top] = n0 - 1, 0, -1
-    top += 1
-    for k in range(n0 - 1, 0, -1):
-        s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
-        s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
-        top += 2
+def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, rho, z, order, s_lo, s_hi, s_depth,
+                top, n, emitted):
+    """The loop of :func:`_refine` until the stack is empty or the arrays may be too small for the next split:
+    ``(top, n, emitted)``.  (A loop that rebinds its arrays pays their reference counting at every iteration, so the
+    arrays grow outside it.)"""
     half = spacing / 2
+    room = int(max(split.most, split.turning)) + 1  # the most samples, and stack rows per two, that one split adds
     while top > 0:
+        if n + room > len(t3) or top + 2 * room > len(s_lo):
+            return top, n, emitted  # the caller grows the arrays and calls again
         top -= 1
         lo, hi, depth = s_lo[top], s_hi[top], s_depth[top]
         if depth < 0:
@@ -155,13 +140,6 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
             continue
         counts = split.turning if turning else int(min(max(np.ceil(split.density * size / spacing), split.fewest),
                                                             split.most))
-        if n + counts > cap:
-            cap = max(2 * cap, n + counts)
-            t3, order = _grow1(t3, cap), _grow1(order, cap)
-            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
-        if top + 2 * counts > stack_cap:
-            stack_cap = max(2 * stack_cap, top + 2 * counts)
-            s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
         a, b = t3[lo], t3[hi]
         first = n
         for j in range(1, counts):
@@ -178,6 +156,46 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
             right = node
         s_lo[top], s_hi[top], s_depth[top] = lo, right, depth + 1
         top += 1
+    return top, n, emitted
+
+
+@_jit
+def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
+    """:func:`refine` of the unit design ``(d2, d3, r2, r3, d4)``, depth first (``small``: the degenerate
+    ``|(A, B)|``)."""
+    n0 = len(t3_initial)
+    cap = max(4 * n0, 1024)
+    t3 = np.empty(cap)
+    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
+    for k in range(n0):
+        t3[k] = t3_initial[k]
+        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
+    n = n0
+    order = np.empty(cap, np.int64)
+    emitted = 0
+    # The stack holds intervals to refine (lo, hi, depth >= 0) and nodes to emit (node, -, -1), popped in order.
+    stack_cap = max(4 * n0, 1024)
+    s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
+    top = 0
+    s_lo[top], s_hi[top], s_depth[top] = n0 - 1, 0, -1
+    top += 1
+    for k in range(n0 - 1, 0, -1):
+        s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
+        s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
+        top += 2
+    while True:
+        top, n, emitted = _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, rho, z, order,
+                                      s_lo, s_hi, s_depth, top, n, emitted)
+        if top == 0:
+            break
+        room = int(max(split.most, split.turning)) + 1
+        if n + room > len(t3):
+            cap = 2 * len(t3)
+            t3, order = _grow1(t3, cap), _grow1(order, cap)
+            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
+        if top + 2 * room > len(s_lo):
+            stack_cap = 2 * len(s_lo)
+            s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
     order = order[:emitted]
     return t3[order], t2[order], rho[order], z[order]
 
