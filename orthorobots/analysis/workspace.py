@@ -28,6 +28,7 @@ import numpy as np
 
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design
+from orthorobots.robot.kinematics import DEFAULT_BACKEND
 
 __all__ = ["DHWorkspace", "Workspace", "as_workspace"]
 
@@ -79,8 +80,8 @@ class DHWorkspace:
     Parameters
     ----------
     design : Design
-    backend : {"pinocchio", "closed-form"}
-        Source of the Jacobians (identical to 1e-10; the closed form is faster).
+    backend : {"closed-form", "pinocchio"}
+        Source of the Jacobians (identical to 1e-10; the closed form, the default, is faster).
 
     Examples
     --------
@@ -89,7 +90,7 @@ class DHWorkspace:
     [2.5, -1.5, 1.5]
     """
 
-    def __init__(self, design: Design, backend: str = "pinocchio") -> None:
+    def __init__(self, design: Design, backend: str = DEFAULT_BACKEND) -> None:
         from orthorobots.robot.kinematics import BACKENDS
 
         if backend not in BACKENDS:
@@ -106,6 +107,10 @@ class DHWorkspace:
         #: :func:`orthorobots.robot.ik.section_grid`, the same over a grid ``(rho, z, chunk)`` in one compiled pass
         #: (it returns None when the numpy engine runs), for the closed-form backend; None otherwise.
         self.section_grid = self._grid if backend == "closed-form" else None
+        #: :func:`orthorobots.robot.ik.square_least_best`, the least best ``k^-1`` over a square's sample points
+        #: ``(center, half, perimeter, samples)`` in one compiled pass (None when the numpy engine runs or another
+        #: route is needed), for the closed-form backend; None otherwise.
+        self.square_least_best = self._least if backend == "closed-form" else None
 
     @cached_property
     def label(self) -> str:
@@ -165,6 +170,11 @@ class DHWorkspace:
 
         return section_best(self.design, rho, z)
 
+    def _least(self, center, half: float, perimeter: int, samples: int):
+        from orthorobots.robot.ik import square_least_best
+
+        return square_least_best(self.design, center, half, perimeter, samples)
+
     def _grid(self, rho, z, chunk: int):
         from orthorobots.robot.ik import section_grid
 
@@ -180,7 +190,7 @@ class DHWorkspace:
                 "classification": self.design.describe_type()}
 
 
-def as_workspace(target, backend: str = "pinocchio") -> Workspace:
+def as_workspace(target, backend: str = DEFAULT_BACKEND) -> Workspace:
     """The :class:`Workspace` of a :class:`~orthorobots.robot.design.Design` (with ``backend``) or of a workspace."""
     if isinstance(target, Design):
         return DHWorkspace(target, backend)
