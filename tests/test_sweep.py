@@ -269,8 +269,14 @@ def test_a_second_sweep_on_the_same_store_is_refused_and_the_first_loses_nothing
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and _done(out) < 4:
         time.sleep(0.02)
-    second = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    running = first.poll() is None
+    # The first sweep is paused while the second runs (SIGSTOP; --jobs 1 computes in its own process), so that it
+    # cannot finish first however fast the analysis is; its lock stays held.
+    first.send_signal(signal.SIGSTOP)
+    try:
+        running = first.poll() is None
+        second = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    finally:
+        first.send_signal(signal.SIGCONT)
     stdout, _ = first.communicate(timeout=300)
     assert running, "the first sweep must still run when the second starts"
     assert_one_line_error(second, "is being written by another sweep", f"(pid {first.pid})")
