@@ -50,15 +50,17 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import functools
+import itertools
 import os
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "JIT_OPTIONS", "LOAD_AFTER", "analysis", "available", "batch", "batched", "compiled", "current",
-           "loaded", "requested", "resolve", "use", "wait"]
+__all__ = ["ENGINES", "JIT_OPTIONS", "LOAD_AFTER", "analysis", "available", "batch", "batched", "compilation_notice",
+           "compiled", "current", "kernels_cached", "loaded", "requested", "resolve", "use", "wait"]
 
 ENGINES = ("auto", "numpy", "numba")
 #: The options of every kernel's ``numba.njit``: cached on disk next to its module, callable without the GIL, and
@@ -211,6 +213,42 @@ def analysis(warm: Callable[[], Iterable[Callable[[], object]]] | None = None) -
         if counted and _chosen.get() == "numpy":
             _spent += time.perf_counter() - start
         _chosen.reset(token)
+
+
+def kernels_cached() -> bool:
+    """True when numba's on-disk cache holds every kernel module of the package, newer than its source.
+
+    Cheap (file names and dates, no numba import): a module counts as cached when an index file of one of its
+    kernels (``MODULE.KERNEL-LINE.pyXY.nbi``) is where numba looks first (``$NUMBA_CACHE_DIR``, else the
+    ``__pycache__`` beside the module, else the user's cache folder) and is not older than the module's source.
+    """
+    package = Path(__file__).resolve().parent
+    for source in sorted(package.glob("*/_*_kernels.py")):
+        stamp = source.stat().st_mtime
+        pattern = f"{source.stem}.*.nbi"
+        custom = os.environ.get("NUMBA_CACHE_DIR")
+        if custom:
+            indexes = Path(custom).expanduser().rglob(pattern)
+        else:
+            user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "numba"
+            indexes = itertools.chain((source.parent / "__pycache__").glob(pattern), user.rglob(pattern))
+        if not any(index.stat().st_mtime >= stamp for index in indexes):
+            return False
+    return True
+
+
+def compilation_notice(batch_work: bool) -> str | None:
+    """What to say before work that will compile the kernels first (numba, cache missing), else None.
+
+    ``batch_work``: the work is a batch (a sweep, a search, a reproduction), which ``"auto"`` runs compiled.  Only
+    imports numba (to see that it can run) when the engine asked for would run it.
+    """
+    from orthorobots._estimates import COMPILE_SECONDS, format_duration
+
+    name = requested()
+    if name == "numpy" or (name == "auto" and not batch_work) or kernels_cached() or not available():
+        return None
+    return f"compiling the kernels (once, about {format_duration(COMPILE_SECONDS)})"
 
 
 def _start(warm: Callable[[], Iterable[Callable[[], object]]]) -> None:

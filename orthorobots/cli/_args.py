@@ -9,7 +9,7 @@ import sys
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import PARAMETERS, Design, preset
 
-__all__ = ["analysis_options", "chain_from", "design_from", "target_from", "write_stdout"]
+__all__ = ["analysis_options", "chain_from", "design_from", "json_detail", "target_from", "write_stdout"]
 
 
 def design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Design:
@@ -65,6 +65,13 @@ def analysis_options(args: argparse.Namespace, both_postures: bool = False):
     return AnalysisOptions(kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
                            scan=args.scan, posture=args.posture,
                            both_postures=both_postures and args.method == "global")
+
+
+def json_detail(args: argparse.Namespace, parser: argparse.ArgumentParser) -> bool:
+    """``--detail``, which only ``--json`` prints (refused without it)."""
+    if args.detail and not args.json:
+        parser.error("--detail needs --json (it adds the proofs' per-sub-square entries to the JSON)")
+    return args.detail
 
 
 def write_stdout(text: str, instead: str) -> None:

@@ -61,7 +61,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         preflight(args)  # output paths and --jobs, before any work
         with _engine(getattr(args, "engine", None)):
-            code = int(args.func(args, args.parser) or 0)
+            from orthorobots import _progress
+            from orthorobots.cli._plans import plan
+
+            _progress.interval()  # a bad ORTHOROBOTS_PROGRESS_INTERVAL is an error of its own
+            estimate = plan(args)  # memory refused, a long run announced, before any work
+            progress = contextlib.nullcontext() if getattr(args, "no_progress", False) else \
+                _progress.working(name, estimate)  # plain lines at an interval when stderr is no terminal
+            with progress:
+                code = int(args.func(args, args.parser) or 0)
         _flush_stdout()
         return code
     except InvariantError as error:

@@ -228,7 +228,10 @@ OPTIONS: Mapping[str, Option] = MappingProxyType({
         "help": "RDW rule: some IK solution with k^-1 > kmin at every point (any, the paper's) or one IK branch "
                 "over the whole square (fixed); default any"}),
     "--json": Option(("--json",), {**_STORE_TRUE, "help": "print one JSON object"}),
-    "--no-progress": Option(("--no-progress",), {**_STORE_TRUE, "help": "no progress bar"}),
+    "--detail": Option(("--detail",), {**_STORE_TRUE, "help": "with --json: every proof's per-sub-square entries "
+                                                              "too (components; long), not only the summary"}),
+    "--no-progress": Option(("--no-progress",), {**_STORE_TRUE, "help": "no progress: no bar on a terminal, no "
+                                                 "progress lines elsewhere (a log, a pipe)"}),
     "--jobs": Option(("--jobs",), {"type": jobs, "default": -1,
                                    "help": "workers on this machine, at most its cores (default -1: all cores)"},
                      check=_check_jobs),

@@ -7,7 +7,7 @@ import json
 import sys
 
 from orthorobots._paths import URDF_SUFFIXES, check_output_path
-from orthorobots.cli._args import analysis_options, design_from, target_from, write_stdout
+from orthorobots.cli._args import analysis_options, design_from, json_detail, target_from, write_stdout
 from orthorobots.cli._options import (
     PLOT_HELP,
     Command,
@@ -57,6 +57,7 @@ def _analyze_options(p: argparse.ArgumentParser) -> None:
     add_design_options(p)
     add_analysis_options(p)
     add(p, "--json")
+    add(p, "--detail")
     add(p, "--plot", help="draw the half-section (paper Figs. 4-6); " + PLOT_HELP)
     p.add_argument("--field", choices=("regions", "kinv"), default="regions",
                    help="what --plot shades under the curves: the regions by number of IK solutions (default) or a "
@@ -68,20 +69,22 @@ def _analyze_options(p: argparse.ArgumentParser) -> None:
                                  "both squares and what limits each, the k^-1 grid; .csv: the curves)")
     export.check = output_file((".json", ".csv"))
     add_chain_options(p)
+    add(p, "--no-progress")
 
 
 def _analyze(args, parser) -> int:
     from orthorobots.analysis.pipeline import analyze
     from orthorobots.analysis.report import format_analysis
 
+    detail = json_detail(args, parser)
     result = analyze(target_from(args, parser), options=analysis_options(args, both_postures=True))
     payload = result.to_dict()
     certificate = None
     if args.certify:
         from orthorobots.proof.certificate import certify
 
-        certificate = certify(result, progress=not args.json and sys.stderr.isatty())
-        payload["certificate"] = certificate.to_dict()
+        certificate = certify(result, progress=not args.no_progress)
+        payload["certificate"] = certificate.to_dict(detail)
     if args.json:
         print(json.dumps(payload, indent=2))
     else:
@@ -106,6 +109,7 @@ def _certify_options(p: argparse.ArgumentParser) -> None:
     add_analysis_options(p)
     add_chain_options(p)
     add(p, "--json")
+    add(p, "--detail")
     p.add_argument("--quick", action="store_true", help="the sampled check instead (fast, not a proof)")
     add(p, "--max-boxes")
     add(p, "--no-progress")
@@ -115,6 +119,7 @@ def _certify(args, parser) -> int:
     from orthorobots.analysis.pipeline import analyze
     from orthorobots.analysis.report import format_analysis
 
+    detail = json_detail(args, parser)
     result = analyze(target_from(args, parser), options=analysis_options(args))
     if args.quick:
         from orthorobots.proof.certificate import quick_check
@@ -125,8 +130,8 @@ def _certify(args, parser) -> int:
     else:
         from orthorobots.proof.certificate import certify
 
-        cert = certify(result, max_boxes=args.max_boxes, progress=not args.no_progress and sys.stderr.isatty())
-        payload, ok = cert.to_dict(), cert.status in ("proved", "empty")
+        cert = certify(result, max_boxes=args.max_boxes, progress=not args.no_progress)
+        payload, ok = cert.to_dict(detail), cert.status in ("proved", "empty")
         text = f"certificate (interval arithmetic): {cert.status.upper()} in {cert.seconds:.2f} s\n{cert.summary()}"
     if args.json:
         print(json.dumps({"analysis": result.to_dict(), "certificate": payload}, indent=2))

@@ -6,10 +6,11 @@ import argparse
 import json
 import sys
 
+from orthorobots.cli._args import json_detail
 from orthorobots.cli._options import FAMILY_HELP, PLOT_HELP, Command, add, int_range, interval
 from orthorobots.cli.show import serve_until_stopped
 
-__all__ = ["COMMANDS"]
+__all__ = ["COMMANDS", "search_options", "task_options"]
 
 #: The budget of ``--quick`` (``optimize`` also shortens its polish).
 _QUICK = {"generations": 2, "popsize": 4}
@@ -54,22 +55,31 @@ def _optimize_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-cache", action="store_true", help="keep evaluated points in memory only")
     add(p, "--no-certify")
     add(p, "--json")
+    add(p, "--detail")
     add(p, "--no-progress")
 
 
-def _optimize(args, parser) -> int:
-    from orthorobots.search.optimize import SearchOptions, optimize
+def search_options(args):
+    """The :class:`~orthorobots.search.optimize.SearchOptions` of ``optimize``'s options."""
+    from orthorobots.search.optimize import SearchOptions
 
     budget = _budget(args, polish=1, polish_steps=1)
     if args.popsize is not None:
         budget["popsize"] = args.popsize
-    options = SearchOptions(kmin=args.kmin, posture=args.posture, requires=tuple(args.require or ()),
-                            ratio_range=args.range, resolution=args.resolution, final_resolution=args.final_resolution,
-                            seed=args.seed, **budget)
+    return SearchOptions(kmin=args.kmin, posture=args.posture, requires=tuple(args.require or ()),
+                         ratio_range=args.range, resolution=args.resolution, final_resolution=args.final_resolution,
+                         seed=args.seed, **budget)
+
+
+def _optimize(args, parser) -> int:
+    from orthorobots.search.optimize import optimize
+
+    detail = json_detail(args, parser)
+    options = search_options(args)
     cache = False if args.no_cache else args.cache
     result = optimize(args.family, options, cache_path=cache, jobs=args.jobs, scheduler=args.scheduler,
-                      progress=not args.no_progress and sys.stderr.isatty(), certify=not args.no_certify)
-    print(json.dumps(result.to_dict(), indent=2) if args.json else result.table())
+                      progress=not args.no_progress, certify=not args.no_certify)
+    print(json.dumps(result.to_dict(detail), indent=2) if args.json else result.table())
     return 0 if result.best is not None else 1
 
 
@@ -91,6 +101,7 @@ def _design_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--show", action="store_true", help="serve that scene live on 127.0.0.1 (Ctrl-C to stop)")
     add(p, "--no-browser", help="with --show: print the URL, open no browser")
     add(p, "--json")
+    add(p, "--detail")
     add(p, "--no-progress")
 
 
@@ -108,16 +119,22 @@ def _task_from(args, parser):
     return Task(rho=args.rho, z=args.z)
 
 
+def task_options(args):
+    """The :class:`~orthorobots.search.task.TaskOptions` of ``design``'s options."""
+    from orthorobots.search.task import TaskOptions
+
+    return TaskOptions(kmin=args.kmin, posture=args.posture, seed=args.seed, ratio_range=args.range, **_budget(args))
+
+
 def _design(args, parser) -> int:
     from orthorobots.search.task import design_for_task
 
+    detail = json_detail(args, parser)
     task = _task_from(args, parser)
     if args.type is not None and args.family is not None:
         parser.error("give --type or --family, not both")
-    result = design_for_task(task, kmin=args.kmin, selector=args.type or args.family or "types", posture=args.posture,
-                             seed=args.seed, jobs=args.jobs, scheduler=args.scheduler, ratio_range=args.range,
-                             progress=not args.no_progress and sys.stderr.isatty(), certify=not args.no_certify,
-                             **_budget(args))
+    result = design_for_task(task, task_options(args), selector=args.type or args.family or "types", jobs=args.jobs,
+                             scheduler=args.scheduler, progress=not args.no_progress, certify=not args.no_certify)
     best = result.best
     if args.output and best is not None:
         from orthorobots.robot.urdf import write_urdf
@@ -127,7 +144,7 @@ def _design(args, parser) -> int:
         from orthorobots.figures.task import plot_task
 
         print(f"wrote {plot_task(result, args.plot)}", file=sys.stderr)
-    print(json.dumps(result.to_dict(), indent=2) if args.json else result.table())
+    print(json.dumps(result.to_dict(detail), indent=2) if args.json else result.table())
     if best is None:
         print(result.statement(), file=sys.stderr)
         return 1

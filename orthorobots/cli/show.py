@@ -65,6 +65,7 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
     import signal
     import time
 
+    from orthorobots._progress import quiet
     from orthorobots.scene.live import serve, stop_servers
 
     def stop(signum, frame):
@@ -87,8 +88,9 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
         else:
             print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
                   "it can open the scene; press Ctrl-C to stop", file=sys.stderr, flush=True)
-        while server.alive():
-            time.sleep(0.5)
+        with quiet():  # serving is not work in progress
+            while server.alive():
+                time.sleep(0.5)
         print("orthorobots show: error: the meshcat server stopped", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -45,6 +45,7 @@ def run_studio(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     import socket
     import time
 
+    from orthorobots._progress import quiet
     from orthorobots.exceptions import InvalidParameter
     from orthorobots.scene.server import is_loopback
 
@@ -79,8 +80,9 @@ def run_studio(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         else:
             print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
                   "it can open the studio; press Ctrl-C to stop", file=sys.stderr, flush=True)
-        while studio.alive():
-            time.sleep(0.5)
+        with quiet():  # serving is not work in progress
+            while studio.alive():
+                time.sleep(0.5)
         print("orthorobots studio: error: the server stopped", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -70,10 +70,13 @@ class Certificate:
         """True when every non-empty square is proved."""
         return self.status == "proved"
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields; without ``detail`` each square's ``components`` (one entry per sub-square of a proof
+        of conditioning: hundreds for a large RDW) are left out, their number stays in its ``explanation``."""
+        squares = self.squares if detail else {name: _summary(info) for name, info in self.squares.items()}
         return {"method": "interval arithmetic (orthorobots.proof)", "status": self.status,
                 "passed": self.passed, "posture": self.posture, "max_boxes": self.max_boxes, "seconds": self.seconds,
-                "squares": self.squares}
+                "squares": squares}
 
     def summary(self) -> str:
         """One line per square (and per part of the RDW claim)."""
@@ -86,6 +89,11 @@ class Certificate:
             for part in RDW_PARTS if name == "rdw" else ():
                 lines.append(f"  {part.replace('_', '-'):16s} {info[part]['status'].upper()}: {_line(info[part])}")
         return "\n".join(lines)
+
+
+def _summary(info: dict) -> dict:
+    """A square's entry without the per-sub-square ``components`` (in it and in its parts)."""
+    return {key: _summary(value) if key in RDW_PARTS else value for key, value in info.items() if key != "components"}
 
 
 def _line(info: dict) -> str:

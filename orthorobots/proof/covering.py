@@ -43,14 +43,14 @@ class Covering:
     """
 
     def __init__(self, geometry: ChainGeometry, max_boxes: int, progress: bool) -> None:
-        from tqdm import tqdm  # here: the CLI's parsers import this module's package for its defaults
+        from orthorobots._progress import bar  # tqdm, imported on use: the CLI's parsers import this package
 
         self.evaluate = Evaluator(geometry)
         (self.lo2, self.w2), (self.lo3, self.w3) = domain(geometry, 2), domain(geometry, 3)
         self.torus2, self.torus3 = geometry.limits[1] is None, geometry.limits[2] is None
         self.max_boxes = max_boxes
         self.evaluated = 0
-        self.bar = tqdm(total=max_boxes, unit="box", disable=not progress, leave=False)
+        self.bar = bar(max_boxes, "proof", "box", enabled=progress)
         n = 2**_INITIAL_LEVEL
         i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
         self.level = np.full(n * n, _INITIAL_LEVEL, dtype=np.int64)

@@ -204,10 +204,11 @@ def parallel(jobs: int, scheduler: str | None = None) -> Iterator[int]:
 
 
 def progress_bar(total: int, desc: str, unit: str, enabled: bool):
-    """A tqdm bar of a search's evaluations (a disabled one when not ``enabled``)."""
-    from tqdm.auto import tqdm
+    """The progress bar of a search's evaluations (:func:`orthorobots._progress.bar`: tqdm on a terminal, plain lines
+    at an interval elsewhere; a disabled one when not ``enabled``)."""
+    from orthorobots._progress import bar
 
-    return tqdm(total=total, desc=desc, unit=unit, disable=not enabled, leave=False)
+    return bar(total, desc, unit, enabled=enabled)
 
 
 def certificate(analysis, certify: bool = True, max_boxes: int | None = None) -> Certificate | None:

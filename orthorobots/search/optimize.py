@@ -39,7 +39,7 @@ from orthorobots.search._evalcache import EvaluationCache
 from orthorobots.search.evolution import Evaluations, certificate, compass, evolve, parallel, progress_bar
 
 __all__ = ["REQUIREMENTS", "EvaluationCache", "FamilyBest", "OptimizeResult", "SearchOptions", "evaluate_point",
-           "optimize", "optimize_family"]
+           "optimize", "optimize_family", "planned_evaluations"]
 
 #: The constraints a designer may require, and the Topology property each one reads.
 REQUIREMENTS = {"non-cuspidal": ("cuspidal", False), "well-connected": ("well_connected", True),
@@ -193,13 +193,15 @@ class FamilyBest:
     note: str = ""
     analysis: object = field(default=None, repr=False, compare=False)
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields; ``detail``: the certificate's per-sub-square entries too
+        (:meth:`~orthorobots.proof.certificate.Certificate.to_dict`)."""
         out = {"family": self.family.name, "type_selected": self.family.kind, "free": list(self.family.free),
                "design": None if self.design is None else self.design.as_dict(),
                "design_type": None if self.design is None else self.design.type,
                "eta": self.eta, "eta_by_posture": self.eta_by_posture, "regular_ratio": self.regular_ratio,
                "topology": self.topology, "search_eta": self.search_eta,
-               "certificate": None if self.certificate is None else self.certificate.to_dict(),
+               "certificate": None if self.certificate is None else self.certificate.to_dict(detail),
                "evaluations": self.evaluations, "feasible_evaluations": self.feasible,
                "failed_evaluations": self.failed, "seconds": self.seconds}
         if self.note:
@@ -223,6 +225,19 @@ def _verify(family: Family, ratios, options: SearchOptions, certify: bool, max_b
     topology = {"cuspidal": bool(topo.cuspidal), "well_connected": bool(topo.well_connected),
                 "fully_4_solution": bool(topo.fully_4_solution)}
     return result, topology, certificate(result, certify, max_boxes)
+
+
+def planned_evaluations(dimension: int, options: SearchOptions) -> int:
+    """Points a family's search of ``dimension`` free ratios evaluates at most (its population each generation and the
+    initial one, then the polls of the compass polish; points already in the cache are not computed again).
+
+    Examples
+    --------
+    >>> planned_evaluations(2, SearchOptions(generations=6, popsize=5, polish=2, polish_steps=3))
+    96
+    """
+    return (max(5, options.popsize * dimension) * (options.generations + 1)
+            + options.polish * (options.polish_steps * 2 * dimension + 1))
 
 
 def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCache | None = None, jobs: int = 1,
@@ -251,10 +266,7 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
     started = time.perf_counter()
     cache = cache if cache is not None else EvaluationCache(None, options.cache_key())
     bounds = log_bounds(family.bounds(options.ratio_range))
-    dim = family.dimension
-    total = (max(5, options.popsize * dim) * (options.generations + 1)
-             + options.polish * (options.polish_steps * 2 * dim + 1))
-    bar = progress_bar(total, family.label, "pt", progress)
+    bar = progress_bar(planned_evaluations(family.dimension, options), family.label, "pt", progress)
     evaluations = Evaluations(partial(evaluate_point, family, options=options), jobs=jobs, engine=options.engine,
                               cache=cache, key=partial(_point_key, family), bar=bar)
     try:
@@ -302,11 +314,13 @@ class OptimizeResult:
         found = [f for f in self.families if f.design is not None]
         return max(found, key=lambda f: f.eta) if found else None
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields: the options, one entry per family and the best overall (:meth:`FamilyBest.to_dict`,
+        with ``detail`` or not)."""
         best = self.best
         return {"options": {**asdict(self.options), "requires": list(self.options.requires)},
-                "families": [f.to_dict() for f in self.families],
-                "overall": None if best is None else best.to_dict(), "seconds": self.seconds,
+                "families": [f.to_dict(detail) for f in self.families],
+                "overall": None if best is None else best.to_dict(detail), "seconds": self.seconds,
                 "cache": self.cache_path, "cached_evaluations_reused": self.reused}
 
     def table(self) -> str:

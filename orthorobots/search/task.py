@@ -39,7 +39,7 @@ from orthorobots.search.containment import (
 from orthorobots.search.containment import growth as rectangle_growth
 from orthorobots.search.evolution import Evaluations, certificate, evolve, parallel, progress_bar
 
-__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "design_for_task"]
+__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "design_for_task", "planned_shapes"]
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,9 @@ class TaskDesign:
     seconds: float
     analysis: object = field(default=None, repr=False, compare=False)
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields; ``detail``: the certificate's per-sub-square entries too
+        (:meth:`~orthorobots.proof.certificate.Certificate.to_dict`)."""
         return {"family": self.family.name, "type_selected": self.family.kind,
                 "design": None if self.design is None else self.design.as_dict(),
                 "design_type": None if self.design is None else self.design.type,
@@ -127,7 +129,7 @@ class TaskDesign:
                 "growth_ratio": None if self.growth is None or not self.rho_max else self.growth / self.rho_max,
                 "dense_check": None if self.check is None else self.check.to_dict(),
                 "inside_rdw_square": self.inside_rdw_square,
-                "certificate": None if self.certificate is None else self.certificate.to_dict(),
+                "certificate": None if self.certificate is None else self.certificate.to_dict(detail),
                 "nearest_miss": self.nearest_miss,
                 "evaluations": self.evaluations, "seconds": self.seconds}
 
@@ -205,12 +207,14 @@ class TaskResult:
         lines += ["", self.statement() + f" ({self.seconds:.0f} s)"]
         return "\n".join(lines)
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields: the task, one entry per family and the best overall (:meth:`TaskDesign.to_dict`, with
+        ``detail`` or not)."""
         best = self.best
         return {"task": {"rho": list(self.task.rho), "z": list(self.task.z), "source": self.task.source},
                 "kmin": self.kmin, "posture": self.posture, "kinv_margin": self.kinv_margin, "feasible": self.feasible,
-                "statement": self.statement(), "families": [f.to_dict() for f in self.families],
-                "overall": None if best is None else best.to_dict(), "nearest_miss": self.nearest_miss(),
+                "statement": self.statement(), "families": [f.to_dict(detail) for f in self.families],
+                "overall": None if best is None else best.to_dict(detail), "nearest_miss": self.nearest_miss(),
                 "seconds": self.seconds}
 
 
@@ -242,6 +246,18 @@ def _search_family(family: Family, task: Task, options: TaskOptions, jobs: int, 
                       check=check, inside_rdw_square=inside, certificate=certificate(result, certify),
                       nearest_miss={}, evaluations=len(records), seconds=time.perf_counter() - started,
                       analysis=result)
+
+
+def planned_shapes(families, options: TaskOptions) -> int:
+    """Task shapes the search of ``families`` evaluates (each family's population, every generation and the first).
+
+    Examples
+    --------
+    >>> from orthorobots.robot.families import select_families
+    >>> planned_shapes(select_families("C"), TaskOptions(generations=8, popsize=6))
+    54
+    """
+    return sum(max(5, options.popsize * f.dimension) * (options.generations + 1) for f in families)
 
 
 def design_for_task(task: Task, options: TaskOptions | None = None, *, selector: str = "types", jobs: int = 1,
@@ -285,8 +301,7 @@ def design_for_task(task: Task, options: TaskOptions | None = None, *, selector:
         return TaskResult(task=task, options=options, families=[], seconds=0.0,
                           reason="the rectangle touches rho = 0, the first axis, where every design is singular "
                                  "(the first column of J is e_z x P)")
-    total = sum(max(5, options.popsize * f.dimension) * (options.generations + 1) for f in families)
-    bar = progress_bar(total, "shapes", "shape", progress)
+    bar = progress_bar(planned_shapes(families, options), "shapes", "shape", progress)
     try:
         with parallel(jobs, scheduler) as n_jobs:
             out = [_search_family(fam, task, options, n_jobs, bar, certify) for fam in families]

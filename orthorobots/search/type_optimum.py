@@ -18,7 +18,10 @@ from orthorobots.proof.certificate import Certificate
 from orthorobots.robot.space import ParameterSpace
 from orthorobots.search.evolution import Evaluations, certificate, evolve
 
-__all__ = ["BestDesign", "best_design"]
+__all__ = ["DEFAULT_POPSIZE", "BestDesign", "best_design"]
+
+#: Population of differential evolution per search dimension (scipy's ``popsize``).
+DEFAULT_POPSIZE = 10
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,7 @@ def _minus_eta(sp: ParameterSpace, radius: float, options: AnalysisOptions, v) -
 
 
 def best_design(sp: ParameterSpace, options: AnalysisOptions, value_range, seed: int = 0, maxiter: int = 30,
-                popsize: int = 10, workers: int = 1, x0=None, engine: str | None = None) -> BestDesign:
+                popsize: int = DEFAULT_POPSIZE, workers: int = 1, x0=None, engine: str | None = None) -> BestDesign:
     """Maximise eta over the type's plane within ``value_range`` with scipy's differential evolution.
 
     Parameters

@@ -11,9 +11,9 @@ of its proofs in an attribute of its own.
 from __future__ import annotations
 
 import dataclasses
-import os
 from dataclasses import dataclass, field
 
+from orthorobots._estimates import BATCH, MEMORY_FRACTION, SWEEP_CLIENT_BYTES_PER_DESIGN, check_memory
 from orthorobots.analysis.options import (
     DEFAULT_KMIN,
     DEFAULT_RESOLUTION,
@@ -35,16 +35,6 @@ DEFAULT_GRID = 50
 MAX_GRID = 2000
 #: Largest box budget per square of a proved sweep.
 MAX_BOXES = 10**9
-#: Fraction of the machine's physical memory a sweep may plan to use.
-MEMORY_FRACTION = 0.75
-# Memory model (measured with the closed-form backend): the client holds about this many bytes per design (points,
-# status, pending indices, and the arrays and map grids of a figure), and one analysis needs a fixed part plus a part
-# per cell of the resolution x resolution section grid.
-_CLIENT_BYTES_PER_DESIGN = 200
-_ANALYSIS_FIXED_BYTES = 120e6
-_ANALYSIS_BYTES_PER_CELL = 1300
-
-
 @dataclass(frozen=True)
 class SweepOptions:
     """The options of a sweep (:func:`~orthorobots.sweep.run.run_sweep`), checked once.
@@ -158,19 +148,12 @@ def sweep_options(kind: str, grid: int = DEFAULT_GRID, value_range=None, kmin: f
 
 
 # -- limits of the machine ------------------------------------------------------------------------------------------
-def _physical_memory() -> int:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
-        return 0
-
-
 def check_resources(options: SweepOptions, jobs: int, scheduler: str | None = None) -> int:
     """Refuse a sweep this machine cannot run; return the number of local workers.
 
     ``jobs`` above :func:`available_cores` is refused (not capped); ``-1`` means all of them.  The memory the sweep
-    would need here (client arrays, plus one analysis at the sweep's resolution per local worker) is estimated and
-    refused above :data:`MEMORY_FRACTION` of the physical memory.
+    would need here (client arrays, plus one analysis at the sweep's resolution per local worker: the cost model of
+    :mod:`orthorobots._estimates`) is refused above :data:`MEMORY_FRACTION` of the physical memory.
 
     Raises
     ------
@@ -178,20 +161,16 @@ def check_resources(options: SweepOptions, jobs: int, scheduler: str | None = No
         ``jobs``, ``grid`` or ``resolution``, with the limit.
     """
     workers = check_jobs(jobs)
-    local_workers = 0 if scheduler is not None else workers
+    held = max(0 if scheduler is not None else workers, 1)
     grid, resolution = options.grid, options.resolution
     n = grid if options.space.scale_invariant else grid * grid
-    client = n * _CLIENT_BYTES_PER_DESIGN
-    analysis = _ANALYSIS_FIXED_BYTES + _ANALYSIS_BYTES_PER_CELL * resolution**2
-    need = client + max(local_workers, 1) * analysis
-    memory = _physical_memory()
-    if memory and need > MEMORY_FRACTION * memory:
-        gib = 2.0**30
-        text = (f"the sweep would need about {need / gib:.1f} GiB here (estimate: {n} designs, "
-                f"{max(local_workers, 1)} analys{'is' if max(local_workers, 1) == 1 else 'es'} of "
-                f"{resolution}x{resolution} at once), more than "
-                f"{MEMORY_FRACTION:.0%} of this machine's {memory / gib:.1f} GiB")
-        if client > analysis * max(local_workers, 1):
-            raise InvalidParameter("grid", grid, text + "; use a smaller --grid")
-        raise InvalidParameter("resolution", resolution, text + "; use a lower --resolution or fewer --jobs")
+    client = n * SWEEP_CLIENT_BYTES_PER_DESIGN
+    analysis = BATCH.bytes(resolution)
+    what = (f"the sweep ({n} designs, {held} analys{'is' if held == 1 else 'es'} of {resolution} x {resolution} at "
+            "once)")
+    need = client + held * analysis
+    if client > analysis * held:
+        check_memory(need, "grid", grid, what, "use a smaller --grid")
+    else:
+        check_memory(need, "resolution", resolution, what, "use a lower --resolution or fewer --jobs")
     return workers

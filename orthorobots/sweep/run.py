@@ -231,7 +231,8 @@ def run_sweep(options: SweepOptions, out: str | Path | None = None, jobs: int = 
         Address of a Dask distributed scheduler: the chunk tasks run on its workers, which write the store
         themselves (they must reach ``out`` at the same path).
     progress : bool
-        Show a progress bar of designs done (only when standard error is a terminal).
+        Say how long the sweep will take when it is more than a minute, and show its progress: a bar of designs done
+        on a terminal, plain lines at an interval elsewhere (:mod:`orthorobots._progress`).
     chunk : int, optional
         Designs per store chunk for a new store (default :func:`~orthorobots.sweep.store.default_chunk`); an existing
         store keeps its own.  A task computes one or more chunks (:func:`~orthorobots.sweep.tasks.plan_tasks`).
@@ -313,30 +314,43 @@ def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, options: Swe
              workers: int, scheduler: str | None, progress: bool, processes: bool) -> list[dict]:
     """Run the tasks of the pending ``chunks`` (planned by :func:`~orthorobots.sweep.tasks.plan_tasks`); return their
     summaries."""
-    from tqdm.auto import tqdm
+    from orthorobots._progress import bar as progress_bar
 
     path = str(store.path)
-    bar = tqdm(total=n_pending, unit="design", desc=f"sweep {options.kind}",
-               disable=not (progress and sys.stderr.isatty()), file=sys.stderr)
+    bar = progress_bar(n_pending, f"sweep {options.kind}", "design", enabled=progress)
     summaries = []
     with bar, ExitStack() as stack:
         if scheduler is not None:
             from orthorobots.cluster import connect, map_unordered, total_threads
 
             client = stack.enter_context(connect(scheduler))
-            tasks = plan_tasks(chunks, total_threads(client), store.chunk)
+            workers = total_threads(client)
+            tasks = plan_tasks(chunks, workers, store.chunk)
             results = map_unordered(client, run_task, [(path, t, options, evaluate) for t in tasks])
         elif processes:
             tasks = plan_tasks(chunks, workers, store.chunk)
-            results = map_local(run_task, [(path, t, options, evaluate) for t in tasks], min(workers, len(tasks)),
-                                available_cores())
+            workers = min(workers, len(tasks))
+            results = map_local(run_task, [(path, t, options, evaluate) for t in tasks], workers, available_cores())
         else:
-            tasks = plan_tasks(chunks, 1, store.chunk)
+            workers, tasks = 1, plan_tasks(chunks, 1, store.chunk)
             results = (run_task(path, t, options, evaluate) for t in tasks)
+        if progress:
+            _announce(options, n_pending, workers)
         for summary in results:
             summaries.append(summary)
             bar.update(summary["points"])
     return summaries
+
+
+def _announce(options: SweepOptions, pending: int, workers: int) -> None:
+    """Say how long the pending designs will take, when it is more than a minute (:mod:`orthorobots._estimates`)."""
+    from orthorobots._estimates import BATCH, SWEEP_PROOF_SECONDS, time_notice
+
+    each = BATCH.seconds(options.resolution) + (SWEEP_PROOF_SECONDS if options.prove else 0.0)
+    notice = time_notice(pending * each / workers, f"{pending} designs, about {each * 1e3:.0f} ms of CPU each, on "
+                                                   f"{workers} worker{'s' * (workers > 1)}")
+    if notice is not None:
+        print(f"sweep {options.kind}: {notice}", file=sys.stderr, flush=True)
 
 
 def _optimize(result: SweepResult, store: SweepStore, options: SweepOptions, settings: dict, workers: int) -> None:
