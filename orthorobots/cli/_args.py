@@ -31,8 +31,6 @@ def chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
             if getattr(args, name) is not None:
                 parser.error(f"--{name} needs --urdf PATH or --robot NAME")
         return None
-    from orthorobots.analysis.chain import chain_from_robot, chain_from_urdf
-
     given = [f"--{name}" for name in PARAMETERS if getattr(args, name) is not None]
     if args.preset is not None:
         given.append("--preset")
@@ -45,9 +43,14 @@ def chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
         joints = [j.strip() for j in args.joints.split(",") if j.strip()]
         if len(joints) != 3:
             raise InvalidParameter("--joints", args.joints, "three joint names separated by commas, base to tip")
+        from orthorobots.robot.chain_geometry import check_joint_names
+
+        check_joint_names(joints)  # a repeated joint, before the robot is loaded
+    if args.urdf is not None and (joints is None or args.tip is None):
+        parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
+    from orthorobots.analysis.chain import chain_from_robot, chain_from_urdf
+
     if args.urdf is not None:
-        if joints is None or args.tip is None:
-            parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
         return chain_from_urdf(args.urdf, joints, args.tip)
     return chain_from_robot(args.robot, joints, args.tip)
 

@@ -34,6 +34,7 @@ from orthorobots.robot.design import Design
 __all__ = [
     "TRIG_DERIVATIVE",
     "ChainGeometry",
+    "check_joint_names",
     "geometry_from_design",
     "geometry_from_model",
     "pinocchio_jacobians",
@@ -225,14 +226,27 @@ def _orthonormal_frame(z_axis: np.ndarray) -> np.ndarray:
     return np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
 
 
-def _joint_ids(model, joints: tuple[str, ...], tip: str) -> tuple[list[int], int]:
-    """The ids of ``joints`` and of the frame ``tip``, checked to be one serial chain above the tip."""
-    if len(joints) != 3:
-        raise InvalidParameter("joints", ",".join(joints), "exactly three joint names, base to tip")
+def check_joint_names(joints) -> tuple[str, str, str]:
+    """``joints`` as a tuple when it is three distinct names (checked before any model is read).
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``joints``: not three names, or a name given more than once.
+    """
+    joints = tuple(joints)
+    if len(joints) != 3 or not all(isinstance(name, str) for name in joints):
+        raise InvalidParameter("joints", ",".join(map(str, joints)), "exactly three joint names, base to tip")
     repeated = sorted({name for name in joints if joints.count(name) > 1})
     if repeated:
         raise InvalidParameter("joints", ",".join(joints),
                                f"three distinct joints ({repeated[0]!r} is given more than once)")
+    return joints
+
+
+def _joint_ids(model, joints: tuple[str, ...], tip: str) -> tuple[list[int], int]:
+    """The ids of ``joints`` and of the frame ``tip``, checked to be one serial chain above the tip."""
+    joints = check_joint_names(joints)
     names = [model.names[i] for i in range(1, model.njoints)]
     for name in joints:
         if name not in names:

@@ -12,6 +12,24 @@ from orthorobots.exceptions import InvalidParameter
 __all__ = ["EvaluationCache"]
 
 
+def _read(path: Path) -> dict:
+    """The JSON object of an existing cache file; :class:`InvalidParameter` naming ``cache`` for anything else (a
+    device, an unreadable file, text that is not UTF-8 JSON, JSON that is not a cache)."""
+    if not path.is_file():
+        raise InvalidParameter("cache", str(path), "a regular file (a search's JSON cache), not a device or a folder")
+    other = "; remove it or give another --cache"
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as error:
+        raise InvalidParameter("cache", str(path), f"a readable file ({error.strerror})") from None
+    except (UnicodeDecodeError, ValueError):  # json.JSONDecodeError is a ValueError
+        raise InvalidParameter("cache", str(path), "a search's JSON cache (this file is not UTF-8 JSON)" + other) \
+            from None
+    if not (isinstance(data, dict) and isinstance(data.get("points"), dict)):
+        raise InvalidParameter("cache", str(path), "a search's JSON cache (this JSON has no \"points\" object)" + other)
+    return data
+
+
 class EvaluationCache:
     """Evaluated points of one option set, kept in a JSON file or in memory (see the module notes).
 
@@ -29,7 +47,7 @@ class EvaluationCache:
         self.points: dict[str, dict] = {}
         self.reused = 0
         if self.path is not None and self.path.exists():
-            data = json.loads(self.path.read_text(encoding="utf-8"))
+            data = _read(self.path)
             if data.get("key") != key:
                 raise InvalidParameter("cache", str(self.path), f"a cache written for the same options (key {key}, "
                                        f"found {data.get('key')}); use another --cache file")

@@ -28,12 +28,14 @@ import numpy as np
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["DEFAULT_KINV_MARGIN", "DenseCheck", "ScaleSearch", "ShapeProbe", "Task", "dense_check", "growth",
-           "rectangle_samples", "smallest_scale"]
+__all__ = ["DEFAULT_KINV_MARGIN", "MAX_POINTS_BYTES", "DenseCheck", "ScaleSearch", "ShapeProbe", "Task", "dense_check",
+           "growth", "rectangle_samples", "smallest_scale"]
 
 DEFAULT_KINV_MARGIN = 0.005
 _GRID, _SPAN, _RTOL = 48, 30.0, 1e-3
 _EDGE, _INNER = 41, 11
+#: Largest task file :meth:`Task.from_csv` reads (bytes): about a million points.
+MAX_POINTS_BYTES = 64 * 2**20
 
 
 def _finite(x) -> bool:
@@ -82,9 +84,18 @@ class Task:
         """:meth:`from_points` of a CSV file of ``x,y,z`` lines (a first line that is not numbers is a header)."""
         path = Path(path)
         try:
-            lines = [ln.strip() for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
+            with path.open("rb") as stream:  # a bounded read: a device or a pipe may never end
+                data = stream.read(MAX_POINTS_BYTES + 1)
         except OSError as error:
             raise InvalidParameter("--points", str(path), f"a readable CSV file ({error.strerror})") from None
+        if len(data) > MAX_POINTS_BYTES:
+            raise InvalidParameter("--points", str(path), f"a CSV file of at most {MAX_POINTS_BYTES // 2**20} MiB")
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InvalidParameter("--points", str(path), "a text CSV file (UTF-8) of x,y,z lines; this one is "
+                                   "binary") from None
+        lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
         rows = []
         for i, line in enumerate(lines):
             parts = [p.strip() for p in line.split(",")]
