@@ -9,6 +9,11 @@ The file formats each kind of output is written in are named here too (:data:`FI
 
 Missing parent folders are allowed when they can be made (the nearest existing ancestor is a writable folder); the
 checks create nothing unless asked to (``create_parents``), so a command refused later leaves nothing behind.
+
+The rule for an output file that exists, the same for every output option: a regular file is replaced, and the line
+that reports the write says so (:func:`replaced_note`); a symbolic link is refused before any work, whether it points
+to a file or to nothing, so that no file elsewhere is ever replaced through a link (give the path of the file itself).
+Output *folders* (``reproduce --out``, a sweep's store) may be links: what is written inside them is theirs.
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ from pathlib import Path
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["FIGURE_SUFFIXES", "HTML_SUFFIXES", "URDF_SUFFIXES", "check_output_folder", "check_output_path"]
+__all__ = ["FIGURE_SUFFIXES", "HTML_SUFFIXES", "URDF_SUFFIXES", "check_output_folder", "check_output_path",
+           "replaced_note"]
 
 #: The figure formats ``--plot`` and :func:`~orthorobots.figures.common.save_figure` write, by file suffix.
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -88,9 +94,10 @@ def _check_place(text: str, out: Path, name: str, create_parents: bool) -> None:
         raise InvalidParameter(name, text, f"a path in a folder; {str(ancestor)!r} is a file, not a folder")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise InvalidParameter(name, text, f"a path in a writable folder; {str(ancestor)!r} is not writable")
-    if os.path.islink(out) and not os.path.exists(out):
-        raise InvalidParameter(name, text, f"a path that is not a symbolic link to nothing (it points to "
-                                           f"{os.readlink(out)!r})")
+    if os.path.islink(out):
+        what = "to nothing" if not os.path.exists(out) else "(outputs are never written through a link)"
+        raise InvalidParameter(name, text, f"a path that is not a symbolic link {what}; it points to "
+                                           f"{os.readlink(out)!r}: give the path of the file itself")
     if create_parents and not parent.exists():
         try:
             parent.mkdir(parents=True, exist_ok=True)
@@ -122,8 +129,8 @@ def check_output_path(path, name: str, suffixes=None, create_parents: bool = Fal
     ------
     InvalidParameter
         If ``path`` is empty, is an existing folder, ends with a path separator, has a suffix not in ``suffixes``,
-        lies under a regular file, has a name too long for the file system, is a symbolic link to nothing, is a
-        read-only file, or its folder (or the nearest existing one) is not writable.
+        lies under a regular file, has a name too long for the file system, is a symbolic link (to a file or to
+        nothing), is a read-only file, or its folder (or the nearest existing one) is not writable.
 
     Examples
     --------
@@ -144,6 +151,18 @@ def check_output_path(path, name: str, suffixes=None, create_parents: bool = Fal
     if out.exists() and not os.access(out, os.W_OK):
         raise InvalidParameter(name, text, "a writable file (it exists and is read-only)")
     return out
+
+
+def replaced_note(path) -> str:
+    """``" (replaced the file that was there)"`` when ``path`` is an existing file, else ``""``: asked before an
+    output is written, for the line that reports the write.
+
+    Examples
+    --------
+    >>> replaced_note("no-such-file.png")
+    ''
+    """
+    return " (replaced the file that was there)" if os.path.isfile(path) else ""
 
 
 def check_output_folder(path, name: str, suffixes=None) -> Path:

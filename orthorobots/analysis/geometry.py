@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orthorobots._paths import check_output_path
 from orthorobots.analysis._curves import (
     chebyshev_to_segments,
     classify_boundary,
@@ -199,7 +200,7 @@ class SectionGeometry:
         suffix = path.suffix.lower()
         if suffix not in (".json", ".csv"):
             raise InvalidParameter("path", str(path), "a file name ending in .json (the geometry) or .csv (curves)")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path = check_output_path(path, "path", create_parents=True)
         path.write_text(self.to_json(indent=1) + "\n" if suffix == ".json" else self.curves_csv(), encoding="utf-8")
         return path
 

@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 
+from orthorobots._paths import replaced_note
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import PARAMETERS, Design, preset
 
-__all__ = ["analysis_options", "chain_from", "design_from", "json_detail", "target_from", "write_stdout"]
+__all__ = ["analysis_options", "chain_from", "design_from", "json_detail", "target_from", "write_stdout",
+           "wrote"]
 
 
 def design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Design:
@@ -68,6 +71,15 @@ def analysis_options(args: argparse.Namespace, both_postures: bool = False):
     return AnalysisOptions(kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
                            scan=args.scan, posture=args.posture,
                            both_postures=both_postures and args.method == "global")
+
+
+def wrote(path, write: Callable[[], object], detail: str = "", stream=None) -> None:
+    """Run ``write()``, which writes the output ``path`` and returns where, and say so on standard error (or
+    ``stream``): ``wrote PATH``, with ``detail``, and a note when it replaced an existing file
+    (:func:`orthorobots._paths.replaced_note`: the one rule for outputs that exist)."""
+    note = replaced_note(path)
+    out = write()
+    print(f"wrote {out}{detail}{note}", file=sys.stderr if stream is None else stream)
 
 
 def json_detail(args: argparse.Namespace, parser: argparse.ArgumentParser) -> bool:

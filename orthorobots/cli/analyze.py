@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from orthorobots._paths import URDF_SUFFIXES, check_output_path
-from orthorobots.cli._args import analysis_options, design_from, json_detail, target_from, write_stdout
+from orthorobots.cli._args import analysis_options, design_from, json_detail, target_from, write_stdout, wrote
 from orthorobots.cli._options import (
     PLOT_HELP,
     Command,
@@ -47,8 +46,11 @@ def _urdf(args, parser) -> int:
         write_stdout(text, "write the URDF to a file with -o PATH")
     else:
         out = check_output_path(args.output, "-o", suffixes=URDF_SUFFIXES, create_parents=True)
-        out.write_text(text, encoding="utf-8")
-        print(f"wrote {out} ({design.describe_type()})", file=sys.stderr)
+        def write():
+            out.write_text(text, encoding="utf-8")
+            return out
+
+        wrote(out, write, f" ({design.describe_type()})")
     return 0
 
 
@@ -96,11 +98,11 @@ def _analyze(args, parser) -> int:
         from orthorobots.figures.common import save_figure
         from orthorobots.figures.section import plot_section  # not .plotting: the maps' scipy is not needed here
 
-        print(f"wrote {save_figure(plot_section(result, field=args.field), args.plot)}", file=sys.stderr)
+        wrote(args.plot, lambda: save_figure(plot_section(result, field=args.field), args.plot))
     if args.export:
         from orthorobots.analysis.geometry import section_geometry
 
-        print(f"wrote {section_geometry(result).export(args.export)}", file=sys.stderr)
+        wrote(args.export, lambda: section_geometry(result).export(args.export))
     return 0 if certificate is None or certificate.status in ("proved", "empty") else 1
 
 
@@ -176,7 +178,7 @@ def _compare(args, parser) -> int:
         from orthorobots.figures.common import save_figure
         from orthorobots.figures.compare import plot_comparison
 
-        print(f"wrote {save_figure(plot_comparison(result), args.plot)}", file=sys.stderr)
+        wrote(args.plot, lambda: save_figure(plot_comparison(result), args.plot))
     return 0
 
 

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from orthorobots.cli._args import json_detail
+from orthorobots.cli._args import json_detail, wrote
 from orthorobots.cli._options import FAMILY_HELP, PLOT_HELP, Command, add, int_range, interval
 from orthorobots.cli.show import serve_until_stopped
 
@@ -139,11 +139,11 @@ def _design(args, parser) -> int:
     if args.output and best is not None:
         from orthorobots.robot.urdf import write_urdf
 
-        print(f"wrote {write_urdf(best.design, args.output)}", file=sys.stderr)
+        wrote(args.output, lambda: write_urdf(best.design, args.output))
     if args.plot and best is not None:
         from orthorobots.figures.task import plot_task
 
-        print(f"wrote {plot_task(result, args.plot)}", file=sys.stderr)
+        wrote(args.plot, lambda: plot_task(result, args.plot))
     print(json.dumps(result.to_dict(detail), indent=2) if args.json else result.table())
     if best is None:
         print(result.statement(), file=sys.stderr)
@@ -156,7 +156,7 @@ def _design(args, parser) -> int:
         if args.html is not None:
             from orthorobots.scene.scene import write_html
 
-            print(f"wrote {write_html(scene_of, args.html, task=rectangle)}", file=sys.stderr)
+            wrote(args.html, lambda: write_html(scene_of, args.html, task=rectangle))
         if args.show:
             return serve_until_stopped(scene_of, None, args.no_browser, "127.0.0.1", True, task=rectangle)
     return 0

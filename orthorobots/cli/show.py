@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from orthorobots.cli._args import analysis_options, design_from
+from orthorobots.cli._args import analysis_options, design_from, wrote
 from orthorobots.cli._options import Command, add, add_analysis_options, add_design_options
 from orthorobots.exceptions import InvalidParameter
 
@@ -50,8 +50,8 @@ def _show(args, parser) -> int:
     if args.html is not None:
         from orthorobots.scene.scene import write_html
 
-        path = write_html(result, args.html, name=args.preset)
-        print(f"wrote {path} (self-contained page, works offline)")
+        wrote(args.html, lambda: write_html(result, args.html, name=args.preset),
+              " (self-contained page, works offline)", stream=sys.stdout)
         return 0
     return serve_until_stopped(result, args.preset, args.no_browser, host, is_loopback(host), allow_hosts=allow)
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from orthorobots.cli._args import wrote
 from orthorobots.cli._options import PLOT_HELP, Command, add, add_analysis_options, int_range
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 
@@ -117,7 +117,7 @@ def _sweep(args, parser) -> int:
         from orthorobots.figures.common import save_figure
         from orthorobots.figures.map import plot_map
 
-        print(f"wrote {save_figure(plot_map(result, best), args.plot)}", file=sys.stderr)
+        wrote(args.plot, lambda: save_figure(plot_map(result, best), args.plot))
     return 0
 
 

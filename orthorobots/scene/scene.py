@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from orthorobots import colors
+from orthorobots._paths import check_output_path
 from orthorobots.analysis.pipeline import Analysis
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.model import RobotModel, build_model
@@ -332,9 +333,10 @@ def scene_html(analysis: Analysis, frames: int = DEFAULT_FRAMES, cutaway: bool =
 
 def write_html(analysis: Analysis, path: str | Path, frames: int = DEFAULT_FRAMES, cutaway: bool = True,
                name: str | None = None, task=None) -> Path:
-    """Write :func:`scene_html` of ``analysis`` to ``path`` (parent folders created) and return the path."""
-    path = Path(path)
+    """Write :func:`scene_html` of ``analysis`` to ``path`` (parent folders created; checked first by
+    :func:`orthorobots._paths.check_output_path`) and return the path."""
+    path = check_output_path(path, "path")
     page = scene_html(analysis, frames=frames, cutaway=cutaway, name=name, task=task)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = check_output_path(path, "path", create_parents=True)
     path.write_text(page, encoding="utf-8")
     return path
