@@ -30,6 +30,8 @@ work                               peak memory                             CPU t
                                    2048: about 75 B per cell
 one analysis of a batch (numba)    at most as ``analyze``, closed form      7.5 ms at 64 (the sweep benchmark), 52 at
                                    (211 MiB at 512)                         256, 194 at 512: about 0.75 us per cell
+one task shape of ``design``       (small)                                  17-20 ms (10, 30 and 99 shapes of type C)
+compiling the kernels (numba)      290 MiB                                  18 s (into an empty ``NUMBA_CACHE_DIR``)
 =================================  ======================================  ===========================================
 
 A cell costs more time at a finer grid (the arrays leave the caches): the time per cell is the one measured at the
@@ -93,13 +95,13 @@ CLASSIFY = Cost(fixed_bytes=150 * _MIB, bytes_per_cell=85, fixed_seconds=1.0, se
 BATCH = Cost(fixed_bytes=ANALYSIS["closed-form"].fixed_bytes, bytes_per_cell=ANALYSIS["closed-form"].bytes_per_cell,
              fixed_seconds=4.5e-3, seconds_per_cell=0.8e-6)
 #: One task shape of ``design`` (the containment test of a shape: its samples' IK and ``k^-1``), CPU seconds.
-SHAPE_SECONDS = 0.05
+SHAPE_SECONDS = 0.02
 #: CPU seconds of a proved sweep's proofs per design (``sweep --prove``: H 31 x 31 took 837 s on 2 workers).
 SWEEP_PROOF_SECONDS = 1.7
 #: What a sweep's client holds per design (points, status, pending indices, the arrays and grids of a map).
 SWEEP_CLIENT_BYTES_PER_DESIGN = 200
 #: CPU seconds of the first compilation of every kernel (numba), said before it starts.
-COMPILE_SECONDS = 60
+COMPILE_SECONDS = 20
 
 
 def physical_memory() -> int:

@@ -124,6 +124,8 @@ def _report(every: float) -> None:
     """The reporting thread: while anything is open, print the line of the innermost when it is due."""
     global _thread
     while True:
+        with contextlib.suppress(InvalidParameter):  # read again: a thread outlives its first subject a little
+            every = interval()
         time.sleep(min(every / 4, 1.0))
         with _lock:
             if not _open:

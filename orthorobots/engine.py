@@ -52,6 +52,7 @@ import contextvars
 import functools
 import itertools
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -81,6 +82,7 @@ _spent = 0.0
 _loader: threading.Thread | None = None
 _loaded = False
 _lock = threading.Lock()
+_announced = False  # the first compilation said (compiled)
 
 
 def _check(name: str) -> str:
@@ -137,8 +139,21 @@ def current() -> str:
 
 
 def compiled() -> bool:
-    """True when the current engine is numba: the caller then imports its kernel module and runs it."""
-    return current() == "numba"
+    """True when the current engine is numba: the caller then imports its kernel module and runs it.
+
+    The first True of a process whose kernels numba has not cached yet prints ``orthorobots: compiling the kernels
+    (once, about N s)`` on standard error (:func:`compilation_notice`): that compilation is about to start.
+    """
+    if current() != "numba":
+        return False
+    global _announced
+    if not _announced:
+        _announced = True
+        notice = compilation_notice()
+        if notice is not None and sys.stderr is not None:
+            with contextlib.suppress(OSError, ValueError):
+                print(f"orthorobots: {notice}", file=sys.stderr, flush=True)
+    return True
 
 
 @contextlib.contextmanager
@@ -237,16 +252,12 @@ def kernels_cached() -> bool:
     return True
 
 
-def compilation_notice(batch_work: bool) -> str | None:
-    """What to say before work that will compile the kernels first (numba, cache missing), else None.
-
-    ``batch_work``: the work is a batch (a sweep, a search, a reproduction), which ``"auto"`` runs compiled.  Only
-    imports numba (to see that it can run) when the engine asked for would run it.
-    """
+def compilation_notice() -> str | None:
+    """The line said before the kernels are first compiled (:func:`compiled`), or None when numba has them cached
+    (:func:`kernels_cached`)."""
     from orthorobots._estimates import COMPILE_SECONDS, format_duration
 
-    name = requested()
-    if name == "numpy" or (name == "auto" and not batch_work) or kernels_cached() or not available():
+    if kernels_cached():
         return None
     return f"compiling the kernels (once, about {format_duration(COMPILE_SECONDS)})"
 

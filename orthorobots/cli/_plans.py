@@ -4,12 +4,13 @@
 
 - the peak memory of the command's largest unit of work (an analysis at its ``--resolution``, times the workers that
   hold one at once) above 75 % of the machine's RAM is refused, naming the option (exit code 2, nothing done);
-- an expected time above a minute is said in one line on standard error, then the command proceeds;
-- before a batch (a sweep, a search, a reproduction) that will compile the kernels first, it says so.
+- an expected time above a minute is said in one line on standard error, then the command proceeds.
+
+(The first compilation of the kernels is said where it starts: :func:`orthorobots.engine.compiled`.)
 
 The numbers are those of the package's one cost model, :mod:`orthorobots._estimates`.  A sweep's time depends on
-what its store already holds: :func:`~orthorobots.sweep.run.run_sweep` says it once it knows (its memory is
-:func:`~orthorobots.sweep.options.check_resources`, run by the command before any work).
+what its store already holds: :func:`~orthorobots.sweep.run.run_sweep` says it once it knows (its memory here is
+:func:`~orthorobots.sweep.options.check_resources`).
 """
 
 from __future__ import annotations
@@ -21,10 +22,7 @@ from collections.abc import Callable
 from orthorobots._estimates import ANALYSIS, BATCH, CLASSIFY, SHAPE_SECONDS, check_memory, time_notice
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["BATCH_COMMANDS", "plan"]
-
-#: Commands whose work is a batch of analyses (``"auto"`` runs them compiled).
-BATCH_COMMANDS = ("sweep", "reproduce", "optimize", "design")
+__all__ = ["plan"]
 #: CPU seconds of the fixed steps of a search's answer per family (its analysis at the final resolution, classify,
 #: dense check, the proof of its squares; about 2-5 s measured on the Fig. 12 designs), and of a figure written.
 _VERIFY_SECONDS, _FIGURE_SECONDS, _CERTIFY_SECONDS = 5.0, 2.0, 3.0
@@ -105,6 +103,13 @@ def _design(args) -> tuple[float, str]:
                     "verified and proved"
 
 
+def _sweep(args) -> tuple[float, str]:
+    from orthorobots.cli.sweep import sweep_plan
+
+    sweep_plan(args, args.parser)  # --jobs and the memory of --grid and --resolution (the time: run_sweep says it)
+    return 0.0, "a sweep"
+
+
 def _reproduce(args) -> tuple[float, str]:
     from orthorobots.robot.space import SPACES
     from orthorobots.search.type_optimum import DEFAULT_POPSIZE
@@ -128,7 +133,7 @@ def _reproduce(args) -> tuple[float, str]:
 
 _PLANS: dict[str, Callable[[argparse.Namespace], tuple[float, str]]] = {
     "analyze": _analyze, "certify": _analyze, "show": _analyze, "classify": _classify, "compare": _compare,
-    "optimize": _optimize, "design": _design, "reproduce": _reproduce,
+    "optimize": _optimize, "design": _design, "reproduce": _reproduce, "sweep": _sweep,
 }
 
 
@@ -140,17 +145,11 @@ def plan(args: argparse.Namespace) -> float | None:
     InvalidParameter
         When the estimated peak memory exceeds 75 % of the RAM (naming the option to lower).
     """
-    from orthorobots import engine
-
-    name = f"orthorobots {args.command}"
     estimate = _PLANS.get(args.command)
-    seconds = None
-    if estimate is not None:
-        seconds, what = estimate(args)
-        notice = time_notice(seconds, what)
-        if notice is not None:
-            print(f"{name}: {notice}", file=sys.stderr, flush=True)
-    compiling = engine.compilation_notice(args.command in BATCH_COMMANDS)
-    if compiling is not None:
-        print(f"{name}: {compiling}", file=sys.stderr, flush=True)
+    if estimate is None:
+        return None
+    seconds, what = estimate(args)
+    notice = time_notice(seconds, what)
+    if notice is not None:
+        print(f"orthorobots {args.command}: {notice}", file=sys.stderr, flush=True)
     return seconds

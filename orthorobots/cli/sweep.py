@@ -9,7 +9,7 @@ from orthorobots.cli._args import wrote
 from orthorobots.cli._options import PLOT_HELP, Command, add, add_analysis_options, int_range
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 
-__all__ = ["COMMANDS"]
+__all__ = ["COMMANDS", "sweep_plan"]
 
 #: Most failed points a sweep lists by name (the rest are counted; their reasons stay in the store).
 _FAILED_SHOWN = 20
@@ -61,11 +61,14 @@ def _convert(source: Path, target: Path) -> int:
     return 0
 
 
-def _sweep(args, parser) -> int:
-    from orthorobots.sweep.run import check_out_path, check_resources, failed_points, run_sweep, sweep_options
+def sweep_plan(args, parser):
+    """The :class:`~orthorobots.sweep.options.SweepOptions` of ``sweep``'s options, checked against this machine
+    (:func:`~orthorobots.sweep.options.check_resources`: ``--jobs``, and the memory of ``--grid`` and
+    ``--resolution``); None for ``--convert``."""
+    from orthorobots.sweep.run import check_resources, sweep_options
 
     if args.convert:
-        return _convert(*(Path(p) for p in args.convert))
+        return None
     if args.type is None:
         parser.error("the following arguments are required: --type")
     if args.max_boxes is not None and not args.prove:
@@ -79,6 +82,15 @@ def _sweep(args, parser) -> int:
         check_resources(options, args.jobs, args.scheduler)
     except InvalidParameter as error:  # name the option as the user spells it
         raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
+    return options
+
+
+def _sweep(args, parser) -> int:
+    from orthorobots.sweep.run import check_out_path, failed_points, run_sweep
+
+    if args.convert:
+        return _convert(*(Path(p) for p in args.convert))
+    options = sweep_plan(args, parser)
     out = check_out_path(Path("runs") / f"{args.type}.zarr") if args.out is None else Path(args.out)
     result = run_sweep(options, out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.no_progress,
                        optimize=not args.no_optimize, repair=args.repair)
