@@ -97,10 +97,10 @@ def test_the_refusal_line_of_analyze_4096(capsys, ram, monkeypatch):
     forbid(monkeypatch, *_ANALYZE)
     assert main(["analyze", "--preset", "fig4-C", "--resolution", "4096"]) == 2
     need = _estimates.format_bytes(_estimates.ANALYSIS["pinocchio"].bytes(4096))
-    assert need == "11.2 GiB"  # 350 MiB + 680 B per cell of 4096 x 4096 (the model of orthorobots._estimates)
+    assert need == "11.0 GiB"  # 350 MiB + 680 B per cell of 4096 x 4096 (the model of orthorobots._estimates)
     assert one_line(capsys.readouterr().err) == (
         "orthorobots analyze: error: --resolution=4096 is not allowed: at most what fits in memory: an analysis at "
-        "4096 x 4096 would need about 11.2 GiB (estimate), above the limit of 9.0 GiB (75% of this machine's 12.0 "
+        "4096 x 4096 would need about 11.0 GiB (estimate), above the limit of 9.0 GiB (75% of this machine's 12.0 "
         "GiB); use a lower --resolution")
 
 
