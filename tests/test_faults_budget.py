@@ -221,13 +221,12 @@ PROGRESS = {  # a command line (stderr a pipe), and a pattern its progress lines
                "--out", "{d}/G.zarr"], r"sweep G: \d+ of 25 designs \(\d+ %\), \d+ s so far"),
     "certify": (["certify", "--preset", "fig12-C"], r"proof: \d+ of 400000 boxes \(\d+ %\), \d+ s so far"),
     "optimize": (["optimize", "--family", "E", "--quick", "--no-cache", "--jobs", "1", "--no-certify"],
-                 r"d2,d4: \d+ of 18 pts \(\d+ %\), \d+ s so far"),
+                 r"d2,d4 \(E\): \d+ of 18 pts \(\d+ %\), \d+ s so far"),
     "design": (["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--type", "C", "--quick", "--jobs", "1",
-                "--no-certify"], r"shapes: \d+ of 12 shapes \(\d+ %\), \d+ s so far"),
+                "--no-certify"], r"shapes: \d+ of 15 shapes \(\d+ %\), \d+ s so far"),
 }
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case", list(PROGRESS))
 def test_progress_lines_without_a_terminal(tmp_path, case):
     argv, pattern = PROGRESS[case]
