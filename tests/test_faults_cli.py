@@ -5,15 +5,24 @@ and nothing written where the command refused.
 - item 8: ``reproduce --jobs 1000`` is refused before it writes anything;
 - item 10: outputs in folders that do not exist yet are written, the folders made (as the default ``--out`` does);
 - item 6: ``urdf -o`` onto a symbolic link to nothing or with a name too long, standard output on ``/dev/full`` or
-  closed, ``optimize --cache`` on a folder.
+  closed, ``optimize --cache`` on a folder, a file that is no cache (not UTF-8, not JSON, a device) or on a read-only
+  file system, ``design --points`` on a binary file, ``/dev/zero`` or a folder;
+- item 10: ``--json`` prints the summary (the proofs' per-sub-square entries behind ``--detail``); a repeated joint
+  is refused before the robot is loaded;
+- item 11: the one rule for outputs that exist: a regular file is replaced and the "wrote" line says so, a symbolic
+  link is refused (no file elsewhere is replaced through it).
+
+Items 5 and 10's memory, time and progress are in ``tests/test_faults_budget.py``.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -167,3 +176,260 @@ def test_a_bad_allow_host_is_one_line_naming_the_option(capsys, name):
     """Item 7: ``show --allow-host`` takes host names only (the guard stays on for every interface)."""
     assert main(["show", "--preset", "fig4-C", "--resolution", "16", "--allow-host", name, "--no-browser"]) == 2
     assert "--allow-host" in one_line(capsys.readouterr().err)
+
+
+# -- item 10: summary-first JSON; the per-sub-square entries of the proofs behind --detail ---------------------------
+def _keys(value) -> set[str]:
+    """Every key of a JSON value, at any depth."""
+    if isinstance(value, dict):
+        return set(value) | {k for v in value.values() for k in _keys(v)}
+    if isinstance(value, list):
+        return {k for v in value for k in _keys(v)}
+    return set()
+
+
+def _without(value, drop: tuple[str, ...]):
+    """``value`` without the keys ``drop``, at any depth."""
+    if isinstance(value, dict):
+        return {k: _without(v, drop) for k, v in value.items() if k not in drop}
+    if isinstance(value, list):
+        return [_without(v, drop) for v in value]
+    return value
+
+
+JSON_COMMANDS = {
+    "certify": ["certify", "--preset", "fig12-C", "--json", "--no-progress"],
+    "analyze --certify": ["analyze", "--preset", "fig12-C", "--certify", "--json", "--no-progress"],
+    "optimize": ["optimize", "--family", "C", "--quick", "--no-cache", "--jobs", "1", "--json", "--no-progress"],
+    "design": ["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--type", "C", "--quick", "--jobs", "1", "--json",
+               "--no-progress"],
+}
+
+
+@pytest.mark.parametrize("case", list(JSON_COMMANDS))
+def test_json_is_the_summary_and_detail_adds_the_sub_squares(capsys, case):
+    """``certify --preset fig12-C --json`` printed 3013 lines (85 sub-squares of the RDW's proof, each a few lines)."""
+    import json
+
+    argv = JSON_COMMANDS[case]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    summary = json.loads(text)
+    assert main([*argv, "--detail"]) == 0
+    detail = json.loads(capsys.readouterr().out)
+    assert "components" not in _keys(summary) and "components" in _keys(detail)
+    assert _without(detail, ("components", "seconds")) == _without(summary, ("seconds",))  # all else the same
+    assert len(text.splitlines()) < 400
+
+
+def test_a_certificate_summary_leaves_out_the_components_only():
+    from orthorobots.proof.certificate import Certificate
+
+    part = {"status": "proved", "claim": "c", "witness": None, "explanation": "2 sub-square(s)", "boxes": 9,
+            "smallest_box": 0.1, "seconds": 0.5, "components": [{"det_sign": 1}, {"det_sign": -1}]}
+    cert = Certificate(status="proved", seconds=1.0, squares={
+        "regular": {**part, "components": []}, "rdw": {**part, "singularity_free": dict(part), "conditioning": part}})
+    full, summary = cert.to_dict(), cert.to_dict(detail=False)
+    assert full["squares"]["rdw"]["conditioning"]["components"] == part["components"]
+    assert "components" not in _keys(summary)
+    assert _without(full, ("components",)) == summary
+
+
+@pytest.mark.parametrize(("argv", "work"), [
+    (["certify", "--preset", "fig4-C", "--detail"], ("orthorobots.analysis.pipeline", "analyze")),
+    (["analyze", "--preset", "fig4-C", "--certify", "--detail"], ("orthorobots.analysis.pipeline", "analyze")),
+    (["optimize", "--family", "E", "--quick", "--detail"], ("orthorobots.search.optimize", "optimize")),
+    (["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--quick", "--detail"], ("orthorobots.search.task",
+                                                                             "design_for_task")),
+])
+def test_detail_without_json_is_one_line_before_any_work(monkeypatch, capsys, argv, work):
+    module, name = work
+    monkeypatch.setattr(importlib.import_module(module), name, _refuse)
+    with pytest.raises(SystemExit) as exited:  # the parser's error: exit code 2
+        main(argv)
+    assert exited.value.code == 2
+    assert one_line(capsys.readouterr().err) == (f"orthorobots {argv[0]}: error: --detail needs --json (it adds the "
+                                                 "proofs' per-sub-square entries to the JSON)")
+
+
+def _refuse(*args, **kwargs):
+    raise AssertionError("the work started before refusing")
+
+
+# -- item 10: a repeated joint is refused before the robot is loaded ------------------------------------------------
+URDF = Path(__file__).resolve().parents[1] / "urdf" / "fig4-C.urdf"
+
+
+@pytest.mark.parametrize("command", ["analyze", "certify"])
+@pytest.mark.parametrize("source", [["--robot", "ur5"], ["--urdf", str(URDF), "--tip", "tip"]])
+@pytest.mark.parametrize(("joints", "repeated"), [("shoulder_pan_joint,shoulder_pan_joint,elbow_joint",
+                                                   "shoulder_pan_joint"), ("joint1,joint2,joint2", "joint2")])
+def test_repeated_joints_are_refused_before_the_robot_is_loaded(monkeypatch, capsys, command, source, joints,
+                                                               repeated):
+    """The duplicate-joints error of the docs' example came after the robot was loaded (31 s in the issue)."""
+    import orthorobots.analysis.chain as chain
+
+    monkeypatch.setattr(chain, "chain_from_robot", _refuse)
+    monkeypatch.setattr(chain, "chain_from_urdf", _refuse)
+    assert main([command, *source, "--joints", joints]) == 2
+    assert one_line(capsys.readouterr().err) == (
+        f"orthorobots {command}: error: joints='{joints}' is not allowed: three distinct joints ('{repeated}' is "
+        "given more than once)")
+
+
+# -- item 6: optimize --cache that is no cache, on a read-only file system; design --points binary or endless ------
+CACHES = {
+    "not UTF-8": (lambda p: p.write_bytes(b"\xff\xfe\x00\x81 not text"), "this file is not UTF-8 JSON"),
+    "not JSON": (lambda p: p.write_text("points: none", encoding="utf-8"), "this file is not UTF-8 JSON"),
+    "JSON, no cache": (lambda p: p.write_text("[1, 2, 3]", encoding="utf-8"), 'this JSON has no "points" object'),
+}
+
+
+@pytest.mark.parametrize("case", list(CACHES))
+def test_a_cache_that_is_not_one_is_refused_and_left_as_it_is(tmp_path, monkeypatch, capsys, case):
+    import orthorobots.search.optimize as search
+
+    write, message = CACHES[case]
+    cache = tmp_path / "cache.json"
+    write(cache)
+    before = cache.read_bytes()
+    monkeypatch.setattr(search, "optimize_family", _refuse)
+    assert main(["optimize", "--family", "E", "--quick", "--cache", str(cache)]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert line.startswith(f"orthorobots optimize: error: cache='{cache}' is not allowed: a search's JSON cache (")
+    assert message in line and line.endswith("; remove it or give another --cache")
+    assert cache.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["cache.json"]
+
+
+def test_a_device_as_cache_is_refused_without_reading_it(monkeypatch, capsys):
+    import orthorobots.search.optimize as search
+
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero on this system")
+    monkeypatch.setattr(search, "optimize_family", _refuse)
+    assert main(["optimize", "--family", "E", "--quick", "--cache", "/dev/zero"]) == 2
+    assert one_line(capsys.readouterr().err) == ("orthorobots optimize: error: cache='/dev/zero' is not allowed: a "
+                                                 "regular file (a search's JSON cache), not a device or a folder")
+
+
+def test_a_cache_in_a_read_only_folder_is_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    """A read-only file system, simulated: the folder's write access is refused (as EROFS does, even for root)."""
+    import orthorobots._paths as paths
+
+    access = os.access
+    monkeypatch.setattr(paths.os, "access", lambda p, mode: False if str(p) == str(tmp_path) and mode & os.W_OK
+                        else access(p, mode))
+    _forbid_work(monkeypatch, "optimize")
+    assert main(["optimize", "--family", "E", "--quick", "--cache", str(tmp_path / "c.json")]) == 2
+    assert one_line(capsys.readouterr().err) == (
+        f"orthorobots optimize: error: --cache='{tmp_path / 'c.json'}' is not allowed: a path in a writable folder; "
+        f"'{tmp_path}' is not writable")
+
+
+def test_a_cache_that_cannot_be_written_during_the_search_is_one_line(tmp_path, monkeypatch, capsys):
+    """The file system turns read-only while the search runs: the first save fails, in one line."""
+    import errno
+
+    from orthorobots.search._evalcache import EvaluationCache
+
+    cache = tmp_path / "c.json"
+
+    def read_only(self):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(self.path))
+
+    monkeypatch.setattr(EvaluationCache, "save", read_only)
+    assert main(["optimize", "--family", "E", "--quick", "--jobs", "1", "--no-progress", "--cache", str(cache)]) == 2
+    assert one_line(capsys.readouterr().err) == f"orthorobots optimize: error: Read-only file system ({cache})"
+
+
+POINTS = {
+    "binary": (lambda d: _bytes(d / "task.csv", bytes(range(256)) * 8), "a text CSV file (UTF-8) of x,y,z lines; "
+                                                                        "this one is binary"),
+    "/dev/zero": (lambda d: Path("/dev/zero"), "a CSV file of at most 64 MiB"),
+    "a folder": (lambda d: d, "a readable CSV file (Is a directory)"),
+}
+
+
+def _bytes(path: Path, data: bytes) -> Path:
+    path.write_bytes(data)
+    return path
+
+
+@pytest.mark.parametrize("case", list(POINTS))
+def test_design_points_that_are_no_text_are_one_line_before_any_work(tmp_path, monkeypatch, capsys, case):
+    make, message = POINTS[case]
+    if case == "/dev/zero" and not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero on this system")
+    points = make(tmp_path)
+    _forbid_work(monkeypatch, "design")
+    assert main(["design", "--points", str(points), "--quick"]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert line == f"orthorobots design: error: --points='{points}' is not allowed: {message}"
+
+
+# -- item 11: the one rule for outputs that exist: a file is replaced and said so, a symbolic link is refused --------
+_ANALYZE = ("orthorobots.analysis.pipeline", "analyze")
+_TASK = ["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--quick"]
+OUTPUTS = {  # command line writing {out}, the option, the output's suffix, where the work starts (None: urdf)
+    "urdf -o": (["urdf", "--preset", "fig4-C", "-o", "{out}"], "-o", ".urdf", None),
+    "analyze --plot": (["analyze", "--preset", "fig4-C", "--resolution", "16", "--plot", "{out}"], "--plot", ".png",
+                       _ANALYZE),
+    "analyze --export": (["analyze", "--preset", "fig4-C", "--resolution", "16", "--export", "{out}"], "--export",
+                         ".json", _ANALYZE),
+    "compare --plot": (["compare", "--preset", "fig4-C", "--plot", "{out}"], "--plot", ".svg",
+                       ("orthorobots.search.compare", "compare")),
+    "sweep --plot": (["sweep", "--type", "C", "--grid", "3", "--no-optimize", "--out", "{d}/C.zarr", "--plot",
+                      "{out}"], "--plot", ".png", ("orthorobots.sweep.run", "run_sweep")),
+    "show --html": (["show", "--preset", "fig4-C", "--resolution", "16", "--html", "{out}"], "--html", ".html",
+                    _ANALYZE),
+    "design -o": ([*_TASK, "-o", "{out}"], "-o", ".urdf", ("orthorobots.search.task", "design_for_task")),
+    "design --plot": ([*_TASK, "--plot", "{out}"], "--plot", ".pdf", ("orthorobots.search.task", "design_for_task")),
+    "design --html": ([*_TASK, "--html", "{out}"], "--html", ".html", ("orthorobots.search.task", "design_for_task")),
+    "optimize --cache": (["optimize", "--family", "E", "--quick", "--cache", "{out}"], "--cache", ".json",
+                         ("orthorobots.search.optimize", "optimize")),
+}
+
+
+@pytest.mark.parametrize("case", list(OUTPUTS))
+def test_an_output_through_a_symbolic_link_is_refused(tmp_path, monkeypatch, capsys, case):
+    """``-o link.urdf`` replaced the file the link points to."""
+    argv, option, suffix, work = OUTPUTS[case]
+    target = tmp_path / "elsewhere" / f"target{suffix}"
+    target.parent.mkdir()
+    target.write_bytes(b"keep me")
+    link = tmp_path / f"link{suffix}"
+    link.symlink_to(target)
+    if work is not None:
+        monkeypatch.setattr(importlib.import_module(work[0]), work[1], _refuse)
+    assert main([a.format(out=link, d=tmp_path) for a in argv]) == 2
+    assert one_line(capsys.readouterr().err) == (
+        f"orthorobots {argv[0]}: error: {option}='{link}' is not allowed: a path that is not a symbolic link "
+        f"(outputs are never written through a link); it points to '{target}': give the path of the file itself")
+    assert target.read_bytes() == b"keep me" and link.is_symlink() and os.readlink(link) == str(target)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["elsewhere", link.name]
+
+
+@pytest.mark.parametrize("case", ["urdf -o", "analyze --plot", "analyze --export", "show --html"])
+def test_an_existing_output_is_replaced_and_the_line_says_so(tmp_path, capsys, case):
+    argv, _, suffix, _ = OUTPUTS[case]
+    out, fresh = tmp_path / f"old{suffix}", tmp_path / f"new{suffix}"
+    out.write_bytes(b"old")
+    assert main([a.format(out=out, d=tmp_path) for a in argv]) == 0
+    said = capsys.readouterr()
+    assert out.read_bytes() != b"old"
+    assert re.search(rf"^wrote {re.escape(str(out))}( \(.*\))? \(replaced the file that was there\)$",
+                     said.out + said.err, re.MULTILINE), said
+    assert main([a.format(out=fresh, d=tmp_path) for a in argv]) == 0  # a new file: no note
+    said = capsys.readouterr()
+    assert f"wrote {fresh}" in said.out + said.err and "replaced" not in said.out + said.err
+
+
+def test_the_python_writers_refuse_a_link_too(tmp_path):
+    from orthorobots import InvalidParameter, preset, write_urdf
+
+    target = tmp_path / "t.urdf"
+    target.write_text("keep")
+    (tmp_path / "l.urdf").symlink_to(target)
+    with pytest.raises(InvalidParameter, match=r"path=.*not a symbolic link"):
+        write_urdf(preset("fig4-C"), tmp_path / "l.urdf")
+    assert target.read_text() == "keep"
