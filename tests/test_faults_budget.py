@@ -357,3 +357,54 @@ def test_the_first_numba_command_says_it_compiles(tmp_path):
     again = _run("analyze", "--preset", "fig4-C", "--resolution", "16", "--backend", "closed-form", "--engine",
                  "numba", "--no-progress", env={"NUMBA_CACHE_DIR": str(tmp_path)})
     assert again.returncode == 0 and again.stderr == ""  # cached now
+
+
+def test_a_sweep_of_a_2000_grid_says_how_long(capsys):
+    """``sweep --grid 2000`` (4 million designs) started without an estimate."""
+    from orthorobots.sweep.run import _announce, sweep_options
+
+    _announce(sweep_options("H", grid=2000), 4_000_000, 2)
+    each = _estimates.BATCH.seconds(64)
+    assert capsys.readouterr().err == (
+        f"sweep H: this will take about {_estimates.format_duration(4e6 * each / 2)} (estimate: 4000000 designs, "
+        f"about {each * 1e3:.0f} ms of CPU each, on 2 workers)\n")
+
+
+@pytest.mark.slow
+def test_a_dask_sweep_prints_progress_without_a_terminal(tmp_path):
+    """A Dask sweep was silent for 300 s: its results arrive through the same bar as a local sweep's."""
+    pytest.importorskip("distributed")
+    from orthorobots.cluster import local_cluster
+
+    with local_cluster(1) as cluster:
+        result = _run("sweep", "--type", "G", "--grid", "5", "--resolution", "32", "--no-optimize", "--scheduler",
+                      cluster.scheduler_address, "--out", tmp_path / "G.zarr", interval="0.05")
+    assert result.returncode == 0, result.stderr
+    assert re.search(r"^sweep G: \d+ of 25 designs", result.stderr, re.MULTILINE), result.stderr
+
+
+# -- SIGTERM ends a search and its workers --------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("argv", [["optimize", "--family", "all", "--no-cache", "--jobs", "2"],
+                                  ["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--family", "all", "--jobs", "2"]])
+def test_sigterm_ends_a_search_and_every_worker(argv):
+    """``optimize --jobs 1000`` kept spawning and left 89 semaphores after SIGTERM; with the cores as the bound, a
+    SIGTERM still left the two workers computing.  Now the command ends with 143 and takes its workers with it."""
+    import signal
+
+    psutil = pytest.importorskip("psutil")
+    process = subprocess.Popen([*CLI, *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, "ORTHOROBOTS_ENGINE": "numpy"})
+    parent = psutil.Process(process.pid)
+    deadline = time.monotonic() + 120
+    while len(parent.children(recursive=True)) < 2 and time.monotonic() < deadline:  # the pool has started
+        time.sleep(0.2)
+    children = parent.children(recursive=True)
+    assert children, "no worker started"
+    time.sleep(1.0)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 143, err
+    alive = psutil.wait_procs(children, timeout=20)[1]
+    assert [p for p in alive if p.is_running() and p.status() != psutil.STATUS_ZOMBIE] == []
+    assert "leaked" not in err and "Traceback" not in err, err

@@ -433,3 +433,64 @@ def test_the_python_writers_refuse_a_link_too(tmp_path):
     with pytest.raises(InvalidParameter, match=r"path=.*not a symbolic link"):
         write_urdf(preset("fig4-C"), tmp_path / "l.urdf")
     assert target.read_text() == "keep"
+
+
+# -- item 8: a task too large for any design is refused before the search, naming --rho -----------------------------
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--rho", "1e299:1e300", "--z=-1e299:1e299"], "--rho='1e+299:1e+300' is not allowed: a task within 1e+195 of "
+                                                   "the first axis and of z = 0"),
+    (["--rho", "0.8:1.4", "--z=1e250:1e251"], "--z='1e+250:1e+251' is not allowed: a task within 1e+195"),
+    (["--rho", "1e-299:2e-299", "--z=0:1e-299"], "--rho='1e-299:2e-299' is not allowed: a task rectangle whose sides "
+                                                 "are at least 1e-195"),
+])
+def test_a_task_no_design_can_hold_is_refused_before_the_search(monkeypatch, capsys, argv, message):
+    """``design --rho 1e299:1e300`` was refused after the search, naming an internal length (r2 = 1.95e299)."""
+    _forbid_work(monkeypatch, "design")
+    assert main(["design", *argv, "--quick"]) == 2
+    assert message in one_line(capsys.readouterr().err)
+
+
+def test_design_for_task_refuses_it_too():
+    from orthorobots import InvalidParameter
+    from orthorobots.search.task import Task, design_for_task
+
+    with pytest.raises(InvalidParameter, match=r"^rho='1e\+299:1e\+300' is not allowed"):
+        design_for_task(Task(rho=(1e299, 1e300), z=(-1.0, 1.0)), generations=1, popsize=2, certify=False)
+
+
+# -- item 9: numbers on the command line are written the plain way ------------------------------------------------
+@pytest.mark.parametrize(("option", "value"), [("--d4", "1_5"), ("--d4", "\u0661\u066b\u0665"),
+                                               ("--d4", "\uff11.\uff15"), ("--r2", "\u0661"), ("--resolution", "3_2"),
+                                               ("--resolution", "\uff16\uff14"), ("--kmin", "0.2_5")])
+def test_underscores_and_non_ascii_digits_are_not_numbers(capsys, option, value):
+    """``--d4 1_5`` was 15, and Arabic or full-width digits were numbers (Python's float and int take them)."""
+    argv = ["analyze", "--preset", "fig4-C"] if option in ("--resolution", "--kmin") else ["analyze", "--d4", "1.5"]
+    with pytest.raises(SystemExit) as exited:
+        main([*argv, option, value])
+    assert exited.value.code == 2
+    line = one_line(capsys.readouterr().err)
+    assert line.startswith(f"orthorobots analyze: error: argument {option}: {value!r} is not a")
+
+
+@pytest.mark.parametrize("argv", [["--jobs", "\uff11"], ["--jobs", "1_0"], ["--range", "0.5:1_0"]])
+def test_the_other_number_options_too(capsys, argv):
+    with pytest.raises(SystemExit) as exited:
+        main(["sweep", "--type", "C", *argv])
+    assert exited.value.code == 2 and re.search(r"is not (an integer|LO:HI)", one_line(capsys.readouterr().err))
+
+
+# -- item 6: reproduce --out on a read-only file system -------------------------------------------------------------
+def test_reproduce_into_a_read_only_folder_is_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    """A read-only file system, simulated as EROFS shows it to ``access`` (even for root)."""
+    import orthorobots._paths as paths
+
+    access = os.access
+    monkeypatch.setattr(paths.os, "access", lambda p, mode: False if str(p) == str(tmp_path) and mode & os.W_OK
+                        else access(p, mode))
+    _forbid_work(monkeypatch, "reproduce")
+    for out in (tmp_path / "rep", tmp_path):  # a folder to make in it, and the folder itself
+        assert main(["reproduce", "--out", str(out)]) == 2
+        line = one_line(capsys.readouterr().err)
+        assert line.startswith(f"orthorobots reproduce: error: --out='{out}' is not allowed: a ") and \
+            "writable folder" in line
+    assert list(tmp_path.iterdir()) == []

@@ -486,8 +486,7 @@ def test_stores_keep_their_file_mode(tmp_path):
     (["--grid", "3"], "--type"),
     (["--type", "C", "--jobs", "1000"], f"--jobs=1000 is not allowed: at most the {len(os.sched_getaffinity(0))} "
                                         "cores"),
-    (["--type", "G", "--resolution", "4096", "--jobs", "1"], "--resolution=4096"),
-])
+])  # a sweep needing more memory than the machine has: tests/test_faults_budget.py (with a RAM of its choosing)
 def test_sweep_cli_bad_input(args, message):
     result = cli(*args)
     assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr

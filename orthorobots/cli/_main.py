@@ -40,6 +40,29 @@ def _engine(name: str | None):
             os.environ["ORTHOROBOTS_ENGINE"] = previous
 
 
+@contextlib.contextmanager
+def _ended_by_signals():
+    """SIGTERM and SIGHUP end a command as Ctrl-C does, by an exception (``SystemExit(128 + signal)``): the work
+    stops where it is, its worker processes are ended (joblib aborts its pool, a sweep kills its workers), locks are
+    released, and nothing is left running (the default action would leave a search's workers computing)."""
+    import signal
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = {}
+    try:
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            previous[sig] = signal.signal(sig, stop)
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def _flush_stdout() -> None:
     """Flush standard output; if that fails, point it at the null device (so that the flush at exit does not fail a
     second time) and raise the error as an :class:`OSError` naming standard output."""
@@ -60,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     name = f"orthorobots {args.command}"
     try:
         preflight(args)  # output paths and --jobs, before any work
-        with _engine(getattr(args, "engine", None)):
+        with _ended_by_signals(), _engine(getattr(args, "engine", None)):
             from orthorobots import _progress
             from orthorobots.cli._plans import plan
 

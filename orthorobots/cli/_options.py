@@ -32,9 +32,17 @@ _PIPELINE = "orthorobots.analysis.pipeline"
 
 
 # -- typed argument validators -------------------------------------------------------------------------------------
+def _plain(text: str) -> str:
+    """``text`` when it is written the plain way, else a ValueError: ASCII digits only and no ``_`` (Python's
+    ``float`` and ``int`` would also take ``1_5`` as 15 and Arabic or full-width digits as numbers)."""
+    if not text.isascii() or "_" in text:
+        raise ValueError(text)
+    return text
+
+
 def _number(text: str, allowed: str) -> float:
     try:
-        return float(text)
+        return float(_plain(text))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number ({allowed})") from None
 
@@ -67,7 +75,7 @@ def int_range(low: int, high: int) -> Callable[[str], int]:
     """A validator of an integer from ``low`` to ``high``."""
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value = int(_plain(text))
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer ({low} to {high})") from None
         if not low <= value <= high:
@@ -80,7 +88,7 @@ def int_range(low: int, high: int) -> Callable[[str], int]:
 def jobs(text: str) -> int:
     """-1 (all cores) or a count >= 1; the bound by the cores is checked before any work (:func:`preflight`)."""
     try:
-        value = int(text)
+        value = int(_plain(text))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer (-1 for all cores, or >= 1)") from None
     if value == 0 or value < -1:
@@ -90,7 +98,7 @@ def jobs(text: str) -> int:
 
 def _pair(text: str, example: str, allowed: str, lowest: float) -> tuple[float, float]:
     try:
-        lo, hi = (float(v) for v in text.split(":"))
+        lo, hi = (float(_plain(v)) for v in text.split(":"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not {example}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lowest < lo < hi):

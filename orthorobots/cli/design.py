@@ -106,17 +106,27 @@ def _design_options(p: argparse.ArgumentParser) -> None:
 
 
 def _task_from(args, parser):
-    from orthorobots.search.task import Task
+    """The task of ``--rho``/``--z`` or ``--points``, checked to be one the search can hold (before any work)."""
+    from orthorobots.exceptions import InvalidParameter
+    from orthorobots.search.task import Task, check_task_scale
 
     if args.points is not None:
         if args.rho is not None or args.z is not None:
             parser.error("--points cannot be combined with --rho/--z")
-        return Task.from_csv(args.points)
-    if args.rho is None or args.z is None:
-        parser.error("give --rho A:B and --z C:D, or --points FILE.csv")
-    if args.rho[0] < 0:
-        parser.error(f"--rho {args.rho[0]:g}:{args.rho[1]:g} is not allowed: 0 <= A < B (a distance)")
-    return Task(rho=args.rho, z=args.z)
+        task = Task.from_csv(args.points)
+    else:
+        if args.rho is None or args.z is None:
+            parser.error("give --rho A:B and --z C:D, or --points FILE.csv")
+        if args.rho[0] < 0:
+            parser.error(f"--rho {args.rho[0]:g}:{args.rho[1]:g} is not allowed: 0 <= A < B (a distance)")
+        task = Task(rho=args.rho, z=args.z)
+    try:
+        check_task_scale(task, args.range)
+    except InvalidParameter as error:  # name the option as the user spells it
+        if args.points is not None:
+            raise InvalidParameter("--points", args.points, error.allowed) from None
+        raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
+    return task
 
 
 def task_options(args):

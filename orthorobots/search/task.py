@@ -27,6 +27,7 @@ from orthorobots.analysis.options import (
 )
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.proof.certificate import Certificate
+from orthorobots.robot.design import LENGTH_RANGE
 from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
 from orthorobots.search.containment import (
     DEFAULT_KINV_MARGIN,
@@ -39,7 +40,8 @@ from orthorobots.search.containment import (
 from orthorobots.search.containment import growth as rectangle_growth
 from orthorobots.search.evolution import Evaluations, certificate, evolve, parallel, progress_bar
 
-__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "design_for_task", "planned_shapes"]
+__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "check_task_scale", "design_for_task",
+           "planned_shapes"]
 
 
 @dataclass(frozen=True)
@@ -248,6 +250,30 @@ def _search_family(family: Family, task: Task, options: TaskOptions, jobs: int, 
                       analysis=result)
 
 
+def check_task_scale(task: Task, ratio_range=DEFAULT_RATIO_RANGE) -> None:
+    """Refuse a task no design of the search could hold: its designs have lengths of about the task's size times
+    ratios up to ``ratio_range`` and the scales the search tries, which must stay inside
+    :data:`~orthorobots.robot.design.LENGTH_RANGE`.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``rho`` or ``z`` (the coordinate that is too large), or ``rho`` for too small a rectangle.
+    """
+    lo, hi = LENGTH_RANGE
+    r0, r1 = (float(v) for v in check_range("ratio_range", ratio_range))
+    margin = 1e3 * r1 / r0  # the ratios of the designs, and the span of the scales the search tries
+    a, b, c, d = task.bounds
+    extent = max(abs(b), abs(c), abs(d))
+    if extent * margin > hi:
+        name, value = ("rho", f"{a:g}:{b:g}") if abs(b) >= max(abs(c), abs(d)) else ("z", f"{c:g}:{d:g}")
+        raise InvalidParameter(name, value, f"a task within {hi / margin:.0e} of the first axis and of z = 0 (the "
+                               f"designs that could hold it would have lengths above {hi:g})")
+    if min(b - a, d - c) / margin < lo:
+        raise InvalidParameter("rho", f"{a:g}:{b:g}", f"a task rectangle whose sides are at least {lo * margin:.0e} "
+                               f"(the designs that could hold it would have lengths below {lo:g})")
+
+
 def planned_shapes(families, options: TaskOptions) -> int:
     """Task shapes the search of ``families`` evaluates (each family's population, every generation and the first).
 
@@ -296,6 +322,7 @@ def design_for_task(task: Task, options: TaskOptions | None = None, *, selector:
     options = merge_options(options, TaskOptions, kmin=kmin, posture=posture, seed=seed, generations=generations,
                             popsize=popsize, ratio_range=ratio_range, kinv_margin=kinv_margin, engine=engine)
     families = select_families(selector)
+    check_task_scale(task, options.ratio_range)
     started = time.perf_counter()
     if task.rho[0] <= 0:
         return TaskResult(task=task, options=options, families=[], seconds=0.0,
