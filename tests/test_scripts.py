@@ -11,7 +11,7 @@ SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 @pytest.mark.slow
 @pytest.mark.parametrize("script", ["bench_analysis.py", "bench_startup.py", "bench_sweep_prove.py",
-                                    "generate_urdfs.py"])
+                                    "calibrate_estimates.py", "generate_urdfs.py"])
 def test_script_check_mode_runs(script):
     result = subprocess.run([sys.executable, str(SCRIPTS / script), "--check"], capture_output=True, text=True,
                             timeout=600)
