@@ -103,11 +103,11 @@ def _design(args) -> tuple[float, str]:
                     "verified and proved"
 
 
-def _sweep(args) -> tuple[float, str]:
+def _sweep(args) -> tuple[float | None, str]:
     from orthorobots.cli.sweep import sweep_plan
 
     sweep_plan(args, args.parser)  # --jobs and the memory of --grid and --resolution (the time: run_sweep says it)
-    return 0.0, "a sweep"
+    return None, "a sweep"
 
 
 def _reproduce(args) -> tuple[float, str]:
@@ -131,7 +131,7 @@ def _reproduce(args) -> tuple[float, str]:
                     f"{'s' * (workers > 1)}, {figures} figures, {len(SPACES)} proofs"
 
 
-_PLANS: dict[str, Callable[[argparse.Namespace], tuple[float, str]]] = {
+_PLANS: dict[str, Callable[[argparse.Namespace], tuple[float | None, str]]] = {
     "analyze": _analyze, "certify": _analyze, "show": _analyze, "classify": _classify, "compare": _compare,
     "optimize": _optimize, "design": _design, "reproduce": _reproduce, "sweep": _sweep,
 }
@@ -149,7 +149,7 @@ def plan(args: argparse.Namespace) -> float | None:
     if estimate is None:
         return None
     seconds, what = estimate(args)
-    notice = time_notice(seconds, what)
+    notice = None if seconds is None else time_notice(seconds, what)
     if notice is not None:
         print(f"orthorobots {args.command}: {notice}", file=sys.stderr, flush=True)
     return seconds

@@ -317,7 +317,7 @@ def _compute(store: SweepStore, chunks: np.ndarray, n_pending: int, options: Swe
     from orthorobots._progress import bar as progress_bar
 
     path = str(store.path)
-    bar = progress_bar(n_pending, f"sweep {options.kind}", "design", enabled=progress)
+    bar = progress_bar(n_pending, f"sweep {options.kind}", "design", enabled=progress, leave=True)
     summaries = []
     with bar, ExitStack() as stack:
         if scheduler is not None:
