@@ -46,9 +46,9 @@ from dataclasses import dataclass
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ANALYSIS", "ANNOUNCE_AFTER", "BATCH", "CLASSIFY", "COMPILE_SECONDS", "MEMORY_FRACTION", "SHAPE_SECONDS",
-           "SWEEP_CLIENT_BYTES_PER_DESIGN", "SWEEP_PROOF_SECONDS", "Cost", "check_memory", "format_bytes",
-           "format_duration", "physical_memory", "time_notice"]
+__all__ = ["ANALYSIS", "ANNOUNCE_AFTER", "BATCH", "CERTIFY_SECONDS", "CLASSIFY", "COMPILE_SECONDS", "FIGURE_SECONDS",
+           "MEMORY_FRACTION", "SHAPE_SECONDS", "SWEEP_CLIENT_BYTES_PER_DESIGN", "SWEEP_PROOF_SECONDS", "VERIFY_SECONDS",
+           "Cost", "check_memory", "format_bytes", "format_duration", "physical_memory", "time_notice"]
 
 #: Fraction of the machine's physical memory a command may plan to use.
 MEMORY_FRACTION = 0.75
@@ -98,6 +98,12 @@ BATCH = Cost(fixed_bytes=ANALYSIS["closed-form"].fixed_bytes, bytes_per_cell=ANA
 SHAPE_SECONDS = 0.02
 #: CPU seconds of a proved sweep's proofs per design (``sweep --prove``: H 31 x 31 took 837 s on 2 workers).
 SWEEP_PROOF_SECONDS = 1.7
+#: CPU seconds of the steps that follow a search, per family: its answer analysed at the final resolution (both
+#: postures), classified and proved, or (``design``) checked densely and proved; 2-5 s on the Fig. 12 designs.
+VERIFY_SECONDS = 5.0
+#: CPU seconds of the proof of one analysis's squares at the default budget (1-3 s on the Fig. 12 designs), and of
+#: one figure drawn and saved (matplotlib).
+CERTIFY_SECONDS, FIGURE_SECONDS = 3.0, 2.0
 #: What a sweep's client holds per design (points, status, pending indices, the arrays and grids of a map).
 SWEEP_CLIENT_BYTES_PER_DESIGN = 200
 #: CPU seconds of the first compilation of every kernel (numba), said before it starts.

@@ -75,8 +75,8 @@ def row(what: str, bytes_: float, model_bytes: float | None, seconds: float, mod
 
     mem = f"{bytes_ / MIB:8.0f} | {model_bytes / MIB:8.0f} | {ratio(bytes_, model_bytes)}" if model_bytes else \
         f"{bytes_ / MIB:8.0f} | | "
-    return f"| {what} | {mem} | {seconds:8.2f} | {model_seconds:8.2f} | {ratio(seconds, model_seconds)} |" \
-        if model_seconds else f"| {what} | {mem} | {seconds:8.2f} | | |"
+    return f"| {what} | {mem} | {seconds:8.3g} | {model_seconds:8.3g} | {ratio(seconds, model_seconds)} |" \
+        if model_seconds else f"| {what} | {mem} | {seconds:8.3g} | | |"
 
 
 def main() -> int:

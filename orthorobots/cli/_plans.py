@@ -19,13 +19,20 @@ import argparse
 import sys
 from collections.abc import Callable
 
-from orthorobots._estimates import ANALYSIS, BATCH, CLASSIFY, SHAPE_SECONDS, check_memory, time_notice
+from orthorobots._estimates import (
+    ANALYSIS,
+    BATCH,
+    CERTIFY_SECONDS,
+    CLASSIFY,
+    FIGURE_SECONDS,
+    SHAPE_SECONDS,
+    VERIFY_SECONDS,
+    check_memory,
+    time_notice,
+)
 from orthorobots.exceptions import InvalidParameter
 
 __all__ = ["plan"]
-#: CPU seconds of the fixed steps of a search's answer per family (its analysis at the final resolution, classify,
-#: dense check, the proof of its squares; about 2-5 s measured on the Fig. 12 designs), and of a figure written.
-_VERIFY_SECONDS, _FIGURE_SECONDS, _CERTIFY_SECONDS = 5.0, 2.0, 3.0
 
 
 def _workers(args) -> int:
@@ -85,7 +92,7 @@ def _optimize(args) -> tuple[float, str]:
     each = BATCH.seconds(options.resolution)
     if options.requires:
         each += CLASSIFY.seconds(options.classify_resolution) - CLASSIFY.fixed_seconds
-    seconds = points * each / workers + len(families) * _VERIFY_SECONDS
+    seconds = points * each / workers + len(families) * VERIFY_SECONDS
     return seconds, f"at most {points} points on {workers} worker{'s' * (workers > 1)}, then {len(families)} answers " \
                     "verified and proved"
 
@@ -98,7 +105,7 @@ def _design(args) -> tuple[float, str]:
     options, workers = task_options(args), _workers(args)
     families = select_families(args.type or args.family or "types")
     shapes = planned_shapes(families, options)
-    seconds = shapes * SHAPE_SECONDS / workers + len(families) * _VERIFY_SECONDS
+    seconds = shapes * SHAPE_SECONDS / workers + len(families) * VERIFY_SECONDS
     return seconds, f"{shapes} task shapes on {workers} worker{'s' * (workers > 1)}, then {len(families)} answers " \
                     "verified and proved"
 
@@ -125,8 +132,8 @@ def _reproduce(args) -> tuple[float, str]:
     searched = sum((args.optimizer_iterations + 1) * DEFAULT_POPSIZE * (1 if sp.scale_invariant else 2)
                    for sp in SPACES.values())
     figures = 4 + 2 * len(SPACES) + 1
-    seconds = ((designs + searched) * BATCH.seconds(r) / workers + (figures - 1) * each + figures * _FIGURE_SECONDS
-               + len(SPACES) * _CERTIFY_SECONDS)
+    seconds = ((designs + searched) * BATCH.seconds(r) / workers + (figures - 1) * each + figures * FIGURE_SECONDS
+               + len(SPACES) * CERTIFY_SECONDS)
     return seconds, f"{designs} designs swept and {searched} searched on {workers} worker" \
                     f"{'s' * (workers > 1)}, {figures} figures, {len(SPACES)} proofs"
 
