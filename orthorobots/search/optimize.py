@@ -253,7 +253,7 @@ def optimize_family(family: Family, options: SearchOptions, cache: EvaluationCac
     jobs : int
         joblib workers (-1: all cores); under a Dask ``parallel_config`` they run on the cluster.
     progress : bool
-        A tqdm bar of the evaluations.
+        A progress bar (tqdm on a terminal, plain lines elsewhere) of the evaluations.
     certify : bool
         Certify the answer (:func:`orthorobots.proof.certificate.certify`).
     max_boxes : int, optional
@@ -364,7 +364,7 @@ def optimize(selector: str = "all", options: SearchOptions | None = None, cache_
     scheduler : str, optional
         Address of a Dask scheduler: the evaluations run on its workers.
     progress : bool
-        A tqdm bar per family.
+        A progress bar (tqdm on a terminal, plain lines elsewhere) per family.
     certify : bool
         Certify each family's answer.
     max_boxes : int, optional

@@ -306,7 +306,7 @@ def design_for_task(task: Task, options: TaskOptions | None = None, *, selector:
     jobs : int
         joblib workers; ``scheduler`` routes them to a Dask cluster.
     progress : bool
-        A tqdm bar.
+        A progress bar (tqdm on a terminal, plain lines elsewhere).
     certify : bool
         Certify the squares of each answer (:func:`orthorobots.proof.certificate.certify`).
 

@@ -7,12 +7,16 @@
   const LENGTHS = ["d2", "d3", "r2", "r3", "d4"];
   const SVG = "http://www.w3.org/2000/svg";
   const TOPOLOGY_DELAY = 600;  // ms without a change before the topology is asked for
+  // The URL is written at most once in URL_EVERY ms while the design changes (the last change always): each
+  // history.replaceState costs the browser about 10 ms of processor time, which a drag would take from the analysis.
+  const URL_EVERY = 400;
   const client = Math.random().toString(36).slice(2);
   // What tests and the benchmark read: the state, the last answers, the latencies (ms) measured with performance
   // marks from an input event to the repainted section and readout ("section") and to the drawn 3D view ("scene").
   const S = window.studio = {
     state: null, config: null, result: null, error: null, point: null, topology: null, proof: null,
-    seq: 0, inputs: {}, latencies: {section: [], scene: []}, drawn: {section: 0, scene: 0},
+    seq: 0, inputs: {}, latencies: {section: [], scene: []}, drawn: {section: 0, scene: 0}, waiters: [],
+    robotKey: null,
     busy: {section: false, scene: false}, poseIndex: 0, sent: {}, timings: [], sceneSteps: [], sectionSteps: [],
   };
   const $ = (id) => document.getElementById(id);
@@ -36,8 +40,18 @@
   }
 
   function writeUrl() {
-    const extra = S.state.heat ? "&field=kinv" : "";
-    history.replaceState(null, "", "?" + query(S.state) + extra);
+    const search = "?" + query(S.state) + (S.state.heat ? "&field=kinv" : "");
+    if (search !== location.search) { history.replaceState(null, "", search); }
+  }
+
+  let urlTimer = null, urlWritten = -Infinity;
+  function scheduleUrl() {
+    if (urlTimer !== null) { return; }  // the pending write will write the latest state
+    urlTimer = setTimeout(() => {
+      urlTimer = null;
+      urlWritten = performance.now();
+      writeUrl();
+    }, Math.max(0, urlWritten + URL_EVERY - performance.now()));
   }
 
   // ------------------------------------------------------------------------------------------------- requests
@@ -83,11 +97,43 @@
     for (const key of Object.keys(S.inputs)) {
       if (Number(key) <= Math.min(S.drawn.section, S.drawn.scene)) { delete S.inputs[key]; }
     }
+    S.waiters = S.waiters.filter((w) => {
+      const done = S.drawn.section >= w.seq && (!w.scene || S.drawn.scene >= w.seq);
+      if (done) { w.resolve(w.seq); }
+      return !done;
+    });
+  }
+
+  // A promise of the moment change ``seq`` is drawn: its section and readout (and its 3D view with ``scene``).
+  // What the tests and the benchmark wait for (no polling that would compete with the page for the processor).
+  S.whenDrawn = (seq, scene) => new Promise((resolve) => {
+    S.waiters.push({seq: seq, scene: scene, resolve: resolve});
+    settle("section", 0);
+  });
+
+  // The browser's own timestamps of a request (Resource Timing): when it was sent and when its answer began and
+  // ended arriving, beside the page's marks.
+  function networkSteps(t, url) {
+    const entries = performance.getEntriesByName(url);
+    const e = entries[entries.length - 1];
+    if (e) { t.requested = e.requestStart || e.fetchStart; t.first_byte = e.responseStart; t.last_byte = e.responseEnd; }
+    performance.clearResourceTimings();
+  }
+
+  function serverTiming(response) {  // "name;dur=ms, ..." -> {name: ms}: the server's steps, wall and CPU time
+    const out = {};
+    for (const part of (response.headers.get("Server-Timing") || "").split(",")) {
+      const m = /^\s*([\w-]+);dur=([\d.]+)/.exec(part);
+      if (m) { out[m[1]] = Number(m[2]); }
+    }
+    return out;
   }
 
   const sectionLane = lane("section", async (job) => {
     const url = "api/section?" + job.query + (job.heat ? "&field=kinv" : "") + "&client=" + client;
-    const out = await getJson(url);
+    const response = await fetch(url);
+    const text = await response.text();
+    const out = JSON.parse(text);
     if (out.superseded) { return; }
     if (!out.ok) {
       showError(out.error);
@@ -96,9 +142,10 @@
     }
     S.error = null;
     S.result = out;
-    keep(S.timings, out.timing_ms);
+    keep(S.timings, serverTiming(response));
     $("error").hidden = true;
-    const t = {input: S.inputs[job.seq], answered: performance.now()};
+    const t = {input: S.inputs[job.seq], answered: performance.now(), bytes: text.length};
+    networkSteps(t, response.url);
     drawSection(out.geometry, job.heat);
     showReadout(out.readout, out.cli);
     t.drawn = performance.now();
@@ -110,20 +157,32 @@
     S.topologyTimer = setTimeout(() => topologyLane({query: job.query}), TOPOLOGY_DELAY);
   });
 
+  // The 3D view of a change is applied once the section of that change is painted (or after SECTION_FIRST ms):
+  // the section comes first, and the server builds the scene while the page paints the section.
+  const SECTION_FIRST = 1000;
+  function sectionPainted(seq) {
+    return Promise.race([S.whenDrawn(seq, false), new Promise((r) => setTimeout(r, SECTION_FIRST))]);
+  }
+
   const sceneLane = lane("scene", async (job) => {
     const camera = cameraSet ? "" : "&camera=1";
+    const robot = S.robotKey ? "&robot=" + S.robotKey : "";  // the server then sends the robot's transforms only
     const t = {input: S.inputs[job.seq], sent: performance.now()};
-    const response = await fetch("api/scene?" + job.query + camera + "&client=" + client);
+    const response = await fetch("api/scene?" + job.query + camera + robot + "&client=" + client);
     t.answered = performance.now();
     if (!response.ok || response.headers.get("Content-Type").indexOf("octet-stream") < 0) {
       settle("scene", job.seq);  // refused (the section shows why) or superseded
       return;
     }
     const buffer = await response.arrayBuffer();
+    t.server = serverTiming(response);
+    t.bytes = buffer.byteLength;
+    t.ready = performance.now();
+    await sectionPainted(job.seq);
     if (job.query !== query(S.state)) { settle("scene", job.seq); return; }  // a newer design is on its way
     t.received = performance.now();
-    viewer.handle_command({type: "delete", path: "/meshcat/orthorobots"});
-    applyFrames(buffer);
+    applyFrames(buffer);  // it replaces the design's objects and moves the robot (the server's delete commands)
+    S.robotKey = response.headers.get("X-Robot");
     cameraSet = true;
     t.applied = performance.now();
     viewer.render();
@@ -161,9 +220,9 @@
     S.seq += 1;
     S.inputs[S.seq] = performance.now();
     performance.mark("input-" + S.seq);
-    writeUrl();
     sectionLane({query: query(S.state), heat: S.state.heat, seq: S.seq});
     sceneLane({query: query(S.state), seq: S.seq});  // in parallel: the server analyses the design once
+    scheduleUrl();  // after the requests are sent
   }
 
   // ------------------------------------------------------------------------------------------------ controls
@@ -272,16 +331,17 @@
   }
 
   function pathOf(lines, closed) {
-    // Data (rho, z) -> SVG user space (rho, -z).
+    // Flat integer polylines [rho0, z0, rho1, z1, ...] -> one path's data (the pairs after a move are line-tos),
+    // drawn in a group scaled by the drawing's unit and flipped to SVG's y down (gridTransform).
     let d = "";
     for (const line of lines) {
-      if (!line.length) { continue; }
-      d += "M" + line[0][0] + " " + (-line[0][1]);
-      for (let i = 1; i < line.length; i++) { d += "L" + line[i][0] + " " + (-line[i][1]); }
-      if (closed) { d += "Z"; }
+      if (line.length < 4) { continue; }
+      d += "M" + line.join(" ") + (closed ? "Z" : "");
     }
     return d;
   }
+
+  function gridTransform(g) { return "matrix(" + g.unit + " 0 0 " + (-g.unit) + " 0 0)"; }
 
   function niceStep(length) {
     const raw = length / 5;
@@ -290,20 +350,20 @@
     return 10 * power;
   }
 
-  function heatImage(grid) {
-    const nr = grid.rho.length, nz = grid.z.length;
+  function heatImage(grid) {  // bytes: 0 where no IK solution reaches, else k^-1 in (0, 1] times 255
+    const nr = grid.nr, nz = grid.nz;
     const canvas = document.createElement("canvas");
     canvas.width = nr;
     canvas.height = nz;
     const ctx = canvas.getContext("2d");
     const img = ctx.createImageData(nr, nz);
     for (let i = 0; i < nz; i++) {
-      const row = grid.values[nz - 1 - i];  // canvas rows from the top (largest z)
+      const row = (nz - 1 - i) * nr;  // canvas rows from the top (largest z)
       for (let j = 0; j < nr; j++) {
-        const v = row[j];
+        const v = grid.values[row + j];
         const k = 4 * (i * nr + j);
         if (!(v > 0)) { img.data[k + 3] = 0; continue; }
-        const [r, g, b] = viridis(v);
+        const [r, g, b] = viridis(v / 255);
         img.data[k] = r; img.data[k + 1] = g; img.data[k + 2] = b; img.data[k + 3] = 210;
       }
     }
@@ -334,22 +394,20 @@
       patternTransform: "rotate(45)"}, defs);
     el("line", {x1: 0, y1: 0, x2: 0, y2: 12 * w, stroke: col.REGULAR, "stroke-width": 2.2 * w}, hatch);
     const shades = {1: "#efefef", 2: col.TWO_SOLUTIONS, 3: "#d3d3d3", 4: col.FOUR_SOLUTIONS};
-    for (const region of g.regions) {
-      const d = region.polygons.map((rings) => pathOf(rings, true)).join("");
-      el("path", {d: d, fill: shades[region.count] || "#ccc", "fill-rule": "evenodd", class: "region",
-        "data-count": region.count}, svg);
-    }
+    const grid = gridTransform(g);
+    const outlines = g.regions.map((region) => pathOf(region.rings, true));
+    g.regions.forEach((region, k) => {
+      el("path", {d: outlines[k], fill: shades[region.count] || "#ccc", "fill-rule": "evenodd", class: "region",
+        "data-count": region.count, transform: grid}, svg);
+    });
     if (heat && g.kinv) {  // the k^-1 grid, smoothed, clipped to the workspace (the regions' union)
       const clip = el("clipPath", {id: "reach"}, defs);
-      for (const region of g.regions) {
-        for (const rings of region.polygons) { el("path", {d: pathOf(rings, true), "clip-rule": "evenodd"}, clip); }
-      }
-      const h = g.kinv.rho[1] - g.kinv.rho[0];
-      el("image", {href: heatImage(g.kinv), x: g.kinv.rho[0] - h / 2, y: -(g.kinv.z[g.kinv.z.length - 1] + h / 2),
-        width: h * g.kinv.rho.length, height: h * g.kinv.z.length, preserveAspectRatio: "none", opacity: 0.9,
-        "clip-path": "url(#reach)"}, svg);
+      for (const d of outlines) { el("path", {d: d, "clip-rule": "evenodd", transform: grid}, clip); }
+      const k = g.kinv, hr = k.rho_step, hz = k.z_step;
+      el("image", {href: heatImage(k), x: k.rho0 - hr / 2, y: -(k.z0 + (k.nz - 1) * hz + hz / 2), width: hr * k.nr,
+        height: hz * k.nz, preserveAspectRatio: "none", opacity: 0.9, "clip-path": "url(#reach)"}, svg);
     }
-    $("colorbar").hidden = !heat;
+    if ($("colorbar").hidden !== !heat) { $("colorbar").hidden = !heat; }
     // Axes: rho = 0 and z = 0, ticks in the design's units.
     const axes = el("g", {stroke: "#99a", "stroke-width": 0.6, "vector-effect": "non-scaling-stroke"}, svg);
     el("line", {x1: 0, y1: -zmax - m / 2, x2: 0, y2: -zmin + m / 2, "vector-effect": "non-scaling-stroke"}, axes);
@@ -379,11 +437,12 @@
       el("rect", {x: c0 - h, y: -(c1 + h), width: 2 * h, height: 2 * h, fill: col.RDW, "fill-opacity": 0.45,
         stroke: col.RDW_EDGE, "stroke-width": 1.6, "vector-effect": "non-scaling-stroke", id: "rdw-square"}, svg);
     }
-    line(pathOf(g.curves.kmin, false), col.KINV_LEVEL, 2.2, {"stroke-dasharray": "5 3", id: "kmin-curve"});
-    line(pathOf(g.curves.singular, false), col.SINGULAR, 1.6, {id: "singular-curves"});
-    line(pathOf(g.curves.boundary, false), col.WORKSPACE_EDGE, 1.8, {id: "boundary-curves"});
+    line(pathOf(g.curves.kmin, false), col.KINV_LEVEL, 2.2, {"stroke-dasharray": "5 3", id: "kmin-curve",
+      transform: grid});
+    line(pathOf(g.curves.singular, false), col.SINGULAR, 1.6, {id: "singular-curves", transform: grid});
+    line(pathOf(g.curves.boundary, false), col.WORKSPACE_EDGE, 1.8, {id: "boundary-curves", transform: grid});
     const dot = R / 110;
-    for (const p of g.isolated_singular_points) {
+    for (const p of g.isolated) {
       el("circle", {cx: p[0], cy: -p[1], r: dot, fill: col.SINGULAR, stroke: "#000", "stroke-width": 0.6,
         "vector-effect": "non-scaling-stroke"}, svg);
     }
@@ -424,11 +483,15 @@
     items.push(["area", col.RDW, "RDW"]);
     items.push(["area", "#fff", "◇ where a square touches its limit"]);
     if (g.m0) { items.push(["area", col.M0, "M0 (Step 1)"]); }
-    $("legend").innerHTML = items.map(([kind, color, text]) => '<li><span class="swatch' +
+    const html = items.map(([kind, color, text]) => '<li><span class="swatch' +
       (kind === "line" ? " line" : "") + '" style="' + (kind === "line" ? "border-color:" : "background:") + color +
       '"></span>' + text + "</li>").join("");
-    $("colorbar").querySelector(".bar").style.background = "linear-gradient(to right, " +
-      VIRIDIS.map((c) => "rgb(" + c.join(",") + ")").join(", ") + ")";
+    if (html !== S.legendHtml) { $("legend").innerHTML = S.legendHtml = html; }  // rebuilt when it changes
+    const bar = $("colorbar").querySelector(".bar");
+    if (!bar.style.background) {
+      bar.style.background = "linear-gradient(to right, " + VIRIDIS.map((c) => "rgb(" + c.join(",") + ")").join(", ") +
+        ")";
+    }
   }
 
   function fmt(v, digits) { return v === null || v === undefined ? "—" : Number(v).toFixed(digits); }
@@ -438,24 +501,32 @@
       (value === undefined ? "" : ' data-value="' + value + '"') + ">" + text + "</td></tr>";
   }
 
+  function setText(node, text) {  // only when it changes (a text that stays costs no layout)
+    if (node.textContent !== text) { node.textContent = text; }
+  }
+
+  const READOUT = [["eta", "η = a_RDW / ρmax"], ["a_rdw", "a_RDW"], ["a_regular", "a_regular"], ["rho_max", "ρmax"],
+    ["ratio", "a_regular / ρmax"], ["type", "type"], ["two", "2-solution share"], ["cuspidal", "cuspidal"],
+    ["connected", "well-connected"], ["rdw_limits", "RDW limited by"], ["regular_limits", "regular limited by"]];
+
   function showReadout(r, cli) {
-    $("label").textContent = r.label;
+    setText($("label"), r.label);
     const limits = (list) => Array.from(new Set(list)).join(", ") || "—";
-    $("readout").tBodies[0].innerHTML = [
-      row("eta", "η = a_RDW / ρmax", fmt(r.eta, 6), r.eta),
-      row("a_rdw", "a_RDW", fmt(r.a_rdw, 6), r.a_rdw),
-      row("a_regular", "a_regular", fmt(r.a_regular, 6), r.a_regular),
-      row("rho_max", "ρmax", fmt(r.rho_max, 6), r.rho_max),
-      row("ratio", "a_regular / ρmax", fmt(r.regular_ratio, 6), r.regular_ratio),
-      row("type", "type", r.type ? r.type : "none of the five"),
-      row("two", "2-solution share", fmt(100 * r.two_solution_share, 1) + " %", r.two_solution_share),
-      row("cuspidal", "cuspidal", "…"),
-      row("connected", "well-connected", "…"),
-      row("rdw_limits", "RDW limited by", limits(r.rdw_limited_by)),
-      row("regular_limits", "regular limited by", limits(r.regular_limited_by)),
-    ].join("");
-    $("readout").title = r.classification;
-    $("cli").textContent = cli;
+    const cells = {eta: [fmt(r.eta, 6), r.eta], a_rdw: [fmt(r.a_rdw, 6), r.a_rdw],
+      a_regular: [fmt(r.a_regular, 6), r.a_regular], rho_max: [fmt(r.rho_max, 6), r.rho_max],
+      ratio: [fmt(r.regular_ratio, 6), r.regular_ratio], type: [r.type ? r.type : "none of the five"],
+      two: [fmt(100 * r.two_solution_share, 1) + " %", r.two_solution_share], cuspidal: ["…"], connected: ["…"],
+      rdw_limits: [limits(r.rdw_limited_by)], regular_limits: [limits(r.regular_limited_by)]};
+    if (!$("r-regular_limits")) {  // the table's rows once (a refused design leaves one row)
+      $("readout").tBodies[0].innerHTML = READOUT.map(([id, name]) => row(id, name, "")).join("");
+    }
+    for (const [id, [text, value]] of Object.entries(cells)) {
+      const cell = $("r-" + id);
+      setText(cell, text);
+      if (value !== undefined) { cell.setAttribute("data-value", value); }
+    }
+    if ($("readout").title !== r.classification) { $("readout").title = r.classification; }
+    setText($("cli"), cli);
     S.topology = null;
   }
 
@@ -475,8 +546,9 @@
     $("error").hidden = false;
     $("label").textContent = "refused design";
     $("readout").tBodies[0].innerHTML = row("eta", "η", "—");
-    $("legend").innerHTML = "";
+    $("legend").innerHTML = S.legendHtml = "";
     if (viewer) { viewer.handle_command({type: "delete", path: "/meshcat/orthorobots"}); }
+    S.robotKey = null;
   }
 
   // ------------------------------------------------------------------------------------------ hover and click
