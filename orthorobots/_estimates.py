@@ -31,7 +31,8 @@ work                               peak memory                             CPU t
 one analysis of a batch (numba)    at most as ``analyze``, closed form      7.5 ms at 64 (the sweep benchmark), 52 at
                                    (211 MiB at 512)                         256, 194 at 512: about 0.75 us per cell
 one task shape of ``design``       (small)                                  17-20 ms (10, 30 and 99 shapes of type C)
-compiling the kernels (numba)      290 MiB                                  18 s (into an empty ``NUMBA_CACHE_DIR``)
+compiling the kernels (numba)      290 MiB                                  into an empty ``NUMBA_CACHE_DIR``: 17-20 s
+                                                                            the analysis's, 21 s the proof's
 =================================  ======================================  ===========================================
 
 A cell costs more time at a finer grid (the arrays leave the caches): the time per cell is the one measured at the
@@ -106,8 +107,9 @@ VERIFY_SECONDS = 5.0
 CERTIFY_SECONDS, FIGURE_SECONDS = 3.0, 2.0
 #: What a sweep's client holds per design (points, status, pending indices, the arrays and grids of a map).
 SWEEP_CLIENT_BYTES_PER_DESIGN = 200
-#: CPU seconds of the first compilation of every kernel (numba), said before it starts.
-COMPILE_SECONDS = 20
+#: CPU seconds of the first compilation of each group of kernels (numba; :data:`orthorobots.engine.KERNEL_GROUPS`),
+#: said before it starts.
+COMPILE_SECONDS = {"analysis": 20, "proof": 20}
 
 
 def physical_memory() -> int:

@@ -61,8 +61,9 @@ from pathlib import Path
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "JIT_OPTIONS", "LOAD_AFTER", "analysis", "available", "batch", "batched", "compilation_notice",
-           "compiled", "current", "kernels_cached", "loaded", "requested", "resolve", "use", "wait"]
+__all__ = ["ENGINES", "JIT_OPTIONS", "KERNEL_GROUPS", "LOAD_AFTER", "analysis", "available", "batch", "batched",
+           "compilation_notice", "compiled", "current", "kernels_cached", "loaded", "requested", "resolve", "use",
+           "wait"]
 
 ENGINES = ("auto", "numpy", "numba")
 #: The options of every kernel's ``numba.njit``: cached on disk next to its module, callable without the GIL, and
@@ -83,7 +84,10 @@ _spent = 0.0
 _loader: threading.Thread | None = None
 _loaded = False
 _lock = threading.Lock()
-_announced = False  # the first compilation said (compiled)
+#: The groups of kernel modules, by the subpackages whose references call :func:`compiled` (a group compiles
+#: together: the analysis's kernels in one analysis, the proof's in one proof).
+KERNEL_GROUPS = {"analysis": "analysis", "robot": "analysis", "proof": "proof"}
+_announced: set[str] = set()  # the groups whose first compilation was said (compiled)
 
 
 def _check(name: str) -> str:
@@ -142,15 +146,17 @@ def current() -> str:
 def compiled() -> bool:
     """True when the current engine is numba: the caller then imports its kernel module and runs it.
 
-    The first True of a process whose kernels numba has not cached yet prints ``orthorobots: compiling the kernels
-    (once, about N s)`` on standard error (:func:`compilation_notice`): that compilation is about to start.
+    The first True of a process for a caller in a group of kernels that numba has not cached yet (the analysis's:
+    ``analysis``, ``robot``; the proof's) prints ``orthorobots: compiling the analysis kernels (once, about N s)`` on
+    standard error (:func:`compilation_notice`): that compilation is about to start.
     """
     if current() != "numba":
         return False
-    global _announced
-    if not _announced:
-        _announced = True
-        notice = compilation_notice()
+    package = sys._getframe(1).f_globals.get("__name__", "").split(".")[1:2]
+    group = KERNEL_GROUPS.get(package[0] if package else "")
+    if group is not None and group not in _announced:
+        _announced.add(group)
+        notice = compilation_notice(group)
         if notice is not None and sys.stderr is not None:
             with contextlib.suppress(OSError, ValueError):
                 print(f"orthorobots: {notice}", file=sys.stderr, flush=True)
@@ -231,8 +237,9 @@ def analysis(warm: Callable[[], Iterable[Callable[[], object]]] | None = None) -
         _chosen.reset(token)
 
 
-def kernels_cached() -> bool:
-    """True when numba's on-disk cache holds every kernel module of the package, newer than its source.
+def kernels_cached(group: str | None = None) -> bool:
+    """True when numba's on-disk cache holds every kernel module of ``group`` (:data:`KERNEL_GROUPS`; None: all),
+    newer than its source.
 
     Cheap (file names and dates, no numba import): a module counts as cached when an index file of one of its
     kernels (``MODULE.KERNEL-LINE.pyXY.nbi``) is where numba looks first (``$NUMBA_CACHE_DIR``, else the
@@ -240,6 +247,8 @@ def kernels_cached() -> bool:
     """
     package = Path(__file__).resolve().parent
     for source in sorted(package.glob("*/_*_kernels.py")):
+        if group is not None and KERNEL_GROUPS.get(source.parent.name) != group:
+            continue
         stamp = source.stat().st_mtime
         pattern = f"{source.stem}.*.nbi"
         custom = os.environ.get("NUMBA_CACHE_DIR")
@@ -253,14 +262,14 @@ def kernels_cached() -> bool:
     return True
 
 
-def compilation_notice() -> str | None:
-    """The line said before the kernels are first compiled (:func:`compiled`), or None when numba has them cached
-    (:func:`kernels_cached`)."""
+def compilation_notice(group: str) -> str | None:
+    """The line said before the kernels of ``group`` are first compiled (:func:`compiled`), or None when numba has
+    them cached (:func:`kernels_cached`)."""
     from orthorobots._estimates import COMPILE_SECONDS, format_duration
 
-    if kernels_cached():
+    if kernels_cached(group):
         return None
-    return f"compiling the kernels (once, about {format_duration(COMPILE_SECONDS)})"
+    return f"compiling the {group} kernels (once, about {format_duration(COMPILE_SECONDS[group])})"
 
 
 def _start(warm: Callable[[], Iterable[Callable[[], object]]]) -> None:

@@ -9,7 +9,8 @@ CPU time), so imports count as they do for a user:
 - the analysis of a sweep's or a search's batch (compiled kernels, closed form), per design: ``--designs`` analyses
   in one process minus one, divided by the difference;
 - a search's evaluation of a task shape (``design``): a short search, CPU time per shape evaluated;
-- the first compilation of the kernels (numba, into an empty ``NUMBA_CACHE_DIR``).
+- the first compilation of the analysis's kernels, then of the proof's (numba, into an empty ``NUMBA_CACHE_DIR``; the
+  proof's measured once the analysis's are cached).
 
 The table prints what was measured, what the model says and their ratio.  Memory is deterministic enough to check:
 the model is meant as an upper bound, so ``--check`` (small resolutions, CI) fails when a measured peak exceeds the
@@ -45,6 +46,14 @@ options = AnalysisOptions(resolution=resolution, backend="closed-form")
 with engine.use("numba"), engine.batch():
     for k in range(designs):
         analyze(Design(d2=1.0, d3=2.0 + 0.01 * k, r2=1.0, r3=0.5, d4=1.5), options=options)
+"""
+
+_PROOF = """
+from orthorobots import engine, preset
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.proof.certificate import certify
+with engine.use("numba"), engine.batch():
+    certify(analyze(preset("fig12-C"), resolution=32, backend="closed-form"))
 """
 
 _SHAPES = """
@@ -120,12 +129,13 @@ def main() -> int:
         record("design: one task shape", 0.0, None, per, est.SHAPE_SECONDS)
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-            started = time.perf_counter()
-            _, cold, _ = measure([sys.executable, "-c", _BATCH, "32", "1"], env=env)
-            wall = time.perf_counter() - started
-            _, warm, _ = measure([sys.executable, "-c", _BATCH, "32", "1"], env=env)
-        print(f"compiling the kernels: {cold - warm:.1f} s of CPU time ({wall:.1f} s wall, the load above); "
-              f"model {est.COMPILE_SECONDS:g} s")
+            for group, code in (("analysis", _BATCH), ("proof", _PROOF)):
+                started = time.perf_counter()
+                _, cold, _ = measure([sys.executable, "-c", code, "32", "1"], env=env)
+                wall = time.perf_counter() - started
+                _, warm, _ = measure([sys.executable, "-c", code, "32", "1"], env=env)
+                print(f"compiling the {group} kernels: {cold - warm:.1f} s of CPU time ({wall:.1f} s wall, the load "
+                      f"above); model {est.COMPILE_SECONDS[group]:g} s")
     if over:
         print(f"memory above the model by more than 25 %: {', '.join(over)}", file=sys.stderr)
         return 1

@@ -319,31 +319,56 @@ def test_kernels_cached_reads_the_cache_folder(tmp_path, monkeypatch):
 
 @pytest.fixture
 def empty_cache(tmp_path, monkeypatch):
-    """A numba cache folder with nothing compiled, and a process that has not said the compilation yet."""
+    """A numba cache folder with nothing compiled, and a process that has not said any compilation yet."""
     pytest.importorskip("numba")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba-cache"))
-    monkeypatch.setattr(engine, "_announced", False)
-    return tmp_path
+    monkeypatch.setattr(engine, "_announced", set())
+    return tmp_path / "numba-cache"
+
+
+def _reference(module: str):
+    """``compiled()`` asked as the reference ``module`` asks it before it imports its kernels (no kernel runs)."""
+    caller = {"__name__": module, "engine": engine}
+    exec("def ask():\n    return engine.compiled()", caller)
+    return caller["ask"]
 
 
 @pytest.mark.parametrize(("name", "batch", "said"), [("auto", True, True), ("numba", False, True),
                                                      ("auto", False, False), ("numpy", True, False)])
 def test_the_first_compilation_is_said_before_it_starts(empty_cache, capsys, name, batch, said):
+    ask = _reference("orthorobots.analysis.squares")
     with engine.use(name):
         with engine.batch() if batch else contextlib.nullcontext():
-            assert engine.compiled() == said  # what a reference asks before it imports its kernels
-            engine.compiled()
-    assert capsys.readouterr().err == ("orthorobots: compiling the kernels (once, about 20 s)\n" if said else "")
+            assert ask() == said and ask() == said  # said once
+            assert _reference("orthorobots.robot.ik")() == said  # the same group
+    assert capsys.readouterr().err == ("orthorobots: compiling the analysis kernels (once, about 20 s)\n" if said
+                                       else "")
+
+
+def test_each_group_of_kernels_is_said_once(empty_cache, capsys):
+    with engine.use("numba"):
+        for module in ("orthorobots.proof.enclosures", "orthorobots.analysis.rdw", "orthorobots.proof.covering"):
+            assert _reference(module)()
+    assert capsys.readouterr().err == ("orthorobots: compiling the proof kernels (once, about 20 s)\n"
+                                       "orthorobots: compiling the analysis kernels (once, about 20 s)\n")
 
 
 def test_nothing_is_said_when_the_kernels_are_cached(empty_cache, capsys):
-    folder = Path(os.environ["NUMBA_CACHE_DIR"])
-    folder.mkdir()
+    empty_cache.mkdir()
     for source in KERNELS:
-        _index(folder, source, age=+10)
+        _index(empty_cache, source, age=+10)
     with engine.use("numba"):
-        assert engine.compiled()
+        assert _reference("orthorobots.analysis.squares")() and _reference("orthorobots.proof.enclosures")()
     assert capsys.readouterr().err == ""
+
+
+def test_a_group_is_cached_on_its_own(empty_cache):
+    empty_cache.mkdir()
+    for source in KERNELS:
+        if source.parent.name in ("analysis", "robot"):
+            _index(empty_cache, source, age=+10)
+    assert engine.kernels_cached("analysis") and not engine.kernels_cached("proof")
+    assert set(engine.KERNEL_GROUPS) == {s.parent.name for s in KERNELS}  # every kernel module has a group
 
 
 @pytest.mark.slow
@@ -353,7 +378,7 @@ def test_the_first_numba_command_says_it_compiles(tmp_path):
     result = _run("analyze", "--preset", "fig4-C", "--resolution", "16", "--backend", "closed-form", "--engine",
                   "numba", "--no-progress", env={"NUMBA_CACHE_DIR": str(tmp_path)})
     assert result.returncode == 0, result.stderr
-    assert result.stderr == "orthorobots: compiling the kernels (once, about 20 s)\n"
+    assert result.stderr == "orthorobots: compiling the analysis kernels (once, about 20 s)\n"
     again = _run("analyze", "--preset", "fig4-C", "--resolution", "16", "--backend", "closed-form", "--engine",
                  "numba", "--no-progress", env={"NUMBA_CACHE_DIR": str(tmp_path)})
     assert again.returncode == 0 and again.stderr == ""  # cached now
