@@ -1,5 +1,5 @@
-"""Compiled kernels (numba) of the singular curves: the loop form of the refinement of the theta3 samples and of the
-branch labelling in :mod:`orthorobots.analysis.singular`.
+"""Compiled kernels (numba) of the singular curves: the loop form of the refinement of the theta3 samples, of the
+branch labelling, the sampling of whole singular lines and the spacing in :mod:`orthorobots.analysis.singular`.
 
 The numpy functions are the truth: these kernels give the same samples and the same labels, bit for bit (they
 compare, subtract and call the same libm functions; ``tests/test_engine.py`` compares both).  The refinement's
@@ -18,9 +18,11 @@ from orthorobots.analysis.singular import DEGENERATE, MIN_INTERVAL, SPLIT_DENSIT
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.robot._rows import TWO_PI
 
-__all__ = ["SPLIT", "Split", "achieved", "branches", "refine"]
+__all__ = ["SPLIT", "Split", "curves", "refine"]
 
 _jit = numba.njit(**JIT_OPTIONS)
+#: The same, inlined into its callers (a call per sample costs the reference counting of its array arguments).
+_inline = numba.njit(**JIT_OPTIONS, inline="always")
 
 
 class Split(NamedTuple):
@@ -38,7 +40,7 @@ SPLIT = Split(min_interval=MIN_INTERVAL, turning=TURNING_SPLIT, density=SPLIT_DE
               most=float(SPLIT_RANGE[1]))
 
 
-@_jit
+@_inline
 def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
     """:func:`orthorobots.analysis.singular._sample` at one theta3, into row ``k`` of the outputs."""
     c3, s3 = np.cos(t3), np.sin(t3)
@@ -68,7 +70,7 @@ def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
         z_out[k, j] = r3 * c2 - s2 * u
 
 
-@_jit
+@_inline
 def _nan_min(a, b):
     """np.minimum (NaN propagates)."""
     if np.isnan(a) or np.isnan(b):
@@ -91,31 +93,16 @@ def _grow1(a, size):
 
 
 @_jit
-def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
-    """:func:`refine` of the unit design ``(d2, d3, r2, r3, d4)``, depth first (``small``: the degenerate
-    ``|(A, B)|``)."""
-    n0 = len(t3_initial)
-    cap = max(4 * n0, 1024)
-    t3 = np.empty(cap)
-    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
-    for k in range(n0):
-        t3[k] = t3_initial[k]
-        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
-    n = n0
-    order = np.empty(cap, np.int64)
-    emitted = 0
-    # The stack holds intervals to refine (lo, hi, depth >= 0) and nodes to emit (node, -, -1), popped in order.
-    stack_cap = max(4 * n0, 1024)
-    s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
-    top = 0
-    s_lo[top], s_hi[top], s_depth[top] = n0 - 1, 0, -1
-    top += 1
-    for k in range(n0 - 1, 0, -1):
-        s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
-        s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
-        top += 2
+def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, rho, z, order, s_lo, s_hi, s_depth,
+                top, n, emitted):
+    """The loop of :func:`_refine` until the stack is empty or the arrays may be too small for the next split:
+    ``(top, n, emitted)``.  (A loop that rebinds its arrays pays their reference counting at every iteration, so the
+    arrays grow outside it.)"""
     half = spacing / 2
+    room = int(max(split.most, split.turning)) + 1  # the most samples, and stack rows per two, that one split adds
     while top > 0:
+        if n + room > len(t3) or top + 2 * room > len(s_lo):
+            return top, n, emitted  # the caller grows the arrays and calls again
         top -= 1
         lo, hi, depth = s_lo[top], s_hi[top], s_depth[top]
         if depth < 0:
@@ -153,13 +140,6 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
             continue
         counts = split.turning if turning else int(min(max(np.ceil(split.density * size / spacing), split.fewest),
                                                             split.most))
-        if n + counts > cap:
-            cap = max(2 * cap, n + counts)
-            t3, order = _grow1(t3, cap), _grow1(order, cap)
-            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
-        if top + 2 * counts > stack_cap:
-            stack_cap = max(2 * stack_cap, top + 2 * counts)
-            s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
         a, b = t3[lo], t3[hi]
         first = n
         for j in range(1, counts):
@@ -176,13 +156,54 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
             right = node
         s_lo[top], s_hi[top], s_depth[top] = lo, right, depth + 1
         top += 1
+    return top, n, emitted
+
+
+@_jit
+def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
+    """:func:`refine` of the unit design ``(d2, d3, r2, r3, d4)``, depth first (``small``: the degenerate
+    ``|(A, B)|``)."""
+    n0 = len(t3_initial)
+    cap = max(4 * n0, 1024)
+    t3 = np.empty(cap)
+    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
+    for k in range(n0):
+        t3[k] = t3_initial[k]
+        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
+    n = n0
+    order = np.empty(cap, np.int64)
+    emitted = 0
+    # The stack holds intervals to refine (lo, hi, depth >= 0) and nodes to emit (node, -, -1), popped in order.
+    stack_cap = max(4 * n0, 1024)
+    s_lo, s_hi, s_depth = np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64), np.empty(stack_cap, np.int64)
+    top = 0
+    s_lo[top], s_hi[top], s_depth[top] = n0 - 1, 0, -1
+    top += 1
+    for k in range(n0 - 1, 0, -1):
+        s_lo[top], s_hi[top], s_depth[top] = k - 1, k, 0
+        s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
+        top += 2
+    while True:
+        top, n, emitted = _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, rho, z, order,
+                                      s_lo, s_hi, s_depth, top, n, emitted)
+        if top == 0:
+            break
+        room = int(max(split.most, split.turning)) + 1
+        if n + room > len(t3):
+            cap = 2 * len(t3)
+            t3, order = _grow1(t3, cap), _grow1(order, cap)
+            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
+        if top + 2 * room > len(s_lo):
+            stack_cap = 2 * len(s_lo)
+            s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
     order = order[:emitted]
     return t3[order], t2[order], rho[order], z[order]
 
 
 @_jit
-def _branches(t3, t2, rho, z, two_pi):
-    """:func:`branches` (``two_pi``: :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap)."""
+def _branches(t3, t2, rho, z, two_pi, extra):
+    """The branch labelling of :func:`curves` into arrays with ``extra`` rows left at the end (``two_pi``:
+    :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap)."""
     n = len(t3)
     t2_in, rho_in, z_in = t2, rho, z  # the comparisons are made on the samples as given
     t2, rho, z = t2.copy(), rho.copy(), z.copy()
@@ -207,8 +228,9 @@ def _branches(t3, t2, rho, z, two_pi):
         for i in range(n):
             if np.isfinite(t2[i, c]):
                 size += 1
-    out_t2, out_t3, out_rho, out_z = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
-    branch = np.empty(size, dtype=np.int64)
+    out_t2, out_t3, out_rho, out_z = (np.empty(size + extra), np.empty(size + extra), np.empty(size + extra),
+                                      np.empty(size + extra))
+    branch = np.empty(size + extra, dtype=np.int64)
     label, m = -1, 0
     for c in range(2):
         previous = False
@@ -238,30 +260,44 @@ def refine(design, t3, spacing: float, max_levels: int):
                    float(spacing), int(max_levels), SPLIT)
 
 
-def branches(t3, t2, rho, z):
-    """The branch labelling of :func:`orthorobots.analysis.singular._branches` (samples sorted by theta3): the
-    columns swapped after every sample where crossing over is closer, then each continuous run of a column (column 0
-    first) one branch.
-
-    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch`` (the runs concatenated) and the number of
-    branches."""
-    t2_out, t3_out, rho_out, z_out, branch, count = _branches(t3, t2, rho, z, TWO_PI)
-    return t2_out, t3_out, rho_out, z_out, branch, int(count)
-
-
 @_jit
-def _achieved(rho, z, branch, limit):
-    best = 0.0
-    for i in range(1, len(rho)):
+def _curves(t3, t2, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
+    theta2, theta3, out_rho, out_z, branch, label = _branches(t3, t2, rho, z, two_pi, sizes.sum())
+    m = len(theta2) - sizes.sum()
+    for line in range(len(line_t3)):  # singular._image of np.linspace(-pi, pi, n) at theta3 = t, and its wrap
+        t, n = line_t3[line], sizes[line]
+        c3, s3 = np.cos(t), np.sin(t)
+        u = d3 + c3 * d4
+        step = (np.pi - -np.pi) / (n - 1)
+        for i in range(n):
+            theta = float(i) * step + -np.pi if i < n - 1 else np.pi
+            c2, s2 = np.cos(theta), np.sin(theta)
+            x = d2 + c2 * u + r3 * s2
+            y = r2 + s3 * d4 + 0.0 * c2
+            out_rho[m], out_z[m] = np.sqrt(x * x + y * y), -s2 * u + r3 * c2
+            w = theta + np.pi
+            theta2[m], theta3[m], branch[m] = w - two_pi * np.floor(w / two_pi) - np.pi, t, label
+            m += 1
+        label += 1
+    best = 0.0  # the largest step between consecutive points of one branch that is at most limit
+    for i in range(1, len(out_rho)):
         if branch[i] == branch[i - 1]:
-            dr, dz = rho[i] - rho[i - 1], z[i] - z[i - 1]
-            step = np.sqrt(dr * dr + dz * dz)
-            if step <= limit and step > best:
-                best = step
-    return best
+            dr, dz = out_rho[i] - out_rho[i - 1], out_z[i] - out_z[i - 1]
+            gap = np.sqrt(dr * dr + dz * dz)
+            if gap <= limit and gap > best:
+                best = gap
+    return theta2, theta3, out_rho, out_z, branch, label, best
 
 
-def achieved(rho, z, branch, limit: float) -> float:
-    """The largest gap between consecutive points of one branch that is at most ``limit`` (0 if none): the
-    spacing :func:`orthorobots.analysis.singular.singular_curves` reports."""
-    return float(_achieved(rho, z, branch, float(limit)))
+def curves(t3, t2, rho, z, design, line_t3, sizes, limit: float):
+    """The end of :func:`orthorobots.analysis.singular.singular_curves` on the refined samples of a unit design:
+    the branch labelling of :func:`orthorobots.analysis.singular._branches` (the columns swapped after every sample
+    where crossing over is closer, then each continuous run of a column, column 0 first, one branch), then the
+    whole singular lines (theta3 in ``line_t3``, ``sizes`` samples each), then the spacing (the largest step
+    between consecutive points of a branch that is at most ``limit``).
+
+    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch``, the number of branches and the spacing."""
+    theta2, theta3, rho, z, branch, count, spacing = _curves(
+        t3, t2, rho, z, TWO_PI, *design.as_tuple(), np.asarray(line_t3, dtype=float),
+        np.asarray(sizes, dtype=np.int64), float(limit))
+    return theta2, theta3, rho, z, branch, int(count), float(spacing)

@@ -1,6 +1,6 @@
 """Compiled kernels (numba) of the square searches: the loop form of the compass search, the grid candidates and the
-chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask and the coarse singular set of
-:mod:`orthorobots.analysis.rdw`.
+chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask, the coarse singular set and
+the densified level curve of :mod:`orthorobots.analysis.rdw`.
 
 The numpy functions are the truth: these kernels only compare and subtract, and give exactly the reference's
 numbers (``tests/test_engine.py`` compares both).  The search's shells and the candidates' spacing are the
@@ -27,7 +27,7 @@ from orthorobots.analysis.squares import (
 )
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_keep", "densify", "distance", "grid_candidates",
+__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_points", "densify", "distance", "grid_candidates",
            "pattern_search", "pattern_search_many", "singular_mask"]
 
 _jit = numba.njit(**JIT_OPTIONS)
@@ -62,11 +62,24 @@ def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
 
 @_jit
 def _distance(px, pz, n, cr, cz, wall):
-    best = np.inf
-    for j in range(n):
-        d = max(abs(cr - px[j]), abs(cz - pz[j]))
-        if d < best:
-            best = d
+    # Four running minima (independent chains the processor overlaps), then the least: the same minimum.
+    b0, b1, b2, b3 = np.inf, np.inf, np.inf, np.inf
+    j = 0
+    while j + 4 <= n:
+        d0 = max(abs(cr - px[j]), abs(cz - pz[j]))
+        d1 = max(abs(cr - px[j + 1]), abs(cz - pz[j + 1]))
+        d2 = max(abs(cr - px[j + 2]), abs(cz - pz[j + 2]))
+        d3 = max(abs(cr - px[j + 3]), abs(cz - pz[j + 3]))
+        b0 = d0 if d0 < b0 else b0
+        b1 = d1 if d1 < b1 else b1
+        b2 = d2 if d2 < b2 else b2
+        b3 = d3 if d3 < b3 else b3
+        j += 4
+    while j < n:
+        d0 = max(abs(cr - px[j]), abs(cz - pz[j]))
+        b0 = d0 if d0 < b0 else b0
+        j += 1
+    best = min(min(b0, b1), min(b2, b3))
     if wall:
         best = min(best, max(cr, 0.0))
     return best
@@ -142,12 +155,23 @@ def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directi
             v = min(np.inf, max(qr, 0.0)) if wall else np.inf
             if v <= bound:
                 continue
-            for j in range(m_loc):
-                d = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
-                if d < v:
-                    v = d
-                    if v <= bound:
-                        break
+            # The scan in blocks of four points (independent, overlapped), the bound tested after each block:
+            # the distance of a probe scanned whole is its exact minimum all the same.
+            j = 0
+            while j + 4 <= m_loc:
+                d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                d1 = max(abs(qr - loc_r[j + 1]), abs(qz - loc_z[j + 1]))
+                d2 = max(abs(qr - loc_r[j + 2]), abs(qz - loc_z[j + 2]))
+                d3 = max(abs(qr - loc_r[j + 3]), abs(qz - loc_z[j + 3]))
+                v = min(v, min(min(d0, d1), min(d2, d3)))
+                if v <= bound:
+                    break
+                j += 4
+            if v > bound:
+                while j < m_loc:
+                    d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                    v = d0 if d0 < v else v
+                    j += 1
             if v > bound:
                 best_v, best_r, best_z = v, qr, qz
         if best_v > value and step < value:
@@ -257,8 +281,8 @@ def _singular_mask(rho, z, rho0, z0, h, nz, nr):
 
 
 @_jit
-def _coarse_keep(branch, k):
-    """:func:`coarse_keep`."""
+def _coarse_points(rho, z, branch, k):
+    """:func:`coarse_points`: the mask, then the kept points."""
     n = len(branch)
     keep = np.zeros(n, dtype=np.bool_)
     start = 0
@@ -270,7 +294,13 @@ def _coarse_keep(branch, k):
             keep[i] = True
     if n:
         keep[n - 1] = True
-    return keep
+    out = np.empty((np.count_nonzero(keep), 2))
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            out[m, 0], out[m, 1] = rho[i], z[i]
+            m += 1
+    return out
 
 
 def pattern_search(obstacles, start_r: float, start_z: float, step: float, tol: float,
@@ -296,7 +326,7 @@ def distance(obstacles, centers: np.ndarray) -> np.ndarray:
 
 
 def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.squares.densify` of every polyline of ``lines``, concatenated."""
+    """The points of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines``, concatenated."""
     points = np.concatenate(lines)
     ends = np.cumsum([len(line) for line in lines])
     return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))
@@ -323,7 +353,8 @@ def singular_mask(section, singular) -> np.ndarray:
                           len(section.rho))
 
 
-def coarse_keep(branch, k: int) -> np.ndarray:
-    """The mask of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels: every ``k``-th point of each
-    branch's run and its last point."""
-    return _coarse_keep(np.ascontiguousarray(branch), int(k))
+def coarse_points(rho, z, branch, k: int) -> np.ndarray:
+    """The points of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels, ``(m, 2)``: every
+    ``k``-th point of each branch's run and its last point."""
+    return _coarse_points(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float),
+                          np.ascontiguousarray(branch), int(k))

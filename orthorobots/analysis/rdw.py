@@ -20,6 +20,7 @@ Two methods:
 from __future__ import annotations
 
 import contourpy
+import contourpy.chunk
 import numpy as np
 
 from orthorobots import engine
@@ -29,20 +30,22 @@ from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import (
     Obstacles,
     Square,
-    densify,
     grid_candidates,
     hooke_jeeves,
     pattern_search,
     pattern_search_many,
 )
 
-__all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "kinv_level_curve", "polish_rdw",
+__all__ = ["EMPTY", "METHODS", "POLISH_MARGIN", "conservative_regular", "densify", "kinv_level_curve", "polish_rdw",
            "rdw_global", "rdw_paper", "regular_global", "regular_paper", "z_axis_segment"]
 
 METHODS = ("global", "paper")
 EMPTY = Square(center=(float("nan"), float("nan")), edge=0.0)
 #: Margin in k^-1 kept by the conservative polish of the global RDW (every sampled point has k^-1 > kmin + margin).
 POLISH_MARGIN = 1e-4
+#: The polish samples a square at ``4 (POLISH_PERIMETER - 1)`` points of its boundary and ``POLISH_SAMPLES``
+#: squared points of a grid over it.
+POLISH_PERIMETER, POLISH_SAMPLES = 97, 9
 #: A refined candidate replaces the best square only when its edge is longer by more than this (ties keep the first).
 EDGE_GAIN = 1e-12
 #: A point of a singular curve with ``|z|`` below this (relative to rho_max) lies on the axis ``z = 0``.
@@ -67,9 +70,35 @@ def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray
 def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None = None) -> list[np.ndarray]:
     """Polylines of the level curve ``k^-1 = kmin`` of the section (marching squares on the grid); ``field``
     replaces ``section.kinv`` (e.g. the ``k^-1`` of one IK branch)."""
-    generator = contourpy.contour_generator(x=section.rho, y=section.z, z=section.kinv if field is None else field,
-                                            line_type=contourpy.LineType.Separate)
+    field = section.kinv if field is None else field
+    if field.dtype == np.float64 and np.isfinite(field).all():
+        # contourpy.contour_generator's own generator and arguments for a grid with nothing to mask, built without
+        # its masked-array checks, which cost more than the contour (tests/test_analysis.py holds the two equal).
+        x, y = np.meshgrid(section.rho, section.z)
+        ny, nx = field.shape
+        y_chunk, x_chunk = contourpy.chunk.calc_chunk_sizes(None, None, None, ny, nx)
+        generator = contourpy.SerialContourGenerator(
+            x, y, np.ascontiguousarray(field), None, x_chunk_size=x_chunk, y_chunk_size=y_chunk,
+            line_type=contourpy.LineType.Separate, fill_type=contourpy.SerialContourGenerator.default_fill_type,
+            corner_mask=True, quad_as_tri=False, z_interp=contourpy.ZInterp.Linear)
+    else:
+        generator = contourpy.contour_generator(x=section.rho, y=section.z, z=field,
+                                                line_type=contourpy.LineType.Separate)
     return list(generator.lines(kmin))
+
+
+def densify(polyline: np.ndarray, step: float) -> np.ndarray:
+    """Points along ``polyline`` (``(m, 2)``) no more than ``step`` apart, the vertices included."""
+    polyline = np.asarray(polyline, dtype=float)
+    if len(polyline) < 2:
+        return polyline
+    seg = np.diff(polyline, axis=0)
+    size = np.maximum(np.abs(seg[:, 0]), np.abs(seg[:, 1]))
+    n = np.maximum(np.ceil(size / step).astype(int), 1)
+    reps = np.repeat(n, n)
+    t = (np.arange(reps.size) - np.repeat(np.cumsum(n) - n, n)) / reps  # 0, 1/k, ..., (k-1)/k per segment
+    start = np.repeat(polyline[:-1], n, axis=0)
+    return np.concatenate([start + np.repeat(seg, n, axis=0) * t[:, None], polyline[-1:]])
 
 
 def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
@@ -100,7 +129,7 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
     if engine.compiled():
         from orthorobots.analysis import _squares_kernels
 
-        return singular.points[_squares_kernels.coarse_keep(branch, k)], k * singular.spacing
+        return _squares_kernels.coarse_points(singular.rho, singular.z, branch, k), k * singular.spacing
     new = np.flatnonzero(steps != 0) + 1
     starts = np.r_[0, new]
     run_start = np.repeat(starts, np.diff(np.r_[starts, n]))
@@ -157,7 +186,7 @@ def regular_global(section: HalfSection, singular: SingularCurves, tol: float) -
     """Largest singularity-free square inside the workspace, over the whole half-section."""
     singular_mask, coarse, gap = _blocked(section, singular)
     mask = (section.count > 0) & ~singular_mask & (section.rho[None, :] > 0)
-    return _largest(mask, section, Obstacles(coarse), Obstacles(singular.points), gap, tol)
+    return _largest(mask, section, Obstacles(coarse), singular.obstacles, gap, tol)
 
 
 def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol: float,
@@ -174,7 +203,8 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
         return EMPTY
     level = kinv_level_curve(section, kmin, field)
     coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
-    fine = Obstacles(np.concatenate([singular.points, _points(level, section.spacing / 16)]))
+    level = _points(level, section.spacing / 16)  # the fine set as columns: no copy of the curves' points as pairs
+    fine = Obstacles(columns=(np.concatenate([singular.rho, level[:, 0]]), np.concatenate([singular.z, level[:, 1]])))
     return _largest(mask, section, coarse, fine, max(gap, section.spacing / 4), tol)
 
 
@@ -253,7 +283,7 @@ def regular_paper(section: HalfSection, singular: SingularCurves, tol: float,
     if not np.isfinite(a):
         return EMPTY, (float("nan"), 0.0)
     m0 = np.array([(a + b) / 2, 0.0])
-    obstacles = Obstacles(singular.points)
+    obstacles = singular.obstacles
 
     def objective(c: np.ndarray) -> float:
         _, _, n = workspace.section_ik(c[:1], c[1:])
@@ -309,14 +339,17 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     spacing away from the singular points.  ``score(rho, z)`` gives the ``k^-1`` that must exceed the bound
     (default: the largest over each point's IK solutions, the paper's rule).
     """
+    least = None
     if score is None:
+        least = getattr(workspace, "square_least_best", None)  # the compiled pass over a square's points, if any
+
         def score(rho, z):
             return point_extremes(workspace, rho, z)[0]
 
     if square.edge <= 0:
         return square
     center = np.asarray(square.center)
-    free = float(Obstacles(singular.points).distance(center[None])[0]) - singular.spacing / 2
+    free = float(singular.obstacles.distance(center[None])[0]) - singular.spacing / 2
 
     hi = min(square.half, free)
     if hi <= 0:
@@ -324,9 +357,12 @@ def polish_rdw(workspace, square: Square, kmin: float, singular: SingularCurves,
     floor = 1e-9 * max(abs(center).max(), 1.0)
 
     def margin(half: float) -> float:
-        probe = Square(center=square.center, edge=2 * half)
-        pts = np.concatenate([probe.perimeter(97), probe.samples(9)])
-        return float(np.min(score(pts[:, 0], pts[:, 1]))) - (kmin + POLISH_MARGIN)
+        value = None if least is None else least(square.center, half, POLISH_PERIMETER, POLISH_SAMPLES)
+        if value is None:
+            probe = Square(center=square.center, edge=2 * half)
+            pts = np.concatenate([probe.perimeter(POLISH_PERIMETER), probe.samples(POLISH_SAMPLES)])
+            value = float(np.min(score(pts[:, 0], pts[:, 1])))
+        return value - (kmin + POLISH_MARGIN)
 
     g_hi = margin(hi)
     if g_hi > 0:

@@ -15,8 +15,9 @@ from functools import cached_property
 import numpy as np
 
 from orthorobots import engine
+from orthorobots.robot._rows import linspace, unit_steps
 
-__all__ = ["Obstacles", "Square", "chessboard_distance", "densify", "grid_candidates", "hooke_jeeves", "pattern_search",
+__all__ = ["Obstacles", "Square", "chessboard_distance", "grid_candidates", "hooke_jeeves", "pattern_search",
            "pattern_search_many"]
 
 #: Grid candidates are more than this many nodes apart (Chebyshev) from the better ones chosen before them.
@@ -73,36 +74,22 @@ class Square:
         """``n x n`` points on a regular grid covering the closed square, edges included: ``(n*n, 2)`` (the points of
         ``np.meshgrid`` of the two ``np.linspace``, row by row)."""
         r0, r1, z0, z1 = self.bounds
-        out = np.empty((n * n, 2))
-        out[:, 0] = np.tile(np.linspace(r0, r1, n), n)
-        out[:, 1] = np.repeat(np.linspace(z0, z1, n), n)
-        return out
+        out = np.empty((n, n, 2))
+        out[:, :, 0] = linspace(r0, r1, n)
+        out[:, :, 1] = linspace(z0, z1, n)[:, None]
+        return out.reshape(n * n, 2)
 
     def perimeter(self, n: int) -> np.ndarray:
         """``4 (n - 1)`` points evenly spread along the boundary: ``(m, 2)``."""
         r0, r1, z0, z1 = self.bounds
-        t = np.linspace(0.0, 1.0, n)[:-1]
+        t = unit_steps(n)
         k = len(t)
-        out = np.empty((4 * k, 2))
-        out[:k, 0], out[:k, 1] = r0 + (r1 - r0) * t, z0
-        out[k:2 * k, 0], out[k:2 * k, 1] = r1, z0 + (z1 - z0) * t
-        out[2 * k:3 * k, 0], out[2 * k:3 * k, 1] = r1 - (r1 - r0) * t, z1
-        out[3 * k:, 0], out[3 * k:, 1] = r0, z1 - (z1 - z0) * t
-        return out
-
-
-def densify(polyline: np.ndarray, step: float) -> np.ndarray:
-    """Points along ``polyline`` (``(m, 2)``) no more than ``step`` apart, the vertices included."""
-    polyline = np.asarray(polyline, dtype=float)
-    if len(polyline) < 2:
-        return polyline
-    seg = np.diff(polyline, axis=0)
-    size = np.maximum(np.abs(seg[:, 0]), np.abs(seg[:, 1]))
-    n = np.maximum(np.ceil(size / step).astype(int), 1)
-    reps = np.repeat(n, n)
-    t = (np.arange(reps.size) - np.repeat(np.cumsum(n) - n, n)) / reps  # 0, 1/k, ..., (k-1)/k per segment
-    start = np.repeat(polyline[:-1], n, axis=0)
-    return np.concatenate([start + np.repeat(seg, n, axis=0) * t[:, None], polyline[-1:]])
+        out = np.empty((4, k, 2))
+        out[0, :, 0], out[0, :, 1] = r0 + (r1 - r0) * t, z0
+        out[1, :, 0], out[1, :, 1] = r1, z0 + (z1 - z0) * t
+        out[2, :, 0], out[2, :, 1] = r1 - (r1 - r0) * t, z1
+        out[3, :, 0], out[3, :, 1] = r0, z1 - (z1 - z0) * t
+        return out.reshape(4 * k, 2)
 
 
 class Obstacles:
@@ -110,20 +97,30 @@ class Obstacles:
 
     Parameters
     ----------
-    points : array_like, shape (n, 2)
+    points : array_like, shape (n, 2), optional
         ``(rho, z)`` of the obstacles.
     wall : bool
         Treat the line ``rho = 0`` as an obstacle (squares stay in ``rho >= 0``).
+    columns : tuple of numpy.ndarray, optional
+        ``(rho, z)`` of the points as two arrays, instead of ``points`` or beside them (the compiled kernels read
+        the columns, the numpy reference ``points``: each is built from the other on first use).
     """
 
     #: Queries of fewer centres times points than this are brute force; larger ones build a KD-tree once.
     BRUTE_FORCE = 1 << 18
 
-    def __init__(self, points, wall: bool = True) -> None:
-        self.points = np.asarray(points, dtype=float).reshape(-1, 2)
+    def __init__(self, points=None, wall: bool = True, columns: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        if points is None and columns is None:
+            raise TypeError("Obstacles needs points or columns")
+        if points is not None:  # seeds the cached properties below
+            self.points = np.asarray(points, dtype=float).reshape(-1, 2)
+        if columns is not None:
+            self.xs, self.zs = (np.ascontiguousarray(c, dtype=float).ravel() for c in columns)
         self.wall = wall
         self._tree = None
 
+    #: ``(n, 2)``: the points (built from the columns when only they were given).
+    points = cached_property(lambda self: np.column_stack([self.xs, self.zs]))
     #: The obstacles' rho and z, contiguous (for the compiled kernels).
     xs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 0]))
     zs = cached_property(lambda self: np.ascontiguousarray(self.points[:, 1]))
