@@ -95,7 +95,7 @@ def test_too_much_memory_is_refused_before_any_work(tmp_path, monkeypatch, capsy
 def test_the_refusal_line_of_analyze_4096(capsys, ram, monkeypatch):
     ram(12 * GIB)
     forbid(monkeypatch, *_ANALYZE)
-    assert main(["analyze", "--preset", "fig4-C", "--resolution", "4096"]) == 2
+    assert main(["analyze", "--preset", "fig4-C", "--backend", "pinocchio", "--resolution", "4096"]) == 2
     need = _estimates.format_bytes(_estimates.ANALYSIS["pinocchio"].bytes(4096))
     assert need == "11.0 GiB"  # 350 MiB + 680 B per cell of 4096 x 4096 (the model of orthorobots._estimates)
     assert one_line(capsys.readouterr().err) == (
