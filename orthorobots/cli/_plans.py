@@ -82,11 +82,12 @@ def _compare(args) -> tuple[float, str]:
 def _optimize(args) -> tuple[float, str]:
     from orthorobots.cli.design import search_options
     from orthorobots.robot.families import select_families
+    from orthorobots.robot.kinematics import DEFAULT_BACKEND
     from orthorobots.search.optimize import planned_evaluations
 
     options, workers = search_options(args), _workers(args)
     _analysis(args, "closed-form", count=workers)
-    _analysis(args, "pinocchio", "--final-resolution", options.final_resolution)
+    _analysis(args, DEFAULT_BACKEND, "--final-resolution", options.final_resolution)
     families = select_families(args.family)
     points = sum(planned_evaluations(f.dimension, options) for f in families)
     each = BATCH.seconds(options.resolution)
@@ -118,6 +119,7 @@ def _sweep(args) -> tuple[float | None, str]:
 
 
 def _reproduce(args) -> tuple[float, str]:
+    from orthorobots.robot.kinematics import DEFAULT_BACKEND
     from orthorobots.robot.space import SPACES
     from orthorobots.search.type_optimum import DEFAULT_POPSIZE
     from orthorobots.sweep.options import check_resources, sweep_options
@@ -127,7 +129,7 @@ def _reproduce(args) -> tuple[float, str]:
         check_resources(sweep_options("H", grid=args.grid, resolution=r), args.jobs)
     except InvalidParameter as error:  # name the options as the user spells them
         raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
-    each = _analysis(args, "pinocchio")
+    each = _analysis(args, DEFAULT_BACKEND)
     designs = sum(args.ratios if sp.scale_invariant else args.grid**2 for sp in SPACES.values())
     searched = sum((args.optimizer_iterations + 1) * DEFAULT_POPSIZE * (1 if sp.scale_invariant else 2)
                    for sp in SPACES.values())
