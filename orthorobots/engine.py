@@ -14,7 +14,8 @@ This module only decides which engine runs (:func:`compiled`, :func:`use`, :func
     mask, coarse set, distances, densified level curves).  They compare, subtract and call the same libm functions
     in the same order as the reference, and give its numbers bit for bit (``tests/test_engine.py``).  Loading them
     costs about 0.5 s per process (importing numba and reading its cache; compiling them the first time takes about
-    12 s and is cached on disk), so it pays for many designs, not for one.
+    20 s of CPU, is said first on standard error (:func:`compiled`) and is cached on disk), so it pays for many
+    designs, not for one.
 
 ``"auto"`` (the default) runs numpy for the first analyses of a process, which never wait for numba.  Once they
 have taken :data:`LOAD_AFTER` (about what loading costs), the next starts loading the compiled kernels in a
@@ -50,15 +51,19 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import functools
+import itertools
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "JIT_OPTIONS", "LOAD_AFTER", "analysis", "available", "batch", "batched", "compiled", "current",
-           "loaded", "requested", "resolve", "use", "wait"]
+__all__ = ["ENGINES", "JIT_OPTIONS", "KERNEL_GROUPS", "LOAD_AFTER", "analysis", "available", "batch", "batched",
+           "compilation_notice", "compiled", "current", "kernels_cached", "loaded", "requested", "resolve", "use",
+           "wait"]
 
 ENGINES = ("auto", "numpy", "numba")
 #: The options of every kernel's ``numba.njit``: cached on disk next to its module, callable without the GIL, and
@@ -79,6 +84,10 @@ _spent = 0.0
 _loader: threading.Thread | None = None
 _loaded = False
 _lock = threading.Lock()
+#: The groups of kernel modules, by the subpackages whose references call :func:`compiled` (a group compiles
+#: together: the analysis's kernels in one analysis, the proof's in one proof).
+KERNEL_GROUPS = {"analysis": "analysis", "robot": "analysis", "proof": "proof"}
+_announced: set[str] = set()  # the groups whose first compilation was said (compiled)
 
 
 def _check(name: str) -> str:
@@ -135,8 +144,23 @@ def current() -> str:
 
 
 def compiled() -> bool:
-    """True when the current engine is numba: the caller then imports its kernel module and runs it."""
-    return current() == "numba"
+    """True when the current engine is numba: the caller then imports its kernel module and runs it.
+
+    The first True of a process for a caller in a group of kernels that numba has not cached yet (the analysis's:
+    ``analysis``, ``robot``; the proof's) prints ``orthorobots: compiling the analysis kernels (once, about N s)`` on
+    standard error (:func:`compilation_notice`): that compilation is about to start.
+    """
+    if current() != "numba":
+        return False
+    package = sys._getframe(1).f_globals.get("__name__", "").split(".")[1:2]
+    group = KERNEL_GROUPS.get(package[0] if package else "")
+    if group is not None and group not in _announced:
+        _announced.add(group)
+        notice = compilation_notice(group)
+        if notice is not None and sys.stderr is not None:
+            with contextlib.suppress(OSError, ValueError):
+                print(f"orthorobots: {notice}", file=sys.stderr, flush=True)
+    return True
 
 
 @contextlib.contextmanager
@@ -211,6 +235,41 @@ def analysis(warm: Callable[[], Iterable[Callable[[], object]]] | None = None) -
         if counted and _chosen.get() == "numpy":
             _spent += time.perf_counter() - start
         _chosen.reset(token)
+
+
+def kernels_cached(group: str | None = None) -> bool:
+    """True when numba's on-disk cache holds every kernel module of ``group`` (:data:`KERNEL_GROUPS`; None: all),
+    newer than its source.
+
+    Cheap (file names and dates, no numba import): a module counts as cached when an index file of one of its
+    kernels (``MODULE.KERNEL-LINE.pyXY.nbi``) is where numba looks first (``$NUMBA_CACHE_DIR``, else the
+    ``__pycache__`` beside the module, else the user's cache folder) and is not older than the module's source.
+    """
+    package = Path(__file__).resolve().parent
+    for source in sorted(package.glob("*/_*_kernels.py")):
+        if group is not None and KERNEL_GROUPS.get(source.parent.name) != group:
+            continue
+        stamp = source.stat().st_mtime
+        pattern = f"{source.stem}.*.nbi"
+        custom = os.environ.get("NUMBA_CACHE_DIR")
+        if custom:
+            indexes = Path(custom).expanduser().rglob(pattern)
+        else:
+            user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "numba"
+            indexes = itertools.chain((source.parent / "__pycache__").glob(pattern), user.rglob(pattern))
+        if not any(index.stat().st_mtime >= stamp for index in indexes):
+            return False
+    return True
+
+
+def compilation_notice(group: str) -> str | None:
+    """The line said before the kernels of ``group`` are first compiled (:func:`compiled`), or None when numba has
+    them cached (:func:`kernels_cached`)."""
+    from orthorobots._estimates import COMPILE_SECONDS, format_duration
+
+    if kernels_cached(group):
+        return None
+    return f"compiling the {group} kernels (once, about {format_duration(COMPILE_SECONDS[group])})"
 
 
 def _start(warm: Callable[[], Iterable[Callable[[], object]]]) -> None:

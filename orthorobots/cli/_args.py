@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 
+from orthorobots._paths import replaced_note
 from orthorobots.exceptions import InvalidParameter, OrthorobotsError
 from orthorobots.robot.design import PARAMETERS, Design, preset
 
-__all__ = ["analysis_options", "chain_from", "design_from", "target_from", "write_stdout"]
+__all__ = ["analysis_options", "chain_from", "design_from", "json_detail", "target_from", "write_stdout",
+           "wrote"]
 
 
 def design_from(args: argparse.Namespace, parser: argparse.ArgumentParser) -> Design:
@@ -31,8 +34,6 @@ def chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
             if getattr(args, name) is not None:
                 parser.error(f"--{name} needs --urdf PATH or --robot NAME")
         return None
-    from orthorobots.analysis.chain import chain_from_robot, chain_from_urdf
-
     given = [f"--{name}" for name in PARAMETERS if getattr(args, name) is not None]
     if args.preset is not None:
         given.append("--preset")
@@ -45,9 +46,14 @@ def chain_from(args: argparse.Namespace, parser: argparse.ArgumentParser):
         joints = [j.strip() for j in args.joints.split(",") if j.strip()]
         if len(joints) != 3:
             raise InvalidParameter("--joints", args.joints, "three joint names separated by commas, base to tip")
+        from orthorobots.robot.chain_geometry import check_joint_names
+
+        check_joint_names(joints)  # a repeated joint, before the robot is loaded
+    if args.urdf is not None and (joints is None or args.tip is None):
+        parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
+    from orthorobots.analysis.chain import chain_from_robot, chain_from_urdf
+
     if args.urdf is not None:
-        if joints is None or args.tip is None:
-            parser.error("--urdf needs --joints J1,J2,J3 and --tip FRAME")
         return chain_from_urdf(args.urdf, joints, args.tip)
     return chain_from_robot(args.robot, joints, args.tip)
 
@@ -65,6 +71,22 @@ def analysis_options(args: argparse.Namespace, both_postures: bool = False):
     return AnalysisOptions(kmin=args.kmin, method=args.method, resolution=args.resolution, backend=args.backend,
                            scan=args.scan, posture=args.posture,
                            both_postures=both_postures and args.method == "global")
+
+
+def wrote(path, write: Callable[[], object], detail: str = "", stream=None) -> None:
+    """Run ``write()``, which writes the output ``path`` and returns where, and say so on standard error (or
+    ``stream``): ``wrote PATH``, with ``detail``, and a note when it replaced an existing file
+    (:func:`orthorobots._paths.replaced_note`: the one rule for outputs that exist)."""
+    note = replaced_note(path)
+    out = write()
+    print(f"wrote {out}{detail}{note}", file=sys.stderr if stream is None else stream)
+
+
+def json_detail(args: argparse.Namespace, parser: argparse.ArgumentParser) -> bool:
+    """``--detail``, which only ``--json`` prints (refused without it)."""
+    if args.detail and not args.json:
+        parser.error("--detail needs --json (it adds the proofs' per-sub-square entries to the JSON)")
+    return args.detail
 
 
 def write_stdout(text: str, instead: str) -> None:

@@ -6,10 +6,11 @@ import argparse
 import json
 import sys
 
+from orthorobots.cli._args import json_detail, wrote
 from orthorobots.cli._options import FAMILY_HELP, PLOT_HELP, Command, add, int_range, interval
 from orthorobots.cli.show import serve_until_stopped
 
-__all__ = ["COMMANDS"]
+__all__ = ["COMMANDS", "search_options", "task_options"]
 
 #: The budget of ``--quick`` (``optimize`` also shortens its polish).
 _QUICK = {"generations": 2, "popsize": 4}
@@ -54,22 +55,31 @@ def _optimize_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-cache", action="store_true", help="keep evaluated points in memory only")
     add(p, "--no-certify")
     add(p, "--json")
+    add(p, "--detail")
     add(p, "--no-progress")
 
 
-def _optimize(args, parser) -> int:
-    from orthorobots.search.optimize import SearchOptions, optimize
+def search_options(args):
+    """The :class:`~orthorobots.search.optimize.SearchOptions` of ``optimize``'s options."""
+    from orthorobots.search.optimize import SearchOptions
 
     budget = _budget(args, polish=1, polish_steps=1)
     if args.popsize is not None:
         budget["popsize"] = args.popsize
-    options = SearchOptions(kmin=args.kmin, posture=args.posture, requires=tuple(args.require or ()),
-                            ratio_range=args.range, resolution=args.resolution, final_resolution=args.final_resolution,
-                            seed=args.seed, **budget)
+    return SearchOptions(kmin=args.kmin, posture=args.posture, requires=tuple(args.require or ()),
+                         ratio_range=args.range, resolution=args.resolution, final_resolution=args.final_resolution,
+                         seed=args.seed, **budget)
+
+
+def _optimize(args, parser) -> int:
+    from orthorobots.search.optimize import optimize
+
+    detail = json_detail(args, parser)
+    options = search_options(args)
     cache = False if args.no_cache else args.cache
     result = optimize(args.family, options, cache_path=cache, jobs=args.jobs, scheduler=args.scheduler,
-                      progress=not args.no_progress and sys.stderr.isatty(), certify=not args.no_certify)
-    print(json.dumps(result.to_dict(), indent=2) if args.json else result.table())
+                      progress=not args.no_progress, certify=not args.no_certify)
+    print(json.dumps(result.to_dict(detail), indent=2) if args.json else result.table())
     return 0 if result.best is not None else 1
 
 
@@ -91,43 +101,60 @@ def _design_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--show", action="store_true", help="serve that scene live on 127.0.0.1 (Ctrl-C to stop)")
     add(p, "--no-browser", help="with --show: print the URL, open no browser")
     add(p, "--json")
+    add(p, "--detail")
     add(p, "--no-progress")
 
 
 def _task_from(args, parser):
-    from orthorobots.search.task import Task
+    """The task of ``--rho``/``--z`` or ``--points``, checked to be one the search can hold (before any work)."""
+    from orthorobots.exceptions import InvalidParameter
+    from orthorobots.search.task import Task, check_task_scale
 
     if args.points is not None:
         if args.rho is not None or args.z is not None:
             parser.error("--points cannot be combined with --rho/--z")
-        return Task.from_csv(args.points)
-    if args.rho is None or args.z is None:
-        parser.error("give --rho A:B and --z C:D, or --points FILE.csv")
-    if args.rho[0] < 0:
-        parser.error(f"--rho {args.rho[0]:g}:{args.rho[1]:g} is not allowed: 0 <= A < B (a distance)")
-    return Task(rho=args.rho, z=args.z)
+        task = Task.from_csv(args.points)
+    else:
+        if args.rho is None or args.z is None:
+            parser.error("give --rho A:B and --z C:D, or --points FILE.csv")
+        if args.rho[0] < 0:
+            parser.error(f"--rho {args.rho[0]:g}:{args.rho[1]:g} is not allowed: 0 <= A < B (a distance)")
+        task = Task(rho=args.rho, z=args.z)
+    try:
+        check_task_scale(task, args.range)
+    except InvalidParameter as error:  # name the option as the user spells it
+        if args.points is not None:
+            raise InvalidParameter("--points", args.points, error.allowed) from None
+        raise InvalidParameter(f"--{error.name}", error.value, error.allowed) from None
+    return task
+
+
+def task_options(args):
+    """The :class:`~orthorobots.search.task.TaskOptions` of ``design``'s options."""
+    from orthorobots.search.task import TaskOptions
+
+    return TaskOptions(kmin=args.kmin, posture=args.posture, seed=args.seed, ratio_range=args.range, **_budget(args))
 
 
 def _design(args, parser) -> int:
     from orthorobots.search.task import design_for_task
 
+    detail = json_detail(args, parser)
     task = _task_from(args, parser)
     if args.type is not None and args.family is not None:
         parser.error("give --type or --family, not both")
-    result = design_for_task(task, kmin=args.kmin, selector=args.type or args.family or "types", posture=args.posture,
-                             seed=args.seed, jobs=args.jobs, scheduler=args.scheduler, ratio_range=args.range,
-                             progress=not args.no_progress and sys.stderr.isatty(), certify=not args.no_certify,
-                             **_budget(args))
+    result = design_for_task(task, task_options(args), selector=args.type or args.family or "types", jobs=args.jobs,
+                             scheduler=args.scheduler, progress=not args.no_progress, certify=not args.no_certify)
     best = result.best
     if args.output and best is not None:
         from orthorobots.robot.urdf import write_urdf
 
-        print(f"wrote {write_urdf(best.design, args.output)}", file=sys.stderr)
+        wrote(args.output, lambda: write_urdf(best.design, args.output))
     if args.plot and best is not None:
         from orthorobots.figures.task import plot_task
 
-        print(f"wrote {plot_task(result, args.plot)}", file=sys.stderr)
-    print(json.dumps(result.to_dict(), indent=2) if args.json else result.table())
+        wrote(args.plot, lambda: plot_task(result, args.plot))
+    print(json.dumps(result.to_dict(detail), indent=2) if args.json else result.table())
     if best is None:
         print(result.statement(), file=sys.stderr)
         return 1
@@ -139,7 +166,7 @@ def _design(args, parser) -> int:
         if args.html is not None:
             from orthorobots.scene.scene import write_html
 
-            print(f"wrote {write_html(scene_of, args.html, task=rectangle)}", file=sys.stderr)
+            wrote(args.html, lambda: write_html(scene_of, args.html, task=rectangle))
         if args.show:
             return serve_until_stopped(scene_of, None, args.no_browser, "127.0.0.1", True, task=rectangle)
     return 0

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from orthorobots.cli._args import analysis_options, target_from
+from orthorobots.cli._args import analysis_options, target_from, wrote
 from orthorobots.cli._options import Command, add, add_analysis_options, add_chain_options, add_design_options
 from orthorobots.exceptions import InvalidParameter
 
@@ -52,8 +52,8 @@ def _show(args, parser) -> int:
     if args.html is not None:
         from orthorobots.scene.scene import write_html
 
-        path = write_html(result, args.html, name=args.preset)
-        print(f"wrote {path} (self-contained page, works offline)")
+        wrote(args.html, lambda: write_html(result, args.html, name=args.preset),
+              " (self-contained page, works offline)", stream=sys.stdout)
         return 0
     return serve_until_stopped(result, args.preset, args.no_browser, host, is_loopback(host), allow_hosts=allow)
 
@@ -67,6 +67,7 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
     import signal
     import time
 
+    from orthorobots._progress import quiet
     from orthorobots.scene.live import serve, stop_servers
 
     def stop(signum, frame):
@@ -91,8 +92,9 @@ def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, l
         else:
             print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
                   "it can open the scene; press Ctrl-C to stop", file=sys.stderr, flush=True)
-        while server.alive():
-            time.sleep(0.5)
+        with quiet():  # serving is not work in progress
+            while server.alive():
+                time.sleep(0.5)
         print("orthorobots show: error: the meshcat server stopped", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

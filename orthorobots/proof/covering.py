@@ -92,7 +92,7 @@ class Covering:
     """
 
     def __init__(self, geometry: ChainGeometry, max_boxes: int, progress: bool) -> None:
-        from tqdm import tqdm  # here: the CLI's parsers import this module's package for its defaults
+        from orthorobots._progress import bar  # tqdm, imported on use: the CLI's parsers import this package
 
         self.evaluate = Evaluator(geometry)
         (self.lo2, self.w2), (self.lo3, self.w3) = domain(geometry, 2), domain(geometry, 3)
@@ -104,7 +104,7 @@ class Covering:
         self.determinant: bool | tuple = True
         self.evaluated = 0
         self.smallest = math.inf  # width in radians of the smallest box evaluated (the larger side)
-        self.bar = tqdm(total=max_boxes, unit="box", disable=not progress, leave=False)
+        self.bar = bar(max_boxes, "proof", "box", enabled=progress)
         n = 2**_INITIAL_LEVEL
         i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
         self.l2 = np.full(n * n, _INITIAL_LEVEL, dtype=np.int64)

@@ -27,6 +27,7 @@ from orthorobots.analysis.options import (
 )
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.proof.certificate import Certificate
+from orthorobots.robot.design import LENGTH_RANGE
 from orthorobots.robot.families import DEFAULT_RATIO_RANGE, Family, log_bounds, select_families
 from orthorobots.search.containment import (
     DEFAULT_KINV_MARGIN,
@@ -39,7 +40,8 @@ from orthorobots.search.containment import (
 from orthorobots.search.containment import growth as rectangle_growth
 from orthorobots.search.evolution import Evaluations, certificate, evolve, parallel, progress_bar
 
-__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "design_for_task"]
+__all__ = ["Task", "TaskDesign", "TaskOptions", "TaskResult", "check_task_scale", "design_for_task",
+           "planned_shapes"]
 
 
 @dataclass(frozen=True)
@@ -118,7 +120,9 @@ class TaskDesign:
     seconds: float
     analysis: object = field(default=None, repr=False, compare=False)
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields; ``detail``: the certificate's per-sub-square entries too
+        (:meth:`~orthorobots.proof.certificate.Certificate.to_dict`)."""
         return {"family": self.family.name, "type_selected": self.family.kind,
                 "design": None if self.design is None else self.design.as_dict(),
                 "design_type": None if self.design is None else self.design.type,
@@ -127,7 +131,7 @@ class TaskDesign:
                 "growth_ratio": None if self.growth is None or not self.rho_max else self.growth / self.rho_max,
                 "dense_check": None if self.check is None else self.check.to_dict(),
                 "inside_rdw_square": self.inside_rdw_square,
-                "certificate": None if self.certificate is None else self.certificate.to_dict(),
+                "certificate": None if self.certificate is None else self.certificate.to_dict(detail),
                 "nearest_miss": self.nearest_miss,
                 "evaluations": self.evaluations, "seconds": self.seconds}
 
@@ -205,12 +209,14 @@ class TaskResult:
         lines += ["", self.statement() + f" ({self.seconds:.0f} s)"]
         return "\n".join(lines)
 
-    def to_dict(self) -> dict:
+    def to_dict(self, detail: bool = True) -> dict:
+        """JSON-ready fields: the task, one entry per family and the best overall (:meth:`TaskDesign.to_dict`, with
+        ``detail`` or not)."""
         best = self.best
         return {"task": {"rho": list(self.task.rho), "z": list(self.task.z), "source": self.task.source},
                 "kmin": self.kmin, "posture": self.posture, "kinv_margin": self.kinv_margin, "feasible": self.feasible,
-                "statement": self.statement(), "families": [f.to_dict() for f in self.families],
-                "overall": None if best is None else best.to_dict(), "nearest_miss": self.nearest_miss(),
+                "statement": self.statement(), "families": [f.to_dict(detail) for f in self.families],
+                "overall": None if best is None else best.to_dict(detail), "nearest_miss": self.nearest_miss(),
                 "seconds": self.seconds}
 
 
@@ -244,6 +250,42 @@ def _search_family(family: Family, task: Task, options: TaskOptions, jobs: int, 
                       analysis=result)
 
 
+def check_task_scale(task: Task, ratio_range=DEFAULT_RATIO_RANGE) -> None:
+    """Refuse a task no design of the search could hold: its designs have lengths of about the task's size times
+    ratios up to ``ratio_range`` and the scales the search tries, which must stay inside
+    :data:`~orthorobots.robot.design.LENGTH_RANGE`.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``rho`` or ``z`` (the coordinate that is too large), or ``rho`` for too small a rectangle.
+    """
+    lo, hi = LENGTH_RANGE
+    r0, r1 = (float(v) for v in check_range("ratio_range", ratio_range))
+    margin = 1e3 * r1 / r0  # the ratios of the designs, and the span of the scales the search tries
+    a, b, c, d = task.bounds
+    extent = max(abs(b), abs(c), abs(d))
+    if extent * margin > hi:
+        name, value = ("rho", f"{a:g}:{b:g}") if abs(b) >= max(abs(c), abs(d)) else ("z", f"{c:g}:{d:g}")
+        raise InvalidParameter(name, value, f"a task within {hi / margin:.0e} of the first axis and of z = 0 (the "
+                               f"designs that could hold it would have lengths above {hi:g})")
+    if min(b - a, d - c) / margin < lo:
+        raise InvalidParameter("rho", f"{a:g}:{b:g}", f"a task rectangle whose sides are at least {lo * margin:.0e} "
+                               f"(the designs that could hold it would have lengths below {lo:g})")
+
+
+def planned_shapes(families, options: TaskOptions) -> int:
+    """Task shapes the search of ``families`` evaluates (each family's population, every generation and the first).
+
+    Examples
+    --------
+    >>> from orthorobots.robot.families import select_families
+    >>> planned_shapes(select_families("C"), TaskOptions(generations=8, popsize=6))
+    54
+    """
+    return sum(max(5, options.popsize * f.dimension) * (options.generations + 1) for f in families)
+
+
 def design_for_task(task: Task, options: TaskOptions | None = None, *, selector: str = "types", jobs: int = 1,
                     scheduler: str | None = None, progress: bool = False, certify: bool = True,
                     kmin: float | None = None, posture: str | None = None, seed: int | None = None,
@@ -264,7 +306,7 @@ def design_for_task(task: Task, options: TaskOptions | None = None, *, selector:
     jobs : int
         joblib workers; ``scheduler`` routes them to a Dask cluster.
     progress : bool
-        A tqdm bar.
+        A progress bar (tqdm on a terminal, plain lines elsewhere).
     certify : bool
         Certify the squares of each answer (:func:`orthorobots.proof.certificate.certify`).
 
@@ -280,13 +322,13 @@ def design_for_task(task: Task, options: TaskOptions | None = None, *, selector:
     options = merge_options(options, TaskOptions, kmin=kmin, posture=posture, seed=seed, generations=generations,
                             popsize=popsize, ratio_range=ratio_range, kinv_margin=kinv_margin, engine=engine)
     families = select_families(selector)
+    check_task_scale(task, options.ratio_range)
     started = time.perf_counter()
     if task.rho[0] <= 0:
         return TaskResult(task=task, options=options, families=[], seconds=0.0,
                           reason="the rectangle touches rho = 0, the first axis, where every design is singular "
                                  "(the first column of J is e_z x P)")
-    total = sum(max(5, options.popsize * f.dimension) * (options.generations + 1) for f in families)
-    bar = progress_bar(total, "shapes", "shape", progress)
+    bar = progress_bar(planned_shapes(families, options), "shapes", "shape", progress)
     try:
         with parallel(jobs, scheduler) as n_jobs:
             out = [_search_family(fam, task, options, n_jobs, bar, certify) for fam in families]
