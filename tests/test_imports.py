@@ -133,12 +133,13 @@ def test_numba_is_imported_by_the_kernel_modules_only():
 
 def test_kernel_modules_are_imported_lazily_by_their_references_only():
     """A kernel module is imported inside a function (after ``engine.compiled()``), never at a module's top, and
-    only by modules of its own subpackage (its reference's)."""
+    only by modules of its own subpackage (its reference's); a kernel module may import a sibling kernel module at
+    its top (it is itself loaded only when the kernels are)."""
     kernels = {_module(p) for p in KERNELS}
     for path in PACKAGE.rglob("*.py"):
         for name, top in _imports(path):
             if name in kernels:
-                assert not top, f"{_module(path)} imports {name} at its top"
+                assert not top or _module(path) in kernels, f"{_module(path)} imports {name} at its top"
                 assert name.rsplit(".", 1)[0] == _module(path).rsplit(".", 1)[0], (_module(path), name)
 
 
