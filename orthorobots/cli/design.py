@@ -168,7 +168,7 @@ def _design(args, parser) -> int:
 
             wrote(args.html, lambda: write_html(scene_of, args.html, task=rectangle))
         if args.show:
-            return serve_until_stopped(scene_of, None, args.no_browser, "127.0.0.1", True, task=rectangle)
+            return serve_until_stopped(scene_of, None, args.no_browser, "127.0.0.1", task=rectangle)
     return 0
 
 

@@ -9,6 +9,7 @@ import sys
 
 from orthorobots.cli._args import analysis_options, target_from, wrote
 from orthorobots.cli._options import Command, add, add_analysis_options, add_chain_options, add_design_options
+from orthorobots.cli._serve import check_host, serve_until_signal
 from orthorobots.exceptions import InvalidParameter
 
 __all__ = ["COMMANDS", "serve_until_stopped"]
@@ -30,18 +31,9 @@ def _show_options(p: argparse.ArgumentParser) -> None:
 
 def _show(args, parser) -> int:
     target = target_from(args, parser)  # --html was checked before (an empty one is an error, not "no page")
-    from orthorobots.scene.server import check_allow_hosts, is_loopback
+    from orthorobots.scene.server import check_allow_hosts
 
-    host = args.host
-    if not host or any(c.isspace() or ord(c) < 32 for c in host):
-        raise InvalidParameter("--host", host, "an IP address or host name of this machine (default 127.0.0.1)")
-    if args.html is None:
-        import socket
-
-        try:
-            socket.getaddrinfo(host, None)
-        except OSError:
-            raise InvalidParameter("--host", host, "an IP address or a host name that resolves") from None
+    host = check_host(args.host, resolve=args.html is None)
     try:
         allow = check_allow_hosts(args.allow_host)
     except InvalidParameter as error:  # name the option as the user spells it
@@ -55,54 +47,23 @@ def _show(args, parser) -> int:
         wrote(args.html, lambda: write_html(result, args.html, name=args.preset),
               " (self-contained page, works offline)", stream=sys.stdout)
         return 0
-    return serve_until_stopped(result, args.preset, args.no_browser, host, is_loopback(host), allow_hosts=allow)
+    return serve_until_stopped(result, args.preset, args.no_browser, host, allow_hosts=allow)
 
 
-def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, loopback: bool, task=None,
-                        allow_hosts=()) -> int:
+def serve_until_stopped(result, name: str | None, no_browser: bool, host: str, task=None, allow_hosts=()) -> int:
     """Serve the scene of ``result`` until Ctrl-C, SIGTERM or SIGHUP; the server child never outlives this process.
 
     ``name`` labels the scene (a preset's name, or None), ``task`` is the task rectangle of ``design --show``.
     """
-    import signal
-    import time
-
-    from orthorobots._progress import quiet
+    from orthorobots.analysis.report import analysis_label
     from orthorobots.scene.live import serve, stop_servers
 
-    def stop(signum, frame):
-        raise SystemExit(128 + signum)
-
-    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    # Ctrl-C stops the server even when this process was started with SIGINT ignored (a background job of a
-    # non-interactive shell inherits SIG_IGN, and Python then installs no KeyboardInterrupt handler).
-    previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        server = serve(result, name=name, host=host, task=task, allow_hosts=allow_hosts)
-        if not no_browser:
-            from orthorobots.scene.browser import open_browser
-
-            open_browser(server.web_url)
-        from orthorobots.analysis.report import analysis_label
-
-        label = f"{name} ({analysis_label(result)})" if name else analysis_label(result)
-        print(f"meshcat scene of {label}, eta = {result.eta:.3f}: {server.web_url}", flush=True)
-        if loopback:
-            print(f"serving on {host} only (loopback); press Ctrl-C to stop", file=sys.stderr, flush=True)
-        else:
-            print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
-                  "it can open the scene; press Ctrl-C to stop", file=sys.stderr, flush=True)
-        with quiet():  # serving is not work in progress
-            while server.alive():
-                time.sleep(0.5)
-        print("orthorobots show: error: the meshcat server stopped", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        stop_servers()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    label = f"{name} ({analysis_label(result)})" if name else analysis_label(result)
+    return serve_until_signal(lambda: serve(result, name=name, host=host, task=task, allow_hosts=allow_hosts),
+                              lambda server: stop_servers(), url=lambda server: server.web_url,
+                              headline=lambda url: f"meshcat scene of {label}, eta = {result.eta:.3f}: {url}",
+                              host=host, browser=not no_browser, what="the scene",
+                              died="orthorobots show: error: the meshcat server stopped")
 
 
 COMMANDS = (

@@ -7,7 +7,6 @@ on stderr and exit code 2, as for every command.
 from __future__ import annotations
 
 import argparse
-import sys
 
 from orthorobots.cli._args import design_from
 from orthorobots.cli._options import Command, add, add_design_options, int_range
@@ -41,57 +40,20 @@ def _studio_options(p: argparse.ArgumentParser) -> None:
 
 def run_studio(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     """Serve the studio until Ctrl-C, SIGTERM or SIGHUP; the server child never outlives this process."""
-    import signal
-    import socket
-    import time
-
-    from orthorobots._progress import quiet
-    from orthorobots.exceptions import InvalidParameter
-    from orthorobots.scene.server import is_loopback
+    from orthorobots.cli._serve import check_host, serve_until_signal
 
     design = design_from(args, parser)
-    host = args.host
-    if not host or any(c.isspace() or ord(c) < 32 for c in host):
-        raise InvalidParameter("--host", host, "an IP address or host name of this machine (default 127.0.0.1)")
-    try:
-        socket.getaddrinfo(host, None)
-    except OSError:
-        raise InvalidParameter("--host", host, "an IP address or a host name that resolves") from None
+    host = check_host(args.host)
     from orthorobots.studio import Studio, StudioState
 
     state = StudioState.from_design(design, preset=args.preset, kmin=args.kmin, method=args.method,
                                     posture=args.posture, resolution=args.resolution)
 
-    def stop(signum, frame):
-        raise SystemExit(128 + signum)
-
-    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
-    studio = None
-    try:
-        studio = Studio(state, host=host, port=args.port, max_boxes=args.max_boxes)
-        if not args.no_browser:
-            from orthorobots.scene.browser import open_browser
-
-            open_browser(studio.url)
-        print(f"orthorobots studio: {studio.url}", flush=True)
-        if is_loopback(host):
-            print(f"serving on {host} only (loopback); press Ctrl-C to stop", file=sys.stderr, flush=True)
-        else:
-            print(f"warning: serving on {host}, which is not a loopback address: other machines that can reach "
-                  "it can open the studio; press Ctrl-C to stop", file=sys.stderr, flush=True)
-        with quiet():  # serving is not work in progress
-            while studio.alive():
-                time.sleep(0.5)
-        print("orthorobots studio: error: the server stopped", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        if studio is not None:
-            studio.close()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    return serve_until_signal(lambda: Studio(state, host=host, port=args.port, max_boxes=args.max_boxes),
+                              lambda studio: studio is not None and studio.close(), url=lambda studio: studio.url,
+                              headline=lambda url: f"orthorobots studio: {url}", host=host,
+                              browser=not args.no_browser, what="the studio",
+                              died="orthorobots studio: error: the server stopped")
 
 
 COMMANDS = (
