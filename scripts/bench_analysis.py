@@ -35,9 +35,10 @@ import os
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
+
+from _previous import previous_tree  # scripts/_previous.py (this script's folder is on sys.path)
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The last commit before issue 11's speed work (the release that closed issues 9, 10, 12 and 13).
@@ -112,23 +113,6 @@ def random_designs(count: int, seed: int = 2026) -> dict[str, dict]:
         out[f"random-{i:02d}"] = {"d2": float(d2), "d3": float(d3), "r2": float(r2), "r3": float(r3),
                                   "d4": float(rng.uniform(0.5, 2.0))}
     return out
-
-
-def previous_tree(rev: str, folder: Path) -> Path | None:
-    """Unpack ``orthorobots/`` of ``rev`` into ``folder``; None (with a note) when git or the commit is missing."""
-    try:
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "orthorobots"],
-                                 capture_output=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as error:
-        detail = getattr(error, "stderr", b"") or b""
-        print(f"note: no previous implementation ({rev}): {detail.decode().strip() or error}", file=sys.stderr)
-        return None
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "archive.tar"
-    path.write_bytes(archive)
-    with tarfile.open(path) as tar:
-        tar.extractall(folder, filter="data")
-    return folder
 
 
 def run_python(code: str, source: Path, job: dict):

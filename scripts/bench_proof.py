@@ -26,9 +26,10 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
+
+from _previous import previous_tree  # scripts/_previous.py (this script's folder is on sys.path)
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The last commit before issue 19's speed work on the proofs.
@@ -78,22 +79,6 @@ def squares(names: list[str], kmin: float, check: bool) -> list[dict]:
     return out
 
 
-def previous_tree(rev: str, folder: Path) -> Path | None:
-    """Unpack ``orthorobots/`` of ``rev`` into ``folder``; None (with a note) when git or the commit is missing."""
-    try:
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "orthorobots"],
-                                 capture_output=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as error:
-        detail = getattr(error, "stderr", b"") or b""
-        print(f"note: no previous prover ({rev}): {detail.decode().strip() or error}", file=sys.stderr)
-        return None
-    path = folder / "archive.tar"
-    path.write_bytes(archive)
-    with tarfile.open(path) as tar:
-        tar.extractall(folder, filter="data")
-    return folder
-
-
 def run_worker(source: Path, job: dict) -> dict:
     """Prove the squares of ``job`` in a fresh process that imports orthorobots from ``source``."""
     env = dict(os.environ, PYTHONPATH=str(source), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
@@ -130,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     job = {"squares": rows, "kmin": args.kmin, "max_boxes": args.max_boxes}
     runs = 1 if args.check else args.runs
     with tempfile.TemporaryDirectory() as tmp:
-        old_source = previous_tree(args.previous, Path(tmp))
+        old_source = previous_tree(args.previous, Path(tmp), "prover")
         old_runs, new_runs = [], []
         for _ in range(runs):
             if old_source is not None:
