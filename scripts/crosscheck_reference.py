@@ -543,6 +543,49 @@ def designs():
     return D
 
 
+#: B1's best d3 / d4: 1.632 is the answer of ``orthorobots optimize --family d3,d4 --json`` (d3 = 1.6318 d4, the
+#: README's table); 1.59 is the peak of eta over d3 / d4 in a scan of ``orthorobots analyze --d3 Q --d4 1`` (Q in
+#: 1.50..1.70 by 0.01, then 1.584..1.596 by 0.001). Inputs of the designs below, not results of this script.
+G_RAY_RATIOS = (1.632, 1.59)
+G_RAY_SCALES = (2, 4, 8, 16)
+
+
+def g_ray():
+    """Type-G designs d3 = q s, d4 = s, r3 = 1 (s = 2, 4, 8, 16) on the ray towards the type-B1 design d3 = q,
+    d4 = 1 (r3 = 0), for each ratio q of ``G_RAY_RATIOS``, and that B1 design (docs/method.md, point 8)."""
+    D = {}
+    for q in G_RAY_RATIOS:
+        D[f'B1-q{q}'] = dict(d3=q, d4=1.0)
+        for s in G_RAY_SCALES:
+            D[f'G-q{q}-s{s}'] = dict(d3=q * s, d4=float(s), r3=1.0)
+    return D
+
+
+#: The named sets of designs: their designs, the summary file they are kept in, and what it says they are.
+SETS = {
+    'paper': (designs, REFERENCE, 'the six presets of the paper and four random designs'),
+    'g-ray': (g_ray, REFERENCE.with_name('reference_g_ray.json'),
+              'type-G designs d3 = q s, d4 = s, r3 = 1 on the ray towards the type-B1 design d3 = q, d4 = 1 '
+              '(docs/method.md, Differences from the paper, point 8)'),
+}
+LENGTH_NAMES = ('d2', 'd3', 'r2', 'r3', 'd4')
+
+
+def parse_lengths(text):
+    """``NAME=d2,d3,r2,r3,d4`` -> (NAME, dict of the five lengths); ValueError saying what is allowed."""
+    name, sep, values = text.partition('=')
+    parts = values.split(',')
+    if not sep or not name or len(parts) != 5:
+        raise ValueError(f'{text!r} is not NAME=d2,d3,r2,r3,d4 (a name and five comma-separated lengths)')
+    try:
+        lengths = [float(v) for v in parts]
+    except ValueError:
+        raise ValueError(f'{text!r}: the lengths must be numbers') from None
+    if not all(np.isfinite(v) and v >= 0 for v in lengths) or lengths[4] <= 0:
+        raise ValueError(f'{text!r}: the lengths must be finite and >= 0, and d4 > 0')
+    return name, dict(zip(LENGTH_NAMES, lengths, strict=True))
+
+
 def self_checks():
     """Jacobian vs central FD of full FK (theta1 != 0), k^-1 invariance in theta1."""
     rng = np.random.default_rng(1)
@@ -589,15 +632,35 @@ def reference_entry(info: dict) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
-    parser.add_argument('--designs', nargs='*', default=None, help='designs to compute (default: all ten)')
-    parser.add_argument('--out', default=str(REFERENCE), help='summary JSON to write (default: the tests\' file)')
+    parser.add_argument('--set', default='paper', choices=sorted(SETS),
+                        help='the named set of designs: ' + '; '.join(f'{k}: {v[2]} (kept in tests/{v[1].name})'
+                                                                      for k, v in SETS.items()) + ' (default paper)')
+    parser.add_argument('--lengths', action='append', default=None, metavar='NAME=d2,d3,r2,r3,d4',
+                        help='compute this design instead of a named set (repeatable; needs --out)')
+    parser.add_argument('--designs', nargs='*', default=None, help='designs to compute (default: all of the set)')
+    parser.add_argument('--out', default=None, help='summary JSON to write (default: the set\'s file in tests/)')
     parser.add_argument('--check', metavar='NAME', default=None,
                         help='compute one design and compare it with the committed summary (exit 1 if it differs)')
     parser.add_argument('--joint-grid', type=int, default=int(os.environ.get('NJ', 2000)),
                         help='joint samples per axis (default 2000, the committed values)')
     args = parser.parse_args(argv)
     global OUT
-    D = designs()
+    make, committed, _ = SETS[args.set]
+    if args.lengths:
+        if args.out is None:
+            parser.error('--lengths: give --out (the summary files in tests/ hold the named sets only)')
+        D = {}
+        for text in args.lengths:
+            try:
+                name, prm = parse_lengths(text)
+            except ValueError as exc:
+                parser.error(f'--lengths: {exc}')
+            if name in D:
+                parser.error(f'--lengths: the name {name!r} is given twice')
+            D[name] = prm
+    else:
+        D = make()
+    out = Path(args.out) if args.out is not None else committed
     if args.check is not None:
         if args.check not in D:
             parser.error(f'--check: unknown design {args.check!r}; one of {", ".join(D)}')
@@ -612,7 +675,7 @@ def main(argv=None) -> int:
                 import shutil
                 shutil.rmtree(OUT, ignore_errors=True)
         got = reference_entry(info)
-        want = json.loads(REFERENCE.read_text())['designs'][args.check]
+        want = json.loads(out.read_text())['designs'][args.check]
         # Within the committed error bars (rho_max to 1e-9): the committed file comes from a full run (--out).
         tolerance = {'rho_max': 1e-9 * want['rho_max'], 'regular_edge': want['regular_edge_err'],
                      'rdw_edge': want['rdw_edge_err'], 'eta': want['eta_err']}
@@ -622,14 +685,18 @@ def main(argv=None) -> int:
         print('check:', 'FAILED ' + ', '.join(bad) if bad else 'passed (within the committed error bars)')
         return 1 if bad else 0
     os.makedirs(OUT, exist_ok=True)
-    raw_path = Path(OUT) / 'raw_results.json'
+    # the raw results of the paper set keep their old name; another set's (or --lengths') are named after its summary
+    default = args.set == 'paper' and not args.lengths
+    raw_path = Path(OUT) / ('raw_results.json' if default else f'raw_results_{out.stem}.json')
     results = json.loads(raw_path.read_text()) if raw_path.exists() else {'method': __doc__, 'kmin': KMIN,
                                                                            'NCELL': 400}
     results['self_checks'] = self_checks()
     print(results['self_checks'], flush=True)
     for name, prm in D.items():
-        if (args.designs and name not in args.designs) or name in results:
+        if args.designs and name not in args.designs:
             continue
+        if name in results and results[name]['params'] == {k: float(prm.get(k, 0.0)) for k in LENGTH_NAMES}:
+            continue  # computed by an earlier run (a run can be resumed)
         info = analyse(name, Robot(**prm), N=args.joint_grid, NCELL=400, verify=True,
                        spread_check=name.startswith('fig12'))
         info['N_joint'] = args.joint_grid
@@ -640,10 +707,12 @@ def main(argv=None) -> int:
         raw_path.write_text(json.dumps(results, indent=1, default=float))
     results['total_time_s'] = time.time() - T0
     raw_path.write_text(json.dumps(results, indent=1, default=float))
-    summary = {'source': SOURCE, 'kmin': KMIN,
-               'designs': {name: reference_entry(results[name]) for name in D if name in results}}
-    Path(args.out).write_text(json.dumps(summary, indent=1) + '\n')
-    print('wrote', args.out)
+    summary = {'source': SOURCE, 'kmin': KMIN}
+    if not default:
+        summary['set'] = ('the designs given by --lengths' if args.lengths else SETS[args.set][2])
+    summary['designs'] = {name: reference_entry(results[name]) for name in D if name in results}
+    out.write_text(json.dumps(summary, indent=1) + '\n')
+    print('wrote', out)
     return 0
 
 
