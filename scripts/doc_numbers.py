@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "docs" / "_generated"
 README = ROOT / "README.md"
 REFERENCE = ROOT / "tests" / "reference_crosscheck.json"
+G_RAY = ROOT / "tests" / "reference_g_ray.json"
 PRESET_NAMES = ("fig4-C", "fig12-B1", "fig12-C", "fig12-E", "fig12-G", "fig12-H")
 TYPES = ("B1", "C", "E", "G", "H")
 LENGTHS = ("d2", "d3", "r2", "r3", "d4")
@@ -211,6 +212,24 @@ def section_crosscheck(run: Commands) -> dict[str, str]:
     return {"crosscheck.md": header("crosscheck") + text + caption(cap)}
 
 
+def section_g_ray(run: Commands) -> dict[str, str]:
+    designs = json.loads(G_RAY.read_text(encoding="utf-8"))["designs"]
+    rows = []
+    for name, ref in designs.items():
+        args = [f"--{k}={ref['design'][k]!r}" for k in LENGTHS if ref["design"][k]]
+        ours = run.json("analyze", *args, "--json")
+        b1 = designs["B1-" + name.split("-")[1]]  # the B1 design of the ray (names B1-qQ and G-qQ-sS)
+        gap = "" if ref is b1 else f"{num(b1['eta'] - ref['eta'])} ± {num(b1['eta_err'] + ref['eta_err'])}"
+        rows.append([lengths(ref["design"], 5), ours["type"], f"{num(ref['eta'])} ± {num(ref['eta_err'])}", gap,
+                     num(ours["eta"])])
+    text = table(["design", "type", "eta, brute force", "B1's eta - eta, brute force", "eta, orthorobots"], rows,
+                 "llrrr")
+    cap = ("Brute force: `tests/reference_g_ray.json`, written by `python scripts/crosscheck_reference.py --set "
+           "g-ray`; orthorobots: `orthorobots analyze LENGTHS --json` (kmin 0.25). B1 is the design of the ray "
+           "(r3 = 0, d4 = 1, the same d3 / d4).")
+    return {"g-ray.md": header("g-ray") + text + caption(cap)}
+
+
 def _square_cell(square: dict) -> str:
     return f"{square['status']} / {count(square['boxes'])} / {sig(square['smallest_box'], 2)}"
 
@@ -379,6 +398,7 @@ SECTIONS: dict[str, Callable[[Commands], dict[str, str]]] = {
     "limits": section_limits,
     "steps": section_steps,
     "crosscheck": section_crosscheck,
+    "g-ray": section_g_ray,
     "certify": section_certify,
     "compare": section_compare,
     "posture": section_posture,

@@ -27,9 +27,10 @@ def test_the_package_against_the_brute_force(name):
     result = analyze(Design(**ref["design"]), kmin=0.25, backend="closed-form")
     assert result.to_dict()["type"] == name.split("-")[0]
     assert result.rho_max == pytest.approx(ref["rho_max"], rel=1e-6)
-    # ours is conservative (certified): at most the brute force plus its error bar, and close below it (as in
-    # tests/test_reference.py)
-    assert ref["eta"] - 0.002 <= result.eta <= ref["eta"] + ref["eta_err"]
+    # ours is conservative (certified): at most the brute force plus its error bar, and below it by at most the error
+    # bar and our stated accuracy of the square (``tolerance``, on the half-edge: twice that on the edge)
+    low = ref["eta"] - ref["eta_err"] - 2 * result.tolerance / result.rho_max
+    assert low <= result.eta <= ref["eta"] + ref["eta_err"]
 
 
 def test_the_file_holds_both_rays():
