@@ -26,6 +26,21 @@ def test_crosscheck_script_parses_its_options():
     assert result.returncode == 2 and "unknown design 'nope'" in result.stderr
 
 
+@pytest.mark.parametrize(("args", "message"), [
+    (["--set", "g-ray", "--check", "nope"], "one of B1-q1.632, G-q1.632-s2"),
+    (["--lengths", "x=0,1,0,0,1"], "--lengths: give --out"),
+    (["--lengths", "x=0,1,0,1", "--out", "unused.json"], "is not NAME=d2,d3,r2,r3,d4"),
+    (["--lengths", "x=0,1,0,0,0", "--out", "unused.json"], "d4 > 0"),
+    (["--lengths", "x=0,1,0,0,1", "--lengths", "x=1,1,0,0,1", "--out", "unused.json"], "given twice"),
+])
+def test_crosscheck_script_refuses_bad_designs(args, message, tmp_path):
+    """Its other designs (``--set``, ``--lengths``) are refused before any work, naming what is allowed."""
+    result = subprocess.run([sys.executable, str(SCRIPTS / "crosscheck_reference.py"), *args], capture_output=True,
+                            text=True, timeout=120, cwd=tmp_path)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.browser
 @pytest.mark.parametrize("script", ["bench_studio.py", "studio_screenshot.py"])
 def test_studio_scripts_check_mode_runs(script):
