@@ -2,9 +2,9 @@
 
 ``reference_g_ray.json`` holds the independent brute force's (``scripts/crosscheck_reference.py --set g-ray``, no
 code shared with orthorobots) eta of the type-G designs d3 = q s, d4 = s, r3 = 1 (s = 2, 4, 8, 16) and of the
-type-B1 design d3 = q, d4 = 1 they tend to, for q = 1.632 (the answer of ``orthorobots optimize --family d3,d4``) and
-q = 1.59 (the peak of a scan of B1's eta over d3 / d4). The package's eta is compared with it, and the claim of
-point 8 is checked on the brute force's numbers alone.
+type-B1 design d3 = q, d4 = 1 they tend to, for q = 1.632 (the answer of the previous release's
+``optimize --family d3,d4``) and q = 1.59 (the peak of a scan of B1's eta over d3 / d4). The package's eta is
+compared with it, and the claim of point 8 is checked on the brute force's numbers alone.
 """
 
 import itertools
@@ -62,8 +62,20 @@ def test_the_brute_force_shows_type_g_rising_towards_b1_from_below(q):
     assert all(bigger[0] > 2 * smaller[1] for bigger, smaller in itertools.pairwise(gaps))
 
 
+def test_the_optimiser_finds_b1s_peak_the_brute_force_confirms():
+    """``optimize --family d3,d4`` (default budget, no proof) reaches the brute force's B1 peak at d3 = 1.59 d4 within
+    the package's stated accuracy (0.0012 of rho_max); the previous release's polish stopped at 1.632 (eta 0.557,
+    0.0103 below the peak's lower bound)."""
+    from orthorobots.search.optimize import SearchOptions, optimize
+
+    best = optimize("d3,d4", SearchOptions(), cache_path=None, jobs=1, certify=False).families[0]
+    low, _ = _bounds("B1-q1.59")
+    assert best.eta >= low - 0.0012, (best.design, best.eta, low)
+    assert abs(best.design.d3 / best.design.d4 - 1.59) < 0.01, best.design
+
+
 def test_the_brute_force_puts_b1_higher_at_1_59_than_at_the_optimizers_answer():
-    """B1 at d3 = 1.59 d4 is above B1 at d3 = 1.632 d4 (the answer of ``orthorobots optimize --family d3,d4``), and
+    """B1 at d3 = 1.59 d4 is above B1 at d3 = 1.632 d4 (the previous release's optimiser's answer), and
     every type-G design of both rays is below it: the B1 design G tends to from below is not the optimiser's."""
     best_low, _ = _bounds("B1-q1.59")
     assert _bounds("B1-q1.632")[1] < best_low

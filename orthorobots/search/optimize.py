@@ -76,7 +76,10 @@ class SearchOptions:
     polish : int
         Number of best feasible points polished by compass search.
     polish_steps : int
-        Compass-search iterations per polished point.
+        Compass-search iterations per polished point. The step starts at 5 % of the widest log-ratio bound and
+        halves when no poll improves: 8 steps end below 0.04 % of it. Three, the earlier default, stopped B1's
+        search at d3/d4 = 1.632 (eta 0.557) beside its narrow peak at 1.59 (0.567), which the independent brute
+        force of ``tests/reference_g_ray.json`` confirms.
     engine : {"auto", "numpy", "numba"}, optional
         Engine of the evaluations, in every worker (default: :func:`orthorobots.engine.requested` when the search
         starts).
@@ -93,7 +96,7 @@ class SearchOptions:
     generations: int = 6
     popsize: int = 5
     polish: int = 2
-    polish_steps: int = 3
+    polish_steps: int = 8
     engine: str | None = None
 
     def __post_init__(self) -> None:
