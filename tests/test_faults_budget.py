@@ -323,6 +323,10 @@ def empty_cache(tmp_path, monkeypatch):
     pytest.importorskip("numba")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba-cache"))
     monkeypatch.setattr(engine, "_announced", set())
+    # A process that has not loaded the kernels in the background yet (``auto`` does after 0.5 s of numpy analyses,
+    # which earlier tests of the same session spend): ``auto`` outside a batch is then numpy.
+    monkeypatch.setattr(engine, "_loaded", False)
+    monkeypatch.setattr(engine, "_spent", 0.0)
     return tmp_path / "numba-cache"
 
 

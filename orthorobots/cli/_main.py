@@ -58,9 +58,22 @@ def _ended_by_signals():
         pass
     try:
         yield
+    except SystemExit:
+        _end_pool()
+        raise
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def _end_pool() -> None:
+    """Shut joblib's reusable worker pool down, its workers killed, when a signal ends a command: its semaphores are
+    then released by this process, not reported as leaked by the resource tracker at exit."""
+    module = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(module, "_executor", None)
+    if executor is not None:
+        with contextlib.suppress(Exception):
+            executor.shutdown(wait=True, kill_workers=True)
 
 
 def _flush_stdout() -> None:

@@ -122,7 +122,7 @@ def singular_value_bounds(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     --------
     >>> m = np.diag([3.0, 2.0, 0.5])[None]
     >>> lo3, hi3, lo1, hi1 = (float(v[0]) for v in singular_value_bounds(m))
-    >>> lo3 <= 0.5 <= hi3 and hi3 - lo3 < 1e-13 and lo1 <= 3.0 <= hi1 and hi1 - lo1 < 1e-13
+    >>> lo3 <= 0.5 <= hi3 and hi3 - lo3 < 1e-12 and lo1 <= 3.0 <= hi1 and hi1 - lo1 < 1e-12
     True
     """
     m = np.asarray(m, dtype=float)

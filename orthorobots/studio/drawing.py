@@ -80,7 +80,7 @@ def drawing(geometry: SectionGeometry, grid: bool = False) -> dict:
     >>> from orthorobots.analysis.geometry import section_geometry
     >>> d = drawing(section_geometry(analyze(preset("fig12-C"), backend="closed-form")))
     >>> d["unit"] == 8.0 / STEPS, sorted(d["curves"]), [r["count"] for r in d["regions"]]
-    (True, ['boundary', 'kmin', 'singular'], [4])
+    (True, ['boundary', 'kmin', 'kmin_other', 'singular'], [4])
     """
     summary = geometry.summary
     rho_max = float(summary["rho_max"])
