@@ -61,9 +61,9 @@ from pathlib import Path
 
 from orthorobots.exceptions import InvalidParameter
 
-__all__ = ["ENGINES", "JIT_OPTIONS", "KERNEL_GROUPS", "LOAD_AFTER", "analysis", "available", "batch", "batched",
-           "compilation_notice", "compiled", "current", "kernels_cached", "loaded", "requested", "resolve", "use",
-           "wait"]
+__all__ = ["ENGINES", "JIT_OPTIONS", "KERNEL_GROUPS", "LOAD_AFTER", "analysis", "announce", "available", "batch",
+           "batched", "compilation_notice", "compiled", "current", "kernels_cached", "loaded", "requested", "resolve",
+           "use", "wait"]
 
 ENGINES = ("auto", "numpy", "numba")
 #: The options of every kernel's ``numba.njit``: cached on disk next to its module, callable without the GIL, and
@@ -154,13 +154,21 @@ def compiled() -> bool:
         return False
     package = sys._getframe(1).f_globals.get("__name__", "").split(".")[1:2]
     group = KERNEL_GROUPS.get(package[0] if package else "")
-    if group is not None and group not in _announced:
-        _announced.add(group)
-        notice = compilation_notice(group)
-        if notice is not None and sys.stderr is not None:
-            with contextlib.suppress(OSError, ValueError):
-                print(f"orthorobots: {notice}", file=sys.stderr, flush=True)
+    if group is not None:
+        announce(group)
     return True
+
+
+def announce(group: str) -> None:
+    """Say (once per process, on standard error) that the kernels of ``group`` are about to be compiled, when numba
+    has not cached them (:func:`compilation_notice`); :func:`compiled` calls it for its caller's group."""
+    if group in _announced:
+        return
+    _announced.add(group)
+    notice = compilation_notice(group)
+    if notice is not None and sys.stderr is not None:
+        with contextlib.suppress(OSError, ValueError):
+            print(f"orthorobots: {notice}", file=sys.stderr, flush=True)
 
 
 @contextlib.contextmanager

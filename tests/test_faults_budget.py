@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import importlib
 import os
@@ -355,6 +356,26 @@ def test_each_group_of_kernels_is_said_once(empty_cache, capsys):
             assert _reference(module)()
     assert capsys.readouterr().err == ("orthorobots: compiling the proof kernels (once, about 20 s)\n"
                                        "orthorobots: compiling the analysis kernels (once, about 20 s)\n")
+
+
+def test_a_proof_under_auto_says_its_first_compilation(empty_cache, capsys):
+    """A proof runs its compiled kernels under ``auto`` whenever numba is there (``proof.enclosures.compiled``, not
+    ``engine.compiled``): the first one said it compiled nothing and then compiled for 20 s and more."""
+    from orthorobots.proof.enclosures import compiled
+
+    with engine.use("auto"):
+        assert compiled() and compiled()
+    assert capsys.readouterr().err == "orthorobots: compiling the proof kernels (once, about 20 s)\n"
+
+
+def test_a_cold_cache_is_in_the_time_estimate(empty_cache):
+    """The plan of a command that proves adds the proof kernels' compilation when numba has not cached them."""
+    from orthorobots.cli._plans import _compiling
+
+    args = argparse.Namespace(command="certify", engine=None)
+    assert _compiling(args) == 20.0
+    assert _compiling(argparse.Namespace(command="certify", engine="numpy")) == 0.0
+    assert _compiling(argparse.Namespace(command="analyze", engine=None, certify=False)) == 0.0
 
 
 def test_nothing_is_said_when_the_kernels_are_cached(empty_cache, capsys):

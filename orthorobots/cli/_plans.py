@@ -24,6 +24,7 @@ from orthorobots._estimates import (
     BATCH,
     CERTIFY_SECONDS,
     CLASSIFY,
+    COMPILE_SECONDS,
     FIGURE_SECONDS,
     SHAPE_SECONDS,
     VERIFY_SECONDS,
@@ -146,6 +147,22 @@ _PLANS: dict[str, Callable[[argparse.Namespace], tuple[float | None, str]]] = {
 }
 
 
+def _compiling(args) -> float:
+    """Seconds of the kernels' first compilation that the command will run (the groups numba has not cached, of
+    those the command uses: the proof's when it proves, the analysis's in batches or under ``--engine numba``)."""
+    from orthorobots import engine
+
+    if getattr(args, "engine", None) == "numpy":
+        return 0.0
+    groups = set()
+    if args.command == "certify" or getattr(args, "certify", False) or getattr(args, "prove", False) or (
+            args.command in ("optimize", "design", "reproduce") and not getattr(args, "no_certify", False)):
+        groups.add("proof")
+    if args.command in ("sweep", "optimize", "design", "reproduce") or getattr(args, "engine", None) == "numba":
+        groups.add("analysis")
+    return float(sum(COMPILE_SECONDS[group] for group in sorted(groups) if not engine.kernels_cached(group)))
+
+
 def plan(args: argparse.Namespace) -> float | None:
     """Check the memory of the command ``args`` will run, announce a long one; return its expected CPU seconds.
 
@@ -158,6 +175,9 @@ def plan(args: argparse.Namespace) -> float | None:
     if estimate is None:
         return None
     seconds, what = estimate(args)
+    compiling = _compiling(args)
+    if seconds is not None and compiling:
+        seconds, what = seconds + compiling, f"{what}, after the kernels' first compilation"
     notice = None if seconds is None else time_notice(seconds, what)
     if notice is not None:
         print(f"orthorobots {args.command}: {notice}", file=sys.stderr, flush=True)

@@ -36,7 +36,10 @@ def compiled() -> bool:
     """True when the proofs run the compiled kernels: under the numba engine, and under ``"auto"`` whenever numba is
     importable (a proof evaluates thousands of boxes, so loading the kernels, about 0.5 s, always pays)."""
     if engine.requested() == "auto":
-        return engine.available()
+        if not engine.available():
+            return False
+        engine.announce(engine.KERNEL_GROUPS["proof"])
+        return True
     return engine.compiled()
 
 
