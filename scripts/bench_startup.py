@@ -105,6 +105,17 @@ def in_process(backend: str | None) -> dict:
     return json.loads(out)
 
 
+def interpreter() -> str:
+    """The interpreter that ran, as the docs may quote it: its Python version and its path relative to the
+    repository (a virtual environment in the clone), never a machine's absolute path."""
+    import platform
+
+    path = Path(sys.executable).absolute()
+    root = Path(__file__).resolve().parent.parent
+    where = f" ({path.relative_to(root)})" if path.is_relative_to(root) else ""
+    return f"Python {platform.python_version()}{where}"
+
+
 def bytecode() -> str:
     """Whether the runs found orthorobots' modules compiled (``__pycache__``) or compiled them each time."""
     import importlib.util
@@ -151,7 +162,7 @@ def main() -> None:
     keys = ("first", "first_cpu", "later", "later_cpu")
     inner = {name: {key: statistics.median(r[key] for r in runs) for key in keys} for name, runs in inside.items()}
     base = wall["python -c pass"]
-    print(f"Median of {repeat} round(s), {Path(sys.executable)}; ratios against the wall time of `python -c pass`; "
+    print(f"Median of {repeat} round(s), {interpreter()}; ratios against the wall time of `python -c pass`; "
           f"orthorobots' bytecode {bytecode()}.\n")
     print("| measurement | wall | x baseline | CPU (user + system) |")
     print("|---|---|---|---|")
