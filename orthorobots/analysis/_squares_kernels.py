@@ -124,8 +124,16 @@ def _densify(xs, zs, ends, step):
 def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells):
     """:func:`pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
     n = len(px)
-    win_r, win_z = np.empty(n), np.empty(n)
-    loc_r, loc_z = np.empty(n), np.empty(n)
+    work = np.empty((4, n))
+    return _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work)
+
+
+@_jit
+def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
+    """:func:`_pattern_search` with its window and shell in the rows of ``work`` (``(4, n)``, overwritten: a
+    search writes them before it reads them, so several searches can share one)."""
+    n = len(px)
+    win_r, win_z, loc_r, loc_z = work[0], work[1], work[2], work[3]
     cr, cz = start_r, start_z
     value = _distance(px, pz, n, cr, cz, wall)
     have_local, m_loc = False, 0
@@ -185,9 +193,10 @@ def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directi
 def _pattern_search_many(px, pz, wall, centers, step, tol, max_iter, directions, shells):
     """:func:`_pattern_search` from each row of ``centers`` (overwritten by the results): the half-edges."""
     values = np.empty(len(centers))
+    work = np.empty((4, len(px)))
     for i in range(len(centers)):
-        centers[i, 0], centers[i, 1], values[i] = _pattern_search(px, pz, wall, centers[i, 0], centers[i, 1], step,
-                                                                  tol, max_iter, directions, shells)
+        centers[i, 0], centers[i, 1], values[i] = _search(px, pz, wall, centers[i, 0], centers[i, 1], step, tol,
+                                                          max_iter, directions, shells, work)
     return values
 
 

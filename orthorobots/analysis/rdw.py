@@ -28,6 +28,9 @@ from orthorobots._tolerances import TINY
 from orthorobots.analysis.section import HalfSection, point_extremes
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import (
+    CANDIDATE_MOST,
+    CANDIDATE_SLACK,
+    SEARCH_ITERATIONS,
     Obstacles,
     Square,
     grid_candidates,
@@ -164,6 +167,12 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
     more than the gap below the best polished half-edge (the two distances differ by less than the gap), or its
     coarse search ended within a quarter of the tolerance of one already polished."""
     h = section.spacing
+    if engine.compiled():  # the same steps in one compiled call
+        from orthorobots.analysis import _largest_kernels
+
+        r, z, edge = _largest_kernels.largest(mask, section.rho, section.z, h, coarse, fine, coarse_gap, tol, EDGE_GAIN,
+                                              CANDIDATE_SLACK, CANDIDATE_MOST, SEARCH_ITERATIONS)
+        return Square(center=(float(r), float(z)), edge=float(edge)) if edge > 0 else EMPTY
     candidates = grid_candidates(mask)
     if not candidates:
         return EMPTY

@@ -28,6 +28,9 @@ CANDIDATE_APART = 2
 #: and serves centres within ``WINDOW_MOVED s`` of its anchor.
 SHELL_MARGIN, SHELL_REACH, SHELL_VALID = 1e-12, 3.5, 1.5
 WINDOW_REACH, WINDOW_MOVED = 12, 4
+#: :func:`grid_candidates`' defaults: the slack (grid steps below the best) and the most candidates; and the most
+#: iterations of a compass search (:func:`pattern_search`).
+CANDIDATE_SLACK, CANDIDATE_MOST, SEARCH_ITERATIONS = 1.5, 8, 500
 
 
 @dataclass(frozen=True)
@@ -185,7 +188,7 @@ def _max3x3(values: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(rows[:, :-2], rows[:, 1:-1]), rows[:, 2:])
 
 
-def grid_candidates(mask: np.ndarray, slack: float = 1.5, most: int = 8) -> list[tuple[int, int, int]]:
+def grid_candidates(mask: np.ndarray, slack: float = CANDIDATE_SLACK, most: int = CANDIDATE_MOST) -> list[tuple[int, int, int]]:
     """Grid nodes that may be centres of the largest square of ``True`` cells.
 
     The chessboard distance transform gives every free node its distance to the nearest blocked node; nodes within
@@ -245,7 +248,7 @@ class _Window:
 
 
 def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
-                   max_iter: int = 500) -> tuple[np.ndarray, float]:
+                   max_iter: int = SEARCH_ITERATIONS) -> tuple[np.ndarray, float]:
     """Maximise the free half-edge ``obstacles.distance(c)`` over centres ``c`` by a compass search in sixteen
     directions, halving the step when no direction improves.
 
@@ -286,7 +289,7 @@ def pattern_search(obstacles: Obstacles, start, step: float, tol: float,
 
 
 def pattern_search_many(obstacles: Obstacles, starts, step: float, tol: float,
-                        max_iter: int = 500) -> tuple[np.ndarray, np.ndarray]:
+                        max_iter: int = SEARCH_ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
     """:func:`pattern_search` from several starts at once: the same moves, step halvings and shells for each start,
     with the probes of every start that is still searching measured in one array operation per iteration.
 

@@ -1,0 +1,73 @@
+"""Compiled kernel (numba) of :func:`orthorobots.analysis.rdw._largest`: the grid candidates, their coarse compass
+searches and the polish of the promising ones on the fine obstacles, in one call.
+
+The numpy function is the truth: this kernel runs the reference's steps in its order with the kernels of
+:mod:`orthorobots.analysis._squares_kernels` (which equal the reference's searches), so it gives exactly the
+reference's square (``tests/test_squares_kernels.py`` compares both).  What it saves is the Python between the steps:
+one call per square instead of a dozen, and one window and shell buffer per obstacle set instead of one per search.
+Imported only by :mod:`orthorobots.analysis.rdw`, when the numba engine runs.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from orthorobots.analysis._squares_kernels import _DIRECTIONS, CANDIDATE_APART, SHELLS, _grid_candidates, _search
+from orthorobots.engine import JIT_OPTIONS
+
+__all__ = ["largest"]
+
+_jit = numba.njit(**JIT_OPTIONS)
+
+
+@_jit
+def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine_wall, h, coarse_gap, tol, edge_gain,
+             slack, most, apart, max_iter, directions, shells):
+    """``(rho, z, edge)`` of :func:`orthorobots.analysis.rdw._largest` (``edge`` 0 and a NaN centre when empty)."""
+    rows, cols, _ = _grid_candidates(mask, slack, most, apart)
+    k = len(rows)
+    if k == 0:
+        return np.nan, np.nan, 0.0
+    centers = np.empty((k, 2))
+    halves = np.empty(k)
+    work = np.empty((4, len(coarse_r)))
+    coarse_tol = max(coarse_gap / 4, tol)
+    for i in range(k):  # pattern_search_many: each start in turn, the same searches
+        centers[i, 0], centers[i, 1], halves[i] = _search(coarse_r, coarse_z, coarse_wall, rho[cols[i]], z[rows[i]],
+                                                          h, coarse_tol, max_iter, directions, shells, work)
+    order = np.argsort(-halves, kind="mergesort")  # np.argsort(-halves, kind="stable")
+    work = np.empty((4, len(fine_r)))
+    polished = np.empty((k, 2))
+    n_polished = 0
+    best_r, best_z, best_edge = np.nan, np.nan, 0.0
+    fine_step = max(coarse_gap, 2 * tol)
+    for i in order:
+        if halves[i] + coarse_gap < best_edge / 2.0:
+            break
+        near = False
+        for j in range(n_polished):
+            if max(abs(centers[i, 0] - polished[j, 0]), abs(centers[i, 1] - polished[j, 1])) <= tol / 4:
+                near = True
+                break
+        if near:
+            continue  # its coarse search ended where a polished candidate's did
+        polished[n_polished, 0], polished[n_polished, 1] = centers[i, 0], centers[i, 1]
+        n_polished += 1
+        cr, cz, half = _search(fine_r, fine_z, fine_wall, centers[i, 0], centers[i, 1], fine_step, tol, max_iter,
+                               directions, shells, work)
+        if 2 * half > best_edge + edge_gain:
+            best_r, best_z, best_edge = cr, cz, 2 * half
+    return best_r, best_z, best_edge
+
+
+def largest(mask: np.ndarray, rho: np.ndarray, z: np.ndarray, h: float, coarse, fine, coarse_gap: float, tol: float,
+            edge_gain: float, slack: float, most: int, max_iter: int) -> tuple[float, float, float]:
+    """:func:`orthorobots.analysis.rdw._largest` on the grid ``(rho, z)`` of step ``h`` whose free nodes are
+    ``mask``, with the :class:`~orthorobots.analysis.squares.Obstacles` ``coarse`` and ``fine``: ``(rho, z, edge)``
+    of the square (``edge`` 0 when there is none).  ``slack`` and ``most`` are the arguments of
+    :func:`~orthorobots.analysis.squares.grid_candidates`, ``max_iter`` that of
+    :func:`~orthorobots.analysis.squares.pattern_search`."""
+    return _largest(np.ascontiguousarray(mask, dtype=bool), rho, z, coarse.xs, coarse.zs, coarse.wall, fine.xs,
+                    fine.zs, fine.wall, float(h), float(coarse_gap), float(tol), float(edge_gain), float(slack),
+                    int(most), int(CANDIDATE_APART), int(max_iter), _DIRECTIONS, SHELLS)
