@@ -13,10 +13,18 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from orthorobots.analysis._squares_kernels import _DIRECTIONS, CANDIDATE_APART, SHELLS, _grid_candidates, _search
+from orthorobots.analysis._squares_kernels import (
+    _DIRECTIONS,
+    CANDIDATE_APART,
+    SHELLS,
+    _densify,
+    _grid_candidates,
+    _search,
+)
+from orthorobots.analysis.squares import CANDIDATE_MOST, CANDIDATE_SLACK, SEARCH_ITERATIONS, Obstacles, Square
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["largest"]
+__all__ = ["largest", "level_obstacles"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -61,13 +69,43 @@ def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine
     return best_r, best_z, best_edge
 
 
-def largest(mask: np.ndarray, rho: np.ndarray, z: np.ndarray, h: float, coarse, fine, coarse_gap: float, tol: float,
-            edge_gain: float, slack: float, most: int, max_iter: int) -> tuple[float, float, float]:
-    """:func:`orthorobots.analysis.rdw._largest` on the grid ``(rho, z)`` of step ``h`` whose free nodes are
-    ``mask``, with the :class:`~orthorobots.analysis.squares.Obstacles` ``coarse`` and ``fine``: ``(rho, z, edge)``
-    of the square (``edge`` 0 when there is none).  ``slack`` and ``most`` are the arguments of
-    :func:`~orthorobots.analysis.squares.grid_candidates`, ``max_iter`` that of
-    :func:`~orthorobots.analysis.squares.pattern_search`."""
-    return _largest(np.ascontiguousarray(mask, dtype=bool), rho, z, coarse.xs, coarse.zs, coarse.wall, fine.xs,
-                    fine.zs, fine.wall, float(h), float(coarse_gap), float(tol), float(edge_gain), float(slack),
-                    int(most), int(CANDIDATE_APART), int(max_iter), _DIRECTIONS, SHELLS)
+def largest(mask: np.ndarray, section, coarse, fine, coarse_gap: float, tol: float, edge_gain: float) -> Square | None:
+    """:func:`orthorobots.analysis.rdw._largest` on the grid of ``section`` whose free nodes are ``mask``, with the
+    :class:`~orthorobots.analysis.squares.Obstacles` ``coarse`` and ``fine``: the square, None when there is none.
+    The candidates are :func:`~orthorobots.analysis.squares.grid_candidates`' with its defaults, and the searches
+    :func:`~orthorobots.analysis.squares.pattern_search`'s."""
+    r, z, edge = _largest(np.ascontiguousarray(mask, dtype=bool), np.ascontiguousarray(section.rho, dtype=float),
+                          np.ascontiguousarray(section.z, dtype=float), coarse.xs, coarse.zs, coarse.wall, fine.xs,
+                          fine.zs, fine.wall, float(section.spacing), float(coarse_gap), float(tol), float(edge_gain),
+                          float(CANDIDATE_SLACK), int(CANDIDATE_MOST), int(CANDIDATE_APART), int(SEARCH_ITERATIONS),
+                          _DIRECTIONS, SHELLS)
+    return Square(center=(float(r), float(z)), edge=float(edge)) if edge > 0 else None
+
+
+@_jit
+def _level_obstacles(xs, zs, ends, coarse, rho, z, coarse_step, fine_step):
+    """The columns of the coarse and fine obstacles of :func:`orthorobots.analysis.rdw.rdw_global`: ``coarse``
+    then the level curves densified to ``coarse_step``; ``(rho, z)`` then the curves densified to ``fine_step``."""
+    extra = _densify(xs, zs, ends, coarse_step)
+    coarse_r, coarse_z = np.empty(len(coarse) + len(extra)), np.empty(len(coarse) + len(extra))
+    coarse_r[:len(coarse)], coarse_z[:len(coarse)] = coarse[:, 0], coarse[:, 1]
+    coarse_r[len(coarse):], coarse_z[len(coarse):] = extra[:, 0], extra[:, 1]
+    extra = _densify(xs, zs, ends, fine_step)
+    fine_r, fine_z = np.empty(len(rho) + len(extra)), np.empty(len(rho) + len(extra))
+    fine_r[:len(rho)], fine_z[:len(rho)] = rho, z
+    fine_r[len(rho):], fine_z[len(rho):] = extra[:, 0], extra[:, 1]
+    return coarse_r, coarse_z, fine_r, fine_z
+
+
+def level_obstacles(lines: list[np.ndarray], coarse: np.ndarray, singular,
+                    spacing: float) -> tuple[Obstacles, Obstacles]:
+    """The coarse and fine obstacles of :func:`orthorobots.analysis.rdw.rdw_global` in one call: the points
+    ``coarse`` (``(n, 2)``) then those of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines`` at
+    ``spacing / 4``; the points of ``singular`` then the polylines' at ``spacing / 16``."""
+    points = np.concatenate(lines) if lines else np.empty((0, 2))
+    ends = np.cumsum(np.array([len(line) for line in lines], dtype=np.int64))
+    coarse_r, coarse_z, fine_r, fine_z = _level_obstacles(
+        np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends,
+        np.ascontiguousarray(coarse, dtype=float).reshape(-1, 2), np.ascontiguousarray(singular.rho, dtype=float),
+        np.ascontiguousarray(singular.z, dtype=float), float(spacing / 4), float(spacing / 16))
+    return Obstacles(columns=(coarse_r, coarse_z)), Obstacles(columns=(fine_r, fine_z))

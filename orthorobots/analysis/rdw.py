@@ -5,8 +5,7 @@ Two methods:
 ``"paper"``
     Steps 1-5 of Zein, Wenger and Chablat, section III: the initial centre M0 is the middle of the longest
     singularity-free segment of the ``z = 0`` axis inside the workspace; the Chebyshev distance to the singular points
-    is maximised by Hooke-Jeeves; the RDW is grown in steps of the scan step inside the regular square, its centre
-    again optimised by Hooke-Jeeves.
+    is maximised by Hooke-Jeeves; the RDW is grown in scan steps inside the regular square, its centre re-optimised.
 
 ``"global"``
     The largest square over the whole half-section.  The free region is rasterised on the section grid, every local
@@ -28,9 +27,6 @@ from orthorobots._tolerances import TINY
 from orthorobots.analysis.section import HalfSection, point_extremes
 from orthorobots.analysis.singular import SingularCurves
 from orthorobots.analysis.squares import (
-    CANDIDATE_MOST,
-    CANDIDATE_SLACK,
-    SEARCH_ITERATIONS,
     Obstacles,
     Square,
     grid_candidates,
@@ -77,8 +73,9 @@ def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None
     if field.dtype == np.float64 and np.isfinite(field).all():
         # contourpy.contour_generator's own generator and arguments for a grid with nothing to mask, built without
         # its masked-array checks, which cost more than the contour (tests/test_analysis.py holds the two equal).
-        x, y = np.meshgrid(section.rho, section.z)
         ny, nx = field.shape
+        x, y = np.empty((ny, nx)), np.empty((ny, nx))  # np.meshgrid(section.rho, section.z), without its checks
+        x[:], y[:] = section.rho, section.z[:, None]
         y_chunk, x_chunk = contourpy.chunk.calc_chunk_sizes(None, None, None, ny, nx)
         generator = contourpy.SerialContourGenerator(
             x, y, np.ascontiguousarray(field), None, x_chunk_size=x_chunk, y_chunk_size=y_chunk,
@@ -162,17 +159,14 @@ def _largest(mask: np.ndarray, section: HalfSection, coarse: Obstacles, fine: Ob
     """Refine every grid candidate on the coarse obstacle set, then polish the promising ones on the fine set.
 
     The coarse searches run together (:func:`~orthorobots.analysis.squares.pattern_search_many`) and stop at a quarter
-    of the
-    coarse set's gap (finer steps are the fine search's job).  A candidate is polished unless its coarse value is
+    of the coarse set's gap (finer steps are the fine search's job).  A candidate is polished unless its coarse value is
     more than the gap below the best polished half-edge (the two distances differ by less than the gap), or its
     coarse search ended within a quarter of the tolerance of one already polished."""
     h = section.spacing
     if engine.compiled():  # the same steps in one compiled call
         from orthorobots.analysis import _largest_kernels
 
-        r, z, edge = _largest_kernels.largest(mask, section.rho, section.z, h, coarse, fine, coarse_gap, tol, EDGE_GAIN,
-                                              CANDIDATE_SLACK, CANDIDATE_MOST, SEARCH_ITERATIONS)
-        return Square(center=(float(r), float(z)), edge=float(edge)) if edge > 0 else EMPTY
+        return _largest_kernels.largest(mask, section, coarse, fine, coarse_gap, tol, EDGE_GAIN) or EMPTY
     candidates = grid_candidates(mask)
     if not candidates:
         return EMPTY
@@ -211,9 +205,15 @@ def rdw_global(section: HalfSection, singular: SingularCurves, kmin: float, tol:
     if not mask.any():
         return EMPTY
     level = kinv_level_curve(section, kmin, field)
-    coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
-    level = _points(level, section.spacing / 16)  # the fine set as columns: no copy of the curves' points as pairs
-    fine = Obstacles(columns=(np.concatenate([singular.rho, level[:, 0]]), np.concatenate([singular.z, level[:, 1]])))
+    if engine.compiled():  # the same obstacles in one compiled call
+        from orthorobots.analysis import _largest_kernels
+
+        coarse, fine = _largest_kernels.level_obstacles(level, coarse, singular, section.spacing)
+    else:
+        coarse = Obstacles(np.concatenate([coarse, _points(level, section.spacing / 4)]))
+        level = _points(level, section.spacing / 16)  # the fine set as columns (no copy of the curves' points)
+        fine = Obstacles(columns=(np.concatenate([singular.rho, level[:, 0]]),
+                                  np.concatenate([singular.z, level[:, 1]])))
     return _largest(mask, section, coarse, fine, max(gap, section.spacing / 4), tol)
 
 

@@ -188,7 +188,8 @@ def _max3x3(values: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(rows[:, :-2], rows[:, 1:-1]), rows[:, 2:])
 
 
-def grid_candidates(mask: np.ndarray, slack: float = CANDIDATE_SLACK, most: int = CANDIDATE_MOST) -> list[tuple[int, int, int]]:
+def grid_candidates(mask: np.ndarray, slack: float = CANDIDATE_SLACK,
+                    most: int = CANDIDATE_MOST) -> list[tuple[int, int, int]]:
     """Grid nodes that may be centres of the largest square of ``True`` cells.
 
     The chessboard distance transform gives every free node its distance to the nearest blocked node; nodes within
