@@ -245,11 +245,14 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
             unit_workspace = result.workspace.normalized()
         unit = result.workspace.length_scale
         rho, z = np.array([c[0] / unit for _, c in centres]), np.array([c[1] / unit for _, c in centres])
-        if getattr(unit_workspace, "section_best", None) is not None:
+        direct = getattr(unit_workspace, "section_best", None)
+        if direct is not None:
             # The closed form solves the centres repeated to SMALL points, as the compiled kernel does (cheap); two
             # points alone would take the companion route of a few points, which only the numpy reference has.
-            rho, z = np.resize(rho, SMALL), np.resize(z, SMALL)
-        best, _, count = point_extremes(unit_workspace, rho, z)
+            reps = -(-SMALL // len(rho))  # np.resize(rho, SMALL), without its checks
+            best, _, count = direct(np.tile(rho, reps)[:SMALL], np.tile(z, reps)[:SMALL])
+        else:
+            best, _, count = point_extremes(unit_workspace, rho, z)
         for k, (name, center) in enumerate(centres):
             if count[k] == 0:
                 raise InvariantError(f"{name} centre {center} is not reachable")

@@ -314,7 +314,7 @@ def section_grid(design: Design, rho, z, chunk: int):
     if scale != 1.0:  # as _unit does for the points
         design, rho, z = _unit_design(design), rho / scale, z / scale
     nz, nr = len(z), len(rho)
-    rr, zz = (a.ravel() for a in np.meshgrid(rho, z))
+    rr, zz = np.tile(rho, nz), np.repeat(z, nr)  # the points of np.meshgrid(rho, z), row by row
     mirror = np.full((nz, nr), -1, dtype=np.int64)
     if np.array_equal(z[::-1], -z):  # row k's mirror image is row nz - 1 - k
         half = nz // 2
