@@ -1,0 +1,111 @@
+"""Compiled kernel (numba) of :func:`orthorobots.analysis.rdw._largest`: the grid candidates, their coarse compass
+searches and the polish of the promising ones on the fine obstacles, in one call.
+
+The numpy function is the truth: this kernel runs the reference's steps in its order with the kernels of
+:mod:`orthorobots.analysis._squares_kernels` (which equal the reference's searches), so it gives exactly the
+reference's square (``tests/test_squares_kernels.py`` compares both).  What it saves is the Python between the steps:
+one call per square instead of a dozen, and one window and shell buffer per obstacle set instead of one per search.
+Imported only by :mod:`orthorobots.analysis.rdw`, when the numba engine runs.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from orthorobots.analysis._squares_kernels import (
+    _DIRECTIONS,
+    CANDIDATE_APART,
+    SHELLS,
+    _densify,
+    _grid_candidates,
+    _search,
+)
+from orthorobots.analysis.squares import CANDIDATE_MOST, CANDIDATE_SLACK, SEARCH_ITERATIONS, Obstacles, Square
+from orthorobots.engine import JIT_OPTIONS
+
+__all__ = ["largest", "level_obstacles"]
+
+_jit = numba.njit(**JIT_OPTIONS)
+
+
+@_jit
+def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine_wall, h, coarse_gap, tol, edge_gain,
+             slack, most, apart, max_iter, directions, shells):
+    """``(rho, z, edge)`` of :func:`orthorobots.analysis.rdw._largest` (``edge`` 0 and a NaN centre when empty)."""
+    rows, cols, _ = _grid_candidates(mask, slack, most, apart)
+    k = len(rows)
+    if k == 0:
+        return np.nan, np.nan, 0.0
+    centers = np.empty((k, 2))
+    halves = np.empty(k)
+    work = np.empty((4, len(coarse_r)))
+    coarse_tol = max(coarse_gap / 4, tol)
+    for i in range(k):  # pattern_search_many: each start in turn, the same searches
+        centers[i, 0], centers[i, 1], halves[i] = _search(coarse_r, coarse_z, coarse_wall, rho[cols[i]], z[rows[i]],
+                                                          h, coarse_tol, max_iter, directions, shells, work)
+    order = np.argsort(-halves, kind="mergesort")  # np.argsort(-halves, kind="stable")
+    work = np.empty((4, len(fine_r)))
+    polished = np.empty((k, 2))
+    n_polished = 0
+    best_r, best_z, best_edge = np.nan, np.nan, 0.0
+    fine_step = max(coarse_gap, 2 * tol)
+    for i in order:
+        if halves[i] + coarse_gap < best_edge / 2.0:
+            break
+        near = False
+        for j in range(n_polished):
+            if max(abs(centers[i, 0] - polished[j, 0]), abs(centers[i, 1] - polished[j, 1])) <= tol / 4:
+                near = True
+                break
+        if near:
+            continue  # its coarse search ended where a polished candidate's did
+        polished[n_polished, 0], polished[n_polished, 1] = centers[i, 0], centers[i, 1]
+        n_polished += 1
+        cr, cz, half = _search(fine_r, fine_z, fine_wall, centers[i, 0], centers[i, 1], fine_step, tol, max_iter,
+                               directions, shells, work)
+        if 2 * half > best_edge + edge_gain:
+            best_r, best_z, best_edge = cr, cz, 2 * half
+    return best_r, best_z, best_edge
+
+
+def largest(mask: np.ndarray, section, coarse, fine, coarse_gap: float, tol: float, edge_gain: float) -> Square | None:
+    """:func:`orthorobots.analysis.rdw._largest` on the grid of ``section`` whose free nodes are ``mask``, with the
+    :class:`~orthorobots.analysis.squares.Obstacles` ``coarse`` and ``fine``: the square, None when there is none.
+    The candidates are :func:`~orthorobots.analysis.squares.grid_candidates`' with its defaults, and the searches
+    :func:`~orthorobots.analysis.squares.pattern_search`'s."""
+    r, z, edge = _largest(np.ascontiguousarray(mask, dtype=bool), np.ascontiguousarray(section.rho, dtype=float),
+                          np.ascontiguousarray(section.z, dtype=float), coarse.xs, coarse.zs, coarse.wall, fine.xs,
+                          fine.zs, fine.wall, float(section.spacing), float(coarse_gap), float(tol), float(edge_gain),
+                          float(CANDIDATE_SLACK), int(CANDIDATE_MOST), int(CANDIDATE_APART), int(SEARCH_ITERATIONS),
+                          _DIRECTIONS, SHELLS)
+    return Square(center=(float(r), float(z)), edge=float(edge)) if edge > 0 else None
+
+
+@_jit
+def _level_obstacles(xs, zs, ends, coarse, rho, z, coarse_step, fine_step):
+    """The columns of the coarse and fine obstacles of :func:`orthorobots.analysis.rdw.rdw_global`: ``coarse``
+    then the level curves densified to ``coarse_step``; ``(rho, z)`` then the curves densified to ``fine_step``."""
+    extra = _densify(xs, zs, ends, coarse_step)
+    coarse_r, coarse_z = np.empty(len(coarse) + len(extra)), np.empty(len(coarse) + len(extra))
+    coarse_r[:len(coarse)], coarse_z[:len(coarse)] = coarse[:, 0], coarse[:, 1]
+    coarse_r[len(coarse):], coarse_z[len(coarse):] = extra[:, 0], extra[:, 1]
+    extra = _densify(xs, zs, ends, fine_step)
+    fine_r, fine_z = np.empty(len(rho) + len(extra)), np.empty(len(rho) + len(extra))
+    fine_r[:len(rho)], fine_z[:len(rho)] = rho, z
+    fine_r[len(rho):], fine_z[len(rho):] = extra[:, 0], extra[:, 1]
+    return coarse_r, coarse_z, fine_r, fine_z
+
+
+def level_obstacles(lines: list[np.ndarray], coarse: np.ndarray, singular,
+                    spacing: float) -> tuple[Obstacles, Obstacles]:
+    """The coarse and fine obstacles of :func:`orthorobots.analysis.rdw.rdw_global` in one call: the points
+    ``coarse`` (``(n, 2)``) then those of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines`` at
+    ``spacing / 4``; the points of ``singular`` then the polylines' at ``spacing / 16``."""
+    points = np.concatenate(lines) if lines else np.empty((0, 2))
+    ends = np.cumsum(np.array([len(line) for line in lines], dtype=np.int64))
+    coarse_r, coarse_z, fine_r, fine_z = _level_obstacles(
+        np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends,
+        np.ascontiguousarray(coarse, dtype=float).reshape(-1, 2), np.ascontiguousarray(singular.rho, dtype=float),
+        np.ascontiguousarray(singular.z, dtype=float), float(spacing / 4), float(spacing / 16))
+    return Obstacles(columns=(coarse_r, coarse_z)), Obstacles(columns=(fine_r, fine_z))
