@@ -47,7 +47,14 @@ def test_reductions(rows):
 
 
 def test_sort_rows(rows):
-    assert np.array_equal(sort_rows(rows), np.sort(rows, axis=1), equal_nan=True)
+    """The values sorted as np.sort does, and carried arrays moved with them: the column each entry came from is a
+    permutation of the row that puts its values in sorted order."""
+    index = np.broadcast_to(np.arange(4.0), rows.shape)
+    got, came_from = sort_rows(rows, index)
+    assert np.array_equal(got, np.sort(rows, axis=1), equal_nan=True)
+    assert np.array_equal(np.sort(came_from, axis=1), index)
+    source = np.take_along_axis(rows, came_from.astype(int), axis=1)
+    assert np.array_equal(source, got, equal_nan=True)
 
 
 def test_valid_first(rows):

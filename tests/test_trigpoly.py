@@ -70,12 +70,12 @@ def test_a_wrong_closed_form_is_caught_and_solved_again(monkeypatch):
     rng = np.random.default_rng(33)
     coeffs = rng.normal(size=(500, 5))
     unit = coeffs / np.abs(coeffs).max(axis=1, keepdims=True)
-    _, bad = trigpoly._closed_form_roots(unit)
+    bad = trigpoly._closed_form_roots(unit)[1]
     assert not bad.any()
     reference, _ = trig_roots(coeffs, method="companion")
     original = trigpoly._largest_cubic_root
     monkeypatch.setattr(trigpoly, "_largest_cubic_root", lambda a, b, c: original(a, b, c) * 1.001 + 1e-3)
-    _, bad = trigpoly._closed_form_roots(unit)
+    bad = trigpoly._closed_form_roots(unit)[1]
     assert bad.all()
     fixed, _ = trig_roots(coeffs)
     _same_roots(fixed, reference, 1e-9)

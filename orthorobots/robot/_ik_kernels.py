@@ -87,9 +87,36 @@ def _quadratic(b, c, tol, out, k):
 
 
 @_inline
-def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, scratch):
-    """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]``; True when the
-    row fails the checks (then the reference must solve it)."""
+def _half_angle(x, cp, sp):
+    """trigpoly.half_angle_cos_sin: cos and sin of ``phi + 2 atan(x)`` (``cp, sp = cos phi, sin phi``)."""
+    if abs(x) > 1.0:
+        v = 1.0 / x
+        v2 = v * v
+        d = 1.0 / (1.0 + v2)
+        c = (v2 - 1.0) * d
+    else:
+        v = x
+        v2 = v * v
+        d = 1.0 / (1.0 + v2)
+        c = (1.0 - v2) * d
+    s = 2.0 * v * d
+    return cp * c - sp * s, sp * c + cp * s
+
+
+@_inline
+def _turned(c, s, delta):
+    """trigpoly.turned_cos_sin: cos and sin of ``t - delta`` from those of ``t`` (Taylor series of the step's)."""
+    d2 = delta * delta
+    cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0))
+    sd = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)))
+    return c * cd + s * sd, s * cd - c * sd
+
+
+@_inline
+def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, cos, sin, scratch, angles):
+    """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]`` (only when
+    ``angles``: the roots' cos and sin, into ``cos[0:4], sin[0:4]``, need no angle); True when the row fails the
+    checks (then the reference must solve it)."""
     best, index = -1.0, 0
     for k in range(8):
         c, s = probe_c[k], probe_s[k]
@@ -127,23 +154,28 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, scrat
     if abs(alpha * beta - r) > tol.check * size * (1.0 + m) * (1.0 + m):
         return True
     values, slopes = scratch[0], scratch[1]
-    for k in range(4):  # the residual check; cos and sin of each root computed once, for it and for Newton's step
-        t[k] = phi + 2.0 * np.arctan(t[k] - shift)
-        c, sn = np.cos(t[k]), np.sin(t[k])
+    for k in range(4):  # the residual check; cos and sin of each root from x, for it and for Newton's step
+        x = t[k] - shift
+        c, sn = _half_angle(x, cp, sp)
+        if angles:
+            t[k] = phi + 2.0 * np.arctan(x)
         c2, s2 = 2.0 * c * c - 1.0, 2.0 * sn * c
         values[k] = a0 + a1 * c + b1 * sn + a2 * c2 + b2 * s2
         slopes[k] = -a1 * sn + b1 * c - 2 * a2 * s2 + 2 * b2 * c2
         if abs(values[k]) > tol.residual:
             return True
+        cos[k], sin[k] = c, sn
     for k in range(4):  # one guarded Newton step
-        if np.isnan(t[k]):
+        if np.isnan(cos[k]):
             continue
         value, slope = values[k], slopes[k]
         step = value / slope if abs(slope) > tol.tiny else 0.0
-        moved = t[k] - min(max(step, -tol.newton), tol.newton)
-        c, sn = np.cos(moved), np.sin(moved)
+        delta = min(max(step, -tol.newton), tol.newton)
+        c, sn = _turned(cos[k], sin[k], delta)
         if abs(a0 + a1 * c + b1 * sn + a2 * (2.0 * c * c - 1.0) + b2 * (2.0 * sn * c)) < abs(value):
-            t[k] = moved
+            cos[k], sin[k] = c, sn
+            if angles:
+                t[k] = t[k] - delta
     return False
 
 
@@ -168,14 +200,14 @@ def _unit_row(g0, g1, g2, g3, g4, zero):
 
 
 @_inline
-def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t, scratch):
-    """trigpoly.trig_roots for one row into ``t[0:4]`` (sorted, NaN last).  Returns 0 for a row solved without the
-    quartic, 1 for a general row (a quartic) solved, 2 for a general row that fails the checks (the reference must
-    solve it)."""
+def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t, cos, sin, scratch, angles):
+    """trigpoly._roots_cos_sin for one row into ``t[0:4]`` (sorted, NaN last) and their cos and sin into
+    ``cos[0:4], sin[0:4]``; without ``angles``, a general row's roots are neither computed nor sorted (only their
+    cos and sin, in the closed form's order).  Returns 0 for a row solved without the quartic, 1 for a general row
+    (a quartic) solved, 2 for a general row that fails the checks (the reference must solve it)."""
     for k in range(4):
-        t[k] = np.nan
+        t[k], cos[k], sin[k] = np.nan, np.nan, np.nan
     a0, a1, b1, a2, b2, deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)
-    kind = 0
     if not deg2:
         if not deg1 and abs(a0) <= tol.zero:
             return 0  # identically zero (or all coefficients 0): no isolated roots
@@ -184,19 +216,40 @@ def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t, scratch
         h0, h1 = _first_order(a0, a2, b2)
         t[0], t[1], t[2], t[3] = _wrap(h0 / 2.0), _wrap(h1 / 2.0), _wrap(h0 / 2.0 + np.pi), _wrap(h1 / 2.0 + np.pi)
     else:
-        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, scratch):
+        if _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, cos, sin, scratch, angles):
             return 2
-        for k in range(4):
-            t[k] = _wrap(t[k])
-        kind = 1
-    for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):  # sort, NaN last
+        if angles:
+            for k in range(4):
+                t[k] = _wrap(t[k])
+            _sort(t, cos, sin)
+        return 1
+    _sort(t, cos, sin)
+    _cos_sin(t, cos, sin)
+    return 0
+
+
+@_inline
+def _sort(t, cos, sin):
+    """trigpoly's sort_rows of one row of four (NaN last), ``cos`` and ``sin`` carried."""
+    for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):
         x = np.inf if np.isnan(t[i]) else t[i]
         y = np.inf if np.isnan(t[j]) else t[j]
-        t[i], t[j] = min(x, y), max(x, y)
+        if y < x:
+            t[i], t[j] = y, x
+            cos[i], cos[j] = cos[j], cos[i]
+            sin[i], sin[j] = sin[j], sin[i]
+        else:
+            t[i], t[j] = x, y
     for k in range(4):
         if np.isinf(t[k]):
             t[k] = np.nan
-    return kind
+
+
+@_inline
+def _cos_sin(t, cos, sin):
+    """``cos[0:4], sin[0:4]`` of the angles ``t[0:4]``."""
+    for k in range(4):
+        cos[k], sin[k] = np.cos(t[k]), np.sin(t[k])
 
 
 @_inline
@@ -226,22 +279,23 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
 
 
 @_inline
-def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, roots, roots_scratch):
-    """The theta3 roots of one point into ``roots``: ``(k0, kind)`` (``kind`` as :func:`_roots` returns it).  They
-    depend on ``z`` through ``z^2`` only: the points ``(rho, z)`` and ``(rho, -z)`` have the same roots."""
+def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, roots, roots_scratch, angles):
+    """The theta3 roots of one point into ``roots[0]`` and their cos and sin into ``roots[1], roots[2]`` (see
+    :func:`_roots`): ``(k0, kind)`` (``kind`` as :func:`_roots` returns it).  They depend on ``z`` through ``z^2``
+    only: the points ``(rho, z)`` and ``(rho, -z)`` have the same roots."""
     k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
     g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, zz)
-    return k0, _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, roots, roots_scratch)
+    return k0, _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, roots[0], roots[1], roots[2],
+                      roots_scratch, angles)
 
 
 @_inline
 def _slots(d2, d3, r2, r3, d4, scale, zz, k0, roots, tol, slots):
-    """The four candidate solutions of a point from its theta3 ``roots``, the part that depends on ``z`` through
-    ``z^2`` only (the same for ``(rho, -z)``): the columns of ``slots`` hold theta3 (NaN: no candidate), X, cos and
-    sin of theta3 and ``u = d3 + d4 cos theta3``."""
+    """The four candidate solutions of a point from its theta3 ``roots`` (angles, cos, sin: :func:`_solve`), the
+    part that depends on ``z`` through ``z^2`` only (the same for ``(rho, -z)``): the columns of ``slots`` hold
+    theta3, X, cos and sin of theta3 (NaN: no candidate) and ``u = d3 + d4 cos theta3``."""
     for k in range(2 if d2 == 0.0 else 4):
-        t3 = roots[k]
-        c3, s3 = np.cos(t3), np.sin(t3)
+        t3, c3, s3 = roots[0, k], roots[1, k], roots[2, k]
         u = d3 + d4 * c3
         if d2 == 0.0:  # slots [+X of root 0, +X of root 1, -X of root 0, -X of root 1]
             radicand = u * u + r3 * r3 - zz * zz
@@ -261,7 +315,7 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
     m = 0
     for k in range(4):
         t3, big_x, c3, s3, u = slots[0, k], slots[1, k], slots[2, k], slots[3, k], slots[4, k]
-        if not np.isfinite(t3):  # an empty slot: not a solution
+        if not np.isfinite(c3):  # an empty slot: not a solution (cos theta3 is finite where theta3 is)
             continue
         norm = u * u + r3 * r3
         good = norm > tol.norm * scale * scale
@@ -299,13 +353,15 @@ def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, pro
     n = len(rho)
     out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-    roots, slots, work = np.empty(4), np.empty((5, 4)), np.empty((2, 4))
+    roots, slots, work = np.empty((3, 4)), np.empty((5, 4)), np.empty((2, 4))
     for i in range(n):
         if len(given):
             k0, kind = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2, 0
-            roots[:] = given[i]
+            roots[0] = given[i]
+            _cos_sin(roots[0], roots[1], roots[2])
         else:
-            k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work)
+            k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work,
+                              True)
         general[i] = kind > 0
         if kind == 2:
             bad[i] = True
@@ -324,7 +380,7 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
     n = len(rho)
     best, worst = np.zeros(n), np.zeros(n)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-    roots, slots, work = np.empty(4), np.empty((5, 4)), np.empty((2, 4))
+    roots, slots, work = np.empty((3, 4)), np.empty((5, 4)), np.empty((2, 4))
     scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
     for i in range(n):
         j = mirror[i] if len(mirror) else -1
@@ -338,7 +394,9 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
             if j >= 0:
                 general[j] = general[i]
             continue
-        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work)
+        # no angles: best, worst and count do not depend on them nor on the order of the solutions
+        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work,
+                          False)
         if kind != 2:
             _slots(d2, d3, r2, r3, d4, scale, z[i], k0, roots, tol, slots)
         for p in (i, j):

@@ -119,15 +119,21 @@ def row_argmax(a: np.ndarray) -> np.ndarray:
     return index
 
 
-def sort_rows(a: np.ndarray) -> np.ndarray:
-    """``np.sort(a, axis=1)`` for rows of four finite or NaN values (NaN last), by a sorting network."""
-    if a.shape[1] != 4 or len(a) < FEW:
-        return np.sort(a, axis=1)
+def sort_rows(a: np.ndarray, *carried: np.ndarray) -> list[np.ndarray]:
+    """``np.sort(a, axis=1)`` for rows of four finite or NaN values (NaN last), by a sorting network, and each of
+    ``carried`` (same shape) with its entries moved as ``a``'s: ``[sorted a, *carried]``.  A pair is exchanged only
+    when the second is smaller (the compiled IK kernel sorts its roots by the same network and rule)."""
+    if a.shape[1] != 4:
+        raise ValueError("sort_rows sorts rows of four")
     c = [np.where(np.isnan(col), np.inf, col) for col in _columns(a)]
+    other = [_columns(b) for b in carried]
     for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):
-        c[i], c[j] = np.minimum(c[i], c[j]), np.maximum(c[i], c[j])
+        swap = c[j] < c[i]
+        c[i], c[j] = np.where(swap, c[j], c[i]), np.where(swap, c[i], c[j])
+        for cols in other:
+            cols[i], cols[j] = np.where(swap, cols[j], cols[i]), np.where(swap, cols[i], cols[j])
     out = np.stack(c, axis=1)
-    return np.where(np.isinf(out), np.nan, out)
+    return [np.where(np.isinf(out), np.nan, out), *(np.stack(cols, axis=1) for cols in other)]
 
 
 def valid_first(valid: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:

@@ -114,6 +114,13 @@ def _theta3_roots(design: Design, rho: np.ndarray, z: np.ndarray) -> np.ndarray:
     return roots
 
 
+def _theta3_roots_cos_sin(design: Design, rho: np.ndarray, z: np.ndarray):
+    """The theta3 roots of every point and their cos and sin (those of the quartic's closed form carried from it,
+    :func:`orthorobots.robot.trigpoly._roots_cos_sin`)."""
+    roots, _, c3, s3 = trigpoly._roots_cos_sin(theta3_polynomial(design, rho, z))
+    return roots, c3, s3
+
+
 def _unit(design: Design, rho, z):
     """The design and the points divided by the design's length scale (see :func:`section_ik`)."""
     rho = np.atleast_1d(np.asarray(rho, dtype=float))
@@ -136,11 +143,10 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
     """Every candidate solution of each point (four slots, unsorted) with the quantities the Jacobian reuses:
     ``t2, t3, valid`` and ``c2, s2, c3, s3, x, y, u`` (tip at theta1 = 0: ``x, y``; ``u = d3 + d4 c3``)."""
     d2, d3, r2, r3, d4 = design.as_tuple()
-    t3 = _theta3_roots(design, rho, z)
+    t3, c3, s3 = _theta3_roots_cos_sin(design, rho, z)
     zz = z[:, None]
     if d2 == 0.0:  # two roots in theta3 (degree 1), each with two X of opposite signs
-        t3 = t3[:, :2]
-        c3, s3 = np.cos(t3), np.sin(t3)
+        t3, c3, s3 = t3[:, :2], c3[:, :2], s3[:, :2]
         u = d3 + d4 * c3
         radicand = u * u + r3 * r3 - zz * zz
         root = np.sqrt(np.maximum(radicand, 0.0))
@@ -150,7 +156,6 @@ def _solve(design: Design, rho: np.ndarray, z: np.ndarray) -> dict:
         big_x = np.stack([root, -root], axis=1).reshape(n, 4)
         t3, c3, s3, u = (np.broadcast_to(v[:, None, :], (n, 2, 2)).reshape(n, 4) for v in (t3, c3, s3, u))
     else:
-        c3, s3 = np.cos(t3), np.sin(t3)
         u = d3 + d4 * c3
         k0 = (rho * rho + z * z - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2)[:, None]
         big_x = (k0 - 2 * d4 * (d3 * c3 + r2 * s3)) / (2 * d2)

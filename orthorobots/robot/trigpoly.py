@@ -37,13 +37,44 @@ _PROBES = np.arange(8) * np.pi / 4
 
 def trig_eval(coeffs: np.ndarray, t: np.ndarray, derivative: bool = False):
     """Evaluate ``f`` (and optionally ``f'``) for coefficient rows ``coeffs[..., 5]`` at angles ``t[..., k]``."""
+    return _eval_cos_sin(coeffs, np.cos(t), np.sin(t), derivative)
+
+
+def _eval_cos_sin(coeffs: np.ndarray, c: np.ndarray, s: np.ndarray, derivative: bool = False):
+    """:func:`trig_eval` at the angles whose cosines and sines are ``c, s``."""
     a0, a1, b1, a2, b2 = (coeffs[..., i, None] for i in range(5))
-    c, s = np.cos(t), np.sin(t)
     c2, s2 = 2.0 * c * c - 1.0, 2.0 * s * c
     value = a0 + a1 * c + b1 * s + a2 * c2 + b2 * s2
     if not derivative:
         return value
     return value, -a1 * s + b1 * c - 2 * a2 * s2 + 2 * b2 * c2
+
+
+def half_angle_cos_sin(x, cp, sp):
+    """``cos t, sin t`` of ``t = phi + 2 atan(x)`` without a transcendental call: ``cos(2 atan x) = (1 - x^2) /
+    (1 + x^2)`` and ``sin(2 atan x) = 2 x / (1 + x^2)`` (in ``v = 1 / x`` where ``|x| > 1``: no overflow, and
+    ``x = +-inf`` gives ``t = phi + pi``), rotated by ``phi`` (``cp, sp = cos phi, sin phi``).  Each is within a few
+    units of round-off of the exact value; NaN where ``x`` is NaN.  The compiled kernel's ``_half_angle`` evaluates
+    the same operations."""
+    big = np.abs(x) > 1.0
+    v = safe_divide(1.0, x, big, x)
+    v2 = v * v
+    d = 1.0 / (1.0 + v2)
+    c = np.where(big, v2 - 1.0, 1.0 - v2) * d
+    s = 2.0 * v * d
+    return cp * c - sp * s, sp * c + cp * s
+
+
+def turned_cos_sin(c, s, delta):
+    """``cos(t - delta), sin(t - delta)`` from ``c, s = cos t, sin t`` for a Newton step ``|delta| <=``
+    :data:`NEWTON_STEP` by angle addition, with ``cos delta`` and ``sin delta`` by their Taylor series to
+    ``delta^4`` and ``delta^5``: the remainders are below ``delta^6 / 720 < 1.4e-21`` and ``delta^7 / 5040 < 2e-25``
+    for ``|delta| <= 1e-3``, far under the round-off of a number near 1 (1.1e-16).  The compiled kernel's
+    ``_turned`` evaluates the same operations."""
+    d2 = delta * delta
+    cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0))
+    sd = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)))
+    return c * cd + s * sd, s * cd - c * sd
 
 
 def _first_order(a0, a1, b1, period: float = 2 * np.pi):
@@ -67,13 +98,15 @@ def _polish(g: np.ndarray, t: np.ndarray, steps: int) -> np.ndarray:
     return t
 
 
-def _guarded_newton(g: np.ndarray, t: np.ndarray) -> np.ndarray:
+def _guarded_newton(g: np.ndarray, t: np.ndarray, c: np.ndarray, s: np.ndarray):
     """One Newton step on ``f(t) = 0``, kept only where it lowers ``|f|`` (at a double root the step is
-    meaningless: ``f'`` vanishes with ``f``)."""
-    value, slope = trig_eval(g, t, derivative=True)
-    step = safe_divide(value, slope, np.abs(slope) > TINY)
-    moved = t - clip(step, -NEWTON_STEP, NEWTON_STEP)
-    return np.where(np.abs(trig_eval(g, moved)) < np.abs(value), moved, t)
+    meaningless: ``f'`` vanishes with ``f``); ``c, s``: cos and sin of ``t``.  Returns the roots and their cos and
+    sin (of the moved angle by :func:`turned_cos_sin`)."""
+    value, slope = _eval_cos_sin(g, c, s, derivative=True)
+    step = clip(safe_divide(value, slope, np.abs(slope) > TINY), -NEWTON_STEP, NEWTON_STEP)
+    moved_c, moved_s = turned_cos_sin(c, s, step)
+    keep = np.abs(_eval_cos_sin(g, moved_c, moved_s)) < np.abs(value)
+    return np.where(keep, t - step, t), np.where(keep, moved_c, c), np.where(keep, moved_s, s)
 
 
 def _companion_roots(g: np.ndarray) -> np.ndarray:
@@ -124,12 +157,13 @@ def _quadratic_roots(b, c, tol):
     return np.stack([first, second], axis=1)
 
 
-def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Real roots through the half-angle substitution ``t = phi + 2 atan(x)`` and Ferrari's closed form of the real
     quartic in x; ``phi + pi`` is where |f| is largest among eight angles, so no root runs to ``x = inf``.
 
-    Returns the roots ``(n, 4)`` (NaN-padded) and the rows that fail the checks (backward error of the
-    factorisation into two quadratics and of each root above :data:`CHECK_TOL`): those must be solved again.
+    Returns the roots ``(n, 4)`` (NaN-padded), the rows that fail the checks (backward error of the
+    factorisation into two quadratics and of each root above :data:`CHECK_TOL`: those must be solved again) and the
+    roots' cos and sin (:func:`half_angle_cos_sin`, from x: no call of cos or sin).
     """
     values = trig_eval(g, _PROBES[None, :])
     phi = _PROBES[row_argmax(np.abs(values))] - np.pi
@@ -157,24 +191,29 @@ def _closed_form_roots(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     y = np.concatenate([_quadratic_roots(-s, alpha, near), _quadratic_roots(s, beta, near)], axis=1)
     x = y - shift[:, None]
     t = phi[:, None] + 2.0 * np.arctan(x)
+    c, s = half_angle_cos_sin(x, cp[:, None], sp[:, None])
     bad = np.abs(alpha * beta - r) > CHECK_TOL * size * (1.0 + m) ** 2
     bad |= ~np.isfinite(m) | (lead == 0)
-    residual = np.abs(trig_eval(g, t))
+    residual = np.abs(_eval_cos_sin(g, c, s))
     bad |= row_nanmax(residual) > RESIDUAL_TOL
-    return t, bad
+    return t, bad, c, s
 
 
-def _general_roots(g: np.ndarray, polish: int, method: str) -> np.ndarray:
-    """Real roots of rows with both a degree-1 and a degree-2 part (``g`` scaled to a largest coefficient of 1)."""
-    if method == "companion" or len(g) < SMALL:
-        return _polish(g, _companion_roots(g), polish)
+def _general_roots(g: np.ndarray, polish: int, method: str):
+    """Real roots of rows with both a degree-1 and a degree-2 part (``g`` scaled to a largest coefficient of 1):
+    ``(roots, cos, sin, exact)``, where the rows ``exact`` (solved by the closed form) have the roots' cos and sin
+    and the others NaN there."""
+    n = len(g)
+    if method == "companion" or n < SMALL:
+        nan = np.full((n, 4), np.nan)
+        return _polish(g, _companion_roots(g), polish), nan, nan, np.zeros(n, dtype=bool)
     with np.errstate(all="ignore"):
-        t, bad = _closed_form_roots(g)
+        t, bad, c, s = _closed_form_roots(g)
     if polish:
-        t = _guarded_newton(g, t)  # the closed form is at round-off level already: one step
+        t, c, s = _guarded_newton(g, t, c, s)  # the closed form is at round-off level already: one step
     if bad.any():
         t[bad] = _polish(g[bad], _companion_roots(g[bad]), polish)
-    return t
+    return t, c, s, ~bad
 
 
 def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
@@ -204,6 +243,13 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
     >>> np.round(r, 6).tolist()
     [[-2.356194, -0.785398, 0.785398, 2.356194]]
     """
+    return _roots_cos_sin(coeffs, polish, method)[:2]
+
+
+def _roots_cos_sin(coeffs, polish: int = 3, method: str = "closed-form"):
+    """:func:`trig_roots` and the cos and sin of every root, ``(roots, identically_zero, cos, sin)``: those of the
+    roots found by the closed form carried from it (:func:`half_angle_cos_sin`, :func:`turned_cos_sin`), the
+    others' by ``np.cos``, ``np.sin`` of the returned roots (NaN where a root is)."""
     if method not in METHODS:
         raise InvalidParameter("method", method, f"one of {', '.join(METHODS)}")
     coeffs = np.atleast_2d(np.asarray(coeffs, dtype=float))
@@ -226,7 +272,13 @@ def trig_roots(coeffs, polish: int = 3, method: str = "closed-form"):
         roots[double] = np.concatenate([half, half + np.pi], axis=1)
 
     general = deg2 & deg1
+    cos, sin, exact = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.zeros(n, dtype=bool)
     if general.any():
-        roots[general] = _general_roots(unit[general], polish, method)
-    roots = sort_rows(wrap_angle(roots))
-    return roots, zero
+        roots[general], cos[general], sin[general], exact[general] = _general_roots(unit[general], polish, method)
+    roots, cos, sin = sort_rows(wrap_angle(roots), cos, sin)
+    other = ~exact
+    if other.all():
+        cos, sin = np.cos(roots), np.sin(roots)
+    elif other.any():
+        cos[other], sin[other] = np.cos(roots[other]), np.sin(roots[other])
+    return roots, zero, cos, sin
