@@ -1,15 +1,10 @@
-"""Compiled kernels (numba) of the closed-form IK and ``k^-1``, per point: the loop form of
-:func:`orthorobots.robot.ik.section_conditioning` and :func:`orthorobots.robot.ik.section_best` for the closed-form
-DH backend (the roots of :func:`orthorobots.robot.trigpoly.trig_roots` with the checks of its closed form, and
-:func:`orthorobots.robot.conditioning.gram_inverse_condition`, evaluated per point).
-
-The numpy functions are the truth: these kernels evaluate the same closed forms in the same order and give the
-same numbers (``tests/test_engine.py`` compares both); a row whose closed-form checks fail is flagged ``bad`` and
-the caller solves it with the reference, and a call the reference solves by the companion matrix gets the
-reference's roots (``given``).  The tolerances are the reference's own, passed to the kernels as an argument
-with the other constants (:func:`orthorobots.robot.ik.kernel_arguments`; see :mod:`orthorobots.engine`).
-Imported only by :mod:`orthorobots.robot.ik`, which calls :func:`section_conditioning`, :func:`section_best`
-and :func:`square_least_best`.
+"""Compiled kernels (numba) of the closed-form IK and ``k^-1`` per point: the loop form of
+:func:`orthorobots.robot.ik.section_conditioning` and :func:`~orthorobots.robot.ik.section_best` (the roots of
+:func:`orthorobots.robot.trigpoly.trig_roots` with its closed form's checks, and
+:func:`orthorobots.robot.conditioning.gram_inverse_condition`), giving the numpy reference's numbers
+(``tests/test_engine.py``).  A row whose checks fail is flagged ``bad`` (the caller solves it with the reference); a
+call the reference solves by the companion matrix gets its roots (``given``).  The tolerances are the reference's,
+passed as an argument (:func:`orthorobots.robot.ik.kernel_arguments`; see :mod:`orthorobots.engine`).
 """
 
 from __future__ import annotations
@@ -55,8 +50,7 @@ def _cubic(a, b, c, tiny):
     p = b - a * a / 3.0
     q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c
     p3 = p / 3.0
-    h = q / 2.0
-    disc = h * h + p3 * p3 * p3
+    disc = (q / 2.0) * (q / 2.0) + p3 * p3 * p3
     if disc > 0:
         sq = np.sqrt(disc)
         u = np.cbrt(-q / 2.0 - (sq if q >= 0 else -sq))
@@ -69,8 +63,7 @@ def _cubic(a, b, c, tiny):
     for _ in range(2):
         value = ((m + a) * m + b) * m + c
         slope = (3.0 * m + 2.0 * a) * m + b
-        if abs(slope) > tiny:
-            m = m - value / slope
+        m = m - value / slope if abs(slope) > tiny else m
     return m
 
 
@@ -78,28 +71,20 @@ def _cubic(a, b, c, tiny):
 def _quadratic(b, c, tol, out, k):
     """trigpoly._quadratic_roots for one row, into ``out[k], out[k + 1]``."""
     disc = b * b - 4.0 * c
-    if disc < 0 and disc >= -tol:
-        disc = 0.0
+    disc = 0.0 if -tol <= disc < 0 else disc
     sq = np.sqrt(disc) if disc >= 0 else np.nan
     first = (-b - (sq if b >= 0 else -sq)) / 2.0
-    out[k] = first
-    out[k + 1] = c / first if first != 0 else -b / 2.0
+    out[k], out[k + 1] = first, (c / first if first != 0 else -b / 2.0)
 
 
 @_inline
 def _half_angle(x, cp, sp):
     """trigpoly.half_angle_cos_sin: cos and sin of ``phi + 2 atan(x)`` (``cp, sp = cos phi, sin phi``)."""
-    if abs(x) > 1.0:
-        v = 1.0 / x
-        v2 = v * v
-        d = 1.0 / (1.0 + v2)
-        c = (v2 - 1.0) * d
-    else:
-        v = x
-        v2 = v * v
-        d = 1.0 / (1.0 + v2)
-        c = (1.0 - v2) * d
-    s = 2.0 * v * d
+    big = abs(x) > 1.0
+    v = 1.0 / x if big else x
+    v2 = v * v
+    d = 1.0 / (1.0 + v2)
+    c, s = (v2 - 1.0 if big else 1.0 - v2) * d, 2.0 * v * d
     return cp * c - sp * s, sp * c + cp * s
 
 
@@ -114,9 +99,8 @@ def _turned(c, s, delta):
 
 @_inline
 def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, cos, sin, scratch, angles):
-    """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]`` (only when
-    ``angles``: the roots' cos and sin, into ``cos[0:4], sin[0:4]``, need no angle); True when the row fails the
-    checks (then the reference must solve it)."""
+    """trigpoly._closed_form_roots and one guarded Newton step for one unit row, into ``t[0:4]`` (only if ``angles``)
+    and ``cos, sin``; True when the row fails the checks (then the reference must solve it)."""
     best, index = -1.0, 0
     for k in range(8):
         c, s = probe_c[k], probe_s[k]
@@ -138,8 +122,7 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, cos, 
     q = e1 - 2.0 * e2 * shift + 8.0 * shift2 * shift
     r = e0 - e1 * shift + e2 * shift2 - 3.0 * shift2 * shift2
     m = _cubic(p, p * p / 4.0 - r, -q * q / 8.0, tol.tiny)
-    if m < 0:
-        m = 0.0
+    m = 0.0 if m < 0 else m
     if not np.isfinite(m):
         return True
     s = np.sqrt(2.0 * m)
@@ -166,9 +149,9 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, cos, 
             return True
         cos[k], sin[k] = c, sn
     for k in range(4):  # one guarded Newton step
+        value, slope = values[k], slopes[k]
         if np.isnan(cos[k]):
             continue
-        value, slope = values[k], slopes[k]
         step = value / slope if abs(slope) > tol.tiny else 0.0
         delta = min(max(step, -tol.newton), tol.newton)
         c, sn = _turned(cos[k], sin[k], delta)
@@ -190,24 +173,22 @@ def _coefficients(d2, d3, r2, r3, d4, k0, zz):
 
 
 @_inline
-def _unit_row(g0, g1, g2, g3, g4, zero):
-    """trigpoly.trig_roots' scaling and degree tests of one row: ``(a0, a1, b1, a2, b2, deg1, deg2)``."""
-    scale = max(abs(g0), abs(g1), abs(g2), abs(g3), abs(g4))
+def _unit_row(g, zero):
+    """trigpoly.trig_roots' scaling and degree tests of one row ``g``: ``(a0, a1, b1, a2, b2, deg1, deg2)``."""
+    scale = max(abs(g[0]), abs(g[1]), abs(g[2]), abs(g[3]), abs(g[4]))
     if scale == 0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, False, False
-    a0, a1, b1, a2, b2 = g0 / scale, g1 / scale, g2 / scale, g3 / scale, g4 / scale
+    a0, a1, b1, a2, b2 = g[0] / scale, g[1] / scale, g[2] / scale, g[3] / scale, g[4] / scale
     return a0, a1, b1, a2, b2, np.sqrt(a1 * a1 + b1 * b1) > zero, np.sqrt(a2 * a2 + b2 * b2) > zero
 
 
 @_inline
-def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t, cos, sin, scratch, angles):
-    """trigpoly._roots_cos_sin for one row into ``t[0:4]`` (sorted, NaN last) and their cos and sin into
-    ``cos[0:4], sin[0:4]``; without ``angles``, a general row's roots are neither computed nor sorted (only their
-    cos and sin, in the closed form's order).  Returns 0 for a row solved without the quartic, 1 for a general row
-    (a quartic) solved, 2 for a general row that fails the checks (the reference must solve it)."""
-    for k in range(4):
-        t[k], cos[k], sin[k] = np.nan, np.nan, np.nan
-    a0, a1, b1, a2, b2, deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)
+def _roots(g, probes, probe_c, probe_s, phases, tol, t, cos, sin, scratch, angles):
+    """trigpoly._roots_cos_sin for one row into ``t, cos, sin`` (sorted, NaN last; without ``angles`` a quartic's
+    roots are neither computed nor sorted, only their cos and sin): 0 for a row solved without the quartic, 1 for a
+    quartic solved, 2 for a quartic that fails the checks (the reference must solve it)."""
+    t[:], cos[:], sin[:] = np.nan, np.nan, np.nan
+    a0, a1, b1, a2, b2, deg1, deg2 = _unit_row(g, tol.zero)
     if not deg2:
         if not deg1 and abs(a0) <= tol.zero:
             return 0  # identically zero (or all coefficients 0): no isolated roots
@@ -224,7 +205,8 @@ def _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, t, cos, si
             _sort(t, cos, sin)
         return 1
     _sort(t, cos, sin)
-    _cos_sin(t, cos, sin)
+    for k in range(4):
+        cos[k], sin[k] = np.cos(t[k]), np.sin(t[k])
     return 0
 
 
@@ -235,21 +217,11 @@ def _sort(t, cos, sin):
         x = np.inf if np.isnan(t[i]) else t[i]
         y = np.inf if np.isnan(t[j]) else t[j]
         if y < x:
-            t[i], t[j] = y, x
-            cos[i], cos[j] = cos[j], cos[i]
-            sin[i], sin[j] = sin[j], sin[i]
+            t[i], t[j], cos[i], cos[j], sin[i], sin[j] = y, x, cos[j], cos[i], sin[j], sin[i]
         else:
             t[i], t[j] = x, y
     for k in range(4):
-        if np.isinf(t[k]):
-            t[k] = np.nan
-
-
-@_inline
-def _cos_sin(t, cos, sin):
-    """``cos[0:4], sin[0:4]`` of the angles ``t[0:4]``."""
-    for k in range(4):
-        cos[k], sin[k] = np.cos(t[k]), np.sin(t[k])
+        t[k] = np.nan if np.isinf(t[k]) else t[k]
 
 
 @_inline
@@ -272,28 +244,15 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
         lam1, lam3_direct = q, q
     lam2 = max(3.0 * q - lam1 - lam3_direct, 0.0)
     denom = lam1 * lam2
-    lam3 = det_j * det_j / denom if denom > 0 else max(lam3_direct, 0.0)
-    lam3 = min(lam3, lam2)
+    lam3 = min(det_j * det_j / denom if denom > 0 else max(lam3_direct, 0.0), lam2)
     top = np.sqrt(max(lam1, 0.0))
     return np.sqrt(lam3) / top if top > 0 else 0.0
 
 
 @_inline
-def _solve(d2, d3, r2, r3, d4, rr, zz, probes, probe_c, probe_s, phases, tol, roots, roots_scratch, angles):
-    """The theta3 roots of one point into ``roots[0]`` and their cos and sin into ``roots[1], roots[2]`` (see
-    :func:`_roots`): ``(k0, kind)`` (``kind`` as :func:`_roots` returns it).  They depend on ``z`` through ``z^2``
-    only: the points ``(rho, z)`` and ``(rho, -z)`` have the same roots."""
-    k0 = rr * rr + zz * zz - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-    g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, zz)
-    return k0, _roots(g0, g1, g2, g3, g4, probes, probe_c, probe_s, phases, tol, roots[0], roots[1], roots[2],
-                      roots_scratch, angles)
-
-
-@_inline
 def _slots(d2, d3, r2, r3, d4, scale, zz, k0, roots, tol, slots):
-    """The four candidate solutions of a point from its theta3 ``roots`` (angles, cos, sin: :func:`_solve`), the
-    part that depends on ``z`` through ``z^2`` only (the same for ``(rho, -z)``): the columns of ``slots`` hold
-    theta3, X, cos and sin of theta3 (NaN: no candidate) and ``u = d3 + d4 cos theta3``."""
+    """The four candidate solutions of a point from its theta3 ``roots`` (angles, cos, sin), the same for ``(rho, -z)``:
+    the columns of ``slots`` hold theta3, X, cos and sin of theta3 (NaN: no candidate) and ``u = d3 + d4 c3``."""
     for k in range(2 if d2 == 0.0 else 4):
         t3, c3, s3 = roots[0, k], roots[1, k], roots[2, k]
         u = d3 + d4 * c3
@@ -327,8 +286,7 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
             continue
         t2 = np.arctan2(s2, c2) if angles else 0.0
         length = np.sqrt(c2 * c2 + s2 * s2)
-        if not length > 0:
-            length = 1.0
+        length = length if length > 0 else 1.0
         c2, s2 = c2 / length, s2 / length
         x = d2 + c2 * u + r3 * s2
         y = r2 + d4 * s3
@@ -346,57 +304,33 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
     return m
 
 
-@_jit
-def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given):
-    """:func:`orthorobots.robot.ik.section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale
-    ``scale``); ``given`` (when not empty) holds the theta3 roots of every point, already found."""
+@_inline
+def _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given, beyond, mirror,
+             angles):
+    """The loop of :func:`section_conditioning` (``angles``: theta2, theta3, ``k^-1`` of every solution, (n, 4))
+    and of :func:`section_best` (only the largest and smallest ``k^-1`` of each point)."""
     n = len(rho)
-    out_t2, out_t3, out_k = np.full((n, 4), np.nan), np.full((n, 4), np.nan), np.full((n, 4), np.nan)
-    count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-    roots, slots, work = np.empty((3, 4)), np.empty((5, 4)), np.empty((2, 4))
-    for i in range(n):
-        if len(given):
-            k0, kind = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2, 0
-            roots[0] = given[i]
-            _cos_sin(roots[0], roots[1], roots[2])
-        else:
-            k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work,
-                              True)
-        general[i] = kind > 0
-        if kind == 2:
-            bad[i] = True
-            continue
-        _slots(d2, d3, r2, r3, d4, scale, z[i], k0, roots, tol, slots)
-        count[i] = _solutions(d2, d3, r2, r3, d4, scale, rho[i], z[i], slots, tol, True, out_t2, out_t3, out_k, i)
-    return out_t2, out_t3, out_k, count, bad, general
-
-
-@_jit
-def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond, mirror):
-    """:func:`orthorobots.robot.ik.section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale
-    ``scale``).  ``mirror[i]`` (when ``mirror`` is not empty) is the index of the point ``(rho[i], -z[i])``, which is
-    then solved with point ``i`` from the same roots (they depend on z through ``z^2`` only), -1 if there is none, -2
-    for a point that is solved with its mirror image."""
-    n = len(rho)
+    shape = (n if angles else 1, 4)
+    out_t2, out_t3, out_k = np.full(shape, np.nan), np.full(shape, np.nan), np.full(shape, np.nan)
     best, worst = np.zeros(n), np.zeros(n)
     count, bad, general = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
     roots, slots, work = np.empty((3, 4)), np.empty((5, 4)), np.empty((2, 4))
-    scratch, k_row = np.empty((1, 4)), np.empty((1, 4))
     for i in range(n):
         j = mirror[i] if len(mirror) else -1
         if j == -2:
             continue
+        k0 = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
         if rho[i] * rho[i] + z[i] * z[i] > beyond:  # not solved; whether its polynomial is a quartic
-            k0 = rho[i] * rho[i] + z[i] * z[i] - d2 * d2 - r3 * r3 - d3 * d3 - d4 * d4 - r2 * r2
-            g0, g1, g2, g3, g4 = _coefficients(d2, d3, r2, r3, d4, k0, z[i])
-            deg1, deg2 = _unit_row(g0, g1, g2, g3, g4, tol.zero)[5:]
+            deg1, deg2 = _unit_row(_coefficients(d2, d3, r2, r3, d4, k0, z[i]), tol.zero)[5:]
             general[i] = deg1 and deg2
             if j >= 0:
                 general[j] = general[i]
             continue
-        # no angles: best, worst and count do not depend on them nor on the order of the solutions
-        k0, kind = _solve(d2, d3, r2, r3, d4, rho[i], z[i], probes, probe_c, probe_s, phases, tol, roots, work,
-                          False)
+        if len(given):
+            kind, roots[0], roots[1], roots[2] = 0, given[i], np.cos(given[i]), np.sin(given[i])
+        else:  # the same roots for (rho, -z) (z enters as z^2); best, worst and count need no angles nor order
+            kind = _roots(_coefficients(d2, d3, r2, r3, d4, k0, z[i]), probes, probe_c, probe_s, phases, tol,
+                          roots[0], roots[1], roots[2], work, angles)
         if kind != 2:
             _slots(d2, d3, r2, r3, d4, scale, z[i], k0, roots, tol, slots)
         for p in (i, j):
@@ -406,16 +340,35 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
             if kind == 2:
                 bad[p] = True
                 continue
-            count[p] = m = _solutions(d2, d3, r2, r3, d4, scale, rho[p], z[p], slots, tol, False, scratch, scratch,
-                                      k_row, 0)
+            row = p if angles else 0
+            count[p] = m = _solutions(d2, d3, r2, r3, d4, scale, rho[p], z[p], slots, tol, angles, out_t2, out_t3,
+                                      out_k, row)
             hi, lo = np.nan, np.nan  # np.fmax / np.fmin over the solutions: NaN skipped unless all are NaN
             for k in range(m):
-                v = k_row[0, k]
+                v = out_k[row, k]
                 hi = v if np.isnan(hi) or v > hi else hi
                 lo = v if np.isnan(lo) or v < lo else lo
-            if m:
-                best[p], worst[p] = hi, lo
-    return best, worst, count, bad, general
+            best[p], worst[p] = (hi, lo) if m else (0.0, 0.0)
+    return out_t2, out_t3, out_k, best, worst, count, bad, general
+
+
+@_jit
+def section_conditioning(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given):
+    """:func:`orthorobots.robot.ik.section_conditioning` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale
+    ``scale``); ``given`` (when not empty) holds the theta3 roots of every point, already found."""
+    t2, t3, kinv, _, _, count, bad, general = _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s,
+                                                       phases, tol, given, np.inf, np.empty(0, dtype=np.int64), True)
+    return t2, t3, kinv, count, bad, general
+
+
+@_jit
+def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond, mirror):
+    """:func:`orthorobots.robot.ik.section_best` of the unit design ``(d2, d3, r2, r3, d4)`` (length scale
+    ``scale``).  ``mirror[i]`` (when ``mirror`` is not empty) is the index of the point ``(rho[i], -z[i])``, which is
+    then solved with point ``i`` from the same roots (they depend on z through ``z^2`` only), -1 if there is none, -2
+    for a point that is solved with its mirror image."""
+    return _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, np.empty((0, 4)),
+                    beyond, mirror, False)[3:]
 
 
 @_jit
