@@ -84,3 +84,49 @@ def test_a_wrong_closed_form_is_caught_and_solved_again(monkeypatch):
 def test_unknown_method_is_refused():
     with pytest.raises(InvalidParameter, match=r"method='eig' is not allowed: one of closed-form, companion"):
         trig_roots([[1.0, 0, 0, 0, 0]], method="eig")
+
+
+def test_the_newton_steps_cos_and_sin_are_exact_to_round_off():
+    """turned_cos_sin (angle addition with Taylor cos/sin of the step) equals np.cos / np.sin of t - delta for every
+    step |delta| <= NEWTON_STEP, to 4 units of round-off of 1 (the Taylor remainders are below 1.4e-21)."""
+    rng = np.random.default_rng(34)
+    t = rng.uniform(-np.pi, np.pi, 20000)
+    delta = np.concatenate([rng.uniform(-1, 1, 19990), [-1, 1, 0, 1e-300, -1e-12, 1e-9, 0.5, -0.5, 0.999, -0.25]])
+    delta *= trigpoly.NEWTON_STEP
+    c, s = trigpoly.turned_cos_sin(np.cos(t), np.sin(t), delta)
+    assert np.abs(c - np.cos(t - delta)).max() <= 4 * np.spacing(1.0)
+    assert np.abs(s - np.sin(t - delta)).max() <= 4 * np.spacing(1.0)
+    # the Taylor parts alone: cos and sin of the step itself
+    c0, s0 = trigpoly.turned_cos_sin(1.0, 0.0, -delta)
+    assert np.abs(c0 - np.cos(delta)).max() <= np.spacing(1.0)
+    assert np.all(np.abs(s0 - np.sin(delta)) <= 2 * np.spacing(np.abs(delta)))
+
+
+@settings(max_examples=30)
+@given(designs())
+def test_the_carried_cos_and_sin_are_those_of_the_returned_roots(design):
+    """The cos and sin that trig_roots' closed form carries (from x, then through Newton's step, the wrap and the
+    sort) are np.cos / np.sin of the returned roots to a few ulp of pi (the angles' own rounding), NaN where a
+    root is; every general row of these IK polynomials is solved by the closed form."""
+    unit = DHWorkspace(design, "closed-form").normalized().design
+    rng = np.random.default_rng(35)
+    coeffs = theta3_polynomial(unit, rng.uniform(0, 1, 2000), rng.uniform(-1, 1, 2000))
+    roots, _, c, s = trigpoly._roots_cos_sin(coeffs)
+    assert np.array_equal(roots, trig_roots(coeffs)[0], equal_nan=True)
+    assert np.array_equal(np.isnan(c), np.isnan(roots)) and np.array_equal(np.isnan(s), np.isnan(roots))
+    tol = 4 * np.spacing(np.pi)
+    assert np.nanmax(np.abs(c - np.cos(roots)), initial=0.0) <= tol
+    assert np.nanmax(np.abs(s - np.sin(roots)), initial=0.0) <= tol
+
+
+def test_half_angle_cos_sin_on_the_whole_line():
+    """cos and sin of phi + 2 atan(x) for x from 0 to +-inf (no overflow) equal np.cos / np.sin to round-off."""
+    rng = np.random.default_rng(36)
+    x = np.concatenate([rng.normal(size=5000), 10.0 ** rng.uniform(-300, 300, 2000) * rng.choice([-1, 1], 2000),
+                        [0.0, -0.0, 1.0, -1.0, np.inf, -np.inf, 1e200, -1e200]])
+    phi = rng.uniform(-np.pi, np.pi, x.shape)
+    c, s = trigpoly.half_angle_cos_sin(x, np.cos(phi), np.sin(phi))
+    t = phi + 2.0 * np.arctan(x)
+    assert np.abs(c - np.cos(t)).max() <= 4 * np.spacing(2 * np.pi)
+    assert np.abs(s - np.sin(t)).max() <= 4 * np.spacing(2 * np.pi)
+    assert np.isnan(trigpoly.half_angle_cos_sin(np.array([np.nan]), 1.0, 0.0)[0]).all()
