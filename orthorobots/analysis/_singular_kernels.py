@@ -60,14 +60,15 @@ def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
     cp, sp = a / safe, b / safe
     phase = np.arctan2(b, a)
     delta = np.arccos(cd)
+    t2_out[k, 0], t2_out[k, 1] = phase + delta, phase - delta
+    c2 = cp * cd - sp * sd
+    s2 = sp * cd + cp * sd
+    x = d2 + c2 * u + r3 * s2
     y = r2 + d4 * s3
-    for j in range(2):
-        t2_out[k, j] = phase + delta if j == 0 else phase - delta
-        c2 = cp * cd - sp * sd if j == 0 else cp * cd + sp * sd
-        s2 = sp * cd + cp * sd if j == 0 else sp * cd - cp * sd
-        x = d2 + c2 * u + r3 * s2
-        rho_out[k, j] = np.sqrt(x * x + y * y)
-        z_out[k, j] = r3 * c2 - s2 * u
+    rho = np.sqrt(x * x + y * y)
+    z = r3 * c2 - s2 * u
+    rho_out[k, 0], rho_out[k, 1] = rho, rho  # the second branch mirrors the first
+    z_out[k, 0], z_out[k, 1] = z, -z
 
 
 @_inline
@@ -111,29 +112,23 @@ def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, r
             continue
         if depth >= max_levels:
             continue
-        # singular._pair_checks
+        # singular._pair_checks (on column 0: the columns are mirror images; a sample has both roots or neither)
+        has_lo, has_hi = np.isfinite(t2[lo, 0]), np.isfinite(t2[hi, 0])
         size, size_nan = 0.0, False
-        flip = False
-        for c in range(2):
-            has_lo, has_hi = np.isfinite(t2[lo, c]), np.isfinite(t2[hi, c])
-            dr, dz = rho[hi, c] - rho[lo, c], z[hi, c] - z[lo, c]
+        if has_lo and has_hi:
+            dr, z_lo, z_hi = rho[hi, 0] - rho[lo, 0], z[lo, 0], z[hi, 0]
+            dz = z_hi - z_lo
             gap = np.sqrt(dr * dr + dz * dz)
-            dr, dz = rho[hi, 1 - c] - rho[lo, c], z[hi, 1 - c] - z[lo, c]
+            dz = z_hi + z_lo
             cross = np.sqrt(dr * dr + dz * dz)
-            v = _nan_min(gap, cross) if (has_lo and has_hi) else 0.0
-            if np.isnan(v):
-                size_nan = True
-            elif v > size:
-                size = v
-            if has_lo != has_hi:
-                flip = True
+            size = _nan_min(gap, cross)
+            size_nan = np.isnan(size)
         turning = False
-        if flip:
+        if has_lo != has_hi:
             across = 0.0
             for e in (lo, hi):
-                if np.isfinite(t2[e, 0]) and np.isfinite(t2[e, 1]):
-                    dr, dz = rho[e, 0] - rho[e, 1], z[e, 0] - z[e, 1]
-                    across = max(across, np.sqrt(dr * dr + dz * dz))
+                if np.isfinite(t2[e, 0]):
+                    across = max(across, 2 * abs(z[e, 0]))
             turning = across > half
         big = (not size_nan) and size > spacing
         if not ((big or turning) and t3[hi] - t3[lo] > split.min_interval):
@@ -209,14 +204,13 @@ def _branches(t3, t2, rho, z, two_pi, extra):
     t2, rho, z = t2.copy(), rho.copy(), z.copy()
     parity = False
     for i in range(1, n):
-        direct, crossed = 0.0, 0.0
-        for c in range(2):
-            dr, dz = rho_in[i, c] - rho_in[i - 1, c], z_in[i, c] - z_in[i - 1, c]
-            v = np.sqrt(dr * dr + dz * dz)
-            direct += 0.0 if np.isnan(v) else v
-            dr, dz = rho_in[i, 1 - c] - rho_in[i - 1, c], z_in[i, 1 - c] - z_in[i - 1, c]
-            v = np.sqrt(dr * dr + dz * dz)
-            crossed += 0.0 if np.isnan(v) else v
+        # (on column 0: the columns are mirror images, both give the same distances)
+        dr, dz = rho_in[i, 0] - rho_in[i - 1, 0], z_in[i, 0] - z_in[i - 1, 0]
+        direct = np.sqrt(dr * dr + dz * dz)
+        direct = 0.0 if np.isnan(direct) else direct
+        dz = z_in[i, 0] + z_in[i - 1, 0]
+        crossed = np.sqrt(dr * dr + dz * dz)
+        crossed = 0.0 if np.isnan(crossed) else crossed
         if crossed < direct:
             parity = not parity
         if parity:

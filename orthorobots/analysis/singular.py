@@ -17,7 +17,7 @@ import numpy as np
 from orthorobots import engine
 from orthorobots._tolerances import TINY
 from orthorobots.analysis.squares import Obstacles
-from orthorobots.robot._rows import clip, row_max, safe_divide, wrap_angle
+from orthorobots.robot._rows import clip, safe_divide, wrap_angle
 from orthorobots.robot.design import Design
 from orthorobots.robot.kinematics import planar_position
 
@@ -80,7 +80,8 @@ def _sample(design: Design, theta3: np.ndarray):
 
     ``theta2 = phase +- delta`` with ``cos(phase), sin(phase) = (A, B) / |(A, B)|`` and ``cos(delta) = -C / |(A, B)|``,
     so the cosines and sines of theta2 are algebraic: only theta3 needs trigonometric functions (numpy's cos and
-    sin cost several times an arithmetic operation).
+    sin cost several times an arithmetic operation).  The second branch's image is the mirror ``(rho, -z)`` of the
+    first's, set so (it equals the computed one to round-off): the pair checks and the labelling rely on it.
     """
     d2, d3, r2, r3, d4 = design.as_tuple()
     c3, s3 = np.cos(theta3), np.sin(theta3)
@@ -99,14 +100,14 @@ def _sample(design: Design, theta3: np.ndarray):
     delta = np.arccos(cd)
     t2 = np.stack([phase + delta, phase - delta], axis=1)
     t2[~ok] = np.nan
-    c2 = np.stack([cp * cd - sp * sd, cp * cd + sp * sd], axis=1)  # cos(phase +- delta)
-    s2 = np.stack([sp * cd + cp * sd, sp * cd - cp * sd], axis=1)  # sin(phase +- delta)
-    uu = u[:, None]
-    x = d2 + c2 * uu + r3 * s2
-    y = (r2 + d4 * s3)[:, None]
-    rho = np.where(ok[:, None], _length(x, y), np.nan)
-    z = np.where(ok[:, None], r3 * c2 - s2 * uu, np.nan)
-    return t2, rho, z
+    # Column 0 (theta2 = phase + delta); column 1 is its mirror image: det J depends on theta2 only through
+    # c2 u + r3 s2 = x - d2, which the two roots share, so they have the same rho and opposite z.
+    c2 = cp * cd - sp * sd  # cos(phase + delta)
+    s2 = sp * cd + cp * sd  # sin(phase + delta)
+    x = d2 + c2 * u + r3 * s2
+    rho0 = np.where(ok, _length(x, r2 + d4 * s3), np.nan)
+    z0 = np.where(ok, r3 * c2 - s2 * u, np.nan)
+    return t2, np.stack([rho0, rho0], axis=1), np.stack([z0, -z0], axis=1)
 
 
 def _image(design: Design, theta2, theta3):
@@ -249,14 +250,14 @@ def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.nda
     """For the intervals between samples ``lo`` and ``hi`` (rows): the largest gap of a branch (the smaller of the
     direct and the crossed pairing: the branches may swap labels), and whether a turning point (where the two
     branches meet) lies inside and is not yet located within ``spacing / 2``."""
-    has_lo, has_hi = np.isfinite(t2[lo]), np.isfinite(t2[hi])
-    gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
-    cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
-    size = row_max(np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0))
-    has = np.isfinite(t2)
-    across = np.where(has[:, 0] & has[:, 1], _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
-    flip = has_lo ^ has_hi
-    turning = (flip[:, 0] | flip[:, 1]) & (np.maximum(across[lo], across[hi]) > spacing / 2)
+    has_lo, has_hi = np.isfinite(t2[lo, 0]), np.isfinite(t2[hi, 0])  # a sample has both roots or neither
+    # The columns are mirror images (see _sample): both branches' gaps, and both crossed pairings', are the same.
+    drho, z_lo, z_hi = rho[hi, 0] - rho[lo, 0], z[lo, 0], z[hi, 0]
+    gap = _length(drho, z_hi - z_lo)
+    cross = _length(drho, z_hi + z_lo)  # (rho, z) of hi's column 1 is (rho, -z) of its column 0
+    size = np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0)
+    across = np.where(np.isfinite(t2[:, 0]), 2 * np.abs(z[:, 0]), 0.0)  # the distance between the two branches
+    turning = (has_lo ^ has_hi) & (np.maximum(across[lo], across[hi]) > spacing / 2)
     return size, turning
 
 
@@ -264,9 +265,10 @@ def _branches(t3, t2, rho, z):
     """Split the sorted samples into continuous branches: lists of theta2, theta3, labels and images, and the
     number of branches."""
     # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
-    direct = np.nan_to_num(_length(np.diff(rho, axis=0), np.diff(z, axis=0)))
-    crossed = np.nan_to_num(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]))
-    direct, crossed = direct[:, 0] + direct[:, 1], crossed[:, 0] + crossed[:, 1]
+    # (Both columns' distances are the same, the columns being mirror images: see _sample.)
+    drho = np.diff(rho[:, 0])
+    direct = np.nan_to_num(_length(drho, np.diff(z[:, 0])))
+    crossed = np.nan_to_num(_length(drho, z[1:, 0] + z[:-1, 0]))
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
     t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
     # Each continuous run of a column (no missing root between consecutive samples) is one branch.
