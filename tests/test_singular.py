@@ -1,0 +1,77 @@
+"""The two theta2 roots of det J at one theta3 are mirror images in the half-section (same rho, opposite z): the
+singular-curve sampling sets the second branch's image from the first's, and the refinement's pair checks and the
+branch labelling measure one column only."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from orthorobots.analysis.singular import _length, _pair_checks, _sample, det_theta2_coefficients, singular_curves
+from orthorobots.robot.design import Design
+from orthorobots.robot.kinematics import planar_position
+
+from .conftest import designs
+
+#: Round-off of the forward kinematics of unit-scale designs (lengths up to 3), relative to the length scale.
+MIRROR_TOL = 1e-12
+
+
+def _theta3(seed: int, n: int = 4001) -> np.ndarray:
+    return np.sort(np.random.default_rng(seed).uniform(-np.pi, np.pi, n))
+
+
+@settings(max_examples=60)
+@given(designs(), st.integers(0, 2**32 - 1))
+def test_the_two_roots_are_mirror_images(design, seed):
+    """Forward kinematics of both roots (not the sampling's own formulas): same rho, opposite z, and both are roots
+    of det J."""
+    t3 = _theta3(seed)
+    t2, rho, z = _sample(design, t3)
+    ok = np.isfinite(t2[:, 0])
+    assert np.array_equal(ok, np.isfinite(t2[:, 1]))  # a sample has both roots or neither
+    x0, y0, z0 = planar_position(design, t2[ok, 0], t3[ok])
+    x1, y1, z1 = planar_position(design, t2[ok, 1], t3[ok])
+    scale = design.length_scale
+    assert np.max(np.abs(np.hypot(x0, y0) - np.hypot(x1, y1)), initial=0.0) <= MIRROR_TOL * scale
+    assert np.max(np.abs(z0 + z1), initial=0.0) <= MIRROR_TOL * scale
+    a, b, c = det_theta2_coefficients(design, t3[ok])
+    for j in (0, 1):
+        assert np.max(np.abs(a * np.cos(t2[ok, j]) + b * np.sin(t2[ok, j]) + c), initial=0.0) <= 1e-12 * scale ** 2
+    # The sampled images: column 1 is exactly the mirror of column 0, which is the forward kinematics of its root.
+    assert np.array_equal(rho[:, 1], rho[:, 0], equal_nan=True) and np.array_equal(z[:, 1], -z[:, 0], equal_nan=True)
+    assert np.max(np.abs(rho[ok, 1] - np.hypot(x1, y1)), initial=0.0) <= 1e-6 * scale
+    assert np.max(np.abs(z[ok, 1] - z1), initial=0.0) <= 1e-6 * scale
+
+
+@settings(max_examples=30)
+@given(designs(), st.integers(0, 2**32 - 1))
+def test_one_column_pair_checks_are_both_columns(design, seed):
+    """On mirrored samples, the one-column gap and crossed gap equal the largest over both columns (the checks as
+    written for two independent branches), exactly."""
+    t3 = _theta3(seed, 1001)
+    t2, rho, z = _sample(design, t3)
+    lo = np.arange(len(t3) - 1)
+    hi = lo + 1
+    spacing = 1e-2 * design.length_scale
+    size, turning = _pair_checks(t2, rho, z, lo, hi, spacing)
+    has = np.isfinite(t2)
+    gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
+    cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
+    both = np.max(np.where(has[lo] & has[hi], np.minimum(gap, cross), 0.0), axis=1)
+    assert np.array_equal(size, both)
+    across = np.where(has[:, 0] & has[:, 1], _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
+    flip = (has[lo] ^ has[hi]).any(axis=1)
+    assert np.array_equal(turning, flip & (np.maximum(across[lo], across[hi]) > spacing / 2))
+
+
+def test_traced_curves_keep_the_spacing_and_the_mirror():
+    """The traced branches come in mirror pairs: every point's mirror (rho, -z) is a point of the curves."""
+    design = Design(d2=1.0, d3=0.7, r2=0.4, r3=0.6, d4=1.1)
+    spacing = 5e-4 * design.length_scale
+    curves = singular_curves(design, spacing)
+    assert 0 < curves.spacing <= spacing * (1 + 1e-12)
+    mirrored = {(r, -z) for r, z in zip(curves.rho.tolist(), curves.z.tolist(), strict=True)}
+    points = set(zip(curves.rho.tolist(), curves.z.tolist(), strict=True))
+    assert mirrored == points
