@@ -196,32 +196,35 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
 
 
 @_jit
-def _branches(t3, t2, rho, z, two_pi, extra):
+def _branches(t3, t2, rho, z, two_pi, extra, limit):
     """The branch labelling of :func:`curves` into arrays with ``extra`` rows left at the end (``two_pi``:
-    :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap)."""
+    :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap), and the largest step at most ``limit`` between
+    consecutive points of a branch.
+
+    The columns are mirror images (``rho`` equal, ``z`` opposite): the direct and the crossed distance of both
+    columns are those of column 0, and the step of a branch between two samples is the one its pairing took."""
     n = len(t3)
-    t2_in, rho_in, z_in = t2, rho, z  # the comparisons are made on the samples as given
-    t2, rho, z = t2.copy(), rho.copy(), z.copy()
-    parity = False
-    for i in range(1, n):
-        # (on column 0: the columns are mirror images, both give the same distances)
-        dr, dz = rho_in[i, 0] - rho_in[i - 1, 0], z_in[i, 0] - z_in[i - 1, 0]
+    parity = np.empty(n, dtype=np.bool_)
+    parity[0] = False
+    best, size = 0.0, 0
+    for i in range(n):
+        here = np.isfinite(t2[i, 0])
+        if here:
+            size += 2
+        if i == 0:
+            continue
+        dr, dz = rho[i, 0] - rho[i - 1, 0], z[i, 0] - z[i - 1, 0]
         direct = np.sqrt(dr * dr + dz * dz)
-        direct = 0.0 if np.isnan(direct) else direct
-        dz = z_in[i, 0] + z_in[i - 1, 0]
+        dz = z[i, 0] + z[i - 1, 0]
         crossed = np.sqrt(dr * dr + dz * dz)
-        crossed = 0.0 if np.isnan(crossed) else crossed
-        if crossed < direct:
-            parity = not parity
-        if parity:
-            t2[i, 0], t2[i, 1] = t2_in[i, 1], t2_in[i, 0]
-            rho[i, 0], rho[i, 1] = rho_in[i, 1], rho_in[i, 0]
-            z[i, 0], z[i, 1] = z_in[i, 1], z_in[i, 0]
-    size = 0
-    for c in range(2):
-        for i in range(n):
-            if np.isfinite(t2[i, c]):
-                size += 1
+        if np.isnan(direct) or np.isnan(crossed):  # a missing root: the sums of the reference are 0 on both sides
+            parity[i] = parity[i - 1]
+            continue
+        swap = crossed < direct
+        parity[i] = parity[i - 1] ^ swap
+        step = crossed if swap else direct
+        if step <= limit and step > best:
+            best = step
     out_t2, out_t3, out_rho, out_z = (np.empty(size + extra), np.empty(size + extra), np.empty(size + extra),
                                       np.empty(size + extra))
     branch = np.empty(size + extra, dtype=np.int64)
@@ -229,18 +232,18 @@ def _branches(t3, t2, rho, z, two_pi, extra):
     for c in range(2):
         previous = False
         for i in range(n):
-            here = np.isfinite(t2[i, c])
-            if not here:
+            if not np.isfinite(t2[i, 0]):
                 previous = False
                 continue
             if not previous:
                 label += 1
             previous = True
-            y = t2[i, c] + np.pi  # wrap_angle, the same operations
+            k = c ^ 1 if parity[i] else c
+            y = t2[i, k] + np.pi  # wrap_angle, the same operations
             out_t2[m] = y - two_pi * np.floor(y / two_pi) - np.pi
-            out_t3[m], out_rho[m], out_z[m], branch[m] = t3[i], rho[i, c], z[i, c], label
+            out_t3[m], out_rho[m], out_z[m], branch[m] = t3[i], rho[i, k], z[i, k], label
             m += 1
-    return out_t2, out_t3, out_rho, out_z, branch, label + 1
+    return out_t2, out_t3, out_rho, out_z, branch, label + 1, best
 
 
 def refine(design, t3, spacing: float, max_levels: int):
@@ -254,32 +257,40 @@ def refine(design, t3, spacing: float, max_levels: int):
                    float(spacing), int(max_levels), SPLIT)
 
 
+@_inline
+def _line_point(d2, r3, u, y, t3, label, two_pi, theta, c2, s2, theta2, theta3, rho, z, branch, k):
+    """Point ``k``: theta2 = ``theta`` (cos and sin ``c2, s2``) on the whole singular line theta3 = ``t3``."""
+    x = d2 + c2 * u + r3 * s2
+    rho[k], z[k] = np.sqrt(x * x + y * y), -s2 * u + r3 * c2
+    w = theta + np.pi  # wrap_angle, the same operations
+    theta2[k], theta3[k], branch[k] = w - two_pi * np.floor(w / two_pi) - np.pi, t3, label
+
+
 @_jit
 def _curves(t3, t2, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
-    theta2, theta3, out_rho, out_z, branch, label = _branches(t3, t2, rho, z, two_pi, sizes.sum())
+    theta2, theta3, out_rho, out_z, branch, label, best = _branches(t3, t2, rho, z, two_pi, sizes.sum(), limit)
     m = len(theta2) - sizes.sum()
-    for line in range(len(line_t3)):  # singular._image of np.linspace(-pi, pi, n) at theta3 = t, and its wrap
+    for line in range(len(line_t3)):  # singular._line of n samples at theta3 = t, and its wrap
         t, n = line_t3[line], sizes[line]
         c3, s3 = np.cos(t), np.sin(t)
         u = d3 + c3 * d4
+        y = r2 + s3 * d4
         step = (np.pi - -np.pi) / (n - 1)
-        for i in range(n):
-            theta = float(i) * step + -np.pi if i < n - 1 else np.pi
+        half = n // 2
+        for i in range(n - half):  # theta2 and its mirror -theta2 (at n - 1 - i): one cos and sin for both
+            theta = float(i) * step + -np.pi if i < half else 0.0
             c2, s2 = np.cos(theta), np.sin(theta)
-            x = d2 + c2 * u + r3 * s2
-            y = r2 + s3 * d4 + 0.0 * c2
-            out_rho[m], out_z[m] = np.sqrt(x * x + y * y), -s2 * u + r3 * c2
-            w = theta + np.pi
-            theta2[m], theta3[m], branch[m] = w - two_pi * np.floor(w / two_pi) - np.pi, t, label
-            m += 1
-        label += 1
-    best = 0.0  # the largest step between consecutive points of one branch that is at most limit
-    for i in range(1, len(out_rho)):
-        if branch[i] == branch[i - 1]:
-            dr, dz = out_rho[i] - out_rho[i - 1], out_z[i] - out_z[i - 1]
+            _line_point(d2, r3, u, y, t, label, two_pi, theta, c2, s2, theta2, theta3, out_rho, out_z, branch, m + i)
+            if i < half:
+                _line_point(d2, r3, u, y, t, label, two_pi, -theta, c2, -s2, theta2, theta3, out_rho, out_z, branch,
+                            m + n - 1 - i)
+        for k in range(m + 1, m + n):
+            dr, dz = out_rho[k] - out_rho[k - 1], out_z[k] - out_z[k - 1]
             gap = np.sqrt(dr * dr + dz * dz)
             if gap <= limit and gap > best:
                 best = gap
+        m += n
+        label += 1
     return theta2, theta3, out_rho, out_z, branch, label, best
 
 

@@ -10,7 +10,7 @@ every theta2 (whole lines of singular configurations) are found analytically and
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from orthorobots._tolerances import TINY
 from orthorobots.analysis.squares import Obstacles
 from orthorobots.robot._rows import clip, safe_divide, wrap_angle
 from orthorobots.robot.design import Design
-from orthorobots.robot.kinematics import planar_position
 
 __all__ = ["SingularCurves", "det_gradient", "det_theta2_coefficients", "project_onto_singular", "singular_curves"]
 
@@ -110,13 +109,32 @@ def _sample(design: Design, theta3: np.ndarray):
     return t2, np.stack([rho0, rho0], axis=1), np.stack([z0, -z0], axis=1)
 
 
-def _image(design: Design, theta2, theta3):
-    x, y, z = planar_position(design, theta2, theta3)
-    return _length(x, y), z
+def _line_grid(n: int) -> np.ndarray:
+    """``np.linspace(-pi, pi, n)`` with its second half the negated first, exactly (0 in the middle of an odd
+    ``n``): the cosines and sines of a whole singular line are computed once per pair ``theta2, -theta2``."""
+    grid = np.linspace(-np.pi, np.pi, n)
+    half = n // 2
+    grid[n - half:] = -grid[:half][::-1]
+    if n % 2:
+        grid[half] = 0.0
+    return grid
 
 
-def _line_theta3(design: Design) -> list[float]:
-    """theta3 values where det J = 0 for every theta2 (A = B = C = 0)."""
+def _line(design: Design, theta3: float, n: int):
+    """``n`` samples of the whole singular line at ``theta3``: theta2 (:func:`_line_grid`) and the images
+    ``rho, z`` (the forward kinematics, one cos and sin per pair ``theta2, -theta2``)."""
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    theta2 = _line_grid(n)
+    half = n // 2
+    c2, s2 = np.cos(theta2[:n - half]), np.sin(theta2[:n - half])
+    c2, s2 = np.concatenate([c2, c2[:half][::-1]]), np.concatenate([s2, -s2[:half][::-1]])
+    c3, s3 = np.cos(theta3), np.sin(theta3)
+    u = d3 + c3 * d4
+    return theta2, _length(d2 + c2 * u + r3 * s2, r2 + s3 * d4), -s2 * u + r3 * c2
+
+
+def _line_theta3(design: Design) -> np.ndarray:
+    """theta3 values where det J = 0 for every theta2 (A = B = C = 0), sorted."""
     _d2, d3, r2, _r3, d4 = design.as_tuple()
     candidates = [0.0, np.pi]  # s3 = 0
     if r2 or d3:
@@ -125,13 +143,19 @@ def _line_theta3(design: Design) -> list[float]:
     if d3 <= d4:
         base = np.arccos(-d3 / d4)  # u = 0
         candidates += [base, -base]
-    lines = []
-    for t in candidates:
-        t = float(np.mod(t + np.pi, 2 * np.pi) - np.pi)
-        a, b, c = det_theta2_coefficients(design, t)
-        if max(abs(a), abs(b), abs(c)) <= LINE_TOL * design.length_scale ** 2:
-            lines.append(t)
-    return sorted(set(np.round(lines, 14).tolist()))
+    t = np.mod(np.array(candidates) + np.pi, 2 * np.pi) - np.pi
+    a, b, c = det_theta2_coefficients(design, t)
+    line = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.abs(c)) <= LINE_TOL * design.length_scale ** 2
+    return np.unique(np.round(t[line], 14))
+
+
+@lru_cache(maxsize=8)
+def _initial_theta3(initial: int) -> np.ndarray:
+    """The uniform theta3 samples before refinement (read-only, built once), offset so that no theta3 of a whole
+    singular line (found analytically) is hit exactly."""
+    t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
+    t3.flags.writeable = False
+    return t3
 
 
 @dataclass(frozen=True)
@@ -314,13 +338,11 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     if abs(scale - 1.0) > UNIT_SCALE_TOL:  # trace the normalised design (any size traces the same curves), scale back
         unit = Design(**{k: v / scale for k, v in design.as_dict().items()})
         return singular_curves(unit, spacing / scale, initial, max_levels).scaled(scale)
-    # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
-    t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
-    t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
+    t3, t2, rho, z = _refine(design, _initial_theta3(initial), spacing, max_levels)
     # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing (|dP/dtheta2| along one).
     line_t3 = _line_theta3(design)
-    sizes = [int(np.ceil(2 * np.pi * np.hypot(design.d3 + design.d4 * np.cos(t), design.r3) / spacing)) + 2
-             for t in line_t3]
+    sizes = np.ceil(2 * np.pi * np.hypot(design.d3 + design.d4 * np.cos(line_t3), design.r3) / spacing).astype(
+        np.int64) + 2
     if engine.compiled():  # the branches, the lines and the spacing in one pass, into arrays of their final size
         from orthorobots.analysis import _singular_kernels
 
@@ -332,11 +354,11 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
                               line_branches=tuple(range(label - len(sizes), label)))
     theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
     lines = []
-    for t, n_line in zip(line_t3, sizes, strict=True):
-        line = np.linspace(-np.pi, np.pi, n_line)
+    for t, n_line in zip(line_t3.tolist(), sizes.tolist(), strict=True):
+        line, line_rho, line_z = _line(design, t, n_line)
         theta3.append(np.full(n_line, t))
         theta2.append(wrap_angle(line))
-        images.append(_image(design, line, theta3[-1]))
+        images.append((line_rho, line_z))
         branch.append(np.full(n_line, label))
         lines.append(label)
         label += 1
