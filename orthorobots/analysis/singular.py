@@ -9,6 +9,7 @@ every theta2 (whole lines of singular configurations) are found analytically and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -59,9 +60,10 @@ def project_onto_singular(det, theta2, theta3, steps: int = 8, most: float = 0.0
     return theta2, theta3
 
 
-def det_theta2_coefficients(design: Design, theta3):
-    """``(A, B, C)`` with ``det J = -d4 (A cos theta2 + B sin theta2 + C)`` at the given theta3."""
-    c3, s3 = np.cos(theta3), np.sin(theta3)
+def det_theta2_coefficients(design: Design, theta3, xp=np):
+    """``(A, B, C)`` with ``det J = -d4 (A cos theta2 + B sin theta2 + C)`` at the given theta3 (``xp``: the module
+    of ``cos`` and ``sin``, numpy or, for one float, :mod:`math`)."""
+    c3, s3 = xp.cos(theta3), xp.sin(theta3)
     u = design.d3 + design.d4 * c3
     lead = c3 * design.r2 - design.d3 * s3
     return lead * u, lead * design.r3, -design.d2 * s3 * u
@@ -133,20 +135,26 @@ def _line(design: Design, theta3: float, n: int):
     return theta2, _length(d2 + c2 * u + r3 * s2, r2 + s3 * d4), -s2 * u + r3 * c2
 
 
-def _line_theta3(design: Design) -> np.ndarray:
-    """theta3 values where det J = 0 for every theta2 (A = B = C = 0), sorted."""
+def _line_theta3(design: Design) -> list[float]:
+    """theta3 values where det J = 0 for every theta2 (A = B = C = 0), sorted.  At most six candidates: scalar
+    arithmetic (``math``: numpy's per-call cost is several times the work here); the rounding is ``np.round``'s
+    (multiply, round half to even, divide)."""
     _d2, d3, r2, _r3, d4 = design.as_tuple()
-    candidates = [0.0, np.pi]  # s3 = 0
+    candidates = [0.0, math.pi]  # s3 = 0
     if r2 or d3:
-        base = np.arctan2(r2, d3)  # c3 r2 - d3 s3 = 0
-        candidates += [base, base + np.pi]
+        base = math.atan2(r2, d3)  # c3 r2 - d3 s3 = 0
+        candidates += [base, base + math.pi]
     if d3 <= d4:
-        base = np.arccos(-d3 / d4)  # u = 0
+        base = math.acos(-d3 / d4)  # u = 0
         candidates += [base, -base]
-    t = np.mod(np.array(candidates) + np.pi, 2 * np.pi) - np.pi
-    a, b, c = det_theta2_coefficients(design, t)
-    line = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.abs(c)) <= LINE_TOL * design.length_scale ** 2
-    return np.unique(np.round(t[line], 14))
+    limit = LINE_TOL * design.length_scale ** 2
+    lines = set()
+    for t in candidates:
+        t = (t + math.pi) % (2 * math.pi) - math.pi
+        a, b, c = det_theta2_coefficients(design, t, math)
+        if max(abs(a), abs(b), abs(c)) <= limit:
+            lines.add(round(t * 1e14) / 1e14)
+    return sorted(lines)
 
 
 @lru_cache(maxsize=8)
@@ -341,8 +349,8 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     t3, t2, rho, z = _refine(design, _initial_theta3(initial), spacing, max_levels)
     # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing (|dP/dtheta2| along one).
     line_t3 = _line_theta3(design)
-    sizes = np.ceil(2 * np.pi * np.hypot(design.d3 + design.d4 * np.cos(line_t3), design.r3) / spacing).astype(
-        np.int64) + 2
+    sizes = [math.ceil(2 * math.pi * math.hypot(design.d3 + design.d4 * math.cos(t), design.r3) / spacing) + 2
+             for t in line_t3]
     if engine.compiled():  # the branches, the lines and the spacing in one pass, into arrays of their final size
         from orthorobots.analysis import _singular_kernels
 
@@ -354,7 +362,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
                               line_branches=tuple(range(label - len(sizes), label)))
     theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
     lines = []
-    for t, n_line in zip(line_t3.tolist(), sizes.tolist(), strict=True):
+    for t, n_line in zip(line_t3, sizes, strict=True):
         line, line_rho, line_z = _line(design, t, n_line)
         theta3.append(np.full(n_line, t))
         theta2.append(wrap_angle(line))
