@@ -9,7 +9,8 @@ This module only decides which engine runs (:func:`compiled`, :func:`use`, :func
 ``"numba"``
     The same algorithms as loops compiled by numba, in kernel modules beside the reference they speed up:
     :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point),
-    :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves) and
+    :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves),
+    :mod:`orthorobots.analysis._largest_kernels` (the global square search of one field, in one call) and
     :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, singular
     mask, coarse set, distances, densified level curves).  They compare, subtract and call the same libm functions
     in the same order as the reference, and give its numbers bit for bit (``tests/test_engine.py``).  Loading them

@@ -118,7 +118,8 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
 def test_numba_is_imported_by_the_kernel_modules_only():
     """Each kernel module imports numba at its top; no other module does, except the engine's availability probe
     (``import numba`` inside :func:`orthorobots.engine.available`, which compiles nothing)."""
-    assert [_module(p) for p in KERNELS] == ["orthorobots.analysis._singular_kernels",
+    assert [_module(p) for p in KERNELS] == ["orthorobots.analysis._largest_kernels",
+                                             "orthorobots.analysis._singular_kernels",
                                              "orthorobots.analysis._squares_kernels",
                                              "orthorobots.proof._conditioning_kernels",
                                              "orthorobots.proof._covering_kernels",
@@ -170,10 +171,10 @@ def test_a_second_process_loads_the_kernels_from_the_cache():
             "from orthorobots.robot.design import PRESETS\n"
             "with engine.use('numba'):\n"
             "    analyze(PRESETS['fig12-E'], backend='closed-form', resolution=32)\n"
-            "from orthorobots.analysis import _singular_kernels, _squares_kernels\n"
+            "from orthorobots.analysis import _largest_kernels, _singular_kernels, _squares_kernels\n"
             "from orthorobots.robot import _ik_kernels\n"
-            "stats = [f.stats for m in (_ik_kernels, _singular_kernels, _squares_kernels) for f in vars(m).values()\n"
-            "         if isinstance(f, CPUDispatcher)]\n"
+            "modules = (_ik_kernels, _largest_kernels, _singular_kernels, _squares_kernels)\n"
+            "stats = [f.stats for m in modules for f in vars(m).values() if isinstance(f, CPUDispatcher)]\n"
             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats),\n"
             "                  sum(sum(s.cache_misses.values()) for s in stats)]))\n")
     for _ in range(2):
