@@ -45,7 +45,18 @@ def _first_order(a0, a1, b1):
 
 
 @_inline
-def _cubic(a, b, c, tiny):
+def _cos_third(y, g):
+    """trigpoly.cos_third_arccos: ``cos(arccos(y) / 3)`` by two Newton steps from ``g`` (its TRISECT_GUESS)."""
+    t = np.sqrt(min(max(1.0 + y, 0.0), 2.0))
+    f = g[0] + t * (g[1] + t * (g[2] + t * (g[3] + t * g[4])))
+    for _ in range(2):
+        tf = t * f
+        f = f - (f * f * (6.0 + 4.0 * tf) - 1.0) / (12.0 * f * (1.0 + tf))
+    return 0.5 + t * f
+
+
+@_inline
+def _cubic(a, b, c, tol):
     """trigpoly._largest_cubic_root for one row."""
     p = b - a * a / 3.0
     q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c
@@ -59,11 +70,11 @@ def _cubic(a, b, c, tiny):
         neg = min(p, 0.0)
         amp = 2.0 * np.sqrt(-neg / 3.0)
         arg = (3.0 * q / (2.0 * neg) if neg < 0 else 0.0) * np.sqrt(-3.0 / (neg if neg < 0 else -1.0))
-        m = amp * np.cos(np.arccos(min(max(arg, -1.0), 1.0)) / 3.0) - a / 3.0
+        m = amp * _cos_third(arg, tol.trisect) - a / 3.0
     for _ in range(2):
         value = ((m + a) * m + b) * m + c
         slope = (3.0 * m + 2.0 * a) * m + b
-        m = m - value / slope if abs(slope) > tiny else m
+        m = m - value / slope if abs(slope) > tol.tiny else m
     return m
 
 
@@ -121,7 +132,7 @@ def _general(a0, a1, b1, a2, b2, probes, probe_c, probe_s, phases, tol, t, cos, 
     shift2 = shift * shift
     q = e1 - 2.0 * e2 * shift + 8.0 * shift2 * shift
     r = e0 - e1 * shift + e2 * shift2 - 3.0 * shift2 * shift2
-    m = _cubic(p, p * p / 4.0 - r, -q * q / 8.0, tol.tiny)
+    m = _cubic(p, p * p / 4.0 - r, -q * q / 8.0, tol)
     m = 0.0 if m < 0 else m
     if not np.isfinite(m):
         return True
@@ -225,8 +236,8 @@ def _sort(t, cos, sin):
 
 
 @_inline
-def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
-    """conditioning.gram_inverse_condition for one matrix."""
+def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j, g):
+    """conditioning.gram_inverse_condition for one matrix (``g``: trigpoly.TRISECT_GUESS)."""
     q = (a11 + a22 + a33) / 3.0
     p1 = a12 * a12 + a13 * a13 + a23 * a23
     p2 = (a11 - q) * (a11 - q) + (a22 - q) * (a22 - q) + (a33 - q) * (a33 - q) + 2.0 * p1
@@ -235,8 +246,7 @@ def _inverse_condition(a11, a22, a33, a12, a13, a23, det_j):
         b11, b22, b33 = (a11 - q) / p, (a22 - q) / p, (a33 - q) / p
         b12, b13, b23 = a12 / p, a13 / p, a23 / p
         det_b = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13)
-        phi = np.arccos(min(max(det_b / 2.0, -1.0), 1.0)) / 3.0
-        cos_phi = np.cos(phi)
+        cos_phi = _cos_third(det_b / 2.0, g)
         sin_phi = np.sqrt(max(1.0 - cos_phi * cos_phi, 0.0))
         lam1 = q + 2.0 * p * cos_phi
         lam3_direct = q - p * (cos_phi + SQRT3 * sin_phi)
@@ -299,7 +309,7 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
         if angles:
             t2_out[i, m], t3_out[i, m] = t2, t3
         k_out[i, m] = _inverse_condition(x * x + y * y, u * u + r3 * r3, d4 * d4, -y * zz, d4 * (y * c2 * s3 + x * c3),
-                                      -d4 * r3 * s3, det)
+                                      -d4 * r3 * s3, det, tol.trisect)
         m += 1
     return m
 

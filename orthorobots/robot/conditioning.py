@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot.trigpoly import cos_third_arccos
 
 __all__ = ["gram_inverse_condition", "gram_singular_values", "inverse_condition", "singular_values"]
 
@@ -15,7 +16,8 @@ __all__ = ["gram_inverse_condition", "gram_singular_values", "inverse_condition"
 def singular_values(jacobians: np.ndarray) -> np.ndarray:
     """Singular values of a stack of 3x3 matrices, largest first.
 
-    Closed form (eigenvalues of ``J^T J`` by the trigonometric solution of the characteristic cubic), vectorised;
+    Closed form (eigenvalues of ``J^T J`` by the trigonometric solution of the characteristic cubic, its
+    ``cos(arccos(y) / 3)`` by :func:`orthorobots.robot.trigpoly.cos_third_arccos`), vectorised;
     the smallest is recovered from ``det(J)^2 / (lambda_1 lambda_2)`` so that it keeps full relative precision near
     singularities.
 
@@ -66,8 +68,7 @@ def gram_singular_values(a11, a22, a33, a12, a13, a23, det_j) -> np.ndarray:
     b11, b22, b33 = (a11 - q) / safe_p, (a22 - q) / safe_p, (a33 - q) / safe_p
     b12, b13, b23 = a12 / safe_p, a13 / safe_p, a23 / safe_p
     det_b = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13)
-    phi = np.arccos(np.minimum(np.maximum(det_b / 2.0, -1.0), 1.0)) / 3.0  # in [0, pi / 3]
-    cos_phi = np.cos(phi)
+    cos_phi = cos_third_arccos(det_b / 2.0)  # cos(phi), phi = arccos(det_b / 2) / 3 in [0, pi / 3]
     sin_phi = np.sqrt(np.maximum(1.0 - cos_phi * cos_phi, 0.0))
     lam1 = np.where(p > 0, q + 2.0 * p * cos_phi, q)
     # cos(phi + 2 pi / 3) = -cos(phi) / 2 - sin(phi) sqrt(3) / 2

@@ -44,13 +44,15 @@ NORM_TOL = 1e-24
 BEYOND_REACH = 1e-6
 
 
-#: The tolerances of :mod:`orthorobots.robot.trigpoly` and of this module that the compiled kernels use.
+#: The tolerances of :mod:`orthorobots.robot.trigpoly` and of this module that the compiled kernels use, and
+#: :data:`~orthorobots.robot.trigpoly.TRISECT_GUESS` (``trisect``).
 KernelTolerances = NamedTuple("KernelTolerances", [(name, float) for name in (
-    "zero", "circle2", "check", "residual", "tiny", "newton", "fk", "radicand", "norm")])
+    "zero", "circle2", "check", "residual", "tiny", "newton", "fk", "radicand", "norm")] + [("trisect", tuple)])
 #: The reference's tolerances (``circle2`` is :data:`~orthorobots.robot.trigpoly.CIRCLE_TOL` squared, as there).
 KERNEL_TOLERANCES = KernelTolerances(
     zero=trigpoly.ZERO, circle2=trigpoly.CIRCLE_TOL ** 2, check=trigpoly.CHECK_TOL, residual=trigpoly.RESIDUAL_TOL,
-    tiny=TINY, newton=trigpoly.NEWTON_STEP, fk=FK_TOL, radicand=RADICAND_TOL, norm=NORM_TOL)
+    tiny=TINY, newton=trigpoly.NEWTON_STEP, fk=FK_TOL, radicand=RADICAND_TOL, norm=NORM_TOL,
+    trisect=trigpoly.TRISECT_GUESS)
 #: The probes of the quartic's substitution and cos, sin of each probe's phase ``phi = probe - pi`` and of ``2 phi``,
 #: as numpy computes them (the kernels' phases are then the reference's).
 _PROBES = trigpoly._PROBES

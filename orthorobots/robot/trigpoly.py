@@ -16,7 +16,7 @@ from orthorobots._tolerances import TINY
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot._rows import clip, row_argmax, row_max, row_nanmax, safe_divide, sort_rows, wrap_angle
 
-__all__ = ["METHODS", "trig_eval", "trig_roots"]
+__all__ = ["METHODS", "cos_third_arccos", "trig_eval", "trig_roots"]
 
 #: Relative size under which a coefficient group counts as zero.
 ZERO = 1e-13
@@ -31,6 +31,11 @@ NEWTON_STEP = 1e-3
 METHODS = ("closed-form", "companion")
 #: Below this many general rows the companion route is the faster one (fewer array operations), and it is used.
 SMALL = 16
+#: The initial value of :func:`cos_third_arccos`'s Newton steps: coefficients (constant first) of a degree-4
+#: polynomial in ``t = sqrt(1 + y)`` within 1.06e-5 (relative) of ``f = (cos(arccos(y) / 3) - 1/2) / t`` on
+#: ``[0, sqrt 2]`` (a minimax fit by Lawson's reweighted least squares at Chebyshev nodes).
+TRISECT_GUESS = (0.40824397785039723, -0.055387848920010405, 0.017826260052274185, -0.005639720033089997,
+                 0.000985602917785898)
 #: Eight equally spaced angles: the half-angle substitution is centred away from the largest of |f| at these.
 _PROBES = np.arange(8) * np.pi / 4
 
@@ -75,6 +80,31 @@ def turned_cos_sin(c, s, delta):
     cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0))
     sd = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)))
     return c * cd + s * sd, s * cd - c * sd
+
+
+def cos_third_arccos(y):
+    """``cos(arccos(y) / 3)`` (``y`` clipped to ``[-1, 1]``) without a transcendental call: the root ``c`` in
+    ``[1/2, 1]`` of ``4 c^3 - 3 c = y``, the largest root of a cubic with three real roots in the trigonometric form.
+
+    With ``c = 1/2 + t f`` and ``t = sqrt(1 + y)`` the cubic is ``h(f) = f^2 (6 + 4 t f) - 1 = 0``, whose root ``f``
+    lies in ``[1 / sqrt 8, 1 / sqrt 6]`` and is a smooth function of ``t`` with ``h'(f) = 12 f (1 + t f) >= 4``
+    (well conditioned even at ``y = -1``, where ``c = 1/2`` is a double root of the cubic in ``c``).
+    :data:`TRISECT_GUESS` gives ``f`` to 1.1e-5 and two Newton steps on ``h`` to round-off, so the result is within
+    a few units of round-off of the exact value for the float ``y`` (``1 + y`` is exact for ``y <= -1/2``); NaN stays
+    NaN.  The compiled kernel's ``_cos_third`` evaluates the same operations.
+
+    Examples
+    --------
+    >>> float(cos_third_arccos(-1.0)), float(cos_third_arccos(1.0))
+    (0.5, 1.0)
+    """
+    t = np.sqrt(clip(1.0 + y, 0.0, 2.0))
+    g = TRISECT_GUESS
+    f = g[0] + t * (g[1] + t * (g[2] + t * (g[3] + t * g[4])))
+    for _ in range(2):
+        tf = t * f
+        f = f - (f * f * (6.0 + 4.0 * tf) - 1.0) / (12.0 * f * (1.0 + tf))
+    return 0.5 + t * f
 
 
 def _first_order(a0, a1, b1, period: float = 2 * np.pi):
@@ -124,7 +154,8 @@ def _companion_roots(g: np.ndarray) -> np.ndarray:
 
 
 def _largest_cubic_root(a, b, c):
-    """Largest real root of ``m^3 + a m^2 + b m + c`` (real coefficients; Cardano or the trigonometric form)."""
+    """Largest real root of ``m^3 + a m^2 + b m + c`` (real coefficients; Cardano or the trigonometric form,
+    by :func:`cos_third_arccos`)."""
     p = b - a * a / 3.0
     q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c  # no ** 3: numpy's pow is a hundred times slower here
     p3 = p / 3.0
@@ -137,7 +168,7 @@ def _largest_cubic_root(a, b, c):
     amp = 2.0 * np.sqrt(-neg / 3.0)
     arg = safe_divide(3.0 * q, 2.0 * neg, neg < 0) * np.sqrt(-3.0 / np.where(neg < 0, neg,
                                                                                                         -1.0))
-    three = amp * np.cos(np.arccos(clip(arg, -1.0, 1.0)) / 3.0)
+    three = amp * cos_third_arccos(arg)
     m = np.where(one, single, three) - a / 3.0
     for _ in range(2):  # Newton steps against the rounding of the closed form
         value = ((m + a) * m + b) * m + c
