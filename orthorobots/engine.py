@@ -8,7 +8,8 @@ This module only decides which engine runs (:func:`compiled`, :func:`use`, :func
     :mod:`orthorobots.robot.ik`): the reference, no compilation, the fastest start.
 ``"numba"``
     The same algorithms as loops compiled by numba, in kernel modules beside the reference they speed up:
-    :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point),
+    :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point) with
+    :mod:`orthorobots.robot._square_kernels` (their least over a square's points),
     :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves) and
     :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, singular
     mask, coarse set, distances, densified level curves).  They compare, subtract and call the same libm functions

@@ -122,7 +122,8 @@ def test_numba_is_imported_by_the_kernel_modules_only():
                                              "orthorobots.analysis._squares_kernels",
                                              "orthorobots.proof._conditioning_kernels",
                                              "orthorobots.proof._covering_kernels",
-                                             "orthorobots.proof._enclosure_kernels", "orthorobots.robot._ik_kernels"]
+                                             "orthorobots.proof._enclosure_kernels", "orthorobots.robot._ik_kernels",
+                                             "orthorobots.robot._square_kernels"]
     importers = {}
     for path in PACKAGE.rglob("*.py"):
         tops = {top for name, top in _imports(path) if name == "numba" or name.startswith("numba.")}
@@ -171,8 +172,9 @@ def test_a_second_process_loads_the_kernels_from_the_cache():
             "with engine.use('numba'):\n"
             "    analyze(PRESETS['fig12-E'], backend='closed-form', resolution=32)\n"
             "from orthorobots.analysis import _singular_kernels, _squares_kernels\n"
-            "from orthorobots.robot import _ik_kernels\n"
-            "stats = [f.stats for m in (_ik_kernels, _singular_kernels, _squares_kernels) for f in vars(m).values()\n"
+            "from orthorobots.robot import _ik_kernels, _square_kernels\n"
+            "stats = [f.stats for m in (_ik_kernels, _square_kernels, _singular_kernels, _squares_kernels)\n"
+            "         for f in vars(m).values()\n"
             "         if isinstance(f, CPUDispatcher)]\n"
             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats),\n"
             "                  sum(sum(s.cache_misses.values()) for s in stats)]))\n")

@@ -17,7 +17,7 @@ import numpy as np
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.robot._rows import TWO_PI
 
-__all__ = ["section_best", "section_conditioning", "square_least_best"]
+__all__ = ["section_best", "section_conditioning"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 #: The same, inlined into its callers: every per-point function (a call per point costs the reference counting of
@@ -46,13 +46,13 @@ def _first_order(a0, a1, b1):
 
 @_inline
 def _cos_third(y, g):
-    """trigpoly.cos_third_arccos: ``cos(arccos(y) / 3)`` by two Newton steps from ``g`` (its TRISECT_GUESS)."""
+    """trigpoly.cos_third_arccos: ``cos(arccos(y) / 3)`` by a Halley step from ``g`` (its TRISECT_GUESS)."""
     t = np.sqrt(min(max(1.0 + y, 0.0), 2.0))
-    f = g[0] + t * (g[1] + t * (g[2] + t * (g[3] + t * g[4])))
-    for _ in range(2):
-        tf = t * f
-        f = f - (f * f * (6.0 + 4.0 * tf) - 1.0) / (12.0 * f * (1.0 + tf))
-    return 0.5 + t * f
+    f = g[0] + t * (g[1] + t * (g[2] + t * (g[3] + t * (g[4] + t * g[5]))))
+    tf = t * f
+    h = f * f * (6.0 + 4.0 * tf) - 1.0
+    slope = 12.0 * f * (1.0 + tf)
+    return 0.5 + t * (f - 2.0 * h * slope / (2.0 * slope * slope - h * (12.0 + 24.0 * tf)))
 
 
 @_inline
@@ -379,32 +379,3 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
     for a point that is solved with its mirror image."""
     return _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, np.empty((0, 4)),
                     beyond, mirror, False)[3:]
-
-
-@_jit
-def square_least_best(d2, d3, r2, r3, d4, scale, divide, cr, cz, half, steps, n, probes, probe_c, probe_s, phases,
-                       tol, beyond):
-    """The least ``best`` of :func:`section_best` (NaN if one is) over ``Square((cr, cz), 2 half)``'s
-    ``perimeter(len(steps) + 1)`` then ``samples(n)`` (the same operations), divided by ``divide`` unless it is 1."""
-    h = 2 * half / 2.0
-    r0, r1, z0, z1 = cr - h, cr + h, cz - h, cz + h
-    k = len(steps)
-    rho, z = np.empty(4 * k + n * n), np.empty(4 * k + n * n)
-    rho[:k], z[:k] = r0 + (r1 - r0) * steps, z0  # Square.perimeter
-    rho[k:2 * k], z[k:2 * k] = r1, z0 + (z1 - z0) * steps
-    rho[2 * k:3 * k], z[2 * k:3 * k] = r1 - (r1 - r0) * steps, z1
-    rho[3 * k:4 * k], z[3 * k:4 * k] = r0, z1 - (z1 - z0) * steps
-    across, down = np.arange(n) * ((r1 - r0) / (n - 1)) + r0, np.arange(n) * ((z1 - z0) / (n - 1)) + z0
-    across[n - 1], down[n - 1] = r1, z1  # Square.samples: _rows.linspace of each side, row by row
-    for i in range(n):
-        rho[4 * k + i * n:4 * k + (i + 1) * n], z[4 * k + i * n:4 * k + (i + 1) * n] = across, down[i]
-    if divide != 1.0:
-        rho, z = rho / divide, z / divide
-    best, _, _, bad, general = section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol,
-                                             beyond, np.empty(0, dtype=np.int64))
-    least = np.inf
-    for v in best:
-        if np.isnan(v):
-            return np.nan, np.count_nonzero(general), np.count_nonzero(bad)
-        least = min(least, v)
-    return least, np.count_nonzero(general), np.count_nonzero(bad)

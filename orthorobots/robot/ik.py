@@ -291,15 +291,15 @@ def square_least_best(design: Design, center, half: float, perimeter: int, sampl
     certify): the caller then evaluates the points itself.  The same number as that minimum."""
     if not engine.compiled():
         return None
-    from orthorobots.robot import _ik_kernels
+    from orthorobots.robot import _square_kernels
 
     scale = design.length_scale
     unit = _unit_design(design) if scale != 1.0 else design  # as _unit does for the points
     d2, d3, r2, r3, d4, unit_scale, _, _, *constants = kernel_arguments(unit, (), ())
-    least, general, bad = _ik_kernels.square_least_best(d2, d3, r2, r3, d4, unit_scale, float(scale),
-                                                        float(center[0]), float(center[1]), float(half),
-                                                        unit_steps(perimeter), int(samples), *constants,
-                                                        _beyond(unit))
+    least, general, bad = _square_kernels.square_least_best(d2, d3, r2, r3, d4, unit_scale, float(scale),
+                                                            float(center[0]), float(center[1]), float(half),
+                                                            unit_steps(perimeter), int(samples), *constants,
+                                                            _beyond(unit))
     if bad or 0 < general < SMALL:  # rows the reference solves, or a call it solves by the companion matrix
         return None
     return least

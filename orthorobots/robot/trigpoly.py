@@ -31,11 +31,11 @@ NEWTON_STEP = 1e-3
 METHODS = ("closed-form", "companion")
 #: Below this many general rows the companion route is the faster one (fewer array operations), and it is used.
 SMALL = 16
-#: The initial value of :func:`cos_third_arccos`'s Newton steps: coefficients (constant first) of a degree-4
-#: polynomial in ``t = sqrt(1 + y)`` within 1.06e-5 (relative) of ``f = (cos(arccos(y) / 3) - 1/2) / t`` on
+#: The initial value of :func:`cos_third_arccos`'s Halley step: coefficients (constant first) of a degree-5
+#: polynomial in ``t = sqrt(1 + y)`` within 1.44e-6 (relative) of ``f = (cos(arccos(y) / 3) - 1/2) / t`` on
 #: ``[0, sqrt 2]`` (a minimax fit by Lawson's reweighted least squares at Chebyshev nodes).
-TRISECT_GUESS = (0.40824397785039723, -0.055387848920010405, 0.017826260052274185, -0.005639720033089997,
-                 0.000985602917785898)
+TRISECT_GUESS = (0.4082477051293377, -0.055523181914784586, 0.01860469952050952, -0.007198771621406634,
+                 0.002256155520622208, -0.0003616859604096412)
 #: Eight equally spaced angles: the half-angle substitution is centred away from the largest of |f| at these.
 _PROBES = np.arange(8) * np.pi / 4
 
@@ -89,7 +89,8 @@ def cos_third_arccos(y):
     With ``c = 1/2 + t f`` and ``t = sqrt(1 + y)`` the cubic is ``h(f) = f^2 (6 + 4 t f) - 1 = 0``, whose root ``f``
     lies in ``[1 / sqrt 8, 1 / sqrt 6]`` and is a smooth function of ``t`` with ``h'(f) = 12 f (1 + t f) >= 4``
     (well conditioned even at ``y = -1``, where ``c = 1/2`` is a double root of the cubic in ``c``).
-    :data:`TRISECT_GUESS` gives ``f`` to 1.1e-5 and two Newton steps on ``h`` to round-off, so the result is within
+    :data:`TRISECT_GUESS` gives ``f`` to 1.5e-6 and one Halley step on ``h`` (cubic convergence) to round-off, so
+    the result is within
     a few units of round-off of the exact value for the float ``y`` (``1 + y`` is exact for ``y <= -1/2``); NaN stays
     NaN.  The compiled kernel's ``_cos_third`` evaluates the same operations.
 
@@ -100,10 +101,11 @@ def cos_third_arccos(y):
     """
     t = np.sqrt(clip(1.0 + y, 0.0, 2.0))
     g = TRISECT_GUESS
-    f = g[0] + t * (g[1] + t * (g[2] + t * (g[3] + t * g[4])))
-    for _ in range(2):
-        tf = t * f
-        f = f - (f * f * (6.0 + 4.0 * tf) - 1.0) / (12.0 * f * (1.0 + tf))
+    f = g[0] + t * (g[1] + t * (g[2] + t * (g[3] + t * (g[4] + t * g[5]))))
+    tf = t * f
+    h = f * f * (6.0 + 4.0 * tf) - 1.0
+    slope = 12.0 * f * (1.0 + tf)
+    f = f - 2.0 * h * slope / (2.0 * slope * slope - h * (12.0 + 24.0 * tf))  # Halley: h'' = 12 + 24 t f
     return 0.5 + t * f
 
 
