@@ -89,3 +89,24 @@ def test_conditioning_matches_numpy_svd():
 def test_unknown_backend_is_a_clear_error():
     with pytest.raises(InvalidParameter, match="backend"):
         make_kinematics(Design(d4=1), "mujoco")
+
+
+def test_inverse_condition_of_random_gram_matrices_matches_svd():
+    """k^-1 (closed form, its cos(arccos(y) / 3) by trigpoly.cos_third_arccos) against np.linalg.svd's
+    sigma_min / sigma_max: 1e-12 relative on well-conditioned random matrices (k^-1 > 1e-3, the squared singular
+    values apart by 1e-2 of the largest); on matrices with two equal singular values (the cubic's y = -1 or 1,
+    where the rounding of y is amplified) 1e-7 (np.cos(np.arccos(y) / 3) gave 3.3e-7 on these)."""
+    rng = np.random.default_rng(61)
+    jac = rng.normal(size=(20000, 3, 3))
+    q1, q2 = np.linalg.qr(rng.normal(size=(2000, 3, 3)))[0], np.linalg.qr(rng.normal(size=(2000, 3, 3)))[0]
+    s = rng.uniform(0.1, 3.0, size=(2000, 2))
+    double = q1 * np.stack([s[:, 0], s[:, 0], s[:, 1]], axis=1)[:, None, :] @ q2
+    jac = np.concatenate([jac, 5.0 * jac[:500], double])
+    sigma = np.linalg.svd(jac, compute_uv=False)
+    expected, lam = sigma[:, 2] / sigma[:, 0], sigma ** 2
+    error = np.abs(inverse_condition(jac) / expected - 1.0)
+    apart = np.minimum(lam[:, 0] - lam[:, 1], lam[:, 1] - lam[:, 2]) > 1e-2 * lam[:, 0]
+    fine = (expected > 1e-3) & apart
+    assert fine.sum() > 18000
+    assert np.max(error[fine]) < 1e-12
+    assert np.max(error[-2000:][expected[-2000:] > 1e-3]) < 1e-7

@@ -130,3 +130,38 @@ def test_half_angle_cos_sin_on_the_whole_line():
     assert np.abs(c - np.cos(t)).max() <= 4 * np.spacing(2 * np.pi)
     assert np.abs(s - np.sin(t)).max() <= 4 * np.spacing(2 * np.pi)
     assert np.isnan(trigpoly.half_angle_cos_sin(np.array([np.nan]), 1.0, 0.0)[0]).all()
+
+
+def _trisection_grid():
+    """y on [-1, 1] densely, and the floats next to -1 and 1 (where the cubic in c has a double and a simple root)."""
+    tiny = np.logspace(-16, -1, 3000)
+    return np.concatenate([np.linspace(-1.0, 1.0, 200001), -1.0 + np.arange(1, 3000) * 2.0 ** -53 * 2,
+                           -1.0 + tiny, 1.0 - tiny, 1.0 - np.arange(1, 3000) * 2.0 ** -53, [-1.0, 1.0]])
+
+
+def test_cos_third_arccos_is_cos_of_a_third_of_arccos_to_a_few_ulp():
+    """Within 4 units of round-off of ``np.cos(np.arccos(y) / 3)`` on the whole of [-1, 1], including y = -1 and the
+    floats next to it: no conditioning loss there, because the Halley step solves for ``f = (c - 1/2) / sqrt(1 + y)``
+    (well conditioned) and ``1 + y`` is exact for ``y <= -1/2``.  Against the exact value (long double, where it is
+    wider than double) both are within 2 units; out-of-range y is clipped, NaN stays NaN."""
+    y = _trisection_grid()
+    got, reference = trigpoly.cos_third_arccos(y), np.cos(np.arccos(y) / 3.0)
+    ulp = np.spacing(reference)
+    assert np.max(np.abs(got - reference) / ulp) <= 4.0
+    assert np.array_equal(trigpoly.cos_third_arccos(np.array([-1.0, 1.0, -3.0, 3.0])), [0.5, 1.0, 0.5, 1.0])
+    assert np.isnan(trigpoly.cos_third_arccos(np.array([np.nan])))[0]
+    if np.finfo(np.longdouble).eps < 1e-18:
+        exact = np.cos(np.arccos(y.astype(np.longdouble)) / 3)
+        assert np.max(np.abs(got - exact) / ulp) <= 2.0
+        assert np.max(np.abs(reference - exact) / ulp) <= 2.0
+
+
+def test_the_trisection_guess_is_within_its_stated_bound():
+    """TRISECT_GUESS is within 1.44e-6 (relative) of f(t) = (c - 1/2) / t, t = sqrt(1 + 4 c^3 - 3 c), for c in
+    [1/2, 1] (t in [0, sqrt 2]): the bound the single Halley step relies on (cubic convergence: below 1e-17)."""
+    e = np.linspace(0.0, 0.5, 100001)[1:]  # e = c - 1/2; 1 + y = 6 e^2 + 4 e^3
+    t = np.sqrt(e * e * (6.0 + 4.0 * e))
+    f = e / t
+    guess = np.polynomial.polynomial.polyval(t, trigpoly.TRISECT_GUESS)
+    assert np.max(np.abs(guess / f - 1.0)) < 1.44e-6
+    assert abs(trigpoly.TRISECT_GUESS[0] * np.sqrt(6.0) - 1.0) < 1.44e-6  # f(0) = 1 / sqrt 6
