@@ -38,7 +38,9 @@ The rule of the kernels:
 - **A kernel imports its reference's constants**, never retypes them, and receives them as arguments: numba's
   on-disk cache (``cache=True``, see :data:`JIT_OPTIONS`) freezes global values and watches only the kernel's own
   file, so a tolerance read as a global would keep its old value after an edit of the reference.  For the same
-  reason a kernel calls no compiled function of another file.
+  reason a kernel module that calls compiled functions of another kernel file (imported at its top) names that
+  file in ``COMPILED_IN`` with the start of its SHA-256 (``tests/test_imports.py`` checks them): an edit of the
+  other file then changes this one too, and numba recompiles both instead of loading a stale copy.
 - **Only kernel modules import numba** (``_*_kernels.py``, each beside its reference), and only lazily: the
   reference imports its kernel module inside the function, after :func:`compiled` said yes, so one design in
   ``"auto"`` never loads numba.  (:func:`available` tries ``import numba`` to answer, without compiling anything.)

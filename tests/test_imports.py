@@ -145,6 +145,24 @@ def test_kernel_modules_are_imported_lazily_by_their_references_only():
                 assert name.rsplit(".", 1)[0] == _module(path).rsplit(".", 1)[0], (_module(path), name)
 
 
+def test_a_kernel_that_compiles_in_another_files_kernels_declares_their_digests():
+    """numba's on-disk cache of a kernel watches only the kernel's own file: a kernel module that imports another
+    kernel module at its top (and so compiles its functions in) names that file in ``COMPILED_IN`` with the start of
+    its SHA-256, so that an edit of the other file fails here until this file's line changes too (which makes numba
+    recompile this file's kernels instead of loading them stale)."""
+    import hashlib
+    import importlib
+
+    kernels = {_module(p): p for p in KERNELS}
+    for path in KERNELS:
+        inside = sorted(kernels[name].name for name, top in _imports(path) if top and name in kernels)
+        declared = getattr(importlib.import_module(_module(path)), "COMPILED_IN", {})
+        assert sorted(declared) == inside, f"{_module(path)}: COMPILED_IN must name {inside}"
+        for name, digest in declared.items():
+            actual = hashlib.sha256((path.parent / name).read_bytes()).hexdigest()[:16]
+            assert digest == actual, f"{_module(path)}: {name} changed; set COMPILED_IN[{name!r}] = {actual!r}"
+
+
 def test_every_kernel_is_cached_on_disk():
     """Every compiled function of the kernel modules has numba's on-disk cache (``cache=True``), so a process loads
     the kernels instead of compiling them (about 12 s)."""

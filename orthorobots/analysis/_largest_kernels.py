@@ -26,6 +26,10 @@ from orthorobots.engine import JIT_OPTIONS
 
 __all__ = ["largest", "level_obstacles"]
 
+#: The kernel files compiled into this one, each with the start of its SHA-256: numba's on-disk cache watches
+#: only this file, so an edit of one of them must change this line too, which recompiles this file's kernels
+#: (``tests/test_imports.py`` checks the digests).
+COMPILED_IN = {"_squares_kernels.py": "bc4891dbfe8c2b64"}
 _jit = numba.njit(**JIT_OPTIONS)
 
 

@@ -21,6 +21,10 @@ from orthorobots.proof.conditioning import _COVER_GRID, _COVER_LAG, _SPLIT, ACCE
 
 __all__ = ["assess"]
 
+#: The kernel files compiled into this one, each with the start of its SHA-256: numba's on-disk cache watches
+#: only this file, so an edit of one of them must change this line too, which recompiles this file's kernels
+#: (``tests/test_imports.py`` checks the digests).
+COMPILED_IN = {"_covering_kernels.py": "26cc53c93cf0c6af"}
 _jit = numba.njit(**JIT_OPTIONS)
 
 

@@ -18,6 +18,10 @@ from orthorobots.robot._ik_kernels import section_best
 
 __all__ = ["square_least_best"]
 
+#: The kernel files compiled into this one, each with the start of its SHA-256: numba's on-disk cache watches
+#: only this file, so an edit of one of them must change this line too, which recompiles this file's kernels
+#: (``tests/test_imports.py`` checks the digests).
+COMPILED_IN = {"_ik_kernels.py": "91e106f43910864d"}
 _jit = numba.njit(**JIT_OPTIONS)
 
 
