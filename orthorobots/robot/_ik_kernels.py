@@ -277,9 +277,10 @@ def _slots(d2, d3, r2, r3, d4, scale, zz, k0, roots, tol, slots):
 
 
 @_inline
-def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3_out, k_out, i):
+def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3_out, k_out, i, cap):
     """ik.section_conditioning at one point from its candidate ``slots`` (see :func:`_slots`) into row ``i`` of
-    ``t2_out, t3_out, k_out`` (valid solutions first; the angles only when ``angles``): the number of solutions."""
+    ``t2_out, t3_out, k_out`` (valid solutions first; the angles only when ``angles``): the number of solutions,
+    or of those up to the first whose ``k^-1 >= cap`` (the point's largest is then at least ``cap``)."""
     fk_tol = tol.fk * max(scale, 1.0)
     m = 0
     for k in range(4):
@@ -311,14 +312,19 @@ def _solutions(d2, d3, r2, r3, d4, scale, rr, zz, slots, tol, angles, t2_out, t3
         k_out[i, m] = _inverse_condition(x * x + y * y, u * u + r3 * r3, d4 * d4, -y * zz, d4 * (y * c2 * s3 + x * c3),
                                       -d4 * r3 * s3, det, tol.trisect)
         m += 1
+        if k_out[i, m - 1] >= cap:
+            return m
     return m
 
 
 @_inline
 def _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, given, beyond, mirror,
-             angles):
+             angles, least_only=False):
     """The loop of :func:`section_conditioning` (``angles``: theta2, theta3, ``k^-1`` of every solution, (n, 4))
-    and of :func:`section_best` (only the largest and smallest ``k^-1`` of each point)."""
+    and of :func:`section_best` (only the largest and smallest ``k^-1`` of each point).  With ``least_only`` only
+    ``min(best)`` is kept exact: a point stops at its first solution whose ``k^-1`` is at least the least ``best``
+    so far (its ``best`` is then no less, and cannot be the minimum)."""
+    least = np.inf
     n = len(rho)
     shape = (n if angles else 1, 4)
     out_t2, out_t3, out_k = np.full(shape, np.nan), np.full(shape, np.nan), np.full(shape, np.nan)
@@ -335,6 +341,7 @@ def _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases
             general[i] = deg1 and deg2
             if j >= 0:
                 general[j] = general[i]
+            least = 0.0  # best = 0 here
             continue
         if len(given):
             kind, roots[0], roots[1], roots[2] = 0, given[i], np.cos(given[i]), np.sin(given[i])
@@ -352,13 +359,14 @@ def _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases
                 continue
             row = p if angles else 0
             count[p] = m = _solutions(d2, d3, r2, r3, d4, scale, rho[p], z[p], slots, tol, angles, out_t2, out_t3,
-                                      out_k, row)
+                                      out_k, row, least if least_only else np.inf)
             hi, lo = np.nan, np.nan  # np.fmax / np.fmin over the solutions: NaN skipped unless all are NaN
             for k in range(m):
                 v = out_k[row, k]
                 hi = v if np.isnan(hi) or v > hi else hi
                 lo = v if np.isnan(lo) or v < lo else lo
             best[p], worst[p] = (hi, lo) if m else (0.0, 0.0)
+            least = best[p] if best[p] < least else least
     return out_t2, out_t3, out_k, best, worst, count, bad, general
 
 
@@ -379,3 +387,4 @@ def section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, ph
     for a point that is solved with its mirror image."""
     return _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, np.empty((0, 4)),
                     beyond, mirror, False)[3:]
+

@@ -2,10 +2,8 @@
 samples (:class:`~orthorobots.analysis.squares.Square`'s, the same operations) and the least of their
 :func:`~orthorobots.robot._ik_kernels.section_best`, in one call (the RDW polish's margin).
 
-It calls the kernel of :mod:`orthorobots.robot._ik_kernels`, whose numbers it returns (``tests/test_engine.py``
-compares it with the reference).  numba's on-disk cache watches only this file: after an edit of
-:mod:`~orthorobots.robot._ik_kernels` alone, this kernel's cached copy of it is stale until this file changes or
-the cache is cleared (as for :mod:`orthorobots.analysis._largest_kernels` and its searches).
+Its loop is :mod:`orthorobots.robot._ik_kernels`'s, whose numbers it returns (``tests/test_engine.py``
+compares it with the reference); that file is compiled in, so it is named in :data:`COMPILED_IN` with its digest.
 """
 
 from __future__ import annotations
@@ -14,14 +12,14 @@ import numba
 import numpy as np
 
 from orthorobots.engine import JIT_OPTIONS
-from orthorobots.robot._ik_kernels import section_best
+from orthorobots.robot._ik_kernels import _section
 
-__all__ = ["square_least_best"]
+__all__ = ["least_best", "square_least_best"]
 
 #: The kernel files compiled into this one, each with the start of its SHA-256: numba's on-disk cache watches
 #: only this file, so an edit of one of them must change this line too, which recompiles this file's kernels
 #: (``tests/test_imports.py`` checks the digests).
-COMPILED_IN = {"_ik_kernels.py": "91e106f43910864d"}
+COMPILED_IN = {"_ik_kernels.py": "0a3f60d66b4fff94"}
 _jit = numba.njit(**JIT_OPTIONS)
 
 
@@ -44,8 +42,16 @@ def square_least_best(d2, d3, r2, r3, d4, scale, divide, cr, cz, half, steps, n,
         rho[4 * k + i * n:4 * k + (i + 1) * n], z[4 * k + i * n:4 * k + (i + 1) * n] = across, down[i]
     if divide != 1.0:
         rho, z = rho / divide, z / divide
-    best, _, _, bad, general = section_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol,
-                                             beyond, np.empty(0, dtype=np.int64))
+    return least_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond)
+
+
+@_jit
+def least_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond):
+    """``min(section_best(...)[0])`` (NaN if one is NaN), the number of quartic rows and of rows the reference must
+    solve; a point is not solved past its first solution whose ``k^-1`` reaches the least so far (the same minimum)."""
+    _, _, _, best, _, _, bad, general = _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s,
+                                                 phases, tol, np.empty((0, 4)), beyond, np.empty(0, dtype=np.int64),
+                                                 False, True)
     least = np.inf
     for v in best:
         if np.isnan(v):
