@@ -20,6 +20,7 @@ from orthorobots.analysis._squares_kernels import (
     _densify,
     _grid_candidates,
     _search,
+    _work,
 )
 from orthorobots.analysis.squares import CANDIDATE_MOST, CANDIDATE_SLACK, SEARCH_ITERATIONS, Obstacles, Square
 from orthorobots.engine import JIT_OPTIONS
@@ -39,13 +40,13 @@ def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine
         return np.nan, np.nan, 0.0
     centers = np.empty((k, 2))
     halves = np.empty(k)
-    work = np.empty((4, len(coarse_r)))
+    work = _work(len(coarse_r))
     coarse_tol = max(coarse_gap / 4, tol)
     for i in range(k):  # pattern_search_many: each start in turn, the same searches
         centers[i, 0], centers[i, 1], halves[i] = _search(coarse_r, coarse_z, coarse_wall, rho[cols[i]], z[rows[i]],
                                                           h, coarse_tol, max_iter, directions, shells, work)
     order = np.argsort(-halves, kind="mergesort")  # np.argsort(-halves, kind="stable")
-    work = np.empty((4, len(fine_r)))
+    work = _work(len(fine_r))
     polished = np.empty((k, 2))
     n_polished = 0
     best_r, best_z, best_edge = np.nan, np.nan, 0.0

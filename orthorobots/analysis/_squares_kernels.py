@@ -31,6 +31,10 @@ __all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_points", "densify"
            "pattern_search", "pattern_search_many", "singular_mask"]
 
 _jit = numba.njit(**JIT_OPTIONS)
+#: The rows of a search's buffer (:func:`_work`): the window, the shell as cut, the shell sorted.
+WORK_ROWS = 6
+#: Bins per side of a sorted shell (:func:`_sort_shell`), and the relative round-off allowed to its bounds.
+BINS, ROUNDING = 16, 1e-13
 
 
 class Shells(NamedTuple):
@@ -123,20 +127,97 @@ def _densify(xs, zs, ends, step):
 @_jit
 def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells):
     """:func:`pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
-    n = len(px)
-    work = np.empty((4, n))
-    return _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work)
+    return _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, _work(len(px)))
+
+
+@_jit
+def _work(n):
+    """The buffer of :func:`_search` for ``n`` obstacle points."""
+    return np.empty((WORK_ROWS, n))
+
+
+@_jit
+def _bin(r, z, ar, az, lo, width):
+    """The side and bin of the point ``(r, z)`` in a shell around ``(ar, az)`` whose bins start at ``lo`` and are
+    ``width`` wide, and its Chebyshev distance ``key`` from ``(ar, az)``: ``(side * BINS + bin, key)``."""
+    x, y = r - ar, z - az
+    ax, ay = abs(x), abs(y)
+    if ax >= ay:
+        side, key = (0 if x >= 0 else 1), ax
+    else:
+        side, key = (2 if y >= 0 else 3), ay
+    b = int((key - lo) / width) if width > 0 else 0
+    return side * BINS + min(max(b, 0), BINS - 1), key
+
+
+@_jit
+def _sort_shell(src_r, src_z, m, ar, az, lo, width, dst_r, dst_z, starts, floor):
+    """Sort the ``m`` shell points ``src`` into ``dst`` by side of the anchor ``(ar, az)`` (right, left, top,
+    bottom: where their Chebyshev distance ``key`` is reached) then by bin of ``key``; ``starts`` gets the bins'
+    offsets (``4 BINS + 1``), ``floor`` for each bin the least ``key`` of it and of the side's later bins."""
+    starts[:] = 0
+    floor[:] = np.inf
+    for j in range(m):
+        b, key = _bin(src_r[j], src_z[j], ar, az, lo, width)
+        starts[b + 1] += 1
+        floor[b] = min(floor[b], key)
+    for b in range(4 * BINS):
+        starts[b + 1] += starts[b]
+    for side in range(4):
+        for b in range(side * BINS + BINS - 2, side * BINS - 1, -1):
+            floor[b] = min(floor[b], floor[b + 1])
+    fill = starts[:-1].copy()
+    for j in range(m):
+        b, _ = _bin(src_r[j], src_z[j], ar, az, lo, width)
+        dst_r[fill[b]], dst_z[fill[b]] = src_r[j], src_z[j]
+        fill[b] += 1
+
+
+@_jit
+def _probe(loc_r, loc_z, starts, floor, qr, qz, ar, az, v, bound, slack):
+    """The least of ``v`` and the Chebyshev distance from ``(qr, qz)`` to the sorted shell (:func:`_sort_shell`
+    around ``(ar, az)``), or a value ``<= bound`` as soon as one is found.
+
+    A point of the right side (``key = pr - ar``) is at least ``key - (qr - ar)`` from the probe, and likewise for
+    the other sides; a side's bins are scanned while that bound (``floor``, less ``slack`` for the round-off) can
+    still beat ``v``, nearest side first.  The points skipped cannot be the minimum, so the value is the minimum over
+    the whole shell: the same float."""
+    sr, sz = qr - ar, qz - az
+    reach0, reach1, reach2, reach3 = sr, -sr, sz, -sz
+    done = 0
+    for _ in range(4):  # the sides in increasing order of their bound
+        side, least = -1, np.inf
+        for s in range(4):
+            if done & (1 << s):
+                continue
+            reach = reach0 if s == 0 else (reach1 if s == 1 else (reach2 if s == 2 else reach3))
+            lower = floor[s * BINS] - reach
+            if side < 0 or lower < least:
+                side, least = s, lower
+        done |= 1 << side
+        reach = reach0 if side == 0 else (reach1 if side == 1 else (reach2 if side == 2 else reach3))
+        for b in range(side * BINS, side * BINS + BINS):
+            if floor[b] - reach - slack > v:
+                break
+            for j in range(starts[b], starts[b + 1]):
+                d = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                v = d if d < v else v
+            if v <= bound:
+                return v
+    return v
 
 
 @_jit
 def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
-    """:func:`_pattern_search` with its window and shell in the rows of ``work`` (``(4, n)``, overwritten: a
+    """:func:`_pattern_search` with its window and shell in the rows of ``work`` (:func:`_work`, overwritten: a
     search writes them before it reads them, so several searches can share one)."""
     n = len(px)
-    win_r, win_z, loc_r, loc_z = work[0], work[1], work[2], work[3]
+    win_r, win_z, cut_r, cut_z, loc_r, loc_z = work[0], work[1], work[2], work[3], work[4], work[5]
+    starts = np.empty(4 * BINS + 1, np.int64)
+    floor = np.empty(4 * BINS)
     cr, cz = start_r, start_z
     value = _distance(px, pz, n, cr, cz, wall)
-    have_local, m_loc = False, 0
+    have_local, slack = False, 0.0
     anchor_r, anchor_z, built = cr, cz, 0.0
     have_window, m_win = False, 0
     win_anchor_r, win_anchor_z, win_step = 0.0, 0.0, 0.0
@@ -150,7 +231,11 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
                 win_anchor_r, win_anchor_z, win_step = cr, cz, step
                 m_win = _cut(px, pz, n, cr, cz, -np.inf, value + shells.window * step, win_r, win_z)
                 have_window = True
-            m_loc = _cut(win_r, win_z, m_win, cr, cz, value - shells.margin, value + shells.reach * step, loc_r, loc_z)
+            lo, hi = value - shells.margin, value + shells.reach * step
+            m_loc = _cut(win_r, win_z, m_win, cr, cz, lo, hi, cut_r, cut_z)
+            _sort_shell(cut_r, cut_z, m_loc, cr, cz, lo, (hi - lo) / BINS, loc_r, loc_z, starts, floor)
+            # Round-off of the bounds: a few units in the last place of the largest coordinate involved.
+            slack = ROUNDING * (abs(cr) + abs(cz) + abs(hi) + 2 * step + 1.0)
             have_local = True
         # The reference takes the first probe of largest distance and moves there if that distance exceeds
         # value.  A probe with a point within max(value, best so far) can neither be that probe nor make the move,
@@ -163,23 +248,7 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
             v = min(np.inf, max(qr, 0.0)) if wall else np.inf
             if v <= bound:
                 continue
-            # The scan in blocks of four points (independent, overlapped), the bound tested after each block:
-            # the distance of a probe scanned whole is its exact minimum all the same.
-            j = 0
-            while j + 4 <= m_loc:
-                d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
-                d1 = max(abs(qr - loc_r[j + 1]), abs(qz - loc_z[j + 1]))
-                d2 = max(abs(qr - loc_r[j + 2]), abs(qz - loc_z[j + 2]))
-                d3 = max(abs(qr - loc_r[j + 3]), abs(qz - loc_z[j + 3]))
-                v = min(v, min(min(d0, d1), min(d2, d3)))
-                if v <= bound:
-                    break
-                j += 4
-            if v > bound:
-                while j < m_loc:
-                    d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
-                    v = d0 if d0 < v else v
-                    j += 1
+            v = _probe(loc_r, loc_z, starts, floor, qr, qz, anchor_r, anchor_z, v, bound, slack)
             if v > bound:
                 best_v, best_r, best_z = v, qr, qz
         if best_v > value and step < value:
@@ -193,7 +262,7 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
 def _pattern_search_many(px, pz, wall, centers, step, tol, max_iter, directions, shells):
     """:func:`_pattern_search` from each row of ``centers`` (overwritten by the results): the half-edges."""
     values = np.empty(len(centers))
-    work = np.empty((4, len(px)))
+    work = _work(len(px))
     for i in range(len(centers)):
         centers[i, 0], centers[i, 1], values[i] = _search(px, pz, wall, centers[i, 0], centers[i, 1], step, tol,
                                                           max_iter, directions, shells, work)
