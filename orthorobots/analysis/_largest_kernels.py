@@ -17,6 +17,7 @@ from orthorobots.analysis._squares_kernels import (
     _DIRECTIONS,
     CANDIDATE_APART,
     SHELLS,
+    _blocks,
     _densify,
     _grid_candidates,
     _search,
@@ -40,13 +41,13 @@ def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine
         return np.nan, np.nan, 0.0
     centers = np.empty((k, 2))
     halves = np.empty(k)
-    work = _work(len(coarse_r))
+    work, coarse = _work(len(coarse_r)), _blocks(coarse_r, coarse_z)
     coarse_tol = max(coarse_gap / 4, tol)
     for i in range(k):  # pattern_search_many: each start in turn, the same searches
-        centers[i, 0], centers[i, 1], halves[i] = _search(coarse_r, coarse_z, coarse_wall, rho[cols[i]], z[rows[i]],
+        centers[i, 0], centers[i, 1], halves[i] = _search(coarse, coarse_wall, rho[cols[i]], z[rows[i]],
                                                           h, coarse_tol, max_iter, directions, shells, work)
     order = np.argsort(-halves, kind="mergesort")  # np.argsort(-halves, kind="stable")
-    work = _work(len(fine_r))
+    work, fine = _work(len(fine_r)), _blocks(fine_r, fine_z)
     polished = np.empty((k, 2))
     n_polished = 0
     best_r, best_z, best_edge = np.nan, np.nan, 0.0
@@ -63,7 +64,7 @@ def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine
             continue  # its coarse search ended where a polished candidate's did
         polished[n_polished, 0], polished[n_polished, 1] = centers[i, 0], centers[i, 1]
         n_polished += 1
-        cr, cz, half = _search(fine_r, fine_z, fine_wall, centers[i, 0], centers[i, 1], fine_step, tol, max_iter,
+        cr, cz, half = _search(fine, fine_wall, centers[i, 0], centers[i, 1], fine_step, tol, max_iter,
                                directions, shells, work)
         if 2 * half > best_edge + edge_gain:
             best_r, best_z, best_edge = cr, cz, 2 * half

@@ -35,6 +35,8 @@ _jit = numba.njit(**JIT_OPTIONS)
 WORK_ROWS = 6
 #: Bins per side of a sorted shell (:func:`_sort_shell`), and the relative round-off allowed to its bounds.
 BINS, ROUNDING = 16, 1e-13
+#: Points per run of :func:`_blocks`.
+BLOCK = 32
 
 
 class Shells(NamedTuple):
@@ -61,6 +63,60 @@ def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
             out_r[m] = px[j]
             out_z[m] = pz[j]
             m += 1
+    return m
+
+
+@_jit
+def _blocks(px, pz):
+    """The obstacle points ``(px, pz)`` with the bounding boxes of their runs of :data:`BLOCK` (the last run may be
+    shorter): ``(px, pz, boxes)``, ``boxes[i]`` the ``(r_min, r_max, z_min, z_max)`` of ``i * BLOCK`` onwards.
+    Points along curves make small boxes, so a query reads only the runs near it."""
+    n = len(px)
+    boxes = np.empty(((n + BLOCK - 1) // BLOCK, 4))
+    for i in range(len(boxes)):
+        a, b = i * BLOCK, min((i + 1) * BLOCK, n)
+        r0, r1, z0, z1 = px[a], px[a], pz[a], pz[a]
+        for j in range(a + 1, b):
+            r0, r1 = min(r0, px[j]), max(r1, px[j])
+            z0, z1 = min(z0, pz[j]), max(z1, pz[j])
+        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = r0, r1, z0, z1
+    return px, pz, boxes
+
+
+@_jit
+def _gap(boxes, i, cr, cz):
+    """The Chebyshev distance from ``(cr, cz)`` to the box ``i``: no greater than the computed distance of any point
+    inside it (a rounded difference grows with its first term, so the bound holds in floating point too)."""
+    return max(max(boxes[i, 0] - cr, cr - boxes[i, 1]), max(boxes[i, 2] - cz, cz - boxes[i, 3]), 0.0)
+
+
+@_jit
+def _block_distance(blocks, cr, cz, wall):
+    """:func:`_distance` of ``(cr, cz)`` to the points of ``blocks`` (:func:`_blocks`), reading only the runs whose
+    box is nearer than the best found: the same minimum."""
+    px, pz, boxes = blocks
+    best = min(np.inf, max(cr, 0.0)) if wall else np.inf
+    for i in range(len(boxes)):
+        if _gap(boxes, i, cr, cz) < best:
+            for j in range(i * BLOCK, min((i + 1) * BLOCK, len(px))):
+                d = max(abs(cr - px[j]), abs(cz - pz[j]))
+                best = d if d < best else best
+    return best
+
+
+@_jit
+def _block_cut(blocks, cr, cz, outer, out_r, out_z):
+    """:func:`_cut` of the points of ``blocks`` within ``outer`` of ``(cr, cz)`` (none is nearer than the centre's
+    distance), reading only the runs whose box is within ``outer``; their number."""
+    px, pz, boxes = blocks
+    m = 0
+    for i in range(len(boxes)):
+        if _gap(boxes, i, cr, cz) <= outer:
+            for j in range(i * BLOCK, min((i + 1) * BLOCK, len(px))):
+                if max(abs(px[j] - cr), abs(pz[j] - cz)) <= outer:
+                    out_r[m] = px[j]
+                    out_z[m] = pz[j]
+                    m += 1
     return m
 
 
@@ -127,7 +183,7 @@ def _densify(xs, zs, ends, step):
 @_jit
 def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells):
     """:func:`pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
-    return _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, _work(len(px)))
+    return _search(_blocks(px, pz), wall, start_r, start_z, step, tol, max_iter, directions, shells, _work(len(px)))
 
 
 @_jit
@@ -208,15 +264,15 @@ def _probe(loc_r, loc_z, starts, floor, qr, qz, ar, az, v, bound, slack):
 
 
 @_jit
-def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
-    """:func:`_pattern_search` with its window and shell in the rows of ``work`` (:func:`_work`, overwritten: a
-    search writes them before it reads them, so several searches can share one)."""
-    n = len(px)
+def _search(blocks, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
+    """:func:`_pattern_search` on the points of ``blocks`` (:func:`_blocks`), with its window and shell in the rows of
+    ``work`` (:func:`_work`, overwritten: a search writes them before it reads them, so several searches can share
+    one)."""
     win_r, win_z, cut_r, cut_z, loc_r, loc_z = work[0], work[1], work[2], work[3], work[4], work[5]
     starts = np.empty(4 * BINS + 1, np.int64)
     floor = np.empty(4 * BINS)
     cr, cz = start_r, start_z
-    value = _distance(px, pz, n, cr, cz, wall)
+    value = _block_distance(blocks, cr, cz, wall)
     have_local, slack = False, 0.0
     anchor_r, anchor_z, built = cr, cz, 0.0
     have_window, m_win = False, 0
@@ -229,7 +285,7 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
             anchor_r, anchor_z, built = cr, cz, shells.valid * step
             if not have_window or max(abs(cr - win_anchor_r), abs(cz - win_anchor_z)) > shells.moved * win_step:
                 win_anchor_r, win_anchor_z, win_step = cr, cz, step
-                m_win = _cut(px, pz, n, cr, cz, -np.inf, value + shells.window * step, win_r, win_z)
+                m_win = _block_cut(blocks, cr, cz, value + shells.window * step, win_r, win_z)
                 have_window = True
             lo, hi = value - shells.margin, value + shells.reach * step
             m_loc = _cut(win_r, win_z, m_win, cr, cz, lo, hi, cut_r, cut_z)
@@ -262,9 +318,9 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
 def _pattern_search_many(px, pz, wall, centers, step, tol, max_iter, directions, shells):
     """:func:`_pattern_search` from each row of ``centers`` (overwritten by the results): the half-edges."""
     values = np.empty(len(centers))
-    work = _work(len(px))
+    work, blocks = _work(len(px)), _blocks(px, pz)
     for i in range(len(centers)):
-        centers[i, 0], centers[i, 1], values[i] = _search(px, pz, wall, centers[i, 0], centers[i, 1], step, tol,
+        centers[i, 0], centers[i, 1], values[i] = _search(blocks, wall, centers[i, 0], centers[i, 1], step, tol,
                                                           max_iter, directions, shells, work)
     return values
 
