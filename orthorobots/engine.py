@@ -9,11 +9,11 @@ This module only decides which engine runs (:func:`compiled`, :func:`use`, :func
 ``"numba"``
     The same algorithms as loops compiled by numba, in kernel modules beside the reference they speed up:
     :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point),
-    :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves) and
-    :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, singular
-    mask, coarse set, distances, densified level curves).  They compare, subtract and call the same libm functions
-    in the same order as the reference, and give its numbers bit for bit (``tests/test_engine.py``).  Loading them
-    costs about 0.5 s per process (importing numba and reading its cache; compiling them the first time takes about
+    :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves),
+    :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, distances)
+    and :mod:`orthorobots.analysis._largest_kernels` (the global squares, singular mask, coarse set, level curves).
+    They compare, subtract and call the same libm functions in the same order as the reference, and give its
+    numbers bit for bit (``tests/test_engine.py``).  Loading them costs about 0.5 s per process (importing numba and reading its cache; compiling them the first time takes about
     20 s of CPU, is said first on standard error (:func:`compiled`) and is cached on disk), so it pays for many
     designs, not for one.
 

@@ -1,10 +1,11 @@
-"""Compiled kernel (numba) of :func:`orthorobots.analysis.rdw._largest`: the grid candidates, their coarse compass
-searches and the polish of the promising ones on the fine obstacles, in one call.
+"""Compiled kernels (numba) of :mod:`orthorobots.analysis.rdw`: :func:`orthorobots.analysis.rdw._largest` (the grid
+candidates, their coarse compass searches and the polish of the promising ones on the fine obstacles, in one call),
+the singular mask, the coarse singular set and the densified level curves.
 
 The numpy function is the truth: this kernel runs the reference's steps in its order with the kernels of
 :mod:`orthorobots.analysis._squares_kernels` (which equal the reference's searches), so it gives exactly the
 reference's square (``tests/test_squares_kernels.py`` compares both).  What it saves is the Python between the steps:
-one call per square instead of a dozen, and one window and shell buffer per obstacle set instead of one per search.
+one call per square instead of a dozen, and one index and shell buffer per obstacle set instead of one per search.
 Imported only by :mod:`orthorobots.analysis.rdw`, when the numba engine runs.
 """
 
@@ -18,7 +19,6 @@ from orthorobots.analysis._squares_kernels import (
     CANDIDATE_APART,
     SHELLS,
     _blocks,
-    _densify,
     _grid_candidates,
     _search,
     _work,
@@ -26,7 +26,7 @@ from orthorobots.analysis._squares_kernels import (
 from orthorobots.analysis.squares import CANDIDATE_MOST, CANDIDATE_SLACK, SEARCH_ITERATIONS, Obstacles, Square
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["largest", "level_obstacles"]
+__all__ = ["coarse_points", "densify", "largest", "level_obstacles", "singular_mask"]
 
 _jit = numba.njit(**JIT_OPTIONS)
 
@@ -71,6 +71,67 @@ def _largest(mask, rho, z, coarse_r, coarse_z, coarse_wall, fine_r, fine_z, fine
     return best_r, best_z, best_edge
 
 
+@_jit
+def _densify(xs, zs, ends, step):
+    """:func:`densify` of each polyline ``xs[a:b], zs[a:b]`` (``ends``: their ``b``), concatenated."""
+    total, start = 0, 0
+    for b in ends:  # the number of points: sum over the segments of ceil(size / step) (at least 1), plus the last
+        for i in range(start, b - 1):
+            total += max(int(np.ceil(max(abs(xs[i + 1] - xs[i]), abs(zs[i + 1] - zs[i])) / step)), 1)
+        total += 1 if b > start else 0
+        start = b
+    out = np.empty((total, 2))
+    m, start = 0, 0
+    for b in ends:
+        for i in range(start, b - 1):
+            dr, dz = xs[i + 1] - xs[i], zs[i + 1] - zs[i]
+            n = max(int(np.ceil(max(abs(dr), abs(dz)) / step)), 1)
+            for k in range(n):
+                t = k / n
+                out[m, 0], out[m, 1] = xs[i] + dr * t, zs[i] + dz * t
+                m += 1
+        if b > start:
+            out[m, 0], out[m, 1] = xs[b - 1], zs[b - 1]
+            m += 1
+        start = b
+    return out
+
+
+@_jit
+def _singular_mask(rho, z, rho0, z0, h, nz, nr):
+    """:func:`singular_mask` on the points ``(rho, z)`` and the grid ``(rho0, z0, h, nz, nr)``."""
+    mask = np.zeros((nz, nr), dtype=np.bool_)
+    for k in range(len(rho)):
+        col = np.rint((rho[k] - rho0) / h)
+        row = np.rint((z[k] - z0) / h)
+        if col >= 0 and col < nr and row >= 0 and row < nz:
+            mask[int(row), int(col)] = True
+    return mask
+
+
+@_jit
+def _coarse_points(rho, z, branch, k):
+    """:func:`coarse_points`: the mask, then the kept points."""
+    n = len(branch)
+    keep = np.zeros(n, dtype=np.bool_)
+    start = 0
+    for i in range(n):
+        if i > 0 and branch[i] != branch[i - 1]:
+            start = i
+            keep[i - 1] = True
+        if (i - start) % k == 0:
+            keep[i] = True
+    if n:
+        keep[n - 1] = True
+    out = np.empty((np.count_nonzero(keep), 2))
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            out[m, 0], out[m, 1] = rho[i], z[i]
+            m += 1
+    return out
+
+
 def largest(mask: np.ndarray, section, coarse, fine, coarse_gap: float, tol: float, edge_gain: float) -> Square | None:
     """:func:`orthorobots.analysis.rdw._largest` on the grid of ``section`` whose free nodes are ``mask``, with the
     :class:`~orthorobots.analysis.squares.Obstacles` ``coarse`` and ``fine``: the square, None when there is none.
@@ -111,3 +172,24 @@ def level_obstacles(lines: list[np.ndarray], coarse: np.ndarray, singular,
         np.ascontiguousarray(coarse, dtype=float).reshape(-1, 2), np.ascontiguousarray(singular.rho, dtype=float),
         np.ascontiguousarray(singular.z, dtype=float), float(spacing / 4), float(spacing / 16))
     return Obstacles(columns=(coarse_r, coarse_z)), Obstacles(columns=(fine_r, fine_z))
+
+
+def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
+    """The points of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines``, concatenated."""
+    points = np.concatenate(lines)
+    ends = np.cumsum([len(line) for line in lines])
+    return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))
+
+
+def singular_mask(section, singular) -> np.ndarray:
+    """:func:`orthorobots.analysis.rdw._singular_mask`: the grid nodes whose cell holds a singular point."""
+    rho, z = np.ascontiguousarray(singular.rho, dtype=float), np.ascontiguousarray(singular.z, dtype=float)
+    return _singular_mask(rho, z, float(section.rho[0]), float(section.z[0]), float(section.spacing), len(section.z),
+                          len(section.rho))
+
+
+def coarse_points(rho, z, branch, k: int) -> np.ndarray:
+    """The points of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels, ``(m, 2)``: every
+    ``k``-th point of each branch's run and its last point."""
+    return _coarse_points(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float),
+                          np.ascontiguousarray(branch), int(k))

@@ -1,12 +1,13 @@
 """Compiled kernels (numba) of the square searches: the loop form of the compass search, the grid candidates and the
-chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask, the coarse singular set and
-the densified level curve of :mod:`orthorobots.analysis.rdw`.
+chessboard distance of :mod:`orthorobots.analysis.squares`.  The search reads the obstacles through an index
+(:func:`_blocks`: runs of points with their boxes) and sorts each shell by side and distance (:func:`_sort_shell`),
+so that a distance reads only the points that can be its minimum: the same minimum, the same float.
 
 The numpy functions are the truth: these kernels only compare and subtract, and give exactly the reference's
 numbers (``tests/test_engine.py`` compares both).  The search's shells and the candidates' spacing are the
 reference's own (:data:`SHELLS`, :data:`~orthorobots.analysis.squares.CANDIDATE_APART`, imported, passed to the
 kernels as arguments: see :mod:`orthorobots.engine`).  Imported only by :mod:`orthorobots.analysis.squares` and
-:mod:`orthorobots.analysis.rdw`, when the numba engine runs.
+:mod:`orthorobots.analysis._largest_kernels`, when the numba engine runs.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ from orthorobots.analysis.squares import (
 )
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_points", "densify", "distance", "grid_candidates",
-           "pattern_search", "pattern_search_many", "singular_mask"]
+__all__ = ["SHELLS", "Shells", "chessboard_distance", "distance", "grid_candidates", "pattern_search",
+           "pattern_search_many"]
 
 _jit = numba.njit(**JIT_OPTIONS)
-#: The rows of a search's buffer (:func:`_work`): the window, the shell as cut, the shell sorted.
-WORK_ROWS = 6
+#: The rows of a search's buffer (:func:`_work`): the shell as cut, the shell sorted.
+WORK_ROWS = 4
 #: Bins per side of a sorted shell (:func:`_sort_shell`), and the relative round-off allowed to its bounds.
 BINS, ROUNDING = 16, 1e-13
 #: Points per run of :func:`_blocks`.
@@ -51,19 +52,6 @@ class Shells(NamedTuple):
 
 #: The reference's parameters.
 SHELLS = Shells(margin=SHELL_MARGIN, reach=SHELL_REACH, valid=SHELL_VALID, window=WINDOW_REACH, moved=WINDOW_MOVED)
-
-
-@_jit
-def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
-    """Copy the points at Chebyshev distance in ``[inner, outer]`` from ``(cr, cz)`` into ``out``; their number."""
-    m = 0
-    for j in range(n):
-        d = max(abs(px[j] - cr), abs(pz[j] - cz))
-        if d >= inner and d <= outer:
-            out_r[m] = px[j]
-            out_z[m] = pz[j]
-            m += 1
-    return m
 
 
 @_jit
@@ -105,15 +93,16 @@ def _block_distance(blocks, cr, cz, wall):
 
 
 @_jit
-def _block_cut(blocks, cr, cz, outer, out_r, out_z):
-    """:func:`_cut` of the points of ``blocks`` within ``outer`` of ``(cr, cz)`` (none is nearer than the centre's
-    distance), reading only the runs whose box is within ``outer``; their number."""
+def _block_cut(blocks, cr, cz, inner, outer, out_r, out_z):
+    """:func:`_cut` of the points of ``blocks`` (:func:`_blocks`) from ``(cr, cz)``, reading only the runs whose box
+    is within ``outer``; their number."""
     px, pz, boxes = blocks
     m = 0
     for i in range(len(boxes)):
         if _gap(boxes, i, cr, cz) <= outer:
             for j in range(i * BLOCK, min((i + 1) * BLOCK, len(px))):
-                if max(abs(px[j] - cr), abs(pz[j] - cz)) <= outer:
+                d = max(abs(px[j] - cr), abs(pz[j] - cz))
+                if d >= inner and d <= outer:
                     out_r[m] = px[j]
                     out_z[m] = pz[j]
                     m += 1
@@ -151,32 +140,6 @@ def _distances(px, pz, wall, cr, cz):
     out = np.empty(len(cr))
     for i in range(len(cr)):
         out[i] = _distance(px, pz, len(px), cr[i], cz[i], wall)
-    return out
-
-
-@_jit
-def _densify(xs, zs, ends, step):
-    """:func:`densify` of each polyline ``xs[a:b], zs[a:b]`` (``ends``: their ``b``), concatenated."""
-    total, start = 0, 0
-    for b in ends:  # the number of points: sum over the segments of ceil(size / step) (at least 1), plus the last
-        for i in range(start, b - 1):
-            total += max(int(np.ceil(max(abs(xs[i + 1] - xs[i]), abs(zs[i + 1] - zs[i])) / step)), 1)
-        total += 1 if b > start else 0
-        start = b
-    out = np.empty((total, 2))
-    m, start = 0, 0
-    for b in ends:
-        for i in range(start, b - 1):
-            dr, dz = xs[i + 1] - xs[i], zs[i + 1] - zs[i]
-            n = max(int(np.ceil(max(abs(dr), abs(dz)) / step)), 1)
-            for k in range(n):
-                t = k / n
-                out[m, 0], out[m, 1] = xs[i] + dr * t, zs[i] + dz * t
-                m += 1
-        if b > start:
-            out[m, 0], out[m, 1] = xs[b - 1], zs[b - 1]
-            m += 1
-        start = b
     return out
 
 
@@ -265,30 +228,26 @@ def _probe(loc_r, loc_z, starts, floor, qr, qz, ar, az, v, bound, slack):
 
 @_jit
 def _search(blocks, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
-    """:func:`_pattern_search` on the points of ``blocks`` (:func:`_blocks`), with its window and shell in the rows of
-    ``work`` (:func:`_work`, overwritten: a search writes them before it reads them, so several searches can share
-    one)."""
-    win_r, win_z, cut_r, cut_z, loc_r, loc_z = work[0], work[1], work[2], work[3], work[4], work[5]
+    """:func:`_pattern_search` on the points of ``blocks`` (:func:`_blocks`), with its shell in the rows of ``work``
+    (:func:`_work`, overwritten: a search writes them before it reads them, so several searches can share one).
+
+    The reference cuts its shells from a window (fewer points to read than the whole set); here the runs' boxes
+    play that part, and the shells are the reference's all the same."""
+    cut_r, cut_z, loc_r, loc_z = work[0], work[1], work[2], work[3]
     starts = np.empty(4 * BINS + 1, np.int64)
     floor = np.empty(4 * BINS)
     cr, cz = start_r, start_z
     value = _block_distance(blocks, cr, cz, wall)
     have_local, slack = False, 0.0
     anchor_r, anchor_z, built = cr, cz, 0.0
-    have_window, m_win = False, 0
-    win_anchor_r, win_anchor_z, win_step = 0.0, 0.0, 0.0
     k_dir = directions.shape[0]
     for _ in range(max_iter):
         if step < tol:
             break
         if not have_local or max(abs(cr - anchor_r), abs(cz - anchor_z)) + step > built:
             anchor_r, anchor_z, built = cr, cz, shells.valid * step
-            if not have_window or max(abs(cr - win_anchor_r), abs(cz - win_anchor_z)) > shells.moved * win_step:
-                win_anchor_r, win_anchor_z, win_step = cr, cz, step
-                m_win = _block_cut(blocks, cr, cz, value + shells.window * step, win_r, win_z)
-                have_window = True
             lo, hi = value - shells.margin, value + shells.reach * step
-            m_loc = _cut(win_r, win_z, m_win, cr, cz, lo, hi, cut_r, cut_z)
+            m_loc = _block_cut(blocks, cr, cz, lo, hi, cut_r, cut_z)
             _sort_shell(cut_r, cut_z, m_loc, cr, cz, lo, (hi - lo) / BINS, loc_r, loc_z, starts, floor)
             # Round-off of the bounds: a few units in the last place of the largest coordinate involved.
             slack = ROUNDING * (abs(cr) + abs(cz) + abs(hi) + 2 * step + 1.0)
@@ -402,41 +361,6 @@ def _grid_candidates(mask, slack, most, apart):
     return out_r[:m].copy(), out_c[:m].copy(), out_d[:m].copy()
 
 
-@_jit
-def _singular_mask(rho, z, rho0, z0, h, nz, nr):
-    """:func:`singular_mask` on the points ``(rho, z)`` and the grid ``(rho0, z0, h, nz, nr)``."""
-    mask = np.zeros((nz, nr), dtype=np.bool_)
-    for k in range(len(rho)):
-        col = np.rint((rho[k] - rho0) / h)
-        row = np.rint((z[k] - z0) / h)
-        if col >= 0 and col < nr and row >= 0 and row < nz:
-            mask[int(row), int(col)] = True
-    return mask
-
-
-@_jit
-def _coarse_points(rho, z, branch, k):
-    """:func:`coarse_points`: the mask, then the kept points."""
-    n = len(branch)
-    keep = np.zeros(n, dtype=np.bool_)
-    start = 0
-    for i in range(n):
-        if i > 0 and branch[i] != branch[i - 1]:
-            start = i
-            keep[i - 1] = True
-        if (i - start) % k == 0:
-            keep[i] = True
-    if n:
-        keep[n - 1] = True
-    out = np.empty((np.count_nonzero(keep), 2))
-    m = 0
-    for i in range(n):
-        if keep[i]:
-            out[m, 0], out[m, 1] = rho[i], z[i]
-            m += 1
-    return out
-
-
 def pattern_search(obstacles, start_r: float, start_z: float, step: float, tol: float,
                    max_iter: int) -> tuple[float, float, float]:
     """:func:`orthorobots.analysis.squares.pattern_search` from ``(start_r, start_z)``: ``(rho, z, half_edge)``."""
@@ -459,13 +383,6 @@ def distance(obstacles, centers: np.ndarray) -> np.ndarray:
                       np.ascontiguousarray(centers[:, 1]))
 
 
-def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines``, concatenated."""
-    points = np.concatenate(lines)
-    ends = np.cumsum([len(line) for line in lines])
-    return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))
-
-
 def chessboard_distance(mask) -> np.ndarray:
     """:func:`orthorobots.analysis.squares.chessboard_distance`: two raster passes of the 8-neighbour distance
     transform (the grid's outside counts as blocked)."""
@@ -478,17 +395,3 @@ def grid_candidates(mask, slack: float, most: int) -> list[tuple[int, int, int]]
     rows, cols, dists = _grid_candidates(np.ascontiguousarray(mask, dtype=bool), float(slack), int(most),
                                          int(CANDIDATE_APART))
     return [(int(r), int(c), int(d)) for r, c, d in zip(rows, cols, dists, strict=True)]
-
-
-def singular_mask(section, singular) -> np.ndarray:
-    """:func:`orthorobots.analysis.rdw._singular_mask`: the grid nodes whose cell holds a singular point."""
-    rho, z = np.ascontiguousarray(singular.rho, dtype=float), np.ascontiguousarray(singular.z, dtype=float)
-    return _singular_mask(rho, z, float(section.rho[0]), float(section.z[0]), float(section.spacing), len(section.z),
-                          len(section.rho))
-
-
-def coarse_points(rho, z, branch, k: int) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels, ``(m, 2)``: every
-    ``k``-th point of each branch's run and its last point."""
-    return _coarse_points(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float),
-                          np.ascontiguousarray(branch), int(k))

@@ -54,9 +54,9 @@ ON_AXIS = 1e-12
 def _singular_mask(section: HalfSection, singular: SingularCurves) -> np.ndarray:
     """Grid nodes whose cell holds a singular point."""
     if engine.compiled():
-        from orthorobots.analysis import _squares_kernels
+        from orthorobots.analysis import _largest_kernels
 
-        return _squares_kernels.singular_mask(section, singular)
+        return _largest_kernels.singular_mask(section, singular)
     h = section.spacing
     col = np.rint((singular.rho - section.rho[0]) / h).astype(int)
     row = np.rint((singular.z - section.z[0]) / h).astype(int)
@@ -104,9 +104,9 @@ def densify(polyline: np.ndarray, step: float) -> np.ndarray:
 def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
     """The polylines as points at most ``step`` apart."""
     if engine.compiled() and lines:
-        from orthorobots.analysis import _squares_kernels
+        from orthorobots.analysis import _largest_kernels
 
-        return _squares_kernels.densify(lines, step)
+        return _largest_kernels.densify(lines, step)
     return np.concatenate([densify(line, step) for line in lines]) if lines else np.empty((0, 2))
 
 
@@ -127,9 +127,9 @@ def _coarse_singular(section: HalfSection, singular: SingularCurves) -> tuple[np
         return singular.points[keep], k * singular.spacing
     # Sorted labels (as the tracers make them): each branch is one contiguous run.
     if engine.compiled():
-        from orthorobots.analysis import _squares_kernels
+        from orthorobots.analysis import _largest_kernels
 
-        return _squares_kernels.coarse_points(singular.rho, singular.z, branch, k), k * singular.spacing
+        return _largest_kernels.coarse_points(singular.rho, singular.z, branch, k), k * singular.spacing
     new = np.flatnonzero(steps != 0) + 1
     starts = np.r_[0, new]
     run_start = np.repeat(starts, np.diff(np.r_[starts, n]))
