@@ -13,9 +13,9 @@ This module only decides which engine runs (:func:`compiled`, :func:`use`, :func
     :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, distances)
     and :mod:`orthorobots.analysis._largest_kernels` (the global squares, singular mask, coarse set, level curves).
     They compare, subtract and call the same libm functions in the same order as the reference, and give its
-    numbers bit for bit (``tests/test_engine.py``).  Loading them costs about 0.5 s per process (importing numba and reading its cache; compiling them the first time takes about
-    20 s of CPU, is said first on standard error (:func:`compiled`) and is cached on disk), so it pays for many
-    designs, not for one.
+    numbers bit for bit (``tests/test_engine.py``).  Loading them costs about 0.5 s per process (importing numba
+    and reading its cache; compiling them the first time takes about 20 s of CPU, is said first on standard error
+    (:func:`compiled`) and is cached on disk), so it pays for many designs, not for one.
 
 ``"auto"`` (the default) runs numpy for the first analyses of a process, which never wait for numba.  Once they
 have taken :data:`LOAD_AFTER` (about what loading costs), the next starts loading the compiled kernels in a
