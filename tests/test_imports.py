@@ -118,7 +118,8 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
 def test_numba_is_imported_by_the_kernel_modules_only():
     """Each kernel module imports numba at its top; no other module does, except the engine's availability probe
     (``import numba`` inside :func:`orthorobots.engine.available`, which compiles nothing)."""
-    assert [_module(p) for p in KERNELS] == ["orthorobots.analysis._singular_kernels",
+    assert [_module(p) for p in KERNELS] == ["orthorobots.analysis._largest_kernels",
+                                             "orthorobots.analysis._singular_kernels",
                                              "orthorobots.analysis._squares_kernels",
                                              "orthorobots.proof._conditioning_kernels",
                                              "orthorobots.proof._covering_kernels",
