@@ -8,7 +8,8 @@ This module only decides which engine runs (:func:`compiled`, :func:`use`, :func
     :mod:`orthorobots.robot.ik`): the reference, no compilation, the fastest start.
 ``"numba"``
     The same algorithms as loops compiled by numba, in kernel modules beside the reference they speed up:
-    :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point),
+    :mod:`orthorobots.robot._ik_kernels` (closed-form IK and ``k^-1`` per point) with
+    :mod:`orthorobots.robot._square_kernels` (their least over a square's points),
     :mod:`orthorobots.analysis._singular_kernels` (refinement and branch labelling of the singular curves),
     :mod:`orthorobots.analysis._squares_kernels` (compass search, grid candidates, chessboard distance, distances)
     and :mod:`orthorobots.analysis._largest_kernels` (the global squares, singular mask, coarse set, level curves).
@@ -36,7 +37,9 @@ The rule of the kernels:
 - **A kernel imports its reference's constants**, never retypes them, and receives them as arguments: numba's
   on-disk cache (``cache=True``, see :data:`JIT_OPTIONS`) freezes global values and watches only the kernel's own
   file, so a tolerance read as a global would keep its old value after an edit of the reference.  For the same
-  reason a kernel calls no compiled function of another file.
+  reason a kernel module that calls compiled functions of another kernel file (imported at its top) names that
+  file in ``COMPILED_IN`` with the start of its SHA-256 (``tests/test_imports.py`` checks them): an edit of the
+  other file then changes this one too, and numba recompiles both instead of loading a stale copy.
 - **Only kernel modules import numba** (``_*_kernels.py``, each beside its reference), and only lazily: the
   reference imports its kernel module inside the function, after :func:`compiled` said yes, so one design in
   ``"auto"`` never loads numba.  (:func:`available` tries ``import numba`` to answer, without compiling anything.)

@@ -123,7 +123,8 @@ def test_numba_is_imported_by_the_kernel_modules_only():
                                              "orthorobots.analysis._squares_kernels",
                                              "orthorobots.proof._conditioning_kernels",
                                              "orthorobots.proof._covering_kernels",
-                                             "orthorobots.proof._enclosure_kernels", "orthorobots.robot._ik_kernels"]
+                                             "orthorobots.proof._enclosure_kernels", "orthorobots.robot._ik_kernels",
+                                             "orthorobots.robot._square_kernels"]
     importers = {}
     for path in PACKAGE.rglob("*.py"):
         tops = {top for name, top in _imports(path) if name == "numba" or name.startswith("numba.")}
@@ -142,6 +143,24 @@ def test_kernel_modules_are_imported_lazily_by_their_references_only():
             if name in kernels:
                 assert not top or _module(path) in kernels, f"{_module(path)} imports {name} at its top"
                 assert name.rsplit(".", 1)[0] == _module(path).rsplit(".", 1)[0], (_module(path), name)
+
+
+def test_a_kernel_that_compiles_in_another_files_kernels_declares_their_digests():
+    """numba's on-disk cache of a kernel watches only the kernel's own file: a kernel module that imports another
+    kernel module at its top (and so compiles its functions in) names that file in ``COMPILED_IN`` with the start of
+    its SHA-256, so that an edit of the other file fails here until this file's line changes too (which makes numba
+    recompile this file's kernels instead of loading them stale)."""
+    import hashlib
+    import importlib
+
+    kernels = {_module(p): p for p in KERNELS}
+    for path in KERNELS:
+        inside = sorted(kernels[name].name for name, top in _imports(path) if top and name in kernels)
+        declared = getattr(importlib.import_module(_module(path)), "COMPILED_IN", {})
+        assert sorted(declared) == inside, f"{_module(path)}: COMPILED_IN must name {inside}"
+        for name, digest in declared.items():
+            actual = hashlib.sha256((path.parent / name).read_bytes()).hexdigest()[:16]
+            assert digest == actual, f"{_module(path)}: {name} changed; set COMPILED_IN[{name!r}] = {actual!r}"
 
 
 def test_every_kernel_is_cached_on_disk():
@@ -171,10 +190,10 @@ def test_a_second_process_loads_the_kernels_from_the_cache():
             "from orthorobots.robot.design import PRESETS\n"
             "with engine.use('numba'):\n"
             "    analyze(PRESETS['fig12-E'], backend='closed-form', resolution=32)\n"
-            "from orthorobots.analysis import _singular_kernels, _squares_kernels\n"
-            "from orthorobots.robot import _ik_kernels\n"
-            "stats = [f.stats for m in (_ik_kernels, _singular_kernels, _squares_kernels) for f in vars(m).values()\n"
-            "         if isinstance(f, CPUDispatcher)]\n"
+            "from orthorobots.analysis import _largest_kernels, _singular_kernels, _squares_kernels\n"
+            "from orthorobots.robot import _ik_kernels, _square_kernels\n"
+            "modules = (_ik_kernels, _square_kernels, _largest_kernels, _singular_kernels, _squares_kernels)\n"
+            "stats = [f.stats for m in modules for f in vars(m).values() if isinstance(f, CPUDispatcher)]\n"
             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats),\n"
             "                  sum(sum(s.cache_misses.values()) for s in stats)]))\n")
     for _ in range(2):

@@ -9,17 +9,17 @@ every theta2 (whole lines of singular configurations) are found analytically and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
 from orthorobots import engine
 from orthorobots._tolerances import TINY
 from orthorobots.analysis.squares import Obstacles
-from orthorobots.robot._rows import clip, row_max, safe_divide, wrap_angle
+from orthorobots.robot._rows import clip, safe_divide, wrap_angle
 from orthorobots.robot.design import Design
-from orthorobots.robot.kinematics import planar_position
 
 __all__ = ["SingularCurves", "det_gradient", "det_theta2_coefficients", "project_onto_singular", "singular_curves"]
 
@@ -60,9 +60,10 @@ def project_onto_singular(det, theta2, theta3, steps: int = 8, most: float = 0.0
     return theta2, theta3
 
 
-def det_theta2_coefficients(design: Design, theta3):
-    """``(A, B, C)`` with ``det J = -d4 (A cos theta2 + B sin theta2 + C)`` at the given theta3."""
-    c3, s3 = np.cos(theta3), np.sin(theta3)
+def det_theta2_coefficients(design: Design, theta3, xp=np):
+    """``(A, B, C)`` with ``det J = -d4 (A cos theta2 + B sin theta2 + C)`` at the given theta3 (``xp``: the module
+    of ``cos`` and ``sin``, numpy or, for one float, :mod:`math`)."""
+    c3, s3 = xp.cos(theta3), xp.sin(theta3)
     u = design.d3 + design.d4 * c3
     lead = c3 * design.r2 - design.d3 * s3
     return lead * u, lead * design.r3, -design.d2 * s3 * u
@@ -80,7 +81,8 @@ def _sample(design: Design, theta3: np.ndarray):
 
     ``theta2 = phase +- delta`` with ``cos(phase), sin(phase) = (A, B) / |(A, B)|`` and ``cos(delta) = -C / |(A, B)|``,
     so the cosines and sines of theta2 are algebraic: only theta3 needs trigonometric functions (numpy's cos and
-    sin cost several times an arithmetic operation).
+    sin cost several times an arithmetic operation).  The second branch's image is the mirror ``(rho, -z)`` of the
+    first's, set so (it equals the computed one to round-off): the pair checks and the labelling rely on it.
     """
     d2, d3, r2, r3, d4 = design.as_tuple()
     c3, s3 = np.cos(theta3), np.sin(theta3)
@@ -99,38 +101,69 @@ def _sample(design: Design, theta3: np.ndarray):
     delta = np.arccos(cd)
     t2 = np.stack([phase + delta, phase - delta], axis=1)
     t2[~ok] = np.nan
-    c2 = np.stack([cp * cd - sp * sd, cp * cd + sp * sd], axis=1)  # cos(phase +- delta)
-    s2 = np.stack([sp * cd + cp * sd, sp * cd - cp * sd], axis=1)  # sin(phase +- delta)
-    uu = u[:, None]
-    x = d2 + c2 * uu + r3 * s2
-    y = (r2 + d4 * s3)[:, None]
-    rho = np.where(ok[:, None], _length(x, y), np.nan)
-    z = np.where(ok[:, None], r3 * c2 - s2 * uu, np.nan)
-    return t2, rho, z
+    # Column 0 (theta2 = phase + delta); column 1 is its mirror image: det J depends on theta2 only through
+    # c2 u + r3 s2 = x - d2, which the two roots share, so they have the same rho and opposite z.
+    c2 = cp * cd - sp * sd  # cos(phase + delta)
+    s2 = sp * cd + cp * sd  # sin(phase + delta)
+    x = d2 + c2 * u + r3 * s2
+    rho0 = np.where(ok, _length(x, r2 + d4 * s3), np.nan)
+    z0 = np.where(ok, r3 * c2 - s2 * u, np.nan)
+    return t2, np.stack([rho0, rho0], axis=1), np.stack([z0, -z0], axis=1)
 
 
-def _image(design: Design, theta2, theta3):
-    x, y, z = planar_position(design, theta2, theta3)
-    return _length(x, y), z
+def _line_grid(n: int) -> np.ndarray:
+    """``np.linspace(-pi, pi, n)`` with its second half the negated first, exactly (0 in the middle of an odd
+    ``n``): the cosines and sines of a whole singular line are computed once per pair ``theta2, -theta2``."""
+    grid = np.linspace(-np.pi, np.pi, n)
+    half = n // 2
+    grid[n - half:] = -grid[:half][::-1]
+    if n % 2:
+        grid[half] = 0.0
+    return grid
+
+
+def _line(design: Design, theta3: float, n: int):
+    """``n`` samples of the whole singular line at ``theta3``: theta2 (:func:`_line_grid`) and the images
+    ``rho, z`` (the forward kinematics, one cos and sin per pair ``theta2, -theta2``)."""
+    d2, d3, r2, r3, d4 = design.as_tuple()
+    theta2 = _line_grid(n)
+    half = n // 2
+    c2, s2 = np.cos(theta2[:n - half]), np.sin(theta2[:n - half])
+    c2, s2 = np.concatenate([c2, c2[:half][::-1]]), np.concatenate([s2, -s2[:half][::-1]])
+    c3, s3 = np.cos(theta3), np.sin(theta3)
+    u = d3 + c3 * d4
+    return theta2, _length(d2 + c2 * u + r3 * s2, r2 + s3 * d4), -s2 * u + r3 * c2
 
 
 def _line_theta3(design: Design) -> list[float]:
-    """theta3 values where det J = 0 for every theta2 (A = B = C = 0)."""
+    """theta3 values where det J = 0 for every theta2 (A = B = C = 0), sorted.  At most six candidates: scalar
+    arithmetic (``math``: numpy's per-call cost is several times the work here); the rounding is ``np.round``'s
+    (multiply, round half to even, divide)."""
     _d2, d3, r2, _r3, d4 = design.as_tuple()
-    candidates = [0.0, np.pi]  # s3 = 0
+    candidates = [0.0, math.pi]  # s3 = 0
     if r2 or d3:
-        base = np.arctan2(r2, d3)  # c3 r2 - d3 s3 = 0
-        candidates += [base, base + np.pi]
+        base = math.atan2(r2, d3)  # c3 r2 - d3 s3 = 0
+        candidates += [base, base + math.pi]
     if d3 <= d4:
-        base = np.arccos(-d3 / d4)  # u = 0
+        base = math.acos(-d3 / d4)  # u = 0
         candidates += [base, -base]
-    lines = []
+    limit = LINE_TOL * design.length_scale ** 2
+    lines = set()
     for t in candidates:
-        t = float(np.mod(t + np.pi, 2 * np.pi) - np.pi)
-        a, b, c = det_theta2_coefficients(design, t)
-        if max(abs(a), abs(b), abs(c)) <= LINE_TOL * design.length_scale ** 2:
-            lines.append(t)
-    return sorted(set(np.round(lines, 14).tolist()))
+        t = (t + math.pi) % (2 * math.pi) - math.pi
+        a, b, c = det_theta2_coefficients(design, t, math)
+        if max(abs(a), abs(b), abs(c)) <= limit:
+            lines.add(round(t * 1e14) / 1e14)
+    return sorted(lines)
+
+
+@lru_cache(maxsize=8)
+def _initial_theta3(initial: int) -> np.ndarray:
+    """The uniform theta3 samples before refinement (read-only, built once), offset so that no theta3 of a whole
+    singular line (found analytically) is hit exactly."""
+    t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
+    t3.flags.writeable = False
+    return t3
 
 
 @dataclass(frozen=True)
@@ -249,14 +282,14 @@ def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.nda
     """For the intervals between samples ``lo`` and ``hi`` (rows): the largest gap of a branch (the smaller of the
     direct and the crossed pairing: the branches may swap labels), and whether a turning point (where the two
     branches meet) lies inside and is not yet located within ``spacing / 2``."""
-    has_lo, has_hi = np.isfinite(t2[lo]), np.isfinite(t2[hi])
-    gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
-    cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
-    size = row_max(np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0))
-    has = np.isfinite(t2)
-    across = np.where(has[:, 0] & has[:, 1], _length(rho[:, 0] - rho[:, 1], z[:, 0] - z[:, 1]), 0.0)
-    flip = has_lo ^ has_hi
-    turning = (flip[:, 0] | flip[:, 1]) & (np.maximum(across[lo], across[hi]) > spacing / 2)
+    has_lo, has_hi = np.isfinite(t2[lo, 0]), np.isfinite(t2[hi, 0])  # a sample has both roots or neither
+    # The columns are mirror images (see _sample): both branches' gaps, and both crossed pairings', are the same.
+    drho, z_lo, z_hi = rho[hi, 0] - rho[lo, 0], z[lo, 0], z[hi, 0]
+    gap = _length(drho, z_hi - z_lo)
+    cross = _length(drho, z_hi + z_lo)  # (rho, z) of hi's column 1 is (rho, -z) of its column 0
+    size = np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0)
+    across = np.where(np.isfinite(t2[:, 0]), 2 * np.abs(z[:, 0]), 0.0)  # the distance between the two branches
+    turning = (has_lo ^ has_hi) & (np.maximum(across[lo], across[hi]) > spacing / 2)
     return size, turning
 
 
@@ -264,9 +297,10 @@ def _branches(t3, t2, rho, z):
     """Split the sorted samples into continuous branches: lists of theta2, theta3, labels and images, and the
     number of branches."""
     # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
-    direct = np.nan_to_num(_length(np.diff(rho, axis=0), np.diff(z, axis=0)))
-    crossed = np.nan_to_num(_length(rho[1:, ::-1] - rho[:-1], z[1:, ::-1] - z[:-1]))
-    direct, crossed = direct[:, 0] + direct[:, 1], crossed[:, 0] + crossed[:, 1]
+    # (Both columns' distances are the same, the columns being mirror images: see _sample.)
+    drho = np.diff(rho[:, 0])
+    direct = np.nan_to_num(_length(drho, np.diff(z[:, 0])))
+    crossed = np.nan_to_num(_length(drho, z[1:, 0] + z[:-1, 0]))
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
     t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
     # Each continuous run of a column (no missing root between consecutive samples) is one branch.
@@ -312,12 +346,10 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     if abs(scale - 1.0) > UNIT_SCALE_TOL:  # trace the normalised design (any size traces the same curves), scale back
         unit = Design(**{k: v / scale for k, v in design.as_dict().items()})
         return singular_curves(unit, spacing / scale, initial, max_levels).scaled(scale)
-    # Offset the samples so that no theta3 of a whole singular line (found analytically below) is hit exactly.
-    t3 = np.linspace(-np.pi, np.pi, initial + 1) + (np.sqrt(5.0) - 1.0) / 2.0 * 2.0 * np.pi / initial
-    t3, t2, rho, z = _refine(design, t3, spacing, max_levels)
+    t3, t2, rho, z = _refine(design, _initial_theta3(initial), spacing, max_levels)
     # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing (|dP/dtheta2| along one).
     line_t3 = _line_theta3(design)
-    sizes = [int(np.ceil(2 * np.pi * np.hypot(design.d3 + design.d4 * np.cos(t), design.r3) / spacing)) + 2
+    sizes = [math.ceil(2 * math.pi * math.hypot(design.d3 + design.d4 * math.cos(t), design.r3) / spacing) + 2
              for t in line_t3]
     if engine.compiled():  # the branches, the lines and the spacing in one pass, into arrays of their final size
         from orthorobots.analysis import _singular_kernels
@@ -331,10 +363,10 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
     lines = []
     for t, n_line in zip(line_t3, sizes, strict=True):
-        line = np.linspace(-np.pi, np.pi, n_line)
+        line, line_rho, line_z = _line(design, t, n_line)
         theta3.append(np.full(n_line, t))
         theta2.append(wrap_angle(line))
-        images.append(_image(design, line, theta3[-1]))
+        images.append((line_rho, line_z))
         branch.append(np.full(n_line, label))
         lines.append(label)
         label += 1
