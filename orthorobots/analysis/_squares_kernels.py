@@ -1,12 +1,13 @@
 """Compiled kernels (numba) of the square searches: the loop form of the compass search, the grid candidates and the
-chessboard distance of :mod:`orthorobots.analysis.squares`, and of the singular mask, the coarse singular set and
-the densified level curve of :mod:`orthorobots.analysis.rdw`.
+chessboard distance of :mod:`orthorobots.analysis.squares`.  The search reads the obstacles through an index
+(:func:`_blocks`: runs of points with their boxes) and sorts each shell by side and distance (:func:`_sort_shell`),
+so that a distance reads only the points that can be its minimum: the same minimum, the same float.
 
 The numpy functions are the truth: these kernels only compare and subtract, and give exactly the reference's
 numbers (``tests/test_engine.py`` compares both).  The search's shells and the candidates' spacing are the
 reference's own (:data:`SHELLS`, :data:`~orthorobots.analysis.squares.CANDIDATE_APART`, imported, passed to the
 kernels as arguments: see :mod:`orthorobots.engine`).  Imported only by :mod:`orthorobots.analysis.squares` and
-:mod:`orthorobots.analysis.rdw`, when the numba engine runs.
+:mod:`orthorobots.analysis._largest_kernels`, when the numba engine runs.
 """
 
 from __future__ import annotations
@@ -27,10 +28,16 @@ from orthorobots.analysis.squares import (
 )
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["SHELLS", "Shells", "chessboard_distance", "coarse_points", "densify", "distance", "grid_candidates",
-           "pattern_search", "pattern_search_many", "singular_mask"]
+__all__ = ["SHELLS", "Shells", "chessboard_distance", "distance", "grid_candidates", "pattern_search",
+           "pattern_search_many"]
 
 _jit = numba.njit(**JIT_OPTIONS)
+#: The rows of a search's buffer (:func:`_work`): the shell as cut, the shell sorted.
+WORK_ROWS = 4
+#: Bins per side of a sorted shell (:func:`_sort_shell`), and the relative round-off allowed to its bounds.
+BINS, ROUNDING = 16, 1e-13
+#: Points per run of :func:`_blocks`.
+BLOCK = 32
 
 
 class Shells(NamedTuple):
@@ -48,15 +55,57 @@ SHELLS = Shells(margin=SHELL_MARGIN, reach=SHELL_REACH, valid=SHELL_VALID, windo
 
 
 @_jit
-def _cut(px, pz, n, cr, cz, inner, outer, out_r, out_z):
-    """Copy the points at Chebyshev distance in ``[inner, outer]`` from ``(cr, cz)`` into ``out``; their number."""
+def _blocks(px, pz):
+    """The obstacle points ``(px, pz)`` with the bounding boxes of their runs of :data:`BLOCK` (the last run may be
+    shorter): ``(px, pz, boxes)``, ``boxes[i]`` the ``(r_min, r_max, z_min, z_max)`` of ``i * BLOCK`` onwards.
+    Points along curves make small boxes, so a query reads only the runs near it."""
+    n = len(px)
+    boxes = np.empty(((n + BLOCK - 1) // BLOCK, 4))
+    for i in range(len(boxes)):
+        a, b = i * BLOCK, min((i + 1) * BLOCK, n)
+        r0, r1, z0, z1 = px[a], px[a], pz[a], pz[a]
+        for j in range(a + 1, b):
+            r0, r1 = min(r0, px[j]), max(r1, px[j])
+            z0, z1 = min(z0, pz[j]), max(z1, pz[j])
+        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = r0, r1, z0, z1
+    return px, pz, boxes
+
+
+@_jit
+def _gap(boxes, i, cr, cz):
+    """The Chebyshev distance from ``(cr, cz)`` to the box ``i``: no greater than the computed distance of any point
+    inside it (a rounded difference grows with its first term, so the bound holds in floating point too)."""
+    return max(max(boxes[i, 0] - cr, cr - boxes[i, 1]), max(boxes[i, 2] - cz, cz - boxes[i, 3]), 0.0)
+
+
+@_jit
+def _block_distance(blocks, cr, cz, wall):
+    """:func:`_distance` of ``(cr, cz)`` to the points of ``blocks`` (:func:`_blocks`), reading only the runs whose
+    box is nearer than the best found: the same minimum."""
+    px, pz, boxes = blocks
+    best = min(np.inf, max(cr, 0.0)) if wall else np.inf
+    for i in range(len(boxes)):
+        if _gap(boxes, i, cr, cz) < best:
+            for j in range(i * BLOCK, min((i + 1) * BLOCK, len(px))):
+                d = max(abs(cr - px[j]), abs(cz - pz[j]))
+                best = d if d < best else best
+    return best
+
+
+@_jit
+def _block_cut(blocks, cr, cz, inner, outer, out_r, out_z):
+    """:func:`_cut` of the points of ``blocks`` (:func:`_blocks`) from ``(cr, cz)``, reading only the runs whose box
+    is within ``outer``; their number."""
+    px, pz, boxes = blocks
     m = 0
-    for j in range(n):
-        d = max(abs(px[j] - cr), abs(pz[j] - cz))
-        if d >= inner and d <= outer:
-            out_r[m] = px[j]
-            out_z[m] = pz[j]
-            m += 1
+    for i in range(len(boxes)):
+        if _gap(boxes, i, cr, cz) <= outer:
+            for j in range(i * BLOCK, min((i + 1) * BLOCK, len(px))):
+                d = max(abs(px[j] - cr), abs(pz[j] - cz))
+                if d >= inner and d <= outer:
+                    out_r[m] = px[j]
+                    out_z[m] = pz[j]
+                    m += 1
     return m
 
 
@@ -95,62 +144,113 @@ def _distances(px, pz, wall, cr, cz):
 
 
 @_jit
-def _densify(xs, zs, ends, step):
-    """:func:`densify` of each polyline ``xs[a:b], zs[a:b]`` (``ends``: their ``b``), concatenated."""
-    total, start = 0, 0
-    for b in ends:  # the number of points: sum over the segments of ceil(size / step) (at least 1), plus the last
-        for i in range(start, b - 1):
-            total += max(int(np.ceil(max(abs(xs[i + 1] - xs[i]), abs(zs[i + 1] - zs[i])) / step)), 1)
-        total += 1 if b > start else 0
-        start = b
-    out = np.empty((total, 2))
-    m, start = 0, 0
-    for b in ends:
-        for i in range(start, b - 1):
-            dr, dz = xs[i + 1] - xs[i], zs[i + 1] - zs[i]
-            n = max(int(np.ceil(max(abs(dr), abs(dz)) / step)), 1)
-            for k in range(n):
-                t = k / n
-                out[m, 0], out[m, 1] = xs[i] + dr * t, zs[i] + dz * t
-                m += 1
-        if b > start:
-            out[m, 0], out[m, 1] = xs[b - 1], zs[b - 1]
-            m += 1
-        start = b
-    return out
-
-
-@_jit
 def _pattern_search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells):
     """:func:`pattern_search` on the obstacle points ``(px, pz)``: ``(rho, z, half_edge)``."""
-    n = len(px)
-    work = np.empty((4, n))
-    return _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work)
+    return _search(_blocks(px, pz), wall, start_r, start_z, step, tol, max_iter, directions, shells, _work(len(px)))
 
 
 @_jit
-def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
-    """:func:`_pattern_search` with its window and shell in the rows of ``work`` (``(4, n)``, overwritten: a
-    search writes them before it reads them, so several searches can share one)."""
-    n = len(px)
-    win_r, win_z, loc_r, loc_z = work[0], work[1], work[2], work[3]
+def _work(n):
+    """The buffer of :func:`_search` for ``n`` obstacle points."""
+    return np.empty((WORK_ROWS, n))
+
+
+@_jit
+def _bin(r, z, ar, az, lo, width):
+    """The side and bin of the point ``(r, z)`` in a shell around ``(ar, az)`` whose bins start at ``lo`` and are
+    ``width`` wide, and its Chebyshev distance ``key`` from ``(ar, az)``: ``(side * BINS + bin, key)``."""
+    x, y = r - ar, z - az
+    ax, ay = abs(x), abs(y)
+    if ax >= ay:
+        side, key = (0 if x >= 0 else 1), ax
+    else:
+        side, key = (2 if y >= 0 else 3), ay
+    b = int((key - lo) / width) if width > 0 else 0
+    return side * BINS + min(max(b, 0), BINS - 1), key
+
+
+@_jit
+def _sort_shell(src_r, src_z, m, ar, az, lo, width, dst_r, dst_z, starts, floor):
+    """Sort the ``m`` shell points ``src`` into ``dst`` by side of the anchor ``(ar, az)`` (right, left, top,
+    bottom: where their Chebyshev distance ``key`` is reached) then by bin of ``key``; ``starts`` gets the bins'
+    offsets (``4 BINS + 1``), ``floor`` for each bin the least ``key`` of it and of the side's later bins."""
+    starts[:] = 0
+    floor[:] = np.inf
+    for j in range(m):
+        b, key = _bin(src_r[j], src_z[j], ar, az, lo, width)
+        starts[b + 1] += 1
+        floor[b] = min(floor[b], key)
+    for b in range(4 * BINS):
+        starts[b + 1] += starts[b]
+    for side in range(4):
+        for b in range(side * BINS + BINS - 2, side * BINS - 1, -1):
+            floor[b] = min(floor[b], floor[b + 1])
+    fill = starts[:-1].copy()
+    for j in range(m):
+        b, _ = _bin(src_r[j], src_z[j], ar, az, lo, width)
+        dst_r[fill[b]], dst_z[fill[b]] = src_r[j], src_z[j]
+        fill[b] += 1
+
+
+@_jit
+def _probe(loc_r, loc_z, starts, floor, qr, qz, ar, az, v, bound, slack):
+    """The least of ``v`` and the Chebyshev distance from ``(qr, qz)`` to the sorted shell (:func:`_sort_shell`
+    around ``(ar, az)``), or a value ``<= bound`` as soon as one is found.
+
+    A point of the right side (``key = pr - ar``) is at least ``key - (qr - ar)`` from the probe, and likewise for
+    the other sides; a side's bins are scanned while that bound (``floor``, less ``slack`` for the round-off) can
+    still beat ``v``, nearest side first.  The points skipped cannot be the minimum, so the value is the minimum over
+    the whole shell: the same float."""
+    sr, sz = qr - ar, qz - az
+    reach0, reach1, reach2, reach3 = sr, -sr, sz, -sz
+    done = 0
+    for _ in range(4):  # the sides in increasing order of their bound
+        side, least = -1, np.inf
+        for s in range(4):
+            if done & (1 << s):
+                continue
+            reach = reach0 if s == 0 else (reach1 if s == 1 else (reach2 if s == 2 else reach3))
+            lower = floor[s * BINS] - reach
+            if side < 0 or lower < least:
+                side, least = s, lower
+        done |= 1 << side
+        reach = reach0 if side == 0 else (reach1 if side == 1 else (reach2 if side == 2 else reach3))
+        for b in range(side * BINS, side * BINS + BINS):
+            if floor[b] - reach - slack > v:
+                break
+            for j in range(starts[b], starts[b + 1]):
+                d = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
+                v = d if d < v else v
+            if v <= bound:
+                return v
+    return v
+
+
+@_jit
+def _search(blocks, wall, start_r, start_z, step, tol, max_iter, directions, shells, work):
+    """:func:`_pattern_search` on the points of ``blocks`` (:func:`_blocks`), with its shell in the rows of ``work``
+    (:func:`_work`, overwritten: a search writes them before it reads them, so several searches can share one).
+
+    The reference cuts its shells from a window (fewer points to read than the whole set); here the runs' boxes
+    play that part, and the shells are the reference's all the same."""
+    cut_r, cut_z, loc_r, loc_z = work[0], work[1], work[2], work[3]
+    starts = np.empty(4 * BINS + 1, np.int64)
+    floor = np.empty(4 * BINS)
     cr, cz = start_r, start_z
-    value = _distance(px, pz, n, cr, cz, wall)
-    have_local, m_loc = False, 0
+    value = _block_distance(blocks, cr, cz, wall)
+    have_local, slack = False, 0.0
     anchor_r, anchor_z, built = cr, cz, 0.0
-    have_window, m_win = False, 0
-    win_anchor_r, win_anchor_z, win_step = 0.0, 0.0, 0.0
     k_dir = directions.shape[0]
     for _ in range(max_iter):
         if step < tol:
             break
         if not have_local or max(abs(cr - anchor_r), abs(cz - anchor_z)) + step > built:
             anchor_r, anchor_z, built = cr, cz, shells.valid * step
-            if not have_window or max(abs(cr - win_anchor_r), abs(cz - win_anchor_z)) > shells.moved * win_step:
-                win_anchor_r, win_anchor_z, win_step = cr, cz, step
-                m_win = _cut(px, pz, n, cr, cz, -np.inf, value + shells.window * step, win_r, win_z)
-                have_window = True
-            m_loc = _cut(win_r, win_z, m_win, cr, cz, value - shells.margin, value + shells.reach * step, loc_r, loc_z)
+            lo, hi = value - shells.margin, value + shells.reach * step
+            m_loc = _block_cut(blocks, cr, cz, lo, hi, cut_r, cut_z)
+            _sort_shell(cut_r, cut_z, m_loc, cr, cz, lo, (hi - lo) / BINS, loc_r, loc_z, starts, floor)
+            # Round-off of the bounds: a few units in the last place of the largest coordinate involved.
+            slack = ROUNDING * (abs(cr) + abs(cz) + abs(hi) + 2 * step + 1.0)
             have_local = True
         # The reference takes the first probe of largest distance and moves there if that distance exceeds
         # value.  A probe with a point within max(value, best so far) can neither be that probe nor make the move,
@@ -163,23 +263,7 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
             v = min(np.inf, max(qr, 0.0)) if wall else np.inf
             if v <= bound:
                 continue
-            # The scan in blocks of four points (independent, overlapped), the bound tested after each block:
-            # the distance of a probe scanned whole is its exact minimum all the same.
-            j = 0
-            while j + 4 <= m_loc:
-                d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
-                d1 = max(abs(qr - loc_r[j + 1]), abs(qz - loc_z[j + 1]))
-                d2 = max(abs(qr - loc_r[j + 2]), abs(qz - loc_z[j + 2]))
-                d3 = max(abs(qr - loc_r[j + 3]), abs(qz - loc_z[j + 3]))
-                v = min(v, min(min(d0, d1), min(d2, d3)))
-                if v <= bound:
-                    break
-                j += 4
-            if v > bound:
-                while j < m_loc:
-                    d0 = max(abs(qr - loc_r[j]), abs(qz - loc_z[j]))
-                    v = d0 if d0 < v else v
-                    j += 1
+            v = _probe(loc_r, loc_z, starts, floor, qr, qz, anchor_r, anchor_z, v, bound, slack)
             if v > bound:
                 best_v, best_r, best_z = v, qr, qz
         if best_v > value and step < value:
@@ -193,9 +277,9 @@ def _search(px, pz, wall, start_r, start_z, step, tol, max_iter, directions, she
 def _pattern_search_many(px, pz, wall, centers, step, tol, max_iter, directions, shells):
     """:func:`_pattern_search` from each row of ``centers`` (overwritten by the results): the half-edges."""
     values = np.empty(len(centers))
-    work = np.empty((4, len(px)))
+    work, blocks = _work(len(px)), _blocks(px, pz)
     for i in range(len(centers)):
-        centers[i, 0], centers[i, 1], values[i] = _search(px, pz, wall, centers[i, 0], centers[i, 1], step, tol,
+        centers[i, 0], centers[i, 1], values[i] = _search(blocks, wall, centers[i, 0], centers[i, 1], step, tol,
                                                           max_iter, directions, shells, work)
     return values
 
@@ -277,41 +361,6 @@ def _grid_candidates(mask, slack, most, apart):
     return out_r[:m].copy(), out_c[:m].copy(), out_d[:m].copy()
 
 
-@_jit
-def _singular_mask(rho, z, rho0, z0, h, nz, nr):
-    """:func:`singular_mask` on the points ``(rho, z)`` and the grid ``(rho0, z0, h, nz, nr)``."""
-    mask = np.zeros((nz, nr), dtype=np.bool_)
-    for k in range(len(rho)):
-        col = np.rint((rho[k] - rho0) / h)
-        row = np.rint((z[k] - z0) / h)
-        if col >= 0 and col < nr and row >= 0 and row < nz:
-            mask[int(row), int(col)] = True
-    return mask
-
-
-@_jit
-def _coarse_points(rho, z, branch, k):
-    """:func:`coarse_points`: the mask, then the kept points."""
-    n = len(branch)
-    keep = np.zeros(n, dtype=np.bool_)
-    start = 0
-    for i in range(n):
-        if i > 0 and branch[i] != branch[i - 1]:
-            start = i
-            keep[i - 1] = True
-        if (i - start) % k == 0:
-            keep[i] = True
-    if n:
-        keep[n - 1] = True
-    out = np.empty((np.count_nonzero(keep), 2))
-    m = 0
-    for i in range(n):
-        if keep[i]:
-            out[m, 0], out[m, 1] = rho[i], z[i]
-            m += 1
-    return out
-
-
 def pattern_search(obstacles, start_r: float, start_z: float, step: float, tol: float,
                    max_iter: int) -> tuple[float, float, float]:
     """:func:`orthorobots.analysis.squares.pattern_search` from ``(start_r, start_z)``: ``(rho, z, half_edge)``."""
@@ -334,13 +383,6 @@ def distance(obstacles, centers: np.ndarray) -> np.ndarray:
                       np.ascontiguousarray(centers[:, 1]))
 
 
-def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines``, concatenated."""
-    points = np.concatenate(lines)
-    ends = np.cumsum([len(line) for line in lines])
-    return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))
-
-
 def chessboard_distance(mask) -> np.ndarray:
     """:func:`orthorobots.analysis.squares.chessboard_distance`: two raster passes of the 8-neighbour distance
     transform (the grid's outside counts as blocked)."""
@@ -353,17 +395,3 @@ def grid_candidates(mask, slack: float, most: int) -> list[tuple[int, int, int]]
     rows, cols, dists = _grid_candidates(np.ascontiguousarray(mask, dtype=bool), float(slack), int(most),
                                          int(CANDIDATE_APART))
     return [(int(r), int(c), int(d)) for r, c, d in zip(rows, cols, dists, strict=True)]
-
-
-def singular_mask(section, singular) -> np.ndarray:
-    """:func:`orthorobots.analysis.rdw._singular_mask`: the grid nodes whose cell holds a singular point."""
-    rho, z = np.ascontiguousarray(singular.rho, dtype=float), np.ascontiguousarray(singular.z, dtype=float)
-    return _singular_mask(rho, z, float(section.rho[0]), float(section.z[0]), float(section.spacing), len(section.z),
-                          len(section.rho))
-
-
-def coarse_points(rho, z, branch, k: int) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.rdw._coarse_singular` for sorted labels, ``(m, 2)``: every
-    ``k``-th point of each branch's run and its last point."""
-    return _coarse_points(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(z, dtype=float),
-                          np.ascontiguousarray(branch), int(k))
