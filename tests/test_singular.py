@@ -28,9 +28,11 @@ def test_the_two_roots_are_mirror_images(design, seed):
     """Forward kinematics of both roots (not the sampling's own formulas): same rho, opposite z, and both are roots
     of det J."""
     t3 = _theta3(seed)
-    t2, rho, z = _sample(design, t3)
+    c2, s2, rho, z = _sample(design, t3)
+    t2 = np.arctan2(s2, c2)  # SingularCurves.theta2
     ok = np.isfinite(t2[:, 0])
     assert np.array_equal(ok, np.isfinite(t2[:, 1]))  # a sample has both roots or neither
+    assert np.array_equal(ok, np.isfinite(rho[:, 0])) and np.array_equal(ok, np.isfinite(z[:, 1]))
     x0, y0, z0 = planar_position(design, t2[ok, 0], t3[ok])
     x1, y1, z1 = planar_position(design, t2[ok, 1], t3[ok])
     scale = design.length_scale
@@ -51,12 +53,12 @@ def test_one_column_pair_checks_are_both_columns(design, seed):
     """On mirrored samples, the one-column gap and crossed gap equal the largest over both columns (the checks as
     written for two independent branches), exactly."""
     t3 = _theta3(seed, 1001)
-    t2, rho, z = _sample(design, t3)
+    c2, _, rho, z = _sample(design, t3)
     lo = np.arange(len(t3) - 1)
     hi = lo + 1
     spacing = 1e-2 * design.length_scale
-    size, turning = _pair_checks(t2, rho, z, lo, hi, spacing)
-    has = np.isfinite(t2)
+    size, turning = _pair_checks(rho, z, lo, hi, spacing)
+    has = np.isfinite(c2)
     gap = _length(rho[hi] - rho[lo], z[hi] - z[lo])
     cross = _length(rho[hi][:, ::-1] - rho[lo], z[hi][:, ::-1] - z[lo])
     both = np.max(np.where(has[lo] & has[hi], np.minimum(gap, cross), 0.0), axis=1)

@@ -41,7 +41,7 @@ SPLIT = Split(min_interval=MIN_INTERVAL, turning=TURNING_SPLIT, density=SPLIT_DE
 
 
 @_inline
-def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
+def _singular_sample(d2, d3, r2, r3, d4, small, t3, c2_out, s2_out, rho_out, z_out, k):
     """:func:`orthorobots.analysis.singular._sample` at one theta3, into row ``k`` of the outputs."""
     c3, s3 = np.cos(t3), np.sin(t3)
     u = d3 + d4 * c3
@@ -52,17 +52,16 @@ def _singular_sample(d2, d3, r2, r3, d4, small, t3, t2_out, rho_out, z_out, k):
     ratio = -c / amp if good else np.inf
     if not abs(ratio) <= 1.0:
         for j in range(2):
-            t2_out[k, j], rho_out[k, j], z_out[k, j] = np.nan, np.nan, np.nan
+            c2_out[k, j], s2_out[k, j], rho_out[k, j], z_out[k, j] = np.nan, np.nan, np.nan, np.nan
         return
     cd = min(max(ratio, -1.0), 1.0)
     sd = np.sqrt(max(1.0 - cd * cd, 0.0))
     safe = amp if good else 1.0
     cp, sp = a / safe, b / safe
-    phase = np.arctan2(b, a)
-    delta = np.arccos(cd)
-    t2_out[k, 0], t2_out[k, 1] = phase + delta, phase - delta
     c2 = cp * cd - sp * sd
     s2 = sp * cd + cp * sd
+    c2_out[k, 0], c2_out[k, 1] = c2, cp * cd + sp * sd  # theta2 = phase + delta, phase - delta
+    s2_out[k, 0], s2_out[k, 1] = s2, sp * cd - cp * sd
     x = d2 + c2 * u + r3 * s2
     y = r2 + d4 * s3
     rho = np.sqrt(x * x + y * y)
@@ -94,7 +93,7 @@ def _grow1(a, size):
 
 
 @_jit
-def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, rho, z, order, s_lo, s_hi, s_depth,
+def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, c2, s2, rho, z, order, s_lo, s_hi, s_depth,
                 top, n, emitted):
     """The loop of :func:`_refine` until the stack is empty or the arrays may be too small for the next split:
     ``(top, n, emitted)``.  (A loop that rebinds its arrays pays their reference counting at every iteration, so the
@@ -113,7 +112,7 @@ def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, r
         if depth >= max_levels:
             continue
         # singular._pair_checks (on column 0: the columns are mirror images; a sample has both roots or neither)
-        has_lo, has_hi = np.isfinite(t2[lo, 0]), np.isfinite(t2[hi, 0])
+        has_lo, has_hi = np.isfinite(rho[lo, 0]), np.isfinite(rho[hi, 0])
         size, size_nan = 0.0, False
         if has_lo and has_hi:
             dr, z_lo, z_hi = rho[hi, 0] - rho[lo, 0], z[lo, 0], z[hi, 0]
@@ -127,7 +126,7 @@ def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, r
         if has_lo != has_hi:
             across = 0.0
             for e in (lo, hi):
-                if np.isfinite(t2[e, 0]):
+                if np.isfinite(rho[e, 0]):
                     across = max(across, 2 * abs(z[e, 0]))
             turning = across > half
         big = (not size_nan) and size > spacing
@@ -139,7 +138,7 @@ def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, r
         first = n
         for j in range(1, counts):
             t3[n] = a + (b - a) * (j / counts)
-            _singular_sample(d2, d3, r2, r3, d4, small, t3[n], t2, rho, z, n)
+            _singular_sample(d2, d3, r2, r3, d4, small, t3[n], c2, s2, rho, z, n)
             n += 1
         # [lo .. p1], p1, [p1 .. p2], ..., p_{c-1}, [p_{c-1} .. hi], pushed last first
         right = hi
@@ -161,10 +160,10 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
     n0 = len(t3_initial)
     cap = max(4 * n0, 1024)
     t3 = np.empty(cap)
-    t2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
+    c2, s2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
     for k in range(n0):
         t3[k] = t3_initial[k]
-        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], t2, rho, z, k)
+        _singular_sample(d2, d3, r2, r3, d4, small, t3[k], c2, s2, rho, z, k)
     n = n0
     order = np.empty(cap, np.int64)
     emitted = 0
@@ -179,26 +178,26 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
         s_lo[top + 1], s_hi[top + 1], s_depth[top + 1] = k - 1, 0, -1
         top += 2
     while True:
-        top, n, emitted = _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, t2, rho, z, order,
-                                      s_lo, s_hi, s_depth, top, n, emitted)
+        top, n, emitted = _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, c2, s2, rho, z,
+                                      order, s_lo, s_hi, s_depth, top, n, emitted)
         if top == 0:
             break
         room = int(max(split.most, split.turning)) + 1
         if n + room > len(t3):
             cap = 2 * len(t3)
             t3, order = _grow1(t3, cap), _grow1(order, cap)
-            t2, rho, z = _grow2(t2, cap), _grow2(rho, cap), _grow2(z, cap)
+            c2, s2, rho, z = _grow2(c2, cap), _grow2(s2, cap), _grow2(rho, cap), _grow2(z, cap)
         if top + 2 * room > len(s_lo):
             stack_cap = 2 * len(s_lo)
             s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
     order = order[:emitted]
-    return t3[order], t2[order], rho[order], z[order]
+    return t3[order], c2[order], s2[order], rho[order], z[order]
 
 
 @_jit
-def _branches(t3, t2, rho, z, two_pi, extra, limit):
-    """The branch labelling of :func:`curves` into arrays with ``extra`` rows left at the end (``two_pi``:
-    :data:`~orthorobots.robot._rows.TWO_PI`, the period of its wrap), and the largest step at most ``limit`` between
+def _branches(t3, c2, s2, rho, z, extra, limit):
+    """The branch labelling of :func:`curves`: the cosines and sines of theta2 of the labelled points, theta3, rho,
+    z and branch into arrays with ``extra`` rows left at the end, and the largest step at most ``limit`` between
     consecutive points of a branch.
 
     The columns are mirror images (``rho`` equal, ``z`` opposite): the direct and the crossed distance of both
@@ -208,7 +207,7 @@ def _branches(t3, t2, rho, z, two_pi, extra, limit):
     parity[0] = False
     best, size = 0.0, 0
     for i in range(n):
-        here = np.isfinite(t2[i, 0])
+        here = np.isfinite(rho[i, 0])
         if here:
             size += 2
         if i == 0:
@@ -225,30 +224,29 @@ def _branches(t3, t2, rho, z, two_pi, extra, limit):
         step = crossed if swap else direct
         if step <= limit and step > best:
             best = step
-    out_t2, out_t3, out_rho, out_z = (np.empty(size + extra), np.empty(size + extra), np.empty(size + extra),
-                                      np.empty(size + extra))
+    out_c2, out_s2 = np.empty(size), np.empty(size)
+    out_t3, out_rho, out_z = np.empty(size + extra), np.empty(size + extra), np.empty(size + extra)
     branch = np.empty(size + extra, dtype=np.int64)
     label, m = -1, 0
     for c in range(2):
         previous = False
         for i in range(n):
-            if not np.isfinite(t2[i, 0]):
+            if not np.isfinite(rho[i, 0]):
                 previous = False
                 continue
             if not previous:
                 label += 1
             previous = True
             k = c ^ 1 if parity[i] else c
-            y = t2[i, k] + np.pi  # wrap_angle, the same operations
-            out_t2[m] = y - two_pi * np.floor(y / two_pi) - np.pi
+            out_c2[m], out_s2[m] = c2[i, k], s2[i, k]
             out_t3[m], out_rho[m], out_z[m], branch[m] = t3[i], rho[i, k], z[i, k], label
             m += 1
-    return out_t2, out_t3, out_rho, out_z, branch, label + 1, best
+    return out_c2, out_s2, out_t3, out_rho, out_z, branch, label + 1, best
 
 
 def refine(design, t3, spacing: float, max_levels: int):
-    """:func:`orthorobots.analysis.singular._refine` of a unit design: every sample ``(theta3, theta2 (n, 2), rho,
-    z)``, sorted by theta3 (``t3`` is).
+    """:func:`orthorobots.analysis.singular._refine` of a unit design: every sample ``(theta3, cos and sin of theta2
+    (n, 2) each, rho, z)``, sorted by theta3 (``t3`` is).
 
     The reference refines level by level and sorts at the end; every interval is split on its two end samples
     alone, so refining each one depth first (to depth ``max_levels``) yields the same samples, and visiting them in
@@ -258,18 +256,20 @@ def refine(design, t3, spacing: float, max_levels: int):
 
 
 @_inline
-def _line_point(d2, r3, u, y, t3, label, two_pi, theta, c2, s2, theta2, theta3, rho, z, branch, k):
-    """Point ``k``: theta2 = ``theta`` (cos and sin ``c2, s2``) on the whole singular line theta3 = ``t3``."""
+def _line_point(d2, r3, u, y, t3, label, two_pi, theta, c2, s2, theta2, theta3, rho, z, branch, k, base):
+    """Point ``k``: theta2 = ``theta`` (cos and sin ``c2, s2``; into row ``k - base`` of ``theta2``) on the whole
+    singular line theta3 = ``t3``."""
     x = d2 + c2 * u + r3 * s2
     rho[k], z[k] = np.sqrt(x * x + y * y), -s2 * u + r3 * c2
     w = theta + np.pi  # wrap_angle, the same operations
-    theta2[k], theta3[k], branch[k] = w - two_pi * np.floor(w / two_pi) - np.pi, t3, label
+    theta2[k - base], theta3[k], branch[k] = w - two_pi * np.floor(w / two_pi) - np.pi, t3, label
 
 
 @_jit
-def _curves(t3, t2, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
-    theta2, theta3, out_rho, out_z, branch, label, best = _branches(t3, t2, rho, z, two_pi, sizes.sum(), limit)
-    m = len(theta2) - sizes.sum()
+def _curves(t3, c2s, s2s, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
+    cos, sin, theta3, out_rho, out_z, branch, label, best = _branches(t3, c2s, s2s, rho, z, sizes.sum(), limit)
+    m = base = len(cos)
+    theta2 = np.empty(sizes.sum())  # the lines' exact theta2
     for line in range(len(line_t3)):  # singular._line of n samples at theta3 = t, and its wrap
         t, n = line_t3[line], sizes[line]
         c3, s3 = np.cos(t), np.sin(t)
@@ -280,10 +280,11 @@ def _curves(t3, t2, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
         for i in range(n - half):  # theta2 and its mirror -theta2 (at n - 1 - i): one cos and sin for both
             theta = float(i) * step + -np.pi if i < half else 0.0
             c2, s2 = np.cos(theta), np.sin(theta)
-            _line_point(d2, r3, u, y, t, label, two_pi, theta, c2, s2, theta2, theta3, out_rho, out_z, branch, m + i)
+            _line_point(d2, r3, u, y, t, label, two_pi, theta, c2, s2, theta2, theta3, out_rho, out_z, branch, m + i,
+                        base)
             if i < half:
                 _line_point(d2, r3, u, y, t, label, two_pi, -theta, c2, -s2, theta2, theta3, out_rho, out_z, branch,
-                            m + n - 1 - i)
+                            m + n - 1 - i, base)
         for k in range(m + 1, m + n):
             dr, dz = out_rho[k] - out_rho[k - 1], out_z[k] - out_z[k - 1]
             gap = np.sqrt(dr * dr + dz * dz)
@@ -291,18 +292,20 @@ def _curves(t3, t2, rho, z, two_pi, d2, d3, r2, r3, d4, line_t3, sizes, limit):
                 best = gap
         m += n
         label += 1
-    return theta2, theta3, out_rho, out_z, branch, label, best
+    return cos, sin, theta2, theta3, out_rho, out_z, branch, label, best
 
 
-def curves(t3, t2, rho, z, design, line_t3, sizes, limit: float):
+def curves(t3, c2, s2, rho, z, design, line_t3, sizes, limit: float):
     """The end of :func:`orthorobots.analysis.singular.singular_curves` on the refined samples of a unit design:
     the branch labelling of :func:`orthorobots.analysis.singular._branches` (the columns swapped after every sample
     where crossing over is closer, then each continuous run of a column, column 0 first, one branch), then the
     whole singular lines (theta3 in ``line_t3``, ``sizes`` samples each), then the spacing (the largest step
     between consecutive points of a branch that is at most ``limit``).
 
-    Returns ``theta2`` (wrapped), ``theta3``, ``rho``, ``z``, ``branch``, the number of branches and the spacing."""
-    theta2, theta3, rho, z, branch, count, spacing = _curves(
-        t3, t2, rho, z, TWO_PI, *design.as_tuple(), np.asarray(line_t3, dtype=float),
+    Returns the ``theta2_parts`` of :class:`~orthorobots.analysis.singular.SingularCurves` (the cosines and sines of
+    theta2 of the labelled points, the lines' exact theta2, wrapped), ``theta3``, ``rho``, ``z``, ``branch``, the
+    number of branches and the spacing."""
+    cos, sin, exact, theta3, rho, z, branch, count, spacing = _curves(
+        t3, c2, s2, rho, z, TWO_PI, *design.as_tuple(), np.asarray(line_t3, dtype=float),
         np.asarray(sizes, dtype=np.int64), float(limit))
-    return theta2, theta3, rho, z, branch, int(count), float(spacing)
+    return (cos, sin, exact), theta3, rho, z, branch, int(count), float(spacing)

@@ -18,6 +18,7 @@ import numpy as np
 from orthorobots import engine
 from orthorobots._tolerances import TINY
 from orthorobots.analysis.squares import Obstacles
+from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot._rows import clip, safe_divide, wrap_angle
 from orthorobots.robot.design import Design
 
@@ -76,13 +77,14 @@ def _length(a, b):
 
 
 def _sample(design: Design, theta3: np.ndarray):
-    """theta2 of the two branches at each theta3 (``(n, 2)``, NaN where det J has no root in theta2) and their
-    images ``rho, z`` (``(n, 2)``).
+    """The cosines and sines of theta2 of the two branches at each theta3 (``(n, 2)`` each, NaN where det J has no
+    root in theta2) and their images ``rho, z`` (``(n, 2)``).
 
     ``theta2 = phase +- delta`` with ``cos(phase), sin(phase) = (A, B) / |(A, B)|`` and ``cos(delta) = -C / |(A, B)|``,
     so the cosines and sines of theta2 are algebraic: only theta3 needs trigonometric functions (numpy's cos and
-    sin cost several times an arithmetic operation).  The second branch's image is the mirror ``(rho, -z)`` of the
-    first's, set so (it equals the computed one to round-off): the pair checks and the labelling rely on it.
+    sin cost several times an arithmetic operation; theta2 is left to :attr:`SingularCurves.theta2`).  The second
+    branch's image is the mirror ``(rho, -z)`` of the first's, set so (it equals the computed one to round-off): the
+    pair checks and the labelling rely on it.
     """
     d2, d3, r2, r3, d4 = design.as_tuple()
     c3, s3 = np.cos(theta3), np.sin(theta3)
@@ -97,18 +99,15 @@ def _sample(design: Design, theta3: np.ndarray):
     sd = np.sqrt(np.maximum(1.0 - cd * cd, 0.0))
     safe = np.where(good, amp, 1.0)
     cp, sp = a / safe, b / safe
-    phase = np.arctan2(b, a)
-    delta = np.arccos(cd)
-    t2 = np.stack([phase + delta, phase - delta], axis=1)
-    t2[~ok] = np.nan
+    c2 = np.stack([cp * cd - sp * sd, cp * cd + sp * sd], axis=1)  # cos(phase + delta), cos(phase - delta)
+    s2 = np.stack([sp * cd + cp * sd, sp * cd - cp * sd], axis=1)
+    c2[~ok], s2[~ok] = np.nan, np.nan
     # Column 0 (theta2 = phase + delta); column 1 is its mirror image: det J depends on theta2 only through
     # c2 u + r3 s2 = x - d2, which the two roots share, so they have the same rho and opposite z.
-    c2 = cp * cd - sp * sd  # cos(phase + delta)
-    s2 = sp * cd + cp * sd  # sin(phase + delta)
-    x = d2 + c2 * u + r3 * s2
+    x = d2 + c2[:, 0] * u + r3 * s2[:, 0]
     rho0 = np.where(ok, _length(x, r2 + d4 * s3), np.nan)
-    z0 = np.where(ok, r3 * c2 - s2 * u, np.nan)
-    return t2, np.stack([rho0, rho0], axis=1), np.stack([z0, -z0], axis=1)
+    z0 = np.where(ok, r3 * c2[:, 0] - s2[:, 0] * u, np.nan)
+    return c2, s2, np.stack([rho0, rho0], axis=1), np.stack([z0, -z0], axis=1)
 
 
 def _line_grid(n: int) -> np.ndarray:
@@ -166,14 +165,14 @@ def _initial_theta3(initial: int) -> np.ndarray:
     return t3
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SingularCurves:
     """Points on the singular curves, in joint space and in the half-section.
 
     Attributes
     ----------
     theta2, theta3 : numpy.ndarray, shape (n,)
-        Singular configurations (``|det J|`` at round-off level).
+        Singular configurations (``|det J|`` at round-off); theta2, if not given, computed on first access, once.
     rho, z : numpy.ndarray, shape (n,)
         Their images in the half-section.
     branch : numpy.ndarray of int, shape (n,)
@@ -184,15 +183,31 @@ class SingularCurves:
         distances measured to this point set.
     line_branches : tuple of int
         Labels of the branches that are whole lines of singular configurations (theta3 fixed, every theta2).
+    theta2_parts : tuple of numpy.ndarray or None
+        ``(cos, sin, exact)``: theta2 is ``arctan2(sin, cos)`` (the traced branches), then ``exact`` (the lines).
     """
 
-    theta2: np.ndarray
     theta3: np.ndarray
     rho: np.ndarray
     z: np.ndarray
     branch: np.ndarray
     spacing: float
-    line_branches: tuple = ()
+    line_branches: tuple
+    theta2_parts: tuple | None
+
+    def __init__(self, theta2=None, *, theta3, rho, z, branch, spacing: float, line_branches: tuple = (),
+                 theta2_parts: tuple | None = None):
+        if theta2 is None and theta2_parts is None:
+            raise InvalidParameter("SingularCurves: give theta2 or theta2_parts (cos, sin, exact)")
+        given = {} if theta2 is None else {"theta2": theta2}  # the cached property's value, already computed
+        self.__dict__.update(theta3=theta3, rho=rho, z=z, branch=branch, spacing=spacing, line_branches=line_branches,
+                             theta2_parts=theta2_parts, **given)
+
+    @cached_property
+    def theta2(self) -> np.ndarray:
+        """theta2 of every point (computed once from ``theta2_parts``)."""
+        cos, sin, exact = self.theta2_parts
+        return np.concatenate([np.arctan2(sin, cos), exact])
 
     @cached_property
     def points(self) -> np.ndarray:
@@ -207,8 +222,10 @@ class SingularCurves:
 
     def scaled(self, factor: float) -> SingularCurves:
         """The same curves with lengths multiplied by ``factor`` (angles unchanged)."""
-        return SingularCurves(theta2=self.theta2, theta3=self.theta3, rho=self.rho * factor, z=self.z * factor,
-                              branch=self.branch, spacing=self.spacing * factor, line_branches=self.line_branches)
+        given = {"theta2": self.__dict__["theta2"]} if "theta2" in self.__dict__ else {}
+        return SingularCurves(**given, theta3=self.theta3, rho=self.rho * factor, z=self.z * factor,
+                              branch=self.branch, spacing=self.spacing * factor, line_branches=self.line_branches,
+                              theta2_parts=self.theta2_parts)
 
     def polylines(self, gap: float | None = None) -> list[np.ndarray]:
         """The curves as ``(m, 2)`` polylines in the section, split wherever consecutive points are far apart."""
@@ -237,14 +254,13 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
         from orthorobots.analysis import _singular_kernels
 
         return _singular_kernels.refine(design, t3, spacing, max_levels)
-    t2, rho, z = _sample(design, t3)
-    found = [(t3, t2, rho, z)]
-    nodes = (t3, t2, rho, z)  # a chain of samples; its pending intervals are the consecutive pairs
+    found = [(t3, *_sample(design, t3))]
+    nodes = found[0]  # a chain of samples; its pending intervals are the consecutive pairs
     pairs = np.arange(len(t3) - 1)  # index of each pending interval's left node
     for _ in range(max_levels):
-        t3, t2, rho, z = nodes
+        t3, rho, z = nodes[0], nodes[3], nodes[4]
         lo, hi = pairs, pairs + 1
-        size, turning = _pair_checks(t2, rho, z, lo, hi, spacing)
+        size, turning = _pair_checks(rho, z, lo, hi, spacing)
         split = ((size > spacing) | turning) & (t3[hi] - t3[lo] > MIN_INTERVAL)
         if not split.any():
             break
@@ -262,10 +278,9 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
         chain_t3[j == 0] = t3[lo]
         chain_t3[j == counts[owner]] = t3[hi]
         mid = chain_t3[inner]
-        mid_t2, mid_rho, mid_z = _sample(design, mid)
-        found.append((mid, mid_t2, mid_rho, mid_z))
+        found.append((mid, *_sample(design, mid)))
         chain = []
-        for values, new in zip((t3, t2, rho, z), (mid, mid_t2, mid_rho, mid_z), strict=True):
+        for values, new in zip(nodes, found[-1], strict=True):
             out = np.empty((len(owner), *values.shape[1:]))
             out[j == 0] = values[lo]
             out[j == counts[owner]] = values[hi]
@@ -273,51 +288,56 @@ def _refine(design: Design, t3: np.ndarray, spacing: float, max_levels: int):
             chain.append(out)
         nodes = tuple(chain)
         pairs = np.flatnonzero(j < counts[owner])
-    t3, t2, rho, z = (np.concatenate(v) for v in zip(*found, strict=True))
+    t3, c2, s2, rho, z = (np.concatenate(v) for v in zip(*found, strict=True))
     order = np.argsort(t3, kind="stable")
-    return t3[order], t2[order], rho[order], z[order]
+    return t3[order], c2[order], s2[order], rho[order], z[order]
 
 
-def _pair_checks(t2, rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+def _pair_checks(rho, z, lo, hi, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """For the intervals between samples ``lo`` and ``hi`` (rows): the largest gap of a branch (the smaller of the
     direct and the crossed pairing: the branches may swap labels), and whether a turning point (where the two
     branches meet) lies inside and is not yet located within ``spacing / 2``."""
-    has_lo, has_hi = np.isfinite(t2[lo, 0]), np.isfinite(t2[hi, 0])  # a sample has both roots or neither
+    has_lo, has_hi = np.isfinite(rho[lo, 0]), np.isfinite(rho[hi, 0])  # a sample has both roots or neither
     # The columns are mirror images (see _sample): both branches' gaps, and both crossed pairings', are the same.
     drho, z_lo, z_hi = rho[hi, 0] - rho[lo, 0], z[lo, 0], z[hi, 0]
     gap = _length(drho, z_hi - z_lo)
     cross = _length(drho, z_hi + z_lo)  # (rho, z) of hi's column 1 is (rho, -z) of its column 0
     size = np.where(has_lo & has_hi, np.minimum(gap, cross), 0.0)
-    across = np.where(np.isfinite(t2[:, 0]), 2 * np.abs(z[:, 0]), 0.0)  # the distance between the two branches
+    across = np.where(np.isfinite(rho[:, 0]), 2 * np.abs(z[:, 0]), 0.0)  # the distance between the two branches
     turning = (has_lo ^ has_hi) & (np.maximum(across[lo], across[hi]) > spacing / 2)
     return size, turning
 
 
-def _branches(t3, t2, rho, z):
-    """Split the sorted samples into continuous branches: lists of theta2, theta3, labels and images, and the
-    number of branches."""
+def _branches(t3, c2, s2, rho, z):
+    """Split the sorted samples into continuous branches: lists of the cosines and sines of theta2, theta3, labels
+    and images, and the number of branches."""
     # Relabel the branches by continuity: swap the columns after every sample where crossing over is closer.
     # (Both columns' distances are the same, the columns being mirror images: see _sample.)
     drho = np.diff(rho[:, 0])
     direct = np.nan_to_num(_length(drho, np.diff(z[:, 0])))
     crossed = np.nan_to_num(_length(drho, z[1:, 0] + z[:-1, 0]))
     parity = np.concatenate([[0], np.cumsum(crossed < direct) % 2]).astype(bool)
-    t2[parity], rho[parity], z[parity] = t2[parity, ::-1], rho[parity, ::-1], z[parity, ::-1]
+    c2[parity], s2[parity], rho[parity], z[parity] = (v[parity, ::-1] for v in (c2, s2, rho, z))
     # Each continuous run of a column (no missing root between consecutive samples) is one branch.
-    theta2, theta3, branch, images = [], [], [], []
+    cos, sin, theta3, branch, images = [], [], [], [], []
     label = 0
     for column in (0, 1):
-        finite = np.isfinite(t2[:, column])
+        finite = np.isfinite(rho[:, column])
         starts = np.flatnonzero(finite & ~np.concatenate([[False], finite[:-1]]))
         ends = np.flatnonzero(finite & ~np.concatenate([finite[1:], [False]])) + 1
         for a, b in zip(starts, ends, strict=True):
-            theta2.append(t2[a:b, column])
+            cos.append(c2[a:b, column])
+            sin.append(s2[a:b, column])
             theta3.append(t3[a:b])
             images.append((rho[a:b, column], z[a:b, column]))
             branch.append(np.full(b - a, label))
             label += 1
-    theta2 = [wrap_angle(t) for t in theta2]
-    return theta2, theta3, branch, images, label
+    return cos, sin, theta3, branch, images, label
+
+
+def _join(values: list) -> np.ndarray:
+    """The arrays end to end (the one array itself if there is one)."""
+    return np.concatenate(values) if len(values) > 1 else values[0] if values else np.empty(0)
 
 
 def _no_curves() -> SingularCurves:
@@ -346,7 +366,7 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     if abs(scale - 1.0) > UNIT_SCALE_TOL:  # trace the normalised design (any size traces the same curves), scale back
         unit = Design(**{k: v / scale for k, v in design.as_dict().items()})
         return singular_curves(unit, spacing / scale, initial, max_levels).scaled(scale)
-    t3, t2, rho, z = _refine(design, _initial_theta3(initial), spacing, max_levels)
+    t3, c2, s2, rho, z = _refine(design, _initial_theta3(initial), spacing, max_levels)
     # Whole lines of singular configurations, sampled in theta2 fine enough for the spacing (|dP/dtheta2| along one).
     line_t3 = _line_theta3(design)
     sizes = [math.ceil(2 * math.pi * math.hypot(design.d3 + design.d4 * math.cos(t), design.r3) / spacing) + 2
@@ -354,27 +374,27 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
     if engine.compiled():  # the branches, the lines and the spacing in one pass, into arrays of their final size
         from orthorobots.analysis import _singular_kernels
 
-        theta2, theta3, rho, z, branch, label, achieved = _singular_kernels.curves(t3, t2, rho, z, design, line_t3,
-                                                                                  sizes, 4 * spacing)
-        if not len(theta2):
+        parts, theta3, rho, z, branch, label, achieved = _singular_kernels.curves(t3, c2, s2, rho, z, design,
+                                                                                 line_t3, sizes, 4 * spacing)
+        if not len(theta3):
             return _no_curves()
-        return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
+        return SingularCurves(theta2_parts=parts, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
                               line_branches=tuple(range(label - len(sizes), label)))
-    theta2, theta3, branch, images, label = _branches(t3, t2, rho, z)
-    lines = []
+    cos, sin, theta3, branch, images, label = _branches(t3, c2, s2, rho, z)
+    exact, lines = [], []
     for t, n_line in zip(line_t3, sizes, strict=True):
         line, line_rho, line_z = _line(design, t, n_line)
         theta3.append(np.full(n_line, t))
-        theta2.append(wrap_angle(line))
+        exact.append(wrap_angle(line))
         images.append((line_rho, line_z))
         branch.append(np.full(n_line, label))
         lines.append(label)
         label += 1
-    if not theta2:
+    if not theta3:
         return _no_curves()
-    theta2, theta3, branch = (np.concatenate(v) if len(v) > 1 else v[0] for v in (theta2, theta3, branch))
-    rho, z = (np.concatenate(v) if len(v) > 1 else v[0] for v in zip(*images, strict=True))
+    theta3, branch = _join(theta3), _join(branch)
+    rho, z = (_join(v) for v in zip(*images, strict=True))
     steps = _length(np.diff(rho), np.diff(z))[np.diff(branch) == 0]
     achieved = float(np.max(steps[steps <= 4 * spacing], initial=0.0))
-    return SingularCurves(theta2=theta2, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
-                          line_branches=tuple(lines))
+    return SingularCurves(theta2_parts=(_join(cos), _join(sin), _join(exact)), theta3=theta3, rho=rho,
+                          z=z, branch=branch, spacing=max(achieved, 0.0), line_branches=tuple(lines))
