@@ -5,12 +5,16 @@ branch labelling measure one column only."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orthorobots.analysis.singular import _length, _pair_checks, _sample, det_theta2_coefficients, singular_curves
-from orthorobots.robot.design import Design
-from orthorobots.robot.kinematics import planar_position
+from orthorobots.analysis.pipeline import analyze
+from orthorobots.analysis.singular import (SingularCurves, _length, _pair_checks, _sample, det_theta2_coefficients,
+                                          singular_curves)
+from orthorobots.exceptions import InvalidParameter
+from orthorobots.robot.design import Design, preset
+from orthorobots.robot.kinematics import det_jacobian, planar_position
 
 from .conftest import designs
 
@@ -77,3 +81,29 @@ def test_traced_curves_keep_the_spacing_and_the_mirror():
     mirrored = {(r, -z) for r, z in zip(curves.rho.tolist(), curves.z.tolist(), strict=True)}
     points = set(zip(curves.rho.tolist(), curves.z.tolist(), strict=True))
     assert mirrored == points
+
+
+#: ``|det J|`` at the traced points, relative to ``d4 L^2`` (8.7e-16 at most on the 26 bench designs).
+DET_TOL = 1e-13
+
+
+@pytest.mark.parametrize("name", ["fig4-C", "fig12-E"])
+def test_theta2_is_computed_on_first_access(name):
+    """An analysis never computes theta2 (no arctan2/arccos per sample); once read, it is arctan2 of the stored
+    cosines and sines, then the whole lines' exact grid, and the points are singular to round-off."""
+    design = preset(name)
+    assert "theta2" not in vars(analyze(design).singular)
+    curves = singular_curves(design, 1e-3 * design.length_scale)  # traced normalised, then scaled(): still lazy
+    assert "theta2" not in vars(curves)
+    cos, sin, exact = curves.theta2_parts
+    theta2 = curves.theta2
+    assert vars(curves)["theta2"] is theta2 and curves.theta2 is theta2  # computed once
+    assert np.array_equal(theta2[:len(cos)], np.arctan2(sin, cos)) and np.array_equal(theta2[len(cos):], exact)
+    lines = np.isin(curves.branch, curves.line_branches)
+    assert len(exact) and lines[len(cos):].all() and not lines[:len(cos)].any()
+    assert np.max(np.abs(theta2)) <= np.pi
+    residual = np.abs(det_jacobian(design, theta2, curves.theta3)).max()
+    assert residual <= DET_TOL * design.d4 * design.length_scale ** 2
+    assert curves.scaled(2.0).theta2 is theta2  # a computed theta2 is passed on
+    with pytest.raises(InvalidParameter, match="theta2"):
+        SingularCurves(theta3=curves.theta3, rho=curves.rho, z=curves.z, branch=curves.branch, spacing=1.0)

@@ -198,7 +198,7 @@ class SingularCurves:
     def __init__(self, theta2=None, *, theta3, rho, z, branch, spacing: float, line_branches: tuple = (),
                  theta2_parts: tuple | None = None):
         if theta2 is None and theta2_parts is None:
-            raise InvalidParameter("SingularCurves: give theta2 or theta2_parts (cos, sin, exact)")
+            raise InvalidParameter("theta2", None, "an array, or theta2_parts=(cos, sin, exact) to compute it from")
         given = {} if theta2 is None else {"theta2": theta2}  # the cached property's value, already computed
         self.__dict__.update(theta3=theta3, rho=rho, z=z, branch=branch, spacing=spacing, line_branches=line_branches,
                              theta2_parts=theta2_parts, **given)
