@@ -10,8 +10,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from orthorobots.analysis.pipeline import analyze
-from orthorobots.analysis.singular import (SingularCurves, _length, _pair_checks, _sample, det_theta2_coefficients,
-                                          singular_curves)
+from orthorobots.analysis.singular import (
+    SingularCurves,
+    _length,
+    _pair_checks,
+    _sample,
+    det_theta2_coefficients,
+    singular_curves,
+)
 from orthorobots.exceptions import InvalidParameter
 from orthorobots.robot.design import Design, preset
 from orthorobots.robot.kinematics import det_jacobian, planar_position

@@ -378,8 +378,8 @@ def singular_curves(design: Design, spacing: float, initial: int = 1024, max_lev
                                                                                  line_t3, sizes, 4 * spacing)
         if not len(theta3):
             return _no_curves()
-        return SingularCurves(theta2_parts=parts, theta3=theta3, rho=rho, z=z, branch=branch, spacing=max(achieved, 0.0),
-                              line_branches=tuple(range(label - len(sizes), label)))
+        return SingularCurves(theta2_parts=parts, theta3=theta3, rho=rho, z=z, branch=branch,
+                              spacing=max(achieved, 0.0), line_branches=tuple(range(label - len(sizes), label)))
     cos, sin, theta3, branch, images, label = _branches(t3, c2, s2, rho, z)
     exact, lines = [], []
     for t, n_line in zip(line_t3, sizes, strict=True):
