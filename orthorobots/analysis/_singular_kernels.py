@@ -52,7 +52,8 @@ def _singular_sample(d2, d3, r2, r3, d4, small, t3, c2_out, s2_out, rho_out, z_o
     ratio = -c / amp if good else np.inf
     if not abs(ratio) <= 1.0:
         for j in range(2):
-            c2_out[k, j], s2_out[k, j], rho_out[k, j], z_out[k, j] = np.nan, np.nan, np.nan, np.nan
+            c2_out[k, j], s2_out[k, j] = np.nan, np.nan
+        rho_out[k], z_out[k] = np.nan, np.nan
         return
     cd = min(max(ratio, -1.0), 1.0)
     sd = np.sqrt(max(1.0 - cd * cd, 0.0))
@@ -66,8 +67,7 @@ def _singular_sample(d2, d3, r2, r3, d4, small, t3, c2_out, s2_out, rho_out, z_o
     y = r2 + d4 * s3
     rho = np.sqrt(x * x + y * y)
     z = r3 * c2 - s2 * u
-    rho_out[k, 0], rho_out[k, 1] = rho, rho  # the second branch mirrors the first
-    z_out[k, 0], z_out[k, 1] = z, -z
+    rho_out[k], z_out[k] = rho, z  # of column 0; column 1's image is its mirror (rho, -z)
 
 
 @_inline
@@ -112,10 +112,10 @@ def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, c2, s
         if depth >= max_levels:
             continue
         # singular._pair_checks (on column 0: the columns are mirror images; a sample has both roots or neither)
-        has_lo, has_hi = np.isfinite(rho[lo, 0]), np.isfinite(rho[hi, 0])
+        has_lo, has_hi = np.isfinite(rho[lo]), np.isfinite(rho[hi])
         size, size_nan = 0.0, False
         if has_lo and has_hi:
-            dr, z_lo, z_hi = rho[hi, 0] - rho[lo, 0], z[lo, 0], z[hi, 0]
+            dr, z_lo, z_hi = rho[hi] - rho[lo], z[lo], z[hi]
             dz = z_hi - z_lo
             gap = np.sqrt(dr * dr + dz * dz)
             dz = z_hi + z_lo
@@ -126,8 +126,8 @@ def _refine_run(d2, d3, r2, r3, d4, small, spacing, max_levels, split, t3, c2, s
         if has_lo != has_hi:
             across = 0.0
             for e in (lo, hi):
-                if np.isfinite(rho[e, 0]):
-                    across = max(across, 2 * abs(z[e, 0]))
+                if np.isfinite(rho[e]):
+                    across = max(across, 2 * abs(z[e]))
             turning = across > half
         big = (not size_nan) and size > spacing
         if not ((big or turning) and t3[hi] - t3[lo] > split.min_interval):
@@ -160,7 +160,7 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
     n0 = len(t3_initial)
     cap = max(4 * n0, 1024)
     t3 = np.empty(cap)
-    c2, s2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2)), np.empty((cap, 2))
+    c2, s2, rho, z = np.empty((cap, 2)), np.empty((cap, 2)), np.empty(cap), np.empty(cap)
     for k in range(n0):
         t3[k] = t3_initial[k]
         _singular_sample(d2, d3, r2, r3, d4, small, t3[k], c2, s2, rho, z, k)
@@ -186,7 +186,7 @@ def _refine(d2, d3, r2, r3, d4, small, t3_initial, spacing, max_levels, split):
         if n + room > len(t3):
             cap = 2 * len(t3)
             t3, order = _grow1(t3, cap), _grow1(order, cap)
-            c2, s2, rho, z = _grow2(c2, cap), _grow2(s2, cap), _grow2(rho, cap), _grow2(z, cap)
+            c2, s2, rho, z = _grow2(c2, cap), _grow2(s2, cap), _grow1(rho, cap), _grow1(z, cap)
         if top + 2 * room > len(s_lo):
             stack_cap = 2 * len(s_lo)
             s_lo, s_hi, s_depth = _grow1(s_lo, stack_cap), _grow1(s_hi, stack_cap), _grow1(s_depth, stack_cap)
@@ -200,21 +200,22 @@ def _branches(t3, c2, s2, rho, z, extra, limit):
     z and branch into arrays with ``extra`` rows left at the end, and the largest step at most ``limit`` between
     consecutive points of a branch.
 
-    The columns are mirror images (``rho`` equal, ``z`` opposite): the direct and the crossed distance of both
-    columns are those of column 0, and the step of a branch between two samples is the one its pairing took."""
+    The columns are mirror images (``rho, z``: column 0's, column 1's being ``rho, -z``): the direct and the crossed
+    distance of both columns are those of column 0, and the step of a branch between two samples is the one its
+    pairing took."""
     n = len(t3)
     parity = np.empty(n, dtype=np.bool_)
     parity[0] = False
     best, size = 0.0, 0
     for i in range(n):
-        here = np.isfinite(rho[i, 0])
+        here = np.isfinite(rho[i])
         if here:
             size += 2
         if i == 0:
             continue
-        dr, dz = rho[i, 0] - rho[i - 1, 0], z[i, 0] - z[i - 1, 0]
+        dr, dz = rho[i] - rho[i - 1], z[i] - z[i - 1]
         direct = np.sqrt(dr * dr + dz * dz)
-        dz = z[i, 0] + z[i - 1, 0]
+        dz = z[i] + z[i - 1]
         crossed = np.sqrt(dr * dr + dz * dz)
         if np.isnan(direct) or np.isnan(crossed):  # a missing root: the sums of the reference are 0 on both sides
             parity[i] = parity[i - 1]
@@ -231,7 +232,7 @@ def _branches(t3, c2, s2, rho, z, extra, limit):
     for c in range(2):
         previous = False
         for i in range(n):
-            if not np.isfinite(rho[i, 0]):
+            if not np.isfinite(rho[i]):
                 previous = False
                 continue
             if not previous:
@@ -239,14 +240,15 @@ def _branches(t3, c2, s2, rho, z, extra, limit):
             previous = True
             k = c ^ 1 if parity[i] else c
             out_c2[m], out_s2[m] = c2[i, k], s2[i, k]
-            out_t3[m], out_rho[m], out_z[m], branch[m] = t3[i], rho[i, k], z[i, k], label
+            out_t3[m], out_rho[m], out_z[m], branch[m] = t3[i], rho[i], (-z[i] if k else z[i]), label
             m += 1
     return out_c2, out_s2, out_t3, out_rho, out_z, branch, label + 1, best
 
 
 def refine(design, t3, spacing: float, max_levels: int):
     """:func:`orthorobots.analysis.singular._refine` of a unit design: every sample ``(theta3, cos and sin of theta2
-    (n, 2) each, rho, z)``, sorted by theta3 (``t3`` is).
+    (n, 2) each, rho, z)``, sorted by theta3 (``t3`` is); ``rho, z`` (n,) are column 0's, column 1's image being
+    their mirror ``(rho, -z)`` (the reference's second column, exactly).
 
     The reference refines level by level and sorts at the end; every interval is split on its two end samples
     alone, so refining each one depth first (to depth ``max_levels``) yields the same samples, and visiting them in
