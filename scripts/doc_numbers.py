@@ -41,7 +41,7 @@ TYPES = ("B1", "C", "E", "G", "H")
 LENGTHS = ("d2", "d3", "r2", "r3", "d4")
 #: The bench scripts whose tables the performance page shows, with the arguments of a documented run.
 BENCHES = {
-    "analysis": ["scripts/bench_analysis.py"],
+    "analysis": ["scripts/bench_analysis.py", "--previous", "044bbf7", "--previous", "caefcbd"],
     "proof": ["scripts/bench_proof.py"],
     "startup": ["scripts/bench_startup.py", "--repeat", "7"],
     "store": ["scripts/bench_store.py"],
