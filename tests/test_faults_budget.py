@@ -220,7 +220,7 @@ PROGRESS = {  # a command line (stderr a pipe), and a pattern its progress lines
                 r"orthorobots analyze: working, \d+ s so far"),
     "sweep": (["sweep", "--type", "G", "--grid", "5", "--resolution", "32", "--jobs", "1", "--no-optimize",
                "--out", "{d}/G.zarr"], r"sweep G: \d+ of 25 designs \(\d+ %\), \d+ s so far"),
-    "certify": (["certify", "--preset", "fig12-C"], r"proof: \d+ of 400000 boxes \(\d+ %\), \d+ s so far"),
+    "certify": (["certify", "--preset", "fig12-C"], r"proof \(budget 400000 boxes\): \d+ boxes, \d+ s so far$"),
     "optimize": (["optimize", "--family", "E", "--quick", "--no-cache", "--jobs", "1", "--no-certify"],
                  r"d2,d4 \(E\): \d+ of 18 pts \(\d+ %\), \d+ s so far"),
     "design": (["design", "--rho", "0.8:1.4", "--z=-0.25:0.35", "--type", "C", "--quick", "--jobs", "1",

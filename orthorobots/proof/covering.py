@@ -104,7 +104,9 @@ class Covering:
         self.determinant: bool | tuple = True
         self.evaluated = 0
         self.smallest = math.inf  # width in radians of the smallest box evaluated (the larger side)
-        self.bar = bar(max_boxes, "proof", "box", enabled=progress)
+        # The budget is a cap, not the work a proof expects (most take a few percent of it): no total, hence no
+        # percentage or time left computed from it.
+        self.bar = bar(None, f"proof (budget {max_boxes} boxes)", "box", enabled=progress)
         n = 2**_INITIAL_LEVEL
         i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
         self.l2 = np.full(n * n, _INITIAL_LEVEL, dtype=np.int64)
@@ -143,7 +145,7 @@ class Covering:
         e = self.evaluate(c2, r2, c3, r3, self.determinant)
         self.evaluated += len(l2)
         self.smallest = min(self.smallest, float(np.maximum(b2 - a2, b3 - a3).min()))
-        self.bar.update(min(len(l2), max(self.bar.total - self.bar.n, 0)))
+        self.bar.update(min(len(l2), max(self.max_boxes - self.bar.n, 0)))
         floats = np.stack([e.rho.lo, e.rho.hi, e.z.lo, e.z.hi, e.kinv_lo, e.kinv_hi, e.fk_share3, e.eps_share3,
                            e.nonsingular_share3, c2, c3, a2, b2, a3, b3, np.maximum(b2 - a2, b3 - a3)])
         return floats, e.nonsingular, e.det_sign
