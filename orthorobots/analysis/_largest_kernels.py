@@ -4,7 +4,7 @@ the singular mask, the coarse singular set and the densified level curves.
 
 The numpy function is the truth: this kernel runs the reference's steps in its order with the kernels of
 :mod:`orthorobots.analysis._squares_kernels` (which equal the reference's searches), so it gives exactly the
-reference's square (``tests/test_squares_kernels.py`` compares both).  What it saves is the Python between the steps:
+reference's square (``tests/test_largest_kernels.py`` compares both).  What it saves is the Python between the steps:
 one call per square instead of a dozen, and one index and shell buffer per obstacle set instead of one per search.
 Imported only by :mod:`orthorobots.analysis.rdw`, when the numba engine runs.
 """
@@ -26,7 +26,7 @@ from orthorobots.analysis._squares_kernels import (
 from orthorobots.analysis.squares import CANDIDATE_MOST, CANDIDATE_SLACK, SEARCH_ITERATIONS, Obstacles, Square
 from orthorobots.engine import JIT_OPTIONS
 
-__all__ = ["coarse_points", "densify", "largest", "level_obstacles", "singular_mask"]
+__all__ = ["coarse_points", "largest", "level_obstacles", "singular_mask"]
 
 #: The kernel files compiled into this one, each with the start of its SHA-256: numba's on-disk cache watches
 #: only this file, so an edit of one of them must change this line too, which recompiles this file's kernels
@@ -177,12 +177,6 @@ def level_obstacles(lines: list[np.ndarray], coarse: np.ndarray, singular,
         np.ascontiguousarray(singular.z, dtype=float), float(spacing / 4), float(spacing / 16))
     return Obstacles(columns=(coarse_r, coarse_z)), Obstacles(columns=(fine_r, fine_z))
 
-
-def densify(lines: list[np.ndarray], step: float) -> np.ndarray:
-    """The points of :func:`orthorobots.analysis.rdw.densify` of every polyline of ``lines``, concatenated."""
-    points = np.concatenate(lines)
-    ends = np.cumsum([len(line) for line in lines])
-    return _densify(np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), ends, float(step))
 
 
 def singular_mask(section, singular) -> np.ndarray:

@@ -249,8 +249,7 @@ def check_invariants(result: Analysis, unit_workspace: Workspace | None = None) 
         if direct is not None:
             # The closed form solves the centres repeated to SMALL points, as the compiled kernel does (cheap); two
             # points alone would take the companion route of a few points, which only the numpy reference has.
-            reps = -(-SMALL // len(rho))  # np.resize(rho, SMALL), without its checks
-            best, _, count = direct(np.tile(rho, reps)[:SMALL], np.tile(z, reps)[:SMALL])
+            best, _, count = direct(np.resize(rho, SMALL), np.resize(z, SMALL))
         else:
             best, _, count = point_extremes(unit_workspace, rho, z)
         for k, (name, center) in enumerate(centres):

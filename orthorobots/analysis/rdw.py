@@ -74,8 +74,7 @@ def kinv_level_curve(section: HalfSection, kmin: float, field: np.ndarray | None
         # contourpy.contour_generator's own generator and arguments for a grid with nothing to mask, built without
         # its masked-array checks, which cost more than the contour (tests/test_analysis.py holds the two equal).
         ny, nx = field.shape
-        x, y = np.empty((ny, nx)), np.empty((ny, nx))  # np.meshgrid(section.rho, section.z), without its checks
-        x[:], y[:] = section.rho, section.z[:, None]
+        x, y = np.meshgrid(section.rho, section.z)
         y_chunk, x_chunk = contourpy.chunk.calc_chunk_sizes(None, None, None, ny, nx)
         generator = contourpy.SerialContourGenerator(
             x, y, np.ascontiguousarray(field), None, x_chunk_size=x_chunk, y_chunk_size=y_chunk,
@@ -102,11 +101,8 @@ def densify(polyline: np.ndarray, step: float) -> np.ndarray:
 
 
 def _points(lines: list[np.ndarray], step: float) -> np.ndarray:
-    """The polylines as points at most ``step`` apart."""
-    if engine.compiled() and lines:
-        from orthorobots.analysis import _largest_kernels
-
-        return _largest_kernels.densify(lines, step)
+    """The polylines as points at most ``step`` apart (the compiled engine builds them in
+    :func:`orthorobots.analysis._largest_kernels.level_obstacles`)."""
     return np.concatenate([densify(line, step) for line in lines]) if lines else np.empty((0, 2))
 
 

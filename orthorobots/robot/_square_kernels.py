@@ -14,7 +14,7 @@ import numpy as np
 from orthorobots.engine import JIT_OPTIONS
 from orthorobots.robot._ik_kernels import _section
 
-__all__ = ["least_best", "square_least_best"]
+__all__ = ["square_least_best"]
 
 #: The kernel files compiled into this one, each with the start of its SHA-256: numba's on-disk cache watches
 #: only this file, so an edit of one of them must change this line too, which recompiles this file's kernels
@@ -27,7 +27,9 @@ _jit = numba.njit(**JIT_OPTIONS)
 def square_least_best(d2, d3, r2, r3, d4, scale, divide, cr, cz, half, steps, n, probes, probe_c, probe_s, phases,
                        tol, beyond):
     """The least ``best`` of :func:`section_best` (NaN if one is) over ``Square((cr, cz), 2 half)``'s
-    ``perimeter(len(steps) + 1)`` then ``samples(n)`` (the same operations), divided by ``divide`` unless it is 1."""
+    ``perimeter(len(steps) + 1)`` then ``samples(n)`` (the same operations), divided by ``divide`` unless it is 1,
+    with the number of quartic rows and of rows the reference must solve.  A point is not solved past its first
+    solution whose ``k^-1`` reaches the least so far (the same minimum)."""
     h = 2 * half / 2.0
     r0, r1, z0, z1 = cr - h, cr + h, cz - h, cz + h
     k = len(steps)
@@ -42,13 +44,6 @@ def square_least_best(d2, d3, r2, r3, d4, scale, divide, cr, cz, half, steps, n,
         rho[4 * k + i * n:4 * k + (i + 1) * n], z[4 * k + i * n:4 * k + (i + 1) * n] = across, down[i]
     if divide != 1.0:
         rho, z = rho / divide, z / divide
-    return least_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond)
-
-
-@_jit
-def least_best(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s, phases, tol, beyond):
-    """``min(section_best(...)[0])`` (NaN if one is NaN), the number of quartic rows and of rows the reference must
-    solve; a point is not solved past its first solution whose ``k^-1`` reaches the least so far (the same minimum)."""
     _, _, _, best, _, _, bad, general = _section(d2, d3, r2, r3, d4, scale, rho, z, probes, probe_c, probe_s,
                                                  phases, tol, np.empty((0, 4)), beyond, np.empty(0, dtype=np.int64),
                                                  False, True)
